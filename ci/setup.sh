@@ -1,0 +1,127 @@
+#!/usr/bin/env bash
+# One-command, idempotent setup for a fresh Debian 12 machine (run as root or with sudo available).
+#
+# Installs, into folders that git ignores:
+#   - Debian packages the build and the renderer need (Mesa EGL, HDF5 headers, pkg-config);
+#   - .venv: a project virtualenv with the pinned Python references (gymnasium, mujoco, ...);
+#   - .deps/mujoco/lib: libmujoco 3.17.0 taken from the mujoco==3.17.0 wheel, plus the
+#     libmujoco.so symlink that mujoco-rs links against;
+#   - .deps/libtorch: libtorch 2.13.0 from the PyPI torch wheel (light CPU recipe, see
+#     docs in ../shared/specs/toolchain.md), or with --cuda the full torch wheels in .venv.
+# A second run only checks stamps and finishes in seconds.
+#
+# Usage: ci/setup.sh [--cuda] [--no-torch]
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+
+CUDA=0
+TORCH=1
+for arg in "$@"; do
+  case "$arg" in
+    --cuda) CUDA=1 ;;
+    --no-torch) TORCH=0 ;;
+    -h|--help) sed -n 2,14p "$0"; exit 0 ;;
+    *) echo "setup.sh: unknown argument '$arg' (valid: --cuda, --no-torch)" >&2; exit 2 ;;
+  esac
+done
+
+MUJOCO_VERSION=3.17.0
+MUJOCO_SHA256=23496b023ee80fb61ab71167e94bc649f9941710fde96b18bb8204fb332523ad
+TORCH_VERSION=2.13.0
+PY_PACKAGES=(
+  "gymnasium==1.4.0"
+  "mujoco==${MUJOCO_VERSION}"
+  "numpy>=2,<3"
+  "h5py>=3.10"
+  "pytest>=8"
+  "maturin==1.16.0"
+  "imageio>=2.14"
+)
+# The stamp changes whenever the package list does, so an edit here re-installs.
+PY_STAMP_VALUE="$(printf '%s\n' "${PY_PACKAGES[@]}" | sha256sum | cut -c1-16)"
+
+log() { printf '[setup] %s\n' "$*"; }
+
+# ---------------------------------------------------------------- Debian packages
+APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libhdf5-dev pkg-config unzip)
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  log "installing Debian packages: ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+# ---------------------------------------------------------------- Python virtualenv
+PY=python3
+if [ ! -x .venv/bin/python ]; then
+  log "creating .venv"
+  $PY -m venv .venv
+fi
+if [ "$(cat .venv/.nspg-stamp 2>/dev/null)" != "$PY_STAMP_VALUE" ]; then
+  log "installing Python packages: ${PY_PACKAGES[*]}"
+  .venv/bin/python -m pip install -q --upgrade pip
+  .venv/bin/python -m pip install -q "${PY_PACKAGES[@]}"
+  echo "$PY_STAMP_VALUE" > .venv/.nspg-stamp
+fi
+
+# ---------------------------------------------------------------- libmujoco from the wheel
+MJ_DIR=.deps/mujoco/lib
+MJ_LIB="$MJ_DIR/libmujoco.so.${MUJOCO_VERSION}"
+if [ ! -f "$MJ_LIB" ] || [ ! -L "$MJ_DIR/libmujoco.so" ]; then
+  log "installing libmujoco ${MUJOCO_VERSION} into $MJ_DIR"
+  mkdir -p "$MJ_DIR"
+  src="$(.venv/bin/python -c 'import mujoco, os; print(os.path.dirname(mujoco.__file__))')/libmujoco.so.${MUJOCO_VERSION}"
+  if [ ! -f "$src" ]; then
+    tmp="$(mktemp -d)"
+    .venv/bin/python -m pip download -q --no-deps --only-binary=:all: -d "$tmp" "mujoco==${MUJOCO_VERSION}"
+    unzip -q -o -j "$tmp"/mujoco-*.whl "mujoco/libmujoco.so.${MUJOCO_VERSION}" -d "$tmp"
+    src="$tmp/libmujoco.so.${MUJOCO_VERSION}"
+  fi
+  cp "$src" "$MJ_LIB"
+  ln -sf "libmujoco.so.${MUJOCO_VERSION}" "$MJ_DIR/libmujoco.so"
+  got="$(sha256sum "$MJ_LIB" | cut -d' ' -f1)"
+  if [ "$got" != "$MUJOCO_SHA256" ]; then
+    log "warning: libmujoco sha256 $got differs from the recorded $MUJOCO_SHA256 (another wheel build?)"
+  fi
+fi
+
+# ---------------------------------------------------------------- libtorch
+TORCH_DIR=.deps/libtorch
+if [ "$TORCH" -eq 1 ]; then
+  if [ "$CUDA" -eq 1 ]; then
+    if ! .venv/bin/python -c "import torch; assert torch.__version__.startswith('${TORCH_VERSION}')" 2>/dev/null; then
+      log "installing the full torch==${TORCH_VERSION} wheels into .venv (CUDA)"
+      .venv/bin/python -m pip install -q "torch==${TORCH_VERSION}"
+    fi
+    tdir="$(.venv/bin/python -c 'import torch, os; print(os.path.dirname(torch.__file__))')"
+    rm -rf "$TORCH_DIR"; mkdir -p "$TORCH_DIR"
+    ln -s "$tdir/include" "$TORCH_DIR/include"
+    ln -s "$tdir/lib" "$TORCH_DIR/lib"
+    echo "$TORCH_VERSION" > "$TORCH_DIR/build-version"
+    echo cuda > "$TORCH_DIR/.nspg-flavour"
+  elif [ "$(cat "$TORCH_DIR/.nspg-flavour" 2>/dev/null)" != "cpu-light" ]; then
+    log "installing libtorch ${TORCH_VERSION} (light CPU recipe) into $TORCH_DIR"
+    tmp="$(mktemp -d)"
+    .venv/bin/python -m pip download -q --no-deps --only-binary=:all: -d "$tmp" \
+      "torch==${TORCH_VERSION}" "nvidia-cuda-runtime==13.0.96" "nvidia-cuda-cupti==13.0.85"
+    rm -rf "$TORCH_DIR"; mkdir -p "$TORCH_DIR/lib" "$TORCH_DIR/x"
+    unzip -q -o "$tmp"/torch-*.whl 'torch/include/*' \
+      torch/lib/libtorch_cpu.so torch/lib/libc10.so torch/lib/libtorch.so torch/lib/libgomp.so.1 -d "$TORCH_DIR/x"
+    mv "$TORCH_DIR/x/torch/include" "$TORCH_DIR/include"
+    mv "$TORCH_DIR/x/torch/lib/"* "$TORCH_DIR/lib/"
+    unzip -q -o -j "$tmp"/nvidia_cuda_runtime-*.whl '*/libcudart.so.13' -d "$TORCH_DIR/lib"
+    unzip -q -o -j "$tmp"/nvidia_cuda_cupti-*.whl '*/libcupti.so.13' -d "$TORCH_DIR/lib"
+    rm -rf "$TORCH_DIR/x" "$tmp"
+    echo "$TORCH_VERSION" > "$TORCH_DIR/build-version"
+    echo cpu-light > "$TORCH_DIR/.nspg-flavour"
+  fi
+fi
+
+log "ready: .venv, $MJ_DIR$( [ "$TORCH" -eq 1 ] && echo ", $TORCH_DIR")"

@@ -1,0 +1,57 @@
+//! nspg-datasets: reading and writing the array files of offline RL.
+//!
+//! This first part holds NumPy `.npy`/`.npz` I/O with typed arrays (the container of OGBench's
+//! datasets and of `nspg rollout` trajectories). Files are written atomically (temporary file +
+//! rename), so an interrupted write never leaves a truncated file under the final name.
+
+pub mod npz;
+
+pub use npz::{read_npy_f64, read_npz, write_npz, Array};
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong reading or writing a dataset file.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// The file system refused.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not a valid npy/npz file, or an array has an unsupported dtype.
+    #[error("{path}: not a readable NumPy file: {message}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What the reader said.
+        message: String,
+    },
+    /// A required key is missing.
+    #[error("{path}: missing array '{key}' (file has: {available})")]
+    MissingKey {
+        /// The file.
+        path: PathBuf,
+        /// The key asked for.
+        key: String,
+        /// The keys present, comma separated.
+        available: String,
+    },
+    /// An array with an unexpected shape.
+    #[error("{path}: array '{key}' has shape {shape:?}, expected {expected}")]
+    Shape {
+        /// The file.
+        path: PathBuf,
+        /// The array.
+        key: String,
+        /// Its shape.
+        shape: Vec<usize>,
+        /// What was expected.
+        expected: String,
+    },
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T> = std::result::Result<T, DatasetError>;

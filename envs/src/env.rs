@@ -1,0 +1,175 @@
+//! The `Env` trait in Gymnasium's shape and the types it exchanges.
+
+use crate::error::Result;
+use crate::space::BoxSpace;
+
+/// One value of an info dict.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(untagged)]
+pub enum InfoValue {
+    /// A float (most MuJoCo info keys).
+    Float(f64),
+    /// A flag.
+    Bool(bool),
+    /// An integer.
+    Int(i64),
+    /// A vector of floats.
+    Vector(Vec<f64>),
+    /// A message (for example a simulation warning).
+    Text(String),
+}
+
+/// An ordered info dict with static keys, like the dict Gymnasium envs return.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct Info {
+    entries: Vec<(&'static str, InfoValue)>,
+}
+
+impl Info {
+    /// An empty info dict with room for `n` entries.
+    pub fn with_capacity(n: usize) -> Self {
+        Self { entries: Vec::with_capacity(n) }
+    }
+
+    /// Sets `key` (replacing an earlier value).
+    pub fn insert(&mut self, key: &'static str, value: InfoValue) {
+        if let Some(slot) = self.entries.iter_mut().find(|(k, _)| *k == key) {
+            slot.1 = value;
+        } else {
+            self.entries.push((key, value));
+        }
+    }
+
+    /// Sets a float entry.
+    pub fn set(&mut self, key: &'static str, value: f64) {
+        self.insert(key, InfoValue::Float(value));
+    }
+
+    /// The value of `key`, if present.
+    pub fn get(&self, key: &str) -> Option<&InfoValue> {
+        self.entries.iter().find(|(k, _)| *k == key).map(|(_, v)| v)
+    }
+
+    /// The float value of `key`, if present and a float.
+    pub fn get_f64(&self, key: &str) -> Option<f64> {
+        match self.get(key) {
+            Some(InfoValue::Float(x)) => Some(*x),
+            _ => None,
+        }
+    }
+
+    /// The keys in insertion order.
+    pub fn keys(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.entries.iter().map(|(k, _)| *k)
+    }
+
+    /// The entries in insertion order.
+    pub fn iter(&self) -> impl Iterator<Item = (&'static str, &InfoValue)> + '_ {
+        self.entries.iter().map(|(k, v)| (*k, v))
+    }
+
+    /// The number of entries.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether there are no entries.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+}
+
+/// What `step` returns: Gymnasium's `(obs, reward, terminated, truncated, info)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// The observation after the step.
+    pub obs: Vec<f64>,
+    /// The reward of the step.
+    pub reward: f64,
+    /// Whether a terminal state of the MDP was reached.
+    pub terminated: bool,
+    /// Whether the episode was cut by the time limit.
+    pub truncated: bool,
+    /// Extra diagnostics with the reference env's keys.
+    pub info: Info,
+}
+
+/// Options for `reset`; the locomotion envs take none, later task families add fields.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ResetOptions {
+    /// OGBench-style task selection (unused by the locomotion envs).
+    pub task_id: Option<usize>,
+}
+
+/// The physical state that `state`/`set_state` exchange (Gymnasium's `set_state(qpos, qvel)`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    /// Generalised positions (length `nq`).
+    pub qpos: Vec<f64>,
+    /// Generalised velocities (length `nv`).
+    pub qvel: Vec<f64>,
+}
+
+/// The registration facts of an environment (Gymnasium's `EnvSpec`, reduced).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EnvSpec {
+    /// The registered id, for example `Hopper-v5`.
+    pub id: String,
+    /// The time limit that `make` applies, if any.
+    pub max_episode_steps: Option<usize>,
+    /// The return at which the task counts as solved, if registered.
+    pub reward_threshold: Option<f64>,
+    /// D4RL's reference (min, max) returns for normalised scores, where they exist.
+    pub ref_scores: Option<(f64, f64)>,
+}
+
+/// A MuJoCo environment with Gymnasium's API.
+pub trait Env: Send + std::fmt::Debug {
+    /// The registration facts.
+    fn spec(&self) -> &EnvSpec;
+    /// The observation space.
+    fn observation_space(&self) -> &BoxSpace;
+    /// The action space.
+    fn action_space(&self) -> &BoxSpace;
+    /// Seconds of simulated time per `step`.
+    fn dt(&self) -> f64;
+    /// Starts an episode. `Some(seed)` reseeds the env's generator; `None` continues its stream.
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(Vec<f64>, Info)>;
+    /// Advances one step with `action` (length = action dim, finite entries).
+    fn step(&mut self, action: &[f64]) -> Result<Step>;
+    /// The current qpos/qvel.
+    fn state(&self) -> State;
+    /// Sets qpos/qvel and recomputes derived quantities (Gymnasium's `set_state`, with `mj_forward`).
+    fn set_state(&mut self, state: &State) -> Result<()>;
+    /// The current observation, computed from the current state.
+    fn observation(&self) -> Vec<f64>;
+    /// Renders an RGB frame (H×W×3 bytes); filled in by the rendering module.
+    fn render(&mut self) -> Result<Image> {
+        Err(crate::error::EnvError::RenderUnavailable(format!(
+            "{} has no renderer in this build",
+            self.spec().id
+        )))
+    }
+}
+
+/// An RGB image, row-major, 3 bytes per pixel.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `height * width * 3` bytes, top row first.
+    pub rgb: Vec<u8>,
+}
+
+/// Checks an action for shape and finiteness, naming the first problem.
+pub fn check_action(action: &[f64], expected: usize) -> Result<()> {
+    if action.len() != expected {
+        return Err(crate::error::EnvError::ActionShape { expected, got: action.len() });
+    }
+    if let Some((index, &value)) = action.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(crate::error::EnvError::NonFiniteAction { index, value });
+    }
+    Ok(())
+}

@@ -1,0 +1,27 @@
+//! nspg-envs: MuJoCo reinforcement-learning environments with Gymnasium's API and exact parity
+//! with the Python references (Gymnasium 1.4.0 v5 locomotion; D4RL's v2 variants).
+//!
+//! ```no_run
+//! use nspg_envs::{make, Env, ResetOptions};
+//! let mut env = make("Hopper-v5", &serde_json::Value::Null)?;
+//! let (obs, _info) = env.reset(Some(0), &ResetOptions::default())?;
+//! let step = env.step(&vec![0.0; env.action_space().size()])?;
+//! # let _ = (obs, step);
+//! # Ok::<(), nspg_envs::EnvError>(())
+//! ```
+
+pub mod env;
+pub mod error;
+pub mod kwargs;
+pub mod locomotion;
+pub mod physics;
+pub mod registry;
+pub mod rng;
+pub mod space;
+
+pub use env::{check_action, Env, EnvSpec, Image, Info, InfoValue, ResetOptions, State, Step};
+pub use error::{EnvError, Result};
+pub use physics::Physics;
+pub use registry::{ids, make, make_with_limit, normalized_score, registration};
+pub use rng::Rng;
+pub use space::{BoxSpace, DType};

@@ -1,0 +1,174 @@
+//! Hopper-v5 (Gymnasium 1.4.0) and hopper-*-v2 (D4RL on gym 0.18.3).
+
+use super::{load_model, push_clipped, sum_sq, Before, MujocoEnv, ResetNoise, Task, Version};
+use crate::env::{EnvSpec, Info};
+use crate::error::Result;
+use crate::kwargs::Kwargs;
+use crate::physics::Physics;
+
+/// The model, embedded in the binary.
+pub const XML: &str = include_str!("../../assets/hopper.xml");
+
+/// Hopper's keyword arguments, with Gymnasium's names and defaults.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct HopperConfig {
+    /// A path to another MJCF file (default: the embedded model).
+    pub xml_file: Option<String>,
+    /// MuJoCo steps per env step.
+    pub frame_skip: usize,
+    /// Weight of the forward-velocity reward.
+    pub forward_reward_weight: f64,
+    /// Weight of the control cost Σa².
+    pub ctrl_cost_weight: f64,
+    /// Reward per step while healthy (v2: paid on every step).
+    pub healthy_reward: f64,
+    /// End the episode when unhealthy.
+    pub terminate_when_unhealthy: bool,
+    /// Open interval that every entry of (qpos[2:], qvel) must stay in.
+    pub healthy_state_range: (f64, f64),
+    /// Open interval for the torso height qpos[1].
+    pub healthy_z_range: (f64, f64),
+    /// Open interval for the torso angle qpos[2].
+    pub healthy_angle_range: (f64, f64),
+    /// Half-width of the uniform reset noise on qpos and qvel.
+    pub reset_noise_scale: f64,
+    /// Drop rootx from the observation.
+    pub exclude_current_positions_from_observation: bool,
+    /// Which reference generation to reproduce.
+    pub version: Version,
+}
+
+impl HopperConfig {
+    /// The defaults of the given version.
+    pub fn new(version: Version) -> Self {
+        Self {
+            xml_file: None,
+            frame_skip: 4,
+            forward_reward_weight: 1.0,
+            ctrl_cost_weight: 1e-3,
+            healthy_reward: 1.0,
+            terminate_when_unhealthy: true,
+            healthy_state_range: (-100.0, 100.0),
+            healthy_z_range: (0.7, f64::INFINITY),
+            healthy_angle_range: (-0.2, 0.2),
+            reset_noise_scale: 5e-3,
+            exclude_current_positions_from_observation: true,
+            version,
+        }
+    }
+
+    /// Reads the keyword arguments over the defaults of `version`.
+    pub fn from_kwargs(kw: &mut Kwargs, version: Version) -> Result<Self> {
+        let d = Self::new(version);
+        Ok(Self {
+            xml_file: super::xml_file_kwarg(kw, "hopper.xml")?,
+            frame_skip: kw.positive_usize("frame_skip", d.frame_skip)?,
+            forward_reward_weight: kw.finite_f64("forward_reward_weight", d.forward_reward_weight)?,
+            ctrl_cost_weight: kw.finite_f64("ctrl_cost_weight", d.ctrl_cost_weight)?,
+            healthy_reward: kw.finite_f64("healthy_reward", d.healthy_reward)?,
+            terminate_when_unhealthy: kw.bool("terminate_when_unhealthy", d.terminate_when_unhealthy)?,
+            healthy_state_range: kw.range("healthy_state_range", d.healthy_state_range)?,
+            healthy_z_range: kw.range("healthy_z_range", d.healthy_z_range)?,
+            healthy_angle_range: kw.range("healthy_angle_range", d.healthy_angle_range)?,
+            reset_noise_scale: kw.finite_f64("reset_noise_scale", d.reset_noise_scale)?,
+            exclude_current_positions_from_observation: kw
+                .bool("exclude_current_positions_from_observation", d.exclude_current_positions_from_observation)?,
+            version,
+        })
+    }
+
+    /// Builds the environment.
+    pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<HopperTask>> {
+        let physics = Physics::new(load_model(&self.xml_file, XML, "hopper.xml")?)?;
+        let obs_dim = physics.nq() + physics.nv() - usize::from(self.exclude_current_positions_from_observation);
+        let init_z = physics.data().qpos()[1];
+        MujocoEnv::new(physics, HopperTask { cfg: self.clone(), obs_dim, init_z }, spec, self.frame_skip, self.version)
+    }
+}
+
+/// Hopper's observation, reward and termination.
+#[derive(Debug, Clone)]
+pub struct HopperTask {
+    cfg: HopperConfig,
+    obs_dim: usize,
+    init_z: f64,
+}
+
+impl HopperTask {
+    /// Gymnasium v5's `is_healthy` (open intervals; NaN is unhealthy).
+    fn is_healthy_v5(&self, p: &Physics) -> bool {
+        let (qpos, qvel) = (p.data().qpos(), p.data().qvel());
+        let (z, angle) = (qpos[1], qpos[2]);
+        let (smin, smax) = self.cfg.healthy_state_range;
+        let state_ok = qpos[2..].iter().chain(qvel).all(|&s| smin < s && s < smax);
+        let (zmin, zmax) = self.cfg.healthy_z_range;
+        let (amin, amax) = self.cfg.healthy_angle_range;
+        state_ok && zmin < z && z < zmax && amin < angle && angle < amax
+    }
+
+    /// gym v2's `not done`: finite state, |s[2:]| < 100, height > .7, |angle| < .2.
+    fn is_healthy_v2(&self, p: &Physics) -> bool {
+        let (qpos, qvel) = (p.data().qpos(), p.data().qvel());
+        let finite = qpos.iter().chain(qvel).all(|s| s.is_finite());
+        let bounded = qpos[2..].iter().chain(qvel).all(|s| s.abs() < 100.0);
+        finite && bounded && qpos[1] > 0.7 && qpos[2].abs() < 0.2
+    }
+}
+
+impl Task for HopperTask {
+    fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    fn observe(&self, p: &Physics, out: &mut Vec<f64>) {
+        let skip = usize::from(self.cfg.exclude_current_positions_from_observation);
+        out.extend_from_slice(&p.data().qpos()[skip..]);
+        push_clipped(out, p.data().qvel(), 10.0);
+    }
+
+    fn before_step(&self, p: &Physics) -> Before {
+        [p.data().qpos()[0], 0.0]
+    }
+
+    fn after_step(&self, p: &Physics, before: Before, action: &[f64], dt: f64) -> (f64, bool, Info) {
+        let x_after = p.data().qpos()[0];
+        let x_velocity = (x_after - before[0]) / dt;
+        let ctrl_cost = self.cfg.ctrl_cost_weight * sum_sq(action);
+        match self.cfg.version {
+            Version::V5 => {
+                let healthy = self.is_healthy_v5(p);
+                let forward_reward = self.cfg.forward_reward_weight * x_velocity;
+                let healthy_reward = if healthy { self.cfg.healthy_reward } else { 0.0 };
+                let reward = forward_reward + healthy_reward - ctrl_cost;
+                let mut info = Info::with_capacity(6);
+                info.set("x_position", x_after);
+                info.set("z_distance_from_origin", p.data().qpos()[1] - self.init_z);
+                info.set("x_velocity", x_velocity);
+                info.set("reward_forward", forward_reward);
+                info.set("reward_ctrl", -ctrl_cost);
+                info.set("reward_survive", healthy_reward);
+                (reward, !healthy && self.cfg.terminate_when_unhealthy, info)
+            }
+            Version::D4rlV2 => {
+                let mut reward = self.cfg.forward_reward_weight * x_velocity;
+                reward += self.cfg.healthy_reward;
+                reward -= ctrl_cost;
+                let healthy = self.is_healthy_v2(p);
+                (reward, !healthy && self.cfg.terminate_when_unhealthy, Info::default())
+            }
+        }
+    }
+
+    fn reset_info(&self, p: &Physics) -> Info {
+        let mut info = Info::with_capacity(2);
+        if self.cfg.version == Version::V5 {
+            info.set("x_position", p.data().qpos()[0]);
+            info.set("z_distance_from_origin", p.data().qpos()[1] - self.init_z);
+        }
+        info
+    }
+
+    fn reset_noise(&self) -> ResetNoise {
+        ResetNoise::UniformBoth(self.cfg.reset_noise_scale)
+    }
+}

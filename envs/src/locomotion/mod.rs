@@ -1,0 +1,322 @@
+//! The Gymnasium MuJoCo locomotion tasks (HalfCheetah, Hopper, Walker2d, Ant) in their v5 form and
+//! in the gym-v2 form that D4RL's datasets were recorded with.
+//!
+//! Each task is a config struct with Gymnasium's keyword names and defaults plus a [`Task`] that
+//! computes observation, reward and termination; [`MujocoEnv`] owns the physics, the seeded
+//! generator and the episode bookkeeping shared by all of them (EnvPool's `MujocoEnv`, dm_control's
+//! Physics/Task split). Version differences are fields of the configs, not separate files.
+
+pub mod ant;
+pub mod half_cheetah;
+pub mod hopper;
+pub mod walker2d;
+
+use crate::env::{check_action, Env, EnvSpec, Info, InfoValue, ResetOptions, State, Step};
+use crate::kwargs::Kwargs;
+use crate::error::{EnvError, Result};
+use crate::physics::Physics;
+use crate::rng::Rng;
+use crate::space::{BoxSpace, DType};
+
+/// Which generation of the reference environment to reproduce.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Version {
+    /// Gymnasium 1.4.0 `*-v5`: no action clipping, `mj_rnePostConstraint` after each step,
+    /// healthy reward only while healthy.
+    V5,
+    /// gym 0.18.3 `*-v2` under D4RL's `NormalizedBoxEnv`: actions clipped to [-1, 1], no
+    /// `mj_rnePostConstraint`, alive bonus paid on every step (also the terminal one).
+    D4rlV2,
+}
+
+impl Version {
+    /// Whether `mj_rnePostConstraint` runs after each step.
+    pub fn rne_post_constraint(self) -> bool {
+        matches!(self, Version::V5)
+    }
+}
+
+/// The reset-noise distribution of a task.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ResetNoise {
+    /// qpos += U(-s, s), then qvel += U(-s, s) (Hopper, Walker2d).
+    UniformBoth(f64),
+    /// qpos += U(-s, s), then qvel += s·N(0, 1) (HalfCheetah, Ant).
+    UniformNormal(f64),
+}
+
+/// What a task reads before the physics advances (the position its velocity reward needs).
+pub type Before = [f64; 2];
+
+/// The task half of an environment: observation, reward and termination over [`Physics`].
+pub trait Task: Send + 'static {
+    /// The observation dimension.
+    fn obs_dim(&self) -> usize;
+    /// Writes the observation of the current state into `out` (cleared first by the caller).
+    fn observe(&self, physics: &Physics, out: &mut Vec<f64>);
+    /// Reads what the reward needs from the state before the step.
+    fn before_step(&self, physics: &Physics) -> Before;
+    /// Reward, termination and info after the step; `action` is what reached the actuators.
+    fn after_step(&self, physics: &Physics, before: Before, action: &[f64], dt: f64) -> (f64, bool, Info);
+    /// The info dict of `reset`.
+    fn reset_info(&self, physics: &Physics) -> Info;
+    /// The reset-noise distribution.
+    fn reset_noise(&self) -> ResetNoise;
+}
+
+/// A locomotion environment: [`Physics`] plus a [`Task`], with Gymnasium's reset/step protocol.
+pub struct MujocoEnv<T: Task> {
+    physics: Physics,
+    task: T,
+    spec: EnvSpec,
+    frame_skip: usize,
+    dt: f64,
+    version: Version,
+    observation_space: BoxSpace,
+    action_space: BoxSpace,
+    init_qpos: Vec<f64>,
+    init_qvel: Vec<f64>,
+    rng: Option<Rng>,
+    elapsed_steps: usize,
+    needs_reset: bool,
+    ctrl: Vec<f64>,
+    obs_buf: Vec<f64>,
+}
+
+impl<T: Task> std::fmt::Debug for MujocoEnv<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MujocoEnv").field("id", &self.spec.id).field("elapsed_steps", &self.elapsed_steps).finish()
+    }
+}
+
+impl<T: Task> MujocoEnv<T> {
+    /// Builds the env. `spec.max_episode_steps` is the time limit this env applies itself
+    /// (`None` when a wrapper such as Gymnasium's `TimeLimit` does it).
+    pub fn new(physics: Physics, task: T, spec: EnvSpec, frame_skip: usize, version: Version) -> Result<Self> {
+        let nu = physics.nu();
+        let ranges = physics.model().actuator_ctrlrange();
+        // Gymnasium builds the action space from ctrlrange cast to float32.
+        let low: Vec<f64> = ranges.iter().map(|r| f64::from(r[0] as f32)).collect();
+        let high: Vec<f64> = ranges.iter().map(|r| f64::from(r[1] as f32)).collect();
+        let action_space = match version {
+            Version::V5 => BoxSpace::bounded(low, high, DType::Float32),
+            Version::D4rlV2 => BoxSpace::bounded(vec![-1.0; nu], vec![1.0; nu], DType::Float32),
+        };
+        let observation_space = BoxSpace::unbounded(task.obs_dim(), DType::Float64);
+        let init_qpos = physics.data().qpos().to_vec();
+        let init_qvel = physics.data().qvel().to_vec();
+        let dt = physics.timestep() * frame_skip as f64;
+        let obs_dim = task.obs_dim();
+        Ok(Self {
+            physics,
+            task,
+            spec,
+            frame_skip,
+            dt,
+            version,
+            observation_space,
+            action_space,
+            init_qpos,
+            init_qvel,
+            rng: None,
+            elapsed_steps: 0,
+            needs_reset: true,
+            ctrl: vec![0.0; nu],
+            obs_buf: Vec::with_capacity(obs_dim),
+        })
+    }
+
+    /// The physics (for benchmarks, rendering and tests).
+    pub fn physics(&self) -> &Physics {
+        &self.physics
+    }
+
+    /// The task.
+    pub fn task(&self) -> &T {
+        &self.task
+    }
+
+    /// Steps taken since the last reset.
+    pub fn elapsed_steps(&self) -> usize {
+        self.elapsed_steps
+    }
+
+    fn obs_now(&mut self) -> Vec<f64> {
+        self.obs_buf.clear();
+        self.task.observe(&self.physics, &mut self.obs_buf);
+        self.obs_buf.clone()
+    }
+}
+
+impl<T: Task> Env for MujocoEnv<T> {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn observation_space(&self) -> &BoxSpace {
+        &self.observation_space
+    }
+
+    fn action_space(&self) -> &BoxSpace {
+        &self.action_space
+    }
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn reset(&mut self, seed: Option<u64>, _options: &ResetOptions) -> Result<(Vec<f64>, Info)> {
+        let rng = match (seed, self.rng.take()) {
+            (Some(s), _) => Rng::seed_from_u64(s),
+            (None, Some(r)) => r,
+            (None, None) => Rng::from_entropy(),
+        };
+        let rng = self.rng.insert(rng);
+        self.physics.reset();
+        let mut qpos = self.init_qpos.clone();
+        let mut qvel = self.init_qvel.clone();
+        match self.task.reset_noise() {
+            ResetNoise::UniformBoth(s) => {
+                qpos.iter_mut().for_each(|q| *q += rng.uniform(-s, s));
+                qvel.iter_mut().for_each(|v| *v += rng.uniform(-s, s));
+            }
+            ResetNoise::UniformNormal(s) => {
+                qpos.iter_mut().for_each(|q| *q += rng.uniform(-s, s));
+                qvel.iter_mut().for_each(|v| *v += s * rng.standard_normal());
+            }
+        }
+        self.physics.set_qpos_qvel(&qpos, &qvel)?;
+        self.elapsed_steps = 0;
+        self.needs_reset = false;
+        let obs = self.obs_now();
+        Ok((obs, self.task.reset_info(&self.physics)))
+    }
+
+    fn step(&mut self, action: &[f64]) -> Result<Step> {
+        if self.needs_reset {
+            return Err(EnvError::StepBeforeReset);
+        }
+        check_action(action, self.ctrl.len())?;
+        match self.version {
+            Version::V5 => self.ctrl.copy_from_slice(action),
+            // D4RL's NormalizedBoxEnv with lb = -1, ub = 1, in its exact arithmetic.
+            Version::D4rlV2 => {
+                for (c, &a) in self.ctrl.iter_mut().zip(action) {
+                    *c = (-1.0 + (a + 1.0) * 0.5 * 2.0).clamp(-1.0, 1.0);
+                }
+            }
+        }
+        let before = self.task.before_step(&self.physics);
+        let warning = self.physics.step(&self.ctrl, self.frame_skip, self.version.rne_post_constraint());
+        let obs = self.obs_now();
+        if let Some(i) = obs.iter().position(|x| !x.is_finite()) {
+            return Err(EnvError::Diverged(format!(
+                "observation entry {i} is {} after step {}{}",
+                obs[i],
+                self.elapsed_steps + 1,
+                warning.map(|w| format!(" (MuJoCo: {w})")).unwrap_or_default()
+            )));
+        }
+        let (reward, terminated, mut info) = self.task.after_step(&self.physics, before, &self.ctrl, self.dt);
+        if let Some(w) = warning {
+            info.insert("warning", InfoValue::Text(w));
+        }
+        self.elapsed_steps += 1;
+        let truncated = self.spec.max_episode_steps.is_some_and(|m| self.elapsed_steps >= m);
+        Ok(Step { obs, reward, terminated, truncated, info })
+    }
+
+    fn state(&self) -> State {
+        State { qpos: self.physics.data().qpos().to_vec(), qvel: self.physics.data().qvel().to_vec() }
+    }
+
+    fn set_state(&mut self, state: &State) -> Result<()> {
+        self.physics.set_qpos_qvel(&state.qpos, &state.qvel)
+    }
+
+    fn observation(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.task.obs_dim());
+        self.task.observe(&self.physics, &mut out);
+        out
+    }
+}
+
+/// Σ a² (the control cost's core), summed in order.
+#[inline]
+pub(crate) fn sum_sq(a: &[f64]) -> f64 {
+    a.iter().map(|x| x * x).sum()
+}
+
+/// Appends `qvel` clipped to [-10, 10] (Hopper/Walker2d observations).
+#[inline]
+pub(crate) fn push_clipped(out: &mut Vec<f64>, v: &[f64], lim: f64) {
+    out.extend(v.iter().map(|x| x.clamp(-lim, lim)));
+}
+
+/// Loads the task's model: the embedded asset, or the user's `xml_file`.
+pub(crate) fn load_model(xml_file: &Option<String>, embedded: &str, name: &str) -> Result<mujoco_rs::prelude::MjModel> {
+    match xml_file {
+        Some(path) => Physics::from_xml_path(std::path::Path::new(path)),
+        None => Physics::from_xml_str(embedded, name),
+    }
+}
+
+/// Gymnasium's `xml_file`: its default names the packaged model (ours is embedded); any other
+/// value is a path to an MJCF file.
+pub(crate) fn xml_file_kwarg(kw: &mut Kwargs, default_name: &str) -> Result<Option<String>> {
+    Ok(kw.opt_string("xml_file")?.filter(|f| f != default_name))
+}
+
+/// Reads (and for now only validates) Gymnasium's `MujocoEnv` rendering keyword arguments, so
+/// that code written for Gymnasium passes them unchanged; the render module consumes them.
+pub(crate) fn render_kwargs(kw: &mut Kwargs) -> Result<RenderKwargs> {
+    let render_mode = kw.opt_string("render_mode")?;
+    if let Some(m) = &render_mode
+        && !matches!(m.as_str(), "rgb_array" | "depth_array" | "rgbd_tuple" | "human")
+    {
+        return Err(EnvError::BadKwarg {
+            env: "render".into(),
+            key: "render_mode".into(),
+            reason: format!("unknown render mode '{m}' (valid: rgb_array, depth_array, rgbd_tuple, human)"),
+        });
+    }
+    Ok(RenderKwargs {
+        render_mode,
+        width: kw.positive_usize("width", 480)?,
+        height: kw.positive_usize("height", 480)?,
+        camera: match (kw.name_or_index("camera_id")?, kw.opt_string("camera_name")?) {
+            (Some(_), Some(_)) => {
+                return Err(EnvError::BadKwarg {
+                    env: "render".into(),
+                    key: "camera_name".into(),
+                    reason: "camera_id and camera_name cannot both be given".into(),
+                });
+            }
+            (Some(id), None) => Some(id),
+            (None, Some(name)) => Some(crate::kwargs::NameOrIndex::Name(name)),
+            (None, None) => None,
+        },
+        default_camera_config: kw.ignored("default_camera_config"),
+        max_geom: kw.positive_usize("max_geom", 1000)?,
+        visual_options: kw.ignored("visual_options"),
+    })
+}
+
+/// Gymnasium's rendering keyword arguments.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderKwargs {
+    /// `None`, or one of Gymnasium's MuJoCo render modes.
+    pub render_mode: Option<String>,
+    /// Frame width in pixels (480).
+    pub width: usize,
+    /// Frame height in pixels (480).
+    pub height: usize,
+    /// A camera by id or name (default: the model's `track` camera, else a free camera).
+    pub camera: Option<crate::kwargs::NameOrIndex>,
+    /// Free-camera settings (distance, azimuth, elevation, lookat, trackbodyid).
+    pub default_camera_config: Option<serde_json::Value>,
+    /// Maximum number of geoms in the render scene.
+    pub max_geom: usize,
+    /// MuJoCo visual flags to toggle.
+    pub visual_options: Option<serde_json::Value>,
+}

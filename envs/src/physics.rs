@@ -1,0 +1,249 @@
+//! The physics wrapper shared by every environment: a compiled model, its data, frame-skipped
+//! stepping, full-state get/set, and MuJoCo messages turned into Rust values.
+//!
+//! MuJoCo reports problems in two ways. *Warnings* (for example "Nan, Inf or huge value in QACC")
+//! go through its log handler, which nspg replaces so that nothing is written to `MUJOCO_LOG.TXT`;
+//! the messages are collected per thread and the per-step warning counters of `mjData` are checked,
+//! so a diverging simulation is reported to the caller. *Errors* end the process inside MuJoCo, so
+//! this wrapper validates every input (sizes, finiteness) before it reaches MuJoCo, and model
+//! compilation errors come back as [`EnvError::ModelLoad`].
+
+use std::cell::RefCell;
+use std::path::Path;
+use std::sync::{Arc, Once};
+
+use mujoco_rs::prelude::*;
+
+use crate::error::{EnvError, Result};
+
+thread_local! {
+    static MESSAGES: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
+}
+
+fn collect_message(message: &MjLogMessage) {
+    let text = match message.body() {
+        Some(body) if !body.is_empty() => format!("{}: {}", message.subject(), body),
+        _ => message.subject().to_string(),
+    };
+    MESSAGES.with(|m| {
+        let mut m = m.borrow_mut();
+        if m.len() < 64 {
+            m.push(text);
+        }
+    });
+}
+
+static LOG_HOOK: Once = Once::new();
+
+/// Routes MuJoCo's messages to nspg's per-thread collector (idempotent, cheap after the first call).
+pub fn install_log_handler() {
+    LOG_HOOK.call_once(|| {
+        // SAFETY: `Once` serialises the installation; it runs before this process's first model
+        // load through nspg, and the handler only touches thread-local storage.
+        unsafe { set_log_handler(collect_message) };
+    });
+}
+
+/// Takes the MuJoCo messages logged on this thread since the last call.
+pub fn take_messages() -> Vec<String> {
+    MESSAGES.with(|m| std::mem::take(&mut *m.borrow_mut()))
+}
+
+/// The complete simulation state needed to continue a run (qpos, qvel, act, time).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FullState {
+    /// Generalised positions.
+    pub qpos: Vec<f64>,
+    /// Generalised velocities.
+    pub qvel: Vec<f64>,
+    /// Actuator activations.
+    pub act: Vec<f64>,
+    /// Simulation time in seconds.
+    pub time: f64,
+}
+
+/// A compiled MuJoCo model with its data.
+#[derive(Debug)]
+pub struct Physics {
+    data: MjData<Arc<MjModel>>,
+    warning_counts: [i32; 8],
+}
+
+fn load_error(source_name: &str, e: impl std::fmt::Display) -> EnvError {
+    EnvError::ModelLoad { source_name: source_name.to_string(), message: e.to_string() }
+}
+
+impl Physics {
+    /// Compiles an MJCF document given as a string (`name` is used in error messages).
+    pub fn from_xml_str(xml: &str, name: &str) -> Result<MjModel> {
+        install_log_handler();
+        let model = MjModel::from_xml_string(xml).map_err(|e| load_error(name, e));
+        let _ = take_messages();
+        model
+    }
+
+    /// Compiles an MJCF file.
+    pub fn from_xml_path(path: &Path) -> Result<MjModel> {
+        install_log_handler();
+        if !path.is_file() {
+            return Err(EnvError::ModelNotFound(path.to_path_buf()));
+        }
+        let model = MjModel::from_xml(path).map_err(|e| load_error(&path.display().to_string(), e));
+        let _ = take_messages();
+        model
+    }
+
+    /// Wraps a compiled model and makes its data.
+    pub fn new(model: MjModel) -> Result<Self> {
+        let model = Arc::new(model);
+        let data = MjData::try_new(model).map_err(|e| load_error("mjData", e))?;
+        Ok(Self { data, warning_counts: [0; 8] })
+    }
+
+    /// The compiled model.
+    pub fn model(&self) -> &MjModel {
+        self.data.model()
+    }
+
+    /// The simulation data (read-only).
+    pub fn data(&self) -> &MjData<Arc<MjModel>> {
+        &self.data
+    }
+
+    /// The simulation data, for tasks that write inputs (ctrl, mocap) themselves.
+    pub fn data_mut(&mut self) -> &mut MjData<Arc<MjModel>> {
+        &mut self.data
+    }
+
+    /// Number of generalised positions.
+    pub fn nq(&self) -> usize {
+        self.data.qpos().len()
+    }
+
+    /// Number of degrees of freedom.
+    pub fn nv(&self) -> usize {
+        self.data.qvel().len()
+    }
+
+    /// Number of actuators.
+    pub fn nu(&self) -> usize {
+        self.data.ctrl().len()
+    }
+
+    /// The model's integration timestep in seconds.
+    pub fn timestep(&self) -> f64 {
+        self.model().ffi().opt.timestep
+    }
+
+    /// `mj_resetData`: qpos0, zero velocities, time 0, cleared warnings.
+    pub fn reset(&mut self) {
+        self.data.reset();
+        self.warning_counts = [0; 8];
+    }
+
+    /// `mj_forward`.
+    pub fn forward(&mut self) {
+        self.data.forward();
+    }
+
+    /// Sets qpos and qvel (sizes checked), clears activations when the model has none, then runs
+    /// `mj_forward`, exactly as Gymnasium's `MujocoEnv.set_state`.
+    pub fn set_qpos_qvel(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<()> {
+        check_vec("qpos", qpos, self.nq())?;
+        check_vec("qvel", qvel, self.nv())?;
+        self.data.qpos_mut().copy_from_slice(qpos);
+        self.data.qvel_mut().copy_from_slice(qvel);
+        self.data.forward();
+        Ok(())
+    }
+
+    /// The full state (qpos, qvel, act, time).
+    pub fn full_state(&self) -> FullState {
+        FullState {
+            qpos: self.data.qpos().to_vec(),
+            qvel: self.data.qvel().to_vec(),
+            act: self.data.act().to_vec(),
+            time: self.data.time(),
+        }
+    }
+
+    /// Restores a [`FullState`] and runs `mj_forward`.
+    pub fn set_full_state(&mut self, s: &FullState) -> Result<()> {
+        check_vec("qpos", &s.qpos, self.nq())?;
+        check_vec("qvel", &s.qvel, self.nv())?;
+        check_vec("act", &s.act, self.data.act().len())?;
+        if !s.time.is_finite() {
+            return Err(EnvError::BadState(format!("time is not finite ({})", s.time)));
+        }
+        self.data.qpos_mut().copy_from_slice(&s.qpos);
+        self.data.qvel_mut().copy_from_slice(&s.qvel);
+        self.data.act_mut().copy_from_slice(&s.act);
+        self.data.set_time(s.time);
+        self.data.forward();
+        Ok(())
+    }
+
+    /// Writes `ctrl` (already validated by the caller: right length, finite) and runs `mj_step`
+    /// `n_substeps` times, then `mj_rnePostConstraint` if asked (Gymnasium v5 does, gym v2 did not).
+    /// Returns MuJoCo's warnings raised during these substeps, if any.
+    #[inline]
+    pub fn step(&mut self, ctrl: &[f64], n_substeps: usize, rne_post_constraint: bool) -> Option<String> {
+        self.data.ctrl_mut().copy_from_slice(ctrl);
+        for _ in 0..n_substeps {
+            self.data.step();
+        }
+        if rne_post_constraint {
+            self.data.rne_post_constraint();
+        }
+        self.new_warnings()
+    }
+
+    /// Raw `mj_step` calls with the current ctrl, for measuring the physics bound.
+    pub fn raw_steps(&mut self, n: usize) {
+        for _ in 0..n {
+            self.data.step();
+        }
+    }
+
+    fn new_warnings(&mut self) -> Option<String> {
+        let stats = self.data.warning();
+        let mut changed = false;
+        for (i, seen) in self.warning_counts.iter_mut().enumerate() {
+            let n = stats.get(i).map_or(0, |w| w.number);
+            if n != *seen {
+                changed = true;
+                *seen = n;
+            }
+        }
+        if !changed {
+            return None;
+        }
+        let messages = take_messages();
+        Some(if messages.is_empty() { "MuJoCo raised a warning".to_string() } else { messages.join("; ") })
+    }
+
+    /// The id of the named body.
+    pub fn body_id(&self, name: &str) -> Result<usize> {
+        self.model()
+            .name_to_id(MjtObjBase::mjOBJ_BODY, name)
+            .ok_or_else(|| EnvError::MissingElement { kind: "body", name: name.to_string() })
+    }
+
+    /// The id of the named geom.
+    pub fn geom_id(&self, name: &str) -> Result<usize> {
+        self.model()
+            .name_to_id(MjtObjBase::mjOBJ_GEOM, name)
+            .ok_or_else(|| EnvError::MissingElement { kind: "geom", name: name.to_string() })
+    }
+}
+
+/// Checks that a state vector has `n` finite entries.
+fn check_vec(name: &str, v: &[f64], n: usize) -> Result<()> {
+    if v.len() != n {
+        return Err(EnvError::BadState(format!("{name} has {} entries, expected {n}", v.len())));
+    }
+    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(EnvError::BadState(format!("{name}[{i}] is not finite ({x})")));
+    }
+    Ok(())
+}
