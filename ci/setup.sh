@@ -44,6 +44,18 @@ PY_STAMP_VALUE="$(printf '%s\n' "${PY_PACKAGES[@]}" | sha256sum | cut -c1-16)"
 
 log() { printf '[setup] %s\n' "$*"; }
 
+# ---------------------------------------------------------------- toolchain checks
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "setup.sh: cargo not found; install Rust 1.95 (rustup) first" >&2; exit 1
+fi
+rust_minor="$(rustc --version | sed -E 's/^rustc 1\.([0-9]+).*/\1/')"
+if [ "${rust_minor:-0}" -lt 95 ]; then
+  echo "setup.sh: rustc 1.95 or newer is needed (mujoco-rs 7), found: $(rustc --version)" >&2; exit 1
+fi
+if ! python3 -c 'import sys; sys.exit(sys.version_info < (3, 10))' 2>/dev/null; then
+  echo "setup.sh: Python 3.10 or newer is needed (gymnasium 1.4), found: $(python3 --version 2>&1)" >&2; exit 1
+fi
+
 # ---------------------------------------------------------------- Debian packages
 APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libhdf5-dev pkg-config unzip)
 missing=()

@@ -207,4 +207,8 @@ impl Task for AntTask {
     fn reset_noise(&self) -> ResetNoise {
         ResetNoise::UniformNormal(self.cfg.reset_noise_scale)
     }
+
+    fn reads_contact_forces(&self) -> bool {
+        true
+    }
 }

@@ -62,6 +62,10 @@ pub trait Task: Send + 'static {
     fn reset_info(&self, physics: &Physics) -> Info;
     /// The reset-noise distribution.
     fn reset_noise(&self) -> ResetNoise;
+    /// Whether observation or reward read `cfrc_ext` (filled by `mj_rnePostConstraint`).
+    fn reads_contact_forces(&self) -> bool {
+        false
+    }
 }
 
 /// A locomotion environment: [`Physics`] plus a [`Task`], with Gymnasium's reset/step protocol.
@@ -81,6 +85,10 @@ pub struct MujocoEnv<T: Task> {
     needs_reset: bool,
     ctrl: Vec<f64>,
     obs_buf: Vec<f64>,
+    /// Gymnasium v5 calls `mj_rnePostConstraint` after every step; it only writes `cacc`,
+    /// `cfrc_int` and `cfrc_ext`, which nothing else reads, so nspg calls it where the task reads
+    /// `cfrc_ext` (Ant) and skips it elsewhere: observations and rewards are the same bits.
+    rne_post_constraint: bool,
 }
 
 impl<T: Task> std::fmt::Debug for MujocoEnv<T> {
@@ -107,6 +115,7 @@ impl<T: Task> MujocoEnv<T> {
         let init_qvel = physics.data().qvel().to_vec();
         let dt = physics.timestep() * frame_skip as f64;
         let obs_dim = task.obs_dim();
+        let rne_post_constraint = version.rne_post_constraint() && task.reads_contact_forces();
         Ok(Self {
             physics,
             task,
@@ -123,6 +132,7 @@ impl<T: Task> MujocoEnv<T> {
             needs_reset: true,
             ctrl: vec![0.0; nu],
             obs_buf: Vec::with_capacity(obs_dim),
+            rne_post_constraint,
         })
     }
 
@@ -207,7 +217,7 @@ impl<T: Task> Env for MujocoEnv<T> {
             }
         }
         let before = self.task.before_step(&self.physics);
-        let warning = self.physics.step(&self.ctrl, self.frame_skip, self.version.rne_post_constraint());
+        let warning = self.physics.step(&self.ctrl, self.frame_skip, self.rne_post_constraint);
         let obs = self.obs_now();
         if let Some(i) = obs.iter().position(|x| !x.is_finite()) {
             return Err(EnvError::Diverged(format!(

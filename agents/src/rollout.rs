@@ -1,0 +1,170 @@
+//! `nspg rollout`: replay a fixed action sequence in an env and record the trajectory, so that
+//! anyone can compare an nspg env with another implementation from outside.
+
+use std::path::{Path, PathBuf};
+
+use ndarray::{Array1, Array2, ArrayD, IxDyn};
+use nspg_datasets::{read_npy_f64, read_npz, write_npz, Array};
+use nspg_envs::{make, Env, InfoValue, ResetOptions, State};
+use serde_json::Value;
+
+/// What to replay.
+#[derive(Debug, Clone)]
+pub struct RolloutArgs {
+    /// The registered env id.
+    pub env: String,
+    /// Keyword arguments (a JSON object).
+    pub kwargs: Value,
+    /// The reset seed.
+    pub seed: u64,
+    /// A float64 `.npy` file of shape (steps, action_dim).
+    pub actions: PathBuf,
+    /// An optional `.npz` with `qpos` and `qvel` to start from instead of the seeded reset noise.
+    pub init_state: Option<PathBuf>,
+    /// Where to write the trajectory `.npz`.
+    pub out: PathBuf,
+}
+
+/// A recorded episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// Observations: the post-reset one first, then one per step.
+    pub obs: Vec<Vec<f64>>,
+    /// Rewards per step.
+    pub reward: Vec<f64>,
+    /// Terminated flags per step.
+    pub terminated: Vec<bool>,
+    /// Truncated flags per step.
+    pub truncated: Vec<bool>,
+    /// qpos, post-reset first.
+    pub qpos: Vec<Vec<f64>>,
+    /// qvel, post-reset first.
+    pub qvel: Vec<Vec<f64>>,
+    /// Numeric info values per step, by key (in the env's key order).
+    pub info: Vec<(&'static str, Vec<f64>)>,
+    /// Numeric reset-info values (empty when the episode started from an injected state).
+    pub reset_info: Vec<(&'static str, f64)>,
+}
+
+fn info_number(v: &InfoValue) -> Option<f64> {
+    match v {
+        InfoValue::Float(x) => Some(*x),
+        InfoValue::Int(i) => Some(*i as f64),
+        InfoValue::Bool(b) => Some(f64::from(u8::from(*b))),
+        _ => None,
+    }
+}
+
+/// Runs one episode of `env` from `reset(seed)` (then `set_state(init)` if given) with the rows of
+/// `actions`, stopping at termination, truncation or the end of the actions.
+pub fn run_episode(env: &mut dyn Env, seed: u64, init: Option<&State>, actions: &Array2<f64>) -> anyhow::Result<Trajectory> {
+    let (mut obs0, mut reset_info) = env.reset(Some(seed), &ResetOptions::default())?;
+    if let Some(state) = init {
+        env.set_state(state)?;
+        obs0 = env.observation();
+        // The reset info described the seeded state that was just replaced.
+        reset_info = Default::default();
+    }
+    let s0 = env.state();
+    let mut t = Trajectory {
+        obs: vec![obs0],
+        reward: vec![],
+        terminated: vec![],
+        truncated: vec![],
+        qpos: vec![s0.qpos],
+        qvel: vec![s0.qvel],
+        info: vec![],
+        reset_info: reset_info.iter().filter_map(|(k, v)| info_number(v).map(|x| (k, x))).collect(),
+    };
+    for (i, row) in actions.rows().into_iter().enumerate() {
+        let action: Vec<f64> = row.to_vec();
+        let step = env.step(&action).map_err(|e| anyhow::anyhow!("step {i}: {e}"))?;
+        for (k, v) in step.info.iter() {
+            let Some(x) = info_number(v) else { continue };
+            match t.info.iter_mut().find(|(key, _)| *key == k) {
+                Some((_, col)) => col.push(x),
+                None if i == 0 => t.info.push((k, vec![x])),
+                None => anyhow::bail!("step {i}: info key '{k}' appeared after the first step"),
+            }
+        }
+        let s = env.state();
+        t.obs.push(step.obs);
+        t.reward.push(step.reward);
+        t.terminated.push(step.terminated);
+        t.truncated.push(step.truncated);
+        t.qpos.push(s.qpos);
+        t.qvel.push(s.qvel);
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    Ok(t)
+}
+
+fn rows_to_array(rows: &[Vec<f64>]) -> anyhow::Result<Array> {
+    let cols = rows.first().map_or(0, Vec::len);
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    Ok(Array::F64(ArrayD::from_shape_vec(IxDyn(&[rows.len(), cols]), flat)?))
+}
+
+/// Writes a trajectory with the keys documented in the README.
+pub fn write_trajectory(path: &Path, t: &Trajectory) -> anyhow::Result<()> {
+    let mut arrays: Vec<(String, Array)> = vec![
+        ("obs".into(), rows_to_array(&t.obs)?),
+        ("reward".into(), Array::F64(Array1::from(t.reward.clone()).into_dyn())),
+        ("terminated".into(), Array::Bool(Array1::from(t.terminated.clone()).into_dyn())),
+        ("truncated".into(), Array::Bool(Array1::from(t.truncated.clone()).into_dyn())),
+        ("qpos".into(), rows_to_array(&t.qpos)?),
+        ("qvel".into(), rows_to_array(&t.qvel)?),
+    ];
+    for (k, col) in &t.info {
+        arrays.push((format!("info/{k}"), Array::F64(Array1::from(col.clone()).into_dyn())));
+    }
+    for (k, x) in &t.reset_info {
+        arrays.push((format!("reset_info/{k}"), Array::F64(Array1::from(vec![*x]).into_dyn())));
+    }
+    let named: Vec<(&str, Array)> = arrays.iter().map(|(k, a)| (k.as_str(), a.clone())).collect();
+    write_npz(path, &named, false)?;
+    Ok(())
+}
+
+/// Reads `qpos` and `qvel` from an `.npz` (1-D arrays, or the first row of 2-D ones).
+pub fn read_state(path: &Path) -> anyhow::Result<State> {
+    let arrays = read_npz(path)?;
+    let get = |key: &str| -> anyhow::Result<Vec<f64>> {
+        let a = arrays.get(key).ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: missing array '{key}' (file has: {})",
+                path.display(),
+                arrays.keys().cloned().collect::<Vec<_>>().join(", ")
+            )
+        })?;
+        let v = a.to_f64();
+        Ok(match v.ndim() {
+            1 => v.iter().copied().collect(),
+            2 => v.outer_iter().next().map(|r| r.iter().copied().collect()).unwrap_or_default(),
+            n => anyhow::bail!("{}: '{key}' has {n} dimensions, expected 1", path.display()),
+        })
+    };
+    Ok(State { qpos: get("qpos")?, qvel: get("qvel")? })
+}
+
+/// The whole `nspg rollout` command.
+pub fn rollout(args: &RolloutArgs) -> anyhow::Result<Trajectory> {
+    let mut env = make(&args.env, &args.kwargs)?;
+    let actions = read_npy_f64(&args.actions)?;
+    let expected = env.action_space().size();
+    if actions.ncols() != expected {
+        anyhow::bail!(
+            "{}: actions have shape ({}, {}), expected (steps, {expected}) for {}",
+            args.actions.display(),
+            actions.nrows(),
+            actions.ncols(),
+            args.env
+        );
+    }
+    let init = args.init_state.as_deref().map(read_state).transpose()?;
+    let t = run_episode(env.as_mut(), args.seed, init.as_ref(), &actions)?;
+    write_trajectory(&args.out, &t)?;
+    Ok(t)
+}

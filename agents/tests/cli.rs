@@ -1,0 +1,68 @@
+//! The `nspg` binary from outside: bad input gives a clear message and a non-zero exit.
+
+use std::process::Command;
+
+fn nspg(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_nspg")).args(args).output().expect("run nspg");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn write_actions(path: &std::path::Path, rows: usize, cols: usize, fill: f64) {
+    use ndarray_npy::WriteNpyExt;
+    let a = ndarray::Array2::<f64>::from_elem((rows, cols), fill);
+    a.write_npy(std::fs::File::create(path).expect("create")).expect("write");
+}
+
+#[test]
+fn list_shows_the_registry() {
+    let (code, out, _) = nspg(&["list"]);
+    assert_eq!(code, 0);
+    for id in ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", "hopper-medium-replay-v2"] {
+        assert!(out.contains(id), "{id} missing from:\n{out}");
+    }
+}
+
+#[test]
+fn rollout_errors_are_clear() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let acts = dir.path().join("a.npy");
+    let out = dir.path().join("t.npz");
+    let (a, o) = (acts.to_str().expect("utf8"), out.to_str().expect("utf8"));
+
+    write_actions(&acts, 5, 2, 0.0);
+    let (code, _, err) = nspg(&["rollout", "--env", "Hopper-v5", "--actions", a, "--out", o]);
+    assert_ne!(code, 0);
+    assert!(err.contains("expected (steps, 3)"), "{err}");
+    assert!(!out.exists(), "nothing is written on error");
+
+    let (code, _, err) = nspg(&["rollout", "--env", "Hopper-v9", "--actions", a, "--out", o]);
+    assert_ne!(code, 0);
+    assert!(err.contains("unknown environment id 'Hopper-v9'") && err.contains("Hopper-v5"), "{err}");
+
+    write_actions(&acts, 5, 3, f64::NAN);
+    let (code, _, err) = nspg(&["rollout", "--env", "Hopper-v5", "--actions", a, "--out", o]);
+    assert_ne!(code, 0);
+    assert!(err.contains("step 0") && err.contains("entry 0 is not finite"), "{err}");
+
+    std::fs::write(&acts, b"garbage").expect("write");
+    let (code, _, err) = nspg(&["rollout", "--env", "Hopper-v5", "--actions", a, "--out", o]);
+    assert_ne!(code, 0);
+    assert!(err.contains("a.npy"), "{err}");
+
+    write_actions(&acts, 5, 3, 0.0);
+    let (code, _, err) = nspg(&["rollout", "--env", "Hopper-v5", "--kwargs", "{bad", "--actions", a, "--out", o]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--kwargs is not valid JSON"), "{err}");
+
+    let (code, _, err) = nspg(&["rollout", "--env", "Hopper-v5", "--actions", a, "--init-state", a, "--out", o]);
+    assert_ne!(code, 0);
+    assert!(err.contains("a.npy"), "{err}");
+
+    let (code, _, err) = nspg(&["rollout", "--env", "Hopper-v5", "--actions", a, "--out", o]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.exists());
+}

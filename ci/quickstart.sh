@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The main job of the README: setup (idempotent), build, then `nspg quickstart`.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+bash ci/setup.sh
+cargo build --release -p nspg-agents --bin nspg
+exec "$ROOT/target/release/nspg" quickstart "$@"

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The whole test suite: setup (idempotent), the Rust workspace tests, then the Python tests
+# (parity with the Gymnasium reference, driven through the nspg binary).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+bash ci/setup.sh
+export CARGO_TERM_COLOR=never
+# One thread per OpenMP/BLAS pool: tests share 2 cores and run in parallel.
+export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
+cargo build --release --workspace --bins
+cargo test --release --workspace
+NSPG_BIN="$ROOT/target/release/nspg" .venv/bin/python -m pytest -q -W ignore::DeprecationWarning tests

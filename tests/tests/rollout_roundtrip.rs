@@ -1,0 +1,45 @@
+//! envs → agents::rollout → datasets: a recorded trajectory reads back exactly as the env ran.
+
+use ndarray::Array2;
+use nspg_agents::rollout::{run_episode, write_trajectory};
+use nspg_datasets::{read_npz, Array};
+use nspg_envs::make;
+use nspg_tests::{direct_observations, random_actions};
+
+#[test]
+fn trajectory_file_matches_a_direct_run() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for id in ["HalfCheetah-v5", "Ant-v5", "walker2d-expert-v2"] {
+        let mut env = make(id, &serde_json::Value::Null).expect("make");
+        let rows = random_actions(env.as_ref(), 120, 4);
+        let dim = rows[0].len();
+        let actions = Array2::from_shape_vec((rows.len(), dim), rows.concat()).expect("shape");
+        let t = run_episode(env.as_mut(), 9, None, &actions).expect("episode");
+        let path = dir.path().join(format!("{id}.npz"));
+        write_trajectory(&path, &t).expect("write");
+        let back = read_npz(&path).expect("read");
+        let Some(Array::F64(obs)) = back.get("obs") else { panic!("obs missing or not f64") };
+        let direct = direct_observations(id, 9, &rows);
+        assert_eq!(obs.shape(), &[direct.len(), direct[0].len()]);
+        for (i, row) in direct.iter().enumerate() {
+            assert_eq!(obs.slice(ndarray::s![i, ..]).to_vec(), *row, "{id} row {i}");
+        }
+        let Some(Array::Bool(term)) = back.get("terminated") else { panic!("terminated") };
+        assert_eq!(term.len(), direct.len() - 1);
+        for key in ["reward", "truncated", "qpos", "qvel"] {
+            assert!(back.contains_key(key), "{id}: {key}");
+        }
+    }
+}
+
+#[test]
+fn quickstart_writes_datasets_and_a_report() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let md = nspg_agents::quickstart::quickstart(dir.path(), 300, 1).expect("quickstart");
+    assert!(md.contains("Hopper-v5") && md.contains("steps/s"));
+    assert!(dir.path().join("report.md").is_file() && dir.path().join("report.json").is_file());
+    let data = read_npz(&dir.path().join("hopper-v5-random.npz")).expect("dataset");
+    assert_eq!(data["observations"].shape(), &[300, 11]);
+    assert_eq!(data["actions"].shape(), &[300, 3]);
+    assert_eq!(data["terminals"].shape(), &[300]);
+}
