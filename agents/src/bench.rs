@@ -164,3 +164,96 @@ pub fn env_table(rows: &[EnvBenchRow]) -> String {
     }
     s
 }
+
+/// One row of the update benchmark.
+#[derive(Debug, Clone, Serialize)]
+pub struct UpdateBenchRow {
+    /// "nsac N=4", "dac", ...
+    pub name: String,
+    /// Device used.
+    pub device: String,
+    /// Milliseconds per update (median of the timed updates).
+    pub ms_per_update: f64,
+    /// This row / DAC on the same device.
+    pub ratio_to_dac: Option<f64>,
+}
+
+fn time_updates(cfg: crate::agent::AgentConfig, device: tch::Device, warmup: usize, iters: usize) -> anyhow::Result<f64> {
+    use crate::data::{bandit, EpochSampler};
+    let (obs_dim, act_dim, n) = (17usize, 6usize, 4096usize);
+    let mut rng = Rng::seed_from_u64(1);
+    let acts: Vec<f32> = (0..n * act_dim).map(|_| rng.uniform(-0.99, 0.99) as f32).collect();
+    let rewards: Vec<f32> = (0..n).map(|_| rng.uniform(0.0, 1.0) as f32).collect();
+    let mut data = bandit(obs_dim, act_dim, acts, rewards);
+    data.obs.iter_mut().chain(data.next_obs.iter_mut()).for_each(|x| *x = rng.standard_normal() as f32);
+    data.terminals.iter_mut().for_each(|t| *t = false);
+    let dev = data.to_device(device);
+    let mut sampler = EpochSampler::new(n, 0);
+    let mut agent = crate::agent::DiffusionAgent::new(cfg, obs_dim as i64, act_dim as i64, device, 0)?;
+    let mut times = Vec::with_capacity(iters);
+    for i in 0..warmup + iters {
+        let batch = dev.batch(&sampler.next_batch(256));
+        let t0 = Instant::now();
+        let m = agent.update(&batch)?;
+        // `update` already synchronises (it reads scalar metrics), so the clock is honest on CUDA.
+        let dt = t0.elapsed().as_secs_f64() * 1e3;
+        anyhow::ensure!(m.values().all(|v| v.is_finite()), "non-finite metrics in the benchmark");
+        if i >= warmup {
+            times.push(dt);
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
+/// ms per update for NSAC with N ∈ `ns` and for DAC, with the paper's networks and batch 256, on
+/// the CPU (and CUDA when libtorch sees a GPU).
+pub fn bench_update(ns: &[i64], iters: usize, threads: i32) -> anyhow::Result<Vec<UpdateBenchRow>> {
+    use crate::agent::{AgentConfig, Algo};
+    if threads > 0 {
+        tch::set_num_threads(threads);
+    }
+    let mut devices = vec![tch::Device::Cpu];
+    if tch::Cuda::is_available() {
+        devices.push(tch::Device::Cuda(0));
+    }
+    let mut rows = Vec::new();
+    for device in devices {
+        let dac = time_updates(AgentConfig { algo: Algo::Dac, ..AgentConfig::default() }, device, 3, iters)?;
+        rows.push(UpdateBenchRow { name: "dac".into(), device: format!("{device:?}"), ms_per_update: dac, ratio_to_dac: Some(1.0) });
+        for &n in ns {
+            let mut cfg = AgentConfig { algo: Algo::Nsac, ..AgentConfig::default() };
+            cfg.nsac.mc_samples = n;
+            let ms = time_updates(cfg, device, 3, iters)?;
+            rows.push(UpdateBenchRow { name: format!("nsac N={n}"), device: format!("{device:?}"), ms_per_update: ms, ratio_to_dac: Some(ms / dac) });
+        }
+    }
+    Ok(rows)
+}
+
+/// Formats the update rows as a Markdown table.
+pub fn update_table(rows: &[UpdateBenchRow]) -> String {
+    let mut s = String::from("| update | device | ms/update | / DAC |\n|---|---|---|---|\n");
+    for r in rows {
+        s += &format!(
+            "| {} | {} | {:.2} | {} |\n",
+            r.name,
+            r.device,
+            r.ms_per_update,
+            r.ratio_to_dac.map(|x| format!("{x:.2}")).unwrap_or_else(|| "n/a".into())
+        );
+    }
+    s
+}
+
+/// The same DAC update written in PyTorch (`agents/benches/torch_dac.py`), timed in a Python
+/// subprocess of the project's interpreter; needs `torch` importable there.
+pub fn torch_dac_reference(iters: usize, threads: i32) -> anyhow::Result<f64> {
+    const SCRIPT: &str = include_str!("../benches/torch_dac.py");
+    let out = std::process::Command::new(crate::python::interpreter())
+        .args(["-c", SCRIPT, &iters.to_string(), &threads.to_string()])
+        .output()?;
+    anyhow::ensure!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("failed"));
+    let v: serde_json::Value = serde_json::from_slice(out.stdout.rsplit(|b| *b == b'\n').find(|l| !l.is_empty()).unwrap_or(b"{}"))?;
+    v.get("ms_per_update").and_then(|x| x.as_f64()).ok_or_else(|| anyhow::anyhow!("no ms_per_update in the script output"))
+}

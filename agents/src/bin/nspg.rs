@@ -37,6 +37,45 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Train NSAC, DAC or BC offline on a dataset and evaluate on the task's env.
+    Train {
+        /// nsac, dac or bc.
+        #[arg(long)]
+        algo: nspg_agents::agent::Algo,
+        /// Task id (a registered env, e.g. hopper-medium-v2); selects the preset.
+        #[arg(long)]
+        task: String,
+        /// Dataset (.npz with D4RL key names).
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        /// A TOML file with [train] and [agent] tables, applied over the preset.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Gradient steps.
+        #[arg(long)]
+        steps: Option<i64>,
+        /// Any field, e.g. --set agent.lambda=30 --set train.eval_every=5000 (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+        /// Run directory (default runs/<task>-<algo>-s<seed>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue the run in --out from its latest checkpoint.
+        #[arg(long)]
+        resume: bool,
+    },
+    /// The paper's toy example: figure, estimator check, NSAC/DAC/BC high-mode shares.
+    Toy {
+        /// Output folder.
+        #[arg(long, default_value = "runs/toy")]
+        out: PathBuf,
+        /// Gradient steps per training run.
+        #[arg(long, default_value_t = 1500)]
+        steps: i64,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -76,6 +115,23 @@ enum BenchCommand {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// ms per update of NSAC (N = 2, 4, 8, 16) and DAC with the paper's networks, batch 256.
+    Update {
+        /// Timed updates per row.
+        #[arg(long, default_value_t = 20)]
+        iters: usize,
+        /// libtorch threads (1 = the single-thread comparison).
+        #[arg(long, default_value_t = 1)]
+        threads: i32,
+        /// Skip the PyTorch reference.
+        #[arg(long)]
+        no_reference: bool,
+    },
+}
+
+/// A TOML string literal.
+fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
 }
 
 fn main() -> anyhow::Result<()> {
@@ -99,6 +155,45 @@ fn main() -> anyhow::Result<()> {
             if let Some(path) = json {
                 std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
                     .with_context(|| format!("writing {}", path.display()))?;
+            }
+        }
+        Command::Train { algo, task, dataset, config, seed, steps, mut overrides, out, resume } => {
+            if let Some(d) = dataset {
+                overrides.push(format!("train.dataset={}", toml_string(&d.display().to_string())));
+            }
+            if let Some(s) = seed {
+                overrides.push(format!("train.seed={s}"));
+            }
+            if let Some(s) = steps {
+                overrides.push(format!("train.steps={s}"));
+            }
+            let cfg = nspg_agents::train::resolve_config(algo, &task, config.as_deref(), &overrides)?;
+            anyhow::ensure!(!cfg.train.dataset.as_os_str().is_empty(), "no dataset: pass --dataset PATH");
+            let run_dir = out.unwrap_or_else(|| {
+                PathBuf::from("runs").join(format!("{task}-{}-s{}", format!("{algo:?}").to_lowercase(), cfg.train.seed))
+            });
+            let summary = nspg_agents::train::train(&cfg, &run_dir, resume, false)?;
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+        }
+        Command::Toy { out, steps } => {
+            let cfg = nspg_agents::toy::ToyTrainConfig { steps, ..Default::default() };
+            let m = nspg_agents::toy::run_toy(&out, &cfg)?;
+            println!("{}", serde_json::to_string_pretty(&m)?);
+        }
+        Command::Bench { what: BenchCommand::Update { iters, threads, no_reference } } => {
+            let rows = nspg_agents::bench::bench_update(&[2, 4, 8, 16], iters, threads)?;
+            print!("{}", nspg_agents::bench::update_table(&rows));
+            if !no_reference {
+                match nspg_agents::bench::torch_dac_reference(iters, threads) {
+                    Ok(ms) => {
+                        let ours = rows.iter().find(|r| r.name == "dac" && r.device == "Cpu").map(|r| r.ms_per_update);
+                        println!("PyTorch DAC update (CPU, {threads} thread(s)): {ms:.2} ms");
+                        if let Some(o) = ours {
+                            println!("tch / PyTorch speed-up: {:.2}x", ms / o);
+                        }
+                    }
+                    Err(e) => eprintln!("PyTorch reference not run: {e}"),
+                }
             }
         }
         Command::Quickstart { out, steps, seed } => {

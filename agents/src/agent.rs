@@ -1,0 +1,503 @@
+//! The diffusion actor-critic shared by NSAC, DAC and BC: a DDPM actor (T steps, VP schedule),
+//! an H-head critic ensemble with LCB targets, EMA targets and AdamW. The three algorithms differ
+//! only in the guidance term of the actor loss, chosen by [`Algo`]:
+//!
+//! - `nsac`: ĝ from the noisy-space policy gradient (`nsac.rs`), critic only on clean actions;
+//! - `dac`: the critic's gradient at the noisy latent (`dac.rs`), optional dual ascent on η;
+//! - `bc`: no guidance (λ = 0), the plain diffusion behaviour-cloning loss.
+//!
+//! Per update: the critic step (Bellman LCB target with samples of the target actor), then the
+//! actor step η·mean‖ε̂ − ε‖² + λ·mean(sqrt(1 − ᾱ_k)·g·ε̂). `update(batch)` returns the metrics.
+
+use std::collections::BTreeMap;
+
+use tch::{nn::VarStore, Device, Kind, Tensor};
+
+use crate::dac::{critic_gradient_at_latent, dual_ascent, DacConfig};
+use crate::diffusion::{reverse_sorted, sample_from_noise, sorted_steps, ReverseOptions, Sampler, VpSchedule};
+use crate::nets::{Critic, EpsNet};
+use crate::nsac::{nspg_guidance, McActor, NsacConfig};
+use crate::optim::{ema_update, AdamW, AdamWConfig};
+
+/// The algorithm: which guidance term the actor loss uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Algo {
+    /// Noisy-space policy gradient (the paper's method).
+    Nsac,
+    /// Critic gradient at the noisy latent (Diffusion Actor-Critic).
+    Dac,
+    /// Diffusion behaviour cloning (no guidance).
+    Bc,
+}
+
+impl std::str::FromStr for Algo {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "nsac" => Ok(Algo::Nsac),
+            "dac" => Ok(Algo::Dac),
+            "bc" => Ok(Algo::Bc),
+            other => Err(format!("unknown algorithm '{other}' (valid: nsac, dac, bc)")),
+        }
+    }
+}
+
+/// How the N target-actor samples per next state are reduced before the ensemble LCB.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TargetReduction {
+    /// Mean over samples (locomotion).
+    Mean,
+    /// Max over samples (DAC's maxQ, AntMaze).
+    Max,
+}
+
+/// How the guidance is scaled before it enters the loss.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GuidanceNorm {
+    /// Divide by mean_{h,b} |Q^tar(s, a_data)| + 1e-6 (DAC's normalisation).
+    DacAbsMeanQ,
+    /// No scaling.
+    None,
+}
+
+/// Every setting of the agent. Defaults are the paper's shared hyperparameters.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AgentConfig {
+    /// Which guidance term: nsac, dac or bc.
+    pub algo: Algo,
+    /// Hidden widths of the ε-network and of each critic head.
+    pub hidden_dims: Vec<i64>,
+    /// Fourier time-feature size.
+    pub time_dim: i64,
+    /// Width of the time MLP (two layers).
+    pub time_hidden: i64,
+    /// Number of diffusion steps T.
+    pub diffusion_steps: usize,
+    /// Reverse sampler for targets, NSPG draws and evaluation.
+    pub sampler: Sampler,
+    /// Clip x̂0 to [-1, 1] inside the sampler.
+    pub clip_sampler: bool,
+    /// Number of critic heads H.
+    pub num_critics: i64,
+    /// LCB coefficient ρ: target = mean_h − ρ·std_h.
+    pub rho: f64,
+    /// Discount γ.
+    pub gamma: f64,
+    /// EMA rate τ of both targets.
+    pub tau: f64,
+    /// Actor-target EMA every this many steps …
+    pub actor_ema_every: i64,
+    /// … once the step exceeds this (before, the target keeps its initial weights).
+    pub actor_ema_start: i64,
+    /// Target-actor samples per next state in the Bellman target.
+    pub num_target_samples: i64,
+    /// Mean or max over those samples.
+    pub target_reduction: TargetReduction,
+    /// Weight η of the noise-regression (BC) loss.
+    pub eta: f64,
+    /// Weight λ of the guidance term (ignored by bc).
+    pub lambda: f64,
+    /// Scaling of the guidance.
+    pub guidance_norm: GuidanceNorm,
+    /// Actor learning rate.
+    pub actor_lr: f64,
+    /// Critic learning rate.
+    pub critic_lr: f64,
+    /// AdamW decoupled weight decay.
+    pub weight_decay: f64,
+    /// Global-norm gradient clip.
+    pub grad_clip: f64,
+    /// Cosine-decay the learning rates to 0 over this many steps (0 = constant, the paper's choice).
+    pub lr_decay_steps: i64,
+    /// Candidates per state at evaluation (argmax of the ensemble-mean target Q).
+    pub eval_candidates: i64,
+    /// NSAC settings.
+    pub nsac: NsacConfig,
+    /// DAC settings.
+    pub dac: DacConfig,
+}
+
+impl Default for AgentConfig {
+    fn default() -> Self {
+        Self {
+            algo: Algo::Nsac,
+            hidden_dims: vec![256, 256, 256, 256],
+            time_dim: 16,
+            time_hidden: 32,
+            diffusion_steps: 5,
+            sampler: Sampler::Ddpm,
+            clip_sampler: true,
+            num_critics: 10,
+            rho: 1.0,
+            gamma: 0.99,
+            tau: 0.005,
+            actor_ema_every: 5,
+            actor_ema_start: 1000,
+            num_target_samples: 10,
+            target_reduction: TargetReduction::Mean,
+            eta: 1.0,
+            lambda: 1.0,
+            guidance_norm: GuidanceNorm::DacAbsMeanQ,
+            actor_lr: 3e-4,
+            critic_lr: 3e-4,
+            weight_decay: 1e-4,
+            grad_clip: 1.0,
+            lr_decay_steps: 0,
+            eval_candidates: 10,
+            nsac: NsacConfig::default(),
+            dac: DacConfig::default(),
+        }
+    }
+}
+
+/// A training batch on the agent's device.
+#[derive(Debug)]
+pub struct Batch {
+    /// States (B, ds).
+    pub obs: Tensor,
+    /// Dataset actions (B, d), within (−1, 1).
+    pub actions: Tensor,
+    /// Rewards (B).
+    pub rewards: Tensor,
+    /// Next states (B, ds).
+    pub next_obs: Tensor,
+    /// 1 − terminal (B).
+    pub masks: Tensor,
+}
+
+/// Metrics of one update, by name (`losses/*`, `stats/*`).
+pub type Metrics = BTreeMap<String, f64>;
+
+/// A dimension mismatch or invalid setting.
+#[derive(Debug, thiserror::Error)]
+pub enum AgentError {
+    /// The config is invalid.
+    #[error("invalid agent config: {0}")]
+    Config(String),
+    /// A tensor with the wrong shape.
+    #[error("shape mismatch: {0}")]
+    Shape(String),
+    /// A libtorch error.
+    #[error("libtorch: {0}")]
+    Torch(#[from] tch::TchError),
+}
+
+/// The agent: networks, targets, optimisers and counters.
+pub struct DiffusionAgent {
+    /// The settings.
+    pub cfg: AgentConfig,
+    /// State dimension.
+    pub obs_dim: i64,
+    /// Action dimension.
+    pub act_dim: i64,
+    /// Where the tensors live.
+    pub device: Device,
+    /// Seed of the per-step libtorch generator.
+    pub seed: u64,
+    /// Current BC weight (changes only under DAC's dual ascent).
+    pub eta: f64,
+    /// Updates done.
+    pub step: i64,
+    sched: VpSchedule,
+    actor_vs: VarStore,
+    actor: EpsNet,
+    actor_target_vs: VarStore,
+    actor_target: EpsNet,
+    critic_vs: VarStore,
+    critic: Critic,
+    critic_target_vs: VarStore,
+    critic_target: Critic,
+    actor_opt: AdamW,
+    critic_opt: AdamW,
+}
+
+impl std::fmt::Debug for DiffusionAgent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DiffusionAgent").field("algo", &self.cfg.algo).field("step", &self.step).finish()
+    }
+}
+
+/// A seed for the libtorch generator at `step`, so a resumed run draws the same noise.
+fn step_seed(seed: u64, step: i64) -> i64 {
+    let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (step as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z ^= z >> 31;
+    (z >> 1) as i64
+}
+
+impl DiffusionAgent {
+    /// Builds the networks for (obs_dim, act_dim) on `device`; targets start equal to the online nets.
+    pub fn new(cfg: AgentConfig, obs_dim: i64, act_dim: i64, device: Device, seed: u64) -> Result<Self, AgentError> {
+        if cfg.diffusion_steps == 0 || cfg.num_critics < 1 || cfg.hidden_dims.is_empty() {
+            return Err(AgentError::Config("diffusion_steps, num_critics and hidden_dims must be positive".into()));
+        }
+        if cfg.num_target_samples < 1 || cfg.eval_candidates < 1 || cfg.nsac.mc_samples < 1 {
+            return Err(AgentError::Config("sample counts must be at least 1".into()));
+        }
+        tch::manual_seed(step_seed(seed, -1));
+        let actor_vs = VarStore::new(device);
+        let actor = EpsNet::new(&actor_vs.root(), obs_dim, act_dim, &cfg.hidden_dims, cfg.time_dim, cfg.time_hidden);
+        let mut actor_target_vs = VarStore::new(device);
+        let actor_target =
+            EpsNet::new(&actor_target_vs.root(), obs_dim, act_dim, &cfg.hidden_dims, cfg.time_dim, cfg.time_hidden);
+        actor_target_vs.copy(&actor_vs)?;
+        actor_target_vs.freeze();
+        let critic_vs = VarStore::new(device);
+        let critic = Critic::new(&critic_vs.root(), cfg.num_critics, obs_dim, act_dim, &cfg.hidden_dims);
+        let mut critic_target_vs = VarStore::new(device);
+        let critic_target = Critic::new(&critic_target_vs.root(), cfg.num_critics, obs_dim, act_dim, &cfg.hidden_dims);
+        critic_target_vs.copy(&critic_vs)?;
+        critic_target_vs.freeze();
+        let opt = |lr| AdamWConfig { lr, weight_decay: cfg.weight_decay, max_grad_norm: cfg.grad_clip, ..Default::default() };
+        let actor_opt = AdamW::new(&actor_vs, opt(cfg.actor_lr));
+        let critic_opt = AdamW::new(&critic_vs, opt(cfg.critic_lr));
+        Ok(Self {
+            eta: cfg.eta,
+            sched: VpSchedule::new(cfg.diffusion_steps),
+            cfg,
+            obs_dim,
+            act_dim,
+            device,
+            seed,
+            step: 0,
+            actor_vs,
+            actor,
+            actor_target_vs,
+            actor_target,
+            critic_vs,
+            critic,
+            critic_target_vs,
+            critic_target,
+            actor_opt,
+            critic_opt,
+        })
+    }
+
+    /// The diffusion schedule.
+    pub fn schedule(&self) -> &VpSchedule {
+        &self.sched
+    }
+
+    fn reverse_opts(&self) -> ReverseOptions {
+        ReverseOptions { sampler: self.cfg.sampler, clip: self.cfg.clip_sampler, temperature: 1.0 }
+    }
+
+    fn check_batch(&self, b: &Batch) -> Result<(), AgentError> {
+        let (o, a) = (b.obs.size(), b.actions.size());
+        if o.len() != 2 || o[1] != self.obs_dim || a.len() != 2 || a[1] != self.act_dim || o[0] != a[0] {
+            return Err(AgentError::Shape(format!(
+                "batch obs {o:?} / actions {a:?}, agent expects (B, {}) / (B, {})",
+                self.obs_dim, self.act_dim
+            )));
+        }
+        Ok(())
+    }
+
+    fn set_lr(&mut self) {
+        if self.cfg.lr_decay_steps > 0 {
+            let frac = (self.step as f64 / self.cfg.lr_decay_steps as f64).min(1.0);
+            let c = 0.5 * (1.0 + (std::f64::consts::PI * frac).cos());
+            self.actor_opt.cfg.lr = self.cfg.actor_lr * c;
+            self.critic_opt.cfg.lr = self.cfg.critic_lr * c;
+        }
+    }
+
+    /// One gradient step of the critic, then of the actor. Returns the metrics.
+    pub fn update(&mut self, b: &Batch) -> Result<Metrics, AgentError> {
+        self.check_batch(b)?;
+        tch::manual_seed(step_seed(self.seed, self.step));
+        self.set_lr();
+        let mut m = self.critic_step(b);
+        m.extend(self.actor_step(b));
+        self.step += 1;
+        if self.step % self.cfg.actor_ema_every.max(1) == 0 && self.step > self.cfg.actor_ema_start {
+            ema_update(&self.actor_target_vs, &self.actor_vs, self.cfg.tau);
+        }
+        m.insert("stats/eta".into(), self.eta);
+        Ok(m)
+    }
+
+    /// The Bellman LCB target with `num_target_samples` target-actor samples per next state.
+    fn target_values(&self, b: &Batch) -> Tensor {
+        tch::no_grad(|| {
+            let n = self.cfg.num_target_samples;
+            let bsz = b.obs.size()[0];
+            let s_rep = b.next_obs.repeat_interleave_self_int(n, 0, None);
+            let a_next = sample_from_noise(&self.actor_target, &self.sched, &s_rep, self.act_dim, self.reverse_opts());
+            let q = self.critic_target.forward(&s_rep, &a_next).view([self.cfg.num_critics, bsz, n]);
+            let v = match self.cfg.target_reduction {
+                TargetReduction::Mean => q.mean_dim(2, false, Kind::Float),
+                TargetReduction::Max => q.amax(2, false),
+            };
+            let lcb = v.mean_dim(0, false, Kind::Float) - v.std_dim(0, false, false) * self.cfg.rho;
+            &b.rewards + &b.masks * lcb * self.cfg.gamma
+        })
+    }
+
+    fn critic_step(&mut self, b: &Batch) -> Metrics {
+        let y = self.target_values(b);
+        let q = self.critic.forward(&b.obs, &b.actions);
+        let loss = (&q - y.unsqueeze(0)).square().mean(Kind::Float);
+        let gnorm = self.critic_opt.backward_step(&loss);
+        ema_update(&self.critic_target_vs, &self.critic_vs, self.cfg.tau);
+        let mut m = Metrics::new();
+        m.insert("losses/critic".into(), loss.double_value(&[]));
+        m.insert("stats/q_mean".into(), q.mean(Kind::Float).double_value(&[]));
+        m.insert("stats/target_mean".into(), y.mean(Kind::Float).double_value(&[]));
+        m.insert("stats/critic_grad_norm".into(), gnorm);
+        m
+    }
+
+    fn actor_step(&mut self, b: &Batch) -> Metrics {
+        let bsz = b.obs.size()[0];
+        let (k, counts) = sorted_steps(bsz, self.sched.steps, self.device);
+        let eps = Tensor::randn([bsz, self.act_dim], (Kind::Float, self.device));
+        let x_k = self.sched.noise(&b.actions, &k, &eps);
+        let mut m = Metrics::new();
+        let q_norm = || {
+            tch::no_grad(|| self.critic_target.forward(&b.obs, &b.actions).abs().mean(Kind::Float).double_value(&[]))
+        };
+        let guidance = match self.cfg.algo {
+            Algo::Bc => None,
+            Algo::Dac => {
+                let g = critic_gradient_at_latent(&self.critic_target, &b.obs, &x_k);
+                Some(g)
+            }
+            Algo::Nsac => {
+                let actor = match self.cfg.nsac.mc_actor {
+                    McActor::Online => &self.actor,
+                    McActor::Target => &self.actor_target,
+                };
+                let (g, stats) =
+                    nspg_guidance(actor, &self.critic_target, &self.sched, &b.obs, &x_k, &k, &counts, &self.cfg.nsac, self.reverse_opts());
+                m.insert("stats/adv_abs".into(), stats.adv_abs);
+                m.insert("stats/q_mc".into(), stats.q_mc);
+                Some(g)
+            }
+        };
+        let guidance = guidance.map(|g| match self.cfg.guidance_norm {
+            GuidanceNorm::DacAbsMeanQ => {
+                let qn = q_norm();
+                m.insert("stats/q_norm".into(), qn);
+                g / (qn + 1e-6)
+            }
+            GuidanceNorm::None => g,
+        });
+        let t_in = k.to_kind(Kind::Float);
+        let eps_hat = self.actor.forward(&b.obs, &x_k, &t_in);
+        let bc = (&eps_hat - &eps).square().mean(Kind::Float);
+        let mut loss = &bc * self.eta;
+        if let Some(g) = &guidance {
+            let coef = self.sched.sqrt_one_minus_alpha_hat(&k);
+            let guid = (coef * g * &eps_hat).mean(Kind::Float);
+            m.insert("losses/guidance".into(), guid.double_value(&[]));
+            m.insert("stats/g_abs".into(), g.abs().mean(Kind::Float).double_value(&[]));
+            loss = loss + guid * self.cfg.lambda;
+        }
+        let gnorm = self.actor_opt.backward_step(&loss);
+        m.insert("losses/bc".into(), bc.double_value(&[]));
+        m.insert("losses/actor".into(), loss.double_value(&[]));
+        m.insert("stats/actor_grad_norm".into(), gnorm);
+        if self.cfg.algo == Algo::Dac && self.cfg.dac.eta_lr > 0.0 {
+            let new_bc = tch::no_grad(|| {
+                (self.actor.forward(&b.obs, &x_k, &t_in) - &eps).square().mean(Kind::Float).double_value(&[])
+            });
+            self.eta = dual_ascent(self.eta, new_bc, &self.cfg.dac);
+        }
+        m
+    }
+
+    /// Raw policy samples (online actor from pure noise, no critic selection), (B, d).
+    pub fn sample_policy(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| sample_from_noise(&self.actor, &self.sched, obs, self.act_dim, self.reverse_opts()))
+    }
+
+    /// Evaluation actions: `eval_candidates` samples per state from the online actor, the argmax
+    /// of the ensemble-mean target Q, clipped to [-1, 1]. `obs` is (B, ds).
+    pub fn act(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| {
+            let n = self.cfg.eval_candidates;
+            let bsz = obs.size()[0];
+            let s_rep = obs.repeat_interleave_self_int(n, 0, None);
+            let cand = sample_from_noise(&self.actor, &self.sched, &s_rep, self.act_dim, self.reverse_opts());
+            let q = self.critic_target.forward(&s_rep, &cand).mean_dim(0, false, Kind::Float).view([bsz, n]);
+            let best = q.argmax(1, false);
+            let idx = Tensor::arange(bsz, (Kind::Int64, self.device)) * n + best;
+            cand.index_select(0, &idx).clamp(-1.0, 1.0)
+        })
+    }
+
+    /// Ensemble-mean target Q of (s, a), (B).
+    pub fn q_value(&self, obs: &Tensor, actions: &Tensor) -> Tensor {
+        tch::no_grad(|| self.critic_target.forward(obs, actions).mean_dim(0, false, Kind::Float))
+    }
+
+    /// Every tensor of the training state, by name (networks, targets, optimiser moments).
+    pub fn named_tensors(&self) -> Vec<(String, Tensor)> {
+        let mut out = Vec::new();
+        for (prefix, vs) in [
+            ("actor", &self.actor_vs),
+            ("actor_target", &self.actor_target_vs),
+            ("critic", &self.critic_vs),
+            ("critic_target", &self.critic_target_vs),
+        ] {
+            let mut vars: Vec<(String, Tensor)> = vs.variables().into_iter().collect();
+            vars.sort_by(|a, b| a.0.cmp(&b.0));
+            out.extend(vars.into_iter().map(|(n, t)| (format!("{prefix}/{n}"), t)));
+        }
+        out.extend(self.actor_opt.state_tensors("opt_actor"));
+        out.extend(self.critic_opt.state_tensors("opt_critic"));
+        out
+    }
+
+    /// The scalar training state that goes beside the tensors.
+    pub fn scalars(&self) -> serde_json::Value {
+        serde_json::json!({
+            "step": self.step, "eta": self.eta, "seed": self.seed,
+            "actor_opt_step": self.actor_opt.step, "critic_opt_step": self.critic_opt.step,
+            "obs_dim": self.obs_dim, "act_dim": self.act_dim,
+        })
+    }
+
+    /// Restores tensors written by [`DiffusionAgent::named_tensors`] and the scalars.
+    pub fn load(&mut self, tensors: &BTreeMap<String, Tensor>, scalars: &serde_json::Value) -> Result<(), AgentError> {
+        let get = |k: &str| tensors.get(k).map(|t| t.to_device(self.device));
+        let mut missing = Vec::new();
+        tch::no_grad(|| {
+            for (prefix, vs) in [
+                ("actor", &self.actor_vs),
+                ("actor_target", &self.actor_target_vs),
+                ("critic", &self.critic_vs),
+                ("critic_target", &self.critic_target_vs),
+            ] {
+                for (n, mut t) in vs.variables() {
+                    let key = format!("{prefix}/{n}");
+                    match get(&key) {
+                        Some(src) if src.size() == t.size() => t.copy_(&src),
+                        Some(src) => missing.push(format!("{key} (shape {:?} vs {:?})", src.size(), t.size())),
+                        None => missing.push(key),
+                    }
+                }
+            }
+        });
+        missing.extend(self.actor_opt.load_state("opt_actor", &get));
+        missing.extend(self.critic_opt.load_state("opt_critic", &get));
+        if !missing.is_empty() {
+            return Err(AgentError::Shape(format!("checkpoint lacks or mismatches: {}", missing.join(", "))));
+        }
+        let num = |k: &str| scalars.get(k).and_then(|v| v.as_f64());
+        self.step = num("step").unwrap_or(0.0) as i64;
+        self.eta = num("eta").unwrap_or(self.cfg.eta);
+        self.actor_opt.step = num("actor_opt_step").unwrap_or(0.0) as i64;
+        self.critic_opt.step = num("critic_opt_step").unwrap_or(0.0) as i64;
+        Ok(())
+    }
+
+    /// Runs the reverse process from given latents at per-row steps (for tests and the toy).
+    pub fn reverse_from(&self, obs: &Tensor, x_k: &Tensor, counts: &[i64]) -> Tensor {
+        tch::no_grad(|| reverse_sorted(&self.actor, &self.sched, obs, x_k, counts, self.reverse_opts()))
+    }
+}

@@ -1,0 +1,77 @@
+//! DAC's guidance (Fang et al., the closest baseline): the critic's gradient taken at the noisy
+//! latent, g = ∇_x mean_h Q^tar_h(s, x)|_{x = x_k}, per sample, plus DAC's optional dual ascent
+//! on the BC weight η. It runs on the same code path as NSAC (see `agent.rs`), so a comparison
+//! changes nothing else.
+
+use tch::Tensor;
+
+use crate::nets::Critic;
+
+/// DAC-specific settings.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DacConfig {
+    /// Step size of the dual ascent on η (0 keeps η fixed; DAC's locomotion runs use 0.001).
+    pub eta_lr: f64,
+    /// BC-loss level the dual ascent steers to.
+    pub bc_threshold: f64,
+    /// Lower clip of η.
+    pub eta_min: f64,
+    /// Upper clip of η.
+    pub eta_max: f64,
+}
+
+impl Default for DacConfig {
+    fn default() -> Self {
+        Self { eta_lr: 0.0, bc_threshold: 1.0, eta_min: 0.001, eta_max: 100.0 }
+    }
+}
+
+/// Per-sample ∂/∂x of the ensemble-mean target Q at x = `x_k`, shape (B, d). The critic's
+/// parameters receive no gradient.
+pub fn critic_gradient_at_latent(critic_target: &Critic, s: &Tensor, x_k: &Tensor) -> Tensor {
+    let x = x_k.detach().set_requires_grad(true);
+    let q = critic_target.forward(&s.detach(), &x).mean_dim(0, false, tch::Kind::Float);
+    let grads = Tensor::run_backward(&[q.sum(tch::Kind::Float)], &[&x], false, false);
+    grads.into_iter().next().unwrap_or_else(|| x_k.zeros_like()).detach()
+}
+
+/// DAC's dual-ascent step: η ← clip(η + lr·clip(bc − threshold, −1, 1), η_min, η_max).
+pub fn dual_ascent(eta: f64, new_bc: f64, cfg: &DacConfig) -> f64 {
+    (eta + cfg.eta_lr * (new_bc - cfg.bc_threshold).clamp(-1.0, 1.0)).clamp(cfg.eta_min, cfg.eta_max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::{nn, Device, Kind};
+
+    #[test]
+    fn per_sample_gradient_matches_finite_differences() {
+        tch::manual_seed(2);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let critic = Critic::new(&vs.root(), 3, 2, 2, &[16, 16]);
+        let s = Tensor::randn([5, 2], (Kind::Float, Device::Cpu)).to_kind(Kind::Float);
+        let x = Tensor::randn([5, 2], (Kind::Float, Device::Cpu));
+        let g = critic_gradient_at_latent(&critic, &s, &x);
+        let h = 1e-2;
+        for j in 0..2 {
+            let e = Tensor::zeros([5, 2], (Kind::Float, Device::Cpu));
+            let _ = e.narrow(1, j, 1).fill_(h);
+            let qp = tch::no_grad(|| critic.forward(&s, &(&x + &e)).mean_dim(0, false, Kind::Float));
+            let qm = tch::no_grad(|| critic.forward(&s, &(&x - &e)).mean_dim(0, false, Kind::Float));
+            let fd = (qp - qm) / (2.0 * h);
+            let err = (fd - g.narrow(1, j, 1).squeeze_dim(1)).abs().max().double_value(&[]);
+            assert!(err < 2e-3, "dim {j}: {err}");
+        }
+        assert!(vs.variables().values().all(|v| !v.grad().defined() || v.grad().abs().sum(Kind::Float).double_value(&[]) == 0.0));
+    }
+
+    #[test]
+    fn dual_ascent_clips() {
+        let cfg = DacConfig { eta_lr: 0.5, ..Default::default() };
+        assert_eq!(dual_ascent(1.0, 10.0, &cfg), 1.5);
+        assert_eq!(dual_ascent(1.0, 0.0, &cfg), 0.5);
+        assert_eq!(dual_ascent(0.001, -5.0, &cfg), 0.001);
+    }
+}

@@ -1,0 +1,393 @@
+//! Offline transition datasets in memory: loading (D4RL/OGBench key names in `.npz`), validation
+//! against the env, action clipping, reward scaling, and the epoch sampler of the trainer.
+
+use std::path::Path;
+
+use nspg_datasets::{read_npz, Array};
+use nspg_envs::Rng;
+use tch::{Device, Kind, Tensor};
+
+use crate::agent::Batch;
+
+/// A dataset problem (missing keys, inconsistent lengths, dimension mismatches).
+#[derive(Debug, thiserror::Error)]
+pub enum DataError {
+    /// The file could not be read.
+    #[error(transparent)]
+    File(#[from] nspg_datasets::DatasetError),
+    /// The arrays are inconsistent or do not fit the task.
+    #[error("{path}: {message}")]
+    Invalid {
+        /// The dataset file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// How rewards are rescaled before training.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardTune {
+    /// Unchanged.
+    None,
+    /// r · 1000 / (max trajectory return − min trajectory return) (IQL/DAC locomotion).
+    IqlLocomotion,
+    /// r − 1 (IQL AntMaze).
+    IqlAntmaze,
+}
+
+/// Transitions (s, a, r, s', terminal) as flat f32 rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OfflineData {
+    /// State dimension.
+    pub obs_dim: usize,
+    /// Action dimension.
+    pub act_dim: usize,
+    /// States, n × obs_dim.
+    pub obs: Vec<f32>,
+    /// Actions, n × act_dim.
+    pub actions: Vec<f32>,
+    /// Rewards.
+    pub rewards: Vec<f32>,
+    /// Next states, n × obs_dim.
+    pub next_obs: Vec<f32>,
+    /// Terminal flags (true MDP termination, not time limits).
+    pub terminals: Vec<bool>,
+    /// Episode ends (terminal, timeout or a discontinuity), for trajectory returns.
+    pub episode_ends: Vec<bool>,
+}
+
+fn invalid(path: &Path, message: impl Into<String>) -> DataError {
+    DataError::Invalid { path: path.display().to_string(), message: message.into() }
+}
+
+fn as_2d(path: &Path, key: &str, a: &Array) -> Result<(usize, usize, Vec<f32>), DataError> {
+    let v = a.to_f64();
+    match v.shape() {
+        [n, d] => Ok((*n, *d, v.iter().map(|&x| x as f32).collect())),
+        [n] => Ok((*n, 1, v.iter().map(|&x| x as f32).collect())),
+        s => Err(invalid(path, format!("'{key}' has shape {s:?}, expected (N, dim)"))),
+    }
+}
+
+fn as_1d(path: &Path, key: &str, a: &Array) -> Result<Vec<f64>, DataError> {
+    let v = a.to_f64();
+    match v.shape() {
+        [_] | [_, 1] => Ok(v.iter().copied().collect()),
+        s => Err(invalid(path, format!("'{key}' has shape {s:?}, expected (N,)"))),
+    }
+}
+
+impl OfflineData {
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// Whether there are no transitions.
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    /// Loads an `.npz` with `observations`, `actions`, `rewards`, `terminals` and either
+    /// `next_observations` or consecutive rows (then `timeouts` mark episode ends, and the last
+    /// transition of each episode is dropped as `d4rl.qlearning_dataset` does).
+    pub fn from_npz(path: &Path) -> Result<Self, DataError> {
+        let f = read_npz(path)?;
+        let need = |k: &str| {
+            f.get(k).ok_or_else(|| {
+                invalid(path, format!("missing array '{k}' (file has: {})", f.keys().cloned().collect::<Vec<_>>().join(", ")))
+            })
+        };
+        let (n, obs_dim, obs) = as_2d(path, "observations", need("observations")?)?;
+        let (na, act_dim, actions) = as_2d(path, "actions", need("actions")?)?;
+        let rewards = as_1d(path, "rewards", need("rewards")?)?;
+        let terminals = as_1d(path, "terminals", need("terminals")?)?;
+        if na != n || rewards.len() != n || terminals.len() != n {
+            return Err(invalid(
+                path,
+                format!("lengths differ: observations {n}, actions {na}, rewards {}, terminals {}", rewards.len(), terminals.len()),
+            ));
+        }
+        let timeouts = match f.get("timeouts") {
+            Some(t) => as_1d(path, "timeouts", t)?,
+            None => vec![0.0; n],
+        };
+        if timeouts.len() != n {
+            return Err(invalid(path, format!("timeouts has {} rows, expected {n}", timeouts.len())));
+        }
+        let term: Vec<bool> = terminals.iter().map(|&x| x != 0.0).collect();
+        let mut data = if let Some(next) = f.get("next_observations") {
+            let (nn, nd, next_obs) = as_2d(path, "next_observations", next)?;
+            if nn != n || nd != obs_dim {
+                return Err(invalid(path, format!("next_observations is ({nn}, {nd}), expected ({n}, {obs_dim})")));
+            }
+            let ends = (0..n)
+                .map(|i| {
+                    term[i]
+                        || timeouts[i] != 0.0
+                        || i + 1 == n
+                        || obs[(i + 1) * obs_dim..(i + 2) * obs_dim]
+                            .iter()
+                            .zip(&next_obs[i * obs_dim..(i + 1) * obs_dim])
+                            .any(|(a, b)| (a - b).abs() > 1e-6)
+                })
+                .collect();
+            OfflineData {
+                obs_dim,
+                act_dim,
+                obs,
+                actions,
+                rewards: rewards.iter().map(|&r| r as f32).collect(),
+                next_obs,
+                terminals: term,
+                episode_ends: ends,
+            }
+        } else {
+            // qlearning_dataset: next = the following row; skip timeout rows and the last row.
+            let mut d = OfflineData {
+                obs_dim,
+                act_dim,
+                obs: vec![],
+                actions: vec![],
+                rewards: vec![],
+                next_obs: vec![],
+                terminals: vec![],
+                episode_ends: vec![],
+            };
+            for i in 0..n.saturating_sub(1) {
+                if timeouts[i] != 0.0 {
+                    if let Some(e) = d.episode_ends.last_mut() {
+                        *e = true;
+                    }
+                    continue;
+                }
+                d.obs.extend_from_slice(&obs[i * obs_dim..(i + 1) * obs_dim]);
+                d.actions.extend_from_slice(&actions[i * act_dim..(i + 1) * act_dim]);
+                d.rewards.push(rewards[i] as f32);
+                d.next_obs.extend_from_slice(&obs[(i + 1) * obs_dim..(i + 2) * obs_dim]);
+                d.terminals.push(term[i]);
+                d.episode_ends.push(term[i]);
+            }
+            if let Some(e) = d.episode_ends.last_mut() {
+                *e = true;
+            }
+            d
+        };
+        if data.is_empty() {
+            return Err(invalid(path, "no transitions"));
+        }
+        if let Some(i) = data.obs.iter().chain(&data.actions).chain(&data.rewards).position(|x| !x.is_finite()) {
+            return Err(invalid(path, format!("non-finite value at flat index {i}")));
+        }
+        data.clip_actions(1e-5);
+        Ok(data)
+    }
+
+    /// Clips actions to ±(1 − eps) (every reference does; the diffusion targets live in (−1, 1)).
+    pub fn clip_actions(&mut self, eps: f32) {
+        let lim = 1.0 - eps;
+        self.actions.iter_mut().for_each(|a| *a = a.clamp(-lim, lim));
+    }
+
+    /// Checks the dimensions against a task's spaces.
+    pub fn check_dims(&self, path: &Path, obs_dim: usize, act_dim: usize, task: &str) -> Result<(), DataError> {
+        if self.obs_dim != obs_dim || self.act_dim != act_dim {
+            return Err(invalid(
+                path,
+                format!(
+                    "dataset has obs dim {} and action dim {}, but {task} has obs dim {obs_dim} and action dim {act_dim}",
+                    self.obs_dim, self.act_dim
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Returns of the trajectories (split at episode ends).
+    pub fn trajectory_returns(&self) -> Vec<f64> {
+        let mut out = Vec::new();
+        let mut acc = 0.0;
+        for (r, end) in self.rewards.iter().zip(&self.episode_ends) {
+            acc += f64::from(*r);
+            if *end {
+                out.push(acc);
+                acc = 0.0;
+            }
+        }
+        if acc != 0.0 {
+            out.push(acc);
+        }
+        out
+    }
+
+    /// Applies a reward rescaling; returns the factor or offset used, for the run record.
+    pub fn tune_rewards(&mut self, mode: RewardTune) -> f64 {
+        match mode {
+            RewardTune::None => 1.0,
+            RewardTune::IqlLocomotion => {
+                let rets = self.trajectory_returns();
+                let (lo, hi) = rets.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| (l.min(r), h.max(r)));
+                let span = hi - lo;
+                let scale = if span > 1e-8 { 1000.0 / span } else { 1.0 };
+                self.rewards.iter_mut().for_each(|r| *r = (f64::from(*r) * scale) as f32);
+                scale
+            }
+            RewardTune::IqlAntmaze => {
+                self.rewards.iter_mut().for_each(|r| *r -= 1.0);
+                -1.0
+            }
+        }
+    }
+
+    /// Moves the arrays to `device` as tensors.
+    pub fn to_device(&self, device: Device) -> DeviceData {
+        let n = self.len() as i64;
+        let t2 = |v: &[f32], d: usize| Tensor::from_slice(v).view([n, d as i64]).to_device(device);
+        let masks: Vec<f32> = self.terminals.iter().map(|&t| if t { 0.0 } else { 1.0 }).collect();
+        DeviceData {
+            obs: t2(&self.obs, self.obs_dim),
+            actions: t2(&self.actions, self.act_dim),
+            rewards: Tensor::from_slice(&self.rewards).to_device(device),
+            next_obs: t2(&self.next_obs, self.obs_dim),
+            masks: Tensor::from_slice(&masks).to_device(device),
+        }
+    }
+}
+
+/// The dataset as device tensors.
+#[derive(Debug)]
+pub struct DeviceData {
+    obs: Tensor,
+    actions: Tensor,
+    rewards: Tensor,
+    next_obs: Tensor,
+    masks: Tensor,
+}
+
+impl DeviceData {
+    /// Gathers the rows `idx` into a batch.
+    pub fn batch(&self, idx: &[i64]) -> Batch {
+        let i = Tensor::from_slice(idx).to_device(self.obs.device());
+        Batch {
+            obs: self.obs.index_select(0, &i),
+            actions: self.actions.index_select(0, &i),
+            rewards: self.rewards.index_select(0, &i),
+            next_obs: self.next_obs.index_select(0, &i),
+            masks: self.masks.index_select(0, &i),
+        }
+    }
+}
+
+/// Passes over shuffled permutations of the dataset (DAC's "scanning"), reshuffled each epoch.
+/// Its state is (the generator at the start of the epoch, the position), so it can be checkpointed.
+#[derive(Debug, Clone)]
+pub struct EpochSampler {
+    n: usize,
+    epoch_rng: Rng,
+    rng: Rng,
+    perm: Vec<i64>,
+    pos: usize,
+}
+
+impl EpochSampler {
+    /// A sampler over `n` rows.
+    pub fn new(n: usize, seed: u64) -> Self {
+        let rng = Rng::seed_from_u64(seed ^ 0xDA7A);
+        let mut s = Self { n, epoch_rng: rng.clone(), rng, perm: vec![], pos: 0 };
+        s.reshuffle();
+        s
+    }
+
+    fn reshuffle(&mut self) {
+        self.epoch_rng = self.rng.clone();
+        self.perm = (0..self.n as i64).collect();
+        for i in (1..self.n).rev() {
+            let j = (self.rng.next_u64() % (i as u64 + 1)) as usize;
+            self.perm.swap(i, j);
+        }
+        self.pos = 0;
+    }
+
+    /// The next `b` row indices.
+    pub fn next_batch(&mut self, b: usize) -> Vec<i64> {
+        let mut out = Vec::with_capacity(b);
+        while out.len() < b {
+            if self.pos >= self.n {
+                self.reshuffle();
+            }
+            let take = (b - out.len()).min(self.n - self.pos);
+            out.extend_from_slice(&self.perm[self.pos..self.pos + take]);
+            self.pos += take;
+        }
+        out
+    }
+
+    /// (epoch generator state, spare normal, position) for checkpoints.
+    pub fn state(&self) -> serde_json::Value {
+        let (s, spare) = self.epoch_rng.state();
+        serde_json::json!({"rng": s.iter().map(|x| x.to_string()).collect::<Vec<_>>(), "spare": spare.map(|x| x.to_string()), "pos": self.pos})
+    }
+
+    /// Restores a state written by [`EpochSampler::state`].
+    pub fn restore(&mut self, v: &serde_json::Value) -> Option<()> {
+        let words: Vec<u64> = v.get("rng")?.as_array()?.iter().filter_map(|x| x.as_str()?.parse().ok()).collect();
+        let s: [u64; 4] = words.try_into().ok()?;
+        let spare = v.get("spare").and_then(|x| x.as_str()).and_then(|x| x.parse().ok());
+        self.rng = Rng::from_state(s, spare);
+        self.reshuffle();
+        self.pos = usize::try_from(v.get("pos")?.as_u64()?).ok()?.min(self.n);
+        Some(())
+    }
+}
+
+/// Makes a one-step bandit dataset: states of dimension `obs_dim` (zeros), actions `actions`
+/// (n × act_dim), rewards `rewards`, every transition terminal.
+pub fn bandit(obs_dim: usize, act_dim: usize, actions: Vec<f32>, rewards: Vec<f32>) -> OfflineData {
+    let n = rewards.len();
+    OfflineData {
+        obs_dim,
+        act_dim,
+        obs: vec![0.0; n * obs_dim],
+        actions,
+        rewards,
+        next_obs: vec![0.0; n * obs_dim],
+        terminals: vec![true; n],
+        episode_ends: vec![true; n],
+    }
+}
+
+/// A float tensor (1, d) from a state slice.
+pub fn obs_tensor(rows: &[Vec<f64>], device: Device) -> Tensor {
+    let d = rows.first().map_or(0, Vec::len) as i64;
+    let flat: Vec<f32> = rows.iter().flatten().map(|&x| x as f32).collect();
+    Tensor::from_slice(&flat).view([rows.len() as i64, d]).to_device(device).to_kind(Kind::Float)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sampler_covers_each_epoch_and_restores() {
+        let mut s = EpochSampler::new(10, 3);
+        let mut seen: Vec<i64> = s.next_batch(10);
+        seen.sort_unstable();
+        assert_eq!(seen, (0..10).collect::<Vec<_>>());
+        let _ = s.next_batch(3);
+        let state = s.state();
+        let ahead: Vec<i64> = s.clone().next_batch(12);
+        let mut r = EpochSampler::new(10, 999);
+        r.restore(&state).expect("restore");
+        assert_eq!(r.next_batch(12), ahead);
+    }
+
+    #[test]
+    fn iql_locomotion_scales_by_return_span() {
+        let mut d = bandit(1, 1, vec![0.0; 4], vec![1.0, 2.0, 3.0, 6.0]);
+        let scale = d.tune_rewards(RewardTune::IqlLocomotion);
+        assert!((scale - 200.0).abs() < 1e-9);
+        assert_eq!(d.rewards, vec![200.0, 400.0, 600.0, 1200.0]);
+    }
+}

@@ -1,0 +1,203 @@
+//! The VP noise schedule, the forward process and the reverse DDPM/DDIM samplers that can start
+//! from any (x_k, k), with a different k per row.
+
+use tch::{Device, Kind, Tensor};
+
+use crate::nets::EpsNet;
+
+/// DAC's VP schedule: `beta_t = 1 - exp(-b_min/T - (b_max - b_min)(2t - 1)/(2T^2))`, t = 1..T,
+/// with index 0 prepended (β_0 = 0, ᾱ_0 = 1), so arrays are indexed by the integer step.
+#[derive(Debug, Clone)]
+pub struct VpSchedule {
+    /// Number of diffusion steps T.
+    pub steps: usize,
+    /// β_t, length T + 1.
+    pub betas: Vec<f64>,
+    /// α_t = 1 − β_t.
+    pub alphas: Vec<f64>,
+    /// ᾱ_t = Π α, with ᾱ_0 = 1.
+    pub alpha_hats: Vec<f64>,
+}
+
+impl VpSchedule {
+    /// The schedule for `steps` steps with DAC's b_min = 0.1, b_max = 10.
+    pub fn new(steps: usize) -> Self {
+        let (b_min, b_max, t_f) = (0.1, 10.0, steps as f64);
+        let mut betas = vec![0.0];
+        for t in 1..=steps {
+            let tt = t as f64;
+            betas.push(1.0 - (-b_min / t_f - 0.5 * (b_max - b_min) * (2.0 * tt - 1.0) / (t_f * t_f)).exp());
+        }
+        let alphas: Vec<f64> = betas.iter().map(|b| 1.0 - b).collect();
+        let mut alpha_hats = Vec::with_capacity(steps + 1);
+        let mut acc = 1.0;
+        for a in &alphas {
+            acc *= a;
+            alpha_hats.push(acc);
+        }
+        Self { steps, betas, alphas, alpha_hats }
+    }
+
+    /// sqrt(ᾱ_t) per row for integer steps `k` (B, 1) → (B, 1).
+    pub fn sqrt_alpha_hat(&self, k: &Tensor) -> Tensor {
+        self.gather(k, |t| self.alpha_hats[t].sqrt())
+    }
+
+    /// sqrt(1 − ᾱ_t) per row.
+    pub fn sqrt_one_minus_alpha_hat(&self, k: &Tensor) -> Tensor {
+        self.gather(k, |t| (1.0 - self.alpha_hats[t]).sqrt())
+    }
+
+    /// Any per-step coefficient, looked up per row of `k` (B, 1) int64.
+    pub fn gather(&self, k: &Tensor, f: impl Fn(usize) -> f64) -> Tensor {
+        let table: Vec<f32> = (0..=self.steps).map(|t| f(t) as f32).collect();
+        Tensor::from_slice(&table).to_device(k.device()).index_select(0, &k.view([-1])).view([-1, 1])
+    }
+
+    /// The forward process x_k = sqrt(ᾱ_k) a + sqrt(1 − ᾱ_k) ε.
+    pub fn noise(&self, a: &Tensor, k: &Tensor, eps: &Tensor) -> Tensor {
+        self.sqrt_alpha_hat(k) * a + self.sqrt_one_minus_alpha_hat(k) * eps
+    }
+}
+
+/// Which reverse sampler to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sampler {
+    /// DDPM ancestral sampling with noise scale sqrt(β_t) (DAC's choice).
+    Ddpm,
+    /// Deterministic DDIM (η = 0).
+    Ddim,
+}
+
+/// Options of the reverse process.
+#[derive(Debug, Clone, Copy)]
+pub struct ReverseOptions {
+    /// DDPM or DDIM.
+    pub sampler: Sampler,
+    /// Clip x̂0 to [-1, 1] at every step.
+    pub clip: bool,
+    /// Scale of the injected noise (1 = DDPM, 0 = its mean path).
+    pub temperature: f64,
+}
+
+/// Runs the reverse process on rows **sorted by k descending** (`counts[t]` = number of rows with
+/// k ≥ t, so rows `0..counts[t]` are active at step t), from x_k down to x_0.
+pub fn reverse_sorted(
+    net: &EpsNet,
+    sched: &VpSchedule,
+    s: &Tensor,
+    x_k: &Tensor,
+    counts: &[i64],
+    opts: ReverseOptions,
+) -> Tensor {
+    let rows = x_k.size()[0];
+    let mut x = x_k.shallow_clone();
+    let device = x_k.device();
+    for t in (1..=sched.steps).rev() {
+        let n = counts[t];
+        if n == 0 {
+            continue;
+        }
+        let xa = x.narrow(0, 0, n);
+        let sa = s.narrow(0, 0, n);
+        let tt = Tensor::full([n, 1], t as f64, (Kind::Float, device));
+        let eps_hat = net.forward(&sa, &xa, &tt);
+        let (ah, ah_prev) = (sched.alpha_hats[t], sched.alpha_hats[t - 1]);
+        let mut x0 = (&xa - eps_hat.shallow_clone() * (1.0 - ah).sqrt()) / ah.sqrt();
+        if opts.clip {
+            x0 = x0.clamp(-1.0, 1.0);
+        }
+        let next = match opts.sampler {
+            Sampler::Ddpm => {
+                let (beta, alpha) = (sched.betas[t], sched.alphas[t]);
+                let mean = (x0 * (ah_prev.sqrt() * beta) + &xa * (alpha.sqrt() * (1.0 - ah_prev))) / (1.0 - ah);
+                if t > 1 && opts.temperature > 0.0 {
+                    mean + Tensor::randn_like(&xa) * (beta.sqrt() * opts.temperature)
+                } else {
+                    mean
+                }
+            }
+            Sampler::Ddim => {
+                // ε consistent with the (possibly clipped) x̂0, then the deterministic step.
+                let eps_c = (&xa - &x0 * ah.sqrt()) / (1.0 - ah).sqrt();
+                x0 * ah_prev.sqrt() + eps_c * (1.0 - ah_prev).sqrt()
+            }
+        };
+        x = if n == rows { next } else { Tensor::cat(&[next, x.narrow(0, n, rows - n)], 0) };
+    }
+    x
+}
+
+/// Samples actions from pure noise (k = T for every row).
+pub fn sample_from_noise(net: &EpsNet, sched: &VpSchedule, s: &Tensor, act_dim: i64, opts: ReverseOptions) -> Tensor {
+    let rows = s.size()[0];
+    let x_t = Tensor::randn([rows, act_dim], (Kind::Float, s.device()));
+    let counts = vec![rows; sched.steps + 1];
+    reverse_sorted(net, sched, s, &x_t, &counts, opts)
+}
+
+/// Draws k ~ U{1..T} for `rows` rows, sorted descending, with `counts[t]` = #rows with k ≥ t.
+pub fn sorted_steps(rows: i64, steps: usize, device: Device) -> (Tensor, Vec<i64>) {
+    let k = Tensor::randint_low(1, steps as i64 + 1, [rows], (Kind::Int64, device));
+    let (k_sorted, _) = k.sort(0, true);
+    let ks: Vec<i64> = Vec::<i64>::try_from(&k_sorted.to_device(Device::Cpu)).unwrap_or_default();
+    let mut counts = vec![0i64; steps + 1];
+    for t in 0..=steps {
+        counts[t] = ks.iter().filter(|&&v| v as usize >= t).count() as i64;
+    }
+    (k_sorted.view([-1, 1]), counts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::nn;
+
+    #[test]
+    fn vp_table_matches_the_reference_to_1e6() {
+        let s = VpSchedule::new(5);
+        let beta = [0.195875, 0.458818, 0.635781, 0.754878, 0.835031];
+        let ah = [0.804125, 0.435178, 0.158500, 0.038852, 0.006409];
+        for t in 1..=5 {
+            assert!((s.betas[t] - beta[t - 1]).abs() < 1e-6, "beta {t}: {}", s.betas[t]);
+            assert!((s.alpha_hats[t] - ah[t - 1]).abs() < 1e-6, "alpha_hat {t}: {}", s.alpha_hats[t]);
+        }
+        assert_eq!(s.alpha_hats[0], 1.0);
+    }
+
+    #[test]
+    fn last_step_returns_the_clipped_x0_and_per_row_k_is_respected() {
+        tch::manual_seed(3);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = EpsNet::new(&vs.root(), 2, 3, &[16, 16], 16, 32);
+        let sched = VpSchedule::new(5);
+        let s = Tensor::randn([4, 2], (Kind::Float, Device::Cpu));
+        let x1 = Tensor::randn([4, 3], (Kind::Float, Device::Cpu)) * 3.0;
+        // All rows at k = 1: one step, no noise, output = clip(x̂0).
+        let counts = [4, 4, 0, 0, 0, 0];
+        let opts = ReverseOptions { sampler: Sampler::Ddpm, clip: true, temperature: 1.0 };
+        let out = reverse_sorted(&net, &sched, &s, &x1, &counts, opts);
+        let t = Tensor::full([4, 1], 1.0, (Kind::Float, Device::Cpu));
+        let ah = sched.alpha_hats[1];
+        let x0 = ((&x1 - net.forward(&s, &x1, &t) * (1.0 - ah).sqrt()) / ah.sqrt()).clamp(-1.0, 1.0);
+        assert!((out - x0).abs().max().double_value(&[]) < 1e-5);
+        // Rows with k = 0 (counts exclude them) are untouched.
+        let counts = [4, 2, 2, 0, 0, 0];
+        let out = reverse_sorted(&net, &sched, &s, &x1, &counts, opts);
+        assert!((out.narrow(0, 2, 2) - x1.narrow(0, 2, 2)).abs().max().double_value(&[]) == 0.0);
+        assert!(out.narrow(0, 0, 2).abs().max().double_value(&[]) <= 1.0 + 1e-6);
+    }
+
+    #[test]
+    fn sorted_steps_counts_are_consistent() {
+        tch::manual_seed(0);
+        let (k, counts) = sorted_steps(1000, 5, Device::Cpu);
+        assert_eq!(counts[0], 1000);
+        assert_eq!(counts[1], 1000);
+        assert!(counts.windows(2).all(|w| w[0] >= w[1]));
+        let v: Vec<i64> = Vec::try_from(&k.view([-1])).expect("vec");
+        assert!(v.windows(2).all(|w| w[0] >= w[1]));
+        assert!(counts[5] > 120 && counts[5] < 280, "{counts:?}");
+    }
+}

@@ -1,0 +1,63 @@
+//! The evaluation protocol of the paper: E episodes of the task env, actions from
+//! `DiffusionAgent::act` (N_a candidates, argmax of the ensemble-mean target Q, clipped to
+//! [-1, 1]), D4RL-normalised score where the task has reference scores, else the mean return.
+
+use nspg_envs::{make, normalized_score, Env, ResetOptions};
+use tch::Device;
+
+use crate::agent::DiffusionAgent;
+use crate::data::obs_tensor;
+
+/// The outcome of one evaluation.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct EvalResult {
+    /// Mean undiscounted return.
+    pub mean_return: f64,
+    /// D4RL normalised score (×100) if the task has reference scores.
+    pub normalized_score: Option<f64>,
+    /// Mean episode length.
+    pub mean_length: f64,
+}
+
+impl EvalResult {
+    /// The number reported as "score": the normalised score if any, else the mean return.
+    pub fn score(&self) -> f64 {
+        self.normalized_score.unwrap_or(self.mean_return)
+    }
+}
+
+/// Runs `episodes` episodes of `task` in lockstep (one batched action selection per step), with
+/// reset seeds `seed, seed + 1, …`.
+pub fn evaluate(agent: &DiffusionAgent, task: &str, episodes: usize, seed: u64, device: Device) -> anyhow::Result<EvalResult> {
+    let mut envs: Vec<Box<dyn Env>> = (0..episodes).map(|_| make(task, &serde_json::Value::Null)).collect::<Result<_, _>>()?;
+    let mut obs = Vec::with_capacity(episodes);
+    for (i, env) in envs.iter_mut().enumerate() {
+        obs.push(env.reset(Some(seed + i as u64), &ResetOptions::default())?.0);
+    }
+    let mut alive: Vec<bool> = vec![true; episodes];
+    let mut returns = vec![0.0; episodes];
+    let mut lengths = vec![0usize; episodes];
+    while alive.iter().any(|&a| a) {
+        let idx: Vec<usize> = (0..episodes).filter(|&i| alive[i]).collect();
+        let rows: Vec<Vec<f64>> = idx.iter().map(|&i| obs[i].clone()).collect();
+        let actions = agent.act(&obs_tensor(&rows, device)).to_device(Device::Cpu);
+        let actions: Vec<f32> = Vec::try_from(actions.view([-1]))?;
+        let d = envs[idx[0]].action_space().size();
+        for (j, &i) in idx.iter().enumerate() {
+            let a: Vec<f64> = actions[j * d..(j + 1) * d].iter().map(|&x| f64::from(x)).collect();
+            let s = envs[i].step(&a)?;
+            returns[i] += s.reward;
+            lengths[i] += 1;
+            obs[i] = s.obs;
+            if s.terminated || s.truncated {
+                alive[i] = false;
+            }
+        }
+    }
+    let mean_return = returns.iter().sum::<f64>() / episodes.max(1) as f64;
+    Ok(EvalResult {
+        mean_return,
+        normalized_score: normalized_score(task, mean_return)?,
+        mean_length: lengths.iter().sum::<usize>() as f64 / episodes.max(1) as f64,
+    })
+}

@@ -1,0 +1,218 @@
+//! Networks of the diffusion agents: Flax-initialised dense layers, Mish MLPs, the critic
+//! ensemble as stacked weights (one batched matmul per layer for all heads), Fourier time
+//! features and the ε-network.
+
+use tch::nn::{Init, Path};
+use tch::{Kind, Tensor};
+
+/// Xavier-uniform bound for a (fan_in, fan_out) kernel (Flax's `xavier_uniform`).
+fn xavier(fan_in: i64, fan_out: i64) -> Init {
+    let b = (6.0 / (fan_in + fan_out) as f64).sqrt();
+    Init::Uniform { lo: -b, up: b }
+}
+
+/// A dense layer y = x W + b with Flax's default initialisation (xavier-uniform kernel, zero bias).
+#[derive(Debug)]
+pub struct Dense {
+    w: Tensor,
+    b: Tensor,
+}
+
+impl Dense {
+    /// A layer from `inp` to `out` features under `p`.
+    pub fn new(p: &Path, inp: i64, out: i64) -> Self {
+        Self { w: p.var("kernel", &[inp, out], xavier(inp, out)), b: p.var("bias", &[out], Init::Const(0.0)) }
+    }
+
+    /// Applies the layer to (…, inp).
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        x.matmul(&self.w) + &self.b
+    }
+}
+
+/// An MLP with Mish between layers and no final activation.
+#[derive(Debug)]
+pub struct Mlp {
+    layers: Vec<Dense>,
+}
+
+impl Mlp {
+    /// Widths `inp → hidden… → out`.
+    pub fn new(p: &Path, inp: i64, hidden: &[i64], out: i64) -> Self {
+        let mut dims = vec![inp];
+        dims.extend_from_slice(hidden);
+        dims.push(out);
+        let layers = dims.windows(2).enumerate().map(|(i, w)| Dense::new(&(p / format!("l{i}")), w[0], w[1])).collect();
+        Self { layers }
+    }
+
+    /// Applies the MLP.
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        let n = self.layers.len();
+        let mut h = self.layers[0].forward(x);
+        for layer in &self.layers[1..n] {
+            h = layer.forward(&h.mish());
+        }
+        h
+    }
+}
+
+/// H independent MLPs stored as stacked weights `[H, in, out]`, evaluated with one batched
+/// matmul per layer (`baddbmm`), as Flax's `nn.vmap` ensemble.
+#[derive(Debug)]
+pub struct EnsembleMlp {
+    heads: i64,
+    weights: Vec<(Tensor, Tensor)>,
+}
+
+impl EnsembleMlp {
+    /// `heads` MLPs of widths `inp → hidden… → out`, each head initialised independently.
+    pub fn new(p: &Path, heads: i64, inp: i64, hidden: &[i64], out: i64) -> Self {
+        let mut dims = vec![inp];
+        dims.extend_from_slice(hidden);
+        dims.push(out);
+        let weights = dims
+            .windows(2)
+            .enumerate()
+            .map(|(i, w)| {
+                let q = p / format!("l{i}");
+                (q.var("kernel", &[heads, w[0], w[1]], xavier(w[0], w[1])), q.var("bias", &[heads, 1, w[1]], Init::Const(0.0)))
+            })
+            .collect();
+        Self { heads, weights }
+    }
+
+    /// Applies every head to the same input (B, in), giving (H, B, out).
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        let (b, inp) = (x.size()[0], x.size()[1]);
+        let mut h = x.unsqueeze(0).expand([self.heads, b, inp], false);
+        let n = self.weights.len();
+        for (i, (w, bias)) in self.weights.iter().enumerate() {
+            h = bias.baddbmm(&h, w, 1.0, 1.0);
+            if i + 1 < n {
+                h = h.mish();
+            }
+        }
+        h
+    }
+}
+
+/// The critic ensemble Q_h(s, a), h = 1..H, on clean actions.
+#[derive(Debug)]
+pub struct Critic {
+    net: EnsembleMlp,
+}
+
+impl Critic {
+    /// H heads over concat[s, a].
+    pub fn new(p: &Path, heads: i64, obs_dim: i64, act_dim: i64, hidden: &[i64]) -> Self {
+        Self { net: EnsembleMlp::new(p, heads, obs_dim + act_dim, hidden, 1) }
+    }
+
+    /// Q values, shape (H, B).
+    pub fn forward(&self, s: &Tensor, a: &Tensor) -> Tensor {
+        self.net.forward(&Tensor::cat(&[s, a], 1)).squeeze_dim(-1)
+    }
+}
+
+/// Fixed Fourier features of the integer diffusion step (DAC's `FourierFeatures`, not learnable):
+/// `[cos(t f), sin(t f)]` with `f_j = exp(-j ln(10000) / (half - 1))`.
+#[derive(Debug)]
+pub struct FourierFeatures {
+    freqs: Tensor,
+}
+
+impl FourierFeatures {
+    /// `dim` output features (even).
+    pub fn new(dim: i64, device: tch::Device) -> Self {
+        let half = (dim / 2).max(1);
+        let denom = ((half - 1).max(1)) as f64;
+        let f: Vec<f32> = (0..half).map(|j| (-(j as f64) * 10000f64.ln() / denom).exp() as f32).collect();
+        Self { freqs: Tensor::from_slice(&f).to_device(device).unsqueeze(0) }
+    }
+
+    /// Features of t (B, 1) → (B, dim).
+    pub fn forward(&self, t: &Tensor) -> Tensor {
+        let arg = t.to_kind(Kind::Float).matmul(&self.freqs);
+        Tensor::cat(&[arg.cos(), arg.sin()], 1)
+    }
+}
+
+/// The noise predictor ε_θ(s, x_t, t): Fourier features → time MLP (32, 32), then an MLP over
+/// concat[s, x_t, t_emb] with Mish.
+#[derive(Debug)]
+pub struct EpsNet {
+    fourier: FourierFeatures,
+    time_mlp: Mlp,
+    net: Mlp,
+}
+
+impl EpsNet {
+    /// Builds the network.
+    pub fn new(p: &Path, obs_dim: i64, act_dim: i64, hidden: &[i64], time_dim: i64, time_hidden: i64) -> Self {
+        Self {
+            fourier: FourierFeatures::new(time_dim, p.device()),
+            time_mlp: Mlp::new(&(p / "time"), time_dim, &[time_hidden], time_hidden),
+            net: Mlp::new(&(p / "eps"), obs_dim + act_dim + time_hidden, hidden, act_dim),
+        }
+    }
+
+    /// ε̂ for states (B, ds), latents (B, d) and steps t (B, 1).
+    pub fn forward(&self, s: &Tensor, x: &Tensor, t: &Tensor) -> Tensor {
+        let temb = self.time_mlp.forward(&self.fourier.forward(t));
+        self.net.forward(&Tensor::cat(&[s, x, &temb], 1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::{nn, Device};
+
+    #[test]
+    fn ensemble_heads_are_independent_mlps() {
+        tch::manual_seed(0);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let e = EnsembleMlp::new(&vs.root(), 3, 4, &[8, 8], 1);
+        let x = Tensor::randn([5, 4], (Kind::Float, Device::Cpu));
+        let y = e.forward(&x);
+        assert_eq!(y.size(), vec![3, 5, 1]);
+        // Head 1 computed by hand with its slice of the stacked weights.
+        let mut h = x.shallow_clone();
+        for (i, (w, b)) in e.weights.iter().enumerate() {
+            h = h.matmul(&w.get(1)) + b.get(1);
+            if i + 1 < e.weights.len() {
+                h = h.mish();
+            }
+        }
+        let diff = (y.get(1) - h).abs().max().double_value(&[]);
+        assert!(diff < 1e-5, "{diff}");
+        // Heads differ (independent initialisation).
+        assert!((y.get(0) - y.get(1)).abs().max().double_value(&[]) > 1e-4);
+    }
+
+    #[test]
+    fn fourier_features_match_dac() {
+        let f = FourierFeatures::new(16, Device::Cpu);
+        let expect = [1.0, 0.26827, 0.071969, 0.019307, 0.005179, 0.001389, 0.000373, 0.0001];
+        for (j, e) in expect.iter().enumerate() {
+            let got = f.freqs.double_value(&[0, j as i64]);
+            assert!((got - e).abs() / e < 1e-3, "{j}: {got}");
+        }
+        let t = Tensor::from_slice(&[2.0f32]).unsqueeze(1);
+        let out = f.forward(&t);
+        assert!((out.double_value(&[0, 0]) - 2f64.cos()).abs() < 1e-6, "cos first");
+        assert!((out.double_value(&[0, 8]) - 2f64.sin()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn dense_init_is_xavier_with_zero_bias() {
+        tch::manual_seed(1);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let d = Dense::new(&vs.root(), 300, 100);
+        let b = (6.0f64 / 400.0).sqrt();
+        assert!(d.w.abs().max().double_value(&[]) <= b + 1e-7);
+        assert!(d.w.abs().max().double_value(&[]) > 0.9 * b);
+        assert_eq!(d.b.abs().sum(Kind::Float).double_value(&[]), 0.0);
+    }
+}
