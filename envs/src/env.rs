@@ -143,12 +143,25 @@ pub trait Env: Send + std::fmt::Debug {
     fn set_state(&mut self, state: &State) -> Result<()>;
     /// The current observation, computed from the current state.
     fn observation(&self) -> Vec<f64>;
-    /// Renders an RGB frame (H×W×3 bytes); filled in by the rendering module.
+    /// Renders an RGB frame (H×W×3 bytes, top row first) of the current state with the env's
+    /// camera and size (Gymnasium's `render()` in `rgb_array` mode).
     fn render(&mut self) -> Result<Image> {
         Err(crate::error::EnvError::RenderUnavailable(format!(
             "{} has no renderer in this build",
             self.spec().id
         )))
+    }
+    /// Renders a depth frame (metres, top row first) with the same camera and size as `render`.
+    fn render_depth(&mut self) -> Result<crate::render::DepthImage> {
+        Err(crate::error::EnvError::RenderUnavailable(format!(
+            "{} has no depth renderer in this build",
+            self.spec().id
+        )))
+    }
+    /// With `obs_type="pixels"`: the last observation as its exact `uint8` bytes (the same values
+    /// as the `f64` observation vector, which holds them for generic code). `None` otherwise.
+    fn pixels(&self) -> Option<&Image> {
+        None
     }
 }
 

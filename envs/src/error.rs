@@ -85,6 +85,9 @@ pub enum EnvError {
     /// Rendering is not available for this environment (yet, or in this build).
     #[error("rendering is not available: {0}")]
     RenderUnavailable(String),
+    /// Rendering failed (no EGL, bad camera, GL error); never a process exit.
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
 }
 
 /// Shorthand for results of this crate.

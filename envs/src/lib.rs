@@ -16,12 +16,14 @@ pub mod kwargs;
 pub mod locomotion;
 pub mod physics;
 pub mod registry;
+pub mod render;
 pub mod rng;
 pub mod space;
 
 pub use env::{check_action, Env, EnvSpec, Image, Info, InfoValue, ResetOptions, State, Step};
 pub use error::{EnvError, Result};
 pub use physics::Physics;
+pub use render::{DepthImage, FrameStack, Quality, RenderError};
 pub use registry::{ids, make, make_with_limit, normalized_score, registration};
 pub use rng::Rng;
 pub use space::{BoxSpace, DType};

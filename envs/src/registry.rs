@@ -30,8 +30,8 @@ macro_rules! builder {
     ($cfg:ty, $version:expr) => {
         |kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
             let cfg = <$cfg>::from_kwargs(kw, $version)?;
-            let _render = render_kwargs(kw)?;
-            Ok(Box::new(cfg.build(spec)?))
+            let render = render_kwargs(kw)?;
+            Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
         }
     };
 }

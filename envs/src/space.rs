@@ -50,6 +50,12 @@ impl BoxSpace {
         Self { low, high, shape: vec![n], dtype }
     }
 
+    /// Gymnasium's image space `Box(0, 255, (height, width, channels), uint8)`.
+    pub fn image(height: usize, width: usize, channels: usize) -> Self {
+        let n = height * width * channels;
+        Self { low: vec![0.0; n], high: vec![255.0; n], shape: vec![height, width, channels], dtype: DType::Uint8 }
+    }
+
     /// The number of scalar entries of one element.
     pub fn size(&self) -> usize {
         self.shape.iter().product()

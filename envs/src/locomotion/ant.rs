@@ -140,6 +140,12 @@ impl AntTask {
 }
 
 impl Task for AntTask {
+    /// Gymnasium's `DEFAULT_CAMERA_CONFIG` for this env (v5; the v2 ids use the same camera).
+    fn default_camera_config(&self) -> crate::render::CameraConfig {
+        use crate::render::CameraConfig;
+        CameraConfig { distance: Some(4.0), ..CameraConfig::default() }
+    }
+
     fn obs_dim(&self) -> usize {
         self.obs_dim
     }

@@ -73,6 +73,12 @@ pub struct HalfCheetahTask {
 }
 
 impl Task for HalfCheetahTask {
+    /// Gymnasium's `DEFAULT_CAMERA_CONFIG` for this env (v5; the v2 ids use the same camera).
+    fn default_camera_config(&self) -> crate::render::CameraConfig {
+        use crate::render::CameraConfig;
+        CameraConfig { distance: Some(4.0), ..CameraConfig::default() }
+    }
+
     fn obs_dim(&self) -> usize {
         self.obs_dim
     }

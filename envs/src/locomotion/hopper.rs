@@ -116,6 +116,12 @@ impl HopperTask {
 }
 
 impl Task for HopperTask {
+    /// Gymnasium's `DEFAULT_CAMERA_CONFIG` for this env (v5; the v2 ids use the same camera).
+    fn default_camera_config(&self) -> crate::render::CameraConfig {
+        use crate::render::CameraConfig;
+        CameraConfig { trackbodyid: Some(2), distance: Some(3.0), lookat: Some([0.0, 0.0, 1.15]), elevation: Some(-20.0), ..CameraConfig::default() }
+    }
+
     fn obs_dim(&self) -> usize {
         self.obs_dim
     }

@@ -11,7 +11,8 @@ pub mod half_cheetah;
 pub mod hopper;
 pub mod walker2d;
 
-use crate::env::{check_action, Env, EnvSpec, Info, InfoValue, ResetOptions, State, Step};
+use crate::env::{check_action, Env, EnvSpec, Image, Info, InfoValue, ResetOptions, State, Step};
+use crate::render::{CameraConfig, CameraSpec, DepthImage, EnvRenderer, Quality, RenderSettings, ViewConfig};
 use crate::kwargs::Kwargs;
 use crate::error::{EnvError, Result};
 use crate::physics::Physics;
@@ -66,6 +67,10 @@ pub trait Task: Send + 'static {
     fn reads_contact_forces(&self) -> bool {
         false
     }
+    /// Gymnasium's `DEFAULT_CAMERA_CONFIG` of the env (the free camera of `render()`).
+    fn default_camera_config(&self) -> CameraConfig {
+        CameraConfig::default()
+    }
 }
 
 /// A locomotion environment: [`Physics`] plus a [`Task`], with Gymnasium's reset/step protocol.
@@ -89,6 +94,11 @@ pub struct MujocoEnv<T: Task> {
     /// `cfrc_int` and `cfrc_ext`, which nothing else reads, so nspg calls it where the task reads
     /// `cfrc_ext` (Ant) and skips it elsewhere: observations and rewards are the same bits.
     rne_post_constraint: bool,
+    /// The rendering handle (no GL objects until the first frame); view 0 is `render()`'s.
+    renderer: EnvRenderer,
+    obs_type: ObsType,
+    /// The last pixel observation (`obs_type="pixels"`).
+    pixels: Option<Image>,
 }
 
 impl<T: Task> std::fmt::Debug for MujocoEnv<T> {
@@ -116,6 +126,11 @@ impl<T: Task> MujocoEnv<T> {
         let dt = physics.timestep() * frame_skip as f64;
         let obs_dim = task.obs_dim();
         let rne_post_constraint = version.rne_post_constraint() && task.reads_contact_forces();
+        let renderer = EnvRenderer::new(
+            physics.model(),
+            RenderSettings::default(),
+            vec![ViewConfig { width: 480, height: 480, camera: CameraSpec::Free(task.default_camera_config()) }],
+        )?;
         Ok(Self {
             physics,
             task,
@@ -133,7 +148,48 @@ impl<T: Task> MujocoEnv<T> {
             ctrl: vec![0.0; nu],
             obs_buf: Vec::with_capacity(obs_dim),
             rne_post_constraint,
+            renderer,
+            obs_type: ObsType::State,
+            pixels: None,
         })
+    }
+
+    /// Applies Gymnasium's rendering keyword arguments (camera, size, preset) and the
+    /// observation type; with `obs_type="pixels"` the observation space becomes
+    /// `Box(0, 255, (height, width, 3), uint8)`.
+    pub fn with_render(mut self, rk: &RenderKwargs) -> Result<Self> {
+        let config = rk.default_camera_config.clone().unwrap_or_else(|| self.task.default_camera_config());
+        let camera = match (rk.camera_id, &rk.camera_name) {
+            (Some(_), Some(_)) => unreachable_camera_pair()?,
+            (None, None) | (Some(-1), None) => CameraSpec::Free(config),
+            (Some(i), None) => match usize::try_from(i) {
+                Ok(i) => CameraSpec::Fixed(i),
+                Err(_) => {
+                    return Err(EnvError::BadKwarg {
+                        env: self.spec.id.clone(),
+                        key: "camera_id".into(),
+                        reason: format!("{i} is not a camera id (-1 is the free camera)"),
+                    });
+                }
+            },
+            (None, Some(name)) => CameraSpec::Named(name.clone()),
+        };
+        let settings = RenderSettings { quality: rk.render_quality, max_geom: rk.max_geom, visual_flags: rk.visual_options.clone() };
+        self.renderer = EnvRenderer::new(
+            self.physics.model(),
+            settings,
+            vec![ViewConfig { width: rk.width, height: rk.height, camera }],
+        )?;
+        self.obs_type = rk.obs_type;
+        if rk.obs_type == ObsType::Pixels {
+            self.observation_space = crate::space::BoxSpace::image(rk.height, rk.width, 3);
+        }
+        Ok(self)
+    }
+
+    /// The rendering handle.
+    pub fn renderer(&self) -> &EnvRenderer {
+        &self.renderer
     }
 
     /// The physics (for benchmarks, rendering and tests).
@@ -151,10 +207,20 @@ impl<T: Task> MujocoEnv<T> {
         self.elapsed_steps
     }
 
-    fn obs_now(&mut self) -> Vec<f64> {
+    /// The state observation into `obs_buf`; with pixel observations also the frame, returned
+    /// as the observation (its bytes as exact `f64` values).
+    fn obs_now(&mut self) -> Result<Vec<f64>> {
         self.obs_buf.clear();
         self.task.observe(&self.physics, &mut self.obs_buf);
-        self.obs_buf.clone()
+        match self.obs_type {
+            ObsType::State => Ok(self.obs_buf.clone()),
+            ObsType::Pixels => {
+                let (img, _) = self.renderer.render(0, self.physics.data_mut(), false)?;
+                let obs = img.rgb.iter().map(|&b| f64::from(b)).collect();
+                self.pixels = Some(img);
+                Ok(obs)
+            }
+        }
     }
 }
 
@@ -198,7 +264,7 @@ impl<T: Task> Env for MujocoEnv<T> {
         self.physics.set_qpos_qvel(&qpos, &qvel)?;
         self.elapsed_steps = 0;
         self.needs_reset = false;
-        let obs = self.obs_now();
+        let obs = self.obs_now()?;
         Ok((obs, self.task.reset_info(&self.physics)))
     }
 
@@ -218,11 +284,11 @@ impl<T: Task> Env for MujocoEnv<T> {
         }
         let before = self.task.before_step(&self.physics);
         let warning = self.physics.step(&self.ctrl, self.frame_skip, self.rne_post_constraint);
-        let obs = self.obs_now();
-        if let Some(i) = obs.iter().position(|x| !x.is_finite()) {
+        let obs = self.obs_now()?;
+        if let Some(i) = self.obs_buf.iter().position(|x| !x.is_finite()) {
             return Err(EnvError::Diverged(format!(
                 "observation entry {i} is {} after step {}{}",
-                obs[i],
+                self.obs_buf[i],
                 self.elapsed_steps + 1,
                 warning.map(|w| format!(" (MuJoCo: {w})")).unwrap_or_default()
             )));
@@ -244,11 +310,40 @@ impl<T: Task> Env for MujocoEnv<T> {
         self.physics.set_qpos_qvel(&state.qpos, &state.qvel)
     }
 
+    /// With pixel observations this is the last frame rendered by `reset`/`step` (rendering
+    /// needs `&mut self`); state observations are computed from the current state.
     fn observation(&self) -> Vec<f64> {
+        if self.obs_type == ObsType::Pixels {
+            return match &self.pixels {
+                Some(img) => img.rgb.iter().map(|&b| f64::from(b)).collect(),
+                None => vec![0.0; self.observation_space.size()],
+            };
+        }
         let mut out = Vec::with_capacity(self.task.obs_dim());
         self.task.observe(&self.physics, &mut out);
         out
     }
+
+    fn render(&mut self) -> Result<Image> {
+        Ok(self.renderer.render(0, self.physics.data_mut(), false)?.0)
+    }
+
+    fn render_depth(&mut self) -> Result<DepthImage> {
+        let (_, depth) = self.renderer.render(0, self.physics.data_mut(), true)?;
+        depth.ok_or_else(|| EnvError::RenderUnavailable("no depth buffer was read".into()))
+    }
+
+    fn pixels(&self) -> Option<&Image> {
+        self.pixels.as_ref()
+    }
+}
+
+fn unreachable_camera_pair() -> Result<CameraSpec> {
+    Err(EnvError::BadKwarg {
+        env: "render".into(),
+        key: "camera_name".into(),
+        reason: "camera_id and camera_name cannot both be given".into(),
+    })
 }
 
 /// Σ a² (the control cost's core), summed in order.
@@ -277,42 +372,82 @@ pub(crate) fn xml_file_kwarg(kw: &mut Kwargs, default_name: &str) -> Result<Opti
     Ok(kw.opt_string("xml_file")?.filter(|f| f != default_name))
 }
 
-/// Reads (and for now only validates) Gymnasium's `MujocoEnv` rendering keyword arguments, so
-/// that code written for Gymnasium passes them unchanged; the render module consumes them.
+/// Reads Gymnasium's `MujocoEnv` rendering keyword arguments plus nspg's `render_quality`
+/// (`reference` | `fast`) and `obs_type` (`state` | `pixels`).
 pub(crate) fn render_kwargs(kw: &mut Kwargs) -> Result<RenderKwargs> {
+    let bad = |key: &str, reason: String| EnvError::BadKwarg { env: "render".into(), key: key.into(), reason };
     let render_mode = kw.opt_string("render_mode")?;
     if let Some(m) = &render_mode
         && !matches!(m.as_str(), "rgb_array" | "depth_array" | "rgbd_tuple" | "human")
     {
-        return Err(EnvError::BadKwarg {
-            env: "render".into(),
-            key: "render_mode".into(),
-            reason: format!("unknown render mode '{m}' (valid: rgb_array, depth_array, rgbd_tuple, human)"),
-        });
+        return Err(bad("render_mode", format!("unknown render mode '{m}' (valid: rgb_array, depth_array, rgbd_tuple, human)")));
     }
+    let camera_id = match kw.ignored("camera_id") {
+        None => None,
+        Some(v) => match v.as_i64() {
+            Some(i) if i >= -1 => Some(i),
+            _ => return Err(bad("camera_id", format!("expected -1 (free camera) or a camera index, got {v}"))),
+        },
+    };
+    let camera_name = kw.opt_string("camera_name")?;
+    if camera_id.is_some() && camera_name.is_some() {
+        return Err(bad("camera_name", "camera_id and camera_name cannot both be given".into()));
+    }
+    let default_camera_config = match kw.ignored("default_camera_config") {
+        None => None,
+        Some(v) => Some(CameraConfig::from_json(&v)?),
+    };
+    let visual_options = match kw.ignored("visual_options") {
+        None => Vec::new(),
+        Some(serde_json::Value::Object(m)) => {
+            let mut out = Vec::new();
+            for (k, v) in m {
+                let i: usize = k.parse().map_err(|_| bad("visual_options", format!("key '{k}' is not an mjtVisFlag index")))?;
+                let on = match v {
+                    serde_json::Value::Bool(b) => b,
+                    serde_json::Value::Number(n) if n.as_u64().is_some_and(|x| x <= 1) => n.as_u64() == Some(1),
+                    other => return Err(bad("visual_options", format!("flag {i}: expected true/false, got {other}"))),
+                };
+                out.push((i, on));
+            }
+            out
+        }
+        Some(v) => return Err(bad("visual_options", format!("expected an object {{flag index: bool}}, got {v}"))),
+    };
+    let render_quality = match kw.opt_string("render_quality")? {
+        None => Quality::Reference,
+        Some(q) => Quality::parse(&q)?,
+    };
+    let obs_type = match kw.opt_string("obs_type")?.as_deref() {
+        None | Some("state") => ObsType::State,
+        Some("pixels") => ObsType::Pixels,
+        Some(other) => return Err(bad("obs_type", format!("unknown observation type '{other}' (valid: state, pixels)"))),
+    };
     Ok(RenderKwargs {
         render_mode,
         width: kw.positive_usize("width", 480)?,
         height: kw.positive_usize("height", 480)?,
-        camera: match (kw.name_or_index("camera_id")?, kw.opt_string("camera_name")?) {
-            (Some(_), Some(_)) => {
-                return Err(EnvError::BadKwarg {
-                    env: "render".into(),
-                    key: "camera_name".into(),
-                    reason: "camera_id and camera_name cannot both be given".into(),
-                });
-            }
-            (Some(id), None) => Some(id),
-            (None, Some(name)) => Some(crate::kwargs::NameOrIndex::Name(name)),
-            (None, None) => None,
-        },
-        default_camera_config: kw.ignored("default_camera_config"),
+        camera_id,
+        camera_name,
+        default_camera_config,
         max_geom: kw.positive_usize("max_geom", 1000)?,
-        visual_options: kw.ignored("visual_options"),
+        visual_options,
+        render_quality,
+        obs_type,
     })
 }
 
-/// Gymnasium's rendering keyword arguments.
+/// What an env observes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ObsType {
+    /// The reference env's state vector (float64).
+    #[default]
+    State,
+    /// An RGB frame of `render()`'s camera and size, `Box(0, 255, (H, W, 3), uint8)`.
+    Pixels,
+}
+
+/// Gymnasium's rendering keyword arguments, plus nspg's preset and observation type.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderKwargs {
     /// `None`, or one of Gymnasium's MuJoCo render modes.
@@ -321,12 +456,18 @@ pub struct RenderKwargs {
     pub width: usize,
     /// Frame height in pixels (480).
     pub height: usize,
-    /// A camera by id or name (default: the model's `track` camera, else a free camera).
-    pub camera: Option<crate::kwargs::NameOrIndex>,
-    /// Free-camera settings (distance, azimuth, elevation, lookat, trackbodyid).
-    pub default_camera_config: Option<serde_json::Value>,
+    /// `camera_id`: -1 is the free camera, others a model camera.
+    pub camera_id: Option<i64>,
+    /// `camera_name`: a model camera.
+    pub camera_name: Option<String>,
+    /// Free-camera settings (replaces the env's `DEFAULT_CAMERA_CONFIG`, as in Gymnasium).
+    pub default_camera_config: Option<CameraConfig>,
     /// Maximum number of geoms in the render scene.
     pub max_geom: usize,
-    /// MuJoCo visual flags to toggle.
-    pub visual_options: Option<serde_json::Value>,
+    /// MuJoCo visual flags to set (mjtVisFlag index, on).
+    pub visual_options: Vec<(usize, bool)>,
+    /// The quality preset.
+    pub render_quality: Quality,
+    /// State or pixel observations.
+    pub obs_type: ObsType,
 }
