@@ -5,4 +5,5 @@
 pub mod bench;
 pub mod python;
 pub mod quickstart;
+pub mod render;
 pub mod rollout;

@@ -37,6 +37,36 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Record an episode (random actions) as a GIF or a PNG sequence.
+    Render {
+        /// The env id, e.g. Hopper-v5.
+        #[arg(long)]
+        env: String,
+        /// Keyword arguments as a JSON object, e.g. '{"width": 256, "height": 256, "render_quality": "fast"}'.
+        #[arg(long, default_value = "{}")]
+        kwargs: String,
+        /// A policy checkpoint (not yet available: random actions are used without it).
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        /// Steps after the reset (the episode may end earlier).
+        #[arg(long, default_value_t = 200)]
+        steps: usize,
+        /// Reset seed (also seeds the random actions).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// An .npz with qpos and qvel to start from instead of the seeded reset noise.
+        #[arg(long)]
+        init_state: Option<PathBuf>,
+        /// Output: a .gif file, or a folder for PNG frames.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// A folder for PNG frames (frame_00000.png, ...), with or without --out.
+        #[arg(long)]
+        png_dir: Option<PathBuf>,
+        /// GIF frames per second (default: the env's 1/dt, at most 50).
+        #[arg(long)]
+        fps: Option<f64>,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -76,6 +106,21 @@ enum BenchCommand {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// Render frames/s (64×64, 256×256; reference and fast presets) beside Python's mujoco.Renderer.
+    Render {
+        /// The env for the single-env rows.
+        #[arg(long, default_value = "Hopper-v5")]
+        env: String,
+        /// Seconds per measurement.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+        /// Skip the Python reference.
+        #[arg(long)]
+        no_reference: bool,
+        /// Also write the rows as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
 }
 
 fn main() -> anyhow::Result<()> {
@@ -96,6 +141,21 @@ fn main() -> anyhow::Result<()> {
         Command::Bench { what: BenchCommand::Envs { env, steps, repeats, no_reference, json } } => {
             let rows = nspg_agents::bench::bench_envs(&env, steps, repeats.max(1), !no_reference)?;
             print!("{}", nspg_agents::bench::env_table(&rows));
+            if let Some(path) = json {
+                std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
+        }
+        Command::Render { env, kwargs, policy, steps, seed, init_state, out, png_dir, fps } => {
+            let kwargs: serde_json::Value = serde_json::from_str(&kwargs).context("--kwargs is not valid JSON")?;
+            let args = nspg_agents::render::RenderArgs { env, kwargs, seed, steps, policy, init_state, out, png_dir, fps };
+            let s = nspg_agents::render::render(&args)?;
+            let paths: Vec<String> = s.written.iter().map(|p| p.display().to_string()).collect();
+            eprintln!("wrote {} frames to {}", s.frames, paths.join(", "));
+        }
+        Command::Bench { what: BenchCommand::Render { env, seconds, no_reference, json } } => {
+            let rows = nspg_agents::render::bench_render(&env, seconds, !no_reference)?;
+            print!("{}", nspg_agents::render::render_table(&rows));
             if let Some(path) = json {
                 std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
                     .with_context(|| format!("writing {}", path.display()))?;

@@ -1,0 +1,222 @@
+//! `nspg render`: an episode as a GIF or a PNG sequence, and `nspg bench render`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use nspg_envs::{make, Env, Image, ResetOptions, Rng};
+use serde::Serialize;
+
+const PY_RENDER_SCRIPT: &str = include_str!("../benches/render_python.py");
+
+/// Arguments of `nspg render`.
+#[derive(Debug, Clone)]
+pub struct RenderArgs {
+    /// The env id.
+    pub env: String,
+    /// Keyword arguments (rendering ones included: width, height, camera_*, render_quality).
+    pub kwargs: serde_json::Value,
+    /// Reset seed (also seeds the random actions).
+    pub seed: u64,
+    /// Steps to take after the reset (frames = steps + 1, fewer if the episode ends).
+    pub steps: usize,
+    /// A policy checkpoint (not available yet).
+    pub policy: Option<PathBuf>,
+    /// An .npz with qpos and qvel to start from instead of the seeded reset noise.
+    pub init_state: Option<PathBuf>,
+    /// Output GIF path, or a folder for PNG frames when it has no `.gif` extension.
+    pub out: Option<PathBuf>,
+    /// A folder for PNG frames (`frame_00000.png`, ...).
+    pub png_dir: Option<PathBuf>,
+    /// GIF frames per second (default: the env's 1/dt, capped at 50).
+    pub fps: Option<f64>,
+}
+
+/// What `nspg render` wrote.
+#[derive(Debug, Clone)]
+pub struct RenderSummary {
+    /// Frames rendered.
+    pub frames: usize,
+    /// Files or folders written.
+    pub written: Vec<PathBuf>,
+}
+
+/// Runs one episode with random actions and records every frame.
+pub fn record_episode(args: &RenderArgs) -> anyhow::Result<(Vec<Image>, f64)> {
+    if let Some(p) = &args.policy {
+        anyhow::bail!(
+            "--policy {}: policy checkpoints are not yet available (the agents come with the NSAC milestone); omit --policy for random actions",
+            p.display()
+        );
+    }
+    let mut env = make(&args.env, &args.kwargs)?;
+    env.reset(Some(args.seed), &ResetOptions::default())?;
+    if let Some(path) = &args.init_state {
+        env.set_state(&crate::rollout::read_state(path)?)?;
+    }
+    let mut rng = Rng::seed_from_u64(args.seed ^ 0x5eed_0f_ac7);
+    let mut frames = vec![env.render()?];
+    for _ in 0..args.steps {
+        let a = env.action_space().sample(&mut rng);
+        let step = env.step(&a)?;
+        frames.push(env.render()?);
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    Ok((frames, env.dt()))
+}
+
+/// Writes frames as an animated GIF (NeuQuant palette per frame).
+pub fn write_gif(path: &Path, frames: &[Image], fps: f64) -> anyhow::Result<()> {
+    let first = frames.first().context("no frames to write")?;
+    let (w, h) = (u16::try_from(first.width)?, u16::try_from(first.height)?);
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    let tmp = path.with_extension("gif.part");
+    {
+        let file = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        let mut enc = gif::Encoder::new(std::io::BufWriter::new(file), w, h, &[])?;
+        enc.set_repeat(gif::Repeat::Infinite)?;
+        let delay = (100.0 / fps.max(1.0)).round().clamp(2.0, 65535.0) as u16;
+        for f in frames {
+            let mut frame = gif::Frame::from_rgb_speed(w, h, &f.rgb, 10);
+            frame.delay = delay;
+            enc.write_frame(&frame)?;
+        }
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// Writes one RGB frame as a PNG.
+pub fn write_png(path: &Path, img: &Image) -> anyhow::Result<()> {
+    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), u32::try_from(img.width)?, u32::try_from(img.height)?);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header()?;
+    writer.write_image_data(&img.rgb)?;
+    writer.finish()?;
+    Ok(())
+}
+
+/// Writes frames as `dir/frame_00000.png`, ...
+pub fn write_png_dir(dir: &Path, frames: &[Image]) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for (i, f) in frames.iter().enumerate() {
+        write_png(&dir.join(format!("frame_{i:05}.png")), f)?;
+    }
+    Ok(())
+}
+
+/// The whole `nspg render` command.
+pub fn render(args: &RenderArgs) -> anyhow::Result<RenderSummary> {
+    if args.out.is_none() && args.png_dir.is_none() {
+        anyhow::bail!("give --out episode.gif (or --out DIR / --png-dir DIR for PNG frames)");
+    }
+    let (frames, dt) = record_episode(args)?;
+    let fps = args.fps.unwrap_or((1.0 / dt).min(50.0));
+    let mut written = Vec::new();
+    if let Some(out) = &args.out {
+        if out.extension().is_some_and(|e| e.eq_ignore_ascii_case("gif")) {
+            write_gif(out, &frames, fps)?;
+        } else {
+            write_png_dir(out, &frames)?;
+        }
+        written.push(out.clone());
+    }
+    if let Some(dir) = &args.png_dir {
+        write_png_dir(dir, &frames)?;
+        written.push(dir.clone());
+    }
+    Ok(RenderSummary { frames: frames.len(), written })
+}
+
+/// One row of `nspg bench render`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RenderBenchRow {
+    /// What was measured.
+    pub case: String,
+    /// The preset.
+    pub preset: String,
+    /// Frame side in pixels.
+    pub size: usize,
+    /// nspg frames/s.
+    pub nspg_fps: f64,
+    /// Python `mujoco.Renderer` frames/s in the same run (same model, preset and camera).
+    pub python_fps: Option<f64>,
+}
+
+fn time_frames(envs: &mut [Box<dyn Env>], seconds: f64, min_frames: usize) -> anyhow::Result<f64> {
+    for e in envs.iter_mut() {
+        e.render()?; // contexts made before the clock starts
+    }
+    let t0 = Instant::now();
+    let mut n = 0usize;
+    while n < min_frames || t0.elapsed().as_secs_f64() < seconds {
+        for e in envs.iter_mut() {
+            e.render()?;
+            n += 1;
+        }
+    }
+    Ok(n as f64 / t0.elapsed().as_secs_f64())
+}
+
+fn python_fps(env: &str, preset: &str, size: usize, seconds: f64) -> Option<f64> {
+    let out = std::process::Command::new(crate::python::interpreter())
+        .env("MUJOCO_GL", "egl")
+        .args(["-c", PY_RENDER_SCRIPT, env, preset, &size.to_string(), &seconds.to_string()])
+        .output()
+        .ok()?;
+    if !out.status.success() {
+        eprintln!("python mujoco.Renderer reference failed: {}", String::from_utf8_lossy(&out.stderr));
+        return None;
+    }
+    let v: serde_json::Value = serde_json::from_slice(out.stdout.rsplit(|b| *b == b'\n').find(|l| !l.is_empty())?).ok()?;
+    v.get("fps")?.as_f64()
+}
+
+fn make_rendering(id: &str, preset: &str, size: usize, seed: u64) -> anyhow::Result<Box<dyn Env>> {
+    let mut e = make(id, &serde_json::json!({"width": size, "height": size, "render_quality": preset}))?;
+    e.reset(Some(seed), &ResetOptions::default())?;
+    Ok(e)
+}
+
+/// Frames/s at 64×64 and 256×256 for both presets beside Python's `mujoco.Renderer`, and 8 envs
+/// (4 models × 2) rendering round-robin in one process.
+pub fn bench_render(env: &str, seconds: f64, with_python: bool) -> anyhow::Result<Vec<RenderBenchRow>> {
+    let mut rows = Vec::new();
+    for preset in ["reference", "fast"] {
+        for size in [64usize, 256] {
+            let mut envs = vec![make_rendering(env, preset, size, 0)?];
+            let nspg_fps = time_frames(&mut envs, seconds, 3)?;
+            let python_fps = if with_python { python_fps(env, preset, size, seconds) } else { None };
+            rows.push(RenderBenchRow { case: env.to_string(), preset: preset.into(), size, nspg_fps, python_fps });
+        }
+    }
+    let ids = ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"];
+    for preset in ["fast", "reference"] {
+        let mut envs = Vec::new();
+        for (i, id) in ids.iter().cycle().take(8).enumerate() {
+            envs.push(make_rendering(id, preset, 64, i as u64)?);
+        }
+        let nspg_fps = time_frames(&mut envs, seconds, 8)?;
+        rows.push(RenderBenchRow { case: "8 envs (4 models ×2)".into(), preset: preset.into(), size: 64, nspg_fps, python_fps: None });
+    }
+    Ok(rows)
+}
+
+/// Formats the rows as a Markdown table.
+pub fn render_table(rows: &[RenderBenchRow]) -> String {
+    let mut s = String::from("| case | preset | size | nspg frames/s | Python mujoco.Renderer frames/s | nspg / Python |\n|---|---|---|---|---|---|\n");
+    for r in rows {
+        let (p, ratio) = match r.python_fps {
+            Some(p) => (format!("{p:.1}"), format!("{:.2}×", r.nspg_fps / p)),
+            None => ("n/a".into(), "n/a".into()),
+        };
+        s += &format!("| {} | {} | {}×{} | {:.1} | {} | {} |\n", r.case, r.preset, r.size, r.size, r.nspg_fps, p, ratio);
+    }
+    s
+}
