@@ -5,6 +5,10 @@ import subprocess
 
 import pytest
 
+# The rendering parity tests compare against Python's EGL renderer; mujoco picks its GL backend
+# when first imported, so this must be set before any test module imports mujoco.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
