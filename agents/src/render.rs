@@ -54,7 +54,7 @@ pub fn record_episode(args: &RenderArgs) -> anyhow::Result<(Vec<Image>, f64)> {
     if let Some(path) = &args.init_state {
         env.set_state(&crate::rollout::read_state(path)?)?;
     }
-    let mut rng = Rng::seed_from_u64(args.seed ^ 0x5eed_0f_ac7);
+    let mut rng = Rng::seed_from_u64(args.seed ^ 0x0005_eed0_fac7);
     let mut frames = vec![env.render()?];
     for _ in 0..args.steps {
         let a = env.action_space().sample(&mut rng);

@@ -162,10 +162,8 @@ impl CameraSpec {
 
     /// The `mjvCamera` Gymnasium would render with, built from the state at the first frame.
     pub(crate) fn initial_camera(&self, data: &MjData<Arc<MjModel>>) -> MjvCamera {
-        let mut cam = MjvCamera::default();
         // OffScreenViewer._init_camera.
-        cam.type_ = MjtCamera::mjCAMERA_FREE as i32;
-        cam.fixedcamid = -1;
+        let mut cam = MjvCamera { type_: MjtCamera::mjCAMERA_FREE as i32, fixedcamid: -1, ..MjvCamera::default() };
         let xpos = data.geom_xpos();
         for i in 0..3 {
             cam.lookat[i] = median(xpos.iter().map(|p| p[i]).collect());

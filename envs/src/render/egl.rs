@@ -184,7 +184,12 @@ fn query_devices(egl: &EglInstance) -> Vec<(*mut c_void, bool)> {
     };
     // SAFETY: eglGetProcAddress returned these entry points for the names whose signatures
     // (EGL_EXT_device_enumeration / EGL_EXT_device_query) the aliases spell out.
-    let (qd, qs): (QueryDevices, QueryDeviceString) = unsafe { (std::mem::transmute(qd), std::mem::transmute(qs)) };
+    let (qd, qs): (QueryDevices, QueryDeviceString) = unsafe {
+        (
+            std::mem::transmute::<extern "system" fn(), QueryDevices>(qd),
+            std::mem::transmute::<extern "system" fn(), QueryDeviceString>(qs),
+        )
+    };
     let mut devices = vec![std::ptr::null_mut::<c_void>(); 16];
     let mut n: egl::Int = 0;
     // SAFETY: `devices` has room for the 16 entries announced; `n` receives the count.

@@ -245,10 +245,9 @@ impl Drop for EnvRenderer {
             let _ = THREAD_GL.try_with(|t| {
                 if let Ok(mut slot) = t.try_borrow_mut()
                     && let Some(tgl) = slot.as_mut()
+                    && tgl.gl.make_current().is_ok()
                 {
-                    if tgl.gl.make_current().is_ok() {
-                        tgl.renderers.remove(&self.key);
-                    }
+                    tgl.renderers.remove(&self.key);
                 }
             });
         }
