@@ -66,3 +66,34 @@ fn rollout_errors_are_clear() {
     assert_eq!(code, 0, "{err}");
     assert!(out.exists());
 }
+
+#[test]
+fn render_writes_a_gif_and_png_frames() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let gif = dir.path().join("sub/ep.gif");
+    let pngs = dir.path().join("frames");
+    let (g, p) = (gif.to_str().expect("utf8"), pngs.to_str().expect("utf8"));
+    let kw = r#"{"width": 48, "height": 32, "render_quality": "fast"}"#;
+    let (code, _, err) = nspg(&["render", "--env", "HalfCheetah-v5", "--kwargs", kw, "--steps", "4", "--out", g, "--png-dir", p]);
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(&gif).expect("gif");
+    assert!(bytes.starts_with(b"GIF89a"), "not a GIF");
+    assert_eq!(u16::from_le_bytes([bytes[6], bytes[7]]), 48, "GIF width");
+    let n = std::fs::read_dir(&pngs).expect("pngs").count();
+    assert_eq!(n, 5, "reset frame + 4 steps");
+    assert!(std::fs::read(pngs.join("frame_00004.png")).expect("png").starts_with(b"\x89PNG"));
+}
+
+#[test]
+fn render_errors_are_clear() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let gif = dir.path().join("ep.gif");
+    let g = gif.to_str().expect("utf8");
+    let (code, _, err) = nspg(&["render", "--env", "Hopper-v5", "--policy", "x.ckpt", "--out", g]);
+    assert_ne!(code, 0);
+    assert!(err.contains("not yet available"), "{err}");
+    let (code, _, err) = nspg(&["render", "--env", "Hopper-v5", "--kwargs", r#"{"camera_name": "top"}"#, "--out", g]);
+    assert_ne!(code, 0);
+    assert!(err.contains("no camera named 'top'") && err.contains("track"), "{err}");
+    assert!(!gif.exists(), "nothing is written on error");
+}
