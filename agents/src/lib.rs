@@ -15,6 +15,7 @@ pub mod optim;
 pub mod plot;
 pub mod python;
 pub mod quickstart;
+pub mod render;
 pub mod rollout;
 pub mod toy;
 pub mod train;
