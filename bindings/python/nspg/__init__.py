@@ -1,0 +1,57 @@
+"""nspg: MuJoCo RL environments in Rust with Gymnasium's API.
+
+Importing the package registers every env of the Rust registry under the namespace ``nspg/``::
+
+    import gymnasium as gym
+    import nspg  # noqa: F401  (or: gym.make("nspg:nspg/Hopper-v5"))
+
+    env = gym.make("nspg/Hopper-v5")
+    envs = gym.make_vec("nspg/Hopper-v5", num_envs=8)  # native Rust vector env (threads)
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+from nspg import datasets
+from nspg._core import RenderUnavailableError, __version__, ids, normalized_score, registration
+from nspg.envs import NspgEnv
+from nspg.vector import NspgVectorEnv
+
+NAMESPACE = "nspg"
+
+__all__ = [
+    "NAMESPACE",
+    "NspgEnv",
+    "NspgVectorEnv",
+    "RenderUnavailableError",
+    "__version__",
+    "datasets",
+    "ids",
+    "normalized_score",
+    "register_all",
+    "registration",
+]
+
+
+def register_all() -> list[str]:
+    """Registers every Rust env id as ``nspg/<id>`` (idempotent); returns the Gymnasium ids."""
+    out = []
+    for env_id in ids():
+        gym_id = f"{NAMESPACE}/{env_id}"
+        out.append(gym_id)
+        if gym_id in gymnasium.registry:
+            continue
+        reg = registration(env_id)
+        gymnasium.register(
+            id=gym_id,
+            entry_point="nspg.envs:NspgEnv",
+            vector_entry_point="nspg.vector:NspgVectorEnv",
+            max_episode_steps=reg["max_episode_steps"],
+            reward_threshold=reg["reward_threshold"],
+            kwargs={"env_id": env_id},
+        )
+    return out
+
+
+register_all()

@@ -1,0 +1,45 @@
+"""Helpers shared by the env classes: keyword arguments as JSON, seeds, spaces."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+
+
+def _jsonable(v: Any) -> Any:
+    """Gymnasium kwargs → JSON values the Rust side reads (inf as "inf", tuples as lists)."""
+    if isinstance(v, np.ndarray):
+        return [_jsonable(x) for x in v.tolist()]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        if math.isnan(v):
+            raise ValueError("NaN is not a valid keyword argument value")
+        return "inf" if v > 0 else "-inf"
+    if isinstance(v, (tuple, list)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    return v
+
+
+def kwargs_json(kwargs: dict[str, Any]) -> str:
+    """The JSON text of keyword arguments for ``nspg._core``."""
+    return json.dumps(_jsonable(kwargs), allow_nan=False)
+
+
+def rust_seed(seed: int) -> int:
+    """The Rust seed a Python seed maps to: Gymnasium's ``np_random(seed)`` draws it (style.md 2.6)."""
+    rng, _ = seeding.np_random(seed)
+    return int(rng.integers(2**63))
+
+
+def box(d: dict[str, Any]) -> spaces.Box:
+    """A ``gymnasium.spaces.Box`` from the Rust space dict, with the declared dtype."""
+    dtype = np.dtype(d["dtype"])
+    return spaces.Box(low=d["low"].astype(dtype), high=d["high"].astype(dtype), shape=tuple(d["shape"]), dtype=dtype)

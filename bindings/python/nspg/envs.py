@@ -1,0 +1,76 @@
+"""``NspgEnv``: a thin ``gymnasium.Env`` over one Rust environment."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from nspg import _core
+from nspg._util import box, kwargs_json
+
+
+class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Any env of the nspg registry (``env_id``) with Gymnasium's API.
+
+    Keyword arguments are the reference env's (``ctrl_cost_weight``, ``healthy_z_range``, ...).
+    The Rust env never truncates: ``gymnasium.make``'s ``TimeLimit`` does. Observations are
+    float64, actions float32 Boxes (any array-like is accepted and converted to float64).
+    ``set_state(qpos, qvel)`` and ``state()`` exist as on Gymnasium's ``MujocoEnv``.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(self, env_id: str, render_mode: str | None = None, **kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not supported (valid: None, 'rgb_array')")
+        if render_mode is not None:
+            kwargs["render_mode"] = render_mode
+        self.env_id = env_id
+        self.render_mode = render_mode
+        self._env = _core.RustEnv(env_id, kwargs_json(kwargs))
+        sp = self._env.spaces()
+        self.observation_space = box(sp["observation"])
+        self.action_space = box(sp["action"])
+        self.dt: float = self._env.dt
+        self.metadata = {**type(self).metadata, "render_fps": int(np.round(1.0 / self.dt))}
+        self._rust_seeded = False
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Starts an episode; a seed (or the first reset) reseeds the Rust generator from ``np_random``."""
+        super().reset(seed=seed)
+        rseed = None
+        if seed is not None or not self._rust_seeded:
+            rseed = int(self.np_random.integers(2**63))
+            self._rust_seeded = True
+        return self._env.reset(rseed)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """One step; a wrong shape or a NaN/inf entry raises ``ValueError``."""
+        return self._env.step(np.ascontiguousarray(action, dtype=np.float64))
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The current ``(qpos, qvel)``."""
+        return self._env.state()
+
+    def set_state(self, qpos: Any, qvel: Any) -> None:
+        """Sets ``qpos``/``qvel`` and recomputes derived quantities (``mj_forward``)."""
+        self._env.set_state(np.ascontiguousarray(qpos, dtype=np.float64), np.ascontiguousarray(qvel, dtype=np.float64))
+
+    def _get_obs(self) -> np.ndarray:
+        """The observation of the current state (as Gymnasium's ``MujocoEnv._get_obs``)."""
+        return self._env.observation()
+
+    def render(self) -> np.ndarray | None:
+        """An (H, W, 3) uint8 frame for ``render_mode="rgb_array"``; None (with a warning) without a mode."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. "
+                f'You can specify the render_mode at initialization, e.g. gym.make("nspg/{self.env_id}", render_mode="rgb_array")'
+            )
+            return None
+        return self._env.render()
+
+    def close(self) -> None:
+        """Releases nothing yet (the Rust env is freed with the object); may be called twice."""

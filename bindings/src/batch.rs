@@ -1,0 +1,350 @@
+//! A batch of environments stepped on worker threads, with Gymnasium's NEXT_STEP autoreset.
+//!
+//! The envs are split into contiguous chunks, one per worker; the calling thread steps the first
+//! chunk itself and `min(N, cores) - 1` persistent threads step the others. Jobs are boxed
+//! closures sent over channels, so every operation (step, reset, state, set_state) reuses the
+//! same pool. Pure Rust, so it is tested without Python.
+
+use std::ops::Range;
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+use nspg_envs::{check_action, Env, EnvError, Info, ResetOptions, State, Step};
+
+/// What can go wrong in a batch operation.
+#[derive(Debug, thiserror::Error)]
+pub enum BatchError {
+    /// A sub-environment failed.
+    #[error("sub-env {index}: {source}")]
+    Env {
+        /// The index of the sub-env.
+        index: usize,
+        /// Its error.
+        source: EnvError,
+    },
+    /// An input with the wrong shape.
+    #[error("{0}")]
+    Shape(String),
+    /// A worker thread is gone (it panicked).
+    #[error("a worker thread of the vector env stopped unexpectedly")]
+    WorkerLost,
+}
+
+/// Shorthand for batch results.
+pub type Result<T> = std::result::Result<T, BatchError>;
+
+/// One sub-env and its autoreset flag.
+#[derive(Debug)]
+struct Slot {
+    env: Box<dyn Env>,
+    /// The last step ended the episode: the next `step` resets instead (NEXT_STEP).
+    autoreset: bool,
+}
+
+impl Slot {
+    fn step(&mut self, action: &[f64]) -> std::result::Result<Step, EnvError> {
+        if self.autoreset {
+            let (obs, info) = self.env.reset(None, &ResetOptions::default())?;
+            self.autoreset = false;
+            return Ok(Step { obs, reward: 0.0, terminated: false, truncated: false, info });
+        }
+        let step = self.env.step(action)?;
+        self.autoreset = step.terminated || step.truncated;
+        Ok(step)
+    }
+}
+
+type Job = Box<dyn FnOnce(&mut [Slot]) + Send>;
+
+#[derive(Debug)]
+struct Worker {
+    jobs: Option<Sender<Job>>,
+    handle: Option<JoinHandle<()>>,
+    range: Range<usize>,
+}
+
+/// The results of one batched step, one entry per sub-env.
+#[derive(Debug, Default)]
+pub struct BatchStep {
+    /// Rewards.
+    pub reward: Vec<f64>,
+    /// Terminated flags.
+    pub terminated: Vec<bool>,
+    /// Truncated flags.
+    pub truncated: Vec<bool>,
+    /// Info dicts.
+    pub info: Vec<Info>,
+}
+
+/// N environments of one id, stepped in parallel.
+#[derive(Debug)]
+pub struct Batch {
+    local: Vec<Slot>,
+    workers: Vec<Worker>,
+    num_envs: usize,
+    obs_dim: usize,
+    act_dim: usize,
+}
+
+/// Splits `n` items into `k` contiguous ranges of near-equal size.
+fn split(n: usize, k: usize) -> Vec<Range<usize>> {
+    let (base, extra) = (n / k, n % k);
+    let mut start = 0;
+    (0..k)
+        .map(|i| {
+            let len = base + usize::from(i < extra);
+            let r = start..start + len;
+            start += len;
+            r
+        })
+        .collect()
+}
+
+impl Batch {
+    /// Builds a batch from `envs` (all of one id) with `threads` workers in all (the calling
+    /// thread included), clamped to `1..=envs.len()`.
+    pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Result<Self> {
+        let num_envs = envs.len();
+        let first = envs.first().ok_or_else(|| BatchError::Shape("num_envs must be at least 1".into()))?;
+        let obs_dim = first.observation_space().size();
+        let act_dim = first.action_space().size();
+        let ranges = split(num_envs, threads.clamp(1, num_envs));
+        let mut slots = envs.into_iter().map(|env| Slot { env, autoreset: false });
+        let local: Vec<Slot> = slots.by_ref().take(ranges[0].len()).collect();
+        let mut workers = Vec::with_capacity(ranges.len() - 1);
+        for range in ranges.into_iter().skip(1) {
+            let mut chunk: Vec<Slot> = slots.by_ref().take(range.len()).collect();
+            let (tx, rx): (Sender<Job>, Receiver<Job>) = channel();
+            let handle = std::thread::Builder::new()
+                .name(format!("nspg-vec-{}", range.start))
+                .spawn(move || {
+                    while let Ok(job) = rx.recv() {
+                        job(&mut chunk);
+                    }
+                })
+                .map_err(|_| BatchError::WorkerLost)?;
+            workers.push(Worker { jobs: Some(tx), handle: Some(handle), range });
+        }
+        Ok(Self { local, workers, num_envs, obs_dim, act_dim })
+    }
+
+    /// The number of sub-envs.
+    pub fn num_envs(&self) -> usize {
+        self.num_envs
+    }
+
+    /// The number of threads stepping (the caller's included).
+    pub fn num_threads(&self) -> usize {
+        self.workers.len() + 1
+    }
+
+    /// The observation size of one sub-env.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// The action size of one sub-env.
+    pub fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    /// The first sub-env (for its spaces and spec).
+    pub fn first(&self) -> Option<&dyn Env> {
+        self.local.first().map(|s| s.env.as_ref())
+    }
+
+    /// Runs `f(global_index, slot)` on every sub-env in parallel and returns the results in order.
+    fn map<R, F>(&mut self, f: F) -> Result<Vec<R>>
+    where
+        R: Send + 'static,
+        F: Fn(usize, &mut Slot) -> R + Send + Sync + 'static,
+    {
+        let f = Arc::new(f);
+        let mut replies = Vec::with_capacity(self.workers.len());
+        for w in &self.workers {
+            let (tx, rx) = channel::<Vec<R>>();
+            let f = Arc::clone(&f);
+            let start = w.range.start;
+            let job: Job = Box::new(move |chunk: &mut [Slot]| {
+                let out = chunk.iter_mut().enumerate().map(|(i, s)| f(start + i, s)).collect();
+                let _ = tx.send(out);
+            });
+            w.jobs.as_ref().ok_or(BatchError::WorkerLost)?.send(job).map_err(|_| BatchError::WorkerLost)?;
+            replies.push(rx);
+        }
+        let mut out: Vec<R> = self.local.iter_mut().enumerate().map(|(i, s)| f(i, s)).collect();
+        for rx in replies {
+            out.extend(rx.recv().map_err(|_| BatchError::WorkerLost)?);
+        }
+        Ok(out)
+    }
+
+    /// Resets every sub-env (`seeds[i]` as in `Env::reset`) and writes the observations into
+    /// `obs` (row-major `num_envs × obs_dim`).
+    pub fn reset(&mut self, seeds: &[Option<u64>], obs: &mut [f64]) -> Result<Vec<Info>> {
+        if seeds.len() != self.num_envs {
+            return Err(BatchError::Shape(format!("expected {} seeds, got {}", self.num_envs, seeds.len())));
+        }
+        self.check_obs_buffer(obs)?;
+        let seeds: Arc<[Option<u64>]> = seeds.into();
+        let results = self.map(move |i, slot| {
+            slot.autoreset = false;
+            slot.env.reset(seeds[i], &ResetOptions::default())
+        })?;
+        let mut infos = Vec::with_capacity(self.num_envs);
+        for (i, (r, row)) in results.into_iter().zip(obs.chunks_exact_mut(self.obs_dim)).enumerate() {
+            let (o, info) = r.map_err(|source| BatchError::Env { index: i, source })?;
+            row.copy_from_slice(&o);
+            infos.push(info);
+        }
+        Ok(infos)
+    }
+
+    /// Steps every sub-env with its row of `actions` (`num_envs × act_dim`, checked for shape and
+    /// finiteness before anything moves), autoresetting those whose previous step ended an episode.
+    pub fn step(&mut self, actions: &[f64], obs: &mut [f64]) -> Result<BatchStep> {
+        if actions.len() != self.num_envs * self.act_dim {
+            return Err(BatchError::Shape(format!(
+                "actions have {} entries, expected shape ({}, {})",
+                actions.len(),
+                self.num_envs,
+                self.act_dim
+            )));
+        }
+        self.check_obs_buffer(obs)?;
+        for (index, a) in actions.chunks_exact(self.act_dim).enumerate() {
+            check_action(a, self.act_dim).map_err(|source| BatchError::Env { index, source })?;
+        }
+        let act_dim = self.act_dim;
+        let actions: Arc<[f64]> = actions.into();
+        let results = self.map(move |i, slot| slot.step(&actions[i * act_dim..(i + 1) * act_dim]))?;
+        let mut out = BatchStep {
+            reward: Vec::with_capacity(self.num_envs),
+            terminated: Vec::with_capacity(self.num_envs),
+            truncated: Vec::with_capacity(self.num_envs),
+            info: Vec::with_capacity(self.num_envs),
+        };
+        let mut first_err = None;
+        for (i, (r, row)) in results.into_iter().zip(obs.chunks_exact_mut(self.obs_dim)).enumerate() {
+            match r {
+                Ok(s) => {
+                    row.copy_from_slice(&s.obs);
+                    out.reward.push(s.reward);
+                    out.terminated.push(s.terminated);
+                    out.truncated.push(s.truncated);
+                    out.info.push(s.info);
+                }
+                Err(source) => {
+                    first_err.get_or_insert(BatchError::Env { index: i, source });
+                }
+            }
+        }
+        first_err.map_or(Ok(out), Err)
+    }
+
+    /// The qpos/qvel of every sub-env.
+    pub fn states(&mut self) -> Result<Vec<State>> {
+        self.map(|_, slot| slot.env.state())
+    }
+
+    /// Sets the state of sub-env `index` (and clears its autoreset flag); returns its observation.
+    pub fn set_state(&mut self, index: usize, state: State) -> Result<Vec<f64>> {
+        if index >= self.num_envs {
+            return Err(BatchError::Shape(format!("sub-env index {index} out of range (num_envs = {})", self.num_envs)));
+        }
+        let state = Arc::new(state);
+        let results = self.map(move |i, slot| {
+            (i == index).then(|| {
+                slot.autoreset = false;
+                slot.env.set_state(&state).map(|()| slot.env.observation())
+            })
+        })?;
+        match results.into_iter().nth(index).flatten() {
+            Some(r) => r.map_err(|source| BatchError::Env { index, source }),
+            None => Err(BatchError::WorkerLost),
+        }
+    }
+
+    fn check_obs_buffer(&self, obs: &[f64]) -> Result<()> {
+        if obs.len() == self.num_envs * self.obs_dim {
+            Ok(())
+        } else {
+            Err(BatchError::Shape(format!(
+                "observation buffer has {} entries, expected {} × {}",
+                obs.len(),
+                self.num_envs,
+                self.obs_dim
+            )))
+        }
+    }
+}
+
+impl Drop for Batch {
+    fn drop(&mut self) {
+        for w in &mut self.workers {
+            w.jobs.take();
+            if let Some(h) = w.handle.take() {
+                let _ = h.join();
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn envs(n: usize) -> Vec<Box<dyn Env>> {
+        (0..n)
+            .map(|_| {
+                nspg_envs::make_with_limit("Hopper-v5", &serde_json::json!({"max_episode_steps": 5}), true)
+                    .expect("hopper")
+            })
+            .collect()
+    }
+
+    #[test]
+    fn split_is_contiguous_and_balanced() {
+        assert_eq!(split(5, 2), vec![0..3, 3..5]);
+        assert_eq!(split(8, 3), vec![0..3, 3..6, 6..8]);
+    }
+
+    #[test]
+    fn parallel_equals_serial_with_next_step_autoreset() {
+        let n = 5;
+        let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
+        let mut par = Batch::new(envs(n), 3).expect("batch");
+        let mut ser = Batch::new(envs(n), 1).expect("batch");
+        assert_eq!(par.num_threads(), 3);
+        let d = par.obs_dim();
+        let (mut o1, mut o2) = (vec![0.0; n * d], vec![0.0; n * d]);
+        par.reset(&seeds, &mut o1).expect("reset");
+        ser.reset(&seeds, &mut o2).expect("reset");
+        assert_eq!(o1, o2);
+        let actions = vec![0.1; n * par.act_dim()];
+        for t in 0..12 {
+            let a = par.step(&actions, &mut o1).expect("step");
+            let b = ser.step(&actions, &mut o2).expect("step");
+            assert_eq!(o1, o2);
+            assert_eq!(a.reward, b.reward);
+            // 5-step limit: steps 5 and 11 (1-based) truncate, steps 6 and 12 are autoresets.
+            assert_eq!(a.truncated[0], t == 4 || t == 10, "t={t}");
+            if t == 5 || t == 11 {
+                assert_eq!(a.reward[0], 0.0);
+                assert!(!a.terminated[0] && !a.truncated[0]);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_actions_name_the_sub_env() {
+        let mut b = Batch::new(envs(2), 2).expect("batch");
+        let mut o = vec![0.0; 2 * b.obs_dim()];
+        b.reset(&[Some(0), Some(1)], &mut o).expect("reset");
+        let err = b.step(&[0.0; 3], &mut o).expect_err("short").to_string();
+        assert!(err.contains("(2, 3)"), "{err}");
+        let err = b.step(&[0.0, 0.0, 0.0, 0.0, f64::NAN, 0.0], &mut o).expect_err("nan").to_string();
+        assert!(err.contains("sub-env 1") && err.contains("entry 1"), "{err}");
+    }
+}

@@ -1,0 +1,520 @@
+//! `nspg._core`: the compiled half of the `nspg` Python package.
+//!
+//! Thin pyo3 classes over `nspg_envs` (one env, a threaded batch) and `nspg_datasets`; the
+//! Gymnasium classes live in Python (`python/nspg/`), because a pyo3 class cannot subclass
+//! `gymnasium.Env`. The GIL is released while Rust steps, resets or renders.
+
+pub mod batch;
+
+use std::sync::Mutex;
+
+use numpy::{PyArray1, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use nspg_envs::{Env, EnvError, Info, InfoValue, ResetOptions, State};
+
+use crate::batch::{Batch, BatchError};
+
+create_exception!(_core, RenderUnavailableError, PyRuntimeError, "Rendering is not available for this env or build.");
+
+/// Maps an env error to the Python exception a caller expects (ValueError for bad input).
+fn env_err(e: EnvError) -> PyErr {
+    let msg = e.to_string();
+    match e {
+        EnvError::UnknownEnv { .. }
+        | EnvError::UnknownKwarg { .. }
+        | EnvError::BadKwarg { .. }
+        | EnvError::KwargsNotObject(_)
+        | EnvError::ActionShape { .. }
+        | EnvError::NonFiniteAction { .. }
+        | EnvError::BadState(_)
+        | EnvError::ModelLoad { .. }
+        | EnvError::MissingElement { .. } => PyValueError::new_err(msg),
+        EnvError::ModelNotFound(_) => PyFileNotFoundError::new_err(msg),
+        EnvError::RenderUnavailable(_) => RenderUnavailableError::new_err(msg),
+        EnvError::StepBeforeReset | EnvError::Diverged(_) => PyRuntimeError::new_err(msg),
+    }
+}
+
+/// Maps a batch error like [`env_err`], keeping the sub-env index in the message.
+fn batch_err(e: BatchError) -> PyErr {
+    match e {
+        BatchError::Env { index, source } => {
+            let err = env_err(source);
+            Python::attach(|py| {
+                let msg = format!("sub-env {index}: {}", err.value(py));
+                if err.is_instance_of::<PyValueError>(py) {
+                    PyValueError::new_err(msg)
+                } else {
+                    PyRuntimeError::new_err(msg)
+                }
+            })
+        }
+        BatchError::Shape(m) => PyValueError::new_err(m),
+        BatchError::WorkerLost => PyRuntimeError::new_err(e.to_string()),
+    }
+}
+
+/// Parses the JSON text of the keyword arguments (written by the Python side).
+fn parse_kwargs(kwargs_json: &str) -> PyResult<serde_json::Value> {
+    serde_json::from_str(kwargs_json).map_err(|e| PyValueError::new_err(format!("keyword arguments are not valid JSON: {e}")))
+}
+
+/// Converts one info value to a Python object.
+fn info_value<'py>(py: Python<'py>, v: &InfoValue) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        InfoValue::Float(x) => x.into_pyobject(py)?.into_any(),
+        InfoValue::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        InfoValue::Int(i) => i.into_pyobject(py)?.into_any(),
+        InfoValue::Vector(v) => PyArray1::from_slice(py, v).into_any(),
+        InfoValue::Text(s) => s.into_pyobject(py)?.into_any(),
+    })
+}
+
+/// An info dict as a Python dict (keys in the env's order).
+fn info_dict<'py>(py: Python<'py>, info: &Info) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in info.iter() {
+        d.set_item(k, info_value(py, v)?)?;
+    }
+    Ok(d)
+}
+
+/// Gymnasium's vector info: for each key, an array over sub-envs plus a `_key` bool mask
+/// (`VectorEnv._add_info`'s layout and dtypes).
+fn batched_info<'py>(py: Python<'py>, infos: &[Info]) -> PyResult<Bound<'py, PyDict>> {
+    let n = infos.len();
+    let mut keys: Vec<&'static str> = Vec::new();
+    for info in infos {
+        for k in info.keys() {
+            if !keys.contains(&k) {
+                keys.push(k);
+            }
+        }
+    }
+    let d = PyDict::new(py);
+    for key in keys {
+        let mask: Vec<bool> = infos.iter().map(|i| i.get(key).is_some()).collect();
+        let first = infos.iter().find_map(|i| i.get(key));
+        let array: Bound<'py, PyAny> = match first {
+            Some(InfoValue::Float(_)) => {
+                let col: Vec<f64> = infos.iter().map(|i| i.get_f64(key).unwrap_or(0.0)).collect();
+                PyArray1::from_vec(py, col).into_any()
+            }
+            Some(InfoValue::Bool(_)) => {
+                let col: Vec<bool> =
+                    infos.iter().map(|i| matches!(i.get(key), Some(InfoValue::Bool(true)))).collect();
+                PyArray1::from_vec(py, col).into_any()
+            }
+            Some(InfoValue::Int(_)) => {
+                let col: Vec<i64> = infos
+                    .iter()
+                    .map(|i| match i.get(key) {
+                        Some(InfoValue::Int(x)) => *x,
+                        _ => 0,
+                    })
+                    .collect();
+                PyArray1::from_vec(py, col).into_any()
+            }
+            Some(InfoValue::Vector(v0)) => {
+                let m = v0.len();
+                let mut flat = vec![0.0; n * m];
+                for (row, i) in flat.chunks_exact_mut(m.max(1)).zip(infos) {
+                    if let Some(InfoValue::Vector(v)) = i.get(key)
+                        && v.len() == m
+                    {
+                        row.copy_from_slice(v);
+                    }
+                }
+                PyArray1::from_vec(py, flat).reshape([n, m])?.into_any()
+            }
+            // Text and anything else: an object array with None where absent.
+            _ => {
+                let items: Vec<Bound<'py, PyAny>> = infos
+                    .iter()
+                    .map(|i| match i.get(key) {
+                        Some(v) => info_value(py, v),
+                        None => Ok(py.None().into_bound(py)),
+                    })
+                    .collect::<PyResult<_>>()?;
+                let kw = PyDict::new(py);
+                kw.set_item("dtype", "object")?;
+                let arr = py.import("numpy")?.call_method("empty", (n,), Some(&kw))?;
+                for (idx, item) in items.into_iter().enumerate() {
+                    arr.set_item(idx, item)?;
+                }
+                arr
+            }
+        };
+        d.set_item(key, array)?;
+        d.set_item(format!("_{key}"), PyArray1::from_vec(py, mask))?;
+    }
+    Ok(d)
+}
+
+/// Reads a float64 action array, checking its shape against `(n,)` with a message naming both.
+fn action_slice<'a>(action: &'a PyReadonlyArrayDyn<'_, f64>, n: usize) -> PyResult<&'a [f64]> {
+    let shape = action.shape();
+    if shape != [n] {
+        return Err(PyValueError::new_err(format!("action has shape {}, expected shape ({n},)", fmt_shape(shape))));
+    }
+    action.as_slice().map_err(|e| PyValueError::new_err(format!("action must be a contiguous float64 array: {e}")))
+}
+
+/// A shape as Python prints it: `(3,)`, `(2, 3)`, `()`.
+fn fmt_shape(shape: &[usize]) -> String {
+    match shape {
+        [one] => format!("({one},)"),
+        _ => format!("({})", shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+    }
+}
+
+/// A read-only 1-D float64 array from Python, as a Vec.
+fn vec_f64(a: &PyReadonlyArrayDyn<'_, f64>, what: &str) -> PyResult<Vec<f64>> {
+    if a.ndim() != 1 {
+        return Err(PyValueError::new_err(format!("{what} must be 1-D, got shape {}", fmt_shape(a.shape()))));
+    }
+    Ok(a.as_array().iter().copied().collect())
+}
+
+/// Space facts of an env as a dict (low, high, shape, dtype for both spaces).
+fn spaces_dict<'py>(py: Python<'py>, env: &dyn Env) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, space) in [("observation", env.observation_space()), ("action", env.action_space())] {
+        let s = PyDict::new(py);
+        s.set_item("low", PyArray1::from_slice(py, &space.low).reshape(space.shape.clone())?)?;
+        s.set_item("high", PyArray1::from_slice(py, &space.high).reshape(space.shape.clone())?)?;
+        s.set_item("shape", pyo3::types::PyTuple::new(py, &space.shape)?)?;
+        s.set_item("dtype", space.dtype.numpy_name())?;
+        d.set_item(name, s)?;
+    }
+    Ok(d)
+}
+
+/// One Rust environment (`nspg_envs::make_with_limit(id, kwargs, time_limit=False)`).
+#[pyclass(module = "nspg._core")]
+struct RustEnv {
+    env: Mutex<Box<dyn Env>>,
+    act_dim: usize,
+}
+
+impl RustEnv {
+    fn env_mut(&mut self) -> &mut Box<dyn Env> {
+        // A poisoned lock only means a panic elsewhere; the env itself is still usable.
+        self.env.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+#[pymethods]
+impl RustEnv {
+    /// Builds `env_id` with keyword arguments given as JSON text; never truncates.
+    #[new]
+    fn new(py: Python<'_>, env_id: &str, kwargs_json: &str) -> PyResult<Self> {
+        let kwargs = parse_kwargs(kwargs_json)?;
+        let env = py.detach(|| nspg_envs::make_with_limit(env_id, &kwargs, false)).map_err(env_err)?;
+        let act_dim = env.action_space().size();
+        Ok(Self { env: Mutex::new(env), act_dim })
+    }
+
+    /// The observation and action spaces as dicts of low/high/shape/dtype.
+    fn spaces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        spaces_dict(py, self.env_mut().as_ref())
+    }
+
+    /// Seconds of simulated time per step.
+    #[getter]
+    fn dt(&mut self) -> f64 {
+        self.env_mut().dt()
+    }
+
+    /// Starts an episode; `seed` reseeds the Rust generator, None continues its stream.
+    #[pyo3(signature = (seed=None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let env = self.env_mut();
+        let (obs, info) = py.detach(|| env.reset(seed, &ResetOptions::default())).map_err(env_err)?;
+        Ok((PyArray1::from_vec(py, obs), info_dict(py, &info)?))
+    }
+
+    /// One step with a float64 action of shape (action_dim,).
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, bool, bool, Bound<'py, PyDict>)> {
+        let n = self.act_dim;
+        let a = action_slice(&action, n)?;
+        let env = self.env_mut();
+        let s = py.detach(|| env.step(a)).map_err(env_err)?;
+        Ok((PyArray1::from_vec(py, s.obs), s.reward, s.terminated, s.truncated, info_dict(py, &s.info)?))
+    }
+
+    /// The current (qpos, qvel).
+    fn state<'py>(&mut self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let s = self.env_mut().state();
+        (PyArray1::from_vec(py, s.qpos), PyArray1::from_vec(py, s.qvel))
+    }
+
+    /// Sets qpos/qvel (with mj_forward), like Gymnasium's `MujocoEnv.set_state`.
+    fn set_state(&mut self, qpos: PyReadonlyArrayDyn<'_, f64>, qvel: PyReadonlyArrayDyn<'_, f64>) -> PyResult<()> {
+        let state = State { qpos: vec_f64(&qpos, "qpos")?, qvel: vec_f64(&qvel, "qvel")? };
+        self.env_mut().set_state(&state).map_err(env_err)
+    }
+
+    /// The observation of the current state.
+    fn observation<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.env_mut().observation())
+    }
+
+    /// An RGB frame (H, W, 3) uint8; raises RenderUnavailableError where there is no renderer.
+    fn render<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let env = self.env_mut();
+        let img = py.detach(|| env.render()).map_err(env_err)?;
+        let (h, w) = (img.height, img.width);
+        PyArray1::from_vec(py, img.rgb).reshape([h, w, 3])
+    }
+}
+
+/// N Rust environments of one id stepped on worker threads, NEXT_STEP autoreset, own time limit.
+#[pyclass(module = "nspg._core")]
+struct RustBatch {
+    batch: Mutex<Batch>,
+    num_envs: usize,
+    obs_dim: usize,
+    act_dim: usize,
+}
+
+impl RustBatch {
+    fn batch_mut(&mut self) -> &mut Batch {
+        self.batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+/// The number of worker threads for `n` envs: `min(n, available cores)`, or `threads` if given.
+fn thread_count(n: usize, threads: Option<usize>) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    threads.unwrap_or(cores).clamp(1, n.max(1))
+}
+
+#[pymethods]
+impl RustBatch {
+    /// Builds `num_envs` copies of `env_id`; `max_episode_steps` (None: no limit) truncates inside.
+    #[new]
+    #[pyo3(signature = (env_id, num_envs, kwargs_json, max_episode_steps=None, num_threads=None))]
+    fn new(
+        py: Python<'_>,
+        env_id: &str,
+        num_envs: usize,
+        kwargs_json: &str,
+        max_episode_steps: Option<usize>,
+        num_threads: Option<usize>,
+    ) -> PyResult<Self> {
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("num_envs must be at least 1"));
+        }
+        let mut kwargs = parse_kwargs(kwargs_json)?;
+        let limit = max_episode_steps.is_some();
+        if let (Some(m), serde_json::Value::Object(map)) = (max_episode_steps, &mut kwargs) {
+            map.insert("max_episode_steps".into(), m.into());
+        }
+        let batch = py
+            .detach(|| {
+                let envs = (0..num_envs)
+                    .map(|_| nspg_envs::make_with_limit(env_id, &kwargs, limit))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|source| BatchError::Env { index: 0, source })?;
+                Batch::new(envs, thread_count(num_envs, num_threads))
+            })
+            .map_err(batch_err)?;
+        let (obs_dim, act_dim) = (batch.obs_dim(), batch.act_dim());
+        Ok(Self { batch: Mutex::new(batch), num_envs, obs_dim, act_dim })
+    }
+
+    /// The number of sub-envs.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.num_envs
+    }
+
+    /// The observation size of one sub-env.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// The action size of one sub-env.
+    #[getter]
+    fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    /// The number of threads that step (the caller's included).
+    #[getter]
+    fn num_threads(&mut self) -> usize {
+        self.batch_mut().num_threads()
+    }
+
+    /// Seconds of simulated time per step.
+    #[getter]
+    fn dt(&mut self) -> f64 {
+        self.batch_mut().first().map_or(0.0, |e| e.dt())
+    }
+
+    /// The single-env spaces as dicts of low/high/shape/dtype.
+    fn spaces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        match self.batch_mut().first() {
+            Some(env) => spaces_dict(py, env),
+            None => Err(PyRuntimeError::new_err("empty batch")),
+        }
+    }
+
+    /// Resets every sub-env with `seeds` (a list of int-or-None, one per env), writing the
+    /// observations into `obs` (float64, shape (num_envs, obs_dim)); returns the batched info.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Vec<Option<u64>>,
+        obs: Bound<'py, PyArrayDyn<f64>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut buf = obs.try_readwrite().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
+        let out = buf.as_slice_mut().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
+        let batch = self.batch_mut();
+        let infos = py.detach(|| batch.reset(&seeds, out)).map_err(batch_err)?;
+        batched_info(py, &infos)
+    }
+
+    /// Steps every sub-env with `actions` (float64, (num_envs, action_dim)); observations go into
+    /// `obs`, rewards/terminated/truncated into the given 1-D buffers; returns the batched info.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArrayDyn<'py, f64>,
+        obs: Bound<'py, PyArrayDyn<f64>>,
+        reward: Bound<'py, PyArrayDyn<f64>>,
+        terminated: Bound<'py, PyArrayDyn<bool>>,
+        truncated: Bound<'py, PyArrayDyn<bool>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (n, m) = (self.num_envs, self.act_dim);
+        if actions.shape() != [n, m] {
+            return Err(PyValueError::new_err(format!(
+                "actions have shape {}, expected shape ({n}, {m})",
+                fmt_shape(actions.shape())
+            )));
+        }
+        let a = actions.as_slice().map_err(|e| PyValueError::new_err(format!("actions: {e}")))?;
+        let mut buf = obs.try_readwrite().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
+        let out = buf.as_slice_mut().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
+        let batch = self.batch_mut();
+        let s = py.detach(|| batch.step(a, out)).map_err(batch_err)?;
+        drop(buf);
+        {
+            let mut w = reward.try_readwrite().map_err(|e| PyValueError::new_err(format!("reward buffer: {e}")))?;
+            let sl = w.as_slice_mut().map_err(|e| PyValueError::new_err(format!("reward buffer: {e}")))?;
+            if sl.len() != n {
+                return Err(PyValueError::new_err(format!("reward buffer must have shape ({n},)")));
+            }
+            sl.copy_from_slice(&s.reward);
+        }
+        for (dst, src) in [(&terminated, &s.terminated), (&truncated, &s.truncated)] {
+            let mut w = dst.try_readwrite().map_err(|e| PyValueError::new_err(format!("flag buffer: {e}")))?;
+            let sl = w.as_slice_mut().map_err(|e| PyValueError::new_err(format!("flag buffer: {e}")))?;
+            if sl.len() != n {
+                return Err(PyValueError::new_err(format!("flag buffers must have shape ({n},)")));
+            }
+            sl.copy_from_slice(src);
+        }
+        batched_info(py, &s.info)
+    }
+
+    /// The (qpos, qvel) of every sub-env, as two lists of arrays.
+    fn states<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyList>, Bound<'py, PyList>)> {
+        let batch = self.batch_mut();
+        let states = py.detach(|| batch.states()).map_err(batch_err)?;
+        let qpos = PyList::new(py, states.iter().map(|s| PyArray1::from_slice(py, &s.qpos)))?;
+        let qvel = PyList::new(py, states.iter().map(|s| PyArray1::from_slice(py, &s.qvel)))?;
+        Ok((qpos, qvel))
+    }
+
+    /// Sets the state of sub-env `index`; returns its new observation.
+    fn set_state<'py>(
+        &mut self,
+        py: Python<'py>,
+        index: usize,
+        qpos: PyReadonlyArrayDyn<'py, f64>,
+        qvel: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let state = State { qpos: vec_f64(&qpos, "qpos")?, qvel: vec_f64(&qvel, "qvel")? };
+        let batch = self.batch_mut();
+        let obs = py.detach(|| batch.set_state(index, state)).map_err(batch_err)?;
+        Ok(PyArray1::from_vec(py, obs))
+    }
+}
+
+/// The registered ids, in the registry's order.
+#[pyfunction]
+fn ids() -> Vec<&'static str> {
+    nspg_envs::ids()
+}
+
+/// Registration facts of `env_id`: dict with max_episode_steps, reward_threshold, ref_scores, description.
+#[pyfunction]
+fn registration<'py>(py: Python<'py>, env_id: &str) -> PyResult<Bound<'py, PyDict>> {
+    let r = nspg_envs::registration(env_id).map_err(env_err)?;
+    let d = PyDict::new(py);
+    d.set_item("id", r.id)?;
+    d.set_item("max_episode_steps", r.max_episode_steps)?;
+    d.set_item("reward_threshold", r.reward_threshold)?;
+    d.set_item("ref_scores", r.ref_scores)?;
+    d.set_item("description", r.description)?;
+    Ok(d)
+}
+
+/// D4RL's normalised score of a return (None for ids without reference scores).
+#[pyfunction]
+fn normalized_score(env_id: &str, episode_return: f64) -> PyResult<Option<f64>> {
+    nspg_envs::normalized_score(env_id, episode_return).map_err(env_err)
+}
+
+/// Reads every array of an `.npz` file into a dict of NumPy arrays (keys sorted).
+#[pyfunction]
+fn read_npz<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    use nspg_datasets::{Array, DatasetError};
+    use numpy::ToPyArray;
+    let arrays = py.detach(|| nspg_datasets::read_npz(&path)).map_err(|e| match e {
+        DatasetError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(e.to_string())
+        }
+        DatasetError::Io { .. } => pyo3::exceptions::PyOSError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    })?;
+    let d = PyDict::new(py);
+    for (k, a) in arrays {
+        let obj = match a {
+            Array::F64(x) => x.to_pyarray(py).into_any(),
+            Array::F32(x) => x.to_pyarray(py).into_any(),
+            Array::Bool(x) => x.to_pyarray(py).into_any(),
+            Array::I64(x) => x.to_pyarray(py).into_any(),
+            Array::U8(x) => x.to_pyarray(py).into_any(),
+        };
+        d.set_item(k, obj)?;
+    }
+    Ok(d)
+}
+
+/// The compiled module `nspg._core`.
+#[pymodule]
+#[pyo3(name = "_core")]
+fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("RenderUnavailableError", m.py().get_type::<RenderUnavailableError>())?;
+    m.add_class::<RustEnv>()?;
+    m.add_class::<RustBatch>()?;
+    m.add_function(wrap_pyfunction!(ids, m)?)?;
+    m.add_function(wrap_pyfunction!(registration, m)?)?;
+    m.add_function(wrap_pyfunction!(normalized_score, m)?)?;
+    m.add_function(wrap_pyfunction!(read_npz, m)?)?;
+    Ok(())
+}
