@@ -48,7 +48,9 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One step; a wrong shape or a NaN/inf entry raises ``ValueError``."""
-        return self._env.step(np.ascontiguousarray(action, dtype=np.float64))
+        # asarray(order="C") = ascontiguousarray without its 0-d → (1,) promotion, so errors show the
+        # caller's shape.
+        return self._env.step(np.asarray(action, dtype=np.float64, order="C"))
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """The current ``(qpos, qvel)``."""

@@ -81,7 +81,7 @@ class NspgVectorEnv(VectorEnv):
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every sub-env with its row of ``actions`` (shape (num_envs, action_dim))."""
-        a = np.ascontiguousarray(actions, dtype=np.float64)
+        a = np.asarray(actions, dtype=np.float64, order="C")
         infos = self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated)
         obs = self._obs.copy() if self.copy else self._obs
         return obs, self._reward.copy(), self._terminated.copy(), self._truncated.copy(), infos

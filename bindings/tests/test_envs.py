@@ -1,0 +1,195 @@
+"""The single-env class: Gymnasium's env checker, parity with the reference, seeding, bad input."""
+
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.utils.env_match import check_environments_match
+
+import nspg
+from conftest import V5_IDS, seeded_actions
+
+# check_env warns about ±inf observation bounds for every MuJoCo env (Gymnasium's own included).
+ACCEPTED = ("space minimum value is -infinity", "space maximum value is infinity")
+
+
+def test_every_registry_id_is_registered():
+    assert len(nspg.ids()) == 28
+    for env_id in nspg.ids():
+        spec = gym.spec(f"nspg/{env_id}")
+        assert spec.max_episode_steps == 1000
+        assert spec.vector_entry_point == "nspg.vector:NspgVectorEnv"
+
+
+@pytest.mark.parametrize("env_id", nspg.ids())
+def test_check_env_passes_without_warnings(env_id, can_render):
+    env = gym.make(f"nspg/{env_id}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=not can_render)
+        env.reset(seed=1)
+        for a in seeded_actions(env.action_space, 20, 1):  # through the PassiveEnvChecker too
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+    unexpected = [str(w.message) for w in caught if not any(s in str(w.message) for s in ACCEPTED)]
+    assert unexpected == []
+    assert env.observation_space.dtype == np.float64 and env.action_space.dtype == np.float32
+    assert env.metadata["render_fps"] == round(1 / env.unwrapped.dt)
+    env.close()
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", V5_IDS)
+def test_spaces_and_metadata_equal_the_reference(env_id):
+    ours, ref = gym.make(f"nspg/{env_id}"), gym.make(env_id)
+    assert ours.observation_space == ref.observation_space
+    assert ours.action_space == ref.action_space
+    assert ours.metadata["render_fps"] == ref.metadata["render_fps"]
+    assert ours.spec.max_episode_steps == ref.spec.max_episode_steps
+    assert ours.spec.reward_threshold == ref.spec.reward_threshold
+
+
+class InjectState(gym.Wrapper):
+    """The reference env, started from `source`'s post-reset state (the seeds' RNGs differ), fed
+    float64 actions (as nspg computes), with Python-float rewards and info values (types differ:
+    np.float64/np.float32 in the reference); values are compared exactly."""
+
+    def __init__(self, env, source):
+        super().__init__(env)
+        self.source = source
+
+    def reset(self, *, seed=None, options=None):
+        self.env.reset(seed=seed, options=options)
+        u = self.env.unwrapped
+        u.set_state(*self.source.unwrapped.state())
+        return u._get_obs(), {k: float(v) for k, v in u._get_reset_info().items()}
+
+    def step(self, action):
+        obs, r, term, trunc, info = self.env.step(np.asarray(action, dtype=np.float64))
+        return obs, float(r), bool(term), bool(trunc), {k: float(v) for k, v in info.items()}
+
+
+class Record(gym.Wrapper):
+    """Records rewards and infos of reset/step."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.log = []
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        self.log.append((0.0, info))
+        return obs, info
+
+    def step(self, action):
+        out = self.env.step(action)
+        self.log.append((out[1], out[4]))
+        return out
+
+
+# Ant's ctrl cost sums 8 squares, which NumPy does pairwise and nspg in order: ~1 ulp apart, so
+# Ant compares rewards and info values to 1e-12 (everything else, and the other envs, exactly).
+INEXACT = {"Ant-v5"}
+
+
+@pytest.mark.parametrize("env_id", V5_IDS)
+def test_check_environments_match_the_reference(env_id):
+    ours = Record(gym.make(f"nspg/{env_id}"))
+    ref = Record(InjectState(gym.make(env_id), ours))
+    exact = env_id not in INEXACT
+    # 1100 steps: HalfCheetah/Ant run into the 1000-step TimeLimit, Hopper/Walker2d terminate often.
+    check_environments_match(
+        ours, ref, num_steps=1100, seed=3, skip_rew=not exact,
+        info_comparison="equivalence" if exact else "keys-equivalence",
+    )
+    assert len(ours.log) == len(ref.log) > 1100
+    for (ra, ia), (rb, ib) in zip(ours.log, ref.log, strict=True):
+        assert abs(ra - rb) <= 1e-12 and ia.keys() == ib.keys()
+        assert all(abs(ia[k] - ib[k]) <= 1e-12 for k in ia)
+
+
+def test_state_injection_round_trip():
+    env = gym.make("nspg/Ant-v5")
+    env.reset(seed=0)
+    qpos, qvel = env.unwrapped.state()
+    env.step(env.action_space.sample())
+    env.unwrapped.set_state(qpos, qvel)
+    q2, v2 = env.unwrapped.state()
+    assert np.array_equal(qpos, q2) and np.array_equal(qvel, v2)
+    with pytest.raises(ValueError):
+        env.unwrapped.set_state(qpos[:-1], qvel)
+
+
+def rollout(env, seed, actions):
+    out = [env.reset(seed=seed)[0]]
+    for a in actions:
+        obs, r, term, trunc, _ = env.step(a)
+        out.append(np.append(obs, r))
+        if term or trunc:
+            out.append(env.reset()[0])
+    return out
+
+
+@pytest.mark.parametrize("env_id", ["Hopper-v5", "ant-medium-v2"])
+def test_seeding_is_deterministic(env_id):
+    a, b = gym.make(f"nspg/{env_id}"), gym.make(f"nspg/{env_id}")
+    actions = seeded_actions(a.action_space, 200, 0)
+    ra, rb = rollout(a, 42, actions), rollout(b, 42, actions)
+    assert all(np.array_equal(x, y) for x, y in zip(ra, rb, strict=True))
+    # the same env reseeded repeats itself; another seed differs
+    assert all(np.array_equal(x, y) for x, y in zip(rollout(a, 42, actions), ra, strict=True))
+    assert not np.array_equal(a.reset(seed=43)[0], ra[0])
+    # unseeded resets continue the seeded stream reproducibly
+    o1 = [a.reset(seed=5)[0], a.reset()[0], a.reset()[0]]
+    o2 = [b.reset(seed=5)[0], b.reset()[0], b.reset()[0]]
+    assert all(np.array_equal(x, y) for x, y in zip(o1, o2)) and not np.array_equal(o1[1], o1[2])
+
+
+def test_bad_actions_raise_value_error_naming_the_shape():
+    env = gym.make("nspg/Hopper-v5", disable_env_checker=True)
+    env.reset(seed=0)
+    for bad, shape in [(np.zeros(4), "(4,)"), (np.zeros((2, 3)), "(2, 3)"), (0.5, "()")]:
+        with pytest.raises(ValueError, match=r"expected shape \(3,\)") as e:
+            env.step(bad)
+        assert shape in str(e.value)
+    with pytest.raises(ValueError, match="entry 1 is not finite"):
+        env.step([0.0, np.nan, 0.0])
+    with pytest.raises(ValueError, match="entry 2"):
+        env.step(np.array([0.0, 0.0, np.inf], dtype=np.float32))
+    obs, *_ = env.step([0.1, 0.2, 0.3])  # lists and float32 work, nothing moved before
+    assert obs.dtype == np.float64
+
+
+def test_kwargs_reach_rust_and_errors_are_value_errors():
+    env = gym.make("nspg/Hopper-v5", healthy_z_range=(0.7, float("inf")), ctrl_cost_weight=0.0)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.ones(3))
+    assert info["reward_ctrl"] == 0.0
+    with pytest.raises(ValueError, match="bogus"):
+        gym.make("nspg/Hopper-v5", bogus=1)
+
+
+def test_render_without_mode_warns_and_rgb_array_is_plumbed(can_render):
+    env = gym.make("nspg/Hopper-v5", disable_env_checker=True)
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.render() is None
+    env = gym.make("nspg/Hopper-v5", render_mode="rgb_array")
+    env.reset(seed=0)
+    if can_render:
+        frame = env.render()
+        assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    else:
+        with pytest.raises(nspg.RenderUnavailableError, match="render"):
+            env.render()
+
+
+def test_make_with_module_prefix_in_a_fresh_interpreter():
+    code = "import gymnasium as g; e = g.make('nspg:nspg/Hopper-v5'); print(e.reset(seed=0)[0].shape)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "(11,)"
