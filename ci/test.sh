@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: setup (idempotent), the Rust workspace tests, then the Python tests
-# (parity with the Gymnasium reference, driven through the nspg binary).
+# (parity with the Gymnasium reference, driven through the nspg binary), then the Python package
+# (built and installed into .venv) and its tests.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -11,3 +12,7 @@ export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 cargo build --release --workspace --bins
 cargo test --release --workspace
 NSPG_BIN="$ROOT/target/release/nspg" .venv/bin/python -m pytest -q -W ignore::DeprecationWarning tests
+# The Python package: pip builds it with the venv's maturin through cargo's cache (seconds when
+# nothing changed) and installs it like a user would (not editable).
+PATH="$ROOT/.venv/bin:$PATH" .venv/bin/python -m pip install -q --no-build-isolation ./bindings
+.venv/bin/python -m pytest -q bindings/tests
