@@ -34,7 +34,7 @@ fn env_err(e: EnvError) -> PyErr {
         | EnvError::ModelLoad { .. }
         | EnvError::MissingElement { .. } => PyValueError::new_err(msg),
         EnvError::ModelNotFound(_) => PyFileNotFoundError::new_err(msg),
-        EnvError::RenderUnavailable(_) => RenderUnavailableError::new_err(msg),
+        EnvError::RenderUnavailable(_) | EnvError::Render(_) => RenderUnavailableError::new_err(msg),
         EnvError::StepBeforeReset | EnvError::Diverged(_) => PyRuntimeError::new_err(msg),
     }
 }
