@@ -221,7 +221,8 @@ impl std::fmt::Debug for DiffusionAgent {
     }
 }
 
-/// A seed for the libtorch generator at `step`, so a resumed run draws the same noise.
+/// A seed for the libtorch generator at `step`, so a resumed run draws the same noise. The
+/// generator is process-global: runs are reproducible when one agent trains at a time per process.
 fn step_seed(seed: u64, step: i64) -> i64 {
     let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (step as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z ^= z >> 31;
@@ -323,6 +324,10 @@ impl DiffusionAgent {
     /// The Bellman LCB target with `num_target_samples` target-actor samples per next state.
     fn target_values(&self, b: &Batch) -> Tensor {
         tch::no_grad(|| {
+            // Only non-terminal rows need the bootstrap term; a batch of terminals (a bandit) needs none.
+            if b.masks.sum(Kind::Float).double_value(&[]) == 0.0 {
+                return b.rewards.shallow_clone();
+            }
             let n = self.cfg.num_target_samples;
             let bsz = b.obs.size()[0];
             let s_rep = b.next_obs.repeat_interleave_self_int(n, 0, None);

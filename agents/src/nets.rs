@@ -5,6 +5,15 @@
 use tch::nn::{Init, Path};
 use tch::{Kind, Tensor};
 
+/// Mish, x·tanh(softplus(x)), written as x·n/(n + 2) with n = eˣ(eˣ + 2): the same function
+/// (|Δ| < 2e-6 in f32) in four vectorised passes; libtorch's CPU `mish` kernel is not vectorised
+/// and cost as much as the matmul before it. eˣ is capped at x = 20, where mish(x) = x in f32.
+pub fn mish(x: &Tensor) -> Tensor {
+    let e = x.clamp_max(20.0).exp();
+    let n = &e * (&e + 2.0);
+    x * &n / (n + 2.0)
+}
+
 /// Xavier-uniform bound for a (fan_in, fan_out) kernel (Flax's `xavier_uniform`).
 fn xavier(fan_in: i64, fan_out: i64) -> Init {
     let b = (6.0 / (fan_in + fan_out) as f64).sqrt();
@@ -51,7 +60,7 @@ impl Mlp {
         let n = self.layers.len();
         let mut h = self.layers[0].forward(x);
         for layer in &self.layers[1..n] {
-            h = layer.forward(&h.mish());
+            h = layer.forward(&mish(&h));
         }
         h
     }
@@ -90,7 +99,7 @@ impl EnsembleMlp {
         for (i, (w, bias)) in self.weights.iter().enumerate() {
             h = bias.baddbmm(&h, w, 1.0, 1.0);
             if i + 1 < n {
-                h = h.mish();
+                h = mish(&h);
             }
         }
         h
@@ -182,13 +191,24 @@ mod tests {
         for (i, (w, b)) in e.weights.iter().enumerate() {
             h = h.matmul(&w.get(1)) + b.get(1);
             if i + 1 < e.weights.len() {
-                h = h.mish();
+                h = mish(&h);
             }
         }
         let diff = (y.get(1) - h).abs().max().double_value(&[]);
         assert!(diff < 1e-5, "{diff}");
         // Heads differ (independent initialisation).
         assert!((y.get(0) - y.get(1)).abs().max().double_value(&[]) > 1e-4);
+    }
+
+    #[test]
+    fn fast_mish_is_mish() {
+        let x = Tensor::linspace(-40.0, 40.0, 4001, (Kind::Float, Device::Cpu));
+        let d = (mish(&x) - x.mish()).abs().max().double_value(&[]);
+        assert!(d < 1e-5, "{d}");
+        let xg = x.detach().set_requires_grad(true);
+        let g1 = Tensor::run_backward(&[mish(&xg).sum(Kind::Float)], &[&xg], false, false);
+        let g2 = Tensor::run_backward(&[xg.mish().sum(Kind::Float)], &[&xg], false, false);
+        assert!((&g1[0] - &g2[0]).abs().max().double_value(&[]) < 1e-4);
     }
 
     #[test]

@@ -1,6 +1,7 @@
-//! `nspg quickstart`: the main end-to-end job of the README. For now (until the agent lands) it
-//! collects a small random-policy dataset from each locomotion env, checks the trajectories, times
-//! the envs and writes a report; the training and evaluation stages are added by the agent issue.
+//! `nspg quickstart`: the main end-to-end job of the README. It collects a small random-policy
+//! dataset from each locomotion env (D4RL layout), trains NSAC on the Hopper one with CPU-sized
+//! networks, evaluates it on `hopper-random-v2` with the paper's protocol (D4RL-normalised score),
+//! times the envs, and writes `report.md` / `report.json` beside the run directory.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -78,14 +79,57 @@ pub fn collect_random(env: &mut dyn Env, steps: usize, seed: u64, path: &Path) -
     })
 }
 
+/// Quickstart sizes.
+#[derive(Debug, Clone, Copy)]
+pub struct QuickstartConfig {
+    /// Transitions collected per env.
+    pub transitions: usize,
+    /// NSAC gradient steps (0 skips training).
+    pub train_steps: i64,
+    /// Evaluation episodes per evaluation.
+    pub eval_episodes: usize,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for QuickstartConfig {
+    fn default() -> Self {
+        Self { transitions: 20_000, train_steps: 3000, eval_episodes: 5, seed: 0 }
+    }
+}
+
+/// The NSAC config of the quickstart: the paper's algorithm with CPU-sized networks.
+pub fn quick_nsac_config(dataset: &Path, task: &str, q: &QuickstartConfig) -> anyhow::Result<crate::train::RunConfig> {
+    let sets = vec![
+        "agent.hidden_dims=[128, 128, 128]".to_string(),
+        "agent.num_critics=5".into(),
+        "agent.num_target_samples=4".into(),
+        "agent.eval_candidates=10".into(),
+        "agent.lambda=3.0".into(),
+        "agent.rho=1.0".into(),
+        format!("train.dataset={}", toml::Value::String(dataset.display().to_string())),
+        format!("train.steps={}", q.train_steps),
+        format!("train.seed={}", q.seed),
+        "train.batch_size=256".into(),
+        format!("train.eval_every={}", (q.train_steps / 3).max(1)),
+        format!("train.eval_episodes={}", q.eval_episodes),
+        format!("train.final_window={}", (q.train_steps / 3).max(1)),
+        "train.log_every=100".into(),
+        format!("train.checkpoint_every={}", q.train_steps.max(1)),
+        "train.reward_tune=\"iql_locomotion\"".into(),
+    ];
+    crate::train::resolve_config(crate::agent::Algo::Nsac, task, None, &sets)
+}
+
 /// Runs the quickstart into `out_dir` and returns the report's Markdown.
-pub fn quickstart(out_dir: &Path, steps: usize, seed: u64) -> anyhow::Result<String> {
+pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String> {
+    let (steps, seed) = (q.transitions, q.seed);
     std::fs::create_dir_all(out_dir)?;
-    let ids = ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"];
+    let ids = ["HalfCheetah-v5", "hopper-random-v2", "Walker2d-v5", "Ant-v5"];
     let mut summaries = Vec::new();
     for id in ids {
         let mut env = make(id, &serde_json::Value::Null)?;
-        let path = out_dir.join(format!("{}-random.npz", id.to_ascii_lowercase()));
+        let path = out_dir.join(format!("{id}_random.npz"));
         let summary = collect_random(env.as_mut(), steps, seed, &path)?;
         // Read the file back: the dataset must round-trip exactly.
         let back = read_npz(&path)?;
@@ -93,17 +137,38 @@ pub fn quickstart(out_dir: &Path, steps: usize, seed: u64) -> anyhow::Result<Str
         anyhow::ensure!(n == summary.transitions, "{}: wrote {} transitions, read {n}", path.display(), summary.transitions);
         summaries.push(summary);
     }
+    let mut train_md = String::new();
+    let mut train_json = serde_json::Value::Null;
+    if q.train_steps > 0 {
+        let task = "hopper-random-v2";
+        let data = out_dir.join(format!("{task}_random.npz"));
+        let cfg = quick_nsac_config(&data, task, q)?;
+        let run_dir = out_dir.join("nsac-hopper-random");
+        let t0 = std::time::Instant::now();
+        let opts = crate::train::TrainOptions { quiet: false, ..Default::default() };
+        let summary = crate::train::train(&cfg, &run_dir, opts)?;
+        let secs = t0.elapsed().as_secs_f64();
+        let _ = writeln!(train_md, "\n## NSAC on {task} (random-policy data, CPU-sized networks)\n");
+        let _ = writeln!(train_md, "- {} gradient steps in {secs:.0} s ({:.1} steps/s), run directory `{}`", summary.steps, summary.steps as f64 / secs, run_dir.display());
+        let evals: Vec<String> = summary.evals.iter().map(|(s, v)| format!("{s}: {v:.1}")).collect();
+        let _ = writeln!(train_md, "- evaluations (step: D4RL-normalised score, {} episodes each): {}", q.eval_episodes, evals.join(", "));
+        if let Some(f) = summary.final_score {
+            let _ = writeln!(train_md, "- final score (mean over the last window): **{f:.1}**");
+        }
+        let _ = writeln!(train_md, "- learning curves: `{}`", run_dir.join("curves.png").display());
+        train_json = serde_json::to_value(&summary)?;
+    }
     let bench = crate::bench::bench_envs(&[], 2000, 1, false)?;
     let mut md = String::from("# nspg quickstart report\n\n## Random-policy datasets\n\n");
     md += "| env | transitions | episodes | mean return | file |\n|---|---|---|---|---|\n";
     for s in &summaries {
         let _ = writeln!(md, "| {} | {} | {} | {:.1} | {} |", s.env, s.transitions, s.episodes, s.mean_return, s.dataset.display());
     }
+    md += &train_md;
     md += "\n## Env speed (one short run, no reference; see `nspg bench envs`)\n\n";
     md += &crate::bench::env_table(&bench);
-    md += "\nThe NSAC training and evaluation stages join this report with the agent.\n";
     std::fs::write(out_dir.join("report.md"), &md)?;
-    let json = serde_json::json!({"datasets": summaries, "bench": bench});
+    let json = serde_json::json!({"datasets": summaries, "training": train_json, "bench": bench});
     std::fs::write(out_dir.join("report.json"), serde_json::to_string_pretty(&json)?)?;
     Ok(md)
 }

@@ -207,20 +207,23 @@ pub struct ToyTrainConfig {
     pub seeds: Vec<u64>,
     /// Hidden widths (smaller than the paper's so the toy runs in seconds).
     pub hidden_dims: Vec<i64>,
-    /// Guidance weight λ for NSAC and DAC.
-    pub lambda: f64,
+    /// Guidance weights λ tried for NSAC and DAC (their guidance scales differ, so one shared λ
+    /// would favour one of them; BC has none).
+    pub lambdas: Vec<f64>,
     /// Actions sampled to measure the high-mode share.
     pub eval_samples: i64,
+    /// Critic heads.
+    pub num_critics: i64,
 }
 
 impl Default for ToyTrainConfig {
     fn default() -> Self {
-        Self { steps: 1500, dataset_size: 20_000, seeds: vec![0, 1, 2], hidden_dims: vec![128, 128, 128], lambda: 1.0, eval_samples: 2000 }
+        Self { steps: 1500, dataset_size: 20_000, seeds: vec![0, 1, 2], hidden_dims: vec![128, 128, 128], lambdas: vec![1.0, 10.0], eval_samples: 2000, num_critics: 10 }
     }
 }
 
 /// Trains `algo` on the toy bandit and returns the share of policy samples in the high-value mode.
-pub fn train_toy(toy: &Toy, algo: Algo, cfg: &ToyTrainConfig, seed: u64) -> anyhow::Result<f64> {
+pub fn train_toy(toy: &Toy, algo: Algo, lambda: f64, cfg: &ToyTrainConfig, seed: u64) -> anyhow::Result<f64> {
     let mut rng = Rng::seed_from_u64(1000 + seed);
     let acts = toy.sample_prior(cfg.dataset_size, &mut rng);
     let lim = 1.0 - 1e-5;
@@ -230,8 +233,9 @@ pub fn train_toy(toy: &Toy, algo: Algo, cfg: &ToyTrainConfig, seed: u64) -> anyh
     let agent_cfg = AgentConfig {
         algo,
         hidden_dims: cfg.hidden_dims.clone(),
+        num_critics: cfg.num_critics,
         rho: 0.0,
-        lambda: cfg.lambda,
+        lambda,
         actor_ema_start: 200,
         ..AgentConfig::default()
     };
@@ -337,10 +341,15 @@ pub fn run_toy(out: &Path, cfg: &ToyTrainConfig) -> anyhow::Result<serde_json::V
     let mut rng = Rng::seed_from_u64(5);
     let prior_share = toy.sample_prior(20000, &mut rng).iter().filter(|a| toy.in_high_mode(a)).count() as f64 / 20000.0;
     let mut shares = serde_json::Map::new();
-    for algo in [Algo::Bc, Algo::Dac, Algo::Nsac] {
-        let per_seed: Vec<f64> = cfg.seeds.iter().map(|&s| train_toy(&toy, algo, cfg, s)).collect::<anyhow::Result<_>>()?;
+    let run = |algo: Algo, lambda: f64| -> anyhow::Result<serde_json::Value> {
+        let per_seed: Vec<f64> = cfg.seeds.iter().map(|&s| train_toy(&toy, algo, lambda, cfg, s)).collect::<anyhow::Result<_>>()?;
         let mean = per_seed.iter().sum::<f64>() / per_seed.len().max(1) as f64;
-        shares.insert(format!("{algo:?}").to_lowercase(), serde_json::json!({"mean": mean, "per_seed": per_seed}));
+        Ok(serde_json::json!({"lambda": lambda, "mean": mean, "per_seed": per_seed}))
+    };
+    shares.insert("bc".into(), serde_json::json!([run(Algo::Bc, 0.0)?]));
+    for algo in [Algo::Dac, Algo::Nsac] {
+        let rows: Vec<serde_json::Value> = cfg.lambdas.iter().map(|&l| run(algo, l)).collect::<anyhow::Result<_>>()?;
+        shares.insert(format!("{algo:?}").to_lowercase(), serde_json::Value::Array(rows));
     }
     let metrics = serde_json::json!({
         "estimator": {"n": ns, "relative_error": errs, "log_log_slope": slope},

@@ -279,8 +279,21 @@ pub fn jsonl_to_csv(jsonl: &Path, csv: &Path) -> anyhow::Result<()> {
     write_atomic(csv, out.as_bytes())
 }
 
-/// Trains according to `cfg` in `run_dir` (created; with `resume`, continued from its latest checkpoint).
-pub fn train(cfg: &RunConfig, run_dir: &Path, resume: bool, quiet: bool) -> anyhow::Result<RunSummary> {
+/// How a training call runs (not part of the run's config).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TrainOptions {
+    /// Continue from the latest checkpoint of the run directory.
+    pub resume: bool,
+    /// No progress bar.
+    pub quiet: bool,
+    /// Stop (as if killed) after this step, without the end-of-run outputs (tests of `--resume`).
+    pub stop_after: Option<i64>,
+}
+
+/// Trains according to `cfg` in `run_dir` (created; with `opts.resume`, continued from its latest
+/// checkpoint).
+pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Result<RunSummary> {
+    let TrainOptions { resume, quiet, stop_after } = opts;
     let t = &cfg.train;
     let device = device_for(t);
     let mut data = OfflineData::from_npz(&t.dataset)?;
@@ -354,6 +367,10 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, resume: bool, quiet: bool) -> anyh
             last_good = Some(save_checkpoint(run_dir, &agent, &sampler, &evals)?);
         }
         bar.set_position(step as u64);
+        if stop_after.is_some_and(|s| step >= s) {
+            bar.finish_and_clear();
+            return Ok(RunSummary { run_dir: run_dir.to_path_buf(), steps: step, final_score: None, evals, last_metrics: last });
+        }
     }
     bar.finish_and_clear();
     jsonl_to_csv(&metrics_path, &run_dir.join("metrics.csv"))?;

@@ -88,34 +88,6 @@ fn several_envs_and_models_interleaved_render_the_same_as_alone() {
     }
 }
 
-fn rss_bytes() -> usize {
-    let statm = std::fs::read_to_string("/proc/self/statm").expect("statm");
-    let pages: usize = statm.split_whitespace().nth(1).and_then(|s| s.parse().ok()).expect("rss");
-    pages * 4096
-}
-
-#[test]
-fn create_render_drop_cycles_keep_memory_flat() {
-    let kw = json!({"width": 64, "height": 64});
-    let base = nspg_envs::render::live_renderers_on_this_thread();
-    let cycle = || {
-        let mut e = env("Ant-v5", kw.clone());
-        let img = e.render().expect("render");
-        assert!(stats(&img).1 > 5.0);
-    };
-    for _ in 0..10 {
-        cycle();
-    }
-    let warm = rss_bytes();
-    for _ in 0..40 {
-        cycle();
-    }
-    let after = rss_bytes();
-    assert_eq!(nspg_envs::render::live_renderers_on_this_thread(), base, "renderers were not freed");
-    let growth = after.saturating_sub(warm) as f64 / 1e6;
-    assert!(growth < 20.0, "RSS grew {growth:.1} MB over 40 create/render/drop cycles");
-}
-
 #[test]
 fn renders_on_a_thread_other_than_the_creating_one() {
     let kw = json!({"width": 48, "height": 48, "render_quality": "fast"});

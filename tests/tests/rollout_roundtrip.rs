@@ -35,10 +35,11 @@ fn trajectory_file_matches_a_direct_run() {
 #[test]
 fn quickstart_writes_datasets_and_a_report() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let md = nspg_agents::quickstart::quickstart(dir.path(), 300, 1).expect("quickstart");
-    assert!(md.contains("Hopper-v5") && md.contains("steps/s"));
+    let q = nspg_agents::quickstart::QuickstartConfig { transitions: 300, train_steps: 30, eval_episodes: 1, seed: 1 };
+    let md = nspg_agents::quickstart::quickstart(dir.path(), &q).expect("quickstart");
+    assert!(md.contains("hopper-random-v2") && md.contains("steps/s") && md.contains("final score"), "{md}");
     assert!(dir.path().join("report.md").is_file() && dir.path().join("report.json").is_file());
-    let data = read_npz(&dir.path().join("hopper-v5-random.npz")).expect("dataset");
+    let data = read_npz(&dir.path().join("hopper-random-v2_random.npz")).expect("dataset");
     assert_eq!(data["observations"].shape(), &[300, 11]);
     assert_eq!(data["actions"].shape(), &[300, 3]);
     assert_eq!(data["terminals"].shape(), &[300]);

@@ -75,6 +75,12 @@ enum Command {
         /// Gradient steps per training run.
         #[arg(long, default_value_t = 1500)]
         steps: i64,
+        /// Guidance weights to try for NSAC and DAC (repeatable; default 1 and 10).
+        #[arg(long = "lambda")]
+        lambdas: Vec<f64>,
+        /// Seeds per algorithm and λ (repeatable; default 0, 1, 2).
+        #[arg(long = "seed")]
+        seeds: Vec<u64>,
     },
     /// Record an episode (random actions) as a GIF or a PNG sequence.
     Render {
@@ -117,8 +123,14 @@ enum Command {
         #[arg(long, default_value = "runs/quickstart")]
         out: PathBuf,
         /// Transitions per env.
-        #[arg(long, default_value_t = 5000)]
-        steps: usize,
+        #[arg(long, default_value_t = 20000)]
+        transitions: usize,
+        /// NSAC gradient steps (0 skips training).
+        #[arg(long, default_value_t = 3000)]
+        train_steps: i64,
+        /// Episodes per evaluation.
+        #[arg(long, default_value_t = 5)]
+        eval_episodes: usize,
         /// Seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -217,11 +229,18 @@ fn main() -> anyhow::Result<()> {
             let run_dir = out.unwrap_or_else(|| {
                 PathBuf::from("runs").join(format!("{task}-{}-s{}", format!("{algo:?}").to_lowercase(), cfg.train.seed))
             });
-            let summary = nspg_agents::train::train(&cfg, &run_dir, resume, false)?;
+            let opts = nspg_agents::train::TrainOptions { resume, ..Default::default() };
+            let summary = nspg_agents::train::train(&cfg, &run_dir, opts)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
         }
-        Command::Toy { out, steps } => {
-            let cfg = nspg_agents::toy::ToyTrainConfig { steps, ..Default::default() };
+        Command::Toy { out, steps, lambdas, seeds } => {
+            let mut cfg = nspg_agents::toy::ToyTrainConfig { steps, ..Default::default() };
+            if !lambdas.is_empty() {
+                cfg.lambdas = lambdas;
+            }
+            if !seeds.is_empty() {
+                cfg.seeds = seeds;
+            }
             let m = nspg_agents::toy::run_toy(&out, &cfg)?;
             println!("{}", serde_json::to_string_pretty(&m)?);
         }
@@ -256,8 +275,9 @@ fn main() -> anyhow::Result<()> {
                     .with_context(|| format!("writing {}", path.display()))?;
             }
         }
-        Command::Quickstart { out, steps, seed } => {
-            let md = nspg_agents::quickstart::quickstart(&out, steps, seed)?;
+        Command::Quickstart { out, transitions, train_steps, eval_episodes, seed } => {
+            let q = nspg_agents::quickstart::QuickstartConfig { transitions, train_steps, eval_episodes, seed };
+            let md = nspg_agents::quickstart::quickstart(&out, &q)?;
             println!("{md}");
             println!("report: {}", out.join("report.md").display());
         }

@@ -1,0 +1,50 @@
+//! Rendering memory test, alone in its own test binary: RSS is per process, so other tests
+//! running in parallel threads would show up as growth.
+
+use nspg_envs::{make, Env, Image, ResetOptions};
+use serde_json::json;
+
+fn env(id: &str, kw: serde_json::Value) -> Box<dyn Env> {
+    let mut e = make(id, &kw).expect("make");
+    e.reset(Some(0), &ResetOptions::default()).expect("reset");
+    e
+}
+
+/// Standard deviation of all bytes.
+fn spread(img: &Image) -> f64 {
+    let n = img.rgb.len() as f64;
+    let mean = img.rgb.iter().map(|&b| f64::from(b)).sum::<f64>() / n;
+    (img.rgb.iter().map(|&b| (f64::from(b) - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+fn rss_bytes() -> usize {
+    let statm = std::fs::read_to_string("/proc/self/statm").expect("statm");
+    let pages: usize = statm.split_whitespace().nth(1).and_then(|s| s.parse().ok()).expect("rss");
+    pages * 4096
+}
+
+#[test]
+fn create_render_drop_cycles_keep_memory_flat() {
+    let kw = json!({"width": 64, "height": 64});
+    let base = nspg_envs::render::live_renderers_on_this_thread();
+    let cycle = || {
+        let mut e = env("Ant-v5", kw.clone());
+        let img = e.render().expect("render");
+        assert!(spread(&img) > 5.0);
+    };
+    // Mesa and the allocator keep growing their caches for the first few dozen contexts (seen:
+    // +20-25 MB over cycles 10-50, then flat at the same RSS for 160 more), so warm up first.
+    for _ in 0..40 {
+        cycle();
+    }
+    let warm = rss_bytes();
+    for _ in 0..40 {
+        cycle();
+    }
+    let after = rss_bytes();
+
+    assert_eq!(nspg_envs::render::live_renderers_on_this_thread(), base, "renderers were not freed");
+    let growth = after.saturating_sub(warm) as f64 / 1e6;
+    assert!(growth < 20.0, "RSS grew {growth:.1} MB over 40 create/render/drop cycles");
+}
+
