@@ -98,6 +98,8 @@ presets! {
     "nsac" / "halfcheetah-medium-v2", "nsac" / "hopper-medium-v2", "nsac" / "walker2d-medium-v2",
     "nsac" / "halfcheetah-medium-replay-v2", "nsac" / "hopper-medium-replay-v2", "nsac" / "walker2d-medium-replay-v2",
     "nsac" / "halfcheetah-medium-expert-v2", "nsac" / "hopper-medium-expert-v2", "nsac" / "walker2d-medium-expert-v2",
+    "nsac" / "antmaze-medium-play-v0", "nsac" / "antmaze-medium-diverse-v0",
+    "nsac" / "antmaze-large-play-v0", "nsac" / "antmaze-large-diverse-v0",
     "dac" / "halfcheetah-medium-v2", "dac" / "hopper-medium-v2", "dac" / "walker2d-medium-v2",
     "dac" / "halfcheetah-medium-replay-v2", "dac" / "hopper-medium-replay-v2", "dac" / "walker2d-medium-replay-v2",
     "dac" / "halfcheetah-medium-expert-v2", "dac" / "hopper-medium-expert-v2", "dac" / "walker2d-medium-expert-v2",
