@@ -106,16 +106,10 @@ fn bench_typed<T: Task>(mut env: MujocoEnv<T>, frame_skip: usize, steps: usize, 
 }
 
 fn gymnasium_rate(id: &str, steps: usize, repeats: usize) -> Option<f64> {
-    let out = std::process::Command::new(crate::python::interpreter())
-        .args(["-c", GYM_SCRIPT, id, &steps.to_string(), &repeats.to_string()])
-        .output()
-        .ok()?;
-    if !out.status.success() {
-        eprintln!("gymnasium reference for {id} failed: {}", String::from_utf8_lossy(&out.stderr));
-        return None;
-    }
-    let v: serde_json::Value = serde_json::from_slice(out.stdout.rsplit(|b| *b == b'\n').find(|l| !l.is_empty())?).ok()?;
-    v.get("steps_per_s")?.as_f64()
+    let args = [id.to_string(), steps.to_string(), repeats.to_string()];
+    crate::python::run_json_script(GYM_SCRIPT, &args, &[], "steps_per_s")
+        .map_err(|e| eprintln!("gymnasium reference for {id} failed: {e}"))
+        .ok()
 }
 
 /// Benchmarks the v5 locomotion envs (`ids` filters them; empty = all).
@@ -250,10 +244,5 @@ pub fn update_table(rows: &[UpdateBenchRow]) -> String {
 /// subprocess of the project's interpreter; needs `torch` importable there.
 pub fn torch_dac_reference(iters: usize, threads: i32) -> anyhow::Result<f64> {
     const SCRIPT: &str = include_str!("../benches/torch_dac.py");
-    let out = std::process::Command::new(crate::python::interpreter())
-        .args(["-c", SCRIPT, &iters.to_string(), &threads.to_string()])
-        .output()?;
-    anyhow::ensure!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("failed"));
-    let v: serde_json::Value = serde_json::from_slice(out.stdout.rsplit(|b| *b == b'\n').find(|l| !l.is_empty()).unwrap_or(b"{}"))?;
-    v.get("ms_per_update").and_then(|x| x.as_f64()).ok_or_else(|| anyhow::anyhow!("no ms_per_update in the script output"))
+    crate::python::run_json_script(SCRIPT, &[iters.to_string(), threads.to_string()], &[], "ms_per_update")
 }

@@ -22,3 +22,21 @@ pub fn interpreter() -> PathBuf {
     }
     PathBuf::from("python3")
 }
+
+/// Runs `script` (Python source) with `args` in [`interpreter`] (extra environment `envs`) and
+/// returns the number under `key` in the last JSON line it prints; the error names the failure.
+pub fn run_json_script(script: &str, args: &[String], envs: &[(&str, &str)], key: &str) -> anyhow::Result<f64> {
+    let mut cmd = std::process::Command::new(interpreter());
+    cmd.arg("-c").arg(script).args(args);
+    for (k, v) in envs {
+        cmd.env(k, v);
+    }
+    let out = cmd.output()?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        anyhow::bail!("{}", err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("the script failed"));
+    }
+    let last = out.stdout.rsplit(|b| *b == b'\n').find(|l| !l.is_empty()).unwrap_or(b"{}");
+    let v: serde_json::Value = serde_json::from_slice(last)?;
+    v.get(key).and_then(serde_json::Value::as_f64).ok_or_else(|| anyhow::anyhow!("no '{key}' in the script output"))
+}

@@ -165,17 +165,10 @@ fn time_frames(envs: &mut [Box<dyn Env>], seconds: f64, min_frames: usize) -> an
 }
 
 fn python_fps(env: &str, preset: &str, size: usize, seconds: f64) -> Option<f64> {
-    let out = std::process::Command::new(crate::python::interpreter())
-        .env("MUJOCO_GL", "egl")
-        .args(["-c", PY_RENDER_SCRIPT, env, preset, &size.to_string(), &seconds.to_string()])
-        .output()
-        .ok()?;
-    if !out.status.success() {
-        eprintln!("python mujoco.Renderer reference failed: {}", String::from_utf8_lossy(&out.stderr));
-        return None;
-    }
-    let v: serde_json::Value = serde_json::from_slice(out.stdout.rsplit(|b| *b == b'\n').find(|l| !l.is_empty())?).ok()?;
-    v.get("fps")?.as_f64()
+    let args = [env.to_string(), preset.to_string(), size.to_string(), seconds.to_string()];
+    crate::python::run_json_script(PY_RENDER_SCRIPT, &args, &[("MUJOCO_GL", "egl")], "fps")
+        .map_err(|e| eprintln!("python mujoco.Renderer reference failed: {e}"))
+        .ok()
 }
 
 fn make_rendering(id: &str, preset: &str, size: usize, seed: u64) -> anyhow::Result<Box<dyn Env>> {
