@@ -20,7 +20,7 @@ pub struct RenderArgs {
     pub seed: u64,
     /// Steps to take after the reset (frames = steps + 1, fewer if the episode ends).
     pub steps: usize,
-    /// A policy checkpoint (not available yet).
+    /// A trained agent: a `nspg train` run directory or one of its checkpoint directories.
     pub policy: Option<PathBuf>,
     /// An .npz with qpos and qvel to start from instead of the seeded reset noise.
     pub init_state: Option<PathBuf>,
@@ -41,24 +41,37 @@ pub struct RenderSummary {
     pub written: Vec<PathBuf>,
 }
 
-/// Runs one episode with random actions and records every frame.
+/// Runs one episode (random actions, or the evaluation actions of `--policy`) and records every frame.
 pub fn record_episode(args: &RenderArgs) -> anyhow::Result<(Vec<Image>, f64)> {
-    if let Some(p) = &args.policy {
-        anyhow::bail!(
-            "--policy {}: policy checkpoints are not yet available (the agents come with the NSAC milestone); omit --policy for random actions",
-            p.display()
-        );
-    }
+    let policy = args.policy.as_deref().map(crate::train::load_policy).transpose()?;
     let mut env = make(&args.env, &args.kwargs)?;
-    env.reset(Some(args.seed), &ResetOptions::default())?;
+    let (mut obs, _) = env.reset(Some(args.seed), &ResetOptions::default())?;
     if let Some(path) = &args.init_state {
         env.set_state(&crate::rollout::read_state(path)?)?;
+        obs = env.observation();
+    }
+    if let Some(agent) = &policy {
+        let (o, a) = (env.observation_space().size(), env.action_space().size());
+        anyhow::ensure!(
+            agent.obs_dim as usize == o && agent.act_dim as usize == a,
+            "--policy was trained with obs dim {} / action dim {}, but {} has {o} / {a}",
+            agent.obs_dim,
+            agent.act_dim,
+            args.env
+        );
     }
     let mut rng = Rng::seed_from_u64(args.seed ^ 0x0005_eed0_fac7);
     let mut frames = vec![env.render()?];
     for _ in 0..args.steps {
-        let a = env.action_space().sample(&mut rng);
+        let a = match &policy {
+            Some(agent) => {
+                let t = agent.act(&crate::data::obs_tensor(std::slice::from_ref(&obs), tch::Device::Cpu));
+                Vec::<f32>::try_from(t.view([-1]))?.into_iter().map(f64::from).collect()
+            }
+            None => env.action_space().sample(&mut rng),
+        };
         let step = env.step(&a)?;
+        obs = step.obs;
         frames.push(env.render()?);
         if step.terminated || step.truncated {
             break;

@@ -384,3 +384,25 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     write_atomic(&run_dir.join("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
     Ok(summary)
 }
+
+/// Loads a trained agent for acting: `path` is a run directory (its latest checkpoint) or a
+/// `checkpoints/step-*` directory. The agent lives on the CPU.
+pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
+    let dir = if path.join("tensors.ot").is_file() {
+        path.to_path_buf()
+    } else {
+        let ck_root = path.join("checkpoints");
+        let name = fs::read_to_string(ck_root.join("latest")).with_context(|| {
+            format!("{}: not a checkpoint (no tensors.ot) nor a run directory (no checkpoints/latest)", path.display())
+        })?;
+        ck_root.join(name.trim())
+    };
+    let state: serde_json::Value = serde_json::from_slice(&fs::read(dir.join("state.json")).with_context(|| format!("reading {}", dir.join("state.json").display()))?)?;
+    let cfg: AgentConfig = serde_json::from_value(state["config"].clone()).context("checkpoint config is invalid")?;
+    let dim = |k: &str| state["agent"][k].as_i64().with_context(|| format!("checkpoint lacks agent.{k}"));
+    let seed = state["agent"]["seed"].as_u64().unwrap_or(0);
+    let mut agent = DiffusionAgent::new(cfg, dim("obs_dim")?, dim("act_dim")?, Device::Cpu, seed)?;
+    let tensors = Tensor::load_multi(dir.join("tensors.ot")).with_context(|| format!("reading {}", dir.display()))?;
+    agent.load(&tensors.into_iter().collect(), &state["agent"])?;
+    Ok(agent)
+}

@@ -91,7 +91,7 @@ fn render_errors_are_clear() {
     let g = gif.to_str().expect("utf8");
     let (code, _, err) = nspg(&["render", "--env", "Hopper-v5", "--policy", "x.ckpt", "--out", g]);
     assert_ne!(code, 0);
-    assert!(err.contains("not yet available"), "{err}");
+    assert!(err.contains("x.ckpt") && err.contains("not a checkpoint"), "{err}");
     let (code, _, err) = nspg(&["render", "--env", "Hopper-v5", "--kwargs", r#"{"camera_name": "top"}"#, "--out", g]);
     assert_ne!(code, 0);
     assert!(err.contains("no camera named 'top'") && err.contains("track"), "{err}");

@@ -61,6 +61,25 @@ fn a_run_writes_its_directory_and_a_final_score() {
     // Only the two newest checkpoints are kept.
     let n = std::fs::read_dir(run.join("checkpoints")).expect("ls").filter(|e| e.as_ref().is_ok_and(|e| e.path().is_dir())).count();
     assert_eq!(n, 2);
+    // The run directory is a policy: it acts like the trained agent and drives `nspg render`.
+    let agent = nspg_agents::train::load_policy(&run).expect("policy");
+    assert_eq!((agent.obs_dim, agent.act_dim, agent.step), (11, 3, 40));
+    let args = nspg_agents::render::RenderArgs {
+        env: "Hopper-v5".into(),
+        kwargs: serde_json::json!({"width": 32, "height": 32, "render_quality": "fast"}),
+        seed: 0,
+        steps: 4,
+        policy: Some(run.clone()),
+        init_state: None,
+        out: None,
+        png_dir: None,
+        fps: None,
+    };
+    let (frames, _) = nspg_agents::render::record_episode(&args).expect("render with policy");
+    assert!(!frames.is_empty() && frames[0].width == 32);
+    let bad = nspg_agents::render::RenderArgs { env: "Ant-v5".into(), ..args };
+    let err = nspg_agents::render::record_episode(&bad).expect_err("dims").to_string();
+    assert!(err.contains("obs dim 11") && err.contains("Ant-v5"), "{err}");
 }
 
 #[test]

@@ -90,7 +90,7 @@ enum Command {
         /// Keyword arguments as a JSON object, e.g. '{"width": 256, "height": 256, "render_quality": "fast"}'.
         #[arg(long, default_value = "{}")]
         kwargs: String,
-        /// A policy checkpoint (not yet available: random actions are used without it).
+        /// A trained agent (a `nspg train` run directory or checkpoint); random actions without it.
         #[arg(long)]
         policy: Option<PathBuf>,
         /// Steps after the reset (the episode may end earlier).
