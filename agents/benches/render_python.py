@@ -2,8 +2,8 @@
 
 Usage: python render_python.py ENV_ID PRESET SIZE SECONDS
 The model is Gymnasium's own for ENV_ID; PRESET "reference" keeps MuJoCo's defaults, "fast" applies
-nspg's fast preset (shadowsize 512, offsamples 0, scene shadow and reflection flags off). The camera
-is Gymnasium's default free camera. Prints one JSON line: {"fps": ...}.
+nspg's fast preset (shadowsize 512, offsamples 0, one quad per plane, scene shadow and reflection
+flags off). The camera is Gymnasium's default free camera. Prints one JSON line: {"fps": ...}.
 """
 import json
 import sys
@@ -22,6 +22,9 @@ def main() -> None:
     if preset == "fast":
         model.vis.quality.shadowsize = 512
         model.vis.quality.offsamples = 0
+        for i in range(model.ngeom):  # one quad per plane, as nspg's fast preset
+            if model.geom_type[i] == mujoco.mjtGeom.mjGEOM_PLANE:
+                model.geom_size[i][2] = max(model.geom_size[i][2], 2 * max(model.geom_size[i][0], model.geom_size[i][1]))
     renderer = mujoco.Renderer(model, size, size, max_geom=1000)
     if preset == "fast":
         renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0

@@ -83,6 +83,11 @@ def test_fast_preset_matches_python_with_same_settings(tmp_path):
     env.set_state(qpos, qvel)
     env.model.vis.quality.shadowsize = 512
     env.model.vis.quality.offsamples = 0
+    # nspg's fast preset draws each plane as one quad (the third plane size is its grid spacing).
+    for i in range(env.model.ngeom):
+        if env.model.geom_type[i] == mujoco.mjtGeom.mjGEOM_PLANE:
+            sz = env.model.geom_size[i]
+            sz[2] = max(sz[2], 2 * max(sz[0], sz[1]))
     with mujoco.Renderer(env.model, size, size) as r:
         r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0

@@ -349,6 +349,25 @@ impl ModelRenderer {
                 vis.quality.offsamples = 0;
             }
         }
+        if s.quality == Quality::Fast {
+            // A plane's third size is the spacing of the grid MuJoCo draws it with: Hopper's floor
+            // (20×20 m at 0.125 m) is 100k quads and dominated the frame on llvmpipe. The fast
+            // preset draws each plane as one quad (textures still repeat as before).
+            let planes: Vec<usize> = m
+                .geom_type()
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| **t == mujoco_rs::prelude::MjtGeomBase::mjGEOM_PLANE)
+                .map(|(i, _)| i)
+                .collect();
+            let sizes = m.geom_size_mut();
+            for i in planes {
+                let span = 2.0 * sizes[i][0].max(sizes[i][1]);
+                if span > 0.0 {
+                    sizes[i][2] = sizes[i][2].max(span);
+                }
+            }
+        }
         gl.make_current()?;
         // SAFETY: `gl` is current on this thread (checked just above: MuJoCo would end the
         // process otherwise); the context is stored next to `gl`'s owner in `ThreadGl`, which
