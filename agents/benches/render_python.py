@@ -2,7 +2,7 @@
 
 Usage: python render_python.py ENV_ID PRESET SIZE SECONDS
 The model is Gymnasium's own for ENV_ID; PRESET "reference" keeps MuJoCo's defaults, "fast" applies
-nspg's fast preset (shadowsize 512, offsamples 0, one quad per plane, scene shadow and reflection
+nspg's fast preset (shadowsize 512, offsamples 0, 12 slices x 6 stacks, one quad per plane, scene shadow and reflection
 flags off). The camera is Gymnasium's default free camera. Prints one JSON line: {"fps": ...}.
 """
 import json
@@ -22,6 +22,8 @@ def main() -> None:
     if preset == "fast":
         model.vis.quality.shadowsize = 512
         model.vis.quality.offsamples = 0
+        model.vis.quality.numslices = 12  # nspg's FAST_NUMSLICES / FAST_NUMSTACKS
+        model.vis.quality.numstacks = 6
         for i in range(model.ngeom):  # one quad per plane, as nspg's fast preset
             if model.geom_type[i] == mujoco.mjtGeom.mjGEOM_PLANE:
                 model.geom_size[i][2] = max(model.geom_size[i][2], 2 * max(model.geom_size[i][0], model.geom_size[i][1]))

@@ -34,6 +34,33 @@ pub enum BatchError {
 /// Shorthand for batch results.
 pub type Result<T> = std::result::Result<T, BatchError>;
 
+/// An element type of an observation buffer: `f64` for state observations, `u8` for pixels
+/// (whose `f64` entries are exact byte values).
+pub trait ObsElem: Copy {
+    /// The buffer value of one observation entry.
+    fn from_f64(x: f64) -> Self;
+}
+
+impl ObsElem for f64 {
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+}
+
+impl ObsElem for u8 {
+    fn from_f64(x: f64) -> Self {
+        // Saturating; pixel observations are exact bytes already.
+        x as u8
+    }
+}
+
+/// Copies one observation into its row of a buffer.
+fn write_row<T: ObsElem>(row: &mut [T], obs: &[f64]) {
+    for (dst, &x) in row.iter_mut().zip(obs) {
+        *dst = T::from_f64(x);
+    }
+}
+
 /// One sub-env and its autoreset flag.
 #[derive(Debug)]
 struct Slot {
@@ -182,7 +209,7 @@ impl Batch {
 
     /// Resets every sub-env (`seeds[i]` as in `Env::reset`) and writes the observations into
     /// `obs` (row-major `num_envs × obs_dim`).
-    pub fn reset(&mut self, seeds: &[Option<u64>], obs: &mut [f64]) -> Result<Vec<Info>> {
+    pub fn reset<T: ObsElem>(&mut self, seeds: &[Option<u64>], obs: &mut [T]) -> Result<Vec<Info>> {
         if seeds.len() != self.num_envs {
             return Err(BatchError::Shape(format!("expected {} seeds, got {}", self.num_envs, seeds.len())));
         }
@@ -195,7 +222,7 @@ impl Batch {
         let mut infos = Vec::with_capacity(self.num_envs);
         for (i, (r, row)) in results.into_iter().zip(obs.chunks_exact_mut(self.obs_dim)).enumerate() {
             let (o, info) = r.map_err(|source| BatchError::Env { index: i, source })?;
-            row.copy_from_slice(&o);
+            write_row(row, &o);
             infos.push(info);
         }
         Ok(infos)
@@ -203,7 +230,7 @@ impl Batch {
 
     /// Steps every sub-env with its row of `actions` (`num_envs × act_dim`, checked for shape and
     /// finiteness before anything moves), autoresetting those whose previous step ended an episode.
-    pub fn step(&mut self, actions: &[f64], obs: &mut [f64]) -> Result<BatchStep> {
+    pub fn step<T: ObsElem>(&mut self, actions: &[f64], obs: &mut [T]) -> Result<BatchStep> {
         if actions.len() != self.num_envs * self.act_dim {
             return Err(BatchError::Shape(format!(
                 "actions have {} entries, expected shape ({}, {})",
@@ -229,7 +256,7 @@ impl Batch {
         for (i, (r, row)) in results.into_iter().zip(obs.chunks_exact_mut(self.obs_dim)).enumerate() {
             match r {
                 Ok(s) => {
-                    row.copy_from_slice(&s.obs);
+                    write_row(row, &s.obs);
                     out.reward.push(s.reward);
                     out.terminated.push(s.terminated);
                     out.truncated.push(s.truncated);
@@ -266,7 +293,7 @@ impl Batch {
         }
     }
 
-    fn check_obs_buffer(&self, obs: &[f64]) -> Result<()> {
+    fn check_obs_buffer<T>(&self, obs: &[T]) -> Result<()> {
         if obs.len() == self.num_envs * self.obs_dim {
             Ok(())
         } else {

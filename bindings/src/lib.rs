@@ -14,7 +14,7 @@ use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use nspg_envs::{Env, EnvError, Info, InfoValue, ResetOptions, State};
+use nspg_envs::{BoxSpace, DType, Env, EnvError, Info, InfoValue, ResetOptions, State};
 
 use crate::batch::{Batch, BatchError};
 
@@ -180,6 +180,27 @@ fn vec_f64(a: &PyReadonlyArrayDyn<'_, f64>, what: &str) -> PyResult<Vec<f64>> {
     Ok(a.as_array().iter().copied().collect())
 }
 
+/// An observation as the NumPy array its space declares: float64 of the space's shape, or uint8
+/// for pixel observations (`(H, W, 3)`; each entry of the Rust `Vec<f64>` is an exact byte).
+fn obs_array<'py>(py: Python<'py>, obs: Vec<f64>, space: &BoxSpace) -> PyResult<Bound<'py, PyAny>> {
+    if obs.len() != space.size() {
+        return Err(PyRuntimeError::new_err(format!(
+            "observation has {} entries, its space has shape {}",
+            obs.len(),
+            fmt_shape(&space.shape)
+        )));
+    }
+    Ok(match (space.dtype, space.shape.len()) {
+        // `as u8` saturates; the values are exact bytes already.
+        (DType::Uint8, _) => {
+            let bytes: Vec<u8> = obs.iter().map(|&x| x as u8).collect();
+            PyArray1::from_vec(py, bytes).reshape(space.shape.clone())?.into_any()
+        }
+        (_, 1) => PyArray1::from_vec(py, obs).into_any(),
+        _ => PyArray1::from_vec(py, obs).reshape(space.shape.clone())?.into_any(),
+    })
+}
+
 /// Space facts of an env as a dict (low, high, shape, dtype for both spaces).
 fn spaces_dict<'py>(py: Python<'py>, env: &dyn Env) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -199,6 +220,7 @@ fn spaces_dict<'py>(py: Python<'py>, env: &dyn Env) -> PyResult<Bound<'py, PyDic
 struct RustEnv {
     env: Mutex<Box<dyn Env>>,
     act_dim: usize,
+    obs_space: BoxSpace,
 }
 
 impl RustEnv {
@@ -216,7 +238,8 @@ impl RustEnv {
         let kwargs = parse_kwargs(kwargs_json)?;
         let env = py.detach(|| nspg_envs::make_with_limit(env_id, &kwargs, false)).map_err(env_err)?;
         let act_dim = env.action_space().size();
-        Ok(Self { env: Mutex::new(env), act_dim })
+        let obs_space = env.observation_space().clone();
+        Ok(Self { env: Mutex::new(env), act_dim, obs_space })
     }
 
     /// The observation and action spaces as dicts of low/high/shape/dtype.
@@ -232,10 +255,10 @@ impl RustEnv {
 
     /// Starts an episode; `seed` reseeds the Rust generator, None continues its stream.
     #[pyo3(signature = (seed=None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
-        let env = self.env_mut();
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+        let env = self.env.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
         let (obs, info) = py.detach(|| env.reset(seed, &ResetOptions::default())).map_err(env_err)?;
-        Ok((PyArray1::from_vec(py, obs), info_dict(py, &info)?))
+        Ok((obs_array(py, obs, &self.obs_space)?, info_dict(py, &info)?))
     }
 
     /// One step with a float64 action of shape (action_dim,).
@@ -244,12 +267,13 @@ impl RustEnv {
         &mut self,
         py: Python<'py>,
         action: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, bool, bool, Bound<'py, PyDict>)> {
+    ) -> PyResult<(Bound<'py, PyAny>, f64, bool, bool, Bound<'py, PyDict>)> {
         let n = self.act_dim;
         let a = action_slice(&action, n)?;
-        let env = self.env_mut();
+        let env = self.env.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
         let s = py.detach(|| env.step(a)).map_err(env_err)?;
-        Ok((PyArray1::from_vec(py, s.obs), s.reward, s.terminated, s.truncated, info_dict(py, &s.info)?))
+        let obs = obs_array(py, s.obs, &self.obs_space)?;
+        Ok((obs, s.reward, s.terminated, s.truncated, info_dict(py, &s.info)?))
     }
 
     /// The current (qpos, qvel).
@@ -265,8 +289,9 @@ impl RustEnv {
     }
 
     /// The observation of the current state.
-    fn observation<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, self.env_mut().observation())
+    fn observation<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let obs = self.env_mut().observation();
+        obs_array(py, obs, &self.obs_space)
     }
 
     /// An RGB frame (H, W, 3) uint8; raises RenderUnavailableError where there is no renderer.
@@ -285,12 +310,39 @@ struct RustBatch {
     num_envs: usize,
     obs_dim: usize,
     act_dim: usize,
+    obs_space: BoxSpace,
 }
 
 impl RustBatch {
     fn batch_mut(&mut self) -> &mut Batch {
         self.batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner)
     }
+}
+
+/// A batch's observation buffer: float64 for state observations, uint8 for pixels.
+enum ObsBuffer<'py> {
+    /// `(num_envs, obs_dim)` float64.
+    F64(Bound<'py, PyArrayDyn<f64>>),
+    /// `(num_envs, H, W, 3)` uint8.
+    U8(Bound<'py, PyArrayDyn<u8>>),
+}
+
+/// Recognises the dtype of an observation buffer.
+fn obs_buffer<'py>(obs: &Bound<'py, PyAny>) -> PyResult<ObsBuffer<'py>> {
+    if let Ok(a) = obs.cast::<PyArrayDyn<f64>>() {
+        Ok(ObsBuffer::F64(a.clone()))
+    } else if let Ok(a) = obs.cast::<PyArrayDyn<u8>>() {
+        Ok(ObsBuffer::U8(a.clone()))
+    } else {
+        Err(PyValueError::new_err("obs buffer must be a float64 or uint8 NumPy array"))
+    }
+}
+
+/// Runs `f` on the writable, contiguous contents of `a`.
+fn with_buffer<T: numpy::Element, R>(a: &Bound<'_, PyArrayDyn<T>>, f: impl FnOnce(&mut [T]) -> R) -> PyResult<R> {
+    let mut buf = a.try_readwrite().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
+    let out = buf.as_slice_mut().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
+    Ok(f(out))
 }
 
 /// The number of worker threads for `n` envs: `min(n, available cores)`, or `threads` if given.
@@ -330,7 +382,11 @@ impl RustBatch {
             })
             .map_err(batch_err)?;
         let (obs_dim, act_dim) = (batch.obs_dim(), batch.act_dim());
-        Ok(Self { batch: Mutex::new(batch), num_envs, obs_dim, act_dim })
+        let obs_space = batch
+            .first()
+            .map(|e| e.observation_space().clone())
+            .ok_or_else(|| PyRuntimeError::new_err("empty batch"))?;
+        Ok(Self { batch: Mutex::new(batch), num_envs, obs_dim, act_dim, obs_space })
     }
 
     /// The number of sub-envs.
@@ -377,12 +433,14 @@ impl RustBatch {
         &mut self,
         py: Python<'py>,
         seeds: Vec<Option<u64>>,
-        obs: Bound<'py, PyArrayDyn<f64>>,
+        obs: Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let mut buf = obs.try_readwrite().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
-        let out = buf.as_slice_mut().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
         let batch = self.batch_mut();
-        let infos = py.detach(|| batch.reset(&seeds, out)).map_err(batch_err)?;
+        let infos = match obs_buffer(&obs)? {
+            ObsBuffer::F64(a) => with_buffer(&a, |out| py.detach(|| batch.reset(&seeds, out)))?,
+            ObsBuffer::U8(a) => with_buffer(&a, |out| py.detach(|| batch.reset(&seeds, out)))?,
+        }
+        .map_err(batch_err)?;
         batched_info(py, &infos)
     }
 
@@ -392,7 +450,7 @@ impl RustBatch {
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArrayDyn<'py, f64>,
-        obs: Bound<'py, PyArrayDyn<f64>>,
+        obs: Bound<'py, PyAny>,
         reward: Bound<'py, PyArrayDyn<f64>>,
         terminated: Bound<'py, PyArrayDyn<bool>>,
         truncated: Bound<'py, PyArrayDyn<bool>>,
@@ -405,11 +463,12 @@ impl RustBatch {
             )));
         }
         let a = actions.as_slice().map_err(|e| PyValueError::new_err(format!("actions: {e}")))?;
-        let mut buf = obs.try_readwrite().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
-        let out = buf.as_slice_mut().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
         let batch = self.batch_mut();
-        let s = py.detach(|| batch.step(a, out)).map_err(batch_err)?;
-        drop(buf);
+        let s = match obs_buffer(&obs)? {
+            ObsBuffer::F64(b) => with_buffer(&b, |out| py.detach(|| batch.step(a, out)))?,
+            ObsBuffer::U8(b) => with_buffer(&b, |out| py.detach(|| batch.step(a, out)))?,
+        }
+        .map_err(batch_err)?;
         {
             let mut w = reward.try_readwrite().map_err(|e| PyValueError::new_err(format!("reward buffer: {e}")))?;
             let sl = w.as_slice_mut().map_err(|e| PyValueError::new_err(format!("reward buffer: {e}")))?;
@@ -445,11 +504,11 @@ impl RustBatch {
         index: usize,
         qpos: PyReadonlyArrayDyn<'py, f64>,
         qvel: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    ) -> PyResult<Bound<'py, PyAny>> {
         let state = State { qpos: vec_f64(&qpos, "qpos")?, qvel: vec_f64(&qvel, "qvel")? };
-        let batch = self.batch_mut();
+        let batch = self.batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
         let obs = py.detach(|| batch.set_state(index, state)).map_err(batch_err)?;
-        Ok(PyArray1::from_vec(py, obs))
+        obs_array(py, obs, &self.obs_space)
     }
 }
 

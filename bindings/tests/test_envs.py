@@ -26,11 +26,11 @@ def test_every_registry_id_is_registered():
 
 
 @pytest.mark.parametrize("env_id", nspg.ids())
-def test_check_env_passes_without_warnings(env_id, can_render):
+def test_check_env_passes_without_warnings(env_id):
     env = gym.make(f"nspg/{env_id}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        check_env(env.unwrapped, skip_render_check=not can_render)
+        check_env(env.unwrapped)
         env.reset(seed=1)
         for a in seeded_actions(env.action_space, 20, 1):  # through the PassiveEnvChecker too
             _, _, term, trunc, _ = env.step(a)
@@ -174,19 +174,16 @@ def test_kwargs_reach_rust_and_errors_are_value_errors():
         gym.make("nspg/Hopper-v5", bogus=1)
 
 
-def test_render_without_mode_warns_and_rgb_array_is_plumbed(can_render):
+def test_render_without_mode_warns_and_rgb_array_is_plumbed():
     env = gym.make("nspg/Hopper-v5", disable_env_checker=True)
     env.reset(seed=0)
     with pytest.warns(UserWarning, match="render_mode"):
         assert env.render() is None
     env = gym.make("nspg/Hopper-v5", render_mode="rgb_array")
     env.reset(seed=0)
-    if can_render:
-        frame = env.render()
-        assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
-    else:
-        with pytest.raises(nspg.RenderUnavailableError, match="render"):
-            env.render()
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.shape == (480, 480, 3)
+    assert frame.std() > 10  # not a blank image
 
 
 def test_make_with_module_prefix_in_a_fresh_interpreter():

@@ -134,6 +134,18 @@ fn pixel_observations() {
     assert_eq!(stacked.len(), 3 * 48 * 64 * 3);
     assert_eq!(&stacked[2 * 48 * 64 * 3..], &last.rgb[..], "newest frame last");
     assert_eq!(stack.space(48, 64).shape, vec![3, 48, 64, 3]);
+    // set_state renders the injected state: observation() is then that state's frame.
+    let moved = e.state();
+    let mut other = make("HalfCheetah-v5", &json!({"obs_type": "pixels", "width": 64, "height": 48})).expect("make");
+    other.reset(Some(0), &ResetOptions::default()).expect("reset");
+    let before = other.observation();
+    other.set_state(&moved).expect("set_state");
+    let after = other.observation();
+    assert_ne!(before, after, "observation() still shows the frame before set_state");
+    // A step's frame shows the kinematics mj_step started from (as Gymnasium's); after
+    // set_state (mj_forward) both envs show the injected pose itself.
+    e.set_state(&moved).expect("set_state");
+    assert_eq!(e.observation(), after, "same injected state, same frame");
 }
 
 #[test]

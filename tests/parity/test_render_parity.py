@@ -83,6 +83,8 @@ def test_fast_preset_matches_python_with_same_settings(tmp_path):
     env.set_state(qpos, qvel)
     env.model.vis.quality.shadowsize = 512
     env.model.vis.quality.offsamples = 0
+    env.model.vis.quality.numslices = 12  # nspg's FAST_NUMSLICES / FAST_NUMSTACKS
+    env.model.vis.quality.numstacks = 6
     # nspg's fast preset draws each plane as one quad (the third plane size is its grid spacing).
     for i in range(env.model.ngeom):
         if env.model.geom_type[i] == mujoco.mjtGeom.mjGEOM_PLANE:

@@ -16,7 +16,9 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
 
     Keyword arguments are the reference env's (``ctrl_cost_weight``, ``healthy_z_range``, ...).
     The Rust env never truncates: ``gymnasium.make``'s ``TimeLimit`` does. Observations are
-    float64, actions float32 Boxes (any array-like is accepted and converted to float64).
+    float64 Boxes, or uint8 ``(height, width, 3)`` frames with ``obs_type="pixels"`` (``width``,
+    ``height``, ``camera_name``/``camera_id``, ``render_quality`` as for ``render()``); actions
+    are float32 Boxes (any array-like is accepted and converted to float64).
     ``set_state(qpos, qvel)`` and ``state()`` exist as on Gymnasium's ``MujocoEnv``.
     """
 

@@ -51,7 +51,8 @@ class NspgVectorEnv(VectorEnv):
         self.metadata = {**type(self).metadata, "render_fps": int(np.round(1.0 / self.dt))}
         self.copy = copy
         n = self.num_envs
-        self._obs = np.zeros((n, self._batch.obs_dim), dtype=np.float64)
+        # float64 (n, obs_dim) for state observations, uint8 (n, H, W, 3) for obs_type="pixels".
+        self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=self.single_observation_space.dtype)
         self._reward = np.zeros(n, dtype=np.float64)
         self._terminated = np.zeros(n, dtype=np.bool_)
         self._truncated = np.zeros(n, dtype=np.bool_)

@@ -306,12 +306,19 @@ impl<T: Task> Env for MujocoEnv<T> {
         State { qpos: self.physics.data().qpos().to_vec(), qvel: self.physics.data().qvel().to_vec() }
     }
 
+    /// Sets qpos/qvel (with `mj_forward`); with pixel observations also renders the frame of
+    /// the new state, so `observation()` describes it.
     fn set_state(&mut self, state: &State) -> Result<()> {
-        self.physics.set_qpos_qvel(&state.qpos, &state.qvel)
+        self.physics.set_qpos_qvel(&state.qpos, &state.qvel)?;
+        if self.obs_type == ObsType::Pixels {
+            self.obs_now()?;
+        }
+        Ok(())
     }
 
-    /// With pixel observations this is the last frame rendered by `reset`/`step` (rendering
-    /// needs `&mut self`); state observations are computed from the current state.
+    /// With pixel observations this is the frame rendered by the last `reset`, `step` or
+    /// `set_state` (rendering needs `&mut self`); state observations are computed from the
+    /// current state.
     fn observation(&self) -> Vec<f64> {
         if self.obs_type == ObsType::Pixels {
             return match &self.pixels {

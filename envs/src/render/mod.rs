@@ -29,6 +29,11 @@ pub use frames::FrameStack;
 
 use crate::env::Image;
 
+/// Slices of builtin round shapes in the fast preset (MuJoCo's default: 28).
+pub const FAST_NUMSLICES: i32 = 12;
+/// Stacks of builtin round shapes in the fast preset (MuJoCo's default: 16).
+pub const FAST_NUMSTACKS: i32 = 6;
+
 /// Largest frame side accepted (MuJoCo ends the process when GL cannot allocate the buffer).
 pub const MAX_SIDE: usize = 8192;
 
@@ -71,7 +76,8 @@ pub enum Quality {
     /// MuJoCo's defaults: byte-identical to Python's `mujoco.Renderer` on the same GL.
     #[default]
     Reference,
-    /// For CPU-bound work: 512² shadow map, no MSAA, no shadows, no reflections.
+    /// For CPU-bound work: 512² shadow map, no MSAA, no shadows, no reflections, coarser
+    /// builtin shapes (12 slices × 6 stacks) and each plane drawn as one quad.
     Fast,
 }
 
@@ -347,6 +353,12 @@ impl ModelRenderer {
             if s.quality == Quality::Fast {
                 vis.quality.shadowsize = 512;
                 vis.quality.offsamples = 0;
+                // Builtin spheres, capsules and cylinders with 12 slices × 6 stacks instead of
+                // 28 × 16: vertex work dominates a small frame on llvmpipe (Hopper 64×64:
+                // 0.79 → 0.28 ms of draw calls per frame), and the silhouettes are
+                // indistinguishable at 64×64 and barely so at 256×256.
+                vis.quality.numslices = FAST_NUMSLICES;
+                vis.quality.numstacks = FAST_NUMSTACKS;
             }
         }
         if s.quality == Quality::Fast {
