@@ -1,9 +1,11 @@
-//! Offline transition datasets in memory: loading (D4RL/OGBench key names in `.npz`), validation
+//! Offline transition datasets in memory: loading (D4RL HDF5, or D4RL/OGBench key names in `.npz`), validation
 //! against the env, action clipping, reward scaling, and the epoch sampler of the trainer.
 
 use std::path::Path;
 
-use nspg_datasets::{read_npz, Array};
+use std::collections::BTreeMap;
+
+use nspg_datasets::{read_arrays, Array};
 use nspg_envs::Rng;
 use tch::{Device, Kind, Tensor};
 
@@ -90,11 +92,31 @@ impl OfflineData {
         self.rewards.is_empty()
     }
 
-    /// Loads an `.npz` with `observations`, `actions`, `rewards`, `terminals` and either
-    /// `next_observations` or consecutive rows (then `timeouts` mark episode ends, and the last
-    /// transition of each episode is dropped as `d4rl.qlearning_dataset` does).
-    pub fn from_npz(path: &Path) -> Result<Self, DataError> {
-        let f = read_npz(path)?;
+    /// Loads a dataset file (D4RL HDF5 or `.npz`, told apart by signature) with `observations`,
+    /// `actions`, `rewards`, `terminals` and either `next_observations` or consecutive rows.
+    pub fn from_file(path: &Path) -> Result<Self, DataError> {
+        Self::from_arrays(path, &read_arrays(path)?)
+    }
+
+    /// The transitions of D4RL-named arrays (`path` names them in errors). With
+    /// `next_observations`, every row is a transition; without it, `d4rl.qlearning_dataset`'s
+    /// rule applies: row i pairs with row i + 1, rows with `timeouts` set are dropped (the
+    /// transition would cross into the next episode), and so is the last row:
+    ///
+    /// ```text
+    /// row:        0    1    2(T)  3    4(t/o) 5    6(last)
+    /// kept:       0→1  1→2  2→3*  3→4  -      5→6  -        (* terminal: next is masked)
+    /// ```
+    ///
+    /// Actions are then clipped to ±(1 − 1e-5), as every reference does before training.
+    pub fn from_arrays(path: &Path, f: &BTreeMap<String, Array>) -> Result<Self, DataError> {
+        let mut data = Self::from_arrays_unclipped(path, f)?;
+        data.clip_actions(1e-5);
+        Ok(data)
+    }
+
+    /// [`OfflineData::from_arrays`] without the action clipping (the file's values).
+    pub fn from_arrays_unclipped(path: &Path, f: &BTreeMap<String, Array>) -> Result<Self, DataError> {
         let need = |k: &str| {
             f.get(k).ok_or_else(|| {
                 invalid(path, format!("missing array '{k}' (file has: {})", f.keys().cloned().collect::<Vec<_>>().join(", ")))
@@ -118,7 +140,7 @@ impl OfflineData {
             return Err(invalid(path, format!("timeouts has {} rows, expected {n}", timeouts.len())));
         }
         let term: Vec<bool> = terminals.iter().map(|&x| x != 0.0).collect();
-        let mut data = if let Some(next) = f.get("next_observations") {
+        let data = if let Some(next) = f.get("next_observations") {
             let (nn, nd, next_obs) = as_2d(path, "next_observations", next)?;
             if nn != n || nd != obs_dim {
                 return Err(invalid(path, format!("next_observations is ({nn}, {nd}), expected ({n}, {obs_dim})")));
@@ -181,7 +203,6 @@ impl OfflineData {
         if let Some(i) = data.obs.iter().chain(&data.actions).chain(&data.rewards).position(|x| !x.is_finite()) {
             return Err(invalid(path, format!("non-finite value at flat index {i}")));
         }
-        data.clip_actions(1e-5);
         Ok(data)
     }
 

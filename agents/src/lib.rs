@@ -9,6 +9,7 @@ pub mod dac;
 pub mod data;
 pub mod diffusion;
 pub mod eval;
+pub mod generate;
 pub mod nets;
 pub mod nsac;
 pub mod optim;

@@ -1,82 +1,27 @@
-//! `nspg quickstart`: the main end-to-end job of the README. It collects a small random-policy
-//! dataset from each locomotion env (D4RL layout), trains NSAC on the Hopper one with CPU-sized
+//! `nspg quickstart`: the main end-to-end job of the README. It generates a small random-policy
+//! dataset from each locomotion env (D4RL's HDF5 layout, `nspg dataset generate`), trains NSAC on the Hopper one with CPU-sized
 //! networks, evaluates it on `hopper-random-v2` with the paper's protocol (D4RL-normalised score),
 //! times the envs, and writes `report.md` / `report.json` beside the run directory.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use ndarray::{Array1, ArrayD, IxDyn};
-use nspg_datasets::{read_npz, write_npz, Array};
-use nspg_envs::{make, Env, ResetOptions, Rng};
-use serde::Serialize;
+use nspg_datasets::read_arrays;
 
-/// Per-env summary in the report.
-#[derive(Debug, Clone, Serialize)]
-pub struct EnvSummary {
-    /// The env id.
-    pub env: String,
-    /// Transitions collected.
-    pub transitions: usize,
-    /// Episodes collected (complete or cut at the end).
-    pub episodes: usize,
-    /// Mean return of the complete episodes (all episodes if none completed).
-    pub mean_return: f64,
-    /// The dataset file.
-    pub dataset: PathBuf,
-}
+use crate::generate::{generate, DatasetSummary, GenerateArgs};
 
-/// Collects `steps` transitions of a uniform random policy into D4RL-style arrays and writes
-/// them as `.npz` (observations, actions, rewards, terminals, timeouts, next_observations).
-pub fn collect_random(env: &mut dyn Env, steps: usize, seed: u64, path: &Path) -> anyhow::Result<EnvSummary> {
-    let mut rng = Rng::seed_from_u64(seed ^ 0x5eed);
-    let (obs_dim, act_dim) = (env.observation_space().size(), env.action_space().size());
-    let (mut obs, mut next, mut act) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut rew, mut term, mut tout) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut o, _) = env.reset(Some(seed), &ResetOptions::default())?;
-    let (mut ret, mut returns, mut episodes) = (0.0, Vec::new(), 0usize);
-    for _ in 0..steps {
-        let a = env.action_space().sample(&mut rng);
-        let s = env.step(&a)?;
-        obs.extend_from_slice(&o);
-        act.extend(a.iter().map(|&x| x as f32));
-        next.extend_from_slice(&s.obs);
-        rew.push(s.reward as f32);
-        term.push(s.terminated);
-        tout.push(s.truncated);
-        ret += s.reward;
-        o = s.obs;
-        if s.terminated || s.truncated {
-            returns.push(ret);
-            ret = 0.0;
-            episodes += 1;
-            o = env.reset(None, &ResetOptions::default())?.0;
-        }
-    }
-    if returns.is_empty() {
-        returns.push(ret);
-        episodes += 1;
-    }
-    let n = rew.len();
-    let f32s = |v: &[f64], d: usize| -> anyhow::Result<Array> {
-        Ok(Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, d]), v.iter().map(|&x| x as f32).collect())?))
+/// A random-policy dataset of `env` in D4RL's layout (HDF5 or, for a `.npz` path, npz).
+pub fn random_dataset(env: &str, steps: usize, seed: u64, path: &Path) -> anyhow::Result<DatasetSummary> {
+    let args = GenerateArgs {
+        env: env.to_string(),
+        kwargs: serde_json::Value::Null,
+        steps,
+        seed,
+        policy: None,
+        noise: 0.0,
+        out: path.to_path_buf(),
     };
-    let arrays = vec![
-        ("observations", f32s(&obs, obs_dim)?),
-        ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, act_dim]), act)?)),
-        ("rewards", Array::F32(Array1::from(rew).into_dyn())),
-        ("terminals", Array::Bool(Array1::from(term).into_dyn())),
-        ("timeouts", Array::Bool(Array1::from(tout).into_dyn())),
-        ("next_observations", f32s(&next, obs_dim)?),
-    ];
-    write_npz(path, &arrays, true)?;
-    Ok(EnvSummary {
-        env: env.spec().id.clone(),
-        transitions: n,
-        episodes,
-        mean_return: returns.iter().sum::<f64>() / returns.len() as f64,
-        dataset: path.to_path_buf(),
-    })
+    generate(&args)
 }
 
 /// Quickstart sizes.
@@ -128,11 +73,10 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
     let ids = ["HalfCheetah-v5", "hopper-random-v2", "Walker2d-v5", "Ant-v5"];
     let mut summaries = Vec::new();
     for id in ids {
-        let mut env = make(id, &serde_json::Value::Null)?;
-        let path = out_dir.join(format!("{id}_random.npz"));
-        let summary = collect_random(env.as_mut(), steps, seed, &path)?;
+        let path = out_dir.join(format!("{id}_random.hdf5"));
+        let summary = random_dataset(id, steps, seed, &path)?;
         // Read the file back: the dataset must round-trip exactly.
-        let back = read_npz(&path)?;
+        let back = read_arrays(&path)?;
         let n = back.get("rewards").map(|a| a.shape()[0]).unwrap_or(0);
         anyhow::ensure!(n == summary.transitions, "{}: wrote {} transitions, read {n}", path.display(), summary.transitions);
         summaries.push(summary);
@@ -141,7 +85,7 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
     let mut train_json = serde_json::Value::Null;
     if q.train_steps > 0 {
         let task = "hopper-random-v2";
-        let data = out_dir.join(format!("{task}_random.npz"));
+        let data = out_dir.join(format!("{task}_random.hdf5"));
         let cfg = quick_nsac_config(&data, task, q)?;
         let run_dir = out_dir.join("nsac-hopper-random");
         let t0 = std::time::Instant::now();
@@ -160,9 +104,11 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
     }
     let bench = crate::bench::bench_envs(&[], 2000, 1, false)?;
     let mut md = String::from("# nspg quickstart report\n\n## Random-policy datasets\n\n");
-    md += "| env | transitions | episodes | mean return | file |\n|---|---|---|---|---|\n";
+    md += "D4RL layout (HDF5: observations, actions, rewards, terminals, timeouts, infos/qpos, infos/qvel), made by `nspg dataset generate`.\n\n";
+    md += "| env | transitions | episodes | mean return | D4RL score | file |\n|---|---|---|---|---|---|\n";
     for s in &summaries {
-        let _ = writeln!(md, "| {} | {} | {} | {:.1} | {} |", s.env, s.transitions, s.episodes, s.mean_return, s.dataset.display());
+        let score = s.normalized_score.map_or("n/a".to_string(), |x| format!("{x:.1}"));
+        let _ = writeln!(md, "| {} | {} | {} | {:.1} | {score} | {} |", s.env, s.transitions, s.episodes, s.mean_return, s.dataset.display());
     }
     md += &train_md;
     md += "\n## Env speed (one short run, no reference; see `nspg bench envs`)\n\n";

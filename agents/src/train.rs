@@ -21,7 +21,7 @@ use crate::eval::evaluate;
 pub struct TrainConfig {
     /// The task (a registered env id used for evaluation, e.g. hopper-medium-v2).
     pub task: String,
-    /// The dataset file (.npz with D4RL/OGBench key names).
+    /// The dataset file (D4RL HDF5, or .npz with D4RL/OGBench key names).
     pub dataset: PathBuf,
     /// Gradient steps.
     pub steps: i64,
@@ -298,7 +298,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     let TrainOptions { resume, quiet, stop_after } = opts;
     let t = &cfg.train;
     let device = device_for(t);
-    let mut data = OfflineData::from_npz(&t.dataset)?;
+    let mut data = OfflineData::from_file(&t.dataset)?;
     if t.eval_episodes > 0 {
         let env = nspg_envs::make(&t.task, &serde_json::Value::Null)?;
         data.check_dims(&t.dataset, env.observation_space().size(), env.action_space().size(), &t.task)?;

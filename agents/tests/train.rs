@@ -14,11 +14,10 @@ fn lock() -> std::sync::MutexGuard<'static, ()> {
     TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A small random-policy Hopper dataset (the quickstart's collector).
+/// A small random-policy Hopper dataset (the quickstart's generator, D4RL HDF5 layout).
 fn hopper_dataset(dir: &Path, n: usize) -> std::path::PathBuf {
-    let path = dir.join("hopper.npz");
-    let mut env = nspg_envs::make("Hopper-v5", &serde_json::Value::Null).expect("make");
-    nspg_agents::quickstart::collect_random(env.as_mut(), n, 0, &path).expect("collect");
+    let path = dir.join("hopper.hdf5");
+    nspg_agents::quickstart::random_dataset("Hopper-v5", n, 0, &path).expect("collect");
     path
 }
 
@@ -79,6 +78,30 @@ fn a_run_writes_its_directory_and_a_final_score() {
     assert!(!frames.is_empty() && frames[0].width == 32);
     let bad = nspg_agents::render::RenderArgs { env: "Ant-v5".into(), ..args };
     let err = nspg_agents::render::record_episode(&bad).expect_err("dims").to_string();
+    assert!(err.contains("obs dim 11") && err.contains("Ant-v5"), "{err}");
+    // ... and a behaviour policy for `nspg dataset generate`, with and without noise.
+    let gen_args = |noise: f64, out: &str| nspg_agents::generate::GenerateArgs {
+        env: "Hopper-v5".into(),
+        kwargs: serde_json::Value::Null,
+        steps: 60,
+        seed: 2,
+        policy: Some(run.clone()),
+        noise,
+        out: dir.path().join(out),
+    };
+    let s = nspg_agents::generate::generate(&gen_args(0.0, "p.hdf5")).expect("policy data");
+    assert!(s.behaviour.starts_with("policy:"), "{}", s.behaviour);
+    nspg_agents::generate::generate(&gen_args(0.3, "pn.hdf5")).expect("noisy policy data");
+    let actions = |f: &str| match &nspg_datasets::read_arrays(&dir.path().join(f)).expect("read")["actions"] {
+        nspg_datasets::Array::F32(a) => a.iter().copied().collect::<Vec<f32>>(),
+        _ => panic!("actions are float32"),
+    };
+    let (clean, noisy) = (actions("p.hdf5"), actions("pn.hdf5"));
+    assert!(noisy.iter().chain(&clean).all(|a| (-1.0..=1.0).contains(a)), "actions stay in the box");
+    // The first observation is the same (same seed): the policy's action and its noisy version differ.
+    assert_ne!(clean[..3], noisy[..3]);
+    let wrong = nspg_agents::generate::GenerateArgs { env: "Ant-v5".into(), ..gen_args(0.0, "w.hdf5") };
+    let err = nspg_agents::generate::generate(&wrong).expect_err("dims").to_string();
     assert!(err.contains("obs dim 11") && err.contains("Ant-v5"), "{err}");
 }
 

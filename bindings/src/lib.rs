@@ -537,12 +537,13 @@ fn normalized_score(env_id: &str, episode_return: f64) -> PyResult<Option<f64>> 
     nspg_envs::normalized_score(env_id, episode_return).map_err(env_err)
 }
 
-/// Reads every array of an `.npz` file into a dict of NumPy arrays (keys sorted).
+/// Reads every array of a dataset file (`.npz`, or HDF5 in D4RL's layout with keys such as
+/// `infos/qpos`) into a dict of NumPy arrays (keys sorted).
 #[pyfunction]
-fn read_npz<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
+fn read_arrays<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
     use nspg_datasets::{Array, DatasetError};
     use numpy::ToPyArray;
-    let arrays = py.detach(|| nspg_datasets::read_npz(&path)).map_err(|e| match e {
+    let arrays = py.detach(|| nspg_datasets::read_arrays(&path)).map_err(|e| match e {
         DatasetError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
             PyFileNotFoundError::new_err(e.to_string())
         }
@@ -574,6 +575,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ids, m)?)?;
     m.add_function(wrap_pyfunction!(registration, m)?)?;
     m.add_function(wrap_pyfunction!(normalized_score, m)?)?;
-    m.add_function(wrap_pyfunction!(read_npz, m)?)?;
+    m.add_function(wrap_pyfunction!(read_arrays, m)?)?;
     Ok(())
 }

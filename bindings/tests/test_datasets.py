@@ -27,3 +27,42 @@ def test_load_npz_keeps_keys_and_dtypes(tmp_path, compressed):
 def test_missing_file_is_file_not_found(tmp_path):
     with pytest.raises(FileNotFoundError):
         nspg.datasets.load(tmp_path / "nope.npz")
+
+
+def d4rl_like(path, rng, n=9):
+    """An HDF5 file as D4RL ships them: (N, 1) rewards, bool flags, infos/ groups, text metadata."""
+    import h5py
+
+    arrays = {
+        "observations": rng.normal(size=(n, 3)).astype(np.float32),
+        "actions": rng.uniform(-1, 1, size=(n, 2)).astype(np.float32),
+        "rewards": rng.normal(size=(n, 1)).astype(np.float32),
+        "terminals": np.arange(n) == 3,
+        "timeouts": np.arange(n) == 6,
+        "infos/qpos": rng.normal(size=(n, 4)),
+        "infos/goal": rng.normal(size=(n, 2)).astype(np.float32),
+        "infos/step": np.arange(n, dtype=np.int32),
+    }
+    with h5py.File(path, "w") as f:
+        for k, v in arrays.items():
+            f.create_dataset(k, data=v, compression="gzip" if v.ndim == 2 else None)
+        f.create_dataset("metadata/algorithm", data="SAC")
+        f.attrs["env"] = "hopper-medium-v2"
+    return arrays
+
+
+def test_load_d4rl_hdf5_written_by_h5py(tmp_path):
+    arrays = d4rl_like(tmp_path / "d.hdf5", np.random.default_rng(1))
+    got = nspg.datasets.load(tmp_path / "d.hdf5")
+    expected = dict(arrays, **{"infos/step": arrays["infos/step"].astype(np.int64)})
+    assert sorted(got) == sorted(expected)  # metadata/algorithm (a string) is left out
+    for k, v in expected.items():
+        assert got[k].dtype == v.dtype and np.array_equal(got[k], v), k
+
+
+def test_corrupt_hdf5_is_a_value_error_naming_the_file(tmp_path):
+    d4rl_like(tmp_path / "d.hdf5", np.random.default_rng(2))
+    data = (tmp_path / "d.hdf5").read_bytes()
+    (tmp_path / "cut.hdf5").write_bytes(data[: len(data) // 3])
+    with pytest.raises(ValueError, match="cut.hdf5"):
+        nspg.datasets.load(tmp_path / "cut.hdf5")

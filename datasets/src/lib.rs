@@ -1,14 +1,19 @@
 //! nspg-datasets: reading and writing the array files of offline RL.
 //!
-//! This first part holds NumPy `.npy`/`.npz` I/O with typed arrays (the container of OGBench's
-//! datasets and of `nspg rollout` trajectories). Files are written atomically (temporary file +
-//! rename), so an interrupted write never leaves a truncated file under the final name.
+//! NumPy `.npy`/`.npz` I/O with typed arrays (the container of OGBench's datasets and of
+//! `nspg rollout` trajectories) and HDF5 in D4RL's flat layout. [`read_arrays`] reads either by
+//! the file's signature. Files are written atomically (temporary file + rename), so an
+//! interrupted write never leaves a truncated file under the final name.
 
+pub mod hdf5;
 pub mod npz;
 
+pub use hdf5::{is_hdf5, read_hdf5, write_hdf5, Hdf5Contents};
 pub use npz::{read_npy_f64, read_npz, write_npz, Array};
 
-use std::path::PathBuf;
+use std::collections::BTreeMap;
+
+use std::path::{Path, PathBuf};
 
 /// Everything that can go wrong reading or writing a dataset file.
 #[derive(Debug, thiserror::Error)]
@@ -55,3 +60,9 @@ pub enum DatasetError {
 
 /// Shorthand for results of this crate.
 pub type Result<T> = std::result::Result<T, DatasetError>;
+
+/// Reads every array of a dataset file, `.npz` or HDF5 (told apart by the file's signature, not
+/// its name). HDF5 keys are dataset paths (`infos/qpos`), as D4RL's `get_dataset` gives them.
+pub fn read_arrays(path: &Path) -> Result<BTreeMap<String, Array>> {
+    if is_hdf5(path) { Ok(read_hdf5(path)?.arrays) } else { read_npz(path) }
+}

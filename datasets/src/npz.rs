@@ -49,16 +49,16 @@ impl Array {
     }
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
+pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
     move |source| DatasetError::Io { path: path.to_path_buf(), source }
 }
 
-fn fmt_err(path: &Path, e: impl std::fmt::Display) -> DatasetError {
+pub(crate) fn fmt_err(path: &Path, e: impl std::fmt::Display) -> DatasetError {
     DatasetError::Format { path: path.to_path_buf(), message: e.to_string() }
 }
 
 /// A temporary sibling of `path`, renamed over it once complete.
-fn temp_path(path: &Path) -> PathBuf {
+pub(crate) fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }

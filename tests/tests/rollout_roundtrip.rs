@@ -39,7 +39,7 @@ fn quickstart_writes_datasets_and_a_report() {
     let md = nspg_agents::quickstart::quickstart(dir.path(), &q).expect("quickstart");
     assert!(md.contains("hopper-random-v2") && md.contains("steps/s") && md.contains("final score"), "{md}");
     assert!(dir.path().join("report.md").is_file() && dir.path().join("report.json").is_file());
-    let data = read_npz(&dir.path().join("hopper-random-v2_random.npz")).expect("dataset");
+    let data = nspg_datasets::read_arrays(&dir.path().join("hopper-random-v2_random.hdf5")).expect("dataset");
     assert_eq!(data["observations"].shape(), &[300, 11]);
     assert_eq!(data["actions"].shape(), &[300, 3]);
     assert_eq!(data["terminals"].shape(), &[300]);

@@ -45,7 +45,7 @@ enum Command {
         /// Task id (a registered env, e.g. hopper-medium-v2); selects the preset.
         #[arg(long)]
         task: String,
-        /// Dataset (.npz with D4RL key names).
+        /// Dataset (D4RL HDF5, or .npz with D4RL key names).
         #[arg(long)]
         dataset: Option<PathBuf>,
         /// A TOML file with [train] and [agent] tables, applied over the preset.
@@ -112,6 +112,11 @@ enum Command {
         #[arg(long)]
         fps: Option<f64>,
     },
+    /// Offline datasets: generate D4RL-style files, describe a file, export its transitions.
+    Dataset {
+        #[command(subcommand)]
+        what: DatasetCommand,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -134,6 +139,50 @@ enum Command {
         /// Seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+    },
+}
+
+#[derive(Subcommand)]
+enum DatasetCommand {
+    /// Collect steps of a behaviour (uniform random, or a trained agent plus noise) in D4RL's layout.
+    Generate {
+        /// The env id, e.g. hopper-random-v2 (D4RL ids apply their v2 variant) or Hopper-v5.
+        #[arg(long)]
+        env: String,
+        /// Keyword arguments as a JSON object.
+        #[arg(long, default_value = "{}")]
+        kwargs: String,
+        /// Rows to collect.
+        #[arg(long, default_value_t = 100_000)]
+        steps: usize,
+        /// Seed of the first reset and of the behaviour.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A trained agent (a `nspg train` run or checkpoint directory); uniform random actions without it.
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        /// Gaussian noise (standard deviation) added to the policy's actions.
+        #[arg(long, default_value_t = 0.0)]
+        noise: f64,
+        /// Output: .hdf5 (D4RL layout) or .npz (same keys).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print a dataset file's arrays, attributes, transitions and returns.
+    Info {
+        /// The file (.hdf5 or .npz).
+        file: PathBuf,
+        /// Env id for the D4RL-normalised score (default: the file's env_id attribute).
+        #[arg(long)]
+        env: Option<String>,
+    },
+    /// Write the transitions training uses (d4rl.qlearning_dataset's arrays) as .npz.
+    Qlearning {
+        /// The input file (.hdf5 or .npz).
+        file: PathBuf,
+        /// The output .npz.
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -274,6 +323,19 @@ fn main() -> anyhow::Result<()> {
                 std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
                     .with_context(|| format!("writing {}", path.display()))?;
             }
+        }
+        Command::Dataset { what: DatasetCommand::Generate { env, kwargs, steps, seed, policy, noise, out } } => {
+            let kwargs: serde_json::Value = serde_json::from_str(&kwargs).context("--kwargs is not valid JSON")?;
+            let args = nspg_agents::generate::GenerateArgs { env, kwargs, steps, seed, policy, noise, out };
+            let s = nspg_agents::generate::generate(&args)?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+        }
+        Command::Dataset { what: DatasetCommand::Info { file, env } } => {
+            print!("{}", nspg_agents::generate::describe(&file, env.as_deref())?);
+        }
+        Command::Dataset { what: DatasetCommand::Qlearning { file, out } } => {
+            let n = nspg_agents::generate::convert_qlearning(&file, &out)?;
+            eprintln!("wrote {n} transitions to {}", out.display());
         }
         Command::Quickstart { out, transitions, train_steps, eval_episodes, seed } => {
             let q = nspg_agents::quickstart::QuickstartConfig { transitions, train_steps, eval_episodes, seed };

@@ -1,8 +1,10 @@
 """Offline-RL datasets as dicts of NumPy arrays, read by the Rust ``nspg_datasets`` crate.
 
-Today: NumPy ``.npz`` archives (OGBench's container, ``nspg rollout`` trajectories) with their
-own key names (``observations``, ``actions``, ``terminals``, ``qpos``, ...). D4RL HDF5 joins
-when the datasets crate reads it.
+NumPy ``.npz`` archives (OGBench's container, ``nspg rollout`` trajectories) and HDF5 files in
+D4RL's flat layout (``observations``, ``actions``, ``rewards``, ``terminals``, ``timeouts``,
+``infos/qpos``, ...), as ``d4rl``'s ``get_dataset`` returns them: one key per dataset path. The
+format is told by the file's signature, not its name. String datasets (D4RL's ``metadata/*``
+text) are left out.
 """
 
 from __future__ import annotations
@@ -17,5 +19,5 @@ __all__ = ["load"]
 
 
 def load(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """Reads every array of the ``.npz`` file at ``path`` (dtypes kept: f8, f4, bool, i8, u1)."""
-    return _core.read_npz(os.fspath(path))
+    """Reads every array of the ``.npz`` or HDF5 file at ``path`` (dtypes kept: f8, f4, bool, i8, u1)."""
+    return _core.read_arrays(os.fspath(path))

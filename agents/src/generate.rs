@@ -1,0 +1,325 @@
+//! `nspg dataset`: make D4RL-style datasets here (the public dataset servers are out of reach),
+//! describe dataset files, and convert them to `d4rl.qlearning_dataset`'s transitions.
+//!
+//! A generated file has D4RL's keys, dtypes and row alignment: one row per step, consecutive
+//! within an episode, the reset observation of the next episode right after a terminal or
+//! timeout row:
+//!
+//! ```text
+//! observations[i]  actions[i]  rewards[i]  terminals[i]  timeouts[i]  infos/qpos[i]  infos/qvel[i]
+//!      s_t            a_t       r(s_t,a_t)  s_{t+1} is     time limit    state of s_t (float64,
+//!                                           terminal       or data end   exact: set_state(qpos, qvel)
+//!                                                                        gives back observations[i])
+//! ```
+//!
+//! Actions are rounded to float32 before the env steps with them, so replaying the stored
+//! `(qpos, qvel, action)` of a row gives back its reward and flags exactly.
+//!
+//! `timeouts` is set on the last step of an episode the time limit cut, and on the last row of
+//! the file when it ends mid-episode, so `qlearning_dataset` never pairs a row with the reset
+//! observation of another episode unless the row is terminal (where the next state is masked).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use ndarray::{Array1, ArrayD, IxDyn};
+use nspg_datasets::{read_arrays, write_hdf5, write_npz, Array};
+use nspg_envs::{make, Env, ResetOptions, Rng};
+use serde::Serialize;
+
+use crate::agent::DiffusionAgent;
+use crate::data::OfflineData;
+
+/// The container format of a written dataset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// HDF5 with D4RL's flat keys (`infos/qpos` as a group).
+    Hdf5,
+    /// A compressed `.npz` with the same keys.
+    Npz,
+}
+
+impl Format {
+    /// The format a file name asks for: `.npz` → npz, anything else (`.hdf5`, `.h5`) → HDF5.
+    pub fn from_path(path: &Path) -> Self {
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("npz")) { Format::Npz } else { Format::Hdf5 }
+    }
+}
+
+/// What `nspg dataset generate` collects.
+#[derive(Debug, Clone)]
+pub struct GenerateArgs {
+    /// The registered env id (a D4RL id such as `hopper-random-v2` applies its variant).
+    pub env: String,
+    /// Keyword arguments of the env (a JSON object or null).
+    pub kwargs: serde_json::Value,
+    /// Steps (rows) to collect.
+    pub steps: usize,
+    /// Seed of the first reset and of the behaviour's randomness.
+    pub seed: u64,
+    /// A trained agent (a `nspg train` run or checkpoint directory); uniform random actions without it.
+    pub policy: Option<PathBuf>,
+    /// Standard deviation of Gaussian noise added to the policy's actions (then clipped to the action box).
+    pub noise: f64,
+    /// Output file; `.npz` writes npz, anything else HDF5.
+    pub out: PathBuf,
+}
+
+/// What was collected.
+#[derive(Debug, Clone, Serialize)]
+pub struct DatasetSummary {
+    /// The env id.
+    pub env: String,
+    /// Rows written.
+    pub transitions: usize,
+    /// Episodes begun (the last may be cut by the end of the data).
+    pub episodes: usize,
+    /// Mean return of the episodes that ended (terminal or time limit); of the cut one if none did.
+    pub mean_return: f64,
+    /// D4RL-normalised mean return (×100) where the id has reference scores.
+    pub normalized_score: Option<f64>,
+    /// The behaviour: `random` or `policy:<path>` (with noise).
+    pub behaviour: String,
+    /// The file written.
+    pub dataset: PathBuf,
+    /// Its format.
+    pub format: Format,
+}
+
+/// The behaviour that picks actions.
+enum Behaviour {
+    Random,
+    Policy { agent: Box<DiffusionAgent>, noise: f64 },
+}
+
+impl Behaviour {
+    fn act(&self, env: &dyn Env, obs: &[f64], rng: &mut Rng) -> anyhow::Result<Vec<f64>> {
+        let space = env.action_space();
+        match self {
+            Behaviour::Random => Ok(space.sample(rng)),
+            Behaviour::Policy { agent, noise } => {
+                let t = agent.act(&crate::data::obs_tensor(&[obs.to_vec()], tch::Device::Cpu));
+                let a: Vec<f32> = Vec::<f32>::try_from(t.view([-1]))?;
+                Ok(a.iter()
+                    .zip(space.low.iter().zip(&space.high))
+                    .map(|(&x, (&lo, &hi))| {
+                        let n = if *noise > 0.0 { noise * rng.standard_normal() } else { 0.0 };
+                        (f64::from(x) + n).clamp(lo, hi)
+                    })
+                    .collect())
+            }
+        }
+    }
+}
+
+/// Collects `args.steps` rows in D4RL's layout and writes them (see the module docs).
+pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
+    anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
+    anyhow::ensure!(args.noise.is_finite() && args.noise >= 0.0, "--noise must be a finite number >= 0, got {}", args.noise);
+    let mut env = make(&args.env, &args.kwargs)?;
+    let behaviour = match &args.policy {
+        None => Behaviour::Random,
+        Some(p) => {
+            let agent = crate::train::load_policy(p)?;
+            let (o, a) = (env.observation_space().size(), env.action_space().size());
+            anyhow::ensure!(
+                agent.obs_dim as usize == o && agent.act_dim as usize == a,
+                "--policy {} was trained with obs dim {} / action dim {}, but {} has {o} / {a}",
+                p.display(),
+                agent.obs_dim,
+                agent.act_dim,
+                args.env
+            );
+            Behaviour::Policy { agent: Box::new(agent), noise: args.noise }
+        }
+    };
+    let (obs_dim, act_dim) = (env.observation_space().size(), env.action_space().size());
+    let mut rng = Rng::seed_from_u64(args.seed ^ 0x0d47_a5e7);
+    let n = args.steps;
+    let mut cols = Columns::with_capacity(n, obs_dim, act_dim);
+    let (mut obs, _) = env.reset(Some(args.seed), &ResetOptions::default())?;
+    let (mut ret, mut returns, mut episodes) = (0.0, Vec::new(), 1usize);
+    for i in 0..n {
+        let state = env.state();
+        // The env is stepped with the float32 action the file stores, so a replay of the file's
+        // states and actions reproduces its rewards and flags exactly.
+        let a: Vec<f64> = behaviour.act(env.as_ref(), &obs, &mut rng)?.iter().map(|&x| f64::from(x as f32)).collect();
+        let s = env.step(&a)?;
+        let last = i + 1 == n;
+        cols.push(&obs, &a, s.reward, s.terminated, s.truncated || (last && !s.terminated), &state.qpos, &state.qvel);
+        ret += s.reward;
+        obs = s.obs;
+        if s.terminated || s.truncated {
+            returns.push(ret);
+            ret = 0.0;
+            if !last {
+                episodes += 1;
+                obs = env.reset(None, &ResetOptions::default())?.0;
+            }
+        }
+    }
+    if returns.is_empty() {
+        returns.push(ret);
+    }
+    let mean_return = returns.iter().sum::<f64>() / returns.len() as f64;
+    let format = Format::from_path(&args.out);
+    let behaviour_name = match &args.policy {
+        None => "random".to_string(),
+        Some(p) => format!("policy:{} (noise {})", p.display(), args.noise),
+    };
+    let arrays = cols.into_arrays()?;
+    let attrs = [
+        ("env_id", args.env.as_str()),
+        ("behaviour", behaviour_name.as_str()),
+        ("generator", concat!("nspg ", env!("CARGO_PKG_VERSION"), " dataset generate")),
+    ];
+    let seed = args.seed.to_string();
+    let mut attrs = attrs.to_vec();
+    attrs.push(("seed", &seed));
+    match format {
+        Format::Hdf5 => write_hdf5(&args.out, &arrays, &attrs, true)?,
+        Format::Npz => write_npz(&args.out, &arrays, true)?,
+    }
+    Ok(DatasetSummary {
+        env: args.env.clone(),
+        transitions: n,
+        episodes,
+        mean_return,
+        normalized_score: nspg_envs::normalized_score(&args.env, mean_return)?,
+        behaviour: behaviour_name,
+        dataset: args.out.clone(),
+        format,
+    })
+}
+
+/// The columns of a dataset being collected.
+struct Columns {
+    n: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    nq: usize,
+    nv: usize,
+    obs: Vec<f32>,
+    act: Vec<f32>,
+    rew: Vec<f32>,
+    term: Vec<bool>,
+    tout: Vec<bool>,
+    qpos: Vec<f64>,
+    qvel: Vec<f64>,
+}
+
+impl Columns {
+    fn with_capacity(n: usize, obs_dim: usize, act_dim: usize) -> Self {
+        Self {
+            n: 0,
+            obs_dim,
+            act_dim,
+            nq: 0,
+            nv: 0,
+            obs: Vec::with_capacity(n * obs_dim),
+            act: Vec::with_capacity(n * act_dim),
+            rew: Vec::with_capacity(n),
+            term: Vec::with_capacity(n),
+            tout: Vec::with_capacity(n),
+            qpos: Vec::new(),
+            qvel: Vec::new(),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push(&mut self, obs: &[f64], a: &[f64], r: f64, term: bool, tout: bool, qpos: &[f64], qvel: &[f64]) {
+        self.n += 1;
+        (self.nq, self.nv) = (qpos.len(), qvel.len());
+        self.obs.extend(obs.iter().map(|&x| x as f32));
+        self.act.extend(a.iter().map(|&x| x as f32));
+        self.rew.push(r as f32);
+        self.term.push(term);
+        self.tout.push(tout);
+        self.qpos.extend_from_slice(qpos);
+        self.qvel.extend_from_slice(qvel);
+    }
+
+    fn into_arrays(self) -> anyhow::Result<Vec<(&'static str, Array)>> {
+        let n = self.n;
+        Ok(vec![
+            ("observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, self.obs_dim]), self.obs)?)),
+            ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, self.act_dim]), self.act)?)),
+            ("rewards", Array::F32(Array1::from(self.rew).into_dyn())),
+            ("terminals", Array::Bool(Array1::from(self.term).into_dyn())),
+            ("timeouts", Array::Bool(Array1::from(self.tout).into_dyn())),
+            ("infos/qpos", Array::F64(ArrayD::from_shape_vec(IxDyn(&[n, self.nq]), self.qpos)?)),
+            ("infos/qvel", Array::F64(ArrayD::from_shape_vec(IxDyn(&[n, self.nv]), self.qvel)?)),
+        ])
+    }
+}
+
+/// A text description of a dataset file: every array's shape and dtype, the root attributes,
+/// and what training would see (transitions, episodes, returns, normalised score with `env`).
+pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
+    let mut out = String::new();
+    let _ = writeln!(out, "{}", path.display());
+    let (arrays, attrs, skipped) = if nspg_datasets::is_hdf5(path) {
+        let c = nspg_datasets::read_hdf5(path)?;
+        (c.arrays, c.attrs, c.skipped)
+    } else {
+        (nspg_datasets::read_npz(path)?, Default::default(), Vec::new())
+    };
+    for (k, a) in &arrays {
+        let _ = writeln!(out, "  {k:<24} {:<14} {}", format!("{:?}", a.shape()), dtype_name(a));
+    }
+    for s in &skipped {
+        let _ = writeln!(out, "  {s} (not read)");
+    }
+    for (k, v) in &attrs {
+        let _ = writeln!(out, "  @{k} = {v}");
+    }
+    let data = OfflineData::from_arrays(path, &arrays)?;
+    let returns = data.trajectory_returns();
+    let mean = returns.iter().sum::<f64>() / returns.len().max(1) as f64;
+    let (lo, hi) = returns.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| (a.min(r), b.max(r)));
+    let terminals = data.terminals.iter().filter(|&&t| t).count();
+    let _ = writeln!(
+        out,
+        "transitions (qlearning_dataset): {}, terminals: {terminals}, trajectories: {}, return mean {mean:.2} min {lo:.2} max {hi:.2}",
+        data.len(),
+        returns.len()
+    );
+    let env = env.or_else(|| attrs.get("env_id").map(String::as_str));
+    if let Some(id) = env
+        && let Some(score) = nspg_envs::normalized_score(id, mean)?
+    {
+        let _ = writeln!(out, "D4RL-normalised mean return ({id}): {score:.1}");
+    }
+    Ok(out)
+}
+
+fn dtype_name(a: &Array) -> &'static str {
+    match a {
+        Array::F64(_) => "float64",
+        Array::F32(_) => "float32",
+        Array::Bool(_) => "bool",
+        Array::I64(_) => "int64",
+        Array::U8(_) => "uint8",
+    }
+}
+
+/// Writes the transitions training uses (`d4rl.qlearning_dataset`'s five arrays plus
+/// `episode_ends`) of any dataset file as a compressed `.npz`.
+pub fn convert_qlearning(input: &Path, out: &Path) -> anyhow::Result<usize> {
+    // The file's own action values: no training-time clipping in an export.
+    let d = OfflineData::from_arrays_unclipped(input, &read_arrays(input)?)?;
+    let n = d.len();
+    let f32_2d = |v: Vec<f32>, dim: usize| -> anyhow::Result<Array> { Ok(Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, dim]), v)?)) };
+    let list = vec![
+        ("observations", f32_2d(d.obs, d.obs_dim)?),
+        ("actions", f32_2d(d.actions, d.act_dim)?),
+        ("next_observations", f32_2d(d.next_obs, d.obs_dim)?),
+        ("rewards", Array::F32(Array1::from(d.rewards).into_dyn())),
+        ("terminals", Array::Bool(Array1::from(d.terminals).into_dyn())),
+        ("episode_ends", Array::Bool(Array1::from(d.episode_ends).into_dyn())),
+    ];
+    write_npz(out, &list, true).with_context(|| format!("writing {}", out.display()))?;
+    Ok(n)
+}

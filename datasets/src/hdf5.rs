@@ -1,0 +1,259 @@
+//! HDF5 files in D4RL's flat layout: every dataset of the file, keyed by its path
+//! (`observations`, `infos/qpos`, `metadata/algorithm`, ...), as D4RL's `get_dataset` returns
+//! them; string attributes of the root group as metadata.
+//!
+//! Numeric datasets are read in their own element type (`<f8`, `<f4`, h5py's bool enum, `u1`;
+//! other integer widths as int64). String datasets (D4RL's `metadata/*` text) are listed in
+//! [`Hdf5Contents::skipped`] rather than failing the whole file. Writing is atomic (temporary
+//! file + rename), with deflate compression on request, and reads back in h5py.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use hdf5_metno as h5;
+use h5::types::{FloatSize, IntSize, TypeDescriptor, VarLenAscii, VarLenUnicode};
+use ndarray::ArrayD;
+
+use crate::npz::{fmt_err, io_err, temp_path};
+use crate::{Array, DatasetError, Result};
+
+/// The first 8 bytes of every HDF5 file (without a user block).
+pub const HDF5_SIGNATURE: [u8; 8] = [0x89, b'H', b'D', b'F', b'\r', b'\n', 0x1a, b'\n'];
+
+/// What an HDF5 file holds: its numeric datasets by path, its root string attributes, and the
+/// paths of datasets that were left out (strings, compound types).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Hdf5Contents {
+    /// Numeric datasets, keyed by their path without the leading `/` (`infos/qpos`).
+    pub arrays: BTreeMap<String, Array>,
+    /// String (and numeric scalar, formatted) attributes of the root group.
+    pub attrs: BTreeMap<String, String>,
+    /// Datasets that are not numeric arrays, with their HDF5 type: `metadata/policy (string)`.
+    pub skipped: Vec<String>,
+}
+
+fn h5_err(path: &Path, what: &str, e: h5::Error) -> DatasetError {
+    fmt_err_hdf5(path, format!("{what}: {e}"))
+}
+
+fn fmt_err_hdf5(path: &Path, message: String) -> DatasetError {
+    DatasetError::Format { path: path.to_path_buf(), message: format!("HDF5: {message}") }
+}
+
+/// Whether `path` starts with the HDF5 signature (false for unreadable files).
+pub fn is_hdf5(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut head)).is_ok() && head == HDF5_SIGNATURE
+}
+
+/// Reads every numeric dataset and the root attributes of an HDF5 file.
+pub fn read_hdf5(path: &Path) -> Result<Hdf5Contents> {
+    // Open errors of a missing file are I/O errors with the OS message, not HDF5 stacks.
+    std::fs::metadata(path).map_err(io_err(path))?;
+    if !is_hdf5(path) {
+        return Err(fmt_err_hdf5(path, "not an HDF5 file (no HDF5 signature at the start)".into()));
+    }
+    let file = h5::File::open(path).map_err(|e| h5_err(path, "cannot open", e))?;
+    let mut out = Hdf5Contents::default();
+    visit(path, &file, "", &mut out)?;
+    for name in file.attr_names().map_err(|e| h5_err(path, "attributes", e))? {
+        if let Ok(attr) = file.attr(&name)
+            && let Some(v) = attr_text(&attr)
+        {
+            out.attrs.insert(name, v);
+        }
+    }
+    Ok(out)
+}
+
+fn visit(path: &Path, group: &h5::Group, prefix: &str, out: &mut Hdf5Contents) -> Result<()> {
+    let names = group.member_names().map_err(|e| h5_err(path, "listing a group", e))?;
+    for name in names {
+        let key = if prefix.is_empty() { name.clone() } else { format!("{prefix}/{name}") };
+        let kind = group.loc_type_by_name(&name).map_err(|e| h5_err(path, &key, e))?;
+        match kind {
+            h5::LocationType::Group => {
+                let g = group.group(&name).map_err(|e| h5_err(path, &key, e))?;
+                visit(path, &g, &key, out)?;
+            }
+            h5::LocationType::Dataset => {
+                let ds = group.dataset(&name).map_err(|e| h5_err(path, &key, e))?;
+                match read_dataset(&ds).map_err(|e| h5_err(path, &format!("dataset '{key}'"), e))? {
+                    Ok(a) => {
+                        out.arrays.insert(key, a);
+                    }
+                    Err(kind) => out.skipped.push(format!("{key} ({kind})")),
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// A numeric dataset as an [`Array`], or `Err(type name)` for one this reader leaves out.
+fn read_dataset(ds: &h5::Dataset) -> h5::Result<std::result::Result<Array, String>> {
+    let td = ds.dtype()?.to_descriptor()?;
+    Ok(Ok(match td {
+        TypeDescriptor::Float(FloatSize::U8) => Array::F64(ds.read_dyn::<f64>()?),
+        TypeDescriptor::Float(FloatSize::U4) => Array::F32(ds.read_dyn::<f32>()?),
+        TypeDescriptor::Boolean => Array::Bool(ds.read_dyn::<bool>()?),
+        TypeDescriptor::Unsigned(IntSize::U1) => Array::U8(ds.read_dyn::<u8>()?),
+        TypeDescriptor::Integer(_) => Array::I64(ds.read_dyn::<i64>()?),
+        TypeDescriptor::Unsigned(IntSize::U2 | IntSize::U4) => Array::I64(ds.read_dyn::<u32>()?.mapv(i64::from)),
+        other => return Ok(Err(type_name(&other))),
+    }))
+}
+
+fn type_name(td: &TypeDescriptor) -> String {
+    match td {
+        TypeDescriptor::FixedAscii(_)
+        | TypeDescriptor::FixedUnicode(_)
+        | TypeDescriptor::VarLenAscii
+        | TypeDescriptor::VarLenUnicode => "string".into(),
+        other => other.to_string(),
+    }
+}
+
+/// A string or numeric scalar attribute as text.
+fn attr_text(attr: &h5::Attribute) -> Option<String> {
+    let td = attr.dtype().ok()?.to_descriptor().ok()?;
+    match td {
+        TypeDescriptor::VarLenUnicode => attr.read_scalar::<VarLenUnicode>().ok().map(|s| s.as_str().to_string()),
+        TypeDescriptor::VarLenAscii => attr.read_scalar::<VarLenAscii>().ok().map(|s| s.as_str().to_string()),
+        TypeDescriptor::Float(_) if attr.shape().is_empty() => attr.read_scalar::<f64>().ok().map(|x| x.to_string()),
+        TypeDescriptor::Integer(_) | TypeDescriptor::Unsigned(_) if attr.shape().is_empty() => {
+            attr.read_scalar::<i64>().ok().map(|x| x.to_string())
+        }
+        _ => None,
+    }
+}
+
+/// Writes `arrays` (keys may contain `/`: groups are made as needed) and root string
+/// attributes to an HDF5 file, atomically; `compress` stores the datasets deflated (level 4).
+pub fn write_hdf5(path: &Path, arrays: &[(&str, Array)], attrs: &[(&str, &str)], compress: bool) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    }
+    let tmp = temp_path(path);
+    let result = write_into(&tmp, arrays, attrs, compress).and_then(|()| std::fs::rename(&tmp, path).map_err(io_err(path)));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn write_into(tmp: &Path, arrays: &[(&str, Array)], attrs: &[(&str, &str)], compress: bool) -> Result<()> {
+    let file = h5::File::create(tmp).map_err(|e| h5_err(tmp, "cannot create", e))?;
+    for (key, array) in arrays {
+        let key = key.trim_start_matches('/');
+        let (group_path, name) = match key.rsplit_once('/') {
+            Some((g, n)) => (Some(g), n),
+            None => (None, key),
+        };
+        let group = match group_path {
+            Some(g) => ensure_group(&file, g).map_err(|e| h5_err(tmp, &format!("group '{g}'"), e))?,
+            None => file.as_group().map_err(|e| h5_err(tmp, "root group", e))?,
+        };
+        write_array(&group, name, array, compress).map_err(|e| h5_err(tmp, &format!("dataset '{key}'"), e))?;
+    }
+    for (name, value) in attrs {
+        let v: VarLenUnicode = value
+            .parse()
+            .map_err(|e| fmt_err(tmp, format!("attribute '{name}' is not a valid string: {e:?}")))?;
+        let attr = file.new_attr::<VarLenUnicode>().shape(()).create(*name).map_err(|e| h5_err(tmp, name, e))?;
+        attr.write_scalar(&v).map_err(|e| h5_err(tmp, name, e))?;
+    }
+    file.close().map_err(|e| h5_err(tmp, "closing", e))?;
+    Ok(())
+}
+
+/// Opens or creates each group along `path` (`infos/sub`).
+fn ensure_group(file: &h5::File, path: &str) -> h5::Result<h5::Group> {
+    let mut g = file.as_group()?;
+    for part in path.split('/').filter(|p| !p.is_empty()) {
+        g = if g.link_exists(part) { g.group(part)? } else { g.create_group(part)? };
+    }
+    Ok(g)
+}
+
+fn write_array(group: &h5::Group, name: &str, array: &Array, compress: bool) -> h5::Result<()> {
+    fn put<T: h5::H5Type>(group: &h5::Group, name: &str, a: &ArrayD<T>, compress: bool) -> h5::Result<()> {
+        let b = group.new_dataset_builder();
+        // Filters need chunked storage; a zero-sized or scalar array is stored as is.
+        if compress && !a.is_empty() && a.ndim() > 0 {
+            b.deflate(4).with_data(a).create(name)?;
+        } else {
+            b.with_data(a).create(name)?;
+        }
+        Ok(())
+    }
+    match array {
+        Array::F64(a) => put(group, name, a, compress),
+        Array::F32(a) => put(group, name, a, compress),
+        Array::Bool(a) => put(group, name, a, compress),
+        Array::I64(a) => put(group, name, a, compress),
+        Array::U8(a) => put(group, name, a, compress),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::IxDyn;
+
+    fn sample() -> Vec<(&'static str, Array)> {
+        vec![
+            ("observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[3, 2]), vec![1., 2., 3., 4., 5., 6.]).expect("shape"))),
+            ("rewards", Array::F32(ArrayD::from_shape_vec(IxDyn(&[3]), vec![0.5, -1.0, 2.0]).expect("shape"))),
+            ("terminals", Array::Bool(ArrayD::from_shape_vec(IxDyn(&[3]), vec![false, false, true]).expect("shape"))),
+            ("infos/qpos", Array::F64(ArrayD::from_elem(IxDyn(&[3, 4]), 0.25))),
+            ("infos/deep/count", Array::I64(ArrayD::from_elem(IxDyn(&[2]), -7))),
+            ("pixels", Array::U8(ArrayD::from_elem(IxDyn(&[1, 2, 2, 3]), 9))),
+            ("empty", Array::F32(ArrayD::from_shape_vec(IxDyn(&[0, 3]), vec![]).expect("shape"))),
+        ]
+    }
+
+    #[test]
+    fn roundtrip_keeps_keys_dtypes_values_and_attributes() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("d.hdf5");
+        for compress in [false, true] {
+            write_hdf5(&path, &sample(), &[("env_id", "hopper-random-v2"), ("note", "ünïcode")], compress).expect("write");
+            assert!(is_hdf5(&path));
+            let back = read_hdf5(&path).expect("read");
+            assert_eq!(back.arrays.len(), sample().len());
+            for (k, a) in sample() {
+                assert_eq!(back.arrays.get(k), Some(&a), "{k} (compress {compress})");
+            }
+            assert_eq!(back.attrs.get("env_id").map(String::as_str), Some("hopper-random-v2"));
+            assert_eq!(back.attrs.get("note").map(String::as_str), Some("ünïcode"));
+            assert!(back.skipped.is_empty());
+        }
+        assert_eq!(std::fs::read_dir(dir.path()).expect("ls").count(), 1, "temporary file left behind");
+    }
+
+    #[test]
+    fn bad_files_are_clear_errors_and_a_failed_write_keeps_the_old_file() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("bad.hdf5");
+        std::fs::write(&path, b"not hdf5 at all").expect("write");
+        let err = read_hdf5(&path).expect_err("not hdf5").to_string();
+        assert!(err.contains("bad.hdf5") && err.contains("not an HDF5 file"), "{err}");
+        // A truncated real file: signature present, structure broken.
+        let good = dir.path().join("good.hdf5");
+        write_hdf5(&good, &sample(), &[], false).expect("write");
+        let bytes = std::fs::read(&good).expect("read");
+        let cut = dir.path().join("cut.hdf5");
+        std::fs::write(&cut, &bytes[..bytes.len() / 3]).expect("write");
+        let err = read_hdf5(&cut).expect_err("truncated").to_string();
+        assert!(err.contains("cut.hdf5") && err.contains("HDF5"), "{err}");
+        let err = read_hdf5(&dir.path().join("missing.hdf5")).expect_err("missing");
+        assert!(matches!(err, DatasetError::Io { .. }), "{err}");
+        // Writing into a folder that is a file fails, and the existing good file is untouched.
+        let blocked = good.join("x.hdf5");
+        assert!(write_hdf5(&blocked, &sample(), &[], false).is_err());
+        assert_eq!(std::fs::read(&good).expect("read"), bytes);
+    }
+}
