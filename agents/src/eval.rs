@@ -7,6 +7,7 @@ use tch::Device;
 
 use crate::agent::DiffusionAgent;
 use crate::data::obs_tensor;
+use crate::policy::Policy;
 
 /// The outcome of one evaluation.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -29,7 +30,17 @@ impl EvalResult {
 /// Runs `episodes` episodes of `task` in lockstep (one batched action selection per step), with
 /// reset seeds `seed, seed + 1, …`.
 pub fn evaluate(agent: &DiffusionAgent, task: &str, episodes: usize, seed: u64, device: Device) -> anyhow::Result<EvalResult> {
-    let mut envs: Vec<Box<dyn Env>> = (0..episodes).map(|_| make(task, &serde_json::Value::Null)).collect::<Result<_, _>>()?;
+    let envs: Vec<Box<dyn Env>> = (0..episodes).map(|_| make(task, &serde_json::Value::Null)).collect::<Result<_, _>>()?;
+    let mut r = evaluate_envs(agent, envs, seed, device)?;
+    r.normalized_score = normalized_score(task, r.mean_return)?;
+    Ok(r)
+}
+
+/// One episode in each of `envs` (reset seeds `seed, seed + 1, …`) in lockstep with any
+/// [`Policy`]; observations go to `device`. The score is the mean return (no task known here).
+pub fn evaluate_envs(agent: &dyn Policy, mut envs: Vec<Box<dyn Env>>, seed: u64, device: Device) -> anyhow::Result<EvalResult> {
+    let episodes = envs.len();
+    anyhow::ensure!(episodes > 0, "no evaluation episodes");
     let mut obs = Vec::with_capacity(episodes);
     for (i, env) in envs.iter_mut().enumerate() {
         obs.push(env.reset(Some(seed + i as u64), &ResetOptions::default())?.0);
@@ -57,7 +68,7 @@ pub fn evaluate(agent: &DiffusionAgent, task: &str, episodes: usize, seed: u64, 
     let mean_return = returns.iter().sum::<f64>() / episodes.max(1) as f64;
     Ok(EvalResult {
         mean_return,
-        normalized_score: normalized_score(task, mean_return)?,
+        normalized_score: None,
         mean_length: lengths.iter().sum::<usize>() as f64 / episodes.max(1) as f64,
     })
 }

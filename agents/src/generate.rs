@@ -28,8 +28,8 @@ use nspg_datasets::{read_arrays, write_hdf5, write_npz, Array};
 use nspg_envs::{make, Env, ResetOptions, Rng};
 use serde::Serialize;
 
-use crate::agent::DiffusionAgent;
 use crate::data::OfflineData;
+use crate::policy::{act_one, check_dims, load_any, Policy};
 
 /// The container format of a written dataset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -59,7 +59,8 @@ pub struct GenerateArgs {
     pub steps: usize,
     /// Seed of the first reset and of the behaviour's randomness.
     pub seed: u64,
-    /// A trained agent (a `nspg train` run or checkpoint directory); uniform random actions without it.
+    /// A trained agent: a SAC snapshot (`nspg sac`, sampled from its Gaussian) or a `nspg train`
+    /// run or checkpoint directory; uniform random actions without it.
     pub policy: Option<PathBuf>,
     /// Standard deviation of Gaussian noise added to the policy's actions (then clipped to the action box).
     pub noise: f64,
@@ -91,7 +92,7 @@ pub struct DatasetSummary {
 /// The behaviour that picks actions.
 enum Behaviour {
     Random,
-    Policy { agent: Box<DiffusionAgent>, noise: f64 },
+    Policy { agent: Box<dyn Policy>, noise: f64 },
 }
 
 impl Behaviour {
@@ -100,13 +101,12 @@ impl Behaviour {
         match self {
             Behaviour::Random => Ok(space.sample(rng)),
             Behaviour::Policy { agent, noise } => {
-                let t = agent.act(&crate::data::obs_tensor(&[obs.to_vec()], tch::Device::Cpu));
-                let a: Vec<f32> = Vec::<f32>::try_from(t.view([-1]))?;
+                let a = act_one(agent.as_ref(), obs)?;
                 Ok(a.iter()
                     .zip(space.low.iter().zip(&space.high))
                     .map(|(&x, (&lo, &hi))| {
                         let n = if *noise > 0.0 { noise * rng.standard_normal() } else { 0.0 };
-                        (f64::from(x) + n).clamp(lo, hi)
+                        (x + n).clamp(lo, hi)
                     })
                     .collect())
             }
@@ -122,17 +122,11 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
     let behaviour = match &args.policy {
         None => Behaviour::Random,
         Some(p) => {
-            let agent = crate::train::load_policy(p)?;
-            let (o, a) = (env.observation_space().size(), env.action_space().size());
-            anyhow::ensure!(
-                agent.obs_dim as usize == o && agent.act_dim as usize == a,
-                "--policy {} was trained with obs dim {} / action dim {}, but {} has {o} / {a}",
-                p.display(),
-                agent.obs_dim,
-                agent.act_dim,
-                args.env
-            );
-            Behaviour::Policy { agent: Box::new(agent), noise: args.noise }
+            let agent = load_any(p)?;
+            check_dims(agent.as_ref(), p, &args.env, env.observation_space().size(), env.action_space().size())?;
+            // A SAC actor samples from its Gaussian, as D4RL's behaviour policies did.
+            tch::manual_seed((args.seed % (1 << 62)) as i64);
+            Behaviour::Policy { agent, noise: args.noise }
         }
     };
     let (obs_dim, act_dim) = (env.observation_space().size(), env.action_space().size());

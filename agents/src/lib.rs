@@ -1,5 +1,6 @@
 //! nspg-agents: the NSAC diffusion-policy agent with DAC and BC baselines (tch), its training and
-//! evaluation, and the library side of the `nspg` command line.
+//! evaluation, SAC for behaviour policies, dataset generation, and the library side of the `nspg`
+//! command line.
 //!
 //! The binary (`src/bin/nspg.rs`) only parses arguments; every command is a function here.
 
@@ -14,9 +15,11 @@ pub mod nets;
 pub mod nsac;
 pub mod optim;
 pub mod plot;
+pub mod policy;
 pub mod python;
 pub mod quickstart;
 pub mod render;
 pub mod rollout;
+pub mod sac;
 pub mod toy;
 pub mod train;

@@ -14,6 +14,27 @@ pub fn mish(x: &Tensor) -> Tensor {
     x * &n / (n + 2.0)
 }
 
+/// The nonlinearity between the layers of an MLP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Activation {
+    /// Mish (DAC's and NSAC's networks).
+    #[default]
+    Mish,
+    /// ReLU (CleanRL's SAC).
+    Relu,
+}
+
+impl Activation {
+    /// Applies the nonlinearity.
+    pub fn apply(self, x: &Tensor) -> Tensor {
+        match self {
+            Activation::Mish => mish(x),
+            Activation::Relu => x.relu(),
+        }
+    }
+}
+
 /// Xavier-uniform bound for a (fan_in, fan_out) kernel (Flax's `xavier_uniform`).
 fn xavier(fan_in: i64, fan_out: i64) -> Init {
     let b = (6.0 / (fan_in + fan_out) as f64).sqrt();
@@ -39,20 +60,26 @@ impl Dense {
     }
 }
 
-/// An MLP with Mish between layers and no final activation.
+/// An MLP with Mish (or another [`Activation`]) between layers and no final activation.
 #[derive(Debug)]
 pub struct Mlp {
     layers: Vec<Dense>,
+    act: Activation,
 }
 
 impl Mlp {
-    /// Widths `inp → hidden… → out`.
+    /// Widths `inp → hidden… → out`, Mish between layers.
     pub fn new(p: &Path, inp: i64, hidden: &[i64], out: i64) -> Self {
+        Self::with_activation(p, inp, hidden, out, Activation::Mish)
+    }
+
+    /// Widths `inp → hidden… → out` with `act` between layers.
+    pub fn with_activation(p: &Path, inp: i64, hidden: &[i64], out: i64, act: Activation) -> Self {
         let mut dims = vec![inp];
         dims.extend_from_slice(hidden);
         dims.push(out);
         let layers = dims.windows(2).enumerate().map(|(i, w)| Dense::new(&(p / format!("l{i}")), w[0], w[1])).collect();
-        Self { layers }
+        Self { layers, act }
     }
 
     /// Applies the MLP.
@@ -60,7 +87,7 @@ impl Mlp {
         let n = self.layers.len();
         let mut h = self.layers[0].forward(x);
         for layer in &self.layers[1..n] {
-            h = layer.forward(&mish(&h));
+            h = layer.forward(&self.act.apply(&h));
         }
         h
     }
@@ -72,11 +99,17 @@ impl Mlp {
 pub struct EnsembleMlp {
     heads: i64,
     weights: Vec<(Tensor, Tensor)>,
+    act: Activation,
 }
 
 impl EnsembleMlp {
-    /// `heads` MLPs of widths `inp → hidden… → out`, each head initialised independently.
+    /// `heads` MLPs of widths `inp → hidden… → out`, each head initialised independently, Mish between layers.
     pub fn new(p: &Path, heads: i64, inp: i64, hidden: &[i64], out: i64) -> Self {
+        Self::with_activation(p, heads, inp, hidden, out, Activation::Mish)
+    }
+
+    /// As [`EnsembleMlp::new`] with `act` between layers.
+    pub fn with_activation(p: &Path, heads: i64, inp: i64, hidden: &[i64], out: i64, act: Activation) -> Self {
         let mut dims = vec![inp];
         dims.extend_from_slice(hidden);
         dims.push(out);
@@ -88,7 +121,7 @@ impl EnsembleMlp {
                 (q.var("kernel", &[heads, w[0], w[1]], xavier(w[0], w[1])), q.var("bias", &[heads, 1, w[1]], Init::Const(0.0)))
             })
             .collect();
-        Self { heads, weights }
+        Self { heads, weights, act }
     }
 
     /// Applies every head to the same input (B, in), giving (H, B, out).
@@ -99,7 +132,7 @@ impl EnsembleMlp {
         for (i, (w, bias)) in self.weights.iter().enumerate() {
             h = bias.baddbmm(&h, w, 1.0, 1.0);
             if i + 1 < n {
-                h = mish(&h);
+                h = self.act.apply(&h);
             }
         }
         h
@@ -115,7 +148,12 @@ pub struct Critic {
 impl Critic {
     /// H heads over concat[s, a].
     pub fn new(p: &Path, heads: i64, obs_dim: i64, act_dim: i64, hidden: &[i64]) -> Self {
-        Self { net: EnsembleMlp::new(p, heads, obs_dim + act_dim, hidden, 1) }
+        Self::with_activation(p, heads, obs_dim, act_dim, hidden, Activation::Mish)
+    }
+
+    /// H heads over concat[s, a] with `act` between layers.
+    pub fn with_activation(p: &Path, heads: i64, obs_dim: i64, act_dim: i64, hidden: &[i64], act: Activation) -> Self {
+        Self { net: EnsembleMlp::with_activation(p, heads, obs_dim + act_dim, hidden, 1, act) }
     }
 
     /// Q values, shape (H, B).

@@ -43,31 +43,21 @@ pub struct RenderSummary {
 
 /// Runs one episode (random actions, or the evaluation actions of `--policy`) and records every frame.
 pub fn record_episode(args: &RenderArgs) -> anyhow::Result<(Vec<Image>, f64)> {
-    let policy = args.policy.as_deref().map(crate::train::load_policy).transpose()?;
+    let policy = args.policy.as_deref().map(crate::policy::load_any).transpose()?;
     let mut env = make(&args.env, &args.kwargs)?;
     let (mut obs, _) = env.reset(Some(args.seed), &ResetOptions::default())?;
     if let Some(path) = &args.init_state {
         env.set_state(&crate::rollout::read_state(path)?)?;
         obs = env.observation();
     }
-    if let Some(agent) = &policy {
-        let (o, a) = (env.observation_space().size(), env.action_space().size());
-        anyhow::ensure!(
-            agent.obs_dim as usize == o && agent.act_dim as usize == a,
-            "--policy was trained with obs dim {} / action dim {}, but {} has {o} / {a}",
-            agent.obs_dim,
-            agent.act_dim,
-            args.env
-        );
+    if let (Some(agent), Some(path)) = (&policy, &args.policy) {
+        crate::policy::check_dims(agent.as_ref(), path, &args.env, env.observation_space().size(), env.action_space().size())?;
     }
     let mut rng = Rng::seed_from_u64(args.seed ^ 0x0005_eed0_fac7);
     let mut frames = vec![env.render()?];
     for _ in 0..args.steps {
         let a = match &policy {
-            Some(agent) => {
-                let t = agent.act(&crate::data::obs_tensor(std::slice::from_ref(&obs), tch::Device::Cpu));
-                Vec::<f32>::try_from(t.view([-1]))?.into_iter().map(f64::from).collect()
-            }
+            Some(agent) => crate::policy::act_one(agent.as_ref(), &obs)?,
             None => env.action_space().sample(&mut rng),
         };
         let step = env.step(&a)?;

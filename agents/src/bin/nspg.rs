@@ -112,6 +112,39 @@ enum Command {
         #[arg(long)]
         fps: Option<f64>,
     },
+    /// Train a SAC behaviour policy online; a snapshot per evaluation goes to OUT/policies/.
+    Sac {
+        /// The env id, e.g. Hopper-v5 (actions must be in [-1, 1]).
+        #[arg(long)]
+        env: String,
+        /// Keyword arguments as a JSON object.
+        #[arg(long, default_value = "{}")]
+        kwargs: String,
+        /// Env steps.
+        #[arg(long, default_value_t = 300_000)]
+        steps: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Evaluate and save a policy snapshot every this many steps.
+        #[arg(long, default_value_t = 10_000)]
+        eval_every: usize,
+        /// Episodes per evaluation.
+        #[arg(long, default_value_t = 5)]
+        eval_episodes: usize,
+        /// Random-action steps before the first update.
+        #[arg(long, default_value_t = 5000)]
+        learning_starts: usize,
+        /// Hidden widths, comma separated.
+        #[arg(long, default_value = "256,256", value_delimiter = ',')]
+        hidden: Vec<i64>,
+        /// libtorch CPU threads.
+        #[arg(long, default_value_t = 1)]
+        threads: i32,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Offline datasets: generate D4RL-style files, describe a file, export its transitions.
     Dataset {
         #[command(subcommand)]
@@ -158,7 +191,8 @@ enum DatasetCommand {
         /// Seed of the first reset and of the behaviour.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// A trained agent (a `nspg train` run or checkpoint directory); uniform random actions without it.
+        /// A trained agent: a SAC snapshot (OUT/policies/step-N of `nspg sac`, sampled from its
+        /// Gaussian) or a `nspg train` run/checkpoint directory; uniform random actions without it.
         #[arg(long)]
         policy: Option<PathBuf>,
         /// Gaussian noise (standard deviation) added to the policy's actions.
@@ -323,6 +357,14 @@ fn main() -> anyhow::Result<()> {
                 std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
                     .with_context(|| format!("writing {}", path.display()))?;
             }
+        }
+        Command::Sac { env, kwargs, steps, seed, eval_every, eval_episodes, learning_starts, hidden, threads, out } => {
+            let kwargs: serde_json::Value = serde_json::from_str(&kwargs).context("--kwargs is not valid JSON")?;
+            let agent = nspg_agents::sac::SacConfig { hidden_dims: hidden, learning_starts, ..Default::default() };
+            let cfg = nspg_agents::sac::SacRunConfig { steps, seed, eval_every, eval_episodes, threads, agent };
+            let make_env = || -> anyhow::Result<Box<dyn nspg_envs::Env>> { Ok(nspg_envs::make(&env, &kwargs)?) };
+            let s = nspg_agents::sac::train_sac(&make_env, &cfg, &out, false)?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
         }
         Command::Dataset { what: DatasetCommand::Generate { env, kwargs, steps, seed, policy, noise, out } } => {
             let kwargs: serde_json::Value = serde_json::from_str(&kwargs).context("--kwargs is not valid JSON")?;

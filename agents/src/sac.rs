@@ -1,0 +1,504 @@
+//! SAC (Haarnoja et al. 2018, CleanRL's `sac_continuous_action.py` layout) for the behaviour
+//! policies that make D4RL-style `medium`/`expert` datasets here: a tanh-squashed Gaussian
+//! actor, twin Q critics with Polyak targets, and a learned temperature α towards the target
+//! entropy −|A|. Online training lives in [`train_sac`]; a saved snapshot (actor only) is a
+//! policy for `nspg dataset generate --policy` and `nspg render --policy`.
+//!
+//! Differences from CleanRL, all deliberate: Flax-style initialisation (the nets module; ReLU as
+//! CleanRL, Mish selectable), the two critics as one 2-head ensemble (one batched matmul), and a
+//! seeded replay sampler of our own so a run is reproducible.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use nspg_envs::{Env, ResetOptions, Rng};
+use serde::{Deserialize, Serialize};
+use tch::nn::VarStore;
+use tch::{Device, Kind, Tensor};
+
+use crate::nets::{Activation, Critic, Mlp};
+use crate::optim::{ema_update, AdamW, AdamWConfig};
+use crate::policy::Policy;
+
+/// SAC hyperparameters (CleanRL's defaults where it has them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SacConfig {
+    /// Hidden widths of the actor and of each critic.
+    pub hidden_dims: Vec<i64>,
+    /// Actor learning rate.
+    pub actor_lr: f64,
+    /// Critic learning rate.
+    pub critic_lr: f64,
+    /// Temperature learning rate.
+    pub alpha_lr: f64,
+    /// Discount γ.
+    pub gamma: f64,
+    /// Polyak rate τ of the target critics.
+    pub tau: f64,
+    /// Minibatch size.
+    pub batch_size: i64,
+    /// Replay capacity (transitions).
+    pub buffer_size: usize,
+    /// Uniform random actions before the first update.
+    pub learning_starts: usize,
+    /// Actor (and α) updates every this many critic updates, each time this many of them (CleanRL's delayed update).
+    pub policy_frequency: usize,
+    /// Initial temperature α.
+    pub init_alpha: f64,
+    /// Learn α towards the target entropy −|A| (false keeps `init_alpha`).
+    pub autotune: bool,
+    /// log σ bounds of the actor's Gaussian.
+    pub log_std_range: (f64, f64),
+    /// The nonlinearity of both networks (CleanRL: ReLU).
+    pub activation: Activation,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        Self {
+            hidden_dims: vec![256, 256],
+            actor_lr: 3e-4,
+            critic_lr: 1e-3,
+            alpha_lr: 1e-3,
+            gamma: 0.99,
+            tau: 0.005,
+            batch_size: 256,
+            buffer_size: 1_000_000,
+            learning_starts: 5000,
+            policy_frequency: 2,
+            init_alpha: 0.2,
+            autotune: true,
+            log_std_range: (-5.0, 2.0),
+            activation: Activation::Relu,
+        }
+    }
+}
+
+/// The tanh-Gaussian actor: mean and log σ heads of one MLP.
+#[derive(Debug)]
+struct Actor {
+    net: Mlp,
+    act_dim: i64,
+    log_std_range: (f64, f64),
+}
+
+impl Actor {
+    fn new(p: &tch::nn::Path, obs_dim: i64, act_dim: i64, cfg: &SacConfig) -> Self {
+        let net = Mlp::with_activation(p, obs_dim, &cfg.hidden_dims, 2 * act_dim, cfg.activation);
+        Self { net, act_dim, log_std_range: cfg.log_std_range }
+    }
+
+    /// Mean and log σ (squashed into the configured range as CleanRL does).
+    fn dist(&self, obs: &Tensor) -> (Tensor, Tensor) {
+        let out = self.net.forward(obs);
+        let parts = out.split(self.act_dim, -1);
+        let (lo, hi) = self.log_std_range;
+        let log_std = lo + 0.5 * (hi - lo) * (parts[1].tanh() + 1.0);
+        (parts[0].shallow_clone(), log_std)
+    }
+
+    /// A reparameterised sample in (−1, 1) and its log-probability (B,).
+    fn sample(&self, obs: &Tensor) -> (Tensor, Tensor) {
+        let (mean, log_std) = self.dist(obs);
+        let std = log_std.exp();
+        let eps = mean.randn_like();
+        let x = &mean + &std * &eps;
+        let y = x.tanh();
+        let normal_lp: Tensor = eps.square() * -0.5 - &log_std - 0.5 * (2.0 * std::f64::consts::PI).ln();
+        let squash: Tensor = (y.square().neg() + (1.0 + 1e-6)).log();
+        let lp = (normal_lp - squash).sum_dim_intlist(&[-1i64][..], false, Kind::Float);
+        (y, lp)
+    }
+
+    /// The deterministic action tanh(mean).
+    fn mode(&self, obs: &Tensor) -> Tensor {
+        self.dist(obs).0.tanh()
+    }
+}
+
+/// A SAC learner: actor, twin critics and their targets, temperature, optimisers.
+#[derive(Debug)]
+pub struct SacAgent {
+    /// The hyperparameters.
+    pub cfg: SacConfig,
+    /// State dimension.
+    pub obs_dim: i64,
+    /// Action dimension.
+    pub act_dim: i64,
+    /// Updates done.
+    pub step: i64,
+    device: Device,
+    actor_vs: VarStore,
+    actor: Actor,
+    critic_vs: VarStore,
+    critic: Critic,
+    target_vs: VarStore,
+    target: Critic,
+    _alpha_vs: VarStore,
+    log_alpha: Tensor,
+    actor_opt: AdamW,
+    critic_opt: AdamW,
+    alpha_opt: AdamW,
+}
+
+/// One SAC minibatch (float32 tensors on the agent's device).
+#[derive(Debug)]
+pub struct SacBatch {
+    /// States (B, obs).
+    pub obs: Tensor,
+    /// Actions (B, act) in [-1, 1].
+    pub actions: Tensor,
+    /// Rewards (B,).
+    pub rewards: Tensor,
+    /// Next states (B, obs).
+    pub next_obs: Tensor,
+    /// 1 − terminated (B,): time-limit truncations keep bootstrapping.
+    pub masks: Tensor,
+}
+
+fn adam(lr: f64) -> AdamWConfig {
+    AdamWConfig { lr, weight_decay: 0.0, max_grad_norm: 0.0, ..AdamWConfig::default() }
+}
+
+impl SacAgent {
+    /// Fresh networks for (obs_dim, act_dim) on `device`; the target critics start equal to the online ones.
+    pub fn new(cfg: SacConfig, obs_dim: i64, act_dim: i64, device: Device, seed: u64) -> anyhow::Result<Self> {
+        anyhow::ensure!(!cfg.hidden_dims.is_empty() && cfg.batch_size > 0, "SAC needs hidden_dims and batch_size > 0");
+        anyhow::ensure!(cfg.policy_frequency > 0, "policy_frequency must be at least 1");
+        tch::manual_seed(i64::try_from(seed % (1 << 62)).unwrap_or(0));
+        let actor_vs = VarStore::new(device);
+        let actor = Actor::new(&(actor_vs.root() / "actor"), obs_dim, act_dim, &cfg);
+        let critic_vs = VarStore::new(device);
+        let critic = Critic::with_activation(&(critic_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation);
+        let mut target_vs = VarStore::new(device);
+        let target = Critic::with_activation(&(target_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation);
+        crate::optim::hard_copy(&mut target_vs, &critic_vs)?;
+        target_vs.freeze();
+        let alpha_vs = VarStore::new(device);
+        let log_alpha = alpha_vs.root().var("log_alpha", &[1], tch::nn::Init::Const(cfg.init_alpha.ln()));
+        let (actor_opt, critic_opt, alpha_opt) =
+            (AdamW::new(&actor_vs, adam(cfg.actor_lr)), AdamW::new(&critic_vs, adam(cfg.critic_lr)), AdamW::new(&alpha_vs, adam(cfg.alpha_lr)));
+        Ok(Self {
+            cfg,
+            obs_dim,
+            act_dim,
+            step: 0,
+            device,
+            actor_vs,
+            actor,
+            critic_vs,
+            critic,
+            target_vs,
+            target,
+            _alpha_vs: alpha_vs,
+            log_alpha,
+            actor_opt,
+            critic_opt,
+            alpha_opt,
+        })
+    }
+
+    /// The current temperature α.
+    pub fn alpha(&self) -> f64 {
+        self.log_alpha.exp().double_value(&[0])
+    }
+
+    /// A stochastic action for each row of `obs` (exploration while collecting).
+    pub fn sample_action(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.actor.sample(&obs.to_device(self.device)).0)
+    }
+
+    /// One critic update, and (every `policy_frequency` steps) that many actor/α updates and
+    /// a target update; returns the losses.
+    pub fn update(&mut self, b: &SacBatch) -> BTreeMap<String, f64> {
+        let mut m = BTreeMap::new();
+        let alpha = self.log_alpha.exp().detach();
+        let target_q = tch::no_grad(|| {
+            let (na, nlp) = self.actor.sample(&b.next_obs);
+            let q = self.target.forward(&b.next_obs, &na).min_dim(0, false).0;
+            &b.rewards + self.cfg.gamma * &b.masks * (q - &alpha * nlp)
+        });
+        let q = self.critic.forward(&b.obs, &b.actions);
+        let critic_loss = (&q - target_q.unsqueeze(0)).square().mean(Kind::Float) * 2.0;
+        self.critic_opt.backward_step(&critic_loss);
+        m.insert("losses/critic".into(), critic_loss.double_value(&[]));
+        m.insert("values/q".into(), q.mean(Kind::Float).double_value(&[]));
+        if self.step % self.cfg.policy_frequency as i64 == 0 {
+            for _ in 0..self.cfg.policy_frequency {
+                let (a, lp) = self.actor.sample(&b.obs);
+                let qpi = self.critic.forward(&b.obs, &a).min_dim(0, false).0;
+                let alpha = self.log_alpha.exp().detach();
+                let actor_loss = (&alpha * &lp - qpi).mean(Kind::Float);
+                self.actor_opt.backward_step(&actor_loss);
+                // The critic's gradients from this pass are discarded by its next zero_grad.
+                m.insert("losses/actor".into(), actor_loss.double_value(&[]));
+                m.insert("values/entropy".into(), -lp.mean(Kind::Float).double_value(&[]));
+                if self.cfg.autotune {
+                    let target_entropy = -(self.act_dim as f64);
+                    let alpha_loss = (-self.log_alpha.exp() * (lp.detach() + target_entropy)).mean(Kind::Float);
+                    self.alpha_opt.backward_step(&alpha_loss);
+                    m.insert("losses/alpha".into(), alpha_loss.double_value(&[]));
+                }
+            }
+        }
+        ema_update(&self.target_vs, &self.critic_vs, self.cfg.tau);
+        m.insert("values/alpha".into(), self.alpha());
+        self.step += 1;
+        m
+    }
+
+    /// Writes the actor (the policy) to `dir`: `actor.ot` and `sac.json` (config, dims, step).
+    pub fn save_policy(&self, dir: &Path, note: &serde_json::Value) -> anyhow::Result<PathBuf> {
+        let tmp = dir.with_extension("tmp");
+        let _ = fs::remove_dir_all(&tmp);
+        fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        self.actor_vs.save(tmp.join("actor.ot")).context("saving the actor")?;
+        let meta = serde_json::json!({
+            "kind": "sac-policy", "obs_dim": self.obs_dim, "act_dim": self.act_dim, "step": self.step,
+            "config": self.cfg, "note": note,
+        });
+        fs::write(tmp.join("sac.json"), serde_json::to_vec_pretty(&meta)?)?;
+        let _ = fs::remove_dir_all(dir);
+        fs::rename(&tmp, dir).with_context(|| format!("renaming to {}", dir.display()))?;
+        Ok(dir.to_path_buf())
+    }
+}
+
+/// A saved SAC actor, for acting only (CPU).
+#[derive(Debug)]
+pub struct SacPolicy {
+    obs_dim: i64,
+    act_dim: i64,
+    _vs: VarStore,
+    actor: Actor,
+    /// Sample from the Gaussian (true) or act with tanh(mean) (false).
+    pub stochastic: bool,
+}
+
+impl SacPolicy {
+    /// Whether `dir` holds a saved SAC actor.
+    pub fn is_sac_policy(dir: &Path) -> bool {
+        dir.join("sac.json").is_file() && dir.join("actor.ot").is_file()
+    }
+
+    /// Loads a policy written by [`SacAgent::save_policy`].
+    pub fn load(dir: &Path) -> anyhow::Result<Self> {
+        let meta: serde_json::Value = serde_json::from_slice(&fs::read(dir.join("sac.json")).with_context(|| format!("reading {}", dir.join("sac.json").display()))?)
+            .with_context(|| format!("{}: sac.json is not valid JSON", dir.display()))?;
+        anyhow::ensure!(meta["kind"] == "sac-policy", "{}: sac.json is not a SAC policy", dir.display());
+        let cfg: SacConfig = serde_json::from_value(meta["config"].clone()).context("sac.json config is invalid")?;
+        let dim = |k: &str| meta[k].as_i64().with_context(|| format!("sac.json lacks {k}"));
+        let (obs_dim, act_dim) = (dim("obs_dim")?, dim("act_dim")?);
+        let mut vs = VarStore::new(Device::Cpu);
+        let actor = Actor::new(&(vs.root() / "actor"), obs_dim, act_dim, &cfg);
+        vs.load(dir.join("actor.ot")).with_context(|| format!("loading {}", dir.join("actor.ot").display()))?;
+        Ok(Self { obs_dim, act_dim, _vs: vs, actor, stochastic: true })
+    }
+}
+
+impl Policy for SacPolicy {
+    fn obs_dim(&self) -> i64 {
+        self.obs_dim
+    }
+
+    fn act_dim(&self) -> i64 {
+        self.act_dim
+    }
+
+    fn act(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| if self.stochastic { self.actor.sample(obs).0 } else { self.actor.mode(obs) })
+    }
+}
+
+impl Policy for SacAgent {
+    fn obs_dim(&self) -> i64 {
+        self.obs_dim
+    }
+
+    fn act_dim(&self) -> i64 {
+        self.act_dim
+    }
+
+    /// The deterministic action (evaluation).
+    fn act(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.actor.mode(&obs.to_device(self.device))).to_device(Device::Cpu)
+    }
+}
+
+/// A fixed-capacity ring buffer of transitions, sampled uniformly with a seeded generator.
+#[derive(Debug)]
+pub struct ReplayBuffer {
+    obs_dim: usize,
+    act_dim: usize,
+    cap: usize,
+    len: usize,
+    next: usize,
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    rewards: Vec<f32>,
+    next_obs: Vec<f32>,
+    masks: Vec<f32>,
+}
+
+impl ReplayBuffer {
+    /// An empty buffer for `cap` transitions.
+    pub fn new(cap: usize, obs_dim: usize, act_dim: usize) -> Self {
+        Self { obs_dim, act_dim, cap: cap.max(1), len: 0, next: 0, obs: vec![], actions: vec![], rewards: vec![], next_obs: vec![], masks: vec![] }
+    }
+
+    /// Stored transitions.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Adds (s, a, r, s', terminated), overwriting the oldest once full.
+    pub fn push(&mut self, obs: &[f64], action: &[f64], reward: f64, next_obs: &[f64], terminated: bool) {
+        let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<_>>();
+        let (o, a) = (self.obs_dim, self.act_dim);
+        if self.len < self.cap {
+            self.obs.extend(f(obs));
+            self.actions.extend(f(action));
+            self.rewards.push(reward as f32);
+            self.next_obs.extend(f(next_obs));
+            self.masks.push(if terminated { 0.0 } else { 1.0 });
+            self.len += 1;
+        } else {
+            let i = self.next;
+            self.obs[i * o..(i + 1) * o].copy_from_slice(&f(obs));
+            self.actions[i * a..(i + 1) * a].copy_from_slice(&f(action));
+            self.rewards[i] = reward as f32;
+            self.next_obs[i * o..(i + 1) * o].copy_from_slice(&f(next_obs));
+            self.masks[i] = if terminated { 0.0 } else { 1.0 };
+        }
+        self.next = (self.next + 1) % self.cap;
+    }
+
+    /// `b` transitions drawn uniformly (with replacement) as tensors on `device`.
+    pub fn sample(&self, b: usize, rng: &mut Rng, device: Device) -> SacBatch {
+        let (o, a) = (self.obs_dim, self.act_dim);
+        let idx: Vec<usize> = (0..b).map(|_| (rng.next_f64() * self.len as f64) as usize % self.len.max(1)).collect();
+        let rows = |src: &[f32], d: usize| -> Tensor {
+            let v: Vec<f32> = idx.iter().flat_map(|&i| src[i * d..(i + 1) * d].iter().copied()).collect();
+            Tensor::from_slice(&v).view([b as i64, d as i64]).to_device(device)
+        };
+        let col = |src: &[f32]| Tensor::from_slice(&idx.iter().map(|&i| src[i]).collect::<Vec<f32>>()).to_device(device);
+        SacBatch { obs: rows(&self.obs, o), actions: rows(&self.actions, a), rewards: col(&self.rewards), next_obs: rows(&self.next_obs, o), masks: col(&self.masks) }
+    }
+}
+
+/// Settings of one online SAC run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SacRunConfig {
+    /// Env steps in all.
+    pub steps: usize,
+    /// Seed of the env, the replay sampler and libtorch.
+    pub seed: u64,
+    /// Evaluate (deterministic actor) and save a policy snapshot every this many steps.
+    pub eval_every: usize,
+    /// Episodes per evaluation.
+    pub eval_episodes: usize,
+    /// libtorch CPU threads.
+    pub threads: i32,
+    /// The agent.
+    pub agent: SacConfig,
+}
+
+impl Default for SacRunConfig {
+    fn default() -> Self {
+        Self { steps: 300_000, seed: 0, eval_every: 10_000, eval_episodes: 5, threads: 1, agent: SacConfig::default() }
+    }
+}
+
+/// What a SAC run produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct SacSummary {
+    /// Env steps taken.
+    pub steps: usize,
+    /// (step, mean evaluation return) at each evaluation.
+    pub evals: Vec<(usize, f64)>,
+    /// The policy snapshot directory of each evaluation, in order.
+    pub policies: Vec<PathBuf>,
+    /// Mean return of the training episodes that ended.
+    pub train_returns: Vec<f64>,
+}
+
+/// Trains SAC online on envs made by `make_env` (one to collect, fresh ones to evaluate), writing
+/// `metrics.jsonl`, `summary.json` and a policy snapshot `policies/step-<N>` per evaluation into `out`.
+pub fn train_sac(make_env: &dyn Fn() -> anyhow::Result<Box<dyn Env>>, cfg: &SacRunConfig, out: &Path, quiet: bool) -> anyhow::Result<SacSummary> {
+    anyhow::ensure!(cfg.steps > 0 && cfg.eval_every > 0 && cfg.eval_episodes > 0, "steps, eval_every and eval_episodes must be positive");
+    fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    tch::set_num_threads(cfg.threads.max(1));
+    let mut env = make_env()?;
+    let (obs_dim, act_dim) = (env.observation_space().size(), env.action_space().size());
+    anyhow::ensure!(
+        env.action_space().low.iter().all(|&x| x == -1.0) && env.action_space().high.iter().all(|&x| x == 1.0),
+        "SAC here acts in [-1, 1]; {} has another action box",
+        env.spec().id
+    );
+    let device = if tch::Cuda::is_available() { Device::Cuda(0) } else { Device::Cpu };
+    let mut agent = SacAgent::new(cfg.agent.clone(), obs_dim as i64, act_dim as i64, device, cfg.seed)?;
+    let mut buffer = ReplayBuffer::new(cfg.agent.buffer_size, obs_dim, act_dim);
+    let mut rng = Rng::seed_from_u64(cfg.seed ^ 0x5ac0_5ac0);
+    fs::write(out.join("config.json"), serde_json::to_vec_pretty(cfg)?)?;
+    let metrics_path = out.join("metrics.jsonl");
+    let mut metrics = fs::File::create(&metrics_path).with_context(|| format!("creating {}", metrics_path.display()))?;
+    let (mut obs, _) = env.reset(Some(cfg.seed), &ResetOptions::default())?;
+    let mut summary = SacSummary { steps: 0, evals: vec![], policies: vec![], train_returns: vec![] };
+    let (mut ret, mut last) = (0.0, BTreeMap::new());
+    for step in 1..=cfg.steps {
+        let action: Vec<f64> = if step <= cfg.agent.learning_starts {
+            env.action_space().sample(&mut rng)
+        } else {
+            let t = agent.sample_action(&crate::data::obs_tensor(std::slice::from_ref(&obs), device)).to_device(Device::Cpu);
+            Vec::<f32>::try_from(t.view([-1]))?.into_iter().map(f64::from).collect()
+        };
+        let s = env.step(&action)?;
+        buffer.push(&obs, &action, s.reward, &s.obs, s.terminated);
+        ret += s.reward;
+        obs = s.obs;
+        if s.terminated || s.truncated {
+            summary.train_returns.push(ret);
+            ret = 0.0;
+            obs = env.reset(None, &ResetOptions::default())?.0;
+        }
+        if step > cfg.agent.learning_starts {
+            let batch = buffer.sample(cfg.agent.batch_size as usize, &mut rng, device);
+            last = agent.update(&batch);
+            if let Some((k, v)) = last.iter().find(|(_, v)| !v.is_finite()) {
+                anyhow::bail!("SAC diverged at step {step}: {k} = {v}");
+            }
+        }
+        if step % cfg.eval_every == 0 || step == cfg.steps {
+            let envs = (0..cfg.eval_episodes).map(|_| make_env()).collect::<anyhow::Result<Vec<_>>>()?;
+            let r = crate::eval::evaluate_envs(&agent, envs, 1_000_000 + cfg.seed, Device::Cpu)?;
+            let dir = out.join("policies").join(format!("step-{step:09}"));
+            agent.save_policy(&dir, &serde_json::json!({"eval_return": r.mean_return, "env_step": step}))?;
+            summary.evals.push((step, r.mean_return));
+            summary.policies.push(dir);
+            let mut row = serde_json::json!({"step": step, "eval/return": r.mean_return, "eval/length": r.mean_length});
+            for (k, v) in &last {
+                row[k] = serde_json::json!(v);
+            }
+            if let Some(tr) = summary.train_returns.last() {
+                row["train/return"] = serde_json::json!(tr);
+            }
+            use std::io::Write as _;
+            writeln!(metrics, "{row}")?;
+            if !quiet {
+                eprintln!("sac step {step}: eval return {:.1} (alpha {:.3})", r.mean_return, agent.alpha());
+            }
+        }
+    }
+    summary.steps = cfg.steps;
+    fs::write(out.join("summary.json"), serde_json::to_vec_pretty(&summary)?)?;
+    Ok(summary)
+}

@@ -1,0 +1,160 @@
+//! SAC for behaviour policies: it learns a small control task, its snapshots reload to the same
+//! actions, and a snapshot drives `nspg dataset generate`.
+
+use nspg_agents::policy::{load_any, Policy};
+use nspg_agents::sac::{train_sac, SacConfig, SacPolicy, SacRunConfig};
+use nspg_envs::{BoxSpace, DType, Env, EnvSpec, Info, ResetOptions, Rng, State, Step};
+
+/// A point on a line driven towards a goal: obs (x, goal), x ← clip(x + 0.1·a), reward −|x − goal|,
+/// 20 steps per episode. Random actions score about −8; moving straight to the goal about −2.
+#[derive(Debug)]
+struct Reach {
+    spec: EnvSpec,
+    obs_space: BoxSpace,
+    act_space: BoxSpace,
+    rng: Rng,
+    x: f64,
+    goal: f64,
+    t: usize,
+}
+
+impl Reach {
+    fn new() -> Self {
+        Self {
+            spec: EnvSpec { id: "Reach-test".into(), max_episode_steps: Some(20), reward_threshold: None, ref_scores: None },
+            obs_space: BoxSpace::unbounded(2, DType::Float64),
+            act_space: BoxSpace::bounded(vec![-1.0], vec![1.0], DType::Float32),
+            rng: Rng::seed_from_u64(0),
+            x: 0.0,
+            goal: 0.0,
+            t: 0,
+        }
+    }
+}
+
+impl Env for Reach {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+    fn observation_space(&self) -> &BoxSpace {
+        &self.obs_space
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.act_space
+    }
+    fn dt(&self) -> f64 {
+        0.1
+    }
+    fn reset(&mut self, seed: Option<u64>, _: &ResetOptions) -> nspg_envs::Result<(Vec<f64>, Info)> {
+        if let Some(s) = seed {
+            self.rng = Rng::seed_from_u64(s);
+        }
+        (self.x, self.goal, self.t) = (0.0, self.rng.uniform(-0.8, 0.8), 0);
+        Ok((self.observation(), Info::default()))
+    }
+    fn step(&mut self, action: &[f64]) -> nspg_envs::Result<Step> {
+        self.x = (self.x + 0.1 * action[0].clamp(-1.0, 1.0)).clamp(-1.0, 1.0);
+        self.t += 1;
+        let reward = -(self.x - self.goal).abs();
+        Ok(Step { obs: self.observation(), reward, terminated: false, truncated: self.t >= 20, info: Info::default() })
+    }
+    fn state(&self) -> State {
+        State { qpos: vec![self.x], qvel: vec![] }
+    }
+    fn set_state(&mut self, s: &State) -> nspg_envs::Result<()> {
+        self.x = s.qpos[0];
+        Ok(())
+    }
+    fn observation(&self) -> Vec<f64> {
+        vec![self.x, self.goal]
+    }
+}
+
+/// libtorch's generator is process-global: tests that draw from it take this lock.
+static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn small_run(steps: usize) -> SacRunConfig {
+    SacRunConfig {
+        steps,
+        seed: 4,
+        eval_every: steps / 2,
+        eval_episodes: 10,
+        threads: 1,
+        agent: SacConfig { hidden_dims: vec![32, 32], learning_starts: 400, batch_size: 64, ..SacConfig::default() },
+    }
+}
+
+#[test]
+fn sac_learns_to_reach_and_its_snapshots_reload() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let make = || -> anyhow::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
+    let s = train_sac(&make, &small_run(3000), dir.path(), true).expect("train");
+    assert_eq!(s.evals.len(), 2);
+    let last = s.evals[1].1;
+    assert!(last > -4.0, "SAC should beat random actions (about -8) clearly: eval returns {:?}", s.evals);
+    for f in ["config.json", "metrics.jsonl", "summary.json"] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    // The final snapshot acts like the trained agent: deterministic actions point at the goal.
+    let snap = &s.policies[1];
+    assert!(SacPolicy::is_sac_policy(snap));
+    let mut p = SacPolicy::load(snap).expect("load");
+    p.stochastic = false;
+    let obs = tch::Tensor::from_slice(&[0.0f32, 0.6, 0.0, -0.6]).view([2, 2]);
+    let a: Vec<f32> = Vec::try_from(p.act(&obs).view([-1])).expect("vec");
+    assert!(a[0] > 0.3 && a[1] < -0.3, "actions towards the goal, got {a:?}");
+    assert!(a.iter().all(|x| (-1.0..=1.0).contains(x)));
+    let mut again = SacPolicy::load(snap).expect("load");
+    again.stochastic = false;
+    let b: Vec<f32> = Vec::try_from(again.act(&obs).view([-1])).expect("vec");
+    assert_eq!(a, b, "a reloaded snapshot gives the same actions");
+    // load_any recognises SAC snapshots; a folder that is neither kind is a clear error.
+    let any = load_any(snap).expect("any");
+    assert_eq!((any.obs_dim(), any.act_dim()), (2, 1));
+    let err = load_any(dir.path()).expect_err("not a policy").to_string();
+    assert!(err.contains("not a checkpoint"), "{err}");
+}
+
+#[test]
+fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    // A short Hopper run: the snapshot only has to load and act in the right shapes.
+    let make = || -> anyhow::Result<Box<dyn Env>> { Ok(nspg_envs::make("Hopper-v5", &serde_json::Value::Null)?) };
+    let mut cfg = small_run(600);
+    cfg.eval_episodes = 1;
+    let s = train_sac(&make, &cfg, dir.path(), true).expect("train");
+    let out = dir.path().join("hopper-sac.hdf5");
+    let args = nspg_agents::generate::GenerateArgs {
+        env: "hopper-medium-v2".into(),
+        kwargs: serde_json::Value::Null,
+        steps: 300,
+        seed: 1,
+        policy: Some(s.policies[1].clone()),
+        noise: 0.0,
+        out: out.clone(),
+    };
+    let g = nspg_agents::generate::generate(&args).expect("generate");
+    assert!(g.behaviour.contains("step-000000600"), "{}", g.behaviour);
+    let f = nspg_datasets::read_arrays(&out).expect("read");
+    assert_eq!(f["actions"].shape(), &[300, 3]);
+    // Same seed, same file: the Gaussian's samples are seeded.
+    let again = dir.path().join("again.hdf5");
+    nspg_agents::generate::generate(&nspg_agents::generate::GenerateArgs { out: again.clone(), ..args.clone() }).expect("again");
+    assert_eq!(nspg_datasets::read_arrays(&again).expect("read")["actions"], f["actions"]);
+    // A snapshot with a broken sac.json names the file.
+    let broken = dir.path().join("broken");
+    std::fs::create_dir_all(&broken).expect("mkdir");
+    std::fs::copy(s.policies[1].join("actor.ot"), broken.join("actor.ot")).expect("copy");
+    std::fs::write(broken.join("sac.json"), "{not json").expect("write");
+    let err = load_any(&broken).expect_err("broken").to_string();
+    assert!(err.contains("sac.json"), "{err}");
+    let wrong = nspg_agents::generate::GenerateArgs { env: "Ant-v5".into(), ..args };
+    let err = nspg_agents::generate::generate(&wrong).expect_err("dims").to_string();
+    assert!(err.contains("Ant-v5") && err.contains("obs dim 11"), "{err}");
+}
