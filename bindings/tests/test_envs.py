@@ -18,10 +18,10 @@ ACCEPTED = ("space minimum value is -infinity", "space maximum value is infinity
 
 
 def test_every_registry_id_is_registered():
-    assert len(nspg.ids()) == 28
+    assert len(nspg.ids()) == 40  # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze
     for env_id in nspg.ids():
         spec = gym.spec(f"nspg/{env_id}")
-        assert spec.max_episode_steps == 1000
+        assert spec.max_episode_steps == (700 if env_id.startswith("antmaze-umaze") else 1000)
         assert spec.vector_entry_point == "nspg.vector:NspgVectorEnv"
 
 

@@ -5,6 +5,7 @@ use serde_json::Value;
 use crate::env::{Env, EnvSpec};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
+use crate::locomotion::antmaze::{AntMazeConfig, Maze};
 use crate::locomotion::{ant, half_cheetah, hopper, render_kwargs, walker2d, Version};
 
 /// The builder behind a registered id.
@@ -30,6 +31,16 @@ macro_rules! builder {
     ($cfg:ty, $version:expr) => {
         |kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
             let cfg = <$cfg>::from_kwargs(kw, $version)?;
+            let render = render_kwargs(kw)?;
+            Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
+        }
+    };
+}
+
+macro_rules! antmaze_builder {
+    ($maze:expr, $per_reset:expr) => {
+        |kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
+            let cfg = AntMazeConfig::from_kwargs(kw, $maze, $per_reset)?;
             let render = render_kwargs(kw)?;
             Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
         }
@@ -101,8 +112,44 @@ pub fn registrations() -> Vec<Registration> {
             });
         }
     }
+    for (name, maze) in ANTMAZE {
+        for (version, per_reset) in [("v0", false), ("v2", true)] {
+            let id: &'static str = Box::leak(format!("antmaze-{name}-{version}").into_boxed_str());
+            let build: Builder = match (maze, per_reset) {
+                (Maze::Umaze, false) => antmaze_builder!(Maze::Umaze, false),
+                (Maze::Umaze, true) => antmaze_builder!(Maze::Umaze, true),
+                (Maze::Medium, false) => antmaze_builder!(Maze::Medium, false),
+                (Maze::Medium, true) => antmaze_builder!(Maze::Medium, true),
+                (Maze::Large, false) => antmaze_builder!(Maze::Large, false),
+                (Maze::Large, true) => antmaze_builder!(Maze::Large, true),
+            };
+            out.push(Registration {
+                id,
+                max_episode_steps: maze.max_episode_steps(),
+                reward_threshold: None,
+                ref_scores: Some((0.0, 1.0)),
+                description: if per_reset {
+                    "D4RL AntMaze v2 (sparse reward, a new goal at every reset)"
+                } else {
+                    "D4RL AntMaze v0 (sparse reward, one goal for the env's life)"
+                },
+                build,
+            });
+        }
+    }
     out
 }
+
+/// D4RL's AntMaze ids (without the version) and their mazes; play/diverse name the datasets,
+/// the eval envs are the same.
+const ANTMAZE: [(&str, Maze); 6] = [
+    ("umaze", Maze::Umaze),
+    ("umaze-diverse", Maze::Umaze),
+    ("medium-play", Maze::Medium),
+    ("medium-diverse", Maze::Medium),
+    ("large-play", Maze::Large),
+    ("large-diverse", Maze::Large),
+];
 
 fn registry() -> &'static [Registration] {
     static REG: std::sync::OnceLock<Vec<Registration>> = std::sync::OnceLock::new();

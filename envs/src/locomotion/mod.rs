@@ -7,6 +7,7 @@
 //! Physics/Task split). Version differences are fields of the configs, not separate files.
 
 pub mod ant;
+pub mod antmaze;
 pub mod half_cheetah;
 pub mod hopper;
 pub mod walker2d;
@@ -70,6 +71,13 @@ pub trait Task: Send + 'static {
     /// Gymnasium's `DEFAULT_CAMERA_CONFIG` of the env (the free camera of `render()`).
     fn default_camera_config(&self) -> CameraConfig {
         CameraConfig::default()
+    }
+    /// Per-episode task state drawn after the reset noise (AntMaze's goal), from the env's generator.
+    fn on_reset(&mut self, _rng: &mut Rng) {}
+    /// D4RL's `NormalizedBoxEnv` bound: an action a ∈ [-1, 1] becomes `s·clip(a)` with s this
+    /// (1 for the gym-v2 tasks, 30 for AntMaze's gear-1 motors). Unused by v5.
+    fn action_scale(&self) -> f64 {
+        1.0
     }
 }
 
@@ -261,6 +269,7 @@ impl<T: Task> Env for MujocoEnv<T> {
                 qvel.iter_mut().for_each(|v| *v += s * rng.standard_normal());
             }
         }
+        self.task.on_reset(rng);
         self.physics.set_qpos_qvel(&qpos, &qvel)?;
         self.elapsed_steps = 0;
         self.needs_reset = false;
@@ -275,10 +284,11 @@ impl<T: Task> Env for MujocoEnv<T> {
         check_action(action, self.ctrl.len())?;
         match self.version {
             Version::V5 => self.ctrl.copy_from_slice(action),
-            // D4RL's NormalizedBoxEnv with lb = -1, ub = 1, in its exact arithmetic.
+            // D4RL's NormalizedBoxEnv with lb = -s, ub = s, in its exact arithmetic.
             Version::D4rlV2 => {
+                let s = self.task.action_scale();
                 for (c, &a) in self.ctrl.iter_mut().zip(action) {
-                    *c = (-1.0 + (a + 1.0) * 0.5 * 2.0).clamp(-1.0, 1.0);
+                    *c = (-s + (a + 1.0) * 0.5 * (s + s)).clamp(-s, s);
                 }
             }
         }
