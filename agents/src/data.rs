@@ -64,23 +64,6 @@ fn invalid(path: &Path, message: impl Into<String>) -> DataError {
     DataError::Invalid { path: path.display().to_string(), message: message.into() }
 }
 
-fn as_2d(path: &Path, key: &str, a: &Array) -> Result<(usize, usize, Vec<f32>), DataError> {
-    let v = a.to_f64();
-    match v.shape() {
-        [n, d] => Ok((*n, *d, v.iter().map(|&x| x as f32).collect())),
-        [n] => Ok((*n, 1, v.iter().map(|&x| x as f32).collect())),
-        s => Err(invalid(path, format!("'{key}' has shape {s:?}, expected (N, dim)"))),
-    }
-}
-
-fn as_1d(path: &Path, key: &str, a: &Array) -> Result<Vec<f64>, DataError> {
-    let v = a.to_f64();
-    match v.shape() {
-        [_] | [_, 1] => Ok(v.iter().copied().collect()),
-        s => Err(invalid(path, format!("'{key}' has shape {s:?}, expected (N,)"))),
-    }
-}
-
 impl OfflineData {
     /// Number of transitions.
     pub fn len(&self) -> usize {
@@ -117,93 +100,17 @@ impl OfflineData {
 
     /// [`OfflineData::from_arrays`] without the action clipping (the file's values).
     pub fn from_arrays_unclipped(path: &Path, f: &BTreeMap<String, Array>) -> Result<Self, DataError> {
-        let need = |k: &str| {
-            f.get(k).ok_or_else(|| {
-                invalid(path, format!("missing array '{k}' (file has: {})", f.keys().cloned().collect::<Vec<_>>().join(", ")))
-            })
-        };
-        let (n, obs_dim, obs) = as_2d(path, "observations", need("observations")?)?;
-        let (na, act_dim, actions) = as_2d(path, "actions", need("actions")?)?;
-        let rewards = as_1d(path, "rewards", need("rewards")?)?;
-        let terminals = as_1d(path, "terminals", need("terminals")?)?;
-        if na != n || rewards.len() != n || terminals.len() != n {
-            return Err(invalid(
-                path,
-                format!("lengths differ: observations {n}, actions {na}, rewards {}, terminals {}", rewards.len(), terminals.len()),
-            ));
-        }
-        let timeouts = match f.get("timeouts") {
-            Some(t) => as_1d(path, "timeouts", t)?,
-            None => vec![0.0; n],
-        };
-        if timeouts.len() != n {
-            return Err(invalid(path, format!("timeouts has {} rows, expected {n}", timeouts.len())));
-        }
-        let term: Vec<bool> = terminals.iter().map(|&x| x != 0.0).collect();
-        let data = if let Some(next) = f.get("next_observations") {
-            let (nn, nd, next_obs) = as_2d(path, "next_observations", next)?;
-            if nn != n || nd != obs_dim {
-                return Err(invalid(path, format!("next_observations is ({nn}, {nd}), expected ({n}, {obs_dim})")));
-            }
-            let ends = (0..n)
-                .map(|i| {
-                    term[i]
-                        || timeouts[i] != 0.0
-                        || i + 1 == n
-                        || obs[(i + 1) * obs_dim..(i + 2) * obs_dim]
-                            .iter()
-                            .zip(&next_obs[i * obs_dim..(i + 1) * obs_dim])
-                            .any(|(a, b)| (a - b).abs() > 1e-6)
-                })
-                .collect();
-            OfflineData {
-                obs_dim,
-                act_dim,
-                obs,
-                actions,
-                rewards: rewards.iter().map(|&r| r as f32).collect(),
-                next_obs,
-                terminals: term,
-                episode_ends: ends,
-            }
-        } else {
-            // qlearning_dataset: next = the following row; skip timeout rows and the last row.
-            let mut d = OfflineData {
-                obs_dim,
-                act_dim,
-                obs: vec![],
-                actions: vec![],
-                rewards: vec![],
-                next_obs: vec![],
-                terminals: vec![],
-                episode_ends: vec![],
-            };
-            for i in 0..n.saturating_sub(1) {
-                if timeouts[i] != 0.0 {
-                    if let Some(e) = d.episode_ends.last_mut() {
-                        *e = true;
-                    }
-                    continue;
-                }
-                d.obs.extend_from_slice(&obs[i * obs_dim..(i + 1) * obs_dim]);
-                d.actions.extend_from_slice(&actions[i * act_dim..(i + 1) * act_dim]);
-                d.rewards.push(rewards[i] as f32);
-                d.next_obs.extend_from_slice(&obs[(i + 1) * obs_dim..(i + 2) * obs_dim]);
-                d.terminals.push(term[i]);
-                d.episode_ends.push(term[i]);
-            }
-            if let Some(e) = d.episode_ends.last_mut() {
-                *e = true;
-            }
-            d
-        };
-        if data.is_empty() {
-            return Err(invalid(path, "no transitions"));
-        }
-        if let Some(i) = data.obs.iter().chain(&data.actions).chain(&data.rewards).position(|x| !x.is_finite()) {
-            return Err(invalid(path, format!("non-finite value at flat index {i}")));
-        }
-        Ok(data)
+        let t = nspg_datasets::d4rl::qlearning(path, f)?;
+        Ok(OfflineData {
+            obs_dim: t.obs_dim,
+            act_dim: t.act_dim,
+            obs: t.observations,
+            actions: t.actions,
+            rewards: t.rewards,
+            next_obs: t.next_observations,
+            terminals: t.terminals,
+            episode_ends: t.episode_ends,
+        })
     }
 
     /// Clips actions to ±(1 − eps) (every reference does; the diffusion targets live in (−1, 1)).

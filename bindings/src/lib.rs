@@ -537,19 +537,25 @@ fn normalized_score(env_id: &str, episode_return: f64) -> PyResult<Option<f64>> 
     nspg_envs::normalized_score(env_id, episode_return).map_err(env_err)
 }
 
+/// Maps a dataset error to FileNotFoundError / OSError / ValueError.
+fn dataset_err(e: nspg_datasets::DatasetError) -> PyErr {
+    use nspg_datasets::DatasetError;
+    match e {
+        DatasetError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(e.to_string())
+        }
+        DatasetError::Io { .. } => pyo3::exceptions::PyOSError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
 /// Reads every array of a dataset file (`.npz`, or HDF5 in D4RL's layout with keys such as
 /// `infos/qpos`) into a dict of NumPy arrays (keys sorted).
 #[pyfunction]
 fn read_arrays<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
     use nspg_datasets::{Array, DatasetError};
     use numpy::ToPyArray;
-    let arrays = py.detach(|| nspg_datasets::read_arrays(&path)).map_err(|e| match e {
-        DatasetError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
-            PyFileNotFoundError::new_err(e.to_string())
-        }
-        DatasetError::Io { .. } => pyo3::exceptions::PyOSError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
-    })?;
+    let arrays = py.detach(|| nspg_datasets::read_arrays(&path)).map_err(dataset_err)?;
     let d = PyDict::new(py);
     for (k, a) in arrays {
         let obj = match a {
@@ -561,6 +567,24 @@ fn read_arrays<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound
         };
         d.set_item(k, obj)?;
     }
+    Ok(d)
+}
+
+/// `d4rl.qlearning_dataset` of a dataset file (`.npz` or D4RL HDF5): observations, actions,
+/// next_observations, rewards (float32) and terminals, plus nspg's `episode_ends` (bool).
+#[pyfunction]
+fn qlearning_dataset<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let t = py
+        .detach(|| nspg_datasets::read_arrays(&path).and_then(|f| nspg_datasets::d4rl::qlearning(&path, &f)))
+        .map_err(dataset_err)?;
+    let d = PyDict::new(py);
+    let (n, o, a) = (t.len(), t.obs_dim, t.act_dim);
+    d.set_item("observations", PyArray1::from_vec(py, t.observations).reshape([n, o])?)?;
+    d.set_item("actions", PyArray1::from_vec(py, t.actions).reshape([n, a])?)?;
+    d.set_item("next_observations", PyArray1::from_vec(py, t.next_observations).reshape([n, o])?)?;
+    d.set_item("rewards", PyArray1::from_vec(py, t.rewards))?;
+    d.set_item("terminals", PyArray1::from_vec(py, t.terminals))?;
+    d.set_item("episode_ends", PyArray1::from_vec(py, t.episode_ends))?;
     Ok(d)
 }
 
@@ -576,5 +600,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(registration, m)?)?;
     m.add_function(wrap_pyfunction!(normalized_score, m)?)?;
     m.add_function(wrap_pyfunction!(read_arrays, m)?)?;
+    m.add_function(wrap_pyfunction!(qlearning_dataset, m)?)?;
     Ok(())
 }

@@ -66,3 +66,21 @@ def test_corrupt_hdf5_is_a_value_error_naming_the_file(tmp_path):
     (tmp_path / "cut.hdf5").write_bytes(data[: len(data) // 3])
     with pytest.raises(ValueError, match="cut.hdf5"):
         nspg.datasets.load(tmp_path / "cut.hdf5")
+
+
+def test_qlearning_dataset_follows_d4rl(tmp_path):
+    arrays = d4rl_like(tmp_path / "d.hdf5", np.random.default_rng(3))
+    q = nspg.datasets.qlearning_dataset(tmp_path / "d.hdf5")
+    # 9 rows, a timeout at row 6 and the last row dropped: rows 0-5 and 7 are kept.
+    kept = [0, 1, 2, 3, 4, 5, 7]
+    assert q["observations"].dtype == np.float32 and q["terminals"].dtype == np.bool_
+    assert np.array_equal(q["observations"], arrays["observations"][kept])
+    assert np.array_equal(q["next_observations"], arrays["observations"][[k + 1 for k in kept]])
+    assert np.array_equal(q["actions"], arrays["actions"][kept])
+    assert np.array_equal(q["rewards"], arrays["rewards"][kept, 0])
+    assert np.array_equal(q["terminals"], arrays["terminals"][kept])
+    assert q["episode_ends"].tolist() == [False, False, False, True, False, True, True]
+    np.savez(tmp_path / "bad.npz", observations=np.zeros((3, 2)), actions=np.zeros((2, 1)),
+             rewards=np.zeros(3), terminals=np.zeros(3, bool))
+    with pytest.raises(ValueError, match="lengths differ"):
+        nspg.datasets.qlearning_dataset(tmp_path / "bad.npz")

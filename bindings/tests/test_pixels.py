@@ -82,6 +82,14 @@ def test_vector_env_writes_pixel_observations_equal_to_single_envs():
     envs.close()
 
 
+def run_without_egl(code: str) -> str:
+    """Runs `code` in a fresh interpreter whose EGL loader points at a missing library; its stdout."""
+    env = {**os.environ, "NSPG_EGL_LIBRARY": "/nonexistent/libEGL.so.1"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
 def test_missing_egl_is_a_clear_python_error_and_stepping_still_works():
     code = (
         "import gymnasium as g, numpy as np, nspg\n"
@@ -90,10 +98,8 @@ def test_missing_egl_is_a_clear_python_error_and_stepping_still_works():
         "try:\n    e.render()\nexcept nspg.RenderUnavailableError as err:\n    print('ERR', err)\n"
         "e.step(np.zeros(3)); print('STEPPED')\n"
     )
-    env = {**os.environ, "NSPG_EGL_LIBRARY": "/nonexistent/libEGL.so.1"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert "ERR" in out.stdout and "libegl1" in out.stdout and "STEPPED" in out.stdout
+    out = run_without_egl(code)
+    assert "ERR" in out and "libegl1" in out and "STEPPED" in out
 
 
 def test_pixel_env_without_gl_fails_at_reset_with_the_render_error():
@@ -102,7 +108,5 @@ def test_pixel_env_without_gl_fails_at_reset_with_the_render_error():
         "e = g.make('nspg/Hopper-v5', obs_type='pixels', width=16, height=16)\n"
         "try:\n    e.reset(seed=0)\nexcept nspg.RenderUnavailableError as err:\n    print('ERR', err)\n"
     )
-    env = {**os.environ, "NSPG_EGL_LIBRARY": "/nonexistent/libEGL.so.1"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert "ERR" in out.stdout and "EGL" in out.stdout
+    out = run_without_egl(code)
+    assert "ERR" in out and "EGL" in out

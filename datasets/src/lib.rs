@@ -5,6 +5,7 @@
 //! the file's signature. Files are written atomically (temporary file + rename), so an
 //! interrupted write never leaves a truncated file under the final name.
 
+pub mod d4rl;
 pub mod hdf5;
 pub mod npz;
 
@@ -32,6 +33,14 @@ pub enum DatasetError {
         /// The file.
         path: PathBuf,
         /// What the reader said.
+        message: String,
+    },
+    /// The arrays are inconsistent (lengths, shapes, non-finite values, no transitions).
+    #[error("{path}: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
         message: String,
     },
     /// A required key is missing.

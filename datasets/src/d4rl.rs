@@ -1,0 +1,161 @@
+//! D4RL's dataset semantics over the arrays of a file: `get_dataset`'s checks (required keys,
+//! equal lengths, `(N, 1)` columns squeezed) and `qlearning_dataset`'s transitions.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::{Array, DatasetError, Result};
+
+/// Transitions (s, a, r, s', terminal) as flat float32 rows, with the episode boundaries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transitions {
+    /// State dimension.
+    pub obs_dim: usize,
+    /// Action dimension.
+    pub act_dim: usize,
+    /// States, n × obs_dim.
+    pub observations: Vec<f32>,
+    /// Actions, n × act_dim (the file's values, not clipped).
+    pub actions: Vec<f32>,
+    /// Rewards.
+    pub rewards: Vec<f32>,
+    /// Next states, n × obs_dim.
+    pub next_observations: Vec<f32>,
+    /// Terminal flags (true MDP termination, not time limits).
+    pub terminals: Vec<bool>,
+    /// Episode ends (terminal, timeout or a discontinuity), for trajectory returns.
+    pub episode_ends: Vec<bool>,
+}
+
+impl Transitions {
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+}
+
+fn invalid(path: &Path, message: impl Into<String>) -> DatasetError {
+    DatasetError::Invalid { path: path.to_path_buf(), message: message.into() }
+}
+
+fn as_2d(path: &Path, key: &str, a: &Array) -> Result<(usize, usize, Vec<f32>)> {
+    let v = a.to_f64();
+    match v.shape() {
+        [n, d] => Ok((*n, *d, v.iter().map(|&x| x as f32).collect())),
+        [n] => Ok((*n, 1, v.iter().map(|&x| x as f32).collect())),
+        s => Err(invalid(path, format!("'{key}' has shape {s:?}, expected (N, dim)"))),
+    }
+}
+
+fn as_1d(path: &Path, key: &str, a: &Array) -> Result<Vec<f64>> {
+    let v = a.to_f64();
+    match v.shape() {
+        [_] | [_, 1] => Ok(v.iter().copied().collect()),
+        s => Err(invalid(path, format!("'{key}' has shape {s:?}, expected (N,)"))),
+    }
+}
+
+/// The transitions of D4RL-named arrays (`path` names them in errors). With
+/// `next_observations`, every row is a transition (its end is marked where the next row does
+/// not continue it); without it, `d4rl.qlearning_dataset`'s rule applies (`terminate_on_end =
+/// False`): row i pairs with row i + 1, rows with `timeouts` set are dropped (the transition
+/// would cross into the next episode), and so is the last row:
+///
+/// ```text
+/// row:        0    1    2(T)  3    4(t/o) 5    6(last)
+/// kept:       0→1  1→2  2→3*  3→4  -      5→6  -        (* terminal: next is masked)
+/// ```
+pub fn qlearning(path: &Path, f: &BTreeMap<String, Array>) -> Result<Transitions> {
+    let need = |k: &str| {
+        f.get(k).ok_or_else(|| {
+            invalid(path, format!("missing array '{k}' (file has: {})", f.keys().cloned().collect::<Vec<_>>().join(", ")))
+        })
+    };
+    let (n, obs_dim, obs) = as_2d(path, "observations", need("observations")?)?;
+    let (na, act_dim, actions) = as_2d(path, "actions", need("actions")?)?;
+    let rewards = as_1d(path, "rewards", need("rewards")?)?;
+    let terminals = as_1d(path, "terminals", need("terminals")?)?;
+    if na != n || rewards.len() != n || terminals.len() != n {
+        return Err(invalid(
+            path,
+            format!("lengths differ: observations {n}, actions {na}, rewards {}, terminals {}", rewards.len(), terminals.len()),
+        ));
+    }
+    let timeouts = match f.get("timeouts") {
+        Some(t) => as_1d(path, "timeouts", t)?,
+        None => vec![0.0; n],
+    };
+    if timeouts.len() != n {
+        return Err(invalid(path, format!("timeouts has {} rows, expected {n}", timeouts.len())));
+    }
+    let term: Vec<bool> = terminals.iter().map(|&x| x != 0.0).collect();
+    let data = if let Some(next) = f.get("next_observations") {
+        let (nn, nd, next_obs) = as_2d(path, "next_observations", next)?;
+        if nn != n || nd != obs_dim {
+            return Err(invalid(path, format!("next_observations is ({nn}, {nd}), expected ({n}, {obs_dim})")));
+        }
+        let ends = (0..n)
+            .map(|i| {
+                term[i]
+                    || timeouts[i] != 0.0
+                    || i + 1 == n
+                    || obs[(i + 1) * obs_dim..(i + 2) * obs_dim]
+                        .iter()
+                        .zip(&next_obs[i * obs_dim..(i + 1) * obs_dim])
+                        .any(|(a, b)| (a - b).abs() > 1e-6)
+            })
+            .collect();
+        Transitions {
+            obs_dim,
+            act_dim,
+            observations: obs,
+            actions,
+            rewards: rewards.iter().map(|&r| r as f32).collect(),
+            next_observations: next_obs,
+            terminals: term,
+            episode_ends: ends,
+        }
+    } else {
+        // qlearning_dataset: next = the following row; skip timeout rows and the last row.
+        let mut d = Transitions {
+            obs_dim,
+            act_dim,
+            observations: vec![],
+            actions: vec![],
+            rewards: vec![],
+            next_observations: vec![],
+            terminals: vec![],
+            episode_ends: vec![],
+        };
+        for i in 0..n.saturating_sub(1) {
+            if timeouts[i] != 0.0 {
+                if let Some(e) = d.episode_ends.last_mut() {
+                    *e = true;
+                }
+                continue;
+            }
+            d.observations.extend_from_slice(&obs[i * obs_dim..(i + 1) * obs_dim]);
+            d.actions.extend_from_slice(&actions[i * act_dim..(i + 1) * act_dim]);
+            d.rewards.push(rewards[i] as f32);
+            d.next_observations.extend_from_slice(&obs[(i + 1) * obs_dim..(i + 2) * obs_dim]);
+            d.terminals.push(term[i]);
+            d.episode_ends.push(term[i]);
+        }
+        if let Some(e) = d.episode_ends.last_mut() {
+            *e = true;
+        }
+        d
+    };
+    if data.is_empty() {
+        return Err(invalid(path, "no transitions"));
+    }
+    if let Some(i) = data.observations.iter().chain(&data.actions).chain(&data.rewards).position(|x| !x.is_finite()) {
+        return Err(invalid(path, format!("non-finite value at flat index {i}")));
+    }
+    Ok(data)
+}
