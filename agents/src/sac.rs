@@ -341,12 +341,25 @@ pub struct ReplayBuffer {
     rewards: Vec<f32>,
     next_obs: Vec<f32>,
     masks: Vec<f32>,
+    truncated: Vec<bool>,
 }
 
 impl ReplayBuffer {
     /// An empty buffer for `cap` transitions.
     pub fn new(cap: usize, obs_dim: usize, act_dim: usize) -> Self {
-        Self { obs_dim, act_dim, cap: cap.max(1), len: 0, next: 0, obs: vec![], actions: vec![], rewards: vec![], next_obs: vec![], masks: vec![] }
+        Self {
+            obs_dim,
+            act_dim,
+            cap: cap.max(1),
+            len: 0,
+            next: 0,
+            obs: vec![],
+            actions: vec![],
+            rewards: vec![],
+            next_obs: vec![],
+            masks: vec![],
+            truncated: vec![],
+        }
     }
 
     /// Stored transitions.
@@ -359,8 +372,8 @@ impl ReplayBuffer {
         self.len == 0
     }
 
-    /// Adds (s, a, r, s', terminated), overwriting the oldest once full.
-    pub fn push(&mut self, obs: &[f64], action: &[f64], reward: f64, next_obs: &[f64], terminated: bool) {
+    /// Adds (s, a, r, s', terminated, truncated), overwriting the oldest once full.
+    pub fn push(&mut self, obs: &[f64], action: &[f64], reward: f64, next_obs: &[f64], terminated: bool, truncated: bool) {
         let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<_>>();
         let (o, a) = (self.obs_dim, self.act_dim);
         if self.len < self.cap {
@@ -369,6 +382,7 @@ impl ReplayBuffer {
             self.rewards.push(reward as f32);
             self.next_obs.extend(f(next_obs));
             self.masks.push(if terminated { 0.0 } else { 1.0 });
+            self.truncated.push(truncated);
             self.len += 1;
         } else {
             let i = self.next;
@@ -377,8 +391,33 @@ impl ReplayBuffer {
             self.rewards[i] = reward as f32;
             self.next_obs[i * o..(i + 1) * o].copy_from_slice(&f(next_obs));
             self.masks[i] = if terminated { 0.0 } else { 1.0 };
+            self.truncated[i] = truncated;
         }
         self.next = (self.next + 1) % self.cap;
+    }
+
+    /// The stored transitions, oldest first, in D4RL's keys with explicit `next_observations`
+    /// (`timeouts` marks time-limit truncations; the last row also ends the data).
+    pub fn to_arrays(&self) -> anyhow::Result<Vec<(&'static str, nspg_datasets::Array)>> {
+        use ndarray::{Array1, ArrayD, IxDyn};
+        use nspg_datasets::Array;
+        let (n, o, a) = (self.len, self.obs_dim, self.act_dim);
+        let start = if self.len < self.cap { 0 } else { self.next };
+        let order: Vec<usize> = (0..n).map(|k| (start + k) % n.max(1)).collect();
+        let rows = |src: &[f32], d: usize| -> Vec<f32> { order.iter().flat_map(|&i| src[i * d..(i + 1) * d].iter().copied()).collect() };
+        let terminals: Vec<bool> = order.iter().map(|&i| self.masks[i] == 0.0).collect();
+        let mut timeouts: Vec<bool> = order.iter().map(|&i| self.truncated[i]).collect();
+        if let (Some(t), Some(&term)) = (timeouts.last_mut(), terminals.last()) {
+            *t = *t || !term;
+        }
+        Ok(vec![
+            ("observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, o]), rows(&self.obs, o))?)),
+            ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, a]), rows(&self.actions, a))?)),
+            ("rewards", Array::F32(Array1::from(order.iter().map(|&i| self.rewards[i]).collect::<Vec<_>>()).into_dyn())),
+            ("terminals", Array::Bool(Array1::from(terminals).into_dyn())),
+            ("timeouts", Array::Bool(Array1::from(timeouts).into_dyn())),
+            ("next_observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, o]), rows(&self.next_obs, o))?)),
+        ])
     }
 
     /// `b` transitions drawn uniformly (with replacement) as tensors on `device`.
@@ -408,13 +447,16 @@ pub struct SacRunConfig {
     pub eval_episodes: usize,
     /// libtorch CPU threads.
     pub threads: i32,
+    /// Also write the whole replay buffer as `replay.hdf5` (D4RL keys plus `next_observations`):
+    /// the material of D4RL's `medium-replay`/`full-replay` datasets.
+    pub save_replay: bool,
     /// The agent.
     pub agent: SacConfig,
 }
 
 impl Default for SacRunConfig {
     fn default() -> Self {
-        Self { steps: 300_000, seed: 0, eval_every: 10_000, eval_episodes: 5, threads: 1, agent: SacConfig::default() }
+        Self { steps: 300_000, seed: 0, eval_every: 10_000, eval_episodes: 5, threads: 1, save_replay: false, agent: SacConfig::default() }
     }
 }
 
@@ -432,7 +474,8 @@ pub struct SacSummary {
 }
 
 /// Trains SAC online on envs made by `make_env` (one to collect, fresh ones to evaluate), writing
-/// `metrics.jsonl`, `summary.json` and a policy snapshot `policies/step-<N>` per evaluation into `out`.
+/// `metrics.jsonl`, `summary.json`, a policy snapshot `policies/step-<N>` per evaluation and,
+/// with `save_replay`, `replay.hdf5` into `out`.
 pub fn train_sac(make_env: &dyn Fn() -> anyhow::Result<Box<dyn Env>>, cfg: &SacRunConfig, out: &Path, quiet: bool) -> anyhow::Result<SacSummary> {
     anyhow::ensure!(cfg.steps > 0 && cfg.eval_every > 0 && cfg.eval_episodes > 0, "steps, eval_every and eval_episodes must be positive");
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -462,7 +505,7 @@ pub fn train_sac(make_env: &dyn Fn() -> anyhow::Result<Box<dyn Env>>, cfg: &SacR
             Vec::<f32>::try_from(t.view([-1]))?.into_iter().map(f64::from).collect()
         };
         let s = env.step(&action)?;
-        buffer.push(&obs, &action, s.reward, &s.obs, s.terminated);
+        buffer.push(&obs, &action, s.reward, &s.obs, s.terminated, s.truncated);
         ret += s.reward;
         obs = s.obs;
         if s.terminated || s.truncated {
@@ -499,6 +542,12 @@ pub fn train_sac(make_env: &dyn Fn() -> anyhow::Result<Box<dyn Env>>, cfg: &SacR
         }
     }
     summary.steps = cfg.steps;
+    if cfg.save_replay {
+        let id = env.spec().id.clone();
+        let steps = cfg.steps.to_string();
+        let attrs = [("env_id", id.as_str()), ("behaviour", "sac replay buffer"), ("env_steps", steps.as_str())];
+        nspg_datasets::write_hdf5(&out.join("replay.hdf5"), &buffer.to_arrays()?, &attrs, true)?;
+    }
     fs::write(out.join("summary.json"), serde_json::to_vec_pretty(&summary)?)?;
     Ok(summary)
 }

@@ -84,6 +84,7 @@ fn small_run(steps: usize) -> SacRunConfig {
         eval_every: steps / 2,
         eval_episodes: 10,
         threads: 1,
+        save_replay: true,
         agent: SacConfig { hidden_dims: vec![32, 32], learning_starts: 400, batch_size: 64, ..SacConfig::default() },
     }
 }
@@ -97,9 +98,20 @@ fn sac_learns_to_reach_and_its_snapshots_reload() {
     assert_eq!(s.evals.len(), 2);
     let last = s.evals[1].1;
     assert!(last > -4.0, "SAC should beat random actions (about -8) clearly: eval returns {:?}", s.evals);
-    for f in ["config.json", "metrics.jsonl", "summary.json"] {
+    for f in ["config.json", "metrics.jsonl", "summary.json", "replay.hdf5"] {
         assert!(dir.path().join(f).is_file(), "{f}");
     }
+    // The replay buffer is a D4RL-style dataset of every transition, in order: 3000 rows,
+    // 150 episodes of 20 steps each cut by the time limit, and training reads it.
+    let replay = nspg_datasets::read_arrays(&dir.path().join("replay.hdf5")).expect("replay");
+    assert_eq!(replay["observations"].shape(), &[3000, 2]);
+    let timeouts = match &replay["timeouts"] {
+        nspg_datasets::Array::Bool(t) => t.iter().filter(|&&t| t).count(),
+        _ => panic!("timeouts are bool"),
+    };
+    assert_eq!(timeouts, 150);
+    let t = nspg_datasets::d4rl::qlearning(&dir.path().join("replay.hdf5"), &replay).expect("transitions");
+    assert_eq!((t.len(), t.episode_ends.iter().filter(|&&e| e).count()), (3000, 150));
     // The final snapshot acts like the trained agent: deterministic actions point at the goal.
     let snap = &s.policies[1];
     assert!(SacPolicy::is_sac_policy(snap));

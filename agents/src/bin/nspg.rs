@@ -141,6 +141,9 @@ enum Command {
         /// libtorch CPU threads.
         #[arg(long, default_value_t = 1)]
         threads: i32,
+        /// Also write the replay buffer as OUT/replay.hdf5 (medium-replay/full-replay material).
+        #[arg(long)]
+        save_replay: bool,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
@@ -358,10 +361,10 @@ fn main() -> anyhow::Result<()> {
                     .with_context(|| format!("writing {}", path.display()))?;
             }
         }
-        Command::Sac { env, kwargs, steps, seed, eval_every, eval_episodes, learning_starts, hidden, threads, out } => {
+        Command::Sac { env, kwargs, steps, seed, eval_every, eval_episodes, learning_starts, hidden, threads, save_replay, out } => {
             let kwargs: serde_json::Value = serde_json::from_str(&kwargs).context("--kwargs is not valid JSON")?;
             let agent = nspg_agents::sac::SacConfig { hidden_dims: hidden, learning_starts, ..Default::default() };
-            let cfg = nspg_agents::sac::SacRunConfig { steps, seed, eval_every, eval_episodes, threads, agent };
+            let cfg = nspg_agents::sac::SacRunConfig { steps, seed, eval_every, eval_episodes, threads, save_replay, agent };
             let make_env = || -> anyhow::Result<Box<dyn nspg_envs::Env>> { Ok(nspg_envs::make(&env, &kwargs)?) };
             let s = nspg_agents::sac::train_sac(&make_env, &cfg, &out, false)?;
             println!("{}", serde_json::to_string_pretty(&s)?);
