@@ -270,6 +270,12 @@ impl Batch {
         first_err.map_or(Ok(out), Err)
     }
 
+    /// An RGB frame of every sub-env (each rendered on the thread that steps it).
+    pub fn render(&mut self) -> Result<Vec<nspg_envs::Image>> {
+        let frames = self.map(|_, slot| slot.env.render())?;
+        frames.into_iter().enumerate().map(|(index, r)| r.map_err(|source| BatchError::Env { index, source })).collect()
+    }
+
     /// The qpos/qvel of every sub-env.
     pub fn states(&mut self) -> Result<Vec<State>> {
         self.map(|_, slot| slot.env.state())

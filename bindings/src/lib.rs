@@ -488,6 +488,26 @@ impl RustBatch {
         batched_info(py, &s.info)
     }
 
+    /// An RGB frame (H, W, 3) uint8 of every sub-env, as a list.
+    fn render<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let batch = self.batch_mut();
+        let frames = py.detach(|| batch.render()).map_err(|e| match e {
+            BatchError::Env { index, source } => {
+                let err = env_err(source);
+                Python::attach(|py| RenderUnavailableError::new_err(format!("sub-env {index}: {}", err.value(py))))
+            }
+            other => batch_err(other),
+        })?;
+        let arrays = frames
+            .into_iter()
+            .map(|img| {
+                let (h, w) = (img.height, img.width);
+                PyArray1::from_vec(py, img.rgb).reshape([h, w, 3])
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        PyList::new(py, arrays)
+    }
+
     /// The (qpos, qvel) of every sub-env, as two lists of arrays.
     fn states<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyList>, Bound<'py, PyList>)> {
         let batch = self.batch_mut();

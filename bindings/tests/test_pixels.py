@@ -8,6 +8,7 @@ import warnings
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from gymnasium.utils.env_checker import check_env
 
 import nspg
@@ -110,3 +111,23 @@ def test_pixel_env_without_gl_fails_at_reset_with_the_render_error():
     )
     out = run_without_egl(code)
     assert "ERR" in out and "EGL" in out
+
+
+def test_vector_env_renders_like_sync_vector_env():
+    n, kw = 3, {"width": 40, "height": 30, "render_quality": "fast"}
+    envs = gym.make_vec("nspg/Walker2d-v5", num_envs=n, render_mode="rgb_array", **kw)
+    assert envs.metadata["render_modes"] == ["rgb_array"]
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make("nspg/Walker2d-v5", render_mode="rgb_array", **kw)] * n)
+    envs.reset(seed=2)
+    sync.reset(seed=2)
+    for act in seeded_actions(envs.action_space, 4, 2):
+        envs.step(act)
+        sync.step(act)
+    ours, ref = envs.render(), sync.render()
+    assert isinstance(ours, tuple) and len(ours) == n
+    for a, b in zip(ours, ref):
+        assert a.dtype == np.uint8 and a.shape == (30, 40, 3)
+        assert np.array_equal(a, b)
+    assert not np.array_equal(ours[0], ours[1])  # different seeds, different poses
+    with pytest.raises(ValueError, match="render_mode"):
+        gym.make_vec("nspg/Walker2d-v5", num_envs=2, render_mode="human")

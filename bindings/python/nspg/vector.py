@@ -24,7 +24,7 @@ class NspgVectorEnv(VectorEnv):
     itself (overwritten by the next step) instead of a copy.
     """
 
-    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": [], "render_fps": 20}
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(
         self,
@@ -36,8 +36,10 @@ class NspgVectorEnv(VectorEnv):
         copy: bool = True,
         **kwargs: Any,
     ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not supported (valid: None, 'rgb_array')")
         if render_mode is not None:
-            raise _core.RenderUnavailableError("the native vector env does not render yet; use render_mode=None")
+            kwargs["render_mode"] = render_mode
         self.env_id = env_id
         self.render_mode = render_mode
         self._batch = _core.RustBatch(env_id, int(num_envs), kwargs_json(kwargs), max_episode_steps, num_threads)
@@ -99,9 +101,13 @@ class NspgVectorEnv(VectorEnv):
         self._obs[index] = obs
         return obs
 
-    def render(self) -> None:
-        """The native vector env does not render yet (``render_mode`` must be None)."""
-        gym.logger.warn("NspgVectorEnv.render: no render_mode (vector rendering is not implemented)")
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """A tuple of (H, W, 3) uint8 frames, one per sub-env, for ``render_mode="rgb_array"``
+        (as ``SyncVectorEnv``); None with a warning without a mode."""
+        if self.render_mode is None:
+            gym.logger.warn("NspgVectorEnv.render: no render_mode; make it with render_mode='rgb_array'")
+            return None
+        return tuple(self._batch.render())
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stops the worker threads."""
