@@ -129,10 +129,9 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
             Behaviour::Policy { agent, noise: args.noise }
         }
     };
-    let (obs_dim, act_dim) = (env.observation_space().size(), env.action_space().size());
     let mut rng = Rng::seed_from_u64(args.seed ^ 0x0d47_a5e7);
     let n = args.steps;
-    let mut cols = Columns::with_capacity(n, obs_dim, act_dim);
+    let mut cols = Columns::new(n, env.observation_space(), env.action_space().size());
     let (mut obs, _) = env.reset(Some(args.seed), &ResetOptions::default())?;
     let (mut ret, mut returns, mut episodes) = (0.0, Vec::new(), 1usize);
     for i in 0..n {
@@ -164,14 +163,13 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
         Some(p) => format!("policy:{} (noise {})", p.display(), args.noise),
     };
     let arrays = cols.into_arrays()?;
+    let seed = args.seed.to_string();
     let attrs = [
         ("env_id", args.env.as_str()),
         ("behaviour", behaviour_name.as_str()),
         ("generator", concat!("nspg ", env!("CARGO_PKG_VERSION"), " dataset generate")),
+        ("seed", seed.as_str()),
     ];
-    let seed = args.seed.to_string();
-    let mut attrs = attrs.to_vec();
-    attrs.push(("seed", &seed));
     match format {
         Format::Hdf5 => write_hdf5(&args.out, &arrays, &attrs, true)?,
         Format::Npz => write_npz(&args.out, &arrays, true)?,
@@ -188,14 +186,22 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
     })
 }
 
+/// Observations as stored: float32 state vectors, or the exact bytes of pixel observations.
+enum ObsColumn {
+    /// State observations.
+    F32(Vec<f32>),
+    /// `obs_type="pixels"` frames.
+    U8(Vec<u8>),
+}
+
 /// The columns of a dataset being collected.
 struct Columns {
     n: usize,
-    obs_dim: usize,
+    obs_shape: Vec<usize>,
     act_dim: usize,
     nq: usize,
     nv: usize,
-    obs: Vec<f32>,
+    obs: ObsColumn,
     act: Vec<f32>,
     rew: Vec<f32>,
     term: Vec<bool>,
@@ -205,14 +211,20 @@ struct Columns {
 }
 
 impl Columns {
-    fn with_capacity(n: usize, obs_dim: usize, act_dim: usize) -> Self {
+    fn new(n: usize, obs_space: &nspg_envs::BoxSpace, act_dim: usize) -> Self {
+        let size = obs_space.size();
+        let obs = if obs_space.dtype == nspg_envs::DType::Uint8 {
+            ObsColumn::U8(Vec::with_capacity(n * size))
+        } else {
+            ObsColumn::F32(Vec::with_capacity(n * size))
+        };
         Self {
             n: 0,
-            obs_dim,
+            obs_shape: obs_space.shape.clone(),
             act_dim,
             nq: 0,
             nv: 0,
-            obs: Vec::with_capacity(n * obs_dim),
+            obs,
             act: Vec::with_capacity(n * act_dim),
             rew: Vec::with_capacity(n),
             term: Vec::with_capacity(n),
@@ -226,7 +238,11 @@ impl Columns {
     fn push(&mut self, obs: &[f64], a: &[f64], r: f64, term: bool, tout: bool, qpos: &[f64], qvel: &[f64]) {
         self.n += 1;
         (self.nq, self.nv) = (qpos.len(), qvel.len());
-        self.obs.extend(obs.iter().map(|&x| x as f32));
+        match &mut self.obs {
+            ObsColumn::F32(v) => v.extend(obs.iter().map(|&x| x as f32)),
+            // Pixel observations hold exact byte values.
+            ObsColumn::U8(v) => v.extend(obs.iter().map(|&x| x as u8)),
+        }
         self.act.extend(a.iter().map(|&x| x as f32));
         self.rew.push(r as f32);
         self.term.push(term);
@@ -237,8 +253,12 @@ impl Columns {
 
     fn into_arrays(self) -> anyhow::Result<Vec<(&'static str, Array)>> {
         let n = self.n;
+        let shape: Vec<usize> = std::iter::once(n).chain(self.obs_shape.iter().copied()).collect();
         Ok(vec![
-            ("observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, self.obs_dim]), self.obs)?)),
+            ("observations", match self.obs {
+                ObsColumn::F32(v) => Array::F32(ArrayD::from_shape_vec(IxDyn(&shape), v)?),
+                ObsColumn::U8(v) => Array::U8(ArrayD::from_shape_vec(IxDyn(&shape), v)?),
+            }),
             ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, self.act_dim]), self.act)?)),
             ("rewards", Array::F32(Array1::from(self.rew).into_dyn())),
             ("terminals", Array::Bool(Array1::from(self.term).into_dyn())),

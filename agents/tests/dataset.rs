@@ -163,3 +163,22 @@ fn bad_files_are_errors_that_name_the_problem() {
     assert!(e.to_string().contains("--noise"), "{e}");
     assert!(!dir.path().join("x.hdf5").exists(), "nothing written for a refused request");
 }
+
+#[test]
+fn pixel_observations_are_stored_as_uint8_frames() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("px.hdf5");
+    let kwargs = serde_json::json!({"obs_type": "pixels", "width": 24, "height": 16, "render_quality": "fast"});
+    generate(&GenerateArgs { kwargs: kwargs.clone(), ..args("Hopper-v5", 30, &path) }).expect("generate");
+    let f = read_arrays(&path).expect("read");
+    let Array::U8(obs) = &f["observations"] else { panic!("pixel observations must be uint8") };
+    assert_eq!(obs.shape(), &[30, 16, 24, 3]);
+    // Row 0 is the reset frame: the stored state renders to the same bytes.
+    let mut env = make("Hopper-v5", &kwargs).expect("make");
+    env.reset(Some(0), &nspg_envs::ResetOptions::default()).expect("reset");
+    let (qpos, qvel) = (f64s(&f["infos/qpos"]), f64s(&f["infos/qvel"]));
+    env.set_state(&State { qpos: qpos[..6].to_vec(), qvel: qvel[..6].to_vec() }).expect("set_state");
+    let frame = env.render().expect("render");
+    assert_eq!(frame.rgb, obs.iter().take(16 * 24 * 3).copied().collect::<Vec<u8>>());
+    assert!(describe(&path, None).expect("describe").contains("[30, 16, 24, 3]"));
+}

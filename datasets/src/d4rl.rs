@@ -46,8 +46,9 @@ fn invalid(path: &Path, message: impl Into<String>) -> DatasetError {
 fn as_2d(path: &Path, key: &str, a: &Array) -> Result<(usize, usize, Vec<f32>)> {
     let v = a.to_f64();
     match v.shape() {
-        [n, d] => Ok((*n, *d, v.iter().map(|&x| x as f32).collect())),
         [n] => Ok((*n, 1, v.iter().map(|&x| x as f32).collect())),
+        // (N, dim), or (N, H, W, C) pixel rows flattened in row-major order.
+        [n, rest @ ..] if !rest.is_empty() => Ok((*n, rest.iter().product(), v.iter().map(|&x| x as f32).collect())),
         s => Err(invalid(path, format!("'{key}' has shape {s:?}, expected (N, dim)"))),
     }
 }
