@@ -400,7 +400,7 @@ impl DiffusionAgent {
             let guid = (coef * g * &eps_hat).mean(Kind::Float);
             m.insert("losses/guidance".into(), guid.double_value(&[]));
             m.insert("stats/g_abs".into(), g.abs().mean(Kind::Float).double_value(&[]));
-            loss = loss + guid * self.cfg.lambda;
+            loss += guid * self.cfg.lambda;
         }
         let gnorm = self.actor_opt.backward_step(&loss);
         m.insert("losses/bc".into(), bc.double_value(&[]));

@@ -573,7 +573,7 @@ fn dataset_err(e: nspg_datasets::DatasetError) -> PyErr {
 /// `infos/qpos`) into a dict of NumPy arrays (keys sorted).
 #[pyfunction]
 fn read_arrays<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    use nspg_datasets::{Array, DatasetError};
+    use nspg_datasets::Array;
     use numpy::ToPyArray;
     let arrays = py.detach(|| nspg_datasets::read_arrays(&path)).map_err(dataset_err)?;
     let d = PyDict::new(py);

@@ -178,8 +178,7 @@ impl AntMazeTask {
         // `add_random_noise` (U(0, 0.25·scaling) per axis), then `set_target`'s U(0, 0.5)·0.25·scaling.
         let first = [rng.uniform(0.0, 0.25 * CELL), rng.uniform(0.0, 0.25 * CELL)];
         let second = [rng.uniform(0.0, 0.5) * 0.25 * CELL, rng.uniform(0.0, 0.5) * 0.25 * CELL];
-        let g = [(c[0] + first[0] + second[0]).max(0.0), (c[1] + first[1] + second[1]).max(0.0)];
-        g
+        [(c[0] + first[0] + second[0]).max(0.0), (c[1] + first[1] + second[1]).max(0.0)]
     }
 
     fn distance(&self, p: &Physics) -> f64 {
