@@ -1,7 +1,9 @@
 //! `nspg quickstart`: the main end-to-end job of the README. It generates a small random-policy
-//! dataset from each locomotion env (D4RL's HDF5 layout, `nspg dataset generate`), trains NSAC on the Hopper one with CPU-sized
-//! networks, evaluates it on `hopper-random-v2` with the paper's protocol (D4RL-normalised score),
-//! times the envs, and writes `report.md` / `report.json` beside the run directory.
+//! dataset from each locomotion env and a medium-level Hopper dataset from the committed SAC
+//! behaviour policy (D4RL's HDF5 layout, `nspg dataset generate`), trains NSAC on the medium one
+//! with CPU-sized networks, evaluates it on `hopper-medium-v2` with the paper's protocol
+//! (D4RL-normalised score), times the envs, and writes `report.md` / `report.json` beside the
+//! run directory.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -22,6 +24,22 @@ pub fn random_dataset(env: &str, steps: usize, seed: u64, path: &Path) -> anyhow
         out: path.to_path_buf(),
     };
     generate(&args)
+}
+
+/// The committed Hopper SAC snapshot behind the quickstart's medium dataset
+/// (`agents/behaviour/hopper-sac-medium/`, made as its README says).
+const HOPPER_MEDIUM_ACTOR: &[u8] = include_bytes!("../behaviour/hopper-sac-medium/actor.ot");
+/// Its `sac.json` (config, dimensions, training step and evaluation return).
+const HOPPER_MEDIUM_META: &str = include_str!("../behaviour/hopper-sac-medium/sac.json");
+
+/// Writes the committed Hopper SAC behaviour policy into `dir`, a `--policy` directory, and
+/// returns its recorded (training step, evaluation return).
+pub fn write_hopper_medium_policy(dir: &Path) -> anyhow::Result<(u64, f64)> {
+    std::fs::create_dir_all(dir)?;
+    std::fs::write(dir.join("actor.ot"), HOPPER_MEDIUM_ACTOR)?;
+    std::fs::write(dir.join("sac.json"), HOPPER_MEDIUM_META)?;
+    let meta: serde_json::Value = serde_json::from_str(HOPPER_MEDIUM_META)?;
+    Ok((meta["note"]["env_step"].as_u64().unwrap_or(0), meta["note"]["eval_return"].as_f64().unwrap_or(f64::NAN)))
 }
 
 /// Quickstart sizes.
@@ -81,18 +99,35 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
         anyhow::ensure!(n == summary.transitions, "{}: wrote {} transitions, read {n}", path.display(), summary.transitions);
         summaries.push(summary);
     }
+    // Medium-level data: the committed SAC behaviour policy, sampled from its Gaussian (D4RL's way).
+    let task = "hopper-medium-v2";
+    let policy_dir = out_dir.join("behaviour").join("hopper-sac-medium");
+    let (policy_step, policy_return) = write_hopper_medium_policy(&policy_dir)?;
+    let data = out_dir.join(format!("{task}_sac.hdf5"));
+    let args = GenerateArgs {
+        env: task.to_string(),
+        kwargs: serde_json::Value::Null,
+        steps,
+        seed,
+        policy: Some(policy_dir.clone()),
+        noise: 0.0,
+        out: data.clone(),
+    };
+    summaries.push(generate(&args)?);
     let mut train_md = String::new();
     let mut train_json = serde_json::Value::Null;
     if q.train_steps > 0 {
-        let task = "hopper-random-v2";
-        let data = out_dir.join(format!("{task}_random.hdf5"));
         let cfg = quick_nsac_config(&data, task, q)?;
-        let run_dir = out_dir.join("nsac-hopper-random");
+        let run_dir = out_dir.join("nsac-hopper-medium");
         let t0 = std::time::Instant::now();
         let opts = crate::train::TrainOptions { quiet: false, ..Default::default() };
         let summary = crate::train::train(&cfg, &run_dir, opts)?;
         let secs = t0.elapsed().as_secs_f64();
-        let _ = writeln!(train_md, "\n## NSAC on {task} (random-policy data, CPU-sized networks)\n");
+        let _ = writeln!(train_md, "\n## NSAC on {task} (SAC behaviour data, CPU-sized networks)\n");
+        let _ = writeln!(
+            train_md,
+            "- data: {steps} steps of the committed SAC snapshot `agents/behaviour/hopper-sac-medium` (SAC step {policy_step}, evaluation return {policy_return:.0})"
+        );
         let _ = writeln!(train_md, "- {} gradient steps in {secs:.0} s ({:.1} steps/s), run directory `{}`", summary.steps, summary.steps as f64 / secs, run_dir.display());
         let evals: Vec<String> = summary.evals.iter().map(|(s, v)| format!("{s}: {v:.1}")).collect();
         let _ = writeln!(train_md, "- evaluations (step: D4RL-normalised score, {} episodes each): {}", q.eval_episodes, evals.join(", "));
@@ -103,8 +138,8 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
         train_json = serde_json::to_value(&summary)?;
     }
     let bench = crate::bench::bench_envs(&[], 2000, 1, false)?;
-    let mut md = String::from("# nspg quickstart report\n\n## Random-policy datasets\n\n");
-    md += "D4RL layout (HDF5: observations, actions, rewards, terminals, timeouts, infos/qpos, infos/qvel), made by `nspg dataset generate`.\n\n";
+    let mut md = String::from("# nspg quickstart report\n\n## Datasets\n\n");
+    md += "D4RL layout (HDF5: observations, actions, rewards, terminals, timeouts, infos/qpos, infos/qvel), made by `nspg dataset generate`: uniform random actions for the four envs, and the committed SAC behaviour policy for hopper-medium-v2.\n\n";
     md += "| env | transitions | episodes | mean return | D4RL score | file |\n|---|---|---|---|---|---|\n";
     for s in &summaries {
         let score = s.normalized_score.map_or("n/a".to_string(), |x| format!("{x:.1}"));

@@ -37,7 +37,11 @@ fn quickstart_writes_datasets_and_a_report() {
     let dir = tempfile::tempdir().expect("tempdir");
     let q = nspg_agents::quickstart::QuickstartConfig { transitions: 300, train_steps: 30, eval_episodes: 1, seed: 1 };
     let md = nspg_agents::quickstart::quickstart(dir.path(), &q).expect("quickstart");
-    assert!(md.contains("hopper-random-v2") && md.contains("steps/s") && md.contains("final score"), "{md}");
+    assert!(md.contains("hopper-random-v2") && md.contains("hopper-medium-v2") && md.contains("steps/s") && md.contains("final score"), "{md}");
+    // The medium data comes from the committed SAC snapshot, which the quickstart also writes out.
+    assert!(dir.path().join("behaviour/hopper-sac-medium/actor.ot").is_file());
+    let medium = nspg_datasets::read_arrays(&dir.path().join("hopper-medium-v2_sac.hdf5")).expect("medium dataset");
+    assert_eq!(medium["observations"].shape(), &[300, 11]);
     assert!(dir.path().join("report.md").is_file() && dir.path().join("report.json").is_file());
     let data = nspg_datasets::read_arrays(&dir.path().join("hopper-random-v2_random.hdf5")).expect("dataset");
     assert_eq!(data["observations"].shape(), &[300, 11]);
