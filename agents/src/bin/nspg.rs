@@ -255,6 +255,18 @@ enum BenchCommand {
         #[arg(long)]
         no_reference: bool,
     },
+    /// Dataset generation steps/s (random actions, collect + HDF5 write) beside Gymnasium + h5py.
+    Dataset {
+        /// Steps per dataset.
+        #[arg(long, default_value_t = 20_000)]
+        steps: usize,
+        /// Measurements per env (the best is reported).
+        #[arg(long, default_value_t = 2)]
+        repeats: usize,
+        /// Skip the Python reference.
+        #[arg(long)]
+        no_reference: bool,
+    },
     /// Render frames/s (64×64, 256×256; reference and fast presets) beside Python's mujoco.Renderer.
     Render {
         /// The env for the single-env rows.
@@ -352,6 +364,12 @@ fn main() -> anyhow::Result<()> {
             let s = nspg_agents::render::render(&args)?;
             let paths: Vec<String> = s.written.iter().map(|p| p.display().to_string()).collect();
             eprintln!("wrote {} frames to {}", s.frames, paths.join(", "));
+        }
+        Command::Bench { what: BenchCommand::Dataset { steps, repeats, no_reference } } => {
+            // The same env on both sides, so only the collection and the write differ.
+            let envs = [("Hopper-v5", "Hopper-v5"), ("HalfCheetah-v5", "HalfCheetah-v5"), ("Ant-v5", "Ant-v5")];
+            let rows = nspg_agents::generate::bench_dataset(&envs, steps, repeats, !no_reference)?;
+            print!("{}", nspg_agents::generate::dataset_table(&rows));
         }
         Command::Bench { what: BenchCommand::Render { env, seconds, no_reference, json } } => {
             let rows = nspg_agents::render::bench_render(&env, seconds, !no_reference)?;
