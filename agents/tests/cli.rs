@@ -27,6 +27,25 @@ fn list_shows_the_registry() {
 }
 
 #[test]
+fn output_into_a_closed_pipe_ends_quietly() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_nspg"))
+        .arg("list")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    // Close the read end at once, as `| head -0` would.
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child.stderr.take().expect("stderr").read_to_string(&mut err).expect("read");
+    let status = child.wait().expect("wait");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(status.success() || status.code().is_none(), "{status:?}");
+}
+
+#[test]
 fn rollout_errors_are_clear() {
     let dir = tempfile::tempdir().expect("tempdir");
     let acts = dir.path().join("a.npy");

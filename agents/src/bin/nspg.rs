@@ -289,7 +289,20 @@ fn toml_string(s: &str) -> String {
     toml::Value::String(s.to_string()).to_string()
 }
 
+/// Restores SIGPIPE's default action (Rust ignores it), so that output into a closed pipe
+/// (`nspg dataset info F | head`) ends the process quietly, as Unix tools do, instead of a panic
+/// inside `println!`.
+#[cfg(unix)]
+fn default_sigpipe() {
+    // SAFETY: called first thing in main, before any thread exists; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> anyhow::Result<()> {
+    #[cfg(unix)]
+    default_sigpipe();
     let cli = Cli::parse();
     match cli.command {
         Command::List => {
