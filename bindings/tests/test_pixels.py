@@ -129,5 +129,7 @@ def test_vector_env_renders_like_sync_vector_env():
         assert a.dtype == np.uint8 and a.shape == (30, 40, 3)
         assert np.array_equal(a, b)
     assert not np.array_equal(ours[0], ours[1])  # different seeds, different poses
-    with pytest.raises(ValueError, match="render_mode"):
+    with pytest.raises(ValueError, match="render_mode 'human' is not supported"):
         gym.make_vec("nspg/Walker2d-v5", num_envs=2, render_mode="human")
+    with pytest.raises(ValueError, match="render_mode 'human' is not supported"):
+        nspg.NspgEnv("Walker2d-v5", render_mode="human")  # gym.make would wrap it in HumanRendering

@@ -43,3 +43,13 @@ def box(d: dict[str, Any]) -> spaces.Box:
     """A ``gymnasium.spaces.Box`` from the Rust space dict, with the declared dtype."""
     dtype = np.dtype(d["dtype"])
     return spaces.Box(low=d["low"].astype(dtype), high=d["high"].astype(dtype), shape=tuple(d["shape"]), dtype=dtype)
+
+
+def with_render_mode(kwargs: dict[str, Any], render_mode: str | None, modes: list[str]) -> dict[str, Any]:
+    """``kwargs`` plus ``render_mode`` for the Rust side; ``ValueError`` for a mode not in ``modes``."""
+    if render_mode is None:
+        return kwargs
+    if render_mode not in modes:
+        valid = ", ".join(repr(m) for m in [None, *modes])
+        raise ValueError(f"render_mode {render_mode!r} is not supported (valid: {valid})")
+    return {**kwargs, "render_mode": render_mode}

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from nspg import _core
-from nspg._util import box, kwargs_json
+from nspg._util import box, kwargs_json, with_render_mode
 
 
 class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -25,10 +25,7 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(self, env_id: str, render_mode: str | None = None, **kwargs: Any) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r} is not supported (valid: None, 'rgb_array')")
-        if render_mode is not None:
-            kwargs["render_mode"] = render_mode
+        kwargs = with_render_mode(kwargs, render_mode, self.metadata["render_modes"])
         self.env_id = env_id
         self.render_mode = render_mode
         self._env = _core.RustEnv(env_id, kwargs_json(kwargs))

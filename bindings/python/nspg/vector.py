@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from nspg import _core
-from nspg._util import box, kwargs_json, rust_seed
+from nspg._util import box, kwargs_json, rust_seed, with_render_mode
 
 
 class NspgVectorEnv(VectorEnv):
@@ -36,10 +36,7 @@ class NspgVectorEnv(VectorEnv):
         copy: bool = True,
         **kwargs: Any,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r} is not supported (valid: None, 'rgb_array')")
-        if render_mode is not None:
-            kwargs["render_mode"] = render_mode
+        kwargs = with_render_mode(kwargs, render_mode, self.metadata["render_modes"])
         self.env_id = env_id
         self.render_mode = render_mode
         self._batch = _core.RustBatch(env_id, int(num_envs), kwargs_json(kwargs), max_episode_steps, num_threads)
