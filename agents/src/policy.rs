@@ -36,10 +36,15 @@ impl Policy for DiffusionAgent {
 /// Loads a policy from `path`: a SAC snapshot (`sac.json` + `actor.ot`), or a `nspg train` run
 /// or checkpoint directory.
 pub fn load_any(path: &Path) -> anyhow::Result<Box<dyn Policy>> {
-    if SacPolicy::is_sac_policy(path) {
+    if SacPolicy::is_sac_policy(path) || path.join("sac.json").is_file() {
         Ok(Box::new(SacPolicy::load(path)?))
-    } else {
+    } else if path.join("tensors.ot").is_file() || path.join("checkpoints").is_dir() {
         Ok(Box::new(crate::train::load_policy(path)?))
+    } else {
+        anyhow::bail!(
+            "{}: not a policy (not a SAC snapshot, a checkpoint nor a run directory): a SAC snapshot holds sac.json and actor.ot, an `nspg train` checkpoint tensors.ot, a run directory checkpoints/",
+            path.display()
+        )
     }
 }
 

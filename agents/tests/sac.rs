@@ -129,7 +129,7 @@ fn sac_learns_to_reach_and_its_snapshots_reload() {
     let any = load_any(snap).expect("any");
     assert_eq!((any.obs_dim(), any.act_dim()), (2, 1));
     let err = load_any(dir.path()).expect_err("not a policy").to_string();
-    assert!(err.contains("not a checkpoint"), "{err}");
+    assert!(err.contains("not a policy") && err.contains("sac.json"), "{err}");
 }
 
 #[test]
