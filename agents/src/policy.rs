@@ -42,8 +42,9 @@ pub fn load_any(path: &Path) -> anyhow::Result<Box<dyn Policy>> {
         Ok(Box::new(crate::train::load_policy(path)?))
     } else {
         anyhow::bail!(
-            "{}: not a policy (not a SAC snapshot, a checkpoint nor a run directory): a SAC snapshot holds sac.json and actor.ot, an `nspg train` checkpoint tensors.ot, a run directory checkpoints/",
-            path.display()
+            "{}: {}not a policy: not a SAC snapshot (sac.json + actor.ot), not a checkpoint (tensors.ot) nor a run directory (checkpoints/)",
+            path.display(),
+            if path.exists() { "" } else { "does not exist, so " }
         )
     }
 }
