@@ -134,6 +134,12 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
     let mut cols = Columns::new(n, env.observation_space(), env.action_space().size());
     let (mut obs, _) = env.reset(Some(args.seed), &ResetOptions::default())?;
     let (mut ret, mut returns, mut episodes) = (0.0, Vec::new(), 1usize);
+    // Drawn on stderr only when it is a terminal (indicatif hides it otherwise).
+    let bar = indicatif::ProgressBar::new(n as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} steps {per_sec} eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     for i in 0..n {
         let state = env.state();
         // The env is stepped with the float32 action the file stores, so a replay of the file's
@@ -144,6 +150,9 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
         cols.push(&obs, &a, s.reward, s.terminated, s.truncated || (last && !s.terminated), &state.qpos, &state.qvel);
         ret += s.reward;
         obs = s.obs;
+        if i % 1000 == 999 {
+            bar.inc(1000);
+        }
         if s.terminated || s.truncated {
             returns.push(ret);
             ret = 0.0;
@@ -153,6 +162,7 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
             }
         }
     }
+    bar.finish_and_clear();
     if returns.is_empty() {
         returns.push(ret);
     }
