@@ -4,7 +4,8 @@
 use std::time::Instant;
 
 use nspg_envs::locomotion::{ant::AntConfig, half_cheetah::HalfCheetahConfig, hopper::HopperConfig};
-use nspg_envs::locomotion::{walker2d::Walker2dConfig, MujocoEnv, Task, Version};
+use nspg_envs::locomotion::{walker2d::Walker2dConfig, Version};
+use nspg_envs::mujoco_env::{MujocoEnv, Task};
 use nspg_envs::{registration, Env, EnvSpec, ResetOptions, Rng, State};
 use serde::Serialize;
 

@@ -2,7 +2,7 @@
 //! `DiffusionAgent::act` (N_a candidates, argmax of the ensemble-mean target Q, clipped to
 //! [-1, 1]), D4RL-normalised score where the task has reference scores, else the mean return.
 
-use nspg_envs::{make, normalized_score, Env, ResetOptions};
+use nspg_envs::{make, normalized_score, Env, VectorEnv};
 use tch::Device;
 
 use crate::agent::DiffusionAgent;
@@ -37,38 +37,40 @@ pub fn evaluate(agent: &DiffusionAgent, task: &str, episodes: usize, seed: u64, 
 }
 
 /// One episode in each of `envs` (reset seeds `seed, seed + 1, …`) in lockstep with any
-/// [`Policy`]; observations go to `device`. The score is the mean return (no task known here).
-pub fn evaluate_envs(agent: &dyn Policy, mut envs: Vec<Box<dyn Env>>, seed: u64, device: Device) -> anyhow::Result<EvalResult> {
+/// [`Policy`], stepped by the native vector env (finished episodes stay finished); observations
+/// go to `device`. The score is the mean return (no task known here).
+pub fn evaluate_envs(agent: &dyn Policy, envs: Vec<Box<dyn Env>>, seed: u64, device: Device) -> anyhow::Result<EvalResult> {
     let episodes = envs.len();
     anyhow::ensure!(episodes > 0, "no evaluation episodes");
-    let mut obs = Vec::with_capacity(episodes);
-    for (i, env) in envs.iter_mut().enumerate() {
-        obs.push(env.reset(Some(seed + i as u64), &ResetOptions::default())?.0);
-    }
+    let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    let mut venv = VectorEnv::new(envs, threads)?;
+    let (d, a_dim) = (venv.obs_dim(), venv.act_dim());
+    let mut obs = vec![0.0f64; episodes * d];
+    let seeds: Vec<Option<u64>> = (0..episodes as u64).map(|i| Some(seed + i)).collect();
+    venv.reset(&seeds, &mut obs)?;
     let mut alive: Vec<bool> = vec![true; episodes];
     let mut returns = vec![0.0; episodes];
     let mut lengths = vec![0usize; episodes];
+    let mut actions = vec![0.0f64; episodes * a_dim];
     while alive.iter().any(|&a| a) {
         let idx: Vec<usize> = (0..episodes).filter(|&i| alive[i]).collect();
-        let rows: Vec<Vec<f64>> = idx.iter().map(|&i| obs[i].clone()).collect();
-        let actions = agent.act(&obs_tensor(&rows, device)).to_device(Device::Cpu);
-        let actions: Vec<f32> = Vec::try_from(actions.view([-1]))?;
-        let d = envs[idx[0]].action_space().size();
+        let rows: Vec<Vec<f64>> = idx.iter().map(|&i| obs[i * d..(i + 1) * d].to_vec()).collect();
+        let chosen = agent.act(&obs_tensor(&rows, device)).to_device(Device::Cpu);
+        let chosen: Vec<f32> = Vec::try_from(chosen.view([-1]))?;
         for (j, &i) in idx.iter().enumerate() {
-            let a: Vec<f64> = actions[j * d..(j + 1) * d].iter().map(|&x| f64::from(x)).collect();
-            let s = envs[i].step(&a)?;
-            returns[i] += s.reward;
+            for (dst, &x) in actions[i * a_dim..(i + 1) * a_dim].iter_mut().zip(&chosen[j * a_dim..(j + 1) * a_dim]) {
+                *dst = f64::from(x);
+            }
+        }
+        let s = venv.step_active(&actions, &alive, &mut obs)?;
+        for &i in &idx {
+            returns[i] += s.reward[i];
             lengths[i] += 1;
-            obs[i] = s.obs;
-            if s.terminated || s.truncated {
+            if s.terminated[i] || s.truncated[i] {
                 alive[i] = false;
             }
         }
     }
-    let mean_return = returns.iter().sum::<f64>() / episodes.max(1) as f64;
-    Ok(EvalResult {
-        mean_return,
-        normalized_score: None,
-        mean_length: lengths.iter().sum::<usize>() as f64 / episodes.max(1) as f64,
-    })
+    let mean_return = returns.iter().sum::<f64>() / episodes as f64;
+    Ok(EvalResult { mean_return, normalized_score: None, mean_length: lengths.iter().sum::<usize>() as f64 / episodes as f64 })
 }

@@ -19,6 +19,7 @@
 //! the file when it ends mid-episode, so `qlearning_dataset` never pairs a row with the reset
 //! observation of another episode unless the row is terminal (where the next state is masked).
 
+use nspg_envs::Observation;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -96,12 +97,13 @@ enum Behaviour {
 }
 
 impl Behaviour {
-    fn act(&self, env: &dyn Env, obs: &[f64], rng: &mut Rng) -> anyhow::Result<Vec<f64>> {
+    fn act(&self, env: &dyn Env, obs: &Observation, rng: &mut Rng) -> anyhow::Result<Vec<f64>> {
         let space = env.action_space();
         match self {
             Behaviour::Random => Ok(space.sample(rng)),
             Behaviour::Policy { agent, noise } => {
-                let a = act_one(agent.as_ref(), obs)?;
+                let state = obs.as_state().ok_or_else(|| anyhow::anyhow!("--policy acts on state observations; this env gives pixels"))?;
+                let a = act_one(agent.as_ref(), state)?;
                 Ok(a.iter()
                     .zip(space.low.iter().zip(&space.high))
                     .map(|(&x, (&lo, &hi))| {
@@ -147,7 +149,7 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
         let a: Vec<f64> = behaviour.act(env.as_ref(), &obs, &mut rng)?.iter().map(|&x| f64::from(x as f32)).collect();
         let s = env.step(&a)?;
         let last = i + 1 == n;
-        cols.push(&obs, &a, s.reward, s.terminated, s.truncated || (last && !s.terminated), &state.qpos, &state.qvel);
+        cols.push(&obs, &a, s.reward, s.terminated, s.truncated || (last && !s.terminated), &state.qpos, &state.qvel)?;
         ret += s.reward;
         obs = s.obs;
         if i % 1000 == 999 {
@@ -245,13 +247,14 @@ impl Columns {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn push(&mut self, obs: &[f64], a: &[f64], r: f64, term: bool, tout: bool, qpos: &[f64], qvel: &[f64]) {
+    fn push(&mut self, obs: &Observation, a: &[f64], r: f64, term: bool, tout: bool, qpos: &[f64], qvel: &[f64]) -> anyhow::Result<()> {
         self.n += 1;
         (self.nq, self.nv) = (qpos.len(), qvel.len());
-        match &mut self.obs {
-            ObsColumn::F32(v) => v.extend(obs.iter().map(|&x| x as f32)),
-            // Pixel observations hold exact byte values.
-            ObsColumn::U8(v) => v.extend(obs.iter().map(|&x| x as u8)),
+        match (&mut self.obs, obs) {
+            (ObsColumn::F32(v), Observation::State(o)) => v.extend(o.iter().map(|&x| x as f32)),
+            (ObsColumn::U8(v), Observation::Pixels(img)) => v.extend_from_slice(&img.rgb),
+            (ObsColumn::F32(v), Observation::Pixels(img)) => v.extend(img.rgb.iter().map(|&b| f32::from(b))),
+            (ObsColumn::U8(_), Observation::State(_)) => anyhow::bail!("a state observation for a uint8 observation column"),
         }
         self.act.extend(a.iter().map(|&x| x as f32));
         self.rew.push(r as f32);
@@ -259,6 +262,7 @@ impl Columns {
         self.tout.push(tout);
         self.qpos.extend_from_slice(qpos);
         self.qvel.extend_from_slice(qvel);
+        Ok(())
     }
 
     fn into_arrays(self) -> anyhow::Result<Vec<(&'static str, Array)>> {

@@ -1,6 +1,7 @@
 //! What acts in an env: a trained diffusion agent (NSAC/DAC/BC) or a SAC actor, behind one trait
 //! used by evaluation, `nspg render --policy` and `nspg dataset generate --policy`.
 
+use nspg_envs::Observation;
 use std::path::Path;
 
 use tch::Tensor;
@@ -59,6 +60,13 @@ pub fn check_dims(policy: &dyn Policy, path: &Path, env: &str, obs_dim: usize, a
         policy.act_dim()
     );
     Ok(())
+}
+
+/// The state vector of an observation: these policies act on state observations.
+pub fn state_obs(obs: Observation) -> anyhow::Result<Vec<f64>> {
+    obs.into_state().ok_or_else(|| {
+        anyhow::anyhow!("this policy acts on state observations, but the env gives pixel observations (obs_type=\"pixels\")")
+    })
 }
 
 /// The action of one observation as float64.

@@ -57,7 +57,7 @@ pub fn record_episode(args: &RenderArgs) -> anyhow::Result<(Vec<Image>, f64)> {
     let mut frames = vec![env.render()?];
     for _ in 0..args.steps {
         let a = match &policy {
-            Some(agent) => crate::policy::act_one(agent.as_ref(), &obs)?,
+            Some(agent) => crate::policy::act_one(agent.as_ref(), &crate::policy::state_obs(obs.clone())?)?,
             None => env.action_space().sample(&mut rng),
         };
         let step = env.step(&a)?;

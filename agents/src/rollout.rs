@@ -1,6 +1,7 @@
 //! `nspg rollout`: replay a fixed action sequence in an env and record the trajectory, so that
 //! anyone can compare an nspg env with another implementation from outside.
 
+use nspg_envs::Observation;
 use std::path::{Path, PathBuf};
 
 use ndarray::{Array1, Array2, ArrayD, IxDyn};
@@ -29,7 +30,7 @@ pub struct RolloutArgs {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory {
     /// Observations: the post-reset one first, then one per step.
-    pub obs: Vec<Vec<f64>>,
+    pub obs: Vec<Observation>,
     /// Rewards per step.
     pub reward: Vec<f64>,
     /// Terminated flags per step.
@@ -101,6 +102,24 @@ pub fn run_episode(env: &mut dyn Env, seed: u64, init: Option<&State>, actions: 
     Ok(t)
 }
 
+/// Observations as one array: float64 `(steps + 1, obs_dim)`, or uint8 `(steps + 1, H, W, 3)` frames.
+fn obs_to_array(rows: &[Observation]) -> anyhow::Result<Array> {
+    match rows.first() {
+        Some(Observation::Pixels(first)) => {
+            let mut flat = Vec::with_capacity(rows.len() * first.rgb.len());
+            for o in rows {
+                let img = o.as_pixels().ok_or_else(|| anyhow::anyhow!("an episode mixes pixel and state observations"))?;
+                flat.extend_from_slice(&img.rgb);
+            }
+            Ok(Array::U8(ArrayD::from_shape_vec(IxDyn(&[rows.len(), first.height, first.width, 3]), flat)?))
+        }
+        _ => {
+            let states: Vec<Vec<f64>> = rows.iter().map(Observation::to_f64).collect();
+            rows_to_array(&states)
+        }
+    }
+}
+
 fn rows_to_array(rows: &[Vec<f64>]) -> anyhow::Result<Array> {
     let cols = rows.first().map_or(0, Vec::len);
     let flat: Vec<f64> = rows.iter().flatten().copied().collect();
@@ -110,7 +129,7 @@ fn rows_to_array(rows: &[Vec<f64>]) -> anyhow::Result<Array> {
 /// Writes a trajectory with the keys documented in the README.
 pub fn write_trajectory(path: &Path, t: &Trajectory) -> anyhow::Result<()> {
     let mut arrays: Vec<(String, Array)> = vec![
-        ("obs".into(), rows_to_array(&t.obs)?),
+        ("obs".into(), obs_to_array(&t.obs)?),
         ("reward".into(), Array::F64(Array1::from(t.reward.clone()).into_dyn())),
         ("terminated".into(), Array::Bool(Array1::from(t.terminated.clone()).into_dyn())),
         ("truncated".into(), Array::Bool(Array1::from(t.truncated.clone()).into_dyn())),

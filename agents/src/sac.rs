@@ -8,6 +8,7 @@
 //! CleanRL, Mish selectable), the two critics as one 2-head ensemble (one batched matmul), and a
 //! seeded replay sampler of our own so a run is reproducible.
 
+use crate::policy::state_obs;
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -494,7 +495,7 @@ pub fn train_sac(make_env: &dyn Fn() -> anyhow::Result<Box<dyn Env>>, cfg: &SacR
     fs::write(out.join("config.json"), serde_json::to_vec_pretty(cfg)?)?;
     let metrics_path = out.join("metrics.jsonl");
     let mut metrics = fs::File::create(&metrics_path).with_context(|| format!("creating {}", metrics_path.display()))?;
-    let (mut obs, _) = env.reset(Some(cfg.seed), &ResetOptions::default())?;
+    let mut obs = state_obs(env.reset(Some(cfg.seed), &ResetOptions::default())?.0)?;
     let mut summary = SacSummary { steps: 0, evals: vec![], policies: vec![], train_returns: vec![] };
     let (mut ret, mut last) = (0.0, BTreeMap::new());
     for step in 1..=cfg.steps {
@@ -505,13 +506,14 @@ pub fn train_sac(make_env: &dyn Fn() -> anyhow::Result<Box<dyn Env>>, cfg: &SacR
             Vec::<f32>::try_from(t.view([-1]))?.into_iter().map(f64::from).collect()
         };
         let s = env.step(&action)?;
-        buffer.push(&obs, &action, s.reward, &s.obs, s.terminated, s.truncated);
+        let next = state_obs(s.obs)?;
+        buffer.push(&obs, &action, s.reward, &next, s.terminated, s.truncated);
         ret += s.reward;
-        obs = s.obs;
+        obs = next;
         if s.terminated || s.truncated {
             summary.train_returns.push(ret);
             ret = 0.0;
-            obs = env.reset(None, &ResetOptions::default())?.0;
+            obs = state_obs(env.reset(None, &ResetOptions::default())?.0)?;
         }
         if step > cfg.agent.learning_starts {
             let batch = buffer.sample(cfg.agent.batch_size as usize, &mut rng, device);

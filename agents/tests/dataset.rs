@@ -62,7 +62,7 @@ fn generated_file_has_d4rl_layout_and_exact_states() {
     for i in 0..n {
         let st = State { qpos: qpos[i * 6..(i + 1) * 6].to_vec(), qvel: qvel[i * 6..(i + 1) * 6].to_vec() };
         env.set_state(&st).expect("set_state");
-        let o: Vec<f32> = env.observation().iter().map(|&x| x as f32).collect();
+        let o: Vec<f32> = env.observation().to_f64().iter().map(|&x| x as f32).collect();
         assert_eq!(o, obs[i * 11..(i + 1) * 11], "row {i}");
         if i > 0 && term[i - 1] {
             assert!((st.qpos[1] - 1.25).abs() < 0.01, "row {i} follows a terminal but is not a reset state");

@@ -45,7 +45,7 @@ impl Env for Reach {
     fn dt(&self) -> f64 {
         0.1
     }
-    fn reset(&mut self, seed: Option<u64>, _: &ResetOptions) -> nspg_envs::Result<(Vec<f64>, Info)> {
+    fn reset(&mut self, seed: Option<u64>, _: &ResetOptions) -> nspg_envs::Result<(nspg_envs::Observation, Info)> {
         if let Some(s) = seed {
             self.rng = Rng::seed_from_u64(s);
         }
@@ -65,8 +65,8 @@ impl Env for Reach {
         self.x = s.qpos[0];
         Ok(())
     }
-    fn observation(&self) -> Vec<f64> {
-        vec![self.x, self.goal]
+    fn observation(&self) -> nspg_envs::Observation {
+        nspg_envs::Observation::State(vec![self.x, self.goal])
     }
 }
 

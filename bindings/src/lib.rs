@@ -4,8 +4,6 @@
 //! Gymnasium classes live in Python (`python/nspg/`), because a pyo3 class cannot subclass
 //! `gymnasium.Env`. The GIL is released while Rust steps, resets or renders.
 
-pub mod batch;
-
 use std::sync::Mutex;
 
 use numpy::{PyArray1, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
@@ -14,9 +12,8 @@ use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use nspg_envs::{BoxSpace, DType, Env, EnvError, Info, InfoValue, ResetOptions, State};
-
-use crate::batch::{Batch, BatchError};
+use nspg_envs::vector::{VectorEnv as Batch, VectorError as BatchError};
+use nspg_envs::{BoxSpace, DType, Env, EnvError, Info, InfoValue, Observation, ResetOptions, State};
 
 create_exception!(_core, RenderUnavailableError, PyRuntimeError, "Rendering is not available for this env or build.");
 
@@ -31,6 +28,7 @@ fn env_err(e: EnvError) -> PyErr {
         | EnvError::ActionShape { .. }
         | EnvError::NonFiniteAction { .. }
         | EnvError::BadState(_)
+        | EnvError::BadResetOption { .. }
         | EnvError::ModelLoad { .. }
         | EnvError::MissingElement { .. } => PyValueError::new_err(msg),
         EnvError::ModelNotFound(_) => PyFileNotFoundError::new_err(msg),
@@ -180,9 +178,9 @@ fn vec_f64(a: &PyReadonlyArrayDyn<'_, f64>, what: &str) -> PyResult<Vec<f64>> {
     Ok(a.as_array().iter().copied().collect())
 }
 
-/// An observation as the NumPy array its space declares: float64 of the space's shape, or uint8
-/// for pixel observations (`(H, W, 3)`; each entry of the Rust `Vec<f64>` is an exact byte).
-fn obs_array<'py>(py: Python<'py>, obs: Vec<f64>, space: &BoxSpace) -> PyResult<Bound<'py, PyAny>> {
+/// An observation as the NumPy array its space declares: float64 of the space's shape, or the
+/// uint8 `(H, W, 3)` frame of a pixel observation (its bytes moved, never converted).
+fn obs_array<'py>(py: Python<'py>, obs: Observation, space: &BoxSpace) -> PyResult<Bound<'py, PyAny>> {
     if obs.len() != space.size() {
         return Err(PyRuntimeError::new_err(format!(
             "observation has {} entries, its space has shape {}",
@@ -190,14 +188,17 @@ fn obs_array<'py>(py: Python<'py>, obs: Vec<f64>, space: &BoxSpace) -> PyResult<
             fmt_shape(&space.shape)
         )));
     }
-    Ok(match (space.dtype, space.shape.len()) {
-        // `as u8` saturates; the values are exact bytes already.
-        (DType::Uint8, _) => {
-            let bytes: Vec<u8> = obs.iter().map(|&x| x as u8).collect();
-            PyArray1::from_vec(py, bytes).reshape(space.shape.clone())?.into_any()
+    Ok(match (obs, space.dtype, space.shape.len()) {
+        (Observation::Pixels(img), _, _) => PyArray1::from_vec(py, img.rgb).reshape(space.shape.clone())?.into_any(),
+        (Observation::State(v), DType::Uint8, _) => {
+            return Err(PyRuntimeError::new_err(format!(
+                "a state observation of {} entries for a uint8 space {}",
+                v.len(),
+                fmt_shape(&space.shape)
+            )));
         }
-        (_, 1) => PyArray1::from_vec(py, obs).into_any(),
-        _ => PyArray1::from_vec(py, obs).reshape(space.shape.clone())?.into_any(),
+        (Observation::State(v), _, 1) => PyArray1::from_vec(py, v).into_any(),
+        (Observation::State(v), _, _) => PyArray1::from_vec(py, v).reshape(space.shape.clone())?.into_any(),
     })
 }
 
@@ -543,11 +544,11 @@ fn ids() -> Vec<&'static str> {
 fn registration<'py>(py: Python<'py>, env_id: &str) -> PyResult<Bound<'py, PyDict>> {
     let r = nspg_envs::registration(env_id).map_err(env_err)?;
     let d = PyDict::new(py);
-    d.set_item("id", r.id)?;
+    d.set_item("id", &r.id)?;
     d.set_item("max_episode_steps", r.max_episode_steps)?;
     d.set_item("reward_threshold", r.reward_threshold)?;
     d.set_item("ref_scores", r.ref_scores)?;
-    d.set_item("description", r.description)?;
+    d.set_item("description", &r.description)?;
     Ok(d)
 }
 

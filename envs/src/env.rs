@@ -1,6 +1,7 @@
 //! The `Env` trait in Gymnasium's shape and the types it exchanges.
 
 use crate::error::Result;
+use crate::image::{DepthImage, Image, Observation};
 use crate::space::BoxSpace;
 
 /// One value of an info dict.
@@ -83,7 +84,7 @@ impl Info {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Step {
     /// The observation after the step.
-    pub obs: Vec<f64>,
+    pub obs: Observation,
     /// The reward of the step.
     pub reward: f64,
     /// Whether a terminal state of the MDP was reached.
@@ -94,10 +95,10 @@ pub struct Step {
     pub info: Info,
 }
 
-/// Options for `reset`; the locomotion envs take none, later task families add fields.
+/// Options for `reset` (Gymnasium's `options`); envs without evaluation tasks take none.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ResetOptions {
-    /// OGBench-style task selection (unused by the locomotion envs).
+    /// OGBench-style evaluation task selection (1-based, as `options={"task_id": i}`).
     pub task_id: Option<usize>,
 }
 
@@ -134,15 +135,15 @@ pub trait Env: Send + std::fmt::Debug {
     /// Seconds of simulated time per `step`.
     fn dt(&self) -> f64;
     /// Starts an episode. `Some(seed)` reseeds the env's generator; `None` continues its stream.
-    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(Vec<f64>, Info)>;
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(Observation, Info)>;
     /// Advances one step with `action` (length = action dim, finite entries).
     fn step(&mut self, action: &[f64]) -> Result<Step>;
     /// The current qpos/qvel.
     fn state(&self) -> State;
     /// Sets qpos/qvel and recomputes derived quantities (Gymnasium's `set_state`, with `mj_forward`).
     fn set_state(&mut self, state: &State) -> Result<()>;
-    /// The current observation, computed from the current state.
-    fn observation(&self) -> Vec<f64>;
+    /// The current observation, computed from the current state (pixel envs: the last frame).
+    fn observation(&self) -> Observation;
     /// Renders an RGB frame (H×W×3 bytes, top row first) of the current state with the env's
     /// camera and size (Gymnasium's `render()` in `rgb_array` mode).
     fn render(&mut self) -> Result<Image> {
@@ -152,28 +153,12 @@ pub trait Env: Send + std::fmt::Debug {
         )))
     }
     /// Renders a depth frame (metres, top row first) with the same camera and size as `render`.
-    fn render_depth(&mut self) -> Result<crate::render::DepthImage> {
+    fn render_depth(&mut self) -> Result<DepthImage> {
         Err(crate::error::EnvError::RenderUnavailable(format!(
             "{} has no depth renderer in this build",
             self.spec().id
         )))
     }
-    /// With `obs_type="pixels"`: the last observation as its exact `uint8` bytes (the same values
-    /// as the `f64` observation vector, which holds them for generic code). `None` otherwise.
-    fn pixels(&self) -> Option<&Image> {
-        None
-    }
-}
-
-/// An RGB image, row-major, 3 bytes per pixel.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Image {
-    /// Width in pixels.
-    pub width: usize,
-    /// Height in pixels.
-    pub height: usize,
-    /// `height * width * 3` bytes, top row first.
-    pub rgb: Vec<u8>,
 }
 
 /// Checks an action for shape and finiteness, naming the first problem.

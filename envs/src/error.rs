@@ -54,6 +54,14 @@ pub enum EnvError {
         /// Its value.
         value: f64,
     },
+    /// A reset option the env does not take, or out of range.
+    #[error("reset option '{key}': {reason}")]
+    BadResetOption {
+        /// The option's key (for example `task_id`).
+        key: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// `step` was called before the first `reset` (Gymnasium's OrderEnforcing).
     #[error("cannot call step() before reset(): call reset() first")]
     StepBeforeReset,

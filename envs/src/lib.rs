@@ -12,18 +12,24 @@
 
 pub mod env;
 pub mod error;
+pub mod image;
 pub mod kwargs;
 pub mod locomotion;
+pub mod maze;
+pub mod mujoco_env;
 pub mod physics;
 pub mod registry;
 pub mod render;
 pub mod rng;
 pub mod space;
+pub mod vector;
 
-pub use env::{check_action, Env, EnvSpec, Image, Info, InfoValue, ResetOptions, State, Step};
+pub use env::{check_action, Env, EnvSpec, Info, InfoValue, ResetOptions, State, Step};
+pub use image::{DepthImage, Image, Observation};
 pub use error::{EnvError, Result};
 pub use physics::Physics;
-pub use render::{DepthImage, FrameStack, Quality, RenderError};
-pub use registry::{ids, make, make_with_limit, normalized_score, registration};
+pub use render::{FrameStack, Quality, RenderError};
+pub use registry::{ids, make, make_with_limit, normalized_score, registration, Registration};
+pub use vector::{VectorEnv, VectorError, VectorStep};
 pub use rng::Rng;
 pub use space::{BoxSpace, DType};

@@ -2,7 +2,7 @@
 //! are checked directly): model, walls, action mapping, observation, reset, goal sampling,
 //! sparse reward and termination, time limits.
 
-use nspg_envs::locomotion::antmaze::{AntMazeConfig, Maze};
+use nspg_envs::maze::antmaze::{AntMazeConfig, Maze};
 use nspg_envs::{make, registration, Env, EnvSpec, ResetOptions, State};
 use serde_json::json;
 
@@ -58,6 +58,7 @@ fn reset_goal_and_observation() {
         let mut env = make(id, &json!(null)).expect("make");
         for seed in 0..20 {
             let (obs, info) = env.reset(Some(seed), &ResetOptions::default()).expect("reset");
+            let obs = obs.to_f64();
             assert_eq!(obs.len(), 29);
             assert!(obs[0].abs() <= 0.1 && obs[1].abs() <= 0.1, "start near the origin: {:?}", &obs[..2]);
             assert!((obs[2] - 0.75).abs() <= 0.1);

@@ -9,11 +9,11 @@ const V5: [&str; 4] = ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"];
 fn rollout(env: &mut dyn Env, seed: u64, steps: usize, action_seed: u64) -> Vec<Vec<f64>> {
     let mut rng = Rng::seed_from_u64(action_seed);
     let (obs, _) = env.reset(Some(seed), &ResetOptions::default()).expect("reset");
-    let mut out = vec![obs];
+    let mut out = vec![obs.to_f64()];
     for _ in 0..steps {
         let a = env.action_space().sample(&mut rng);
         let s = env.step(&a).expect("step");
-        out.push(s.obs);
+        out.push(s.obs.to_f64());
         if s.terminated || s.truncated {
             break;
         }
@@ -167,7 +167,7 @@ fn ant_v2_contact_rows_are_zero_without_rne_post_constraint() {
     for _ in 0..50 {
         let a = env.action_space().sample(&mut rng);
         let s = env.step(&a).expect("step");
-        assert!(s.obs[27..].iter().all(|&x| x == 0.0));
+        assert!(s.obs.to_f64()[27..].iter().all(|&x| x == 0.0));
         assert_eq!(s.info.get_f64("reward_contact"), Some(-0.0));
     }
     let mut v5 = make("Ant-v5", &Value::Null).expect("make");
@@ -175,7 +175,7 @@ fn ant_v2_contact_rows_are_zero_without_rne_post_constraint() {
     let mut any = false;
     for _ in 0..50 {
         let s = v5.step(&[0.5; 8]).expect("step");
-        any |= s.obs[27..].iter().any(|&x| x != 0.0);
+        any |= s.obs.to_f64()[27..].iter().any(|&x| x != 0.0);
     }
     assert!(any, "v5 computes cfrc_ext after each step");
 }

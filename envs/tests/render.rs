@@ -116,17 +116,16 @@ fn pixel_observations() {
     assert_eq!(space.dtype, nspg_envs::DType::Uint8);
     let (obs, _) = e.reset(Some(0), &ResetOptions::default()).expect("reset");
     assert_eq!(obs.len(), 48 * 64 * 3);
-    assert!(space.contains(&obs));
-    let px = e.pixels().expect("pixels").clone();
-    assert!(obs.iter().zip(&px.rgb).all(|(a, b)| *a == f64::from(*b)));
+    assert!(obs.within(&space));
+    let px = obs.as_pixels().expect("a pixel observation").clone();
     assert_eq!(e.render().expect("render"), px, "render() shows the observation");
     let mut stack = nspg_envs::FrameStack::new(3);
     stack.reset(&px);
     let mut last = px;
     for _ in 0..5 {
         let step = e.step(&[0.5; 6]).expect("step");
-        let img = e.pixels().expect("pixels").clone();
-        assert!(step.obs.iter().zip(&img.rgb).all(|(a, b)| *a == f64::from(*b)));
+        let img = step.obs.as_pixels().expect("a pixel observation").clone();
+        assert_eq!(e.observation(), step.obs, "observation() is the step's frame");
         stack.push(&img);
         last = img;
     }

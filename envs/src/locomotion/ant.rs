@@ -1,6 +1,10 @@
 //! Ant-v5 (Gymnasium 1.4.0) and ant-*-v2 (D4RL on gym 0.18.3).
 
-use super::{load_model, sum_sq, Before, MujocoEnv, ResetNoise, Task, Version};
+use super::{sum_sq, ResetNoise, Version};
+use crate::mujoco_env::{load_model, MujocoEnv, Outcome, Task};
+use crate::rng::Rng;
+use crate::env::ResetOptions;
+use crate::space::BoxSpace;
 use crate::env::{EnvSpec, Info};
 use crate::error::{EnvError, Result};
 use crate::kwargs::{Kwargs, NameOrIndex};
@@ -68,7 +72,7 @@ impl AntConfig {
     pub fn from_kwargs(kw: &mut Kwargs, version: Version) -> Result<Self> {
         let d = Self::new(version);
         Ok(Self {
-            xml_file: super::xml_file_kwarg(kw, "ant.xml")?,
+            xml_file: crate::mujoco_env::xml_file_kwarg(kw, "ant.xml")?,
             frame_skip: kw.positive_usize("frame_skip", d.frame_skip)?,
             forward_reward_weight: kw.finite_f64("forward_reward_weight", d.forward_reward_weight)?,
             ctrl_cost_weight: kw.finite_f64("ctrl_cost_weight", d.ctrl_cost_weight)?,
@@ -106,14 +110,16 @@ impl AntConfig {
         let skip = 2 * usize::from(self.exclude_current_positions_from_observation);
         let cfrc = if self.include_cfrc_ext_in_observation { 6 * (nbody - first_row) } else { 0 };
         let obs_dim = physics.nq() - skip + physics.nv() + cfrc;
-        let task = AntTask { cfg: self.clone(), obs_dim, main_body, first_row, skip };
-        MujocoEnv::new(physics, task, spec, self.frame_skip, self.version)
+        let task = AntTask { cfg: self.clone(), obs_dim, main_body, first_row, skip, before: [0.0; 2] };
+        MujocoEnv::new(physics, task, spec)
     }
 }
 
 /// Ant's observation, reward and termination.
 #[derive(Debug, Clone)]
 pub struct AntTask {
+    /// What the reward needs from the state before the step (x, or x and y of the torso).
+    before: [f64; 2],
     cfg: AntConfig,
     obs_dim: usize,
     main_body: usize,
@@ -158,12 +164,28 @@ impl Task for AntTask {
         }
     }
 
-    fn before_step(&self, p: &Physics) -> Before {
+    fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
         let xpos = p.data().xpos()[self.main_body];
-        [xpos[0], xpos[1]]
+        self.before = [xpos[0], xpos[1]];
+        self.cfg.version.control(action, ctrl);
+        Ok(())
     }
 
-    fn after_step(&self, p: &Physics, before: Before, action: &[f64], dt: f64) -> (f64, bool, Info) {
+    fn n_substeps(&self) -> usize {
+        self.cfg.frame_skip
+    }
+
+    fn action_space(&self, p: &Physics) -> BoxSpace {
+        self.cfg.version.action_space(p)
+    }
+
+    fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, _options: &ResetOptions) -> Result<()> {
+        super::reset_with_noise(p, rng, ResetNoise::UniformNormal(self.cfg.reset_noise_scale), |_| ())
+    }
+
+    fn after_step(&mut self, p: &mut Physics, action: &[f64], dt: f64) -> Result<Outcome> {
+        let p = &*p;
+        let before = self.before;
         // xpos after mj_step is one substep stale; both references read it that way.
         let xpos = p.data().xpos()[self.main_body];
         let x_velocity = (xpos[0] - before[0]) / dt;
@@ -196,7 +218,7 @@ impl Task for AntTask {
                 forward_reward - ctrl_cost - contact_cost + self.cfg.healthy_reward
             }
         };
-        (reward, !healthy && self.cfg.terminate_when_unhealthy, info)
+        Ok(Outcome { reward, terminated: !healthy && self.cfg.terminate_when_unhealthy, info })
     }
 
     fn reset_info(&self, p: &Physics) -> Info {
@@ -210,11 +232,10 @@ impl Task for AntTask {
         info
     }
 
-    fn reset_noise(&self) -> ResetNoise {
-        ResetNoise::UniformNormal(self.cfg.reset_noise_scale)
-    }
 
-    fn reads_contact_forces(&self) -> bool {
-        true
+    /// Gymnasium v5 calls `mj_rnePostConstraint` after every step; it only writes `cacc`,
+    /// `cfrc_int` and `cfrc_ext`, which only Ant reads, so the other tasks skip it (the same bits).
+    fn rne_post_constraint(&self) -> bool {
+        self.cfg.version.rne_post_constraint()
     }
 }

@@ -1,6 +1,10 @@
 //! HalfCheetah-v5 (Gymnasium 1.4.0) and halfcheetah-*-v2 (D4RL on gym 0.18.3).
 
-use super::{load_model, sum_sq, Before, MujocoEnv, ResetNoise, Task, Version};
+use super::{sum_sq, ResetNoise, Version};
+use crate::mujoco_env::{load_model, MujocoEnv, Outcome, Task};
+use crate::rng::Rng;
+use crate::env::ResetOptions;
+use crate::space::BoxSpace;
 use crate::env::{EnvSpec, Info};
 use crate::error::Result;
 use crate::kwargs::Kwargs;
@@ -46,7 +50,7 @@ impl HalfCheetahConfig {
     pub fn from_kwargs(kw: &mut Kwargs, version: Version) -> Result<Self> {
         let d = Self::new(version);
         Ok(Self {
-            xml_file: super::xml_file_kwarg(kw, "half_cheetah.xml")?,
+            xml_file: crate::mujoco_env::xml_file_kwarg(kw, "half_cheetah.xml")?,
             frame_skip: kw.positive_usize("frame_skip", d.frame_skip)?,
             forward_reward_weight: kw.finite_f64("forward_reward_weight", d.forward_reward_weight)?,
             ctrl_cost_weight: kw.finite_f64("ctrl_cost_weight", d.ctrl_cost_weight)?,
@@ -61,13 +65,15 @@ impl HalfCheetahConfig {
     pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<HalfCheetahTask>> {
         let physics = Physics::new(load_model(&self.xml_file, XML, "half_cheetah.xml")?)?;
         let obs_dim = physics.nq() + physics.nv() - usize::from(self.exclude_current_positions_from_observation);
-        MujocoEnv::new(physics, HalfCheetahTask { cfg: self.clone(), obs_dim }, spec, self.frame_skip, self.version)
+        MujocoEnv::new(physics, HalfCheetahTask { cfg: self.clone(), obs_dim, before: [0.0; 2] }, spec)
     }
 }
 
 /// HalfCheetah's observation, reward and termination.
 #[derive(Debug, Clone)]
 pub struct HalfCheetahTask {
+    /// What the reward needs from the state before the step (x, or x and y of the torso).
+    before: [f64; 2],
     cfg: HalfCheetahConfig,
     obs_dim: usize,
 }
@@ -89,11 +95,27 @@ impl Task for HalfCheetahTask {
         out.extend_from_slice(p.data().qvel());
     }
 
-    fn before_step(&self, p: &Physics) -> Before {
-        [p.data().qpos()[0], 0.0]
+    fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
+        self.before = [p.data().qpos()[0], 0.0];
+        self.cfg.version.control(action, ctrl);
+        Ok(())
     }
 
-    fn after_step(&self, p: &Physics, before: Before, action: &[f64], dt: f64) -> (f64, bool, Info) {
+    fn n_substeps(&self) -> usize {
+        self.cfg.frame_skip
+    }
+
+    fn action_space(&self, p: &Physics) -> BoxSpace {
+        self.cfg.version.action_space(p)
+    }
+
+    fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, _options: &ResetOptions) -> Result<()> {
+        super::reset_with_noise(p, rng, ResetNoise::UniformNormal(self.cfg.reset_noise_scale), |_| ())
+    }
+
+    fn after_step(&mut self, p: &mut Physics, action: &[f64], dt: f64) -> Result<Outcome> {
+        let p = &*p;
+        let before = self.before;
         let x_after = p.data().qpos()[0];
         let x_velocity = (x_after - before[0]) / dt;
         let forward_reward = self.cfg.forward_reward_weight * x_velocity;
@@ -113,7 +135,7 @@ impl Task for HalfCheetahTask {
                 -ctrl_cost + forward_reward
             }
         };
-        (reward, false, info)
+        Ok(Outcome { reward, terminated: false, info })
     }
 
     fn reset_info(&self, p: &Physics) -> Info {
@@ -124,7 +146,4 @@ impl Task for HalfCheetahTask {
         info
     }
 
-    fn reset_noise(&self) -> ResetNoise {
-        ResetNoise::UniformNormal(self.cfg.reset_noise_scale)
-    }
 }

@@ -1,6 +1,10 @@
 //! Walker2d-v5 (Gymnasium 1.4.0) and walker2d-*-v2 (D4RL on gym 0.18.3).
 
-use super::{load_model, push_clipped, sum_sq, Before, MujocoEnv, ResetNoise, Task, Version};
+use super::{push_clipped, sum_sq, ResetNoise, Version};
+use crate::mujoco_env::{load_model, MujocoEnv, Outcome, Task};
+use crate::rng::Rng;
+use crate::env::ResetOptions;
+use crate::space::BoxSpace;
 use crate::env::{EnvSpec, Info};
 use crate::error::{EnvError, Result};
 use mujoco_rs::prelude::MjtObjBase;
@@ -66,7 +70,7 @@ impl Walker2dConfig {
     pub fn from_kwargs(kw: &mut Kwargs, version: Version) -> Result<Self> {
         let d = Self::new(version);
         Ok(Self {
-            xml_file: super::xml_file_kwarg(kw, "walker2d_v5.xml")?,
+            xml_file: crate::mujoco_env::xml_file_kwarg(kw, "walker2d_v5.xml")?,
             frame_skip: kw.positive_usize("frame_skip", d.frame_skip)?,
             forward_reward_weight: kw.finite_f64("forward_reward_weight", d.forward_reward_weight)?,
             ctrl_cost_weight: kw.finite_f64("ctrl_cost_weight", d.ctrl_cost_weight)?,
@@ -94,13 +98,15 @@ impl Walker2dConfig {
         let physics = Physics::new(model)?;
         let obs_dim = physics.nq() + physics.nv() - usize::from(self.exclude_current_positions_from_observation);
         let init_z = physics.data().qpos()[1];
-        MujocoEnv::new(physics, Walker2dTask { cfg: self.clone(), obs_dim, init_z }, spec, self.frame_skip, self.version)
+        MujocoEnv::new(physics, Walker2dTask { cfg: self.clone(), obs_dim, init_z, before: [0.0; 2] }, spec)
     }
 }
 
 /// Walker2d's observation, reward and termination.
 #[derive(Debug, Clone)]
 pub struct Walker2dTask {
+    /// What the reward needs from the state before the step (x, or x and y of the torso).
+    before: [f64; 2],
     cfg: Walker2dConfig,
     obs_dim: usize,
     init_z: f64,
@@ -134,11 +140,27 @@ impl Task for Walker2dTask {
         push_clipped(out, p.data().qvel(), 10.0);
     }
 
-    fn before_step(&self, p: &Physics) -> Before {
-        [p.data().qpos()[0], 0.0]
+    fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
+        self.before = [p.data().qpos()[0], 0.0];
+        self.cfg.version.control(action, ctrl);
+        Ok(())
     }
 
-    fn after_step(&self, p: &Physics, before: Before, action: &[f64], dt: f64) -> (f64, bool, Info) {
+    fn n_substeps(&self) -> usize {
+        self.cfg.frame_skip
+    }
+
+    fn action_space(&self, p: &Physics) -> BoxSpace {
+        self.cfg.version.action_space(p)
+    }
+
+    fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, _options: &ResetOptions) -> Result<()> {
+        super::reset_with_noise(p, rng, ResetNoise::UniformBoth(self.cfg.reset_noise_scale), |_| ())
+    }
+
+    fn after_step(&mut self, p: &mut Physics, action: &[f64], dt: f64) -> Result<Outcome> {
+        let p = &*p;
+        let before = self.before;
         let x_after = p.data().qpos()[0];
         let x_velocity = (x_after - before[0]) / dt;
         let ctrl_cost = self.cfg.ctrl_cost_weight * sum_sq(action);
@@ -156,13 +178,13 @@ impl Task for Walker2dTask {
                 info.set("reward_forward", forward_reward);
                 info.set("reward_ctrl", -ctrl_cost);
                 info.set("reward_survive", healthy_reward);
-                (reward, terminated, info)
+                Ok(Outcome { reward, terminated, info })
             }
             Version::D4rlV2 => {
                 let mut reward = self.cfg.forward_reward_weight * x_velocity;
                 reward += self.cfg.healthy_reward;
                 reward -= ctrl_cost;
-                (reward, terminated, Info::default())
+                Ok(Outcome { reward, terminated, info: Info::default() })
             }
         }
     }
@@ -176,7 +198,4 @@ impl Task for Walker2dTask {
         info
     }
 
-    fn reset_noise(&self) -> ResetNoise {
-        ResetNoise::UniformBoth(self.cfg.reset_noise_scale)
-    }
 }

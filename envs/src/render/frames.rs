@@ -3,7 +3,7 @@
 
 use std::collections::VecDeque;
 
-use crate::env::Image;
+use crate::image::Image;
 use crate::space::{BoxSpace, DType};
 
 /// The last `k` frames of an episode.

@@ -27,7 +27,8 @@ use mujoco_rs::wrappers::mj_visualization::{MjvCamera, MjvOption, MjvPerturb, Mj
 pub use camera::{CameraConfig, CameraSpec};
 pub use frames::FrameStack;
 
-use crate::env::Image;
+pub use crate::image::DepthImage;
+use crate::image::Image;
 
 /// Slices of builtin round shapes in the fast preset (MuJoCo's default: 28).
 pub const FAST_NUMSLICES: i32 = 12;
@@ -129,17 +130,6 @@ pub struct ViewConfig {
     pub height: usize,
     /// The camera.
     pub camera: CameraSpec,
-}
-
-/// A depth frame, row-major, top row first, in metres from the camera (as `mujoco.Renderer`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct DepthImage {
-    /// Width in pixels.
-    pub width: usize,
-    /// Height in pixels.
-    pub height: usize,
-    /// `height * width` distances.
-    pub depth: Vec<f32>,
 }
 
 struct View {

@@ -1,4 +1,7 @@
-//! A batch of environments stepped on worker threads, with Gymnasium's NEXT_STEP autoreset.
+//! The native vector env: N environments of one id stepped on worker threads, with Gymnasium's
+//! NEXT_STEP autoreset, writing observations straight into a caller's buffer (`f64` rows for
+//! state observations, `u8` frames for pixels). The Python package's vector env and the agents'
+//! evaluation both run on it.
 //!
 //! The envs are split into contiguous chunks, one per worker; the calling thread steps the first
 //! chunk itself and `min(N, cores) - 1` persistent threads step the others. Jobs are boxed
@@ -10,11 +13,13 @@ use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
-use nspg_envs::{check_action, Env, EnvError, Info, ResetOptions, State, Step};
+use crate::env::{check_action, Env, Info, ResetOptions, State, Step};
+use crate::error::EnvError;
+use crate::image::{Image, Observation};
 
-/// What can go wrong in a batch operation.
+/// What can go wrong in a vector-env operation.
 #[derive(Debug, thiserror::Error)]
-pub enum BatchError {
+pub enum VectorError {
     /// A sub-environment failed.
     #[error("sub-env {index}: {source}")]
     Env {
@@ -31,33 +36,43 @@ pub enum BatchError {
     WorkerLost,
 }
 
-/// Shorthand for batch results.
-pub type Result<T> = std::result::Result<T, BatchError>;
+/// Shorthand for vector-env results.
+pub type Result<T> = std::result::Result<T, VectorError>;
 
-/// An element type of an observation buffer: `f64` for state observations, `u8` for pixels
-/// (whose `f64` entries are exact byte values).
+/// An element type of an observation buffer: `f64` rows for state observations (pixels are
+/// accepted too, as exact byte values), `u8` frames for pixel observations.
 pub trait ObsElem: Copy {
-    /// The buffer value of one observation entry.
-    fn from_f64(x: f64) -> Self;
+    /// Writes one observation into its row (same length), or says why it cannot.
+    fn write_row(row: &mut [Self], obs: &Observation) -> std::result::Result<(), String>;
 }
 
 impl ObsElem for f64 {
-    fn from_f64(x: f64) -> Self {
-        x
+    fn write_row(row: &mut [f64], obs: &Observation) -> std::result::Result<(), String> {
+        check_row_len(row.len(), obs)?;
+        match obs {
+            Observation::State(v) => row.copy_from_slice(v),
+            Observation::Pixels(img) => row.iter_mut().zip(&img.rgb).for_each(|(d, &b)| *d = f64::from(b)),
+        }
+        Ok(())
     }
 }
 
 impl ObsElem for u8 {
-    fn from_f64(x: f64) -> Self {
-        // Saturating; pixel observations are exact bytes already.
-        x as u8
+    fn write_row(row: &mut [u8], obs: &Observation) -> std::result::Result<(), String> {
+        check_row_len(row.len(), obs)?;
+        match obs {
+            Observation::Pixels(img) => row.copy_from_slice(&img.rgb),
+            Observation::State(_) => return Err("state observations need a float64 buffer, not uint8".into()),
+        }
+        Ok(())
     }
 }
 
-/// Copies one observation into its row of a buffer.
-fn write_row<T: ObsElem>(row: &mut [T], obs: &[f64]) {
-    for (dst, &x) in row.iter_mut().zip(obs) {
-        *dst = T::from_f64(x);
+fn check_row_len(row: usize, obs: &Observation) -> std::result::Result<(), String> {
+    if row == obs.len() {
+        Ok(())
+    } else {
+        Err(format!("an observation has {} entries, the buffer row {row}", obs.len()))
     }
 }
 
@@ -93,7 +108,7 @@ struct Worker {
 
 /// The results of one batched step, one entry per sub-env.
 #[derive(Debug, Default)]
-pub struct BatchStep {
+pub struct VectorStep {
     /// Rewards.
     pub reward: Vec<f64>,
     /// Terminated flags.
@@ -106,7 +121,7 @@ pub struct BatchStep {
 
 /// N environments of one id, stepped in parallel.
 #[derive(Debug)]
-pub struct Batch {
+pub struct VectorEnv {
     local: Vec<Slot>,
     workers: Vec<Worker>,
     num_envs: usize,
@@ -128,12 +143,12 @@ fn split(n: usize, k: usize) -> Vec<Range<usize>> {
         .collect()
 }
 
-impl Batch {
+impl VectorEnv {
     /// Builds a batch from `envs` (all of one id) with `threads` workers in all (the calling
     /// thread included), clamped to `1..=envs.len()`.
     pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Result<Self> {
         let num_envs = envs.len();
-        let first = envs.first().ok_or_else(|| BatchError::Shape("num_envs must be at least 1".into()))?;
+        let first = envs.first().ok_or_else(|| VectorError::Shape("num_envs must be at least 1".into()))?;
         let obs_dim = first.observation_space().size();
         let act_dim = first.action_space().size();
         let ranges = split(num_envs, threads.clamp(1, num_envs));
@@ -150,7 +165,7 @@ impl Batch {
                         job(&mut chunk);
                     }
                 })
-                .map_err(|_| BatchError::WorkerLost)?;
+                .map_err(|_| VectorError::WorkerLost)?;
             workers.push(Worker { jobs: Some(tx), handle: Some(handle), range });
         }
         Ok(Self { local, workers, num_envs, obs_dim, act_dim })
@@ -197,12 +212,12 @@ impl Batch {
                 let out = chunk.iter_mut().enumerate().map(|(i, s)| f(start + i, s)).collect();
                 let _ = tx.send(out);
             });
-            w.jobs.as_ref().ok_or(BatchError::WorkerLost)?.send(job).map_err(|_| BatchError::WorkerLost)?;
+            w.jobs.as_ref().ok_or(VectorError::WorkerLost)?.send(job).map_err(|_| VectorError::WorkerLost)?;
             replies.push(rx);
         }
         let mut out: Vec<R> = self.local.iter_mut().enumerate().map(|(i, s)| f(i, s)).collect();
         for rx in replies {
-            out.extend(rx.recv().map_err(|_| BatchError::WorkerLost)?);
+            out.extend(rx.recv().map_err(|_| VectorError::WorkerLost)?);
         }
         Ok(out)
     }
@@ -211,7 +226,7 @@ impl Batch {
     /// `obs` (row-major `num_envs × obs_dim`).
     pub fn reset<T: ObsElem>(&mut self, seeds: &[Option<u64>], obs: &mut [T]) -> Result<Vec<Info>> {
         if seeds.len() != self.num_envs {
-            return Err(BatchError::Shape(format!("expected {} seeds, got {}", self.num_envs, seeds.len())));
+            return Err(VectorError::Shape(format!("expected {} seeds, got {}", self.num_envs, seeds.len())));
         }
         self.check_obs_buffer(obs)?;
         let seeds: Arc<[Option<u64>]> = seeds.into();
@@ -221,8 +236,8 @@ impl Batch {
         })?;
         let mut infos = Vec::with_capacity(self.num_envs);
         for (i, (r, row)) in results.into_iter().zip(obs.chunks_exact_mut(self.obs_dim)).enumerate() {
-            let (o, info) = r.map_err(|source| BatchError::Env { index: i, source })?;
-            write_row(row, &o);
+            let (o, info) = r.map_err(|source| VectorError::Env { index: i, source })?;
+            T::write_row(row, &o).map_err(VectorError::Shape)?;
             infos.push(info);
         }
         Ok(infos)
@@ -230,9 +245,23 @@ impl Batch {
 
     /// Steps every sub-env with its row of `actions` (`num_envs × act_dim`, checked for shape and
     /// finiteness before anything moves), autoresetting those whose previous step ended an episode.
-    pub fn step<T: ObsElem>(&mut self, actions: &[f64], obs: &mut [T]) -> Result<BatchStep> {
+    pub fn step<T: ObsElem>(&mut self, actions: &[f64], obs: &mut [T]) -> Result<VectorStep> {
+        self.step_inner(actions, None, obs)
+    }
+
+    /// As [`step`](Self::step), but only the sub-envs with `active[i]` move (an evaluation's
+    /// finished episodes stay finished): the other rows of `obs` keep their values, their reward
+    /// is 0, their flags false and their info empty, and their actions are not read.
+    pub fn step_active<T: ObsElem>(&mut self, actions: &[f64], active: &[bool], obs: &mut [T]) -> Result<VectorStep> {
+        if active.len() != self.num_envs {
+            return Err(VectorError::Shape(format!("expected {} active flags, got {}", self.num_envs, active.len())));
+        }
+        self.step_inner(actions, Some(active.into()), obs)
+    }
+
+    fn step_inner<T: ObsElem>(&mut self, actions: &[f64], active: Option<Arc<[bool]>>, obs: &mut [T]) -> Result<VectorStep> {
         if actions.len() != self.num_envs * self.act_dim {
-            return Err(BatchError::Shape(format!(
+            return Err(VectorError::Shape(format!(
                 "actions have {} entries, expected shape ({}, {})",
                 actions.len(),
                 self.num_envs,
@@ -240,13 +269,22 @@ impl Batch {
             )));
         }
         self.check_obs_buffer(obs)?;
+        let is_active = |i: usize| active.as_ref().is_none_or(|a| a[i]);
         for (index, a) in actions.chunks_exact(self.act_dim).enumerate() {
-            check_action(a, self.act_dim).map_err(|source| BatchError::Env { index, source })?;
+            if is_active(index) {
+                check_action(a, self.act_dim).map_err(|source| VectorError::Env { index, source })?;
+            }
         }
         let act_dim = self.act_dim;
         let actions: Arc<[f64]> = actions.into();
-        let results = self.map(move |i, slot| slot.step(&actions[i * act_dim..(i + 1) * act_dim]))?;
-        let mut out = BatchStep {
+        let mask = active.clone();
+        let results = self.map(move |i, slot| {
+            if mask.as_ref().is_some_and(|a| !a[i]) {
+                return None;
+            }
+            Some(slot.step(&actions[i * act_dim..(i + 1) * act_dim]))
+        })?;
+        let mut out = VectorStep {
             reward: Vec::with_capacity(self.num_envs),
             terminated: Vec::with_capacity(self.num_envs),
             truncated: Vec::with_capacity(self.num_envs),
@@ -255,15 +293,23 @@ impl Batch {
         let mut first_err = None;
         for (i, (r, row)) in results.into_iter().zip(obs.chunks_exact_mut(self.obs_dim)).enumerate() {
             match r {
-                Ok(s) => {
-                    write_row(row, &s.obs);
+                None => {
+                    out.reward.push(0.0);
+                    out.terminated.push(false);
+                    out.truncated.push(false);
+                    out.info.push(Info::default());
+                }
+                Some(Ok(s)) => {
+                    if let Err(m) = T::write_row(row, &s.obs) {
+                        first_err.get_or_insert(VectorError::Shape(m));
+                    }
                     out.reward.push(s.reward);
                     out.terminated.push(s.terminated);
                     out.truncated.push(s.truncated);
                     out.info.push(s.info);
                 }
-                Err(source) => {
-                    first_err.get_or_insert(BatchError::Env { index: i, source });
+                Some(Err(source)) => {
+                    first_err.get_or_insert(VectorError::Env { index: i, source });
                 }
             }
         }
@@ -271,9 +317,9 @@ impl Batch {
     }
 
     /// An RGB frame of every sub-env (each rendered on the thread that steps it).
-    pub fn render(&mut self) -> Result<Vec<nspg_envs::Image>> {
+    pub fn render(&mut self) -> Result<Vec<Image>> {
         let frames = self.map(|_, slot| slot.env.render())?;
-        frames.into_iter().enumerate().map(|(index, r)| r.map_err(|source| BatchError::Env { index, source })).collect()
+        frames.into_iter().enumerate().map(|(index, r)| r.map_err(|source| VectorError::Env { index, source })).collect()
     }
 
     /// The qpos/qvel of every sub-env.
@@ -282,9 +328,9 @@ impl Batch {
     }
 
     /// Sets the state of sub-env `index` (and clears its autoreset flag); returns its observation.
-    pub fn set_state(&mut self, index: usize, state: State) -> Result<Vec<f64>> {
+    pub fn set_state(&mut self, index: usize, state: State) -> Result<Observation> {
         if index >= self.num_envs {
-            return Err(BatchError::Shape(format!("sub-env index {index} out of range (num_envs = {})", self.num_envs)));
+            return Err(VectorError::Shape(format!("sub-env index {index} out of range (num_envs = {})", self.num_envs)));
         }
         let state = Arc::new(state);
         let results = self.map(move |i, slot| {
@@ -294,8 +340,8 @@ impl Batch {
             })
         })?;
         match results.into_iter().nth(index).flatten() {
-            Some(r) => r.map_err(|source| BatchError::Env { index, source }),
-            None => Err(BatchError::WorkerLost),
+            Some(r) => r.map_err(|source| VectorError::Env { index, source }),
+            None => Err(VectorError::WorkerLost),
         }
     }
 
@@ -303,7 +349,7 @@ impl Batch {
         if obs.len() == self.num_envs * self.obs_dim {
             Ok(())
         } else {
-            Err(BatchError::Shape(format!(
+            Err(VectorError::Shape(format!(
                 "observation buffer has {} entries, expected {} × {}",
                 obs.len(),
                 self.num_envs,
@@ -313,7 +359,7 @@ impl Batch {
     }
 }
 
-impl Drop for Batch {
+impl Drop for VectorEnv {
     fn drop(&mut self) {
         for w in &mut self.workers {
             w.jobs.take();
@@ -331,7 +377,7 @@ mod tests {
     fn envs(n: usize) -> Vec<Box<dyn Env>> {
         (0..n)
             .map(|_| {
-                nspg_envs::make_with_limit("Hopper-v5", &serde_json::json!({"max_episode_steps": 5}), true)
+                crate::registry::make_with_limit("Hopper-v5", &serde_json::json!({"max_episode_steps": 5}), true)
                     .expect("hopper")
             })
             .collect()
@@ -347,8 +393,8 @@ mod tests {
     fn parallel_equals_serial_with_next_step_autoreset() {
         let n = 5;
         let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
-        let mut par = Batch::new(envs(n), 3).expect("batch");
-        let mut ser = Batch::new(envs(n), 1).expect("batch");
+        let mut par = VectorEnv::new(envs(n), 3).expect("batch");
+        let mut ser = VectorEnv::new(envs(n), 1).expect("batch");
         assert_eq!(par.num_threads(), 3);
         let d = par.obs_dim();
         let (mut o1, mut o2) = (vec![0.0; n * d], vec![0.0; n * d]);
@@ -372,7 +418,7 @@ mod tests {
 
     #[test]
     fn bad_actions_name_the_sub_env() {
-        let mut b = Batch::new(envs(2), 2).expect("batch");
+        let mut b = VectorEnv::new(envs(2), 2).expect("batch");
         let mut o = vec![0.0; 2 * b.obs_dim()];
         b.reset(&[Some(0), Some(1)], &mut o).expect("reset");
         let err = b.step(&[0.0; 3], &mut o).expect_err("short").to_string();

@@ -15,8 +15,10 @@
 //!   new goal at every reset; v0 draws it once, at the first reset (D4RL drew it in `__init__`
 //!   from NumPy's global generator, so a v0 goal was fixed for the env's life).
 
-use super::{MujocoEnv, ResetNoise, Task, Version};
-use crate::env::{EnvSpec, Info, InfoValue};
+use crate::env::{EnvSpec, Info, InfoValue, ResetOptions};
+use crate::locomotion::{normalized_box, reset_with_noise, ResetNoise};
+use crate::mujoco_env::{MujocoEnv, Outcome, Task};
+use crate::space::{BoxSpace, DType};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
 use crate::physics::Physics;
@@ -151,7 +153,7 @@ impl AntMazeConfig {
     pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<AntMazeTask>> {
         let physics = Physics::new(Physics::from_xml_str(&self.maze.xml(), "antmaze_ant.xml")?)?;
         let task = AntMazeTask { cfg: self.clone(), goal: None };
-        MujocoEnv::new(physics, task, spec, 5, Version::D4rlV2)
+        MujocoEnv::new(physics, task, spec)
     }
 }
 
@@ -212,11 +214,36 @@ impl Task for AntMazeTask {
         out.extend_from_slice(&p.data().qvel()[..14]);
     }
 
-    fn before_step(&self, _p: &Physics) -> super::Before {
-        [0.0; 2]
+    fn action_space(&self, p: &Physics) -> BoxSpace {
+        BoxSpace::bounded(vec![-1.0; p.nu()], vec![1.0; p.nu()], DType::Float32)
     }
 
-    fn after_step(&self, p: &Physics, _before: super::Before, _action: &[f64], _dt: f64) -> (f64, bool, Info) {
+    /// D4RL's `NormalizedBoxEnv` over the gear-1 motors: ctrl = 30·clip(a, −1, 1).
+    fn before_step(&mut self, _p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
+        normalized_box(30.0, action, ctrl);
+        Ok(())
+    }
+
+    fn n_substeps(&self) -> usize {
+        5
+    }
+
+    /// The ant's reset noise, then the goal (v2: every reset; v0: the first only), from `rng`.
+    fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, _options: &ResetOptions) -> Result<()> {
+        let noise = ResetNoise::UniformNormal(self.cfg.reset_noise_scale);
+        let draw_goal = self.cfg.goal_per_reset || self.goal.is_none();
+        let mut goal = self.goal;
+        reset_with_noise(p, rng, noise, |rng| {
+            if draw_goal {
+                goal = Some(self.sample_goal(rng));
+            }
+        })?;
+        self.goal = goal;
+        Ok(())
+    }
+
+    fn after_step(&mut self, p: &mut Physics, _ctrl: &[f64], _dt: f64) -> Result<Outcome> {
+        let p = &*p;
         let d = self.distance(p);
         let success = d <= self.cfg.goal_radius;
         let mut info = Info::with_capacity(4);
@@ -226,7 +253,7 @@ impl Task for AntMazeTask {
             info.set("goal_x", g[0]);
             info.set("goal_y", g[1]);
         }
-        (if success { 1.0 } else { 0.0 }, success, info)
+        Ok(Outcome { reward: if success { 1.0 } else { 0.0 }, terminated: success, info })
     }
 
     fn reset_info(&self, p: &Physics) -> Info {
@@ -239,17 +266,6 @@ impl Task for AntMazeTask {
         info
     }
 
-    fn reset_noise(&self) -> ResetNoise {
-        ResetNoise::UniformNormal(self.cfg.reset_noise_scale)
-    }
 
-    fn on_reset(&mut self, rng: &mut Rng) {
-        if self.cfg.goal_per_reset || self.goal.is_none() {
-            self.goal = Some(self.sample_goal(rng));
-        }
-    }
 
-    fn action_scale(&self) -> f64 {
-        30.0
-    }
 }

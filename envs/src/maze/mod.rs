@@ -1,0 +1,50 @@
+//! Maze navigation: D4RL's AntMaze evaluation envs (the family's ids are [`registrations`]).
+
+pub mod antmaze;
+
+use std::sync::Arc;
+
+use antmaze::{AntMazeConfig, Maze};
+
+use crate::env::{Env, EnvSpec};
+use crate::error::Result;
+use crate::kwargs::Kwargs;
+use crate::mujoco_env::render_kwargs;
+use crate::registry::Registration;
+
+/// D4RL's AntMaze ids (without the version) and their mazes; play/diverse name the datasets,
+/// the eval envs are the same.
+const ANTMAZE: [(&str, Maze); 6] = [
+    ("umaze", Maze::Umaze),
+    ("umaze-diverse", Maze::Umaze),
+    ("medium-play", Maze::Medium),
+    ("medium-diverse", Maze::Medium),
+    ("large-play", Maze::Large),
+    ("large-diverse", Maze::Large),
+];
+
+/// `antmaze-{name}-{v0,v2}`: v0 keeps one goal for the env's life, v2 draws one per reset.
+pub fn registrations() -> Vec<Registration> {
+    let mut out = Vec::new();
+    for (name, maze) in ANTMAZE {
+        for (version, per_reset) in [("v0", false), ("v2", true)] {
+            out.push(Registration {
+                id: format!("antmaze-{name}-{version}"),
+                max_episode_steps: maze.max_episode_steps(),
+                reward_threshold: None,
+                ref_scores: Some((0.0, 1.0)),
+                description: if per_reset {
+                    "D4RL AntMaze v2 (sparse reward, a new goal at every reset)".into()
+                } else {
+                    "D4RL AntMaze v0 (sparse reward, one goal for the env's life)".into()
+                },
+                build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
+                    let cfg = AntMazeConfig::from_kwargs(kw, maze, per_reset)?;
+                    let render = render_kwargs(kw)?;
+                    Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
+                }),
+            });
+        }
+    }
+    out
+}

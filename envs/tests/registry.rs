@@ -1,0 +1,111 @@
+//! Checks every registered id (dm_control's suite test, EnvPool's determinism test): a new env
+//! is covered the moment it is registered, with no hand-kept list of ids.
+
+use nspg_envs::{ids, make, registration, EnvError, Observation, ResetOptions, Rng};
+use serde_json::Value;
+
+/// Steps after reset in each check (enough to leave the reset state, few enough for 40+ ids).
+const STEPS: usize = 30;
+
+fn trajectory(id: &str, seed: u64, action_seed: u64) -> Vec<(Observation, f64, bool, bool)> {
+    let mut env = make(id, &Value::Null).unwrap_or_else(|e| panic!("{id}: {e}"));
+    let mut rng = Rng::seed_from_u64(action_seed);
+    let (obs, _) = env.reset(Some(seed), &ResetOptions::default()).unwrap_or_else(|e| panic!("{id}: {e}"));
+    let mut out = vec![(obs, 0.0, false, false)];
+    for _ in 0..STEPS {
+        let a = env.action_space().sample(&mut rng);
+        let s = env.step(&a).unwrap_or_else(|e| panic!("{id}: {e}"));
+        let done = s.terminated || s.truncated;
+        out.push((s.obs, s.reward, s.terminated, s.truncated));
+        if done {
+            break;
+        }
+    }
+    out
+}
+
+#[test]
+fn the_registry_is_not_empty_and_ids_are_unique() {
+    let all = ids();
+    assert!(!all.is_empty());
+    let mut sorted = all.clone();
+    sorted.sort_unstable();
+    sorted.dedup();
+    assert_eq!(sorted.len(), all.len(), "duplicate ids");
+    for id in all {
+        let reg = registration(id).expect("registered");
+        assert_eq!(reg.id, id);
+        assert!(reg.max_episode_steps > 0, "{id}");
+        assert!(!reg.description.is_empty(), "{id}");
+    }
+}
+
+#[test]
+fn every_id_is_deterministic_per_seed_and_differs_across_seeds() {
+    for id in ids() {
+        let a = trajectory(id, 7, 1);
+        let b = trajectory(id, 7, 1);
+        assert_eq!(a, b, "{id}: same seed and actions gave different trajectories");
+        let c = trajectory(id, 8, 1);
+        assert_ne!(a, c, "{id}: seeds 7 and 8 gave the same trajectory");
+    }
+}
+
+#[test]
+fn every_observation_lies_in_its_space_and_actions_have_the_declared_shape() {
+    for id in ids() {
+        let mut env = make(id, &Value::Null).expect("make");
+        let space = env.observation_space().clone();
+        let act = env.action_space().clone();
+        assert_eq!(act.shape, vec![act.size()], "{id}: actions are 1-D");
+        assert!(act.low.iter().zip(&act.high).all(|(l, h)| l.is_finite() && h.is_finite() && l < h), "{id}: bounded actions");
+        let (obs, _) = env.reset(Some(0), &ResetOptions::default()).expect("reset");
+        assert!(obs.within(&space), "{id}: reset observation outside its space");
+        assert_eq!(obs, env.observation(), "{id}: observation() after reset");
+        let mut rng = Rng::seed_from_u64(3);
+        for t in 0..STEPS {
+            let s = env.step(&act.sample(&mut rng)).expect("step");
+            assert!(s.obs.within(&space), "{id}: step {t} observation outside its space");
+            assert!(s.reward.is_finite(), "{id}: step {t} reward {}", s.reward);
+            if s.terminated || s.truncated {
+                break;
+            }
+        }
+    }
+}
+
+#[test]
+fn every_id_rejects_bad_actions_and_bad_options_and_stays_usable() {
+    for id in ids() {
+        let mut env = make(id, &Value::Null).expect("make");
+        let n = env.action_space().size();
+        assert!(matches!(env.step(&vec![0.0; n]), Err(EnvError::StepBeforeReset)), "{id}: step before reset");
+        env.reset(Some(0), &ResetOptions::default()).expect("reset");
+        let before = env.state();
+        match env.step(&vec![0.0; n + 1]) {
+            Err(EnvError::ActionShape { expected, got }) => assert_eq!((expected, got), (n, n + 1), "{id}"),
+            other => panic!("{id}: a long action gave {other:?}"),
+        }
+        let mut nan = vec![0.0; n];
+        nan[n - 1] = f64::NAN;
+        match env.step(&nan) {
+            Err(EnvError::NonFiniteAction { index, .. }) => assert_eq!(index, n - 1, "{id}"),
+            other => panic!("{id}: a NaN action gave {other:?}"),
+        }
+        assert_eq!(env.state(), before, "{id}: a rejected action moved the env");
+        let bad = ResetOptions { task_id: Some(usize::MAX) };
+        assert!(env.reset(Some(0), &bad).is_err(), "{id}: task_id {} accepted", usize::MAX);
+        assert_eq!(env.state(), before, "{id}: a rejected reset option moved the env");
+        env.step(&vec![0.0; n]).unwrap_or_else(|e| panic!("{id}: unusable after bad input: {e}"));
+    }
+}
+
+#[test]
+fn unknown_ids_and_keywords_name_the_valid_ones() {
+    let msg = make("Hoper-v5", &Value::Null).expect_err("unknown id").to_string();
+    assert!(msg.contains("Hopper-v5"), "{msg}");
+    for id in ids() {
+        let msg = make(id, &serde_json::json!({"no_such_kwarg": 1})).expect_err("unknown kwarg").to_string();
+        assert!(msg.contains("no_such_kwarg") && msg.contains(id), "{id}: {msg}");
+    }
+}
