@@ -4,14 +4,21 @@
 //! evaluation both run on it.
 //!
 //! The envs are split into contiguous chunks, one per worker; the calling thread steps the first
-//! chunk itself and `min(N, cores) - 1` persistent threads step the others. Jobs are boxed
-//! closures sent over channels, so every operation (step, reset, state, set_state) reuses the
-//! same pool. Pure Rust, so it is tested without Python.
+//! chunk itself and `min(N, cores) - 1` persistent threads step the others. Every operation
+//! (step, reset, state, set_state, render) is a job posted to each worker's mailbox.
+//!
+//! The hand-off is sized for steps of a few tens of µs: a worker that finished a job spins on
+//! its mailbox for up to [`SPIN`] before it parks (a futex wait), so a vector env stepped in a
+//! loop hands work over without a wake-up, and an idle one parks its workers within [`SPIN`]
+//! and uses no CPU. The caller, having stepped its own chunk, spins for a worker's result for
+//! up to [`SPIN`], then parks until the worker wakes it. Pure Rust, so it is tested without
+//! Python.
 
 use std::ops::Range;
-use std::sync::mpsc::{channel, Receiver, Sender};
-use std::sync::Arc;
-use std::thread::JoinHandle;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::{JoinHandle, Thread};
+use std::time::{Duration, Instant};
 
 use crate::env::{check_action, Env, Info, ResetOptions, State, Step};
 use crate::error::EnvError;
@@ -97,13 +104,142 @@ impl Slot {
     }
 }
 
+/// How long a worker (or the waiting caller) spins before it parks: a few env steps' worth, so
+/// a vector env stepped in a loop never sleeps between steps, and an idle one sleeps soon.
+pub const SPIN: Duration = Duration::from_micros(200);
+
 type Job = Box<dyn FnOnce(&mut [Slot]) + Send>;
 
-#[derive(Debug)]
+/// One wait iteration: a CPU spin hint for the first few (a hand-off on free cores takes well
+/// under a µs), then `sched_yield`, so a waiting thread gives its core to the one it waits for
+/// when the machine has fewer free cores than threads (other processes, more threads than cores).
+#[inline]
+fn relax(spins: u32) {
+    if spins < 256 {
+        std::hint::spin_loop();
+    } else {
+        std::thread::yield_now();
+    }
+}
+
+/// Mailbox states.
+const IDLE: u8 = 0;
+const POSTED: u8 = 1;
+const DONE: u8 = 2;
+/// The worker's job panicked; the worker and its envs are gone.
+const LOST: u8 = 3;
+
+/// One worker's mailbox: the posted job, the state of the hand-off, and who to wake.
+struct Mailbox {
+    state: AtomicU8,
+    job: Mutex<Option<Job>>,
+    /// Set by the caller before it parks waiting for this worker's result.
+    caller_waiting: AtomicBool,
+    caller: Mutex<Option<Thread>>,
+    shutdown: AtomicBool,
+}
+
+impl Mailbox {
+    fn new() -> Self {
+        Self {
+            state: AtomicU8::new(IDLE),
+            job: Mutex::new(None),
+            caller_waiting: AtomicBool::new(false),
+            caller: Mutex::new(None),
+            shutdown: AtomicBool::new(false),
+        }
+    }
+
+    /// The worker's loop: wait for a job (spin, then park), run it, report.
+    fn serve(&self, chunk: &mut [Slot]) {
+        loop {
+            let t0 = Instant::now();
+            let mut spins = 0u32;
+            while self.state.load(Ordering::Acquire) != POSTED {
+                if self.shutdown.load(Ordering::Acquire) {
+                    return;
+                }
+                spins += 1;
+                if spins % 64 == 0 && t0.elapsed() > SPIN {
+                    // The poster always unparks after posting, so a job posted after the check
+                    // above leaves a token and this returns at once.
+                    std::thread::park();
+                } else {
+                    relax(spins);
+                }
+            }
+            let job = self.job.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take();
+            let ok = match job {
+                Some(job) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(chunk))).is_ok(),
+                None => true,
+            };
+            self.state.store(if ok { DONE } else { LOST }, Ordering::SeqCst);
+            if self.caller_waiting.load(Ordering::SeqCst)
+                && let Some(t) = self.caller.lock().unwrap_or_else(std::sync::PoisonError::into_inner).as_ref()
+            {
+                t.unpark();
+            }
+            if !ok {
+                return;
+            }
+        }
+    }
+
+    /// The caller's wait for the posted job: spin, then park until the worker wakes it.
+    /// Returns false if the worker is gone.
+    fn wait_done(&self) -> bool {
+        let t0 = Instant::now();
+        let mut spins = 0u32;
+        loop {
+            match self.state.load(Ordering::Acquire) {
+                DONE => break,
+                LOST => return false,
+                _ => {}
+            }
+            spins += 1;
+            if spins % 64 == 0 && t0.elapsed() > SPIN {
+                *self.caller.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(std::thread::current());
+                self.caller_waiting.store(true, Ordering::SeqCst);
+                while !matches!(self.state.load(Ordering::SeqCst), DONE | LOST) {
+                    // The timeout only guards against a lost wake-up; the worker unparks us.
+                    std::thread::park_timeout(Duration::from_millis(5));
+                }
+                self.caller_waiting.store(false, Ordering::SeqCst);
+            } else {
+                relax(spins);
+            }
+        }
+        self.state.store(IDLE, Ordering::Release);
+        true
+    }
+}
+
 struct Worker {
-    jobs: Option<Sender<Job>>,
+    mailbox: Arc<Mailbox>,
     handle: Option<JoinHandle<()>>,
     range: Range<usize>,
+}
+
+impl std::fmt::Debug for Worker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Worker").field("range", &self.range).finish()
+    }
+}
+
+impl Worker {
+    /// Posts a job; the worker must be idle (the caller waits for every job it posts).
+    fn post(&self, job: Job) -> Result<()> {
+        if self.mailbox.state.load(Ordering::Acquire) == LOST {
+            return Err(VectorError::WorkerLost);
+        }
+        *self.mailbox.job.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(job);
+        self.mailbox.state.store(POSTED, Ordering::SeqCst);
+        if let Some(h) = &self.handle {
+            // Cheap when the worker is spinning (no syscall unless it is parked).
+            h.thread().unpark();
+        }
+        Ok(())
+    }
 }
 
 /// The results of one batched step, one entry per sub-env.
@@ -157,16 +293,13 @@ impl VectorEnv {
         let mut workers = Vec::with_capacity(ranges.len() - 1);
         for range in ranges.into_iter().skip(1) {
             let mut chunk: Vec<Slot> = slots.by_ref().take(range.len()).collect();
-            let (tx, rx): (Sender<Job>, Receiver<Job>) = channel();
+            let mailbox = Arc::new(Mailbox::new());
+            let mb = Arc::clone(&mailbox);
             let handle = std::thread::Builder::new()
                 .name(format!("nspg-vec-{}", range.start))
-                .spawn(move || {
-                    while let Ok(job) = rx.recv() {
-                        job(&mut chunk);
-                    }
-                })
+                .spawn(move || mb.serve(&mut chunk))
                 .map_err(|_| VectorError::WorkerLost)?;
-            workers.push(Worker { jobs: Some(tx), handle: Some(handle), range });
+            workers.push(Worker { mailbox, handle: Some(handle), range });
         }
         Ok(Self { local, workers, num_envs, obs_dim, act_dim })
     }
@@ -205,19 +338,29 @@ impl VectorEnv {
         let f = Arc::new(f);
         let mut replies = Vec::with_capacity(self.workers.len());
         for w in &self.workers {
-            let (tx, rx) = channel::<Vec<R>>();
-            let f = Arc::clone(&f);
-            let start = w.range.start;
-            let job: Job = Box::new(move |chunk: &mut [Slot]| {
+            let reply: Arc<Mutex<Option<Vec<R>>>> = Arc::new(Mutex::new(None));
+            let (f, slot, start) = (Arc::clone(&f), Arc::clone(&reply), w.range.start);
+            w.post(Box::new(move |chunk: &mut [Slot]| {
                 let out = chunk.iter_mut().enumerate().map(|(i, s)| f(start + i, s)).collect();
-                let _ = tx.send(out);
-            });
-            w.jobs.as_ref().ok_or(VectorError::WorkerLost)?.send(job).map_err(|_| VectorError::WorkerLost)?;
-            replies.push(rx);
+                *slot.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(out);
+            }))?;
+            replies.push(reply);
         }
         let mut out: Vec<R> = self.local.iter_mut().enumerate().map(|(i, s)| f(i, s)).collect();
-        for rx in replies {
-            out.extend(rx.recv().map_err(|_| VectorError::WorkerLost)?);
+        let mut lost = false;
+        for (w, reply) in self.workers.iter().zip(replies) {
+            // Every posted job is waited for, even after a loss, so no worker is left busy.
+            if !w.mailbox.wait_done() {
+                lost = true;
+                continue;
+            }
+            match reply.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take() {
+                Some(r) => out.extend(r),
+                None => lost = true,
+            }
+        }
+        if lost {
+            return Err(VectorError::WorkerLost);
         }
         Ok(out)
     }
@@ -362,8 +505,9 @@ impl VectorEnv {
 impl Drop for VectorEnv {
     fn drop(&mut self) {
         for w in &mut self.workers {
-            w.jobs.take();
+            w.mailbox.shutdown.store(true, Ordering::SeqCst);
             if let Some(h) = w.handle.take() {
+                h.thread().unpark();
                 let _ = h.join();
             }
         }

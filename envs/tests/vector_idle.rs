@@ -1,0 +1,98 @@
+//! The vector env's workers spin only while it is being stepped: an idle vector env parks them
+//! (no CPU use), and a sub-env that panics on a worker is an error, not a hang. A separate test
+//! binary, so other tests' threads do not share the CPU accounting.
+
+use nspg_envs::{
+    make_with_limit, BoxSpace, DType, Env, EnvSpec, Info, Observation, ResetOptions, State, Step, VectorEnv, VectorError,
+};
+
+/// CPU ticks (utime + stime, 1/100 s) of this process's threads named `nspg-vec-*`.
+fn worker_ticks() -> u64 {
+    let mut total = 0;
+    for task in std::fs::read_dir("/proc/self/task").expect("procfs").flatten() {
+        let comm = std::fs::read_to_string(task.path().join("comm")).unwrap_or_default();
+        if !comm.starts_with("nspg-vec") {
+            continue;
+        }
+        let stat = std::fs::read_to_string(task.path().join("stat")).unwrap_or_default();
+        // Fields after the ')' that closes the thread name: state is field 3, utime 14, stime 15.
+        let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        total += f.get(11).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+        total += f.get(12).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+    }
+    total
+}
+
+#[test]
+fn an_idle_vector_env_uses_no_cpu() {
+    let envs: Vec<Box<dyn Env>> = (0..4).map(|_| make_with_limit("Hopper-v5", &serde_json::Value::Null, true).expect("make")).collect();
+    let mut v = VectorEnv::new(envs, 4).expect("vector env");
+    let mut obs = vec![0.0; 4 * v.obs_dim()];
+    v.reset(&[Some(0), Some(1), Some(2), Some(3)], &mut obs).expect("reset");
+    let actions = vec![0.1; 4 * v.act_dim()];
+    for _ in 0..200 {
+        v.step(&actions, &mut obs).expect("step");
+    }
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    let before = worker_ticks();
+    std::thread::sleep(std::time::Duration::from_millis(600));
+    let used = worker_ticks() - before;
+    // 3 spinning workers would use ~180 ticks in 0.6 s; parked ones use none.
+    assert!(used <= 5, "idle workers used {used} ticks in 0.6 s");
+    // And they wake up for the next step.
+    v.step(&actions, &mut obs).expect("step after idling");
+}
+
+/// An env whose `step` panics (a bug in a user's env must not hang the vector env).
+#[derive(Debug)]
+struct Panicky {
+    spec: EnvSpec,
+    space: BoxSpace,
+}
+
+impl Env for Panicky {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+    fn observation_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn dt(&self) -> f64 {
+        0.1
+    }
+    fn reset(&mut self, _: Option<u64>, _: &ResetOptions) -> nspg_envs::Result<(Observation, Info)> {
+        Ok((Observation::State(vec![0.0]), Info::default()))
+    }
+    fn step(&mut self, _: &[f64]) -> nspg_envs::Result<Step> {
+        panic!("a bug in a user env")
+    }
+    fn state(&self) -> State {
+        State { qpos: vec![], qvel: vec![] }
+    }
+    fn set_state(&mut self, _: &State) -> nspg_envs::Result<()> {
+        Ok(())
+    }
+    fn observation(&self) -> Observation {
+        Observation::State(vec![0.0])
+    }
+}
+
+#[test]
+fn a_panicking_sub_env_on_a_worker_is_an_error_not_a_hang() {
+    let spec = EnvSpec { id: "panicky".into(), max_episode_steps: None, reward_threshold: None, ref_scores: None };
+    let space = BoxSpace::bounded(vec![-1.0], vec![1.0], DType::Float32);
+    let envs: Vec<Box<dyn Env>> = (0..2).map(|_| Box::new(Panicky { spec: spec.clone(), space: space.clone() }) as Box<dyn Env>).collect();
+    let mut v = VectorEnv::new(envs, 2).expect("vector env");
+    let mut obs = vec![0.0; 2];
+    v.reset(&[Some(0), Some(1)], &mut obs).expect("reset");
+    // Sub-env 1 lives on the worker; sub-env 0 on the caller, which would panic here too, so
+    // only the worker's env is stepped.
+    let r = v.step_active(&[0.0, 0.0], &[false, true], &mut obs);
+    assert!(matches!(r, Err(VectorError::WorkerLost)), "{r:?}");
+    let again = v.step_active(&[0.0, 0.0], &[false, true], &mut obs);
+    assert!(matches!(again, Err(VectorError::WorkerLost)), "{again:?}");
+}
