@@ -30,11 +30,19 @@ fn env_err(e: EnvError) -> PyErr {
         | EnvError::BadState(_)
         | EnvError::BadResetOption { .. }
         | EnvError::ModelLoad { .. }
-        | EnvError::MissingElement { .. } => PyValueError::new_err(msg),
+        | EnvError::MissingElement { .. }
+        | EnvError::ModelMismatch { .. } => PyValueError::new_err(msg),
         EnvError::ModelNotFound(_) => PyFileNotFoundError::new_err(msg),
+        // A bad setting is the caller's mistake; only a missing or broken GL is "unavailable".
+        EnvError::Render(nspg_envs::RenderError::BadSetting { .. }) => PyValueError::new_err(msg),
         EnvError::RenderUnavailable(_) | EnvError::Render(_) => RenderUnavailableError::new_err(msg),
         EnvError::StepBeforeReset | EnvError::Diverged(_) => PyRuntimeError::new_err(msg),
     }
+}
+
+/// What a failed step did to the other sub-envs.
+fn step_failed_note(failed: &[usize]) -> String {
+    format!(" (sub-envs {failed:?} did not step; the others advanced one step)")
 }
 
 /// Maps a batch error like [`env_err`], keeping the sub-env index in the message.
@@ -50,6 +58,11 @@ fn batch_err(e: BatchError) -> PyErr {
                     PyRuntimeError::new_err(msg)
                 }
             })
+        }
+        BatchError::StepFailed { index, source, ref failed } => {
+            let err = env_err(source);
+            let note = step_failed_note(failed);
+            Python::attach(|py| PyRuntimeError::new_err(format!("sub-env {index}: {}{note}", err.value(py))))
         }
         BatchError::Shape(m) => PyValueError::new_err(m),
         BatchError::WorkerLost => PyRuntimeError::new_err(e.to_string()),
@@ -312,12 +325,54 @@ struct RustBatch {
     obs_dim: usize,
     act_dim: usize,
     obs_space: BoxSpace,
+    /// Rust-owned copies that the workers read and write while the GIL is released (another
+    /// Python thread may resize or free the caller's NumPy arrays meanwhile); NumPy is read and
+    /// written only with the GIL held.
+    stage: Stage,
+}
+
+/// The vector env's Rust-owned buffers.
+#[derive(Default)]
+struct Stage {
+    actions: Vec<f64>,
+    obs_f64: Vec<f64>,
+    obs_u8: Vec<u8>,
 }
 
 impl RustBatch {
     fn batch_mut(&mut self) -> &mut Batch {
         self.batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner)
     }
+}
+
+/// Runs `op` on `batch` with the GIL released, writing observations into Rust's `stage`, then
+/// copies them into the NumPy array `out` with the GIL held. `out`'s size is checked first, so a
+/// wrong buffer moves nothing.
+fn staged<'py, T, R>(
+    py: Python<'py>,
+    batch: &mut Batch,
+    stage: &mut Vec<T>,
+    out: &Bound<'py, PyArrayDyn<T>>,
+    op: impl FnOnce(&mut Batch, &mut [T]) -> Result<R, BatchError> + Send,
+) -> PyResult<R>
+where
+    T: numpy::Element + Copy + Default + Send,
+    R: Send,
+{
+    let n = batch.num_envs() * batch.obs_dim();
+    if out.len() != n {
+        return Err(PyValueError::new_err(format!(
+            "observation buffer has {} entries, expected {} × {}",
+            out.len(),
+            batch.num_envs(),
+            batch.obs_dim()
+        )));
+    }
+    stage.resize(n, T::default());
+    let r = py.detach(|| op(batch, stage)).map_err(batch_err)?;
+    let mut w = out.try_readwrite().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
+    w.as_slice_mut().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?.copy_from_slice(stage);
+    Ok(r)
 }
 
 /// A batch's observation buffer: float64 for state observations, uint8 for pixels.
@@ -337,13 +392,6 @@ fn obs_buffer<'py>(obs: &Bound<'py, PyAny>) -> PyResult<ObsBuffer<'py>> {
     } else {
         Err(PyValueError::new_err("obs buffer must be a float64 or uint8 NumPy array"))
     }
-}
-
-/// Runs `f` on the writable, contiguous contents of `a`.
-fn with_buffer<T: numpy::Element, R>(a: &Bound<'_, PyArrayDyn<T>>, f: impl FnOnce(&mut [T]) -> R) -> PyResult<R> {
-    let mut buf = a.try_readwrite().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
-    let out = buf.as_slice_mut().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
-    Ok(f(out))
 }
 
 /// The number of worker threads for `n` envs: `min(n, available cores)`, or `threads` if given.
@@ -387,7 +435,7 @@ impl RustBatch {
             .first()
             .map(|e| e.observation_space().clone())
             .ok_or_else(|| PyRuntimeError::new_err("empty batch"))?;
-        Ok(Self { batch: Mutex::new(batch), num_envs, obs_dim, act_dim, obs_space })
+        Ok(Self { batch: Mutex::new(batch), num_envs, obs_dim, act_dim, obs_space, stage: Stage::default() })
     }
 
     /// The number of sub-envs.
@@ -436,12 +484,12 @@ impl RustBatch {
         seeds: Vec<Option<u64>>,
         obs: Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let batch = self.batch_mut();
+        let Self { batch, stage, .. } = self;
+        let batch = batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
         let infos = match obs_buffer(&obs)? {
-            ObsBuffer::F64(a) => with_buffer(&a, |out| py.detach(|| batch.reset(&seeds, out)))?,
-            ObsBuffer::U8(a) => with_buffer(&a, |out| py.detach(|| batch.reset(&seeds, out)))?,
-        }
-        .map_err(batch_err)?;
+            ObsBuffer::F64(a) => staged(py, batch, &mut stage.obs_f64, &a, |b, out| b.reset(&seeds, out))?,
+            ObsBuffer::U8(a) => staged(py, batch, &mut stage.obs_u8, &a, |b, out| b.reset(&seeds, out))?,
+        };
         batched_info(py, &infos)
     }
 
@@ -464,12 +512,20 @@ impl RustBatch {
             )));
         }
         let a = actions.as_slice().map_err(|e| PyValueError::new_err(format!("actions: {e}")))?;
-        let batch = self.batch_mut();
-        let s = match obs_buffer(&obs)? {
-            ObsBuffer::F64(b) => with_buffer(&b, |out| py.detach(|| batch.step(a, out)))?,
-            ObsBuffer::U8(b) => with_buffer(&b, |out| py.detach(|| batch.step(a, out)))?,
+        for (name, buf) in [("reward", reward.len()), ("terminated", terminated.len()), ("truncated", truncated.len())] {
+            if buf != n {
+                return Err(PyValueError::new_err(format!("{name} buffer must have shape ({n},), got {buf} entries")));
+            }
         }
-        .map_err(batch_err)?;
+        let Self { batch, stage, .. } = self;
+        let batch = batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
+        stage.actions.clear();
+        stage.actions.extend_from_slice(a);
+        let acts = &stage.actions;
+        let s = match obs_buffer(&obs)? {
+            ObsBuffer::F64(b) => staged(py, batch, &mut stage.obs_f64, &b, |bt, out| bt.step(acts, out))?,
+            ObsBuffer::U8(b) => staged(py, batch, &mut stage.obs_u8, &b, |bt, out| bt.step(acts, out))?,
+        };
         {
             let mut w = reward.try_readwrite().map_err(|e| PyValueError::new_err(format!("reward buffer: {e}")))?;
             let sl = w.as_slice_mut().map_err(|e| PyValueError::new_err(format!("reward buffer: {e}")))?;

@@ -190,3 +190,27 @@ def test_make_with_module_prefix_in_a_fresh_interpreter():
     code = "import gymnasium as g; e = g.make('nspg:nspg/Hopper-v5'); print(e.reset(seed=0)[0].shape)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "(11,)"
+
+
+def test_bad_render_settings_and_bad_models_are_value_errors_not_render_unavailable(tmp_path):
+    for kwargs in [
+        {"camera_name": "nope", "render_mode": "rgb_array"},
+        {"width": 9000, "render_mode": "rgb_array"},
+        {"render_quality": "ultra"},
+        {"visual_options": {"999": True}},
+        {"max_geom": 2**31 - 1, "render_mode": "rgb_array"},
+        {"camera_name": "tr\0ack"},
+    ]:
+        with pytest.raises(ValueError) as e:
+            gym.make("nspg/Hopper-v5", **kwargs)
+        assert not isinstance(e.value, nspg.RenderUnavailableError), kwargs
+        assert next(iter(kwargs)) in str(e.value), (kwargs, str(e.value))
+    model = tmp_path / "slider.xml"
+    model.write_text(
+        '<mujoco><worldbody><body><joint name="x" type="slide"/><geom size=".1"/></body></worldbody>'
+        '<actuator><motor joint="x"/></actuator></mujoco>'
+    )
+    with pytest.raises(ValueError, match="rootx, rootz, rooty"):
+        gym.make("nspg/Hopper-v5", xml_file=str(model))
+    with pytest.raises(ValueError, match="rootx, rootz, rooty"):
+        gym.make_vec("nspg/Hopper-v5", num_envs=2, vectorization_mode="vector_entry_point", xml_file=str(model))

@@ -90,6 +90,16 @@ pub enum EnvError {
         /// Its name.
         name: String,
     },
+    /// A model (a user's `xml_file`) lacks what the task reads.
+    #[error("model {model} does not fit {task}: {reason}")]
+    ModelMismatch {
+        /// The model's file or asset name.
+        model: String,
+        /// The task that reads it.
+        task: &'static str,
+        /// What is missing.
+        reason: String,
+    },
     /// Rendering is not available for this environment (yet, or in this build).
     #[error("rendering is not available: {0}")]
     RenderUnavailable(String),

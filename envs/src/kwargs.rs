@@ -88,11 +88,19 @@ impl Kwargs {
         }
     }
 
-    /// An optional string argument.
+    /// Strings reach MuJoCo as C strings: a NUL byte would cut them (or panic in the bindings).
+    fn no_nul(&self, key: &str, s: String) -> Result<String> {
+        match s.find('\0') {
+            None => Ok(s),
+            Some(i) => Err(self.bad(key, format!("contains a NUL byte at position {i}; names and paths cannot"))),
+        }
+    }
+
+    /// An optional string argument (no NUL bytes).
     pub fn opt_string(&mut self, key: &'static str) -> Result<Option<String>> {
         match self.take(key) {
             None => Ok(None),
-            Some(Value::String(s)) => Ok(Some(s)),
+            Some(Value::String(s)) => self.no_nul(key, s).map(Some),
             Some(v) => Err(self.bad(key, format!("expected a string, got {v}"))),
         }
     }
@@ -101,7 +109,7 @@ impl Kwargs {
     pub fn name_or_index(&mut self, key: &'static str) -> Result<Option<NameOrIndex>> {
         match self.take(key) {
             None => Ok(None),
-            Some(Value::String(s)) => Ok(Some(NameOrIndex::Name(s))),
+            Some(Value::String(s)) => self.no_nul(key, s).map(|s| Some(NameOrIndex::Name(s))),
             Some(v) => match v.as_u64().and_then(|n| usize::try_from(n).ok()) {
                 Some(n) => Ok(Some(NameOrIndex::Index(n))),
                 None => Err(self.bad(key, format!("expected a name or a non-negative index, got {v}"))),

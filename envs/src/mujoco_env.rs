@@ -309,6 +309,22 @@ fn unreachable_camera_pair() -> Result<CameraSpec> {
     })
 }
 
+/// Checks a model against what a task indexes: at least `min_nq` generalised positions (named in
+/// the message as `joints`, the reference model's), at least one actuator.
+pub fn check_model(physics: &Physics, model: &str, task: &'static str, min_nq: usize, joints: &str) -> Result<()> {
+    if physics.nq() < min_nq {
+        return Err(EnvError::ModelMismatch {
+            model: model.to_string(),
+            task,
+            reason: format!("it has {} generalised positions, the task reads at least {min_nq} ({joints})", physics.nq()),
+        });
+    }
+    if physics.nu() == 0 {
+        return Err(EnvError::ModelMismatch { model: model.to_string(), task, reason: "it has no actuators".into() });
+    }
+    Ok(())
+}
+
 /// Loads the task's model: the embedded asset, or the user's `xml_file`.
 pub fn load_model(xml_file: &Option<String>, embedded: &str, name: &str) -> Result<mujoco_rs::prelude::MjModel> {
     match xml_file {

@@ -35,6 +35,17 @@ pub enum VectorError {
         /// Its error.
         source: EnvError,
     },
+    /// Sub-envs failed during a step (the first is reported); the others advanced one step, so
+    /// the batch is not in lockstep any more (reset it, or the failed ones).
+    #[error("sub-env {index}: {source} (sub-envs {failed:?} did not step; the others advanced one step)")]
+    StepFailed {
+        /// The first failed sub-env.
+        index: usize,
+        /// Its error.
+        source: EnvError,
+        /// Every sub-env that failed.
+        failed: Vec<usize>,
+    },
     /// An input with the wrong shape.
     #[error("{0}")]
     Shape(String),
@@ -434,6 +445,7 @@ impl VectorEnv {
             info: Vec::with_capacity(self.num_envs),
         };
         let mut first_err = None;
+        let mut failed = Vec::new();
         for (i, (r, row)) in results.into_iter().zip(obs.chunks_exact_mut(self.obs_dim)).enumerate() {
             match r {
                 None => {
@@ -444,7 +456,8 @@ impl VectorEnv {
                 }
                 Some(Ok(s)) => {
                     if let Err(m) = T::write_row(row, &s.obs) {
-                        first_err.get_or_insert(VectorError::Shape(m));
+                        failed.push(i);
+                        first_err.get_or_insert((i, EnvError::BadState(m)));
                     }
                     out.reward.push(s.reward);
                     out.terminated.push(s.terminated);
@@ -452,11 +465,15 @@ impl VectorEnv {
                     out.info.push(s.info);
                 }
                 Some(Err(source)) => {
-                    first_err.get_or_insert(VectorError::Env { index: i, source });
+                    failed.push(i);
+                    first_err.get_or_insert((i, source));
                 }
             }
         }
-        first_err.map_or(Ok(out), Err)
+        match first_err {
+            None => Ok(out),
+            Some((index, source)) => Err(VectorError::StepFailed { index, source, failed }),
+        }
     }
 
     /// An RGB frame of every sub-env (each rendered on the thread that steps it).

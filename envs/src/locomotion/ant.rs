@@ -94,6 +94,7 @@ impl AntConfig {
     /// Builds the environment.
     pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<AntTask>> {
         let physics = Physics::new(load_model(&self.xml_file, XML, "ant.xml")?)?;
+        crate::mujoco_env::check_model(&physics, self.xml_file.as_deref().unwrap_or("ant.xml"), "Ant", 3, "the root free joint")?;
         let nbody = physics.data().xpos().len();
         let main_body = match &self.main_body {
             NameOrIndex::Name(n) => physics.body_id(n)?,

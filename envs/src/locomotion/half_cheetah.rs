@@ -64,6 +64,7 @@ impl HalfCheetahConfig {
     /// Builds the environment.
     pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<HalfCheetahTask>> {
         let physics = Physics::new(load_model(&self.xml_file, XML, "half_cheetah.xml")?)?;
+        crate::mujoco_env::check_model(&physics, self.xml_file.as_deref().unwrap_or("half_cheetah.xml"), "HalfCheetah", 1, "rootx")?;
         let obs_dim = physics.nq() + physics.nv() - usize::from(self.exclude_current_positions_from_observation);
         MujocoEnv::new(physics, HalfCheetahTask { cfg: self.clone(), obs_dim, before: [0.0; 2] }, spec)
     }

@@ -84,6 +84,7 @@ impl HopperConfig {
     /// Builds the environment.
     pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<HopperTask>> {
         let physics = Physics::new(load_model(&self.xml_file, XML, "hopper.xml")?)?;
+        crate::mujoco_env::check_model(&physics, self.xml_file.as_deref().unwrap_or("hopper.xml"), "Hopper", 3, "rootx, rootz, rooty")?;
         let obs_dim = physics.nq() + physics.nv() - usize::from(self.exclude_current_positions_from_observation);
         let init_z = physics.data().qpos()[1];
         MujocoEnv::new(physics, HopperTask { cfg: self.clone(), obs_dim, init_z, before: [0.0; 2] }, spec)

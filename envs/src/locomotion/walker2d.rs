@@ -96,6 +96,7 @@ impl Walker2dConfig {
             model.geom_friction_mut()[foot][0] = mu;
         }
         let physics = Physics::new(model)?;
+        crate::mujoco_env::check_model(&physics, self.xml_file.as_deref().unwrap_or("walker2d_v5.xml"), "Walker2d", 3, "rootx, rootz, rooty")?;
         let obs_dim = physics.nq() + physics.nv() - usize::from(self.exclude_current_positions_from_observation);
         let init_z = physics.data().qpos()[1];
         MujocoEnv::new(physics, Walker2dTask { cfg: self.clone(), obs_dim, init_z, before: [0.0; 2] }, spec)

@@ -35,6 +35,10 @@ pub const FAST_NUMSLICES: i32 = 12;
 /// Stacks of builtin round shapes in the fast preset (MuJoCo's default: 16).
 pub const FAST_NUMSTACKS: i32 = 6;
 
+/// Largest `max_geom` accepted: a scene of that many geoms is a few hundred MB; more makes
+/// MuJoCo's allocation fail, which ends the process inside MuJoCo.
+pub const MAX_GEOM: usize = 1_000_000;
+
 /// Largest frame side accepted (MuJoCo ends the process when GL cannot allocate the buffer).
 pub const MAX_SIDE: usize = 8192;
 
@@ -181,8 +185,9 @@ impl EnvRenderer {
                 reason: format!("flag index {i} is out of range (mjtVisFlag has {nflag} flags)"),
             });
         }
-        if settings.max_geom == 0 || settings.max_geom > i32::MAX as usize {
-            return Err(RenderError::BadSetting { key: "max_geom".into(), reason: "must be in 1..=2^31-1".into() });
+        if settings.max_geom == 0 || settings.max_geom > MAX_GEOM {
+            // MuJoCo ends the process when it cannot allocate the scene.
+            return Err(RenderError::BadSetting { key: "max_geom".into(), reason: format!("{} is outside 1..={MAX_GEOM}", settings.max_geom) });
         }
         Ok(Self {
             key: NEXT_KEY.fetch_add(1, Ordering::Relaxed),
