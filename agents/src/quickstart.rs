@@ -120,7 +120,8 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
         let cfg = quick_nsac_config(&data, task, q)?;
         let run_dir = out_dir.join("nsac-hopper-medium");
         let t0 = std::time::Instant::now();
-        let opts = crate::train::TrainOptions { quiet: false, ..Default::default() };
+        // The quickstart is rerun as a whole: its own run folder is replaced, not refused.
+        let opts = crate::train::TrainOptions { quiet: false, force: true, ..Default::default() };
         let summary = crate::train::train(&cfg, &run_dir, opts)?;
         let secs = t0.elapsed().as_secs_f64();
         let _ = writeln!(train_md, "\n## NSAC on {task} (SAC behaviour data, CPU-sized networks)\n");

@@ -147,7 +147,77 @@ pub fn resolve_config(algo: Algo, task: &str, file: Option<&Path>, overrides: &[
     set_override(&mut doc, "agent.algo", &format!("\"{}\"", format!("{algo:?}").to_lowercase()))?;
     set_override(&mut doc, "train.task", &format!("\"{task}\""))?;
     let cfg: RunConfig = doc.try_into().context("invalid configuration")?;
+    cfg.validate()?;
     Ok(cfg)
+}
+
+impl RunConfig {
+    /// Checks every count, size and rate against its allowed range, naming the field, so a bad
+    /// value is an error before any run folder is touched (not a panic inside libtorch).
+    pub fn validate(&self) -> anyhow::Result<()> {
+        let (t, a) = (&self.train, &self.agent);
+        at_least("train.steps", t.steps, 1)?;
+        at_least("train.batch_size", t.batch_size as i64, 1)?;
+        at_least("train.eval_every", t.eval_every, 0)?;
+        at_least("train.log_every", t.log_every, 1)?;
+        at_least("train.checkpoint_every", t.checkpoint_every, 0)?;
+        at_least("train.final_window", t.final_window, 0)?;
+        at_least("train.threads", i64::from(t.threads), 0)?;
+        validate_agent(a)
+    }
+}
+
+fn at_least(field: &str, v: i64, min: i64) -> anyhow::Result<()> {
+    anyhow::ensure!(v >= min, "{field} = {v}: must be at least {min}");
+    Ok(())
+}
+
+fn in_unit(field: &str, v: f64, open_low: bool) -> anyhow::Result<()> {
+    let ok = v.is_finite() && v <= 1.0 && if open_low { v > 0.0 } else { v >= 0.0 };
+    anyhow::ensure!(ok, "{field} = {v}: must be in {}0, 1]", if open_low { "(" } else { "[" });
+    Ok(())
+}
+
+fn non_negative(field: &str, v: f64) -> anyhow::Result<()> {
+    anyhow::ensure!(v.is_finite() && v >= 0.0, "{field} = {v}: must be a finite number >= 0");
+    Ok(())
+}
+
+/// Checks the agent's sizes, counts and rates (see [`RunConfig::validate`]).
+pub fn validate_agent(a: &AgentConfig) -> anyhow::Result<()> {
+        anyhow::ensure!(!a.hidden_dims.is_empty(), "agent.hidden_dims is empty: give at least one layer width");
+        for (i, &w) in a.hidden_dims.iter().enumerate() {
+            anyhow::ensure!((1..=1 << 16).contains(&w), "agent.hidden_dims[{i}] = {w}: must be in 1..=65536");
+        }
+        anyhow::ensure!(
+            a.time_dim >= 2 && a.time_dim % 2 == 0,
+            "agent.time_dim = {}: must be an even number >= 2 (sin and cos halves)",
+            a.time_dim
+        );
+        at_least("agent.time_hidden", a.time_hidden, 1)?;
+        anyhow::ensure!((1..=1000).contains(&a.diffusion_steps), "agent.diffusion_steps = {}: must be in 1..=1000", a.diffusion_steps);
+        at_least("agent.num_critics", a.num_critics, 1)?;
+        at_least("agent.num_target_samples", a.num_target_samples, 1)?;
+        at_least("agent.eval_candidates", a.eval_candidates, 1)?;
+        at_least("agent.actor_ema_every", a.actor_ema_every, 1)?;
+        at_least("agent.actor_ema_start", a.actor_ema_start, 0)?;
+        at_least("agent.lr_decay_steps", a.lr_decay_steps, 0)?;
+        at_least("agent.nsac.mc_samples", a.nsac.mc_samples, 1)?;
+        in_unit("agent.gamma", a.gamma, false)?;
+        in_unit("agent.tau", a.tau, true)?;
+        for (field, v) in [
+            ("agent.rho", a.rho),
+            ("agent.eta", a.eta),
+            ("agent.lambda", a.lambda),
+            ("agent.weight_decay", a.weight_decay),
+            ("agent.grad_clip", a.grad_clip),
+        ] {
+            non_negative(field, v)?;
+        }
+        for (field, v) in [("agent.actor_lr", a.actor_lr), ("agent.critic_lr", a.critic_lr)] {
+            anyhow::ensure!(v.is_finite() && v > 0.0, "{field} = {v}: must be a finite number > 0");
+        }
+    Ok(())
 }
 
 fn merge(base: &mut toml::Value, layer: toml::Value) {
@@ -215,24 +285,37 @@ pub fn save_checkpoint(run_dir: &Path, agent: &DiffusionAgent, sampler: &EpochSa
     let _ = fs::remove_dir_all(&dst);
     fs::rename(&tmp, &dst)?;
     write_atomic(&ck_root.join("latest"), name.as_bytes())?;
-    // Keep the two newest checkpoints.
-    let mut all: Vec<PathBuf> = fs::read_dir(&ck_root)?
+    // Keep the checkpoint just written and the newest one before it.
+    let mut older: Vec<PathBuf> = fs::read_dir(&ck_root)?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_dir() && p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("step-")))
+        .filter(|p| p.is_dir() && *p != dst && p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("step-")))
         .collect();
-    all.sort();
-    for old in all.iter().rev().skip(2) {
+    older.sort();
+    older.retain(|p| p.file_name() < dst.file_name());
+    for old in older.iter().rev().skip(1) {
         let _ = fs::remove_dir_all(old);
     }
     Ok(dst)
 }
 
+/// The checkpoint folder that `checkpoints/latest` names: it must be a `step-N` folder inside
+/// `ck_root` (never a path elsewhere on the machine).
+pub fn latest_checkpoint(ck_root: &Path) -> anyhow::Result<PathBuf> {
+    let latest = ck_root.join("latest");
+    let name = fs::read_to_string(&latest).with_context(|| format!("reading {}", latest.display()))?;
+    let name = name.trim();
+    let ok = name.strip_prefix("step-").is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+    anyhow::ensure!(ok, "{}: '{name}' is not a checkpoint name (step-N)", latest.display());
+    let dir = ck_root.join(name);
+    anyhow::ensure!(dir.is_dir(), "{} names {name}, which is not a folder in {}", latest.display(), ck_root.display());
+    Ok(dir)
+}
+
 /// Loads the latest checkpoint of `run_dir` into `agent` and `sampler`; returns the evaluations so far.
 pub fn load_checkpoint(run_dir: &Path, agent: &mut DiffusionAgent, sampler: &mut EpochSampler) -> anyhow::Result<Vec<(i64, f64)>> {
     let ck_root = run_dir.join("checkpoints");
-    let name = fs::read_to_string(ck_root.join("latest"))
-        .with_context(|| format!("{} has no checkpoint to resume from", run_dir.display()))?;
-    let dir = ck_root.join(name.trim());
+    anyhow::ensure!(ck_root.join("latest").is_file(), "{} has no checkpoint to resume from", run_dir.display());
+    let dir = latest_checkpoint(&ck_root)?;
     let tensors = Tensor::load_multi(dir.join("tensors.ot")).with_context(|| format!("reading {}", dir.display()))?;
     let state: serde_json::Value = serde_json::from_slice(&fs::read(dir.join("state.json"))?)?;
     agent.load(&tensors.into_iter().collect(), &state["agent"])?;
@@ -286,6 +369,9 @@ pub fn jsonl_to_csv(jsonl: &Path, csv: &Path) -> anyhow::Result<()> {
 pub struct TrainOptions {
     /// Continue from the latest checkpoint of the run directory.
     pub resume: bool,
+    /// Replace a run already in the run directory (it is removed once the new run's first
+    /// checkpoint is safely written). Without it (or `resume`), an existing run is an error.
+    pub force: bool,
     /// No progress bar.
     pub quiet: bool,
     /// Stop (as if killed) after this step, without the end-of-run outputs (tests of `--resume`).
@@ -295,8 +381,26 @@ pub struct TrainOptions {
 /// Trains according to `cfg` in `run_dir` (created; with `opts.resume`, continued from its latest
 /// checkpoint).
 pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Result<RunSummary> {
-    let TrainOptions { resume, quiet, stop_after } = opts;
+    let TrainOptions { resume, force, quiet, stop_after } = opts;
+    cfg.validate()?;
     let t = &cfg.train;
+    let existing = run_files(run_dir);
+    if !resume && !force && !existing.is_empty() {
+        anyhow::bail!(
+            "{} already holds a run ({}); pass --resume to continue it or --force to replace it",
+            run_dir.display(),
+            existing.join(", ")
+        );
+    }
+    // --force trains into a sibling folder and swaps it in after its first checkpoint, so the old
+    // run is lost only once the new one has something to show.
+    let final_dir = run_dir.to_path_buf();
+    let replacing = force && !resume && !existing.is_empty();
+    let staging = replacing.then(|| sibling(run_dir, "replacing"));
+    if let Some(st) = &staging {
+        let _ = fs::remove_dir_all(st);
+    }
+    let mut run_dir: PathBuf = staging.clone().unwrap_or_else(|| final_dir.clone());
     let device = device_for(t);
     let mut data = OfflineData::from_file(&t.dataset)?;
     if t.eval_episodes > 0 {
@@ -305,7 +409,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     }
     let reward_factor = data.tune_rewards(t.reward_tune);
     let dev_data = data.to_device(device);
-    fs::create_dir_all(run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
+    fs::create_dir_all(&run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
     let cfg_path = run_dir.join("config.toml");
     if resume {
         let saved: RunConfig = toml::from_str(&fs::read_to_string(&cfg_path).context("resume: config.toml missing")?)?;
@@ -315,10 +419,10 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     }
     let mut agent = DiffusionAgent::new(cfg.agent.clone(), data.obs_dim as i64, data.act_dim as i64, device, t.seed)?;
     let mut sampler = EpochSampler::new(data.len(), t.seed);
-    let metrics_path = run_dir.join("metrics.jsonl");
+    let mut metrics_path = run_dir.join("metrics.jsonl");
     let mut evals: Vec<(i64, f64)> = Vec::new();
     if resume {
-        evals = load_checkpoint(run_dir, &mut agent, &mut sampler)?;
+        evals = load_checkpoint(&run_dir, &mut agent, &mut sampler)?;
         truncate_jsonl(&metrics_path, agent.step)?;
     } else {
         let _ = fs::remove_file(&metrics_path);
@@ -366,12 +470,19 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
                 "eval/return": r.mean_return, "eval/length": r.mean_length}))?;
         }
         if (t.checkpoint_every > 0 && step % t.checkpoint_every == 0) || step == t.steps {
-            last_good = Some(save_checkpoint(run_dir, &agent, &sampler, &evals)?);
+            let ck = save_checkpoint(&run_dir, &agent, &sampler, &evals)?;
+            last_good = Some(ck.clone());
+            if let Some(st) = staging.as_ref().filter(|st| **st == run_dir) {
+                swap_in(st, &final_dir)?;
+                run_dir = final_dir.clone();
+                metrics_path = run_dir.join("metrics.jsonl");
+                last_good = ck.file_name().map(|n| run_dir.join("checkpoints").join(n));
+            }
         }
         bar.set_position(step as u64);
         if stop_after.is_some_and(|s| step >= s) {
             bar.finish_and_clear();
-            return Ok(RunSummary { run_dir: run_dir.to_path_buf(), steps: step, final_score: None, evals, last_metrics: last });
+            return Ok(RunSummary { run_dir, steps: step, final_score: None, evals, last_metrics: last });
         }
     }
     bar.finish_and_clear();
@@ -380,9 +491,35 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     let window_start = t.steps - t.final_window;
     let in_window: Vec<f64> = evals.iter().filter(|(s, _)| *s > window_start).map(|(_, v)| *v).collect();
     let final_score = (!in_window.is_empty()).then(|| in_window.iter().sum::<f64>() / in_window.len() as f64);
-    let summary = RunSummary { run_dir: run_dir.to_path_buf(), steps: agent.step, final_score, evals, last_metrics: last };
+    let summary = RunSummary { run_dir: run_dir.clone(), steps: agent.step, final_score, evals, last_metrics: last };
     write_atomic(&run_dir.join("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
     Ok(summary)
+}
+
+/// The files of a run that `run_dir` already holds (empty for a new or empty folder).
+fn run_files(run_dir: &Path) -> Vec<String> {
+    ["config.toml", "metrics.jsonl", "checkpoints", "summary.json", "run.jsonl"]
+        .iter()
+        .filter(|f| run_dir.join(f).exists())
+        .map(|f| f.to_string())
+        .collect()
+}
+
+/// `DIR` → `.DIR.<tag>` beside it.
+fn sibling(dir: &Path, tag: &str) -> PathBuf {
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
+    dir.with_file_name(format!(".{name}.{tag}"))
+}
+
+/// Replaces `dst` (an old run) by `staged` (the new run, which has a checkpoint now): the old
+/// folder is moved aside first and removed only after the new one is in place.
+fn swap_in(staged: &Path, dst: &Path) -> anyhow::Result<()> {
+    let trash = sibling(dst, "old");
+    let _ = fs::remove_dir_all(&trash);
+    fs::rename(dst, &trash).with_context(|| format!("moving the old run {} aside", dst.display()))?;
+    fs::rename(staged, dst).with_context(|| format!("moving the new run into {}", dst.display()))?;
+    fs::remove_dir_all(&trash).with_context(|| format!("removing the old run {}", trash.display()))?;
+    Ok(())
 }
 
 /// Loads a trained agent for acting: `path` is a run directory (its latest checkpoint) or a
@@ -392,14 +529,21 @@ pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
         path.to_path_buf()
     } else {
         let ck_root = path.join("checkpoints");
-        let name = fs::read_to_string(ck_root.join("latest")).with_context(|| {
-            format!("{}: not a checkpoint (no tensors.ot) nor a run directory (no checkpoints/latest)", path.display())
-        })?;
-        ck_root.join(name.trim())
+        anyhow::ensure!(
+            ck_root.join("latest").is_file(),
+            "{}: not a checkpoint (no tensors.ot) nor a run directory (no checkpoints/latest)",
+            path.display()
+        );
+        latest_checkpoint(&ck_root)?
     };
     let state: serde_json::Value = serde_json::from_slice(&fs::read(dir.join("state.json")).with_context(|| format!("reading {}", dir.join("state.json").display()))?)?;
     let cfg: AgentConfig = serde_json::from_value(state["config"].clone()).context("checkpoint config is invalid")?;
-    let dim = |k: &str| state["agent"][k].as_i64().with_context(|| format!("checkpoint lacks agent.{k}"));
+    validate_agent(&cfg).with_context(|| format!("{}: checkpoint config", dir.display()))?;
+    let dim = |k: &str| -> anyhow::Result<i64> {
+        let v = state["agent"][k].as_i64().with_context(|| format!("checkpoint lacks agent.{k}"))?;
+        anyhow::ensure!((1..=1 << 24).contains(&v), "{}: agent.{k} = {v} is not a dimension", dir.display());
+        Ok(v)
+    };
     let seed = state["agent"]["seed"].as_u64().unwrap_or(0);
     let mut agent = DiffusionAgent::new(cfg, dim("obs_dim")?, dim("act_dim")?, Device::Cpu, seed)?;
     let tensors = Tensor::load_multi(dir.join("tensors.ot")).with_context(|| format!("reading {}", dir.display()))?;

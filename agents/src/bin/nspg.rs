@@ -64,8 +64,11 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Continue the run in --out from its latest checkpoint.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "force")]
         resume: bool,
+        /// Replace a run already in --out (removed once the new run's first checkpoint is written).
+        #[arg(long)]
+        force: bool,
     },
     /// The paper's toy example: figure, estimator check, NSAC/DAC/BC high-mode shares.
     Toy {
@@ -325,7 +328,7 @@ fn main() -> anyhow::Result<()> {
                     .with_context(|| format!("writing {}", path.display()))?;
             }
         }
-        Command::Train { algo, task, dataset, config, seed, steps, mut overrides, out, resume } => {
+        Command::Train { algo, task, dataset, config, seed, steps, mut overrides, out, resume, force } => {
             if let Some(d) = dataset {
                 overrides.push(format!("train.dataset={}", toml_string(&d.display().to_string())));
             }
@@ -340,7 +343,7 @@ fn main() -> anyhow::Result<()> {
             let run_dir = out.unwrap_or_else(|| {
                 PathBuf::from("runs").join(format!("{task}-{}-s{}", format!("{algo:?}").to_lowercase(), cfg.train.seed))
             });
-            let opts = nspg_agents::train::TrainOptions { resume, ..Default::default() };
+            let opts = nspg_agents::train::TrainOptions { resume, force, ..Default::default() };
             let summary = nspg_agents::train::train(&cfg, &run_dir, opts)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
         }
