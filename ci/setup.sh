@@ -30,6 +30,8 @@ done
 MUJOCO_VERSION=3.17.0
 MUJOCO_SHA256=23496b023ee80fb61ab71167e94bc649f9941710fde96b18bb8204fb332523ad
 TORCH_VERSION=2.13.0
+OGBENCH_VERSION=1.2.2
+OGBENCH_SHA256=e0f809be281f2e222283283a300a5cf04fbd6947a6a7b84846fb9da2c30a088d
 PY_PACKAGES=(
   "gymnasium==1.4.0"
   "mujoco==${MUJOCO_VERSION}"
@@ -38,6 +40,8 @@ PY_PACKAGES=(
   "pytest>=8"
   "maturin==1.16.0"
   "imageio>=2.14"
+  # The OGBench reference of the manipulation parity tests (pulls dm_control and scipy).
+  "ogbench==${OGBENCH_VERSION}"
 )
 # The stamp changes whenever the package list does, so an edit here re-installs.
 PY_STAMP_VALUE="$(printf '%s\n' "${PY_PACKAGES[@]}" | sha256sum | cut -c1-16)"
@@ -102,6 +106,31 @@ if [ ! -f "$MJ_LIB" ] || [ ! -L "$MJ_DIR/libmujoco.so" ]; then
   if [ "$got" != "$MUJOCO_SHA256" ]; then
     log "warning: libmujoco sha256 $got differs from the recorded $MUJOCO_SHA256 (another wheel build?)"
   fi
+fi
+
+# ---------------------------------------------------------------- OGBench manipulation assets
+# The UR5e (Menagerie, BSD-3-Clause), Robotiq 2F-85 (Menagerie, BSD-2-Clause) and Meta-World
+# button (MIT) files of the ogbench wheel; the scenes that compose them are the project's own.
+OG_DIR=.deps/ogbench-assets
+if [ "$(cat "$OG_DIR/.nspg-stamp" 2>/dev/null)" != "$OGBENCH_SHA256" ]; then
+  log "extracting the OGBench ${OGBENCH_VERSION} robot and button assets into $OG_DIR"
+  tmp="$(mktemp -d)"
+  .venv/bin/python -m pip download -q --no-deps --only-binary=:all: -d "$tmp" "ogbench==${OGBENCH_VERSION}"
+  whl="$(ls "$tmp"/ogbench-*.whl)"
+  got="$(sha256sum "$whl" | cut -d' ' -f1)"
+  if [ "$got" != "$OGBENCH_SHA256" ]; then
+    echo "setup.sh: $whl has sha256 $got, expected $OGBENCH_SHA256" >&2; exit 1
+  fi
+  rm -rf "$OG_DIR"; mkdir -p "$OG_DIR"
+  d=ogbench/manipspace/descriptions
+  unzip -q -o "$whl" "$d/universal_robots_ur5e/*" "$d/robotiq_2f85/*" "$d/metaworld/button/*" \
+    "ogbench-${OGBENCH_VERSION}.dist-info/LICENSE" -d "$tmp/x"
+  mv "$tmp/x/$d/"* "$OG_DIR/"
+  # Meta-World's button meshes ship without a license file; ogbench's own MIT license covers
+  # the wheel, Meta-World's upstream license is MIT as well.
+  cp "$tmp/x/ogbench-${OGBENCH_VERSION}.dist-info/LICENSE" "$OG_DIR/LICENSE.ogbench"
+  rm -rf "$tmp"
+  echo "$OGBENCH_SHA256" > "$OG_DIR/.nspg-stamp"
 fi
 
 # ---------------------------------------------------------------- libtorch

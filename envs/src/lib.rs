@@ -15,6 +15,7 @@ pub mod error;
 pub mod image;
 pub mod kwargs;
 pub mod locomotion;
+pub mod manipulation;
 pub mod maze;
 pub mod mujoco_env;
 pub mod physics;

@@ -16,6 +16,17 @@ struct Cli {
 enum Command {
     /// List the registered environment ids.
     List,
+    /// Write the compiled MuJoCo model (.mjb) of an OGBench manipulation scene (cube-single-v0,
+    /// cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, their visual- ids), for inspection and the
+    /// model parity test; the envs on these scenes are not registered yet.
+    Model {
+        /// The OGBench env id whose scene to compile.
+        #[arg(long)]
+        env: String,
+        /// Output .mjb file (load with mujoco.MjModel.from_binary_path).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Replay a float64 action sequence in an env and write the trajectory as .npz.
     Rollout {
         /// The env id, e.g. Hopper-v5.
@@ -313,6 +324,15 @@ fn main() -> anyhow::Result<()> {
                 let reg = nspg_envs::registration(id)?;
                 println!("{id:<28} max_episode_steps={:<5} {}", reg.max_episode_steps, reg.description);
             }
+        }
+        Command::Model { env, out } => {
+            let objects = nspg_envs::manipulation::scene::Objects::from_env_id(&env).with_context(|| {
+                format!("'{env}' is not an OGBench manipulation id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, visual-...)")
+            })?;
+            let opts = nspg_envs::manipulation::scene::SceneOptions::for_obs(env.starts_with("visual-"));
+            let model = nspg_envs::manipulation::scene::compile(objects, opts)?;
+            model.save_to_file(&out).map_err(|e| anyhow::anyhow!("writing {}: {e}", out.display()))?;
+            eprintln!("wrote the {} scene (nq {}, nbody {}) to {}", objects.family(), model.ffi().nq, model.ffi().nbody, out.display());
         }
         Command::Rollout { env, kwargs, seed, actions, init_state, out } => {
             let kwargs: serde_json::Value = serde_json::from_str(&kwargs).context("--kwargs is not valid JSON")?;

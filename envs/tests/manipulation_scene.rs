@@ -1,0 +1,48 @@
+//! The OGBench manipulation scenes compile with the sizes of envs.md §5.2's table, the arm's PD
+//! gains edited as `post_compilation` does, and a missing asset folder is an error that says to
+//! run `ci/setup.sh` (the array-by-array comparison with ogbench is
+//! `tests/parity/test_manip_models.py`).
+
+use mujoco_rs::prelude::*;
+use nspg_envs::manipulation::scene::{compile, compile_with, Objects, SceneOptions, ARM_KP};
+
+#[test]
+fn scenes_have_the_reference_sizes_and_gains() {
+    // (objects, nbody, njnt, nq, nv, nu, ngeom, nmesh, nmocap, neq, ntendon)
+    let table = [
+        (Objects::Cubes(1), 26, 15, 21, 20, 7, 64, 28, 1, 3, 1),
+        (Objects::Cubes(2), 28, 16, 28, 26, 7, 66, 28, 2, 3, 1),
+        (Objects::Buttons(3, 3), 42, 23, 23, 23, 7, 170, 33, 0, 3, 1),
+        (Objects::Buttons(4, 4), 56, 30, 30, 30, 7, 254, 33, 0, 3, 1),
+    ];
+    for (objects, nbody, njnt, nq, nv, nu, ngeom, nmesh, nmocap, neq, ntendon) in table {
+        let m = compile(objects, SceneOptions::for_obs(false)).unwrap_or_else(|e| panic!("{objects:?}: {e}"));
+        let f = m.ffi();
+        assert_eq!(
+            (f.nbody, f.njnt, f.nq, f.nv, f.nu, f.ngeom, f.nmesh, f.nmocap, f.neq, f.ntendon),
+            (nbody, njnt, nq, nv, nu, ngeom, nmesh, nmocap, neq, ntendon),
+            "{}",
+            objects.family()
+        );
+        assert_eq!(f.opt.timestep, 0.002);
+        let shoulder = m.name_to_id(MjtObjBase::mjOBJ_ACTUATOR, "ur5e/shoulder_pan").expect("arm actuator");
+        assert_eq!(m.actuator_gainprm()[shoulder][0], ARM_KP[0]);
+        assert_eq!(m.actuator_biasprm()[shoulder][1], -ARM_KP[0]);
+        assert_eq!(m.actuator_biasprm()[shoulder][2], -400.0, "kd stays the XML's");
+        for name in ["ur5e/robotiq/pinch", "ur5e/attachment_site"] {
+            assert!(m.name_to_id(MjtObjBase::mjOBJ_SITE, name).is_some(), "{name}");
+        }
+        assert!(m.name_to_id(MjtObjBase::mjOBJ_CAMERA, "front_pixels").is_some());
+    }
+    let id = |s: &str| Objects::from_env_id(s);
+    assert_eq!(id("visual-puzzle-4x4-singletask-task1-v0"), Some(Objects::Buttons(4, 4)));
+    assert_eq!(id("cube-double-play-v0"), Some(Objects::Cubes(2)));
+    assert_eq!(id("cube-triple-v0"), None);
+}
+
+#[test]
+fn a_missing_asset_folder_says_to_run_setup() {
+    let dir = std::path::Path::new("/nonexistent/ogbench-assets");
+    let msg = compile_with(Objects::Cubes(1), SceneOptions::for_obs(false), dir).map(|_| ()).expect_err("no assets").to_string();
+    assert!(msg.contains("ci/setup.sh") && msg.contains("/nonexistent/ogbench-assets/universal_robots_ur5e/ur5e.xml"), "{msg}");
+}
