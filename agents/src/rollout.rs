@@ -20,8 +20,11 @@ pub struct RolloutArgs {
     pub seed: u64,
     /// A float64 `.npy` file of shape (steps, action_dim).
     pub actions: PathBuf,
-    /// An optional `.npz` with `qpos` and `qvel` to start from instead of the seeded reset noise.
+    /// An optional `.npz` to start from instead of the seeded reset state: `qpos` and `qvel`,
+    /// or the full state (`init/<key>` as this command writes it, or the same keys unprefixed).
     pub init_state: Option<PathBuf>,
+    /// Gymnasium's reset `options` (`task_id` for OGBench's evaluation tasks).
+    pub reset_options: ResetOptions,
     /// Where to write the trajectory `.npz`.
     pub out: PathBuf,
 }
@@ -45,6 +48,17 @@ pub struct Trajectory {
     pub info: Vec<(&'static str, Vec<f64>)>,
     /// Numeric reset-info values (empty when the episode started from an injected state).
     pub reset_info: Vec<(&'static str, f64)>,
+    /// The full state after reset (or after the injection): `Env::full_state`.
+    pub init: Vec<(String, Vec<f64>)>,
+}
+
+/// A state to start from: qpos/qvel, or a full state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum InitState {
+    /// `Env::set_state`.
+    QposQvel(State),
+    /// `Env::set_full_state`.
+    Full(Vec<(String, Vec<f64>)>),
 }
 
 fn info_number(v: &InfoValue) -> Option<f64> {
@@ -58,10 +72,13 @@ fn info_number(v: &InfoValue) -> Option<f64> {
 
 /// Runs one episode of `env` from `reset(seed)` (then `set_state(init)` if given) with the rows of
 /// `actions`, stopping at termination, truncation or the end of the actions.
-pub fn run_episode(env: &mut dyn Env, seed: u64, init: Option<&State>, actions: &Array2<f64>) -> anyhow::Result<Trajectory> {
-    let (mut obs0, mut reset_info) = env.reset(Some(seed), &ResetOptions::default())?;
+pub fn run_episode(env: &mut dyn Env, seed: u64, options: &ResetOptions, init: Option<&InitState>, actions: &Array2<f64>) -> anyhow::Result<Trajectory> {
+    let (mut obs0, mut reset_info) = env.reset(Some(seed), options)?;
     if let Some(state) = init {
-        env.set_state(state)?;
+        match state {
+            InitState::QposQvel(s) => env.set_state(s)?,
+            InitState::Full(entries) => env.set_full_state(entries)?,
+        }
         obs0 = env.observation();
         // The reset info described the seeded state that was just replaced.
         reset_info = Default::default();
@@ -76,6 +93,7 @@ pub fn run_episode(env: &mut dyn Env, seed: u64, init: Option<&State>, actions: 
         qvel: vec![s0.qvel],
         info: vec![],
         reset_info: reset_info.iter().filter_map(|(k, v)| info_number(v).map(|x| (k, x))).collect(),
+        init: env.full_state(),
     };
     for (i, row) in actions.rows().into_iter().enumerate() {
         let action: Vec<f64> = row.to_vec();
@@ -142,9 +160,38 @@ pub fn write_trajectory(path: &Path, t: &Trajectory) -> anyhow::Result<()> {
     for (k, x) in &t.reset_info {
         arrays.push((format!("reset_info/{k}"), Array::F64(Array1::from(vec![*x]).into_dyn())));
     }
+    for (k, v) in &t.init {
+        let a = match k.as_str() {
+            "task_id" | "elapsed_steps" | "target_block" => Array::I64(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] as i64])?),
+            "success" => Array::Bool(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] != 0.0])?),
+            "button_states" | "target_button_states" => Array::I64(Array1::from(v.iter().map(|&x| x as i64).collect::<Vec<_>>()).into_dyn()),
+            "mocap_pos" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 3, 3]), v.clone())?),
+            "mocap_quat" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 4, 4]), v.clone())?),
+            "cfrc_ext" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 6, 6]), v.clone())?),
+            _ => Array::F64(Array1::from(v.clone()).into_dyn()),
+        };
+        arrays.push((format!("init/{k}"), a));
+    }
     let named: Vec<(&str, Array)> = arrays.iter().map(|(k, a)| (k.as_str(), a.clone())).collect();
     write_npz(path, &named, false)?;
     Ok(())
+}
+
+/// Reads a start state from an `.npz`: the full state when it has `init/qpos` (a trajectory of
+/// `nspg rollout`; the `init/` keys are used) or `qacc_warmstart` (the same keys unprefixed),
+/// else `qpos` and `qvel` (1-D arrays, or the first row of 2-D ones).
+pub fn read_init_state(path: &Path) -> anyhow::Result<InitState> {
+    let arrays = read_npz(path)?;
+    let flat = |a: &Array| -> Vec<f64> { a.to_f64().iter().copied().collect() };
+    if arrays.contains_key("init/qpos") {
+        return Ok(InitState::Full(
+            arrays.iter().filter_map(|(k, a)| k.strip_prefix("init/").map(|k| (k.to_string(), flat(a)))).collect(),
+        ));
+    }
+    if arrays.contains_key("qacc_warmstart") {
+        return Ok(InitState::Full(arrays.iter().map(|(k, a)| (k.clone(), flat(a))).collect()));
+    }
+    Ok(InitState::QposQvel(read_state(path)?))
 }
 
 /// Reads `qpos` and `qvel` from an `.npz` (1-D arrays, or the first row of 2-D ones).
@@ -168,6 +215,23 @@ pub fn read_state(path: &Path) -> anyhow::Result<State> {
     Ok(State { qpos: get("qpos")?, qvel: get("qvel")? })
 }
 
+/// Gymnasium-style reset options from JSON: `{}` or `{"task_id": N}` (N ≥ 1).
+pub fn parse_reset_options(json: &str) -> anyhow::Result<ResetOptions> {
+    let v: Value = serde_json::from_str(json).map_err(|e| anyhow::anyhow!("--reset-options is not valid JSON: {e}"))?;
+    let Value::Object(map) = v else { anyhow::bail!("--reset-options must be a JSON object, got {json}") };
+    let mut out = ResetOptions::default();
+    for (k, v) in map {
+        match k.as_str() {
+            "task_id" => {
+                let t = v.as_u64().filter(|&t| t >= 1).ok_or_else(|| anyhow::anyhow!("--reset-options task_id must be an integer >= 1, got {v}"))?;
+                out.task_id = Some(t as usize);
+            }
+            other => anyhow::bail!("--reset-options: unknown option '{other}' (valid: task_id)"),
+        }
+    }
+    Ok(out)
+}
+
 /// The whole `nspg rollout` command.
 pub fn rollout(args: &RolloutArgs) -> anyhow::Result<Trajectory> {
     let mut env = make(&args.env, &args.kwargs)?;
@@ -182,8 +246,8 @@ pub fn rollout(args: &RolloutArgs) -> anyhow::Result<Trajectory> {
             args.env
         );
     }
-    let init = args.init_state.as_deref().map(read_state).transpose()?;
-    let t = run_episode(env.as_mut(), args.seed, init.as_ref(), &actions)?;
+    let init = args.init_state.as_deref().map(read_init_state).transpose()?;
+    let t = run_episode(env.as_mut(), args.seed, &args.reset_options, init.as_ref(), &actions)?;
     write_trajectory(&args.out, &t)?;
     Ok(t)
 }

@@ -142,6 +142,25 @@ pub trait Env: Send + std::fmt::Debug {
     fn state(&self) -> State;
     /// Sets qpos/qvel and recomputes derived quantities (Gymnasium's `set_state`, with `mj_forward`).
     fn set_state(&mut self, state: &State) -> Result<()>;
+    /// Every array needed to continue the episode exactly (`qpos`, `qvel`, and for envs whose
+    /// dynamics or task need more: `qacc_warmstart`, `mocap_pos`, `mocap_quat`, `cfrc_ext`,
+    /// `elapsed_steps`, task keys such as `task_id`, `success`, `button_states`), flattened.
+    fn full_state(&self) -> Vec<(String, Vec<f64>)> {
+        let s = self.state();
+        vec![("qpos".into(), s.qpos), ("qvel".into(), s.qvel)]
+    }
+    /// Restores what [`Env::full_state`] returned (a subset of its keys; `qpos` and `qvel` are
+    /// required); an unknown key or a wrong length is an error naming it, and nothing moves.
+    fn set_full_state(&mut self, entries: &[(String, Vec<f64>)]) -> Result<()> {
+        let get = |k: &str| entries.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone());
+        if let Some((k, _)) = entries.iter().find(|(k, _)| k != "qpos" && k != "qvel") {
+            return Err(crate::error::EnvError::BadState(format!("this env's state has no key '{k}' (keys: qpos, qvel)")));
+        }
+        match (get("qpos"), get("qvel")) {
+            (Some(qpos), Some(qvel)) => self.set_state(&State { qpos, qvel }),
+            _ => Err(crate::error::EnvError::BadState("the state needs qpos and qvel".into())),
+        }
+    }
     /// The current observation, computed from the current state (pixel envs: the last frame).
     fn observation(&self) -> Observation;
     /// Renders an RGB frame (H×W×3 bytes, top row first) of the current state with the env's

@@ -66,6 +66,15 @@ pub trait Task: Send + 'static {
     fn after_step(&mut self, physics: &mut Physics, ctrl: &[f64], dt: f64) -> Result<Outcome>;
     /// The info dict of `reset`.
     fn reset_info(&self, physics: &Physics) -> Info;
+    /// Task state beyond the physics that an exact replay needs (`task_id`, `success`, ...).
+    fn task_state(&self) -> Vec<(String, Vec<f64>)> {
+        Vec::new()
+    }
+    /// Restores one key of [`Task::task_state`]; `Ok(false)` for a key the task does not have.
+    /// Called after the physics keys are restored.
+    fn set_task_state(&mut self, _physics: &Physics, _key: &str, _value: &[f64]) -> Result<bool> {
+        Ok(false)
+    }
     /// The env's free camera for `render()` (Gymnasium's `DEFAULT_CAMERA_CONFIG`).
     fn default_camera_config(&self) -> CameraConfig {
         CameraConfig::default()
@@ -263,6 +272,100 @@ impl<T: Task> Env for MujocoEnv<T> {
         State { qpos: self.physics.data().qpos().to_vec(), qvel: self.physics.data().qvel().to_vec() }
     }
 
+    fn full_state(&self) -> Vec<(String, Vec<f64>)> {
+        let d = self.physics.data();
+        let mut out = vec![
+            ("qpos".to_string(), d.qpos().to_vec()),
+            ("qvel".to_string(), d.qvel().to_vec()),
+            ("qacc_warmstart".to_string(), d.qacc_warmstart().to_vec()),
+        ];
+        if !d.mocap_pos().is_empty() {
+            out.push(("mocap_pos".into(), d.mocap_pos().iter().flatten().copied().collect()));
+            out.push(("mocap_quat".into(), d.mocap_quat().iter().flatten().copied().collect()));
+        }
+        out.push(("cfrc_ext".into(), d.cfrc_ext().iter().flatten().copied().collect()));
+        out.push(("elapsed_steps".into(), vec![self.elapsed_steps as f64]));
+        out.extend(self.task.task_state());
+        out
+    }
+
+    /// Restores a [`full_state`](Env::full_state): qpos, qvel and mocap, `mj_forward`, then the
+    /// solver warm start and `cfrc_ext` (which `mj_forward` leaves alone), the step counter and
+    /// the task's keys. Every key and length is checked before anything moves.
+    fn set_full_state(&mut self, entries: &[(String, Vec<f64>)]) -> Result<()> {
+        let (nq, nv) = (self.physics.nq(), self.physics.nv());
+        let nmocap = self.physics.data().mocap_pos().len();
+        let nbody = self.physics.data().cfrc_ext().len();
+        let known: Vec<String> = self.full_state().into_iter().map(|(k, _)| k).collect();
+        for (k, v) in entries {
+            let want = match k.as_str() {
+                "qpos" => Some(nq),
+                "qvel" | "qacc_warmstart" => Some(nv),
+                "mocap_pos" => Some(3 * nmocap),
+                "mocap_quat" => Some(4 * nmocap),
+                "cfrc_ext" => Some(6 * nbody),
+                "elapsed_steps" => Some(1),
+                other if known.iter().any(|n| n == other) => None,
+                other => {
+                    return Err(EnvError::BadState(format!("{}: the state has no key '{other}' (keys: {})", self.spec.id, known.join(", "))));
+                }
+            };
+            if let Some(n) = want
+                && v.len() != n
+            {
+                return Err(EnvError::BadState(format!("{}: '{k}' has {} entries, expected {n}", self.spec.id, v.len())));
+            }
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(EnvError::BadState(format!("{}: '{k}'[{i}] is not finite", self.spec.id)));
+            }
+        }
+        let get = |k: &str| entries.iter().find(|(n, _)| n == k).map(|(_, v)| v.as_slice());
+        let (Some(qpos), Some(qvel)) = (get("qpos"), get("qvel")) else {
+            return Err(EnvError::BadState(format!("{}: the state needs qpos and qvel", self.spec.id)));
+        };
+        if let Some(e) = get("elapsed_steps").map(|e| e[0])
+            && (e < 0.0 || e.fract() != 0.0)
+        {
+            return Err(EnvError::BadState(format!("{}: elapsed_steps {e} is not a step count", self.spec.id)));
+        }
+        {
+            let d = self.physics.data_mut();
+            d.qpos_mut().copy_from_slice(qpos);
+            d.qvel_mut().copy_from_slice(qvel);
+            if let Some(p) = get("mocap_pos") {
+                d.mocap_pos_mut().iter_mut().flatten().zip(p).for_each(|(x, &y)| *x = y);
+            }
+            if let Some(q) = get("mocap_quat") {
+                d.mocap_quat_mut().iter_mut().flatten().zip(q).for_each(|(x, &y)| *x = y);
+            }
+        }
+        self.physics.forward();
+        {
+            let d = self.physics.data_mut();
+            if let Some(w) = get("qacc_warmstart") {
+                d.qacc_warmstart_mut().copy_from_slice(w);
+            }
+            if let Some(f) = get("cfrc_ext") {
+                d.cfrc_ext_mut().iter_mut().flatten().zip(f).for_each(|(x, &y)| *x = y);
+            }
+        }
+        if let Some(e) = get("elapsed_steps") {
+            self.elapsed_steps = e[0] as usize;
+        }
+        for (k, v) in entries {
+            if !matches!(k.as_str(), "qpos" | "qvel" | "qacc_warmstart" | "mocap_pos" | "mocap_quat" | "cfrc_ext" | "elapsed_steps")
+                && !self.task.set_task_state(&self.physics, k, v)?
+            {
+                return Err(EnvError::BadState(format!("{}: the state has no key '{k}'", self.spec.id)));
+            }
+        }
+        self.needs_reset = false;
+        if self.obs_type == ObsType::Pixels {
+            self.obs_now()?;
+        }
+        Ok(())
+    }
+
     /// Sets qpos/qvel (with `mj_forward`); with pixel observations also renders the frame of
     /// the new state, so `observation()` describes it.
     fn set_state(&mut self, state: &State) -> Result<()> {
@@ -342,6 +445,11 @@ pub fn xml_file_kwarg(kw: &mut Kwargs, default_name: &str) -> Result<Option<Stri
 /// Reads Gymnasium's `MujocoEnv` rendering keyword arguments plus nspg's `render_quality`
 /// (`reference` | `fast`) and `obs_type` (`state` | `pixels`).
 pub fn render_kwargs(kw: &mut Kwargs) -> Result<RenderKwargs> {
+    render_kwargs_sized(kw, (480, 480))
+}
+
+/// As [`render_kwargs`], with the family's default frame size (OGBench's envs: 200×200).
+pub fn render_kwargs_sized(kw: &mut Kwargs, default_size: (usize, usize)) -> Result<RenderKwargs> {
     let bad = |key: &str, reason: String| EnvError::BadKwarg { env: "render".into(), key: key.into(), reason };
     let render_mode = kw.opt_string("render_mode")?;
     if let Some(m) = &render_mode
@@ -392,8 +500,8 @@ pub fn render_kwargs(kw: &mut Kwargs) -> Result<RenderKwargs> {
     };
     Ok(RenderKwargs {
         render_mode,
-        width: kw.positive_usize("width", 480)?,
-        height: kw.positive_usize("height", 480)?,
+        width: kw.positive_usize("width", default_size.0)?,
+        height: kw.positive_usize("height", default_size.1)?,
         camera_id,
         camera_name,
         default_camera_config,

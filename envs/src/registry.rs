@@ -40,6 +40,7 @@ impl std::fmt::Debug for Registration {
 pub fn registrations() -> Vec<Registration> {
     let mut out = crate::locomotion::registrations();
     out.extend(crate::maze::registrations());
+    out.extend(crate::manipulation::registrations());
     out
 }
 

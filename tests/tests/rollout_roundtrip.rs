@@ -14,7 +14,7 @@ fn trajectory_file_matches_a_direct_run() {
         let rows = random_actions(env.as_ref(), 120, 4);
         let dim = rows[0].len();
         let actions = Array2::from_shape_vec((rows.len(), dim), rows.concat()).expect("shape");
-        let t = run_episode(env.as_mut(), 9, None, &actions).expect("episode");
+        let t = run_episode(env.as_mut(), 9, &nspg_envs::ResetOptions::default(), None, &actions).expect("episode");
         let path = dir.path().join(format!("{id}.npz"));
         write_trajectory(&path, &t).expect("write");
         let back = read_npz(&path).expect("read");

@@ -41,9 +41,13 @@ enum Command {
         /// A float64 .npy of shape (steps, action_dim).
         #[arg(long)]
         actions: PathBuf,
-        /// An .npz with qpos and qvel to start from instead of the seeded reset noise.
+        /// An .npz to start from instead of the seeded reset: qpos and qvel, or a full state
+        /// (the init/<key> arrays this command writes, or the same keys unprefixed).
         #[arg(long)]
         init_state: Option<PathBuf>,
+        /// Reset options as a JSON object, as Gymnasium's options, e.g. '{"task_id": 3}'.
+        #[arg(long, default_value = "{}")]
+        reset_options: String,
         /// Output .npz (keys obs, reward, terminated, truncated, qpos, qvel, info/*).
         #[arg(long)]
         out: PathBuf,
@@ -334,9 +338,10 @@ fn main() -> anyhow::Result<()> {
             model.save_to_file(&out).map_err(|e| anyhow::anyhow!("writing {}: {e}", out.display()))?;
             eprintln!("wrote the {} scene (nq {}, nbody {}) to {}", objects.family(), model.ffi().nq, model.ffi().nbody, out.display());
         }
-        Command::Rollout { env, kwargs, seed, actions, init_state, out } => {
+        Command::Rollout { env, kwargs, seed, actions, init_state, reset_options, out } => {
             let kwargs: serde_json::Value = serde_json::from_str(&kwargs).context("--kwargs is not valid JSON")?;
-            let args = nspg_agents::rollout::RolloutArgs { env, kwargs, seed, actions, init_state, out };
+            let reset_options = nspg_agents::rollout::parse_reset_options(&reset_options)?;
+            let args = nspg_agents::rollout::RolloutArgs { env, kwargs, seed, actions, init_state, reset_options, out };
             let t = nspg_agents::rollout::rollout(&args)?;
             eprintln!("wrote {} steps to {}", t.reward.len(), args.out.display());
         }

@@ -1,4 +1,57 @@
-//! OGBench manipulation (cube-single, cube-double, puzzle-3x3, puzzle-4x4): the scenes so far
-//! ([`scene`]); the envs, tasks and controller come next (see the README's status line).
+//! OGBench manipulation (ogbench 1.2.2 `manipspace`): the scenes ([`scene`]), ogbench's
+//! rotation arithmetic ([`lie`]) and differential-IK controller ([`ik`]), and the cube envs
+//! ([`cube`]). The family's ids are [`registrations`]; puzzles and the `visual-` ids come next.
 
+pub mod cube;
+pub mod ik;
+pub mod lie;
 pub mod scene;
+
+use std::sync::Arc;
+
+use crate::env::{Env, EnvSpec};
+use crate::error::Result;
+use crate::kwargs::Kwargs;
+use crate::mujoco_env::{render_kwargs_sized, MujocoEnv};
+use crate::physics::Physics;
+use crate::registry::Registration;
+
+/// Builds a cube env: the composed scene, the arm-only IK model, the task.
+fn build_cube(kw: &mut Kwargs, spec: EnvSpec, num_cubes: usize, singletask: Option<usize>) -> Result<Box<dyn Env>> {
+    let cfg = cube::CubeConfig::from_kwargs(kw, num_cubes, singletask)?;
+    let mut render = render_kwargs_sized(kw, (200, 200))?;
+    if render.camera_id.is_none() && render.camera_name.is_none() {
+        // ogbench renders state envs with the `front` camera.
+        render.camera_name = Some("front".into());
+    }
+    let objects = scene::Objects::Cubes(num_cubes);
+    let opts = scene::SceneOptions { size: (render.width, render.height), pixels: false, transparent_arm: true };
+    let mut physics = Physics::new(scene::compile(objects, opts)?)?;
+    let assets = scene::assets_dir()?;
+    let ik_model = Physics::from_xml_path(&assets.join("universal_robots_ur5e/ur5e.xml"))?;
+    let ik = ik::DiffIk::new(ik_model, "attachment_site")?;
+    let task = cube::CubeTask::new(cfg, &mut physics, ik)?;
+    Ok(Box::new(MujocoEnv::new(physics, task, spec)?.with_render(&render)?))
+}
+
+/// The cube ids: goal-conditioned `cube-{single,double}-v0`, singletask `-singletask-v0` (the
+/// default task 2) and `-singletask-task{1..5}-v0`.
+pub fn registrations() -> Vec<Registration> {
+    let mut out = Vec::new();
+    for (name, n, steps) in [("single", 1usize, 200usize), ("double", 2, 500)] {
+        let reg = |id: String, description: String, singletask: Option<usize>| Registration {
+            id,
+            max_episode_steps: steps,
+            reward_threshold: None,
+            ref_scores: None,
+            description,
+            build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| build_cube(kw, spec, n, singletask)),
+        };
+        out.push(reg(format!("cube-{name}-v0"), format!("OGBench cube-{name} (goal-conditioned, 5 evaluation tasks)"), None));
+        out.push(reg(format!("cube-{name}-singletask-v0"), format!("OGBench cube-{name}, singletask (default task 2)"), Some(2)));
+        for t in 1..=5 {
+            out.push(reg(format!("cube-{name}-singletask-task{t}-v0"), format!("OGBench cube-{name}, singletask task {t}"), Some(t)));
+        }
+    }
+    out
+}

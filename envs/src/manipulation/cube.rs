@@ -1,0 +1,634 @@
+//! OGBench's cube envs (`cube-single`, `cube-double`; ogbench 1.2.2 `CubeEnv`), state
+//! observations, task and data-collection modes, goal-conditioned and singletask ids.
+//!
+//! Per step (20 Hz): the 5-D action (relative pinch position ±5 cm, yaw ±0.3 rad, gripper
+//! opening ±1; not clipped, as ogbench) becomes an effector target, the differential-IK
+//! controller on the arm-only model turns it into the arm's position targets, then 25 × `mj_step`
+//! and `mj_rnePostConstraint`. As in ogbench, positions read after a step (effector, yaw, the
+//! next step's IK start) are MuJoCo's from the last substep's start (one substep stale), and the
+//! gripper-contact entry reads `cfrc_ext` of the last substep.
+//!
+//! One departure on purpose: the reset's two stabilising steps draw their actions from the env's
+//! seeded generator, so `reset(seed)` is reproducible (ogbench draws them from a fresh, unseeded
+//! action space, so its resets are not).
+
+use crate::env::{Info, InfoValue, ResetOptions};
+use crate::error::{EnvError, Result};
+use crate::kwargs::Kwargs;
+use crate::manipulation::ik::DiffIk;
+use crate::manipulation::lie::{self, Quat, Se3};
+use crate::mujoco_env::{Outcome, Task};
+use crate::physics::Physics;
+use crate::rng::Rng;
+use crate::space::{BoxSpace, DType};
+use mujoco_rs::prelude::*;
+
+/// The arm's home joint positions.
+pub const HOME: [f64; 6] = [-std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, 0.0];
+/// `action_range`: the unnormalised action is `a · ACTION_RANGE`.
+pub const ACTION_RANGE: [f64; 5] = [0.05, 0.05, 0.05, 0.3, 1.0];
+/// Effector position bounds of the controller's target.
+pub const WORKSPACE: [[f64; 3]; 2] = [[0.25, -0.35, 0.02], [0.6, 0.35, 0.35]];
+/// "Effector down": 180° about x.
+pub const EFFECTOR_DOWN: Quat = [0.0, 1.0, 0.0, 0.0];
+/// Observation centre and scales.
+const XYZ_CENTER: [f64; 3] = [0.425, 0.0, 0.0];
+const XYZ_SCALER: f64 = 10.0;
+const GRIPPER_SCALER: f64 = 3.0;
+/// A cube is at its target within this distance (position only).
+pub const SUCCESS_RADIUS: f64 = 0.04;
+
+/// When success, reward and termination are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum SuccessTiming {
+    /// From the state before the action (singletask ids).
+    Pre,
+    /// From the state after the action (goal-conditioned ids).
+    Post,
+}
+
+/// ogbench's `mode`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Mode {
+    /// Evaluation: the 5 tasks.
+    Task,
+    /// Play-data collection: random scenes and targets for the scripted oracles.
+    DataCollection,
+}
+
+/// A task: initial and goal cube positions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CubeTaskInfo {
+    /// ogbench's task name.
+    pub name: &'static str,
+    /// Initial positions, one per cube.
+    pub init: Vec<[f64; 3]>,
+    /// Goal positions, one per cube.
+    pub goal: Vec<[f64; 3]>,
+}
+
+/// The 5 evaluation tasks of `n` cubes (envs.md §5.6).
+pub fn tasks(n: usize) -> Vec<CubeTaskInfo> {
+    let t = |name, init: &[[f64; 3]], goal: &[[f64; 3]]| CubeTaskInfo { name, init: init.to_vec(), goal: goal.to_vec() };
+    match n {
+        1 => vec![
+            t("task1_horizontal", &[[0.425, 0.1, 0.02]], &[[0.425, -0.1, 0.02]]),
+            t("task2_vertical1", &[[0.35, 0.0, 0.02]], &[[0.50, 0.0, 0.02]]),
+            t("task3_vertical2", &[[0.50, 0.0, 0.02]], &[[0.35, 0.0, 0.02]]),
+            t("task4_diagonal1", &[[0.35, -0.2, 0.02]], &[[0.50, 0.2, 0.02]]),
+            t("task5_diagonal2", &[[0.35, 0.2, 0.02]], &[[0.50, -0.2, 0.02]]),
+        ],
+        _ => vec![
+            t("task1_single_pnp", &[[0.425, 0.0, 0.02], [0.425, -0.1, 0.02]], &[[0.425, 0.0, 0.02], [0.425, 0.1, 0.02]]),
+            t("task2_double_pnp1", &[[0.35, -0.1, 0.02], [0.50, -0.1, 0.02]], &[[0.35, 0.1, 0.02], [0.50, 0.1, 0.02]]),
+            t("task3_double_pnp2", &[[0.35, 0.0, 0.02], [0.50, 0.0, 0.02]], &[[0.425, -0.2, 0.02], [0.425, 0.2, 0.02]]),
+            t("task4_swap", &[[0.425, -0.1, 0.02], [0.425, 0.1, 0.02]], &[[0.425, 0.1, 0.02], [0.425, -0.1, 0.02]]),
+            t("task5_stack", &[[0.425, -0.2, 0.02], [0.425, 0.2, 0.02]], &[[0.425, 0.0, 0.02], [0.425, 0.0, 0.06]]),
+        ],
+    }
+}
+
+/// The cube envs' keyword arguments, with ogbench's names and defaults.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CubeConfig {
+    /// Number of cubes (`env_type` single = 1, double = 2).
+    pub num_cubes: usize,
+    /// `terminate_at_goal`.
+    pub terminate_at_goal: bool,
+    /// `success_timing`.
+    pub success_timing: SuccessTiming,
+    /// `mode`.
+    pub mode: Mode,
+    /// `reward_task_id`: singletask mode with this task (0 = the default task 2).
+    pub reward_task_id: Option<usize>,
+    /// `permute_blocks`: shuffle which cube goes where at each task reset.
+    pub permute_blocks: bool,
+    /// `visualize_info` (colours only; no effect on state observations).
+    pub visualize_info: bool,
+}
+
+impl CubeConfig {
+    /// Reads the keyword arguments over the defaults of a registered id.
+    pub fn from_kwargs(kw: &mut Kwargs, num_cubes: usize, singletask: Option<usize>) -> Result<Self> {
+        let bad = |key: &str, reason: String| EnvError::BadKwarg { env: format!("cube-{num_cubes}"), key: key.into(), reason };
+        match kw.opt_string("ob_type")?.as_deref() {
+            None | Some("states") => {}
+            Some("pixels") => return Err(bad("ob_type", "pixel observations of the manipulation envs are not implemented yet (visual- ids come next)".into())),
+            Some(o) => return Err(bad("ob_type", format!("unknown observation type '{o}' (valid: states, pixels)"))),
+        }
+        let success_timing = match kw.opt_string("success_timing")?.as_deref() {
+            None => if singletask.is_some() { SuccessTiming::Pre } else { SuccessTiming::Post },
+            Some("pre") => SuccessTiming::Pre,
+            Some("post") => SuccessTiming::Post,
+            Some(o) => return Err(bad("success_timing", format!("'{o}' is not pre or post"))),
+        };
+        let mode = match kw.opt_string("mode")?.as_deref() {
+            None | Some("task") => Mode::Task,
+            Some("data_collection") => Mode::DataCollection,
+            Some(o) => return Err(bad("mode", format!("unknown mode '{o}' (valid: task, data_collection)"))),
+        };
+        let reward_task_id = match kw.ignored("reward_task_id") {
+            None => singletask,
+            Some(serde_json::Value::Null) => None,
+            Some(v) => match v.as_u64() {
+                Some(0) => Some(2),
+                Some(i @ 1..=5) => Some(i as usize),
+                _ => return Err(bad("reward_task_id", format!("{v} is not a task id (0 = default, or 1..=5)"))),
+            },
+        };
+        for key in ["physics_timestep", "control_timestep"] {
+            if let Some(v) = kw.ignored(key) {
+                let want = if key == "physics_timestep" { 0.002 } else { 0.05 };
+                if v.as_f64() != Some(want) {
+                    return Err(bad(key, format!("only ogbench's {want} is supported, got {v}")));
+                }
+            }
+        }
+        if kw.bool("use_oracle_rep", false)? {
+            return Err(bad("use_oracle_rep", "oracle goal representations are not implemented yet".into()));
+        }
+        let _ = kw.bool("pixel_transparent_arm", true)?;
+        Ok(Self {
+            num_cubes,
+            terminate_at_goal: kw.bool("terminate_at_goal", true)?,
+            success_timing,
+            mode,
+            reward_task_id,
+            permute_blocks: kw.bool("permute_blocks", singletask.is_none())?,
+            visualize_info: kw.bool("visualize_info", true)?,
+        })
+    }
+}
+
+/// Info keys per cube (static names for the info dict).
+const BLOCK_POS: [&str; 2] = ["privileged/block_0_pos", "privileged/block_1_pos"];
+const BLOCK_QUAT: [&str; 2] = ["privileged/block_0_quat", "privileged/block_1_quat"];
+const BLOCK_YAW: [&str; 2] = ["privileged/block_0_yaw", "privileged/block_1_yaw"];
+
+/// The cube task over the composed scene.
+#[derive(Debug)]
+pub struct CubeTask {
+    cfg: CubeConfig,
+    ik: DiffIk,
+    t_pa: Se3,
+    arm_qpos: [usize; 6],
+    arm_dof: [usize; 6],
+    arm_act: [usize; 6],
+    gripper_act: usize,
+    driver_qpos: usize,
+    driver_dof: usize,
+    pinch: usize,
+    right_pad: usize,
+    cube_qpos: Vec<usize>,
+    cube_mocap: Vec<usize>,
+    tasks: Vec<CubeTaskInfo>,
+    cur_task: Option<usize>,
+    target_block: usize,
+    success: bool,
+    /// The state before the last step (ogbench's `_prev_qpos`/`_prev_qvel`).
+    prev_qpos: Vec<f64>,
+    prev_qvel: Vec<f64>,
+    /// `success_timing = pre`: success, reward and termination of the state before the action.
+    pre: Option<(bool, f64, bool)>,
+    goal_ob: Option<Vec<f64>>,
+}
+
+fn id(m: &MjModel, kind: MjtObjBase, kind_name: &'static str, name: &str) -> Result<usize> {
+    m.name_to_id(kind, name).ok_or_else(|| EnvError::MissingElement { kind: kind_name, name: name.to_string() })
+}
+
+const ARM_JOINTS: [&str; 6] = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"];
+
+impl CubeTask {
+    /// The task for the compiled scene in `physics` (at qpos0, after `mj_resetData` + `mj_forward`).
+    pub fn new(cfg: CubeConfig, physics: &mut Physics, ik: DiffIk) -> Result<Self> {
+        physics.reset();
+        physics.forward();
+        let m = physics.model();
+        let mut arm_qpos = [0; 6];
+        let mut arm_dof = [0; 6];
+        let mut arm_act = [0; 6];
+        for (i, n) in ARM_JOINTS.iter().enumerate() {
+            let j = id(m, MjtObjBase::mjOBJ_JOINT, "joint", &format!("ur5e/{n}_joint"))?;
+            arm_qpos[i] = m.jnt_qposadr()[j] as usize;
+            arm_dof[i] = m.jnt_dofadr()[j] as usize;
+            arm_act[i] = id(m, MjtObjBase::mjOBJ_ACTUATOR, "actuator", &format!("ur5e/{n}"))?;
+        }
+        let driver = id(m, MjtObjBase::mjOBJ_JOINT, "joint", "ur5e/robotiq/right_driver_joint")?;
+        let pinch = id(m, MjtObjBase::mjOBJ_SITE, "site", "ur5e/robotiq/pinch")?;
+        let attach = id(m, MjtObjBase::mjOBJ_SITE, "site", "ur5e/attachment_site")?;
+        let mut cube_qpos = Vec::new();
+        let mut cube_mocap = Vec::new();
+        for i in 0..cfg.num_cubes {
+            let j = id(m, MjtObjBase::mjOBJ_JOINT, "joint", &format!("object_joint_{i}"))?;
+            cube_qpos.push(m.jnt_qposadr()[j] as usize);
+            let b = id(m, MjtObjBase::mjOBJ_BODY, "body", &format!("object_target_{i}"))?;
+            cube_mocap.push(m.body_mocapid()[b] as usize);
+        }
+        let d = physics.data();
+        let pose = |s: usize| Se3 { rot: lie::from_matrix(&d.site_xmat()[s]), pos: d.site_xpos()[s] };
+        let t_pa = pose(pinch).inverse().compose(&pose(attach));
+        Ok(Self {
+            tasks: tasks(cfg.num_cubes),
+            ik,
+            t_pa,
+            arm_qpos,
+            arm_dof,
+            arm_act,
+            gripper_act: id(m, MjtObjBase::mjOBJ_ACTUATOR, "actuator", "ur5e/robotiq/fingers_actuator")?,
+            driver_qpos: m.jnt_qposadr()[driver] as usize,
+            driver_dof: m.jnt_dofadr()[driver] as usize,
+            pinch,
+            right_pad: id(m, MjtObjBase::mjOBJ_BODY, "body", "ur5e/robotiq/right_pad")?,
+            cube_qpos,
+            cube_mocap,
+            cur_task: None,
+            target_block: 0,
+            success: false,
+            prev_qpos: d.qpos().to_vec(),
+            prev_qvel: d.qvel().to_vec(),
+            pre: None,
+            goal_ob: None,
+            cfg,
+        })
+    }
+
+    /// The current evaluation task (1-based), if any.
+    pub fn task_id(&self) -> Option<usize> {
+        self.cur_task.map(|t| t + 1)
+    }
+
+    fn effector_yaw(&self, p: &Physics) -> f64 {
+        lie::yaw(&lie::from_matrix(&p.data().site_xmat()[self.pinch]))
+    }
+
+    fn gripper_opening(&self, p: &Physics) -> f64 {
+        (p.data().qpos()[self.driver_qpos] / 0.8).clamp(0.0, 1.0)
+    }
+
+    fn gripper_contact(&self, p: &Physics) -> f64 {
+        let f = p.data().cfrc_ext()[self.right_pad];
+        (f.iter().map(|x| x * x).sum::<f64>().sqrt() / 50.0).clamp(0.0, 1.0)
+    }
+
+    fn cube_pos(&self, p: &Physics, i: usize) -> [f64; 3] {
+        let a = self.cube_qpos[i];
+        let q = p.data().qpos();
+        [q[a], q[a + 1], q[a + 2]]
+    }
+
+    fn cube_quat(&self, p: &Physics, i: usize) -> Quat {
+        let a = self.cube_qpos[i] + 3;
+        let q = p.data().qpos();
+        [q[a], q[a + 1], q[a + 2], q[a + 3]]
+    }
+
+    fn successes(&self, p: &Physics) -> Vec<bool> {
+        (0..self.cfg.num_cubes)
+            .map(|i| {
+                let c = self.cube_pos(p, i);
+                let t = p.data().mocap_pos()[self.cube_mocap[i]];
+                let d = ((c[0] - t[0]).powi(2) + (c[1] - t[1]).powi(2) + (c[2] - t[2]).powi(2)).sqrt();
+                d <= SUCCESS_RADIUS
+            })
+            .collect()
+    }
+
+    fn reward(&self, p: &Physics) -> f64 {
+        match self.cfg.reward_task_id {
+            None => f64::from(u8::from(self.success)),
+            Some(_) => {
+                let s = self.successes(p);
+                (s.iter().filter(|&&x| x).count() as f64) - s.len() as f64
+            }
+        }
+    }
+
+    fn terminated(&self) -> bool {
+        self.cfg.terminate_at_goal && self.success
+    }
+
+    /// `post_step`: the success flag of the current state.
+    fn post_step(&mut self, p: &Physics) {
+        let s = self.successes(p);
+        self.success = match self.cfg.mode {
+            Mode::DataCollection => s[self.target_block],
+            Mode::Task => s.iter().all(|&x| x),
+        };
+    }
+
+    /// `pre_step`: remember the state before the physics advances.
+    fn pre_step(&mut self, p: &Physics) {
+        self.prev_qpos.copy_from_slice(p.data().qpos());
+        self.prev_qvel.copy_from_slice(p.data().qvel());
+    }
+
+    /// `set_control`: the arm's position targets and the gripper command for `action`.
+    fn control(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) {
+        let a: Vec<f64> = (0..5).map(|i| 0.5 * (action[i] + 1.0) * (ACTION_RANGE[i] - -ACTION_RANGE[i]) + -ACTION_RANGE[i]).collect();
+        let eff = p.data().site_xpos()[self.pinch];
+        let yaw = self.effector_yaw(p);
+        let opening = self.gripper_opening(p);
+        let mut target = [eff[0] + a[0], eff[1] + a[1], eff[2] + a[2]];
+        let ori = lie::mul(&lie::mul(&lie::from_z(a[3]), &lie::from_z(yaw)), &lie::inverse(&EFFECTOR_DOWN));
+        let grip = opening + a[4];
+        for (i, t) in target.iter_mut().enumerate() {
+            *t = t.max(WORKSPACE[0][i]).min(WORKSPACE[1][i]);
+        }
+        let y = lie::yaw(&ori).clamp(-std::f64::consts::PI, std::f64::consts::PI);
+        let ori = lie::mul(&lie::from_z(y), &EFFECTOR_DOWN);
+        let grip = grip.clamp(0.0, 1.0);
+        let t_wa = Se3 { rot: ori, pos: target }.compose(&self.t_pa);
+        let q0: Vec<f64> = self.arm_qpos.iter().map(|&i| p.data().qpos()[i]).collect();
+        let q = self.ik.solve(&t_wa.pos, &t_wa.rot, &q0);
+        for (k, &act) in self.arm_act.iter().enumerate() {
+            ctrl[act] = q[k];
+        }
+        ctrl[self.gripper_act] = 255.0 * grip;
+    }
+
+    /// `initialize_arm`: a random effector pose in the sampling bounds, reached by IK from home.
+    fn initialize_arm(&mut self, p: &mut Physics, rng: &mut Rng) -> Result<()> {
+        const LO: [f64; 3] = [0.25, -0.35, 0.20];
+        const HI: [f64; 3] = [0.6, 0.35, 0.35];
+        let pos = [rng.uniform(LO[0], HI[0]), rng.uniform(LO[1], HI[1]), rng.uniform(LO[2], HI[2])];
+        let yaw = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+        let ori = lie::mul(&lie::from_z(yaw), &EFFECTOR_DOWN);
+        let t_wa = Se3 { rot: ori, pos }.compose(&self.t_pa);
+        let q = self.ik.solve(&t_wa.pos, &t_wa.rot, &HOME);
+        let d = p.data_mut();
+        for (k, &i) in self.arm_qpos.iter().enumerate() {
+            d.qpos_mut()[i] = q[k];
+        }
+        p.forward();
+        Ok(())
+    }
+
+    fn set_cube(&self, p: &mut Physics, i: usize, pos: [f64; 3], quat: Quat) {
+        let a = self.cube_qpos[i];
+        let q = p.data_mut().qpos_mut();
+        q[a..a + 3].copy_from_slice(&pos);
+        q[a + 3..a + 7].copy_from_slice(&quat);
+    }
+
+    fn set_target(&self, p: &mut Physics, i: usize, pos: [f64; 3], quat: Quat) {
+        let m = self.cube_mocap[i];
+        p.data_mut().mocap_pos_mut()[m] = pos;
+        p.data_mut().mocap_quat_mut()[m] = quat;
+    }
+
+    /// One full env step without the time limit (the reset's stabilising steps).
+    fn inner_step(&mut self, p: &mut Physics, action: &[f64]) {
+        let mut ctrl = p.data().ctrl().to_vec();
+        self.control(p, action, &mut ctrl);
+        self.pre_step(p);
+        let _ = p.step(&ctrl, 25, true);
+        self.post_step(p);
+    }
+
+    /// `set_new_target` (data-collection mode): a new target cube and pose, p_stack = 0.5.
+    pub fn set_new_target(&mut self, p: &mut Physics, rng: &mut Rng, p_stack: f64) {
+        let n = self.cfg.num_cubes;
+        let xyz: Vec<[f64; 3]> = (0..n).map(|i| self.cube_pos(p, i)).collect();
+        let top: Vec<usize> = (0..n)
+            .filter(|&i| !(0..n).any(|j| j != i && xyz[j][2] > xyz[i][2] && ((xyz[i][0] - xyz[j][0]).powi(2) + (xyz[i][1] - xyz[j][1]).powi(2)).sqrt() < 0.02))
+            .collect();
+        self.target_block = top[(rng.next_f64() * top.len() as f64) as usize % top.len()];
+        let stack = top.len() >= 2 && rng.next_f64() < p_stack;
+        let pos = if stack {
+            let others: Vec<usize> = top.iter().copied().filter(|&b| b != self.target_block).collect();
+            let b = others[(rng.next_f64() * others.len() as f64) as usize % others.len()];
+            let bp = xyz[b];
+            [bp[0], bp[1], bp[2] + 0.04]
+        } else {
+            [rng.uniform(0.3, 0.55), rng.uniform(-0.3, 0.3), 0.02]
+        };
+        let yaw = rng.uniform(0.0, 2.0 * std::f64::consts::PI);
+        for i in 0..n {
+            if i == self.target_block {
+                self.set_target(p, i, pos, lie::from_z(yaw));
+            } else {
+                self.set_target(p, i, [0.0, 0.0, -0.3], [1.0, 0.0, 0.0, 0.0]);
+            }
+        }
+    }
+
+    /// `compute_ob_info`, in ogbench's key order.
+    fn ob_info(&self, p: &Physics) -> Info {
+        let d = p.data();
+        let mut info = Info::with_capacity(24);
+        let v = |x: Vec<f64>| InfoValue::Vector(x);
+        info.insert("proprio/joint_pos", v(self.arm_qpos.iter().map(|&i| d.qpos()[i]).collect()));
+        info.insert("proprio/joint_vel", v(self.arm_dof.iter().map(|&i| d.qvel()[i]).collect()));
+        info.insert("proprio/effector_pos", v(d.site_xpos()[self.pinch].to_vec()));
+        info.insert("proprio/effector_yaw", v(vec![self.effector_yaw(p)]));
+        info.insert("proprio/gripper_opening", v(vec![self.gripper_opening(p)]));
+        info.insert("proprio/gripper_vel", v(vec![d.qvel()[self.driver_dof]]));
+        info.insert("proprio/gripper_contact", v(vec![self.gripper_contact(p)]));
+        for i in 0..self.cfg.num_cubes.min(2) {
+            let q = self.cube_quat(p, i);
+            info.insert(BLOCK_POS[i], v(self.cube_pos(p, i).to_vec()));
+            info.insert(BLOCK_QUAT[i], v(q.to_vec()));
+            info.insert(BLOCK_YAW[i], v(vec![lie::yaw(&q)]));
+        }
+        if self.cfg.mode == Mode::DataCollection {
+            let m = self.cube_mocap[self.target_block];
+            info.insert("privileged/target_task", InfoValue::Text("cube".into()));
+            info.insert("privileged/target_block", InfoValue::Int(self.target_block as i64));
+            info.insert("privileged/target_block_pos", v(d.mocap_pos()[m].to_vec()));
+            info.insert("privileged/target_block_yaw", v(vec![lie::yaw(&d.mocap_quat()[m])]));
+        }
+        info.insert("prev_qpos", v(self.prev_qpos.clone()));
+        info.insert("prev_qvel", v(self.prev_qvel.clone()));
+        info.insert("qpos", v(d.qpos().to_vec()));
+        info.insert("qvel", v(d.qvel().to_vec()));
+        info.insert("control", v(d.ctrl().to_vec()));
+        info.insert("time", v(vec![d.time()]));
+        info
+    }
+}
+
+impl Task for CubeTask {
+    fn obs_dim(&self) -> usize {
+        19 + 9 * self.cfg.num_cubes
+    }
+
+    fn observe(&self, p: &Physics, out: &mut Vec<f64>) {
+        let d = p.data();
+        out.extend(self.arm_qpos.iter().map(|&i| d.qpos()[i]));
+        out.extend(self.arm_dof.iter().map(|&i| d.qvel()[i]));
+        let e = d.site_xpos()[self.pinch];
+        out.extend((0..3).map(|i| (e[i] - XYZ_CENTER[i]) * XYZ_SCALER));
+        let yaw = self.effector_yaw(p);
+        out.push(yaw.cos());
+        out.push(yaw.sin());
+        out.push(self.gripper_opening(p) * GRIPPER_SCALER);
+        out.push(self.gripper_contact(p));
+        for i in 0..self.cfg.num_cubes {
+            let c = self.cube_pos(p, i);
+            out.extend((0..3).map(|k| (c[k] - XYZ_CENTER[k]) * XYZ_SCALER));
+            let q = self.cube_quat(p, i);
+            out.extend_from_slice(&q);
+            let y = lie::yaw(&q);
+            out.push(y.cos());
+            out.push(y.sin());
+        }
+    }
+
+    fn action_space(&self, _p: &Physics) -> BoxSpace {
+        BoxSpace::bounded(vec![-1.0; 5], vec![1.0; 5], DType::Float32)
+    }
+
+    fn n_substeps(&self) -> usize {
+        25
+    }
+
+    fn rne_post_constraint(&self) -> bool {
+        true
+    }
+
+    fn check_options(&self, options: &ResetOptions) -> Result<()> {
+        match (options.task_id, self.cfg.mode) {
+            (None, _) => Ok(()),
+            (Some(_), Mode::DataCollection) => Err(EnvError::BadResetOption { key: "task_id".into(), reason: "data-collection mode has no evaluation tasks".into() }),
+            (Some(t), Mode::Task) if (1..=self.tasks.len()).contains(&t) => Ok(()),
+            (Some(t), Mode::Task) => Err(EnvError::BadResetOption { key: "task_id".into(), reason: format!("{t} is not a task id (1..={})", self.tasks.len()) }),
+        }
+    }
+
+    fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, options: &ResetOptions) -> Result<()> {
+        p.forward();
+        for (k, &i) in self.arm_qpos.iter().enumerate() {
+            p.data_mut().qpos_mut()[i] = HOME[k];
+        }
+        p.data_mut().kinematics();
+        let n = self.cfg.num_cubes;
+        match self.cfg.mode {
+            Mode::DataCollection => {
+                self.cur_task = None;
+                self.initialize_arm(p, rng)?;
+                for i in 0..n {
+                    let xy = [rng.uniform(0.3, 0.55), rng.uniform(-0.3, 0.3)];
+                    let yaw = rng.uniform(0.0, 2.0 * std::f64::consts::PI);
+                    self.set_cube(p, i, [xy[0], xy[1], 0.02], lie::from_z(yaw));
+                }
+                self.set_new_target(p, rng, 0.5);
+                self.goal_ob = None;
+            }
+            Mode::Task => {
+                // reward_task_id > options' task_id > a random task.
+                let t = match (self.cfg.reward_task_id, options.task_id) {
+                    (Some(t), _) | (None, Some(t)) => t - 1,
+                    (None, None) => (rng.next_f64() * self.tasks.len() as f64) as usize % self.tasks.len(),
+                };
+                self.cur_task = Some(t);
+                let mut perm: Vec<usize> = (0..n).collect();
+                if self.cfg.permute_blocks {
+                    for i in (1..n).rev() {
+                        let j = (rng.next_f64() * (i + 1) as f64) as usize % (i + 1);
+                        perm.swap(i, j);
+                    }
+                }
+                let info = self.tasks[t].clone();
+                let init: Vec<[f64; 3]> = perm.iter().map(|&k| info.init[k]).collect();
+                let goal: Vec<[f64; 3]> = perm.iter().map(|&k| info.goal[k]).collect();
+                let saved_qpos = p.data().qpos().to_vec();
+                let saved_qvel = p.data().qvel().to_vec();
+                self.initialize_arm(p, rng)?;
+                for i in 0..n {
+                    self.set_cube(p, i, goal[i], [1.0, 0.0, 0.0, 0.0]);
+                    self.set_target(p, i, goal[i], [1.0, 0.0, 0.0, 0.0]);
+                }
+                p.forward();
+                for _ in 0..2 {
+                    let a: Vec<f64> = (0..5).map(|_| f64::from(rng.uniform(-1.0, 1.0) as f32)).collect();
+                    self.inner_step(p, &a);
+                }
+                let mut goal_ob = Vec::with_capacity(self.obs_dim());
+                self.observe(p, &mut goal_ob);
+                self.goal_ob = Some(goal_ob);
+                p.data_mut().qpos_mut().copy_from_slice(&saved_qpos);
+                p.data_mut().qvel_mut().copy_from_slice(&saved_qvel);
+                self.initialize_arm(p, rng)?;
+                for i in 0..n {
+                    let mut pos = init[i];
+                    pos[0] += rng.uniform(-0.01, 0.01);
+                    pos[1] += rng.uniform(-0.01, 0.01);
+                    let yaw = rng.uniform(0.0, 2.0 * std::f64::consts::PI);
+                    self.set_cube(p, i, pos, lie::from_z(yaw));
+                    self.set_target(p, i, goal[i], [1.0, 0.0, 0.0, 0.0]);
+                }
+            }
+        }
+        self.pre_step(p);
+        p.forward();
+        self.post_step(p);
+        self.success = false;
+        // CustomMuJoCoEnv.reset's own mj_forward after initialize_episode.
+        p.forward();
+        Ok(())
+    }
+
+    fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
+        self.pre = (self.cfg.success_timing == SuccessTiming::Pre).then(|| (self.success, self.reward(p), self.terminated()));
+        self.control(p, action, ctrl);
+        self.pre_step(p);
+        Ok(())
+    }
+
+    fn after_step(&mut self, p: &mut Physics, _ctrl: &[f64], _dt: f64) -> Result<Outcome> {
+        self.post_step(p);
+        let (success, reward, terminated) = match self.pre.take() {
+            Some(pre) => pre,
+            None => (self.success, self.reward(p), self.terminated()),
+        };
+        let mut info = self.ob_info(p);
+        info.insert("success", InfoValue::Bool(success));
+        Ok(Outcome { reward, terminated, info })
+    }
+
+    fn reset_info(&self, p: &Physics) -> Info {
+        let mut info = self.ob_info(p);
+        if let Some(g) = &self.goal_ob {
+            info.insert("goal", InfoValue::Vector(g.clone()));
+        }
+        info
+    }
+
+    fn task_state(&self) -> Vec<(String, Vec<f64>)> {
+        vec![
+            ("task_id".into(), vec![self.task_id().map_or(-1.0, |t| t as f64)]),
+            ("success".into(), vec![f64::from(u8::from(self.success))]),
+            ("target_block".into(), vec![self.target_block as f64]),
+        ]
+    }
+
+    fn set_task_state(&mut self, _p: &Physics, key: &str, value: &[f64]) -> Result<bool> {
+        let one = || -> Result<f64> {
+            match value {
+                [x] => Ok(*x),
+                _ => Err(EnvError::BadState(format!("'{key}' has {} entries, expected 1", value.len()))),
+            }
+        };
+        match key {
+            "task_id" => {
+                let t = one()?;
+                self.cur_task = match t as i64 {
+                    -1 => None,
+                    i if (1..=self.tasks.len() as i64).contains(&i) && t.fract() == 0.0 => Some(i as usize - 1),
+                    _ => return Err(EnvError::BadState(format!("task_id {t} is not -1 or 1..={}", self.tasks.len()))),
+                };
+            }
+            "success" => self.success = one()? != 0.0,
+            "target_block" => {
+                let b = one()?;
+                if b < 0.0 || b.fract() != 0.0 || b as usize >= self.cfg.num_cubes {
+                    return Err(EnvError::BadState(format!("target_block {b} is not a cube index")));
+                }
+                self.target_block = b as usize;
+            }
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+}
