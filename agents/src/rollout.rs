@@ -162,7 +162,7 @@ pub fn write_trajectory(path: &Path, t: &Trajectory) -> anyhow::Result<()> {
     }
     for (k, v) in &t.init {
         let a = match k.as_str() {
-            "task_id" | "elapsed_steps" | "target_block" => Array::I64(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] as i64])?),
+            "task_id" | "elapsed_steps" | "target_block" | "target_button" => Array::I64(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] as i64])?),
             "success" => Array::Bool(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] != 0.0])?),
             "button_states" | "target_button_states" => Array::I64(Array1::from(v.iter().map(|&x| x as i64).collect::<Vec<_>>()).into_dyn()),
             "mocap_pos" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 3, 3]), v.clone())?),

@@ -1,7 +1,7 @@
 //! OGBench's cube envs (`cube-single`, `cube-double`; ogbench 1.2.2 `CubeEnv`), state
 //! observations, task and data-collection modes, goal-conditioned and singletask ids.
 //!
-//! Per step (20 Hz): the 5-D action (relative pinch position ±5 cm, yaw ±0.3 rad, gripper
+//! Per step (20 Hz, see [`arm`]): the 5-D action (relative pinch position ±5 cm, yaw ±0.3 rad, gripper
 //! opening ±1; not clipped, as ogbench) becomes an effector target, the differential-IK
 //! controller on the arm-only model turns it into the arm's position targets, then 25 × `mj_step`
 //! and `mj_rnePostConstraint`. As in ogbench, positions read after a step (effector, yaw, the
@@ -15,26 +15,15 @@
 use crate::env::{Info, InfoValue, ResetOptions};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
+use crate::manipulation::arm::{self, id, Arm, XYZ_CENTER, XYZ_SCALER};
 use crate::manipulation::ik::DiffIk;
-use crate::manipulation::lie::{self, Quat, Se3};
+use crate::manipulation::lie::{self, Quat};
 use crate::mujoco_env::{Outcome, Task};
 use crate::physics::Physics;
 use crate::rng::Rng;
 use crate::space::{BoxSpace, DType};
 use mujoco_rs::prelude::*;
 
-/// The arm's home joint positions.
-pub const HOME: [f64; 6] = [-std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, 0.0];
-/// `action_range`: the unnormalised action is `a · ACTION_RANGE`.
-pub const ACTION_RANGE: [f64; 5] = [0.05, 0.05, 0.05, 0.3, 1.0];
-/// Effector position bounds of the controller's target.
-pub const WORKSPACE: [[f64; 3]; 2] = [[0.25, -0.35, 0.02], [0.6, 0.35, 0.35]];
-/// "Effector down": 180° about x.
-pub const EFFECTOR_DOWN: Quat = [0.0, 1.0, 0.0, 0.0];
-/// Observation centre and scales.
-const XYZ_CENTER: [f64; 3] = [0.425, 0.0, 0.0];
-const XYZ_SCALER: f64 = 10.0;
-const GRIPPER_SCALER: f64 = 3.0;
 /// A cube is at its target within this distance (position only).
 pub const SUCCESS_RADIUS: f64 = 0.04;
 
@@ -107,17 +96,33 @@ pub struct CubeConfig {
     pub visualize_info: bool,
 }
 
-impl CubeConfig {
-    /// Reads the keyword arguments over the defaults of a registered id.
-    pub fn from_kwargs(kw: &mut Kwargs, num_cubes: usize, singletask: Option<usize>) -> Result<Self> {
-        let bad = |key: &str, reason: String| EnvError::BadKwarg { env: format!("cube-{num_cubes}"), key: key.into(), reason };
+/// The keyword arguments every manipulation env takes (ogbench's `ManipSpaceEnv`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CommonKwargs {
+    /// `terminate_at_goal`.
+    pub terminate_at_goal: bool,
+    /// `success_timing` (default: `pre` for singletask ids, else `post`).
+    pub success_timing: SuccessTiming,
+    /// `mode`.
+    pub mode: Mode,
+    /// `reward_task_id` (0 means the family's default task).
+    pub reward_task_id: Option<usize>,
+    /// `visualize_info`.
+    pub visualize_info: bool,
+}
+
+impl CommonKwargs {
+    /// Reads them; `singletask` is the registered id's task, `default_task` the family's.
+    pub fn read(kw: &mut Kwargs, env: &str, singletask: Option<usize>, default_task: usize) -> Result<Self> {
+        let bad = |key: &str, reason: String| EnvError::BadKwarg { env: env.to_string(), key: key.into(), reason };
         match kw.opt_string("ob_type")?.as_deref() {
             None | Some("states") => {}
-            Some("pixels") => return Err(bad("ob_type", "pixel observations of the manipulation envs are not implemented yet (visual- ids come next)".into())),
+            Some("pixels") => return Err(bad("ob_type", "pixel observations of the manipulation envs are not implemented yet (the visual- ids come next)".into())),
             Some(o) => return Err(bad("ob_type", format!("unknown observation type '{o}' (valid: states, pixels)"))),
         }
         let success_timing = match kw.opt_string("success_timing")?.as_deref() {
-            None => if singletask.is_some() { SuccessTiming::Pre } else { SuccessTiming::Post },
+            None if singletask.is_some() => SuccessTiming::Pre,
+            None => SuccessTiming::Post,
             Some("pre") => SuccessTiming::Pre,
             Some("post") => SuccessTiming::Post,
             Some(o) => return Err(bad("success_timing", format!("'{o}' is not pre or post"))),
@@ -131,17 +136,16 @@ impl CubeConfig {
             None => singletask,
             Some(serde_json::Value::Null) => None,
             Some(v) => match v.as_u64() {
-                Some(0) => Some(2),
+                Some(0) => Some(default_task),
                 Some(i @ 1..=5) => Some(i as usize),
                 _ => return Err(bad("reward_task_id", format!("{v} is not a task id (0 = default, or 1..=5)"))),
             },
         };
-        for key in ["physics_timestep", "control_timestep"] {
-            if let Some(v) = kw.ignored(key) {
-                let want = if key == "physics_timestep" { 0.002 } else { 0.05 };
-                if v.as_f64() != Some(want) {
-                    return Err(bad(key, format!("only ogbench's {want} is supported, got {v}")));
-                }
+        for (key, want) in [("physics_timestep", 0.002), ("control_timestep", 0.05)] {
+            if let Some(v) = kw.ignored(key)
+                && v.as_f64() != Some(want)
+            {
+                return Err(bad(key, format!("only ogbench's {want} is supported, got {v}")));
             }
         }
         if kw.bool("use_oracle_rep", false)? {
@@ -149,13 +153,37 @@ impl CubeConfig {
         }
         let _ = kw.bool("pixel_transparent_arm", true)?;
         Ok(Self {
-            num_cubes,
             terminate_at_goal: kw.bool("terminate_at_goal", true)?,
             success_timing,
             mode,
             reward_task_id,
-            permute_blocks: kw.bool("permute_blocks", singletask.is_none())?,
             visualize_info: kw.bool("visualize_info", true)?,
+        })
+    }
+}
+
+/// Checks `options.task_id` against the mode and the number of tasks.
+pub fn check_task_option(options: &ResetOptions, mode: Mode, num_tasks: usize) -> Result<()> {
+    match (options.task_id, mode) {
+        (None, _) => Ok(()),
+        (Some(_), Mode::DataCollection) => Err(EnvError::BadResetOption { key: "task_id".into(), reason: "data-collection mode has no evaluation tasks".into() }),
+        (Some(t), Mode::Task) if (1..=num_tasks).contains(&t) => Ok(()),
+        (Some(t), Mode::Task) => Err(EnvError::BadResetOption { key: "task_id".into(), reason: format!("{t} is not a task id (1..={num_tasks})") }),
+    }
+}
+
+impl CubeConfig {
+    /// Reads the keyword arguments over the defaults of a registered id.
+    pub fn from_kwargs(kw: &mut Kwargs, num_cubes: usize, singletask: Option<usize>) -> Result<Self> {
+        let c = CommonKwargs::read(kw, &crate::manipulation::scene::Objects::Cubes(num_cubes).family(), singletask, 2)?;
+        Ok(Self {
+            num_cubes,
+            terminate_at_goal: c.terminate_at_goal,
+            success_timing: c.success_timing,
+            mode: c.mode,
+            reward_task_id: c.reward_task_id,
+            permute_blocks: kw.bool("permute_blocks", singletask.is_none())?,
+            visualize_info: c.visualize_info,
         })
     }
 }
@@ -169,16 +197,7 @@ const BLOCK_YAW: [&str; 2] = ["privileged/block_0_yaw", "privileged/block_1_yaw"
 #[derive(Debug)]
 pub struct CubeTask {
     cfg: CubeConfig,
-    ik: DiffIk,
-    t_pa: Se3,
-    arm_qpos: [usize; 6],
-    arm_dof: [usize; 6],
-    arm_act: [usize; 6],
-    gripper_act: usize,
-    driver_qpos: usize,
-    driver_dof: usize,
-    pinch: usize,
-    right_pad: usize,
+    arm: Arm,
     cube_qpos: Vec<usize>,
     cube_mocap: Vec<usize>,
     tasks: Vec<CubeTaskInfo>,
@@ -193,30 +212,13 @@ pub struct CubeTask {
     goal_ob: Option<Vec<f64>>,
 }
 
-fn id(m: &MjModel, kind: MjtObjBase, kind_name: &'static str, name: &str) -> Result<usize> {
-    m.name_to_id(kind, name).ok_or_else(|| EnvError::MissingElement { kind: kind_name, name: name.to_string() })
-}
-
-const ARM_JOINTS: [&str; 6] = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"];
-
 impl CubeTask {
     /// The task for the compiled scene in `physics` (at qpos0, after `mj_resetData` + `mj_forward`).
     pub fn new(cfg: CubeConfig, physics: &mut Physics, ik: DiffIk) -> Result<Self> {
         physics.reset();
         physics.forward();
+        let arm = Arm::new(physics, ik, [[0.25, -0.35, 0.20], [0.6, 0.35, 0.35]])?;
         let m = physics.model();
-        let mut arm_qpos = [0; 6];
-        let mut arm_dof = [0; 6];
-        let mut arm_act = [0; 6];
-        for (i, n) in ARM_JOINTS.iter().enumerate() {
-            let j = id(m, MjtObjBase::mjOBJ_JOINT, "joint", &format!("ur5e/{n}_joint"))?;
-            arm_qpos[i] = m.jnt_qposadr()[j] as usize;
-            arm_dof[i] = m.jnt_dofadr()[j] as usize;
-            arm_act[i] = id(m, MjtObjBase::mjOBJ_ACTUATOR, "actuator", &format!("ur5e/{n}"))?;
-        }
-        let driver = id(m, MjtObjBase::mjOBJ_JOINT, "joint", "ur5e/robotiq/right_driver_joint")?;
-        let pinch = id(m, MjtObjBase::mjOBJ_SITE, "site", "ur5e/robotiq/pinch")?;
-        let attach = id(m, MjtObjBase::mjOBJ_SITE, "site", "ur5e/attachment_site")?;
         let mut cube_qpos = Vec::new();
         let mut cube_mocap = Vec::new();
         for i in 0..cfg.num_cubes {
@@ -226,20 +228,9 @@ impl CubeTask {
             cube_mocap.push(m.body_mocapid()[b] as usize);
         }
         let d = physics.data();
-        let pose = |s: usize| Se3 { rot: lie::from_matrix(&d.site_xmat()[s]), pos: d.site_xpos()[s] };
-        let t_pa = pose(pinch).inverse().compose(&pose(attach));
         Ok(Self {
             tasks: tasks(cfg.num_cubes),
-            ik,
-            t_pa,
-            arm_qpos,
-            arm_dof,
-            arm_act,
-            gripper_act: id(m, MjtObjBase::mjOBJ_ACTUATOR, "actuator", "ur5e/robotiq/fingers_actuator")?,
-            driver_qpos: m.jnt_qposadr()[driver] as usize,
-            driver_dof: m.jnt_dofadr()[driver] as usize,
-            pinch,
-            right_pad: id(m, MjtObjBase::mjOBJ_BODY, "body", "ur5e/robotiq/right_pad")?,
+            arm,
             cube_qpos,
             cube_mocap,
             cur_task: None,
@@ -256,19 +247,6 @@ impl CubeTask {
     /// The current evaluation task (1-based), if any.
     pub fn task_id(&self) -> Option<usize> {
         self.cur_task.map(|t| t + 1)
-    }
-
-    fn effector_yaw(&self, p: &Physics) -> f64 {
-        lie::yaw(&lie::from_matrix(&p.data().site_xmat()[self.pinch]))
-    }
-
-    fn gripper_opening(&self, p: &Physics) -> f64 {
-        (p.data().qpos()[self.driver_qpos] / 0.8).clamp(0.0, 1.0)
-    }
-
-    fn gripper_contact(&self, p: &Physics) -> f64 {
-        let f = p.data().cfrc_ext()[self.right_pad];
-        (f.iter().map(|x| x * x).sum::<f64>().sqrt() / 50.0).clamp(0.0, 1.0)
     }
 
     fn cube_pos(&self, p: &Physics, i: usize) -> [f64; 3] {
@@ -323,47 +301,6 @@ impl CubeTask {
         self.prev_qvel.copy_from_slice(p.data().qvel());
     }
 
-    /// `set_control`: the arm's position targets and the gripper command for `action`.
-    fn control(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) {
-        let a: Vec<f64> = (0..5).map(|i| 0.5 * (action[i] + 1.0) * (ACTION_RANGE[i] - -ACTION_RANGE[i]) + -ACTION_RANGE[i]).collect();
-        let eff = p.data().site_xpos()[self.pinch];
-        let yaw = self.effector_yaw(p);
-        let opening = self.gripper_opening(p);
-        let mut target = [eff[0] + a[0], eff[1] + a[1], eff[2] + a[2]];
-        let ori = lie::mul(&lie::mul(&lie::from_z(a[3]), &lie::from_z(yaw)), &lie::inverse(&EFFECTOR_DOWN));
-        let grip = opening + a[4];
-        for (i, t) in target.iter_mut().enumerate() {
-            *t = t.max(WORKSPACE[0][i]).min(WORKSPACE[1][i]);
-        }
-        let y = lie::yaw(&ori).clamp(-std::f64::consts::PI, std::f64::consts::PI);
-        let ori = lie::mul(&lie::from_z(y), &EFFECTOR_DOWN);
-        let grip = grip.clamp(0.0, 1.0);
-        let t_wa = Se3 { rot: ori, pos: target }.compose(&self.t_pa);
-        let q0: Vec<f64> = self.arm_qpos.iter().map(|&i| p.data().qpos()[i]).collect();
-        let q = self.ik.solve(&t_wa.pos, &t_wa.rot, &q0);
-        for (k, &act) in self.arm_act.iter().enumerate() {
-            ctrl[act] = q[k];
-        }
-        ctrl[self.gripper_act] = 255.0 * grip;
-    }
-
-    /// `initialize_arm`: a random effector pose in the sampling bounds, reached by IK from home.
-    fn initialize_arm(&mut self, p: &mut Physics, rng: &mut Rng) -> Result<()> {
-        const LO: [f64; 3] = [0.25, -0.35, 0.20];
-        const HI: [f64; 3] = [0.6, 0.35, 0.35];
-        let pos = [rng.uniform(LO[0], HI[0]), rng.uniform(LO[1], HI[1]), rng.uniform(LO[2], HI[2])];
-        let yaw = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
-        let ori = lie::mul(&lie::from_z(yaw), &EFFECTOR_DOWN);
-        let t_wa = Se3 { rot: ori, pos }.compose(&self.t_pa);
-        let q = self.ik.solve(&t_wa.pos, &t_wa.rot, &HOME);
-        let d = p.data_mut();
-        for (k, &i) in self.arm_qpos.iter().enumerate() {
-            d.qpos_mut()[i] = q[k];
-        }
-        p.forward();
-        Ok(())
-    }
-
     fn set_cube(&self, p: &mut Physics, i: usize, pos: [f64; 3], quat: Quat) {
         let a = self.cube_qpos[i];
         let q = p.data_mut().qpos_mut();
@@ -380,7 +317,7 @@ impl CubeTask {
     /// One full env step without the time limit (the reset's stabilising steps).
     fn inner_step(&mut self, p: &mut Physics, action: &[f64]) {
         let mut ctrl = p.data().ctrl().to_vec();
-        self.control(p, action, &mut ctrl);
+        self.arm.control(p, action, &mut ctrl);
         self.pre_step(p);
         let _ = p.step(&ctrl, 25, true);
         self.post_step(p);
@@ -417,14 +354,8 @@ impl CubeTask {
     fn ob_info(&self, p: &Physics) -> Info {
         let d = p.data();
         let mut info = Info::with_capacity(24);
-        let v = |x: Vec<f64>| InfoValue::Vector(x);
-        info.insert("proprio/joint_pos", v(self.arm_qpos.iter().map(|&i| d.qpos()[i]).collect()));
-        info.insert("proprio/joint_vel", v(self.arm_dof.iter().map(|&i| d.qvel()[i]).collect()));
-        info.insert("proprio/effector_pos", v(d.site_xpos()[self.pinch].to_vec()));
-        info.insert("proprio/effector_yaw", v(vec![self.effector_yaw(p)]));
-        info.insert("proprio/gripper_opening", v(vec![self.gripper_opening(p)]));
-        info.insert("proprio/gripper_vel", v(vec![d.qvel()[self.driver_dof]]));
-        info.insert("proprio/gripper_contact", v(vec![self.gripper_contact(p)]));
+        let v = InfoValue::Vector;
+        self.arm.info(p, &mut info);
         for i in 0..self.cfg.num_cubes.min(2) {
             let q = self.cube_quat(p, i);
             info.insert(BLOCK_POS[i], v(self.cube_pos(p, i).to_vec()));
@@ -438,12 +369,7 @@ impl CubeTask {
             info.insert("privileged/target_block_pos", v(d.mocap_pos()[m].to_vec()));
             info.insert("privileged/target_block_yaw", v(vec![lie::yaw(&d.mocap_quat()[m])]));
         }
-        info.insert("prev_qpos", v(self.prev_qpos.clone()));
-        info.insert("prev_qvel", v(self.prev_qvel.clone()));
-        info.insert("qpos", v(d.qpos().to_vec()));
-        info.insert("qvel", v(d.qvel().to_vec()));
-        info.insert("control", v(d.ctrl().to_vec()));
-        info.insert("time", v(vec![d.time()]));
+        arm::state_info(p, &self.prev_qpos, &self.prev_qvel, &mut info);
         info
     }
 }
@@ -454,16 +380,7 @@ impl Task for CubeTask {
     }
 
     fn observe(&self, p: &Physics, out: &mut Vec<f64>) {
-        let d = p.data();
-        out.extend(self.arm_qpos.iter().map(|&i| d.qpos()[i]));
-        out.extend(self.arm_dof.iter().map(|&i| d.qvel()[i]));
-        let e = d.site_xpos()[self.pinch];
-        out.extend((0..3).map(|i| (e[i] - XYZ_CENTER[i]) * XYZ_SCALER));
-        let yaw = self.effector_yaw(p);
-        out.push(yaw.cos());
-        out.push(yaw.sin());
-        out.push(self.gripper_opening(p) * GRIPPER_SCALER);
-        out.push(self.gripper_contact(p));
+        self.arm.observe(p, out);
         for i in 0..self.cfg.num_cubes {
             let c = self.cube_pos(p, i);
             out.extend((0..3).map(|k| (c[k] - XYZ_CENTER[k]) * XYZ_SCALER));
@@ -488,25 +405,17 @@ impl Task for CubeTask {
     }
 
     fn check_options(&self, options: &ResetOptions) -> Result<()> {
-        match (options.task_id, self.cfg.mode) {
-            (None, _) => Ok(()),
-            (Some(_), Mode::DataCollection) => Err(EnvError::BadResetOption { key: "task_id".into(), reason: "data-collection mode has no evaluation tasks".into() }),
-            (Some(t), Mode::Task) if (1..=self.tasks.len()).contains(&t) => Ok(()),
-            (Some(t), Mode::Task) => Err(EnvError::BadResetOption { key: "task_id".into(), reason: format!("{t} is not a task id (1..={})", self.tasks.len()) }),
-        }
+        check_task_option(options, self.cfg.mode, self.tasks.len())
     }
 
     fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, options: &ResetOptions) -> Result<()> {
         p.forward();
-        for (k, &i) in self.arm_qpos.iter().enumerate() {
-            p.data_mut().qpos_mut()[i] = HOME[k];
-        }
-        p.data_mut().kinematics();
+        self.arm.go_home(p);
         let n = self.cfg.num_cubes;
         match self.cfg.mode {
             Mode::DataCollection => {
                 self.cur_task = None;
-                self.initialize_arm(p, rng)?;
+                self.arm.initialize(p, rng);
                 for i in 0..n {
                     let xy = [rng.uniform(0.3, 0.55), rng.uniform(-0.3, 0.3)];
                     let yaw = rng.uniform(0.0, 2.0 * std::f64::consts::PI);
@@ -534,7 +443,7 @@ impl Task for CubeTask {
                 let goal: Vec<[f64; 3]> = perm.iter().map(|&k| info.goal[k]).collect();
                 let saved_qpos = p.data().qpos().to_vec();
                 let saved_qvel = p.data().qvel().to_vec();
-                self.initialize_arm(p, rng)?;
+                self.arm.initialize(p, rng);
                 for i in 0..n {
                     self.set_cube(p, i, goal[i], [1.0, 0.0, 0.0, 0.0]);
                     self.set_target(p, i, goal[i], [1.0, 0.0, 0.0, 0.0]);
@@ -549,7 +458,7 @@ impl Task for CubeTask {
                 self.goal_ob = Some(goal_ob);
                 p.data_mut().qpos_mut().copy_from_slice(&saved_qpos);
                 p.data_mut().qvel_mut().copy_from_slice(&saved_qvel);
-                self.initialize_arm(p, rng)?;
+                self.arm.initialize(p, rng);
                 for i in 0..n {
                     let mut pos = init[i];
                     pos[0] += rng.uniform(-0.01, 0.01);
@@ -571,7 +480,7 @@ impl Task for CubeTask {
 
     fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
         self.pre = (self.cfg.success_timing == SuccessTiming::Pre).then(|| (self.success, self.reward(p), self.terminated()));
-        self.control(p, action, ctrl);
+        self.arm.control(p, action, ctrl);
         self.pre_step(p);
         Ok(())
     }

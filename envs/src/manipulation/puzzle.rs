@@ -1,0 +1,390 @@
+//! OGBench's Lights-Out puzzles (`puzzle-3x3`, `puzzle-4x4`; ogbench 1.2.2 `PuzzleEnv`), state
+//! observations, task and data-collection modes, goal-conditioned and singletask ids.
+//!
+//! A button toggles when its joint crosses −0.02 downward within one control step (from the
+//! position before the step to the position after it); the toggle flips it and its four
+//! neighbours. The button states live in the task, not in qpos, so an exact replay needs them
+//! (`button_states`, `target_button_states` in the full state). After each step the puzzle
+//! calls `mj_forward` (ogbench's `_apply_button_states`), so its positions are current, unlike
+//! the cube envs'; the gripper-contact entry still reads the last substep's `cfrc_ext`.
+
+use crate::env::{Info, InfoValue, ResetOptions};
+use crate::error::{EnvError, Result};
+use crate::kwargs::Kwargs;
+use crate::manipulation::arm::{self, id, Arm};
+use crate::manipulation::cube::{Mode, SuccessTiming};
+use crate::manipulation::ik::DiffIk;
+use crate::mujoco_env::{Outcome, Task};
+use crate::physics::Physics;
+use crate::rng::Rng;
+use crate::space::{BoxSpace, DType};
+use mujoco_rs::prelude::*;
+
+/// A button is pressed when its joint goes from above to at or below this.
+pub const PRESS: f64 = -0.02;
+/// The button joint's scale in the observation.
+const BUTTON_SCALER: f64 = 120.0;
+const STATE_KEYS: [&str; 16] = ["privileged/button_0_state", "privileged/button_1_state", "privileged/button_2_state", "privileged/button_3_state", "privileged/button_4_state", "privileged/button_5_state", "privileged/button_6_state", "privileged/button_7_state", "privileged/button_8_state", "privileged/button_9_state", "privileged/button_10_state", "privileged/button_11_state", "privileged/button_12_state", "privileged/button_13_state", "privileged/button_14_state", "privileged/button_15_state"];
+const POS_KEYS: [&str; 16] = ["privileged/button_0_pos", "privileged/button_1_pos", "privileged/button_2_pos", "privileged/button_3_pos", "privileged/button_4_pos", "privileged/button_5_pos", "privileged/button_6_pos", "privileged/button_7_pos", "privileged/button_8_pos", "privileged/button_9_pos", "privileged/button_10_pos", "privileged/button_11_pos", "privileged/button_12_pos", "privileged/button_13_pos", "privileged/button_14_pos", "privileged/button_15_pos"];
+const VEL_KEYS: [&str; 16] = ["privileged/button_0_vel", "privileged/button_1_vel", "privileged/button_2_vel", "privileged/button_3_vel", "privileged/button_4_vel", "privileged/button_5_vel", "privileged/button_6_vel", "privileged/button_7_vel", "privileged/button_8_vel", "privileged/button_9_vel", "privileged/button_10_vel", "privileged/button_11_vel", "privileged/button_12_vel", "privileged/button_13_vel", "privileged/button_14_vel", "privileged/button_15_vel"];
+
+/// The 5 evaluation tasks of a rows × cols grid (row-major, envs.md §5.6): (init, goal).
+pub fn tasks(rows: usize, cols: usize) -> Vec<(Vec<u8>, Vec<u8>)> {
+    let g = |s: &str| -> Vec<u8> { s.bytes().filter(|b| b.is_ascii_digit()).map(|b| b - b'0').collect() };
+    let t = |a: &str, b: &str| (g(a), g(b));
+    if (rows, cols) == (3, 3) {
+        vec![
+            t("000/000/000", "110/101/011"),
+            t("111/111/111", "011/111/111"),
+            t("010/111/010", "101/010/101"),
+            t("010/101/010", "111/111/111"),
+            t("111/111/111", "101/101/101"),
+        ]
+    } else {
+        vec![
+            t("0000/0000/0000/0000", "1111/1111/1111/1111"),
+            t("1111/1111/1111/1111", "1111/1001/1001/1111"),
+            t("1000/0000/0000/0001", "0101/1010/0101/1010"),
+            t("1001/1001/1001/1001", "0000/0000/0000/0000"),
+            t("0101/0010/0001/1000", "0000/0000/0000/0000"),
+        ]
+    }
+}
+
+/// The puzzle envs' keyword arguments, with ogbench's names and defaults.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PuzzleConfig {
+    /// Grid rows.
+    pub rows: usize,
+    /// Grid columns.
+    pub cols: usize,
+    /// `terminate_at_goal`.
+    pub terminate_at_goal: bool,
+    /// `success_timing`.
+    pub success_timing: SuccessTiming,
+    /// `mode`.
+    pub mode: Mode,
+    /// `reward_task_id`: singletask mode with this task (0 = the default task 4).
+    pub reward_task_id: Option<usize>,
+}
+
+impl PuzzleConfig {
+    /// Reads the keyword arguments over the defaults of a registered id.
+    pub fn from_kwargs(kw: &mut Kwargs, rows: usize, cols: usize, singletask: Option<usize>) -> Result<Self> {
+        let c = crate::manipulation::cube::CommonKwargs::read(kw, &format!("puzzle-{rows}x{cols}"), singletask, 4)?;
+        Ok(Self { rows, cols, terminate_at_goal: c.terminate_at_goal, success_timing: c.success_timing, mode: c.mode, reward_task_id: c.reward_task_id })
+    }
+}
+
+/// The puzzle task over the composed scene.
+#[derive(Debug)]
+pub struct PuzzleTask {
+    cfg: PuzzleConfig,
+    arm: Arm,
+    joint_qpos: Vec<usize>,
+    joint_dof: Vec<usize>,
+    top_site: Vec<usize>,
+    tasks: Vec<(Vec<u8>, Vec<u8>)>,
+    cur_task: Option<usize>,
+    states: Vec<u8>,
+    target_states: Vec<u8>,
+    prev_states: Vec<u8>,
+    target_button: usize,
+    success: bool,
+    prev_qpos: Vec<f64>,
+    prev_qvel: Vec<f64>,
+    /// Button joint positions before the step (`_prev_ob_info[...pos]`).
+    prev_joint: Vec<f64>,
+    pre: Option<(bool, f64, bool)>,
+    goal_ob: Option<Vec<f64>>,
+}
+
+impl PuzzleTask {
+    /// The task for the compiled scene in `physics`.
+    pub fn new(cfg: PuzzleConfig, physics: &mut Physics, ik: DiffIk) -> Result<Self> {
+        physics.reset();
+        physics.forward();
+        let arm = Arm::new(physics, ik, [[0.25, -0.2, 0.20], [0.6, 0.2, 0.25]])?;
+        let m = physics.model();
+        let n = cfg.rows * cfg.cols;
+        let (mut joint_qpos, mut joint_dof, mut top_site) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..n {
+            let j = id(m, MjtObjBase::mjOBJ_JOINT, "joint", &format!("buttonbox_joint_{i}"))?;
+            joint_qpos.push(m.jnt_qposadr()[j] as usize);
+            joint_dof.push(m.jnt_dofadr()[j] as usize);
+            top_site.push(id(m, MjtObjBase::mjOBJ_SITE, "site", &format!("btntop_{i}"))?);
+        }
+        let d = physics.data();
+        Ok(Self {
+            tasks: tasks(cfg.rows, cfg.cols),
+            arm,
+            prev_joint: joint_qpos.iter().map(|&a| d.qpos()[a]).collect(),
+            joint_qpos,
+            joint_dof,
+            top_site,
+            cur_task: None,
+            states: vec![0; n],
+            target_states: vec![0; n],
+            prev_states: vec![0; n],
+            target_button: 0,
+            success: false,
+            prev_qpos: d.qpos().to_vec(),
+            prev_qvel: d.qvel().to_vec(),
+            pre: None,
+            goal_ob: None,
+            cfg,
+        })
+    }
+
+    fn n(&self) -> usize {
+        self.cfg.rows * self.cfg.cols
+    }
+
+    fn successes(&self) -> Vec<bool> {
+        self.states.iter().zip(&self.target_states).map(|(a, b)| a == b).collect()
+    }
+
+    fn reward(&self) -> f64 {
+        match self.cfg.reward_task_id {
+            None => f64::from(u8::from(self.success)),
+            Some(_) => {
+                let s = self.successes();
+                (s.iter().filter(|&&x| x).count() as f64) - s.len() as f64
+            }
+        }
+    }
+
+    fn terminated(&self) -> bool {
+        self.cfg.terminate_at_goal && self.success
+    }
+
+    fn pre_step(&mut self, p: &Physics) {
+        self.prev_states.clone_from(&self.states);
+        self.prev_qpos.copy_from_slice(p.data().qpos());
+        self.prev_qvel.copy_from_slice(p.data().qvel());
+        for (k, &a) in self.joint_qpos.iter().enumerate() {
+            self.prev_joint[k] = p.data().qpos()[a];
+        }
+    }
+
+    /// `post_step`: button toggles, `_apply_button_states` (its `mj_forward`), success.
+    fn post_step(&mut self, p: &mut Physics) {
+        let (rows, cols) = (self.cfg.rows as i64, self.cfg.cols as i64);
+        for i in 0..self.n() {
+            let cur = p.data().qpos()[self.joint_qpos[i]];
+            if self.prev_joint[i] > PRESS && cur <= PRESS {
+                let (x, y) = ((i as i64) / cols, (i as i64) % cols);
+                for (dx, dy) in [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)] {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if (0..rows).contains(&nx) && (0..cols).contains(&ny) {
+                        let k = (nx * cols + ny) as usize;
+                        self.states[k] = (self.states[k] + 1) % 2;
+                    }
+                }
+            }
+        }
+        p.forward();
+        let s = self.successes();
+        self.success = match self.cfg.mode {
+            Mode::DataCollection => s[self.target_button],
+            Mode::Task => s.iter().all(|&x| x),
+        };
+    }
+
+    fn inner_step(&mut self, p: &mut Physics, action: &[f64]) {
+        let mut ctrl = p.data().ctrl().to_vec();
+        self.arm.control(p, action, &mut ctrl);
+        self.pre_step(p);
+        let _ = p.step(&ctrl, 25, true);
+        self.post_step(p);
+    }
+
+    /// `set_new_target` (data-collection mode): a random button and its flipped state.
+    pub fn set_new_target(&mut self, p: &mut Physics, rng: &mut Rng) {
+        let n = self.n();
+        self.target_button = (rng.next_f64() * n as f64) as usize % n;
+        self.target_states[self.target_button] = (self.states[self.target_button] + 1) % 2;
+        p.data_mut().kinematics();
+    }
+
+    fn ob_info(&self, p: &Physics) -> Info {
+        let d = p.data();
+        let mut info = Info::with_capacity(16 + 3 * self.n());
+        let v = InfoValue::Vector;
+        self.arm.info(p, &mut info);
+        for i in 0..self.n() {
+            info.insert(STATE_KEYS[i], InfoValue::Int(i64::from(self.states[i])));
+            info.insert(POS_KEYS[i], v(vec![d.qpos()[self.joint_qpos[i]]]));
+            info.insert(VEL_KEYS[i], v(vec![d.qvel()[self.joint_dof[i]]]));
+        }
+        if self.cfg.mode == Mode::DataCollection {
+            info.insert("privileged/target_task", InfoValue::Text("button".into()));
+            info.insert("privileged/target_button", InfoValue::Int(self.target_button as i64));
+            info.insert("privileged/target_button_state", InfoValue::Int(i64::from(self.target_states[self.target_button])));
+            info.insert("privileged/target_button_top_pos", v(d.site_xpos()[self.top_site[self.target_button]].to_vec()));
+        }
+        info.insert("prev_button_states", v(self.prev_states.iter().map(|&s| f64::from(s)).collect()));
+        info.insert("button_states", v(self.states.iter().map(|&s| f64::from(s)).collect()));
+        arm::state_info(p, &self.prev_qpos, &self.prev_qvel, &mut info);
+        info
+    }
+}
+
+impl Task for PuzzleTask {
+    fn obs_dim(&self) -> usize {
+        19 + 4 * self.n()
+    }
+
+    fn observe(&self, p: &Physics, out: &mut Vec<f64>) {
+        self.arm.observe(p, out);
+        let d = p.data();
+        for i in 0..self.n() {
+            out.push(f64::from(u8::from(self.states[i] == 0)));
+            out.push(f64::from(u8::from(self.states[i] == 1)));
+            out.push(d.qpos()[self.joint_qpos[i]] * BUTTON_SCALER);
+            out.push(d.qvel()[self.joint_dof[i]]);
+        }
+    }
+
+    fn action_space(&self, _p: &Physics) -> BoxSpace {
+        BoxSpace::bounded(vec![-1.0; 5], vec![1.0; 5], DType::Float32)
+    }
+
+    fn n_substeps(&self) -> usize {
+        25
+    }
+
+    fn rne_post_constraint(&self) -> bool {
+        true
+    }
+
+    fn check_options(&self, options: &ResetOptions) -> Result<()> {
+        crate::manipulation::cube::check_task_option(options, self.cfg.mode, self.tasks.len())
+    }
+
+    fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, options: &ResetOptions) -> Result<()> {
+        p.forward();
+        self.arm.go_home(p);
+        let n = self.n();
+        match self.cfg.mode {
+            Mode::DataCollection => {
+                self.cur_task = None;
+                self.arm.initialize(p, rng);
+                for i in 0..n {
+                    self.states[i] = u8::from(rng.next_f64() < 0.5);
+                }
+                p.forward();
+                self.set_new_target(p, rng);
+                self.goal_ob = None;
+            }
+            Mode::Task => {
+                let t = match (self.cfg.reward_task_id, options.task_id) {
+                    (Some(t), _) | (None, Some(t)) => t - 1,
+                    (None, None) => (rng.next_f64() * self.tasks.len() as f64) as usize % self.tasks.len(),
+                };
+                self.cur_task = Some(t);
+                let (init, goal) = self.tasks[t].clone();
+                let saved_qpos = p.data().qpos().to_vec();
+                let saved_qvel = p.data().qvel().to_vec();
+                self.arm.initialize(p, rng);
+                self.states.clone_from(&goal);
+                p.forward();
+                p.forward();
+                for _ in 0..5 {
+                    let mut a: Vec<f64> = (0..5).map(|_| f64::from(rng.uniform(-1.0, 1.0) as f32)).collect();
+                    a[4] = 1.0;
+                    self.inner_step(p, &a);
+                }
+                let mut goal_ob = Vec::with_capacity(self.obs_dim());
+                self.observe(p, &mut goal_ob);
+                self.goal_ob = Some(goal_ob);
+                p.data_mut().qpos_mut().copy_from_slice(&saved_qpos);
+                p.data_mut().qvel_mut().copy_from_slice(&saved_qvel);
+                self.arm.initialize(p, rng);
+                self.states = init;
+                self.target_states = goal;
+                p.forward();
+            }
+        }
+        self.pre_step(p);
+        p.forward();
+        self.post_step(p);
+        self.success = false;
+        p.forward();
+        Ok(())
+    }
+
+    fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
+        self.pre = (self.cfg.success_timing == SuccessTiming::Pre).then(|| (self.success, self.reward(), self.terminated()));
+        self.arm.control(p, action, ctrl);
+        self.pre_step(p);
+        Ok(())
+    }
+
+    fn after_step(&mut self, p: &mut Physics, _ctrl: &[f64], _dt: f64) -> Result<Outcome> {
+        self.post_step(p);
+        let (success, reward, terminated) = match self.pre.take() {
+            Some(pre) => pre,
+            None => (self.success, self.reward(), self.terminated()),
+        };
+        let mut info = self.ob_info(p);
+        info.insert("success", InfoValue::Bool(success));
+        Ok(Outcome { reward, terminated, info })
+    }
+
+    fn reset_info(&self, p: &Physics) -> Info {
+        let mut info = self.ob_info(p);
+        if let Some(g) = &self.goal_ob {
+            info.insert("goal", InfoValue::Vector(g.clone()));
+        }
+        info
+    }
+
+    fn task_state(&self) -> Vec<(String, Vec<f64>)> {
+        let f = |v: &[u8]| v.iter().map(|&s| f64::from(s)).collect();
+        vec![
+            ("task_id".into(), vec![self.cur_task.map_or(-1.0, |t| (t + 1) as f64)]),
+            ("success".into(), vec![f64::from(u8::from(self.success))]),
+            ("button_states".into(), f(&self.states)),
+            ("target_button_states".into(), f(&self.target_states)),
+            ("target_button".into(), vec![self.target_button as f64]),
+        ]
+    }
+
+    fn set_task_state(&mut self, _p: &Physics, key: &str, value: &[f64]) -> Result<bool> {
+        let n = self.n();
+        let states = |v: &[f64]| -> Result<Vec<u8>> {
+            if v.len() != n {
+                return Err(EnvError::BadState(format!("'{key}' has {} entries, expected {n}", v.len())));
+            }
+            v.iter().map(|&x| if x == 0.0 || x == 1.0 { Ok(x as u8) } else { Err(EnvError::BadState(format!("'{key}' holds {x}; button states are 0 or 1"))) }).collect()
+        };
+        match key {
+            "button_states" => self.states = states(value)?,
+            "target_button_states" => self.target_states = states(value)?,
+            "task_id" | "success" | "target_button" => {
+                let [x] = value else {
+                    return Err(EnvError::BadState(format!("'{key}' has {} entries, expected 1", value.len())));
+                };
+                match key {
+                    "task_id" => {
+                        self.cur_task = match *x as i64 {
+                            -1 => None,
+                            i if (1..=self.tasks.len() as i64).contains(&i) && x.fract() == 0.0 => Some(i as usize - 1),
+                            _ => return Err(EnvError::BadState(format!("task_id {x} is not -1 or 1..={}", self.tasks.len()))),
+                        }
+                    }
+                    "success" => self.success = *x != 0.0,
+                    _ => {
+                        if *x < 0.0 || x.fract() != 0.0 || *x as usize >= n {
+                            return Err(EnvError::BadState(format!("target_button {x} is not a button index")));
+                        }
+                        self.target_button = *x as usize;
+                    }
+                }
+            }
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+}

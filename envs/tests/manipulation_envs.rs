@@ -1,0 +1,102 @@
+//! OGBench cube and puzzle envs: task selection, singletask rewards ('pre' timing), the
+//! Lights-Out press rule, the full-state round trip and bad input. Step-by-step parity with
+//! ogbench is `tests/parity/test_manip_parity.py`.
+
+use nspg_envs::{make, EnvError, InfoValue, ResetOptions};
+use serde_json::json;
+
+fn vector(info: &nspg_envs::Info, key: &str) -> Vec<f64> {
+    match info.get(key) {
+        Some(InfoValue::Vector(v)) => v.clone(),
+        other => panic!("{key}: {other:?}"),
+    }
+}
+
+#[test]
+fn singletask_first_step_rewards_are_ogbenchs() {
+    // envs.md §5.7: the first step gives −1 (cube-single task1), −2 (cube-double default task),
+    // −5 (puzzle-3x3 default task 4: 010/101/010 → all ones, five buttons differ).
+    for (id, first) in [("cube-single-singletask-task1-v0", -1.0), ("cube-double-singletask-v0", -2.0), ("puzzle-3x3-singletask-v0", -5.0)] {
+        let mut e = make(id, &json!(null)).expect("make");
+        let (obs, info) = e.reset(Some(1), &ResetOptions::default()).expect("reset");
+        assert_eq!(obs.len(), e.observation_space().size(), "{id}");
+        assert!(info.get("goal").is_some(), "{id}: reset info has the goal observation");
+        let s = e.step(&[0.0; 5]).expect("step");
+        assert_eq!(s.reward, first, "{id}");
+        assert_eq!(s.info.get("success"), Some(&InfoValue::Bool(false)), "{id}");
+    }
+}
+
+#[test]
+fn task_ids_select_the_scene_and_are_checked() {
+    let mut e = make("cube-single-v0", &json!(null)).expect("make");
+    for t in 1..=5 {
+        e.reset(Some(0), &ResetOptions { task_id: Some(t) }).expect("reset");
+        let state = e.full_state();
+        let task = state.iter().find(|(k, _)| k == "task_id").expect("task_id").1[0];
+        assert_eq!(task, t as f64);
+        // Task 1 starts the cube near (0.425, 0.1) and puts its target at (0.425, -0.1).
+        if t == 1 {
+            let mocap = &state.iter().find(|(k, _)| k == "mocap_pos").expect("mocap").1;
+            assert_eq!(&mocap[..3], &[0.425, -0.1, 0.02]);
+            let qpos = &state.iter().find(|(k, _)| k == "qpos").expect("qpos").1;
+            assert!((qpos[14] - 0.425).abs() <= 0.01 && (qpos[15] - 0.1).abs() <= 0.01, "{:?}", &qpos[14..17]);
+        }
+    }
+    let err = e.reset(Some(0), &ResetOptions { task_id: Some(6) }).expect_err("task 6");
+    assert!(matches!(err, EnvError::BadResetOption { .. }) && err.to_string().contains("1..=5"), "{err}");
+    let mut dc = make("cube-double-v0", &json!({"mode": "data_collection"})).expect("make");
+    assert!(dc.reset(Some(0), &ResetOptions { task_id: Some(1) }).is_err());
+    dc.reset(Some(0), &ResetOptions::default()).expect("data-collection reset");
+    for (kw, key) in [(json!({"mode": "play"}), "mode"), (json!({"ob_type": "rgb"}), "ob_type"), (json!({"reward_task_id": 9}), "reward_task_id")] {
+        let msg = make("puzzle-4x4-v0", &kw).expect_err("bad kwarg").to_string();
+        assert!(msg.contains(key), "{msg}");
+    }
+}
+
+#[test]
+fn a_button_pressed_through_minus_two_cm_toggles_itself_and_its_neighbours() {
+    let mut e = make("puzzle-3x3-v0", &json!(null)).expect("make");
+    e.reset(Some(0), &ResetOptions { task_id: Some(1) }).expect("reset");
+    // Task 1 starts with every button off. Put the centre button's slide just above the
+    // threshold, moving down fast, and step once.
+    let mut state = e.full_state();
+    let qvel_of = |state: &Vec<(String, Vec<f64>)>, k: &str| state.iter().position(|(n, _)| n == k).expect("key");
+    let (iq, iv) = (qvel_of(&state, "qpos"), qvel_of(&state, "qvel"));
+    state[iq].1[14 + 4] = -0.0199;
+    state[iv].1[14 + 4] = -3.0;
+    e.set_full_state(&state).expect("inject");
+    let s = e.step(&[0.0; 5]).expect("step");
+    eprintln!("button 4 after the step: {:?}", vector(&s.info, "privileged/button_4_pos"));
+    assert_eq!(vector(&s.info, "button_states"), vec![0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0, 0.0]);
+    assert_eq!(vector(&s.info, "prev_button_states"), vec![0.0; 9]);
+    // The observation's one-hot of button 4 says "on".
+    let obs = s.obs.to_f64();
+    assert_eq!(&obs[19 + 16..19 + 18], &[0.0, 1.0]);
+    // A bad injected state is refused whole and names the key.
+    let mut bad = e.full_state();
+    let ib = bad.iter().position(|(k, _)| k == "button_states").expect("button_states");
+    bad[ib].1 = vec![0.0; 4];
+    let msg = e.set_full_state(&bad).expect_err("short").to_string();
+    assert!(msg.contains("button_states") && msg.contains("expected 9"), "{msg}");
+    let msg = e.set_full_state(&[("qpos".into(), vec![0.0; 3])]).expect_err("qpos").to_string();
+    assert!(msg.contains("qpos") && msg.contains("expected 23"), "{msg}");
+}
+
+#[test]
+fn the_full_state_round_trips_and_replays_the_same_steps() {
+    for id in ["cube-double-v0", "puzzle-4x4-v0"] {
+        let mut a = make(id, &json!(null)).expect("make");
+        let mut b = make(id, &json!(null)).expect("make");
+        a.reset(Some(3), &ResetOptions { task_id: Some(2) }).expect("reset");
+        b.reset(Some(99), &ResetOptions::default()).expect("reset");
+        b.set_full_state(&a.full_state()).expect("inject");
+        assert_eq!(a.observation(), b.observation(), "{id}");
+        let mut rng = nspg_envs::Rng::seed_from_u64(4);
+        for _ in 0..20 {
+            let act = a.action_space().sample(&mut rng);
+            let (sa, sb) = (a.step(&act).expect("a"), b.step(&act).expect("b"));
+            assert_eq!((sa.obs, sa.reward), (sb.obs, sb.reward), "{id}");
+        }
+    }
+}
