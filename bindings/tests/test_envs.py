@@ -17,11 +17,22 @@ from conftest import V5_IDS, seeded_actions
 ACCEPTED = ("space minimum value is -infinity", "space maximum value is infinity")
 
 
+def expected_max_episode_steps(env_id):
+    if env_id.startswith("antmaze-umaze"):
+        return 700
+    if env_id.startswith("cube-single"):
+        return 200
+    if env_id.startswith(("cube-double", "puzzle-")):
+        return 500
+    return 1000
+
+
 def test_every_registry_id_is_registered():
-    assert len(nspg.ids()) == 40  # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze
+    # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze + 28 OGBench (4 families x 7 ids)
+    assert len(nspg.ids()) == 68
     for env_id in nspg.ids():
         spec = gym.spec(f"nspg/{env_id}")
-        assert spec.max_episode_steps == (700 if env_id.startswith("antmaze-umaze") else 1000)
+        assert spec.max_episode_steps == expected_max_episode_steps(env_id)
         assert spec.vector_entry_point == "nspg.vector:NspgVectorEnv"
 
 
