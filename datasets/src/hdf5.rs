@@ -15,7 +15,7 @@ use h5::types::{FloatSize, IntSize, TypeDescriptor, VarLenAscii, VarLenUnicode};
 use ndarray::ArrayD;
 
 use crate::npz::{fmt_err, io_err, temp_path};
-use crate::{Array, DatasetError, Result};
+use crate::{Array, DatasetError, ReadLimits, Result};
 
 /// The first 8 bytes of every HDF5 file (without a user block).
 pub const HDF5_SIGNATURE: [u8; 8] = [0x89, b'H', b'D', b'F', b'\r', b'\n', 0x1a, b'\n'];
@@ -47,16 +47,25 @@ pub fn is_hdf5(path: &Path) -> bool {
     std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut head)).is_ok() && head == HDF5_SIGNATURE
 }
 
-/// Reads every numeric dataset and the root attributes of an HDF5 file.
+/// Reads every numeric dataset and the root attributes of an HDF5 file, under
+/// [`ReadLimits::from_env`].
 pub fn read_hdf5(path: &Path) -> Result<Hdf5Contents> {
+    read_hdf5_with(path, &ReadLimits::from_env(path)?)
+}
+
+/// [`read_hdf5`] under explicit limits: a dataset whose declared size exceeds
+/// [`ReadLimits::max_array_bytes`], or what its storage in the file can hold, is an error naming
+/// it, raised before anything is allocated for it.
+pub fn read_hdf5_with(path: &Path, limits: &ReadLimits) -> Result<Hdf5Contents> {
     // Open errors of a missing file are I/O errors with the OS message, not HDF5 stacks.
-    std::fs::metadata(path).map_err(io_err(path))?;
+    let file_len = std::fs::metadata(path).map_err(io_err(path))?.len();
     if !is_hdf5(path) {
         return Err(fmt_err_hdf5(path, "not an HDF5 file (no HDF5 signature at the start)".into()));
     }
     let file = h5::File::open(path).map_err(|e| h5_err(path, "cannot open", e))?;
     let mut out = Hdf5Contents::default();
-    visit(path, &file, "", &mut out)?;
+    let ctx = Ctx { path, file_len, limits };
+    visit(&ctx, &file, "", &mut out)?;
     for name in file.attr_names().map_err(|e| h5_err(path, "attributes", e))? {
         if let Ok(attr) = file.attr(&name)
             && let Some(v) = attr_text(&attr)
@@ -67,7 +76,15 @@ pub fn read_hdf5(path: &Path) -> Result<Hdf5Contents> {
     Ok(out)
 }
 
-fn visit(path: &Path, group: &h5::Group, prefix: &str, out: &mut Hdf5Contents) -> Result<()> {
+/// What every step of a read needs to know.
+struct Ctx<'a> {
+    path: &'a Path,
+    file_len: u64,
+    limits: &'a ReadLimits,
+}
+
+fn visit(ctx: &Ctx, group: &h5::Group, prefix: &str, out: &mut Hdf5Contents) -> Result<()> {
+    let path = ctx.path;
     let names = group.member_names().map_err(|e| h5_err(path, "listing a group", e))?;
     for name in names {
         let key = if prefix.is_empty() { name.clone() } else { format!("{prefix}/{name}") };
@@ -75,11 +92,11 @@ fn visit(path: &Path, group: &h5::Group, prefix: &str, out: &mut Hdf5Contents) -
         match kind {
             h5::LocationType::Group => {
                 let g = group.group(&name).map_err(|e| h5_err(path, &key, e))?;
-                visit(path, &g, &key, out)?;
+                visit(ctx, &g, &key, out)?;
             }
             h5::LocationType::Dataset => {
                 let ds = group.dataset(&name).map_err(|e| h5_err(path, &key, e))?;
-                match read_dataset(&ds).map_err(|e| h5_err(path, &format!("dataset '{key}'"), e))? {
+                match read_dataset(ctx, &key, &ds)? {
                     Ok(a) => {
                         out.arrays.insert(key, a);
                     }
@@ -92,18 +109,90 @@ fn visit(path: &Path, group: &h5::Group, prefix: &str, out: &mut Hdf5Contents) -
     Ok(())
 }
 
-/// A numeric dataset as an [`Array`], or `Err(type name)` for one this reader leaves out.
-fn read_dataset(ds: &h5::Dataset) -> h5::Result<std::result::Result<Array, String>> {
-    let td = ds.dtype()?.to_descriptor()?;
+/// Filters other than deflate's may compress further; this bounds what any filtered chunk is
+/// taken to expand to (deflate's own limit is about 1032).
+const FILTER_MAX_RATIO: u64 = 1100;
+/// Datasets up to this size are read whatever their storage (unwritten datasets read as their
+/// fill value, and h5py writes small ones without allocating).
+const UNSTORED_SLACK: u64 = 16 << 20;
+
+/// h5py's bool (an int8 FALSE/TRUE enum) read as its raw byte: a file may hold any byte there,
+/// which must not become a Rust `bool` other than 0 or 1.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(transparent)]
+struct RawBool(u8);
+
+// SAFETY: `RawBool` is a single `u8` (repr(transparent)), the layout of the int8 enum this
+// descriptor makes, and every byte value is a valid `RawBool`.
+unsafe impl h5::H5Type for RawBool {
+    fn type_descriptor() -> TypeDescriptor {
+        TypeDescriptor::Boolean
+    }
+}
+
+/// A numeric dataset as an [`Array`], or `Err(type name)` for one this reader leaves out. Its
+/// declared size is checked first (see [`read_hdf5_with`]).
+fn read_dataset(ctx: &Ctx, key: &str, ds: &h5::Dataset) -> Result<std::result::Result<Array, String>> {
+    let err = |e: h5::Error| h5_err(ctx.path, &format!("dataset '{key}'"), e);
+    let dtype = ds.dtype().map_err(err)?;
+    let td = dtype.to_descriptor().map_err(err)?;
+    // Bytes per element in memory, once read.
+    let memory_item: u64 = match td {
+        TypeDescriptor::Float(FloatSize::U8) | TypeDescriptor::Integer(_) => 8,
+        TypeDescriptor::Float(FloatSize::U4) => 4,
+        TypeDescriptor::Boolean | TypeDescriptor::Unsigned(IntSize::U1) => 1,
+        // Read as u32, then widened to i64.
+        TypeDescriptor::Unsigned(IntSize::U2 | IntSize::U4) => 12,
+        other => return Ok(Err(type_name(&other))),
+    };
+    check_size(ctx, key, ds, dtype.size() as u64, memory_item)?;
     Ok(Ok(match td {
-        TypeDescriptor::Float(FloatSize::U8) => Array::F64(ds.read_dyn::<f64>()?),
-        TypeDescriptor::Float(FloatSize::U4) => Array::F32(ds.read_dyn::<f32>()?),
-        TypeDescriptor::Boolean => Array::Bool(ds.read_dyn::<bool>()?),
-        TypeDescriptor::Unsigned(IntSize::U1) => Array::U8(ds.read_dyn::<u8>()?),
-        TypeDescriptor::Integer(_) => Array::I64(ds.read_dyn::<i64>()?),
-        TypeDescriptor::Unsigned(IntSize::U2 | IntSize::U4) => Array::I64(ds.read_dyn::<u32>()?.mapv(i64::from)),
+        TypeDescriptor::Float(FloatSize::U8) => Array::F64(ds.read_dyn::<f64>().map_err(err)?),
+        TypeDescriptor::Float(FloatSize::U4) => Array::F32(ds.read_dyn::<f32>().map_err(err)?),
+        TypeDescriptor::Boolean => {
+            let raw = ds.read_dyn::<RawBool>().map_err(err)?;
+            if let Some(b) = raw.iter().find(|b| b.0 > 1) {
+                return Err(fmt_err_hdf5(ctx.path, format!("dataset '{key}': a bool holds the byte value {}, not 0 or 1", b.0)));
+            }
+            Array::Bool(raw.mapv(|b| b.0 == 1))
+        }
+        TypeDescriptor::Unsigned(IntSize::U1) => Array::U8(ds.read_dyn::<u8>().map_err(err)?),
+        TypeDescriptor::Integer(_) => Array::I64(ds.read_dyn::<i64>().map_err(err)?),
+        TypeDescriptor::Unsigned(_) => Array::I64(ds.read_dyn::<u32>().map_err(err)?.mapv(i64::from)),
         other => return Ok(Err(type_name(&other))),
     }))
+}
+
+/// Refuses a dataset whose declared size is over the read limit or more than its storage in
+/// the file can hold, before anything is allocated for it.
+fn check_size(ctx: &Ctx, key: &str, ds: &h5::Dataset, file_item: u64, memory_item: u64) -> Result<()> {
+    let size_err = |declared: u64, what: String, available: u64| DatasetError::Size {
+        path: ctx.path.to_path_buf(),
+        key: key.to_string(),
+        declared,
+        what,
+        available,
+    };
+    let shape = ds.shape();
+    let n = shape.iter().try_fold(1u64, |a, &d| a.checked_mul(d as u64));
+    let Some((declared, memory)) = n.and_then(|n| Some((n.checked_mul(file_item)?, n.checked_mul(memory_item)?))) else {
+        return Err(fmt_err_hdf5(ctx.path, format!("dataset '{key}': shape {shape:?} overflows the address space")));
+    };
+    if memory > ctx.limits.max_array_bytes {
+        let what = format!("the read limit ({}) is", crate::limits::MAX_ARRAY_BYTES_ENV);
+        return Err(size_err(memory, what, ctx.limits.max_array_bytes));
+    }
+    let storage = ds.storage_size();
+    if storage > ctx.file_len {
+        return Err(size_err(storage, "(as stored) the file holds".into(), ctx.file_len));
+    }
+    let filtered = ds.layout() == h5::dataset::Layout::Chunked && !ds.filters().is_empty();
+    let can_hold = if filtered { storage.saturating_mul(FILTER_MAX_RATIO) } else { storage };
+    if declared > can_hold && declared > UNSTORED_SLACK {
+        let how = if filtered { "compressed, can hold at most" } else { "holds" };
+        return Err(size_err(declared, format!("its storage in the file ({storage} bytes, {how})"), can_hold));
+    }
+    Ok(())
 }
 
 fn type_name(td: &TypeDescriptor) -> String {

@@ -4,13 +4,20 @@
 //! `nspg rollout` trajectories) and HDF5 in D4RL's flat layout. [`read_arrays`] reads either by
 //! the file's signature. Files are written atomically (temporary file + rename), so an
 //! interrupted write never leaves a truncated file under the final name.
+//!
+//! Every size a file declares is checked against the file (and against [`ReadLimits`]) before
+//! anything is allocated for it, so a corrupt or hostile file is an error naming the file, the
+//! array and both sizes, never an aborted process.
 
 pub mod d4rl;
 pub mod hdf5;
+pub mod limits;
+mod npy;
 pub mod npz;
 
-pub use hdf5::{is_hdf5, read_hdf5, write_hdf5, Hdf5Contents};
-pub use npz::{read_npy_f64, read_npz, write_npz, Array};
+pub use hdf5::{is_hdf5, read_hdf5, read_hdf5_with, write_hdf5, Hdf5Contents};
+pub use limits::ReadLimits;
+pub use npz::{read_npy_f64, read_npy_f64_with, read_npz, read_npz_with, write_npz, Array};
 
 use std::collections::BTreeMap;
 
@@ -65,6 +72,32 @@ pub enum DatasetError {
         /// What was expected.
         expected: String,
     },
+    /// An array declares more bytes than the file holds or than the read limit allows.
+    #[error("{path}: array '{key}' declares {declared} bytes, but {what} {available} bytes")]
+    Size {
+        /// The file.
+        path: PathBuf,
+        /// The array (npz key or HDF5 dataset path).
+        key: String,
+        /// The bytes its header declares.
+        declared: u64,
+        /// What bounds it: "the file holds", "the read limit (NSPG_MAX_ARRAY_BYTES) is", ...
+        what: String,
+        /// The bytes available (or allowed).
+        available: u64,
+    },
+    /// A setting that governs reading (an environment variable) is malformed.
+    #[error("{path}: {name}={value:?} is not valid: {message}")]
+    Config {
+        /// The file being read.
+        path: PathBuf,
+        /// The setting.
+        name: String,
+        /// Its value.
+        value: String,
+        /// What is expected.
+        message: String,
+    },
 }
 
 /// Shorthand for results of this crate.
@@ -72,6 +105,12 @@ pub type Result<T> = std::result::Result<T, DatasetError>;
 
 /// Reads every array of a dataset file, `.npz` or HDF5 (told apart by the file's signature, not
 /// its name). HDF5 keys are dataset paths (`infos/qpos`), as D4RL's `get_dataset` gives them.
+/// The limits are [`ReadLimits::from_env`]'s.
 pub fn read_arrays(path: &Path) -> Result<BTreeMap<String, Array>> {
-    if is_hdf5(path) { Ok(read_hdf5(path)?.arrays) } else { read_npz(path) }
+    read_arrays_with(path, &ReadLimits::from_env(path)?)
+}
+
+/// [`read_arrays`] under explicit limits.
+pub fn read_arrays_with(path: &Path, limits: &ReadLimits) -> Result<BTreeMap<String, Array>> {
+    if is_hdf5(path) { Ok(read_hdf5_with(path, limits)?.arrays) } else { read_npz_with(path, limits) }
 }

@@ -2,13 +2,13 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use ndarray::{ArrayD, Ix2};
-use ndarray_npy::{NpzReader, NpzWriter, ReadNpyExt};
+use ndarray_npy::NpzWriter;
 
-use crate::{DatasetError, Result};
+use crate::{npy, DatasetError, ReadLimits, Result};
 
 /// A NumPy array of one of the dtypes offline-RL files use.
 #[derive(Debug, Clone, PartialEq)]
@@ -97,37 +97,80 @@ pub fn write_npz(path: &Path, arrays: &[(&str, Array)], compressed: bool) -> Res
     }
 }
 
-/// Reads every array of an `.npz` archive, by key.
+/// Deflate cannot expand data more than about 1032 times; an entry declaring more than this
+/// many bytes per compressed byte (plus [`DEFLATE_SLACK`]) is corrupt.
+const DEFLATE_MAX_RATIO: u64 = 1100;
+/// Allowance for the deflate ratio bound on tiny entries.
+const DEFLATE_SLACK: u64 = 1024;
+
+/// Reads every array of an `.npz` archive, by key, under [`ReadLimits::from_env`].
 pub fn read_npz(path: &Path) -> Result<BTreeMap<String, Array>> {
+    read_npz_with(path, &ReadLimits::from_env(path)?)
+}
+
+/// [`read_npz`] under explicit limits. Each entry's `.npy` header is parsed once; its declared
+/// size must match the entry, the entry must fit its compressed size and the file, and the
+/// decompressed stream must be exactly as long as declared.
+pub fn read_npz_with(path: &Path, limits: &ReadLimits) -> Result<BTreeMap<String, Array>> {
     let file = File::open(path).map_err(io_err(path))?;
-    let mut npz = NpzReader::new(file).map_err(|e| fmt_err(path, e))?;
-    let names = npz.names().map_err(|e| fmt_err(path, e))?;
+    let file_len = file.metadata().map_err(io_err(path))?.len();
+    let mut zip = zip::ZipArchive::new(BufReader::new(file)).map_err(|e| fmt_err(path, e))?;
     let mut out = BTreeMap::new();
-    for name in names {
+    for i in 0..zip.len() {
+        let mut entry = zip.by_index(i).map_err(|e| fmt_err(path, format!("entry {i}: {e}")))?;
+        if entry.is_dir() {
+            continue;
+        }
+        let name = entry.name().to_string();
         let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();
-        let array = if let Ok(a) = npz.by_name::<ndarray::OwnedRepr<f64>, ndarray::IxDyn>(&name) {
-            Array::F64(a)
-        } else if let Ok(a) = npz.by_name::<ndarray::OwnedRepr<f32>, ndarray::IxDyn>(&name) {
-            Array::F32(a)
-        } else if let Ok(a) = npz.by_name::<ndarray::OwnedRepr<bool>, ndarray::IxDyn>(&name) {
-            Array::Bool(a)
-        } else if let Ok(a) = npz.by_name::<ndarray::OwnedRepr<i64>, ndarray::IxDyn>(&name) {
-            Array::I64(a)
-        } else {
-            match npz.by_name::<ndarray::OwnedRepr<u8>, ndarray::IxDyn>(&name) {
-                Ok(a) => Array::U8(a),
-                Err(e) => return Err(fmt_err(path, format!("array '{key}': {e} (supported: f8, f4, bool, i8, u1)"))),
-            }
+        let size_err = |declared: u64, what: &str, available: u64| DatasetError::Size {
+            path: path.to_path_buf(),
+            key: key.clone(),
+            declared,
+            what: what.to_string(),
+            available,
         };
+        let (declared, compressed) = (entry.size(), entry.compressed_size());
+        if compressed > file_len {
+            return Err(size_err(compressed, "(compressed) the file holds", file_len));
+        }
+        let bound = match entry.compression() {
+            zip::CompressionMethod::Stored => compressed,
+            zip::CompressionMethod::Deflated => compressed.saturating_mul(DEFLATE_MAX_RATIO).saturating_add(DEFLATE_SLACK),
+            other => return Err(fmt_err(path, format!("array '{key}': compression {other} is not supported (stored, deflated)"))),
+        };
+        if declared > bound {
+            return Err(size_err(declared, &format!("its {compressed} compressed bytes can hold at most"), bound));
+        }
+        let array = npy::read_npy(&mut entry, declared, path, &key, limits)?;
         out.insert(key, array);
     }
     Ok(out)
 }
 
-/// Reads a 2-D float64 `.npy` file (for example an action sequence, one row per step).
+/// Reads a 2-D float64 `.npy` file (for example an action sequence, one row per step), under
+/// [`ReadLimits::from_env`].
 pub fn read_npy_f64(path: &Path) -> Result<ndarray::Array2<f64>> {
+    read_npy_f64_with(path, &ReadLimits::from_env(path)?)
+}
+
+/// [`read_npy_f64`] under explicit limits.
+pub fn read_npy_f64_with(path: &Path, limits: &ReadLimits) -> Result<ndarray::Array2<f64>> {
     let file = File::open(path).map_err(io_err(path))?;
-    let a = ArrayD::<f64>::read_npy(file).map_err(|e| fmt_err(path, format!("{e} (expected a float64 array)")))?;
+    let len = file.metadata().map_err(io_err(path))?.len();
+    let a = match npy::read_npy(&mut BufReader::new(file), len, path, "(npy)", limits)? {
+        Array::F64(a) => a,
+        other => {
+            let dtype = match other {
+                Array::F32(_) => "float32",
+                Array::Bool(_) => "bool",
+                Array::I64(_) => "an integer type",
+                Array::U8(_) => "uint8",
+                Array::F64(_) => "float64",
+            };
+            return Err(fmt_err(path, format!("the array is {dtype} (expected a float64 array)")));
+        }
+    };
     let shape = a.shape().to_vec();
     match shape.len() {
         2 => a.into_dimensionality::<Ix2>().map_err(|e| fmt_err(path, e)),
