@@ -14,7 +14,8 @@ use hdf5_metno as h5;
 use h5::types::{FloatSize, IntSize, TypeDescriptor, VarLenAscii, VarLenUnicode};
 use ndarray::ArrayD;
 
-use crate::npz::{fmt_err, io_err, temp_path};
+use crate::atomic::TempFile;
+use crate::npz::{fmt_err, io_err};
 use crate::{Array, DatasetError, ReadLimits, Result};
 
 /// The first 8 bytes of every HDF5 file (without a user block).
@@ -222,19 +223,13 @@ fn attr_text(attr: &h5::Attribute) -> Option<String> {
 /// Writes `arrays` (keys may contain `/`: groups are made as needed) and root string
 /// attributes to an HDF5 file, atomically; `compress` stores the datasets deflated (level 4).
 pub fn write_hdf5(path: &Path, arrays: &[(&str, Array)], attrs: &[(&str, &str)], compress: bool) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-    }
-    let tmp = temp_path(path);
-    let result = write_into(&tmp, arrays, attrs, compress).and_then(|()| std::fs::rename(&tmp, path).map_err(io_err(path)));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    let tmp = TempFile::for_target(path)?;
+    write_into(tmp.path(), path, arrays, attrs, compress)?;
+    tmp.commit()
 }
 
-fn write_into(tmp: &Path, arrays: &[(&str, Array)], attrs: &[(&str, &str)], compress: bool) -> Result<()> {
-    let file = h5::File::create(tmp).map_err(|e| h5_err(tmp, "cannot create", e))?;
+fn write_into(tmp: &Path, target: &Path, arrays: &[(&str, Array)], attrs: &[(&str, &str)], compress: bool) -> Result<()> {
+    let file = h5::File::create(tmp).map_err(|e| h5_err(target, "cannot create", e))?;
     for (key, array) in arrays {
         let key = key.trim_start_matches('/');
         let (group_path, name) = match key.rsplit_once('/') {
@@ -242,19 +237,19 @@ fn write_into(tmp: &Path, arrays: &[(&str, Array)], attrs: &[(&str, &str)], comp
             None => (None, key),
         };
         let group = match group_path {
-            Some(g) => ensure_group(&file, g).map_err(|e| h5_err(tmp, &format!("group '{g}'"), e))?,
-            None => file.as_group().map_err(|e| h5_err(tmp, "root group", e))?,
+            Some(g) => ensure_group(&file, g).map_err(|e| h5_err(target, &format!("group '{g}'"), e))?,
+            None => file.as_group().map_err(|e| h5_err(target, "root group", e))?,
         };
-        write_array(&group, name, array, compress).map_err(|e| h5_err(tmp, &format!("dataset '{key}'"), e))?;
+        write_array(&group, name, array, compress).map_err(|e| h5_err(target, &format!("dataset '{key}'"), e))?;
     }
     for (name, value) in attrs {
         let v: VarLenUnicode = value
             .parse()
-            .map_err(|e| fmt_err(tmp, format!("attribute '{name}' is not a valid string: {e:?}")))?;
-        let attr = file.new_attr::<VarLenUnicode>().shape(()).create(*name).map_err(|e| h5_err(tmp, name, e))?;
-        attr.write_scalar(&v).map_err(|e| h5_err(tmp, name, e))?;
+            .map_err(|e| fmt_err(target, format!("attribute '{name}' is not a valid string: {e:?}")))?;
+        let attr = file.new_attr::<VarLenUnicode>().shape(()).create(*name).map_err(|e| h5_err(target, name, e))?;
+        attr.write_scalar(&v).map_err(|e| h5_err(target, name, e))?;
     }
-    file.close().map_err(|e| h5_err(tmp, "closing", e))?;
+    file.close().map_err(|e| h5_err(target, "closing", e))?;
     Ok(())
 }
 

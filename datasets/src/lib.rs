@@ -9,12 +9,14 @@
 //! anything is allocated for it, so a corrupt or hostile file is an error naming the file, the
 //! array and both sizes, never an aborted process.
 
+mod atomic;
 pub mod d4rl;
 pub mod hdf5;
 pub mod limits;
 mod npy;
 pub mod npz;
 
+pub use atomic::write_atomic;
 pub use hdf5::{is_hdf5, read_hdf5, read_hdf5_with, write_hdf5, Hdf5Contents};
 pub use limits::ReadLimits;
 pub use npz::{read_npy_f64, read_npy_f64_with, read_npz, read_npz_with, write_npz, Array};

@@ -3,11 +3,12 @@
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ndarray::{ArrayD, Ix2};
 use ndarray_npy::NpzWriter;
 
+use crate::atomic::TempFile;
 use crate::{npy, DatasetError, ReadLimits, Result};
 
 /// A NumPy array of one of the dtypes offline-RL files use.
@@ -57,44 +58,26 @@ pub(crate) fn fmt_err(path: &Path, e: impl std::fmt::Display) -> DatasetError {
     DatasetError::Format { path: path.to_path_buf(), message: e.to_string() }
 }
 
-/// A temporary sibling of `path`, renamed over it once complete.
-pub(crate) fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
-}
-
 /// Writes `arrays` to `path` as an `.npz` archive (keys in order; `compressed` as
-/// `np.savez_compressed`), atomically.
+/// `np.savez_compressed`), atomically (see [`crate::write_atomic`]).
 pub fn write_npz(path: &Path, arrays: &[(&str, Array)], compressed: bool) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let tmp = TempFile::for_target(path)?;
+    let file = BufWriter::new(File::create(tmp.path()).map_err(io_err(tmp.path()))?);
+    let mut npz = if compressed { NpzWriter::new_compressed(file) } else { NpzWriter::new(file) };
+    for (key, array) in arrays {
+        let r = match array {
+            Array::F64(a) => npz.add_array(*key, a),
+            Array::F32(a) => npz.add_array(*key, a),
+            Array::Bool(a) => npz.add_array(*key, a),
+            Array::I64(a) => npz.add_array(*key, a),
+            Array::U8(a) => npz.add_array(*key, a),
+        };
+        r.map_err(|e| fmt_err(path, format!("array '{key}': {e}")))?;
     }
-    let tmp = temp_path(path);
-    let result = (|| -> Result<()> {
-        let file = BufWriter::new(File::create(&tmp).map_err(io_err(&tmp))?);
-        let mut npz = if compressed { NpzWriter::new_compressed(file) } else { NpzWriter::new(file) };
-        for (key, array) in arrays {
-            let r = match array {
-                Array::F64(a) => npz.add_array(*key, a),
-                Array::F32(a) => npz.add_array(*key, a),
-                Array::Bool(a) => npz.add_array(*key, a),
-                Array::I64(a) => npz.add_array(*key, a),
-                Array::U8(a) => npz.add_array(*key, a),
-            };
-            r.map_err(|e| fmt_err(&tmp, e))?;
-        }
-        let mut file = npz.finish().map_err(|e| fmt_err(&tmp, e))?;
-        file.flush().map_err(io_err(&tmp))?;
-        file.get_ref().sync_all().map_err(io_err(&tmp))?;
-        Ok(())
-    })();
-    match result {
-        Ok(()) => std::fs::rename(&tmp, path).map_err(io_err(path)),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(e)
-        }
-    }
+    let mut file = npz.finish().map_err(|e| fmt_err(path, e))?;
+    file.flush().map_err(io_err(tmp.path()))?;
+    drop(file);
+    tmp.commit()
 }
 
 /// Deflate cannot expand data more than about 1032 times; an entry declaring more than this
