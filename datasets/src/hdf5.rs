@@ -6,8 +6,12 @@
 //! other integer widths as int64). String datasets (D4RL's `metadata/*` text) are listed in
 //! [`Hdf5Contents::skipped`] rather than failing the whole file. Writing is atomic (temporary
 //! file + rename), with deflate compression on request, and reads back in h5py.
+//!
+//! Reading visits each object once (hard and soft links may alias objects or form cycles; the
+//! aliases are listed in `skipped`), and refuses, unless [`ReadLimits::allow_external`], external
+//! links, external raw storage and virtual datasets, which would read other files of the machine.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 use std::path::Path;
 
 use hdf5_metno as h5;
@@ -65,8 +69,11 @@ pub fn read_hdf5_with(path: &Path, limits: &ReadLimits) -> Result<Hdf5Contents> 
     }
     let file = h5::File::open(path).map_err(|e| h5_err(path, "cannot open", e))?;
     let mut out = Hdf5Contents::default();
-    let ctx = Ctx { path, file_len, limits };
-    visit(&ctx, &file, "", &mut out)?;
+    let root = file.loc_info().map_err(|e| h5_err(path, "root group", e))?;
+    let mut ctx = Ctx { path, file_len, limits, fileno: root.fileno, visited: HashSet::new() };
+    ctx.visited.insert(object_id(&root));
+    let g = file.as_group().map_err(|e| h5_err(path, "root group", e))?;
+    visit(&mut ctx, &g, "", 0, &mut out)?;
     for name in file.attr_names().map_err(|e| h5_err(path, "attributes", e))? {
         if let Ok(attr) = file.attr(&name)
             && let Some(v) = attr_text(&attr)
@@ -82,22 +89,58 @@ struct Ctx<'a> {
     path: &'a Path,
     file_len: u64,
     limits: &'a ReadLimits,
+    /// The file number of the file itself (objects reached through external links differ).
+    fileno: u64,
+    /// Objects already visited, by [`object_id`].
+    visited: HashSet<String>,
 }
 
-fn visit(ctx: &Ctx, group: &h5::Group, prefix: &str, out: &mut Hdf5Contents) -> Result<()> {
+/// Groups nested deeper than this are refused (a recursion bound against crafted files).
+const MAX_DEPTH: usize = 64;
+
+/// A key unique to an object of an open file: its file number and address.
+fn object_id(info: &h5::LocationInfo) -> String {
+    format!("{}:{:?}", info.fileno, info.token)
+}
+
+fn refused(ctx: &Ctx, key: &str, what: String) -> DatasetError {
+    DatasetError::External { path: ctx.path.to_path_buf(), key: key.to_string(), what }
+}
+
+/// Reads every dataset under `group`, visiting each object once (hard and soft links may form
+/// cycles or alias an object); links and datasets that reach into other files are refused
+/// unless [`ReadLimits::allow_external`].
+fn visit(ctx: &mut Ctx, group: &h5::Group, prefix: &str, depth: usize, out: &mut Hdf5Contents) -> Result<()> {
     let path = ctx.path;
-    let names = group.member_names().map_err(|e| h5_err(path, "listing a group", e))?;
-    for name in names {
+    if depth > MAX_DEPTH {
+        return Err(fmt_err_hdf5(path, format!("group '{prefix}': groups nest deeper than {MAX_DEPTH}")));
+    }
+    let mut links = Vec::new();
+    group
+        .iter_visit_default(|name, info| {
+            links.push((name.to_string(), info.link_type));
+            Ok(())
+        })
+        .map_err(|e| h5_err(path, &format!("listing group '{prefix}'"), e))?;
+    for (name, link_type) in links {
         let key = if prefix.is_empty() { name.clone() } else { format!("{prefix}/{name}") };
-        let kind = group.loc_type_by_name(&name).map_err(|e| h5_err(path, &key, e))?;
-        match kind {
+        if link_type == h5::LinkType::External && !ctx.limits.allow_external {
+            return Err(refused(ctx, &key, "an external link (or a user-defined one)".into()));
+        }
+        let info = group.loc_info_by_name(&name).map_err(|e| h5_err(path, &format!("link '{key}'"), e))?;
+        if !ctx.visited.insert(object_id(&info)) {
+            out.skipped.push(format!("{key} (a link to an object already read)"));
+            continue;
+        }
+        match info.loc_type {
             h5::LocationType::Group => {
                 let g = group.group(&name).map_err(|e| h5_err(path, &key, e))?;
-                visit(ctx, &g, &key, out)?;
+                visit(ctx, &g, &key, depth + 1, out)?;
             }
             h5::LocationType::Dataset => {
                 let ds = group.dataset(&name).map_err(|e| h5_err(path, &key, e))?;
-                match read_dataset(ctx, &key, &ds)? {
+                let foreign = check_sources(ctx, &key, &ds)? || info.fileno != ctx.fileno;
+                match read_dataset(ctx, &key, &ds, foreign)? {
                     Ok(a) => {
                         out.arrays.insert(key, a);
                     }
@@ -108,6 +151,25 @@ fn visit(ctx: &Ctx, group: &h5::Group, prefix: &str, out: &mut Hdf5Contents) -> 
         }
     }
     Ok(())
+}
+
+/// Refuses (unless allowed) a dataset whose raw data lives in other files: external storage or
+/// a virtual layout. Returns whether it does (then its size cannot be checked against this file).
+fn check_sources(ctx: &Ctx, key: &str, ds: &h5::Dataset) -> Result<bool> {
+    let dcpl = ds.dcpl().map_err(|e| h5_err(ctx.path, &format!("dataset '{key}'"), e))?;
+    let external = dcpl.external();
+    let is_virtual = dcpl.layout() == h5::dataset::Layout::Virtual;
+    if ctx.limits.allow_external {
+        return Ok(is_virtual || !external.is_empty());
+    }
+    if let Some(e) = external.first() {
+        return Err(refused(ctx, key, format!("a dataset stored in an external file ({})", e.name)));
+    }
+    if is_virtual {
+        let sources: Vec<String> = dcpl.virtual_map().into_iter().map(|m| format!("{}:{}", m.src_filename, m.src_dataset)).collect();
+        return Err(refused(ctx, key, format!("a virtual dataset (mapping {})", sources.join(", "))));
+    }
+    Ok(false)
 }
 
 /// Filters other than deflate's may compress further; this bounds what any filtered chunk is
@@ -133,7 +195,7 @@ unsafe impl h5::H5Type for RawBool {
 
 /// A numeric dataset as an [`Array`], or `Err(type name)` for one this reader leaves out. Its
 /// declared size is checked first (see [`read_hdf5_with`]).
-fn read_dataset(ctx: &Ctx, key: &str, ds: &h5::Dataset) -> Result<std::result::Result<Array, String>> {
+fn read_dataset(ctx: &Ctx, key: &str, ds: &h5::Dataset, foreign: bool) -> Result<std::result::Result<Array, String>> {
     let err = |e: h5::Error| h5_err(ctx.path, &format!("dataset '{key}'"), e);
     let dtype = ds.dtype().map_err(err)?;
     let td = dtype.to_descriptor().map_err(err)?;
@@ -146,7 +208,7 @@ fn read_dataset(ctx: &Ctx, key: &str, ds: &h5::Dataset) -> Result<std::result::R
         TypeDescriptor::Unsigned(IntSize::U2 | IntSize::U4) => 12,
         other => return Ok(Err(type_name(&other))),
     };
-    check_size(ctx, key, ds, dtype.size() as u64, memory_item)?;
+    check_size(ctx, key, ds, dtype.size() as u64, memory_item, foreign)?;
     Ok(Ok(match td {
         TypeDescriptor::Float(FloatSize::U8) => Array::F64(ds.read_dyn::<f64>().map_err(err)?),
         TypeDescriptor::Float(FloatSize::U4) => Array::F32(ds.read_dyn::<f32>().map_err(err)?),
@@ -165,8 +227,9 @@ fn read_dataset(ctx: &Ctx, key: &str, ds: &h5::Dataset) -> Result<std::result::R
 }
 
 /// Refuses a dataset whose declared size is over the read limit or more than its storage in
-/// the file can hold, before anything is allocated for it.
-fn check_size(ctx: &Ctx, key: &str, ds: &h5::Dataset, file_item: u64, memory_item: u64) -> Result<()> {
+/// the file can hold, before anything is allocated for it (only the limit for a `foreign`
+/// dataset, whose data is in another file).
+fn check_size(ctx: &Ctx, key: &str, ds: &h5::Dataset, file_item: u64, memory_item: u64, foreign: bool) -> Result<()> {
     let size_err = |declared: u64, what: String, available: u64| DatasetError::Size {
         path: ctx.path.to_path_buf(),
         key: key.to_string(),
@@ -182,6 +245,9 @@ fn check_size(ctx: &Ctx, key: &str, ds: &h5::Dataset, file_item: u64, memory_ite
     if memory > ctx.limits.max_array_bytes {
         let what = format!("the read limit ({}) is", crate::limits::MAX_ARRAY_BYTES_ENV);
         return Err(size_err(memory, what, ctx.limits.max_array_bytes));
+    }
+    if foreign {
+        return Ok(());
     }
     let storage = ds.storage_size();
     if storage > ctx.file_len {

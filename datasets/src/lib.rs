@@ -88,6 +88,16 @@ pub enum DatasetError {
         /// The bytes available (or allowed).
         available: u64,
     },
+    /// An HDF5 link or dataset that reads other files of the machine, refused by default.
+    #[error("{path}: '{key}' is {what}, which reads another file; refused (ReadLimits::allow_external permits it)")]
+    External {
+        /// The file.
+        path: PathBuf,
+        /// The link or dataset path.
+        key: String,
+        /// What it is: "an external link", "a virtual dataset (mapping ...)", ...
+        what: String,
+    },
     /// A setting that governs reading (an environment variable) is malformed.
     #[error("{path}: {name}={value:?} is not valid: {message}")]
     Config {
