@@ -20,6 +20,7 @@ ACCEPTED = ("space minimum value is -infinity", "space maximum value is infinity
 def expected_max_episode_steps(env_id):
     if env_id.startswith("antmaze-umaze"):
         return 700
+    env_id = env_id.removeprefix("visual-")
     if env_id.startswith("cube-single"):
         return 200
     if env_id.startswith(("cube-double", "puzzle-")):
@@ -28,8 +29,8 @@ def expected_max_episode_steps(env_id):
 
 
 def test_every_registry_id_is_registered():
-    # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze + 28 OGBench (4 families x 7 ids)
-    assert len(nspg.ids()) == 68
+    # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze + 56 OGBench (4 families x 7 ids x state/visual)
+    assert len(nspg.ids()) == 96
     for env_id in nspg.ids():
         spec = gym.spec(f"nspg/{env_id}")
         assert spec.max_episode_steps == expected_max_episode_steps(env_id)
@@ -38,7 +39,9 @@ def test_every_registry_id_is_registered():
 
 @pytest.mark.parametrize("env_id", nspg.ids())
 def test_check_env_passes_without_warnings(env_id):
-    env = gym.make(f"nspg/{env_id}")
+    visual = env_id.startswith("visual-")
+    # Pixel envs render with the fast preset here: a reference frame of an OGBench scene takes 0.3 s.
+    env = gym.make(f"nspg/{env_id}", **({"render_quality": "fast"} if visual else {}))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
@@ -49,7 +52,7 @@ def test_check_env_passes_without_warnings(env_id):
                 env.reset()
     unexpected = [str(w.message) for w in caught if not any(s in str(w.message) for s in ACCEPTED)]
     assert unexpected == []
-    assert env.observation_space.dtype == np.float64 and env.action_space.dtype == np.float32
+    assert env.observation_space.dtype == (np.uint8 if visual else np.float64) and env.action_space.dtype == np.float32
     assert env.metadata["render_fps"] == round(1 / env.unwrapped.dt)
     env.close()
     env.close()

@@ -96,6 +96,11 @@ impl Kwargs {
         }
     }
 
+    /// The string value of `key` without taking it (another reader takes it later).
+    pub fn peek_string(&self, key: &str) -> Option<String> {
+        self.map.get(key).and_then(|v| v.as_str()).map(str::to_string)
+    }
+
     /// An optional string argument (no NUL bytes).
     pub fn opt_string(&mut self, key: &'static str) -> Result<Option<String>> {
         match self.take(key) {

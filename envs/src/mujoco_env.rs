@@ -72,7 +72,7 @@ pub trait Task: Send + 'static {
     }
     /// Restores one key of [`Task::task_state`]; `Ok(false)` for a key the task does not have.
     /// Called after the physics keys are restored.
-    fn set_task_state(&mut self, _physics: &Physics, _key: &str, _value: &[f64]) -> Result<bool> {
+    fn set_task_state(&mut self, _physics: &mut Physics, _key: &str, _value: &[f64]) -> Result<bool> {
         Ok(false)
     }
     /// The env's free camera for `render()` (Gymnasium's `DEFAULT_CAMERA_CONFIG`).
@@ -354,7 +354,7 @@ impl<T: Task> Env for MujocoEnv<T> {
         }
         for (k, v) in entries {
             if !matches!(k.as_str(), "qpos" | "qvel" | "qacc_warmstart" | "mocap_pos" | "mocap_quat" | "cfrc_ext" | "elapsed_steps")
-                && !self.task.set_task_state(&self.physics, k, v)?
+                && !self.task.set_task_state(&mut self.physics, k, v)?
             {
                 return Err(EnvError::BadState(format!("{}: the state has no key '{k}'", self.spec.id)));
             }

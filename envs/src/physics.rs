@@ -222,6 +222,31 @@ impl Physics {
         Some(if messages.is_empty() { "MuJoCo raised a warning".to_string() } else { messages.join("; ") })
     }
 
+    /// Sets a geom's colour in the compiled model (ogbench recolours cubes, targets and buttons
+    /// as the task goes; the renderer reads the model's colours at every frame). Out-of-range ids
+    /// are ignored.
+    pub fn set_geom_rgba(&mut self, geom: usize, rgba: [f32; 4]) {
+        let m = self.data.model().ffi();
+        if geom >= m.ngeom as usize {
+            return;
+        }
+        let ptr = m.geom_rgba;
+        // SAFETY: `geom < ngeom`, so the four floats lie inside the model's `geom_rgba` buffer.
+        // The model's `Arc` is created in `Physics::new` and only shared with this `MjData`, no
+        // reference into the model outlives a `&self` borrow of `Physics`, and this method holds
+        // `&mut self`: nothing reads the buffer while it is written.
+        unsafe {
+            for (k, v) in rgba.iter().enumerate() {
+                ptr.add(4 * geom + k).write(*v);
+            }
+        }
+    }
+
+    /// A geom's colour in the compiled model.
+    pub fn geom_rgba(&self, geom: usize) -> Option<[f32; 4]> {
+        self.model().geom_rgba().get(geom).copied()
+    }
+
     /// The id of the named body.
     pub fn body_id(&self, name: &str) -> Result<usize> {
         self.model()

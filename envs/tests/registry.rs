@@ -4,15 +4,30 @@
 use nspg_envs::{ids, make, registration, EnvError, Observation, ResetOptions, Rng};
 use serde_json::Value;
 
-/// Steps after reset in each check (enough to leave the reset state, few enough for 40+ ids).
+/// Steps after reset in each check (enough to leave the reset state, few enough for 90+ ids).
 const STEPS: usize = 30;
+/// Steps for ids with pixel observations, rendered with the fast preset (a reference-preset
+/// frame of an OGBench scene takes about 0.3 s here).
+const PIXEL_STEPS: usize = 5;
+
+/// The kwargs and step count each check uses for `id`: its defaults, except that pixel envs
+/// render with the fast preset (decided by the declared observation dtype, not by a list).
+fn test_setup(id: &str) -> (Value, usize) {
+    let env = make(id, &Value::Null).unwrap_or_else(|e| panic!("{id}: {e}"));
+    if env.observation_space().dtype == nspg_envs::DType::Uint8 {
+        (serde_json::json!({"render_quality": "fast"}), PIXEL_STEPS)
+    } else {
+        (Value::Null, STEPS)
+    }
+}
 
 fn trajectory(id: &str, seed: u64, action_seed: u64) -> Vec<(Observation, f64, bool, bool)> {
-    let mut env = make(id, &Value::Null).unwrap_or_else(|e| panic!("{id}: {e}"));
+    let (kwargs, steps) = test_setup(id);
+    let mut env = make(id, &kwargs).unwrap_or_else(|e| panic!("{id}: {e}"));
     let mut rng = Rng::seed_from_u64(action_seed);
     let (obs, _) = env.reset(Some(seed), &ResetOptions::default()).unwrap_or_else(|e| panic!("{id}: {e}"));
     let mut out = vec![(obs, 0.0, false, false)];
-    for _ in 0..STEPS {
+    for _ in 0..steps {
         let a = env.action_space().sample(&mut rng);
         let s = env.step(&a).unwrap_or_else(|e| panic!("{id}: {e}"));
         let done = s.terminated || s.truncated;
@@ -54,7 +69,8 @@ fn every_id_is_deterministic_per_seed_and_differs_across_seeds() {
 #[test]
 fn every_observation_lies_in_its_space_and_actions_have_the_declared_shape() {
     for id in ids() {
-        let mut env = make(id, &Value::Null).expect("make");
+        let (kwargs, steps) = test_setup(id);
+        let mut env = make(id, &kwargs).expect("make");
         let space = env.observation_space().clone();
         let act = env.action_space().clone();
         assert_eq!(act.shape, vec![act.size()], "{id}: actions are 1-D");
@@ -63,7 +79,7 @@ fn every_observation_lies_in_its_space_and_actions_have_the_declared_shape() {
         assert!(obs.within(&space), "{id}: reset observation outside its space");
         assert_eq!(obs, env.observation(), "{id}: observation() after reset");
         let mut rng = Rng::seed_from_u64(3);
-        for t in 0..STEPS {
+        for t in 0..steps {
             let s = env.step(&act.sample(&mut rng)).expect("step");
             assert!(s.obs.within(&space), "{id}: step {t} observation outside its space");
             assert!(s.reward.is_finite(), "{id}: step {t} reward {}", s.reward);
@@ -77,7 +93,8 @@ fn every_observation_lies_in_its_space_and_actions_have_the_declared_shape() {
 #[test]
 fn every_id_rejects_bad_actions_and_bad_options_and_stays_usable() {
     for id in ids() {
-        let mut env = make(id, &Value::Null).expect("make");
+        let (kwargs, _) = test_setup(id);
+        let mut env = make(id, &kwargs).expect("make");
         let n = env.action_space().size();
         assert!(matches!(env.step(&vec![0.0; n]), Err(EnvError::StepBeforeReset)), "{id}: step before reset");
         env.reset(Some(0), &ResetOptions::default()).expect("reset");

@@ -32,6 +32,38 @@ pub const XYZ_SCALER: f64 = 10.0;
 const GRIPPER_SCALER: f64 = 3.0;
 const ARM_JOINTS: [&str; 6] = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"];
 
+/// ogbench's colours (`ManipSpaceEnv._colors`), as the float32 the model stores.
+pub mod colors {
+    /// A colour.
+    pub type Rgba = [f32; 4];
+    /// Cube colours, in cube order.
+    pub const CUBES: [Rgba; 8] = [
+        [0.96, 0.26, 0.33, 1.0],
+        [0.35, 0.55, 0.91, 1.0],
+        [1.0, 0.69, 0.21, 1.0],
+        [0.06, 0.74, 0.21, 1.0],
+        [0.61, 0.28, 0.82, 1.0],
+        [0.76, 0.96, 0.04, 1.0],
+        [0.82, 0.28, 0.61, 1.0],
+        [0.5, 0.5, 0.5, 1.0],
+    ];
+    /// Cube colours once a cube is at its target.
+    pub const CUBES_SUCCESS: [Rgba; 8] = [
+        [0.99, 0.85, 0.86, 1.0],
+        [0.86, 0.9, 0.98, 1.0],
+        [1.0, 0.94, 0.84, 1.0],
+        [0.77, 0.95, 0.81, 1.0],
+        [0.91, 0.84, 0.96, 1.0],
+        [0.95, 0.99, 0.8, 1.0],
+        [0.96, 0.84, 0.91, 1.0],
+        [0.9, 0.9, 0.9, 1.0],
+    ];
+    /// A button that is off.
+    pub const BUTTON_OFF: Rgba = [0.96, 0.26, 0.33, 1.0];
+    /// A button that is on.
+    pub const BUTTON_ON: Rgba = [0.35, 0.55, 0.91, 1.0];
+}
+
 /// Looks up a named element, an error naming it when the model lacks it.
 pub fn id(m: &MjModel, kind: MjtObjBase, kind_name: &'static str, name: &str) -> Result<usize> {
     m.name_to_id(kind, name).ok_or_else(|| EnvError::MissingElement { kind: kind_name, name: name.to_string() })

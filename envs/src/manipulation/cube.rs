@@ -15,7 +15,7 @@
 use crate::env::{Info, InfoValue, ResetOptions};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
-use crate::manipulation::arm::{self, id, Arm, XYZ_CENTER, XYZ_SCALER};
+use crate::manipulation::arm::{self, colors, id, Arm, XYZ_CENTER, XYZ_SCALER};
 use crate::manipulation::ik::DiffIk;
 use crate::manipulation::lie::{self, Quat};
 use crate::mujoco_env::{Outcome, Task};
@@ -94,6 +94,8 @@ pub struct CubeConfig {
     pub permute_blocks: bool,
     /// `visualize_info` (colours only; no effect on state observations).
     pub visualize_info: bool,
+    /// Pixel observations.
+    pub pixels: bool,
 }
 
 /// The keyword arguments every manipulation env takes (ogbench's `ManipSpaceEnv`).
@@ -109,17 +111,35 @@ pub struct CommonKwargs {
     pub reward_task_id: Option<usize>,
     /// `visualize_info`.
     pub visualize_info: bool,
+    /// `ob_type="pixels"` (or nspg's `obs_type="pixels"`).
+    pub pixels: bool,
+    /// `pixel_transparent_arm`.
+    pub transparent_arm: bool,
 }
 
 impl CommonKwargs {
-    /// Reads them; `singletask` is the registered id's task, `default_task` the family's.
-    pub fn read(kw: &mut Kwargs, env: &str, singletask: Option<usize>, default_task: usize) -> Result<Self> {
+    /// Reads them; `singletask` is the registered id's task, `default_task` the family's,
+    /// `visual` whether the id is a `visual-` one (pixels, no info colours by default).
+    pub fn read(kw: &mut Kwargs, env: &str, singletask: Option<usize>, default_task: usize, visual: bool) -> Result<Self> {
         let bad = |key: &str, reason: String| EnvError::BadKwarg { env: env.to_string(), key: key.into(), reason };
-        match kw.opt_string("ob_type")?.as_deref() {
-            None | Some("states") => {}
-            Some("pixels") => return Err(bad("ob_type", "pixel observations of the manipulation envs are not implemented yet (the visual- ids come next)".into())),
+        let ob_pixels = match kw.opt_string("ob_type")?.as_deref() {
+            None => None,
+            Some("states") => Some(false),
+            Some("pixels") => Some(true),
             Some(o) => return Err(bad("ob_type", format!("unknown observation type '{o}' (valid: states, pixels)"))),
-        }
+        };
+        // nspg's own spelling, as for every env; it must agree with ob_type when both are given.
+        let obs_pixels = match kw.peek_string("obs_type").as_deref() {
+            None => None,
+            Some("state") => Some(false),
+            Some("pixels") => Some(true),
+            Some(_) => None,
+        };
+        let pixels = match (ob_pixels, obs_pixels) {
+            (Some(a), Some(b)) if a != b => return Err(bad("obs_type", "obs_type and ob_type disagree".into())),
+            (Some(a), _) | (None, Some(a)) => a,
+            (None, None) => visual,
+        };
         let success_timing = match kw.opt_string("success_timing")?.as_deref() {
             None if singletask.is_some() => SuccessTiming::Pre,
             None => SuccessTiming::Post,
@@ -151,13 +171,14 @@ impl CommonKwargs {
         if kw.bool("use_oracle_rep", false)? {
             return Err(bad("use_oracle_rep", "oracle goal representations are not implemented yet".into()));
         }
-        let _ = kw.bool("pixel_transparent_arm", true)?;
         Ok(Self {
+            transparent_arm: kw.bool("pixel_transparent_arm", true)?,
             terminate_at_goal: kw.bool("terminate_at_goal", true)?,
             success_timing,
             mode,
             reward_task_id,
-            visualize_info: kw.bool("visualize_info", true)?,
+            visualize_info: kw.bool("visualize_info", !visual)?,
+            pixels,
         })
     }
 }
@@ -174,9 +195,9 @@ pub fn check_task_option(options: &ResetOptions, mode: Mode, num_tasks: usize) -
 
 impl CubeConfig {
     /// Reads the keyword arguments over the defaults of a registered id.
-    pub fn from_kwargs(kw: &mut Kwargs, num_cubes: usize, singletask: Option<usize>) -> Result<Self> {
-        let c = CommonKwargs::read(kw, &crate::manipulation::scene::Objects::Cubes(num_cubes).family(), singletask, 2)?;
-        Ok(Self {
+    pub fn from_kwargs(kw: &mut Kwargs, num_cubes: usize, singletask: Option<usize>, visual: bool) -> Result<(Self, CommonKwargs)> {
+        let c = CommonKwargs::read(kw, &crate::manipulation::scene::Objects::Cubes(num_cubes).family(), singletask, 2, visual)?;
+        Ok((Self {
             num_cubes,
             terminate_at_goal: c.terminate_at_goal,
             success_timing: c.success_timing,
@@ -184,7 +205,8 @@ impl CubeConfig {
             reward_task_id: c.reward_task_id,
             permute_blocks: kw.bool("permute_blocks", singletask.is_none())?,
             visualize_info: c.visualize_info,
-        })
+            pixels: c.pixels,
+        }, c))
     }
 }
 
@@ -200,6 +222,8 @@ pub struct CubeTask {
     arm: Arm,
     cube_qpos: Vec<usize>,
     cube_mocap: Vec<usize>,
+    cube_geom: Vec<usize>,
+    target_geom: Vec<usize>,
     tasks: Vec<CubeTaskInfo>,
     cur_task: Option<usize>,
     target_block: usize,
@@ -221,7 +245,11 @@ impl CubeTask {
         let m = physics.model();
         let mut cube_qpos = Vec::new();
         let mut cube_mocap = Vec::new();
+        let mut cube_geom = Vec::new();
+        let mut target_geom = Vec::new();
         for i in 0..cfg.num_cubes {
+            cube_geom.push(id(m, MjtObjBase::mjOBJ_GEOM, "geom", &format!("object_{i}"))?);
+            target_geom.push(id(m, MjtObjBase::mjOBJ_GEOM, "geom", &format!("target_object_{i}"))?);
             let j = id(m, MjtObjBase::mjOBJ_JOINT, "joint", &format!("object_joint_{i}"))?;
             cube_qpos.push(m.jnt_qposadr()[j] as usize);
             let b = id(m, MjtObjBase::mjOBJ_BODY, "body", &format!("object_target_{i}"))?;
@@ -233,6 +261,8 @@ impl CubeTask {
             arm,
             cube_qpos,
             cube_mocap,
+            cube_geom,
+            target_geom,
             cur_task: None,
             target_block: 0,
             success: false,
@@ -286,13 +316,40 @@ impl CubeTask {
         self.cfg.terminate_at_goal && self.success
     }
 
-    /// `post_step`: the success flag of the current state.
-    fn post_step(&mut self, p: &Physics) {
+    /// `post_step`: the success flag of the current state, and the colours that show it.
+    fn post_step(&mut self, p: &mut Physics) {
         let s = self.successes(p);
         self.success = match self.cfg.mode {
             Mode::DataCollection => s[self.target_block],
             Mode::Task => s.iter().all(|&x| x),
         };
+        for (i, &ok) in s.iter().enumerate() {
+            let show = self.cfg.visualize_info && (self.cfg.mode == Mode::Task || i == self.target_block);
+            self.set_target_alpha(p, i, if show { 0.2 } else { 0.0 });
+            let c = if self.cfg.visualize_info && ok { colors::CUBES_SUCCESS[i % 8] } else { colors::CUBES[i % 8] };
+            if let Some(mut rgba) = p.geom_rgba(self.cube_geom[i]) {
+                rgba[..3].copy_from_slice(&c[..3]);
+                p.set_geom_rgba(self.cube_geom[i], rgba);
+            }
+        }
+    }
+
+    fn set_target_alpha(&self, p: &mut Physics, i: usize, alpha: f32) {
+        if let Some(mut rgba) = p.geom_rgba(self.target_geom[i]) {
+            rgba[3] = alpha;
+            p.set_geom_rgba(self.target_geom[i], rgba);
+        }
+    }
+
+    /// The episode's colours: each cube its colour, each target the cube's colour (its alpha kept).
+    fn set_colors(&self, p: &mut Physics) {
+        for i in 0..self.cfg.num_cubes {
+            p.set_geom_rgba(self.cube_geom[i], colors::CUBES[i % 8]);
+            if let Some(mut rgba) = p.geom_rgba(self.target_geom[i]) {
+                rgba[..3].copy_from_slice(&colors::CUBES[i % 8][..3]);
+                p.set_geom_rgba(self.target_geom[i], rgba);
+            }
+        }
     }
 
     /// `pre_step`: remember the state before the physics advances.
@@ -347,6 +404,10 @@ impl CubeTask {
             } else {
                 self.set_target(p, i, [0.0, 0.0, -0.3], [1.0, 0.0, 0.0, 0.0]);
             }
+        }
+        for i in 0..n {
+            let show = self.cfg.visualize_info && i == self.target_block;
+            self.set_target_alpha(p, i, if show { 0.2 } else { 0.0 });
         }
     }
 
@@ -410,6 +471,7 @@ impl Task for CubeTask {
 
     fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, options: &ResetOptions) -> Result<()> {
         p.forward();
+        self.set_colors(p);
         self.arm.go_home(p);
         let n = self.cfg.num_cubes;
         match self.cfg.mode {
@@ -498,7 +560,8 @@ impl Task for CubeTask {
 
     fn reset_info(&self, p: &Physics) -> Info {
         let mut info = self.ob_info(p);
-        if let Some(g) = &self.goal_ob {
+        // The goal observation of state envs; pixel envs' goal frame is not rendered yet.
+        if let Some(g) = self.goal_ob.as_ref().filter(|_| !self.cfg.pixels) {
             info.insert("goal", InfoValue::Vector(g.clone()));
         }
         info
@@ -512,7 +575,7 @@ impl Task for CubeTask {
         ]
     }
 
-    fn set_task_state(&mut self, _p: &Physics, key: &str, value: &[f64]) -> Result<bool> {
+    fn set_task_state(&mut self, _p: &mut Physics, key: &str, value: &[f64]) -> Result<bool> {
         let one = || -> Result<f64> {
             match value {
                 [x] => Ok(*x),

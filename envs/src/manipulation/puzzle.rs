@@ -11,7 +11,7 @@
 use crate::env::{Info, InfoValue, ResetOptions};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
-use crate::manipulation::arm::{self, id, Arm};
+use crate::manipulation::arm::{self, colors, id, Arm};
 use crate::manipulation::cube::{Mode, SuccessTiming};
 use crate::manipulation::ik::DiffIk;
 use crate::mujoco_env::{Outcome, Task};
@@ -66,13 +66,15 @@ pub struct PuzzleConfig {
     pub mode: Mode,
     /// `reward_task_id`: singletask mode with this task (0 = the default task 4).
     pub reward_task_id: Option<usize>,
+    /// Pixel observations.
+    pub pixels: bool,
 }
 
 impl PuzzleConfig {
     /// Reads the keyword arguments over the defaults of a registered id.
-    pub fn from_kwargs(kw: &mut Kwargs, rows: usize, cols: usize, singletask: Option<usize>) -> Result<Self> {
-        let c = crate::manipulation::cube::CommonKwargs::read(kw, &format!("puzzle-{rows}x{cols}"), singletask, 4)?;
-        Ok(Self { rows, cols, terminate_at_goal: c.terminate_at_goal, success_timing: c.success_timing, mode: c.mode, reward_task_id: c.reward_task_id })
+    pub fn from_kwargs(kw: &mut Kwargs, rows: usize, cols: usize, singletask: Option<usize>, visual: bool) -> Result<(Self, crate::manipulation::cube::CommonKwargs)> {
+        let c = crate::manipulation::cube::CommonKwargs::read(kw, &format!("puzzle-{rows}x{cols}"), singletask, 4, visual)?;
+        Ok((Self { rows, cols, terminate_at_goal: c.terminate_at_goal, success_timing: c.success_timing, mode: c.mode, reward_task_id: c.reward_task_id, pixels: c.pixels }, c))
     }
 }
 
@@ -84,6 +86,7 @@ pub struct PuzzleTask {
     joint_qpos: Vec<usize>,
     joint_dof: Vec<usize>,
     top_site: Vec<usize>,
+    btn_geom: Vec<usize>,
     tasks: Vec<(Vec<u8>, Vec<u8>)>,
     cur_task: Option<usize>,
     states: Vec<u8>,
@@ -107,8 +110,9 @@ impl PuzzleTask {
         let arm = Arm::new(physics, ik, [[0.25, -0.2, 0.20], [0.6, 0.2, 0.25]])?;
         let m = physics.model();
         let n = cfg.rows * cfg.cols;
-        let (mut joint_qpos, mut joint_dof, mut top_site) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut joint_qpos, mut joint_dof, mut top_site, mut btn_geom) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for i in 0..n {
+            btn_geom.push(id(m, MjtObjBase::mjOBJ_GEOM, "geom", &format!("btngeom_{i}"))?);
             let j = id(m, MjtObjBase::mjOBJ_JOINT, "joint", &format!("buttonbox_joint_{i}"))?;
             joint_qpos.push(m.jnt_qposadr()[j] as usize);
             joint_dof.push(m.jnt_dofadr()[j] as usize);
@@ -122,6 +126,7 @@ impl PuzzleTask {
             joint_qpos,
             joint_dof,
             top_site,
+            btn_geom,
             cur_task: None,
             states: vec![0; n],
             target_states: vec![0; n],
@@ -138,6 +143,14 @@ impl PuzzleTask {
 
     fn n(&self) -> usize {
         self.cfg.rows * self.cfg.cols
+    }
+
+    /// `_apply_button_states`: red buttons off, blue on, then `mj_forward`.
+    fn apply_button_states(&self, p: &mut Physics) {
+        for (i, &g) in self.btn_geom.iter().enumerate() {
+            p.set_geom_rgba(g, if self.states[i] == 0 { colors::BUTTON_OFF } else { colors::BUTTON_ON });
+        }
+        p.forward();
     }
 
     fn successes(&self) -> Vec<bool> {
@@ -183,7 +196,7 @@ impl PuzzleTask {
                 }
             }
         }
-        p.forward();
+        self.apply_button_states(p);
         let s = self.successes();
         self.success = match self.cfg.mode {
             Mode::DataCollection => s[self.target_button],
@@ -273,7 +286,7 @@ impl Task for PuzzleTask {
                 for i in 0..n {
                     self.states[i] = u8::from(rng.next_f64() < 0.5);
                 }
-                p.forward();
+                self.apply_button_states(p);
                 self.set_new_target(p, rng);
                 self.goal_ob = None;
             }
@@ -288,7 +301,7 @@ impl Task for PuzzleTask {
                 let saved_qvel = p.data().qvel().to_vec();
                 self.arm.initialize(p, rng);
                 self.states.clone_from(&goal);
-                p.forward();
+                self.apply_button_states(p);
                 p.forward();
                 for _ in 0..5 {
                     let mut a: Vec<f64> = (0..5).map(|_| f64::from(rng.uniform(-1.0, 1.0) as f32)).collect();
@@ -303,7 +316,7 @@ impl Task for PuzzleTask {
                 self.arm.initialize(p, rng);
                 self.states = init;
                 self.target_states = goal;
-                p.forward();
+                self.apply_button_states(p);
             }
         }
         self.pre_step(p);
@@ -334,7 +347,8 @@ impl Task for PuzzleTask {
 
     fn reset_info(&self, p: &Physics) -> Info {
         let mut info = self.ob_info(p);
-        if let Some(g) = &self.goal_ob {
+        // The goal observation of state envs; pixel envs' goal frame is not rendered yet.
+        if let Some(g) = self.goal_ob.as_ref().filter(|_| !self.cfg.pixels) {
             info.insert("goal", InfoValue::Vector(g.clone()));
         }
         info
@@ -351,7 +365,7 @@ impl Task for PuzzleTask {
         ]
     }
 
-    fn set_task_state(&mut self, _p: &Physics, key: &str, value: &[f64]) -> Result<bool> {
+    fn set_task_state(&mut self, p: &mut Physics, key: &str, value: &[f64]) -> Result<bool> {
         let n = self.n();
         let states = |v: &[f64]| -> Result<Vec<u8>> {
             if v.len() != n {
@@ -360,7 +374,10 @@ impl Task for PuzzleTask {
             v.iter().map(|&x| if x == 0.0 || x == 1.0 { Ok(x as u8) } else { Err(EnvError::BadState(format!("'{key}' holds {x}; button states are 0 or 1"))) }).collect()
         };
         match key {
-            "button_states" => self.states = states(value)?,
+            "button_states" => {
+                self.states = states(value)?;
+                self.apply_button_states(p);
+            }
             "target_button_states" => self.target_states = states(value)?,
             "task_id" | "success" | "target_button" => {
                 let [x] = value else {
