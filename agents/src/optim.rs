@@ -67,10 +67,18 @@ impl AdamW {
     /// Applies the gradients currently stored in the parameters; returns the global norm.
     pub fn apply_gradients(&mut self) -> f64 {
         tch::no_grad(|| {
-            let grads: Vec<Tensor> = self.params.iter().map(|p| {
-                let g = p.grad();
-                if g.defined() { g } else { p.zeros_like() }
-            }).collect();
+            let grads: Vec<Tensor> = self
+                .params
+                .iter()
+                .map(|p| {
+                    let g = p.grad();
+                    if g.defined() {
+                        g
+                    } else {
+                        p.zeros_like()
+                    }
+                })
+                .collect();
             let sq: Vec<Tensor> = grads.iter().map(|g| g.square().sum(tch::Kind::Float)).collect();
             let norm = Tensor::stack(&sq, 0).sum(tch::Kind::Float).sqrt().double_value(&[]);
             let scale = if self.cfg.max_grad_norm > 0.0 && norm > self.cfg.max_grad_norm {
@@ -159,6 +167,31 @@ mod tests {
         // First Adam step moves each coordinate by lr·sign(g) (bias-corrected m/sqrt(v) = ±1).
         let w: Vec<f32> = Vec::try_from(&p).expect("vec");
         assert!((w[0] - 0.9).abs() < 1e-5 && (w[1] - 0.9).abs() < 1e-5, "{w:?}");
+    }
+
+    #[test]
+    fn two_clipped_adamw_steps_with_weight_decay_match_hand_computed_values() {
+        // lr 0.1, decoupled weight decay 0.1, clip at global norm 1; w starts at (1, 1).
+        // Step 1: g = (3, 4), |g| = 5, clipped (0.6, 0.8); m = (0.06, 0.08), v = (3.6e-4, 6.4e-4);
+        //   m̂/√v̂ = (1, 1); w = 0.99·1 − 0.1·1 = 0.89 for both coordinates.
+        // Step 2: g = (6, −8), |g| = 10, clipped (0.6, −0.8); m = (0.114, −0.008), bias-corrected
+        //   (0.6, −0.0421053); v̂ = (0.36, 0.64); update (1, −0.0526316);
+        //   w = 0.89·0.99 − 0.1·update = (0.7811, 0.8863632).
+        // Without clipping step 2 would be (0.7846, 0.9177); without weight decay (0.8, 0.9053).
+        let vs = nn::VarStore::new(Device::Cpu);
+        let p = vs.root().var("w", &[2], nn::Init::Const(1.0));
+        let cfg = AdamWConfig { lr: 0.1, weight_decay: 0.1, max_grad_norm: 1.0, ..Default::default() };
+        let mut opt = AdamW::new(&vs, cfg);
+        let lin = |c: [f32; 2]| (&p * Tensor::from_slice(&c)).sum(Kind::Float);
+        let n1 = opt.backward_step(&lin([3.0, 4.0]));
+        let w1: Vec<f32> = Vec::try_from(&p).expect("vec");
+        let n2 = opt.backward_step(&lin([6.0, -8.0]));
+        let w2: Vec<f32> = Vec::try_from(&p).expect("vec");
+        assert!((n1 - 5.0).abs() < 1e-5 && (n2 - 10.0).abs() < 1e-5, "pre-clip norms {n1} {n2}");
+        assert!((w1[0] - 0.89).abs() < 1e-6 && (w1[1] - 0.89).abs() < 1e-6, "{w1:?}");
+        assert!((w2[0] - 0.7811).abs() < 1e-6, "{w2:?}");
+        assert!((w2[1] - 0.886_363_16).abs() < 1e-6, "{w2:?}");
+        assert_eq!(opt.step, 2);
     }
 
     #[test]
