@@ -13,8 +13,10 @@ use std::collections::BTreeMap;
 
 use tch::{nn::VarStore, Device, Kind, Tensor};
 
-use crate::dac::{critic_gradient_at_latent, dual_ascent, DacConfig};
-use crate::diffusion::{reverse_sorted, sample_from_noise, sorted_steps, ReverseOptions, Sampler, VpSchedule};
+use crate::dac::{critic_gradient_at_latent, dual_ascent, DacConfig, DacError};
+use crate::diffusion::{
+    reverse_sorted, sample_from_noise, sorted_steps, DiffusionError, ReverseOptions, Sampler, VpSchedule,
+};
 use crate::nets::{Critic, EpsNet};
 use crate::nsac::{nspg_guidance, McActor, NsacConfig};
 use crate::optim::{ema_update, AdamW, AdamWConfig};
@@ -184,6 +186,12 @@ pub enum AgentError {
     /// A libtorch error.
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),
+    /// The reverse sampler was given inconsistent steps.
+    #[error(transparent)]
+    Diffusion(#[from] DiffusionError),
+    /// DAC's critic gradient failed.
+    #[error(transparent)]
+    Dac(#[from] DacError),
 }
 
 /// The agent: networks, targets, optimisers and counters.
@@ -252,7 +260,8 @@ impl DiffusionAgent {
         let critic_target = Critic::new(&critic_target_vs.root(), cfg.num_critics, obs_dim, act_dim, &cfg.hidden_dims);
         critic_target_vs.copy(&critic_vs)?;
         critic_target_vs.freeze();
-        let opt = |lr| AdamWConfig { lr, weight_decay: cfg.weight_decay, max_grad_norm: cfg.grad_clip, ..Default::default() };
+        let opt =
+            |lr| AdamWConfig { lr, weight_decay: cfg.weight_decay, max_grad_norm: cfg.grad_clip, ..Default::default() };
         let actor_opt = AdamW::new(&actor_vs, opt(cfg.actor_lr));
         let critic_opt = AdamW::new(&critic_vs, opt(cfg.critic_lr));
         Ok(Self {
@@ -283,7 +292,7 @@ impl DiffusionAgent {
     }
 
     fn reverse_opts(&self) -> ReverseOptions {
-        ReverseOptions { sampler: self.cfg.sampler, clip: self.cfg.clip_sampler, temperature: 1.0 }
+        ReverseOptions::new(self.cfg.sampler, self.cfg.clip_sampler, 1.0)
     }
 
     fn check_batch(&self, b: &Batch) -> Result<(), AgentError> {
@@ -312,7 +321,7 @@ impl DiffusionAgent {
         tch::manual_seed(step_seed(self.seed, self.step));
         self.set_lr();
         let mut m = self.critic_step(b);
-        m.extend(self.actor_step(b));
+        m.extend(self.actor_step(b)?);
         self.step += 1;
         if self.step % self.cfg.actor_ema_every.max(1) == 0 && self.step > self.cfg.actor_ema_start {
             ema_update(&self.actor_target_vs, &self.actor_vs, self.cfg.tau);
@@ -321,8 +330,8 @@ impl DiffusionAgent {
         Ok(m)
     }
 
-    /// The Bellman LCB target with `num_target_samples` target-actor samples per next state.
-    fn target_values(&self, b: &Batch) -> Tensor {
+    /// The Bellman LCB target (B) with `num_target_samples` target-actor samples per next state.
+    pub fn bellman_target(&self, b: &Batch) -> Tensor {
         tch::no_grad(|| {
             // Only non-terminal rows need the bootstrap term; a batch of terminals (a bandit) needs none.
             if b.masks.sum(Kind::Float).double_value(&[]) == 0.0 {
@@ -333,17 +342,12 @@ impl DiffusionAgent {
             let s_rep = b.next_obs.repeat_interleave_self_int(n, 0, None);
             let a_next = sample_from_noise(&self.actor_target, &self.sched, &s_rep, self.act_dim, self.reverse_opts());
             let q = self.critic_target.forward(&s_rep, &a_next).view([self.cfg.num_critics, bsz, n]);
-            let v = match self.cfg.target_reduction {
-                TargetReduction::Mean => q.mean_dim(2, false, Kind::Float),
-                TargetReduction::Max => q.amax(2, false),
-            };
-            let lcb = v.mean_dim(0, false, Kind::Float) - v.std_dim(0, false, false) * self.cfg.rho;
-            &b.rewards + &b.masks * lcb * self.cfg.gamma
+            lcb_target(&q, &b.rewards, &b.masks, self.cfg.gamma, self.cfg.rho, self.cfg.target_reduction)
         })
     }
 
     fn critic_step(&mut self, b: &Batch) -> Metrics {
-        let y = self.target_values(b);
+        let y = self.bellman_target(b);
         let q = self.critic.forward(&b.obs, &b.actions);
         let loss = (&q - y.unsqueeze(0)).square().mean(Kind::Float);
         let gnorm = self.critic_opt.backward_step(&loss);
@@ -356,9 +360,9 @@ impl DiffusionAgent {
         m
     }
 
-    fn actor_step(&mut self, b: &Batch) -> Metrics {
+    fn actor_step(&mut self, b: &Batch) -> Result<Metrics, AgentError> {
         let bsz = b.obs.size()[0];
-        let (k, counts) = sorted_steps(bsz, self.sched.steps, self.device);
+        let (k, counts) = sorted_steps(bsz, self.sched.steps, self.device)?;
         let eps = Tensor::randn([bsz, self.act_dim], (Kind::Float, self.device));
         let x_k = self.sched.noise(&b.actions, &k, &eps);
         let mut m = Metrics::new();
@@ -368,7 +372,7 @@ impl DiffusionAgent {
         let guidance = match self.cfg.algo {
             Algo::Bc => None,
             Algo::Dac => {
-                let g = critic_gradient_at_latent(&self.critic_target, &b.obs, &x_k);
+                let g = critic_gradient_at_latent(&self.critic_target, &b.obs, &x_k)?;
                 Some(g)
             }
             Algo::Nsac => {
@@ -376,8 +380,17 @@ impl DiffusionAgent {
                     McActor::Online => &self.actor,
                     McActor::Target => &self.actor_target,
                 };
-                let (g, stats) =
-                    nspg_guidance(actor, &self.critic_target, &self.sched, &b.obs, &x_k, &k, &counts, &self.cfg.nsac, self.reverse_opts());
+                let (g, stats) = nspg_guidance(
+                    actor,
+                    &self.critic_target,
+                    &self.sched,
+                    &b.obs,
+                    &x_k,
+                    &k,
+                    &counts,
+                    &self.cfg.nsac,
+                    self.reverse_opts(),
+                )?;
                 m.insert("stats/adv_abs".into(), stats.adv_abs);
                 m.insert("stats/q_mc".into(), stats.q_mc);
                 Some(g)
@@ -412,7 +425,7 @@ impl DiffusionAgent {
             });
             self.eta = dual_ascent(self.eta, new_bc, &self.cfg.dac);
         }
-        m
+        Ok(m)
     }
 
     /// Raw policy samples (online actor from pure noise, no critic selection), (B, d).
@@ -428,16 +441,19 @@ impl DiffusionAgent {
             let bsz = obs.size()[0];
             let s_rep = obs.repeat_interleave_self_int(n, 0, None);
             let cand = sample_from_noise(&self.actor, &self.sched, &s_rep, self.act_dim, self.reverse_opts());
-            let q = self.critic_target.forward(&s_rep, &cand).mean_dim(0, false, Kind::Float).view([bsz, n]);
-            let best = q.argmax(1, false);
-            let idx = Tensor::arange(bsz, (Kind::Int64, self.device)) * n + best;
-            cand.index_select(0, &idx).clamp(-1.0, 1.0)
+            let q = self.critic_target.forward(&s_rep, &cand).mean_dim(0, false, Kind::Float);
+            best_candidates(&cand, &q, bsz, n).clamp(-1.0, 1.0)
         })
     }
 
     /// Ensemble-mean target Q of (s, a), (B).
     pub fn q_value(&self, obs: &Tensor, actions: &Tensor) -> Tensor {
         tch::no_grad(|| self.critic_target.forward(obs, actions).mean_dim(0, false, Kind::Float))
+    }
+
+    /// Every head of the target critic at (s, a), (H, B).
+    pub fn target_q_heads(&self, obs: &Tensor, actions: &Tensor) -> Tensor {
+        tch::no_grad(|| self.critic_target.forward(obs, actions))
     }
 
     /// Every tensor of the training state, by name (networks, targets, optimiser moments).
@@ -502,7 +518,84 @@ impl DiffusionAgent {
     }
 
     /// Runs the reverse process from given latents at per-row steps (for tests and the toy).
-    pub fn reverse_from(&self, obs: &Tensor, x_k: &Tensor, counts: &[i64]) -> Tensor {
-        tch::no_grad(|| reverse_sorted(&self.actor, &self.sched, obs, x_k, counts, self.reverse_opts()))
+    pub fn reverse_from(&self, obs: &Tensor, x_k: &Tensor, counts: &[i64]) -> Result<Tensor, AgentError> {
+        Ok(tch::no_grad(|| reverse_sorted(&self.actor, &self.sched, obs, x_k, counts, self.reverse_opts()))?)
+    }
+
+    /// The online actor (for the toy's Monte-Carlo measurements).
+    pub fn actor(&self) -> &EpsNet {
+        &self.actor
+    }
+}
+
+/// The Bellman target r + γ·mask·LCB from target-critic values `q` (H, B, N) of N next-action
+/// samples per row: reduce over the samples (mean or max), then LCB = mean_h − ρ·std_h
+/// (population std over the H heads).
+pub fn lcb_target(
+    q: &Tensor,
+    rewards: &Tensor,
+    masks: &Tensor,
+    gamma: f64,
+    rho: f64,
+    reduction: TargetReduction,
+) -> Tensor {
+    let v = match reduction {
+        TargetReduction::Mean => q.mean_dim(2, false, Kind::Float),
+        TargetReduction::Max => q.amax(2, false),
+    };
+    let lcb = v.mean_dim(0, false, Kind::Float) - v.std_dim(0, false, false) * rho;
+    rewards + masks * lcb * gamma
+}
+
+/// Per state, the candidate with the largest value: `cand` (B·n, d) and `q` (B·n) hold state i's
+/// candidates in rows i·n .. i·n + n (the order of `repeat_interleave`); returns (B, d).
+pub fn best_candidates(cand: &Tensor, q: &Tensor, bsz: i64, n: i64) -> Tensor {
+    let best = q.view([bsz, n]).argmax(1, false);
+    let idx = Tensor::arange(bsz, (Kind::Int64, cand.device())) * n + best;
+    cand.index_select(0, &idx)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn to_vec(t: &Tensor) -> Vec<f64> {
+        Vec::<f64>::try_from(t.to_kind(Kind::Double).reshape([-1])).expect("vec")
+    }
+
+    #[test]
+    fn lcb_target_matches_hand_values() {
+        // H = 2 heads, B = 2 rows, N = 3 samples.
+        let q = Tensor::from_slice(&[1.0f32, 2.0, 6.0, 0.0, -3.0, 0.0, 3.0, 4.0, 2.0, 2.0, -1.0, 2.0]).view([2, 2, 3]);
+        let r = Tensor::from_slice(&[0.5f32, -1.0]);
+        let m = Tensor::from_slice(&[1.0f32, 1.0]);
+        // Mean over samples: head 0 → (3, −1), head 1 → (3, 1). Max: head 0 → (6, 0), head 1 → (4, 2).
+        // LCB over heads (population std): mean (3, 0) std (0, 1); max: mean (5, 1) std (1, 1).
+        let cases = [
+            (0.0, TargetReduction::Mean, [0.5 + 0.9 * 3.0, -1.0 + 0.0]),
+            (2.0, TargetReduction::Mean, [0.5 + 0.9 * 3.0, -1.0 + 0.9 * (0.0 - 2.0)]),
+            (0.0, TargetReduction::Max, [0.5 + 0.9 * 5.0, -1.0 + 0.9 * 1.0]),
+            (2.0, TargetReduction::Max, [0.5 + 0.9 * (5.0 - 2.0), -1.0 + 0.9 * (1.0 - 2.0)]),
+        ];
+        for (rho, red, want) in cases {
+            let y = to_vec(&lcb_target(&q, &r, &m, 0.9, rho, red));
+            for (g, w) in y.iter().zip(want) {
+                assert!((g - w).abs() < 1e-6, "rho {rho} {red:?}: {y:?} vs {want:?}");
+            }
+        }
+        // A terminal row keeps its reward.
+        let y = to_vec(&lcb_target(&q, &r, &Tensor::from_slice(&[0.0f32, 1.0]), 0.9, 0.0, TargetReduction::Max));
+        assert!((y[0] - 0.5).abs() < 1e-7 && (y[1] - (-1.0 + 0.9)).abs() < 1e-6, "{y:?}");
+    }
+
+    #[test]
+    fn best_candidates_picks_each_states_argmax_row() {
+        // B = 3 states, n = 4 candidates each, d = 2; candidate j of state i is (10 i + j, −j).
+        let cand: Vec<f32> =
+            (0..3).flat_map(|i| (0..4).flat_map(move |j| [(10 * i + j) as f32, -(j as f32)])).collect();
+        let cand = Tensor::from_slice(&cand).view([12, 2]);
+        let q = Tensor::from_slice(&[0.0f32, 1.0, 5.0, 2.0, 9.0, 1.0, 1.0, 0.0, -3.0, -2.0, -4.0, -1.0]);
+        let got = to_vec(&best_candidates(&cand, &q, 3, 4));
+        assert_eq!(got, vec![2.0, -2.0, 10.0, 0.0, 23.0, -3.0]);
     }
 }

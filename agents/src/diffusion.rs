@@ -81,9 +81,68 @@ pub struct ReverseOptions {
     pub temperature: f64,
 }
 
+impl ReverseOptions {
+    /// The options of a sampler.
+    pub fn new(sampler: Sampler, clip: bool, temperature: f64) -> Self {
+        Self { sampler, clip, temperature }
+    }
+}
+
+/// An inconsistent input to the reverse sampler.
+#[derive(Debug, thiserror::Error)]
+pub enum DiffusionError {
+    /// The per-step row counts do not describe rows sorted by k descending.
+    #[error("invalid step counts {counts:?} for {rows} rows and T = {steps}: {why}")]
+    Counts {
+        /// The counts given.
+        counts: Vec<i64>,
+        /// Rows of the latents.
+        rows: i64,
+        /// Diffusion steps T.
+        steps: usize,
+        /// What is wrong.
+        why: &'static str,
+    },
+    /// A libtorch error.
+    #[error("libtorch: {0}")]
+    Torch(#[from] tch::TchError),
+}
+
+/// Checks that `counts` has T + 1 entries, is non-increasing and lies within 0..=rows.
+pub fn check_counts(counts: &[i64], rows: i64, steps: usize) -> Result<(), DiffusionError> {
+    let bad = |why| Err(DiffusionError::Counts { counts: counts.to_vec(), rows, steps, why });
+    if counts.len() != steps + 1 {
+        return bad("need one count per step t = 0..=T");
+    }
+    if counts.iter().any(|&c| c < 0 || c > rows) {
+        return bad("each count must lie in 0..=rows");
+    }
+    if counts.windows(2).any(|w| w[0] < w[1]) {
+        return bad("counts must not increase with t (rows sorted by k descending)");
+    }
+    if counts[0] != rows {
+        return bad("counts[0] must equal the number of rows (every row has k >= 0)");
+    }
+    Ok(())
+}
+
 /// Runs the reverse process on rows **sorted by k descending** (`counts[t]` = number of rows with
-/// k ≥ t, so rows `0..counts[t]` are active at step t), from x_k down to x_0.
+/// k ≥ t, so rows `0..counts[t]` are active at step t), from x_k down to x_0. Counts that do not
+/// fit (see [`check_counts`]) are an error.
 pub fn reverse_sorted(
+    net: &EpsNet,
+    sched: &VpSchedule,
+    s: &Tensor,
+    x_k: &Tensor,
+    counts: &[i64],
+    opts: ReverseOptions,
+) -> Result<Tensor, DiffusionError> {
+    check_counts(counts, x_k.size()[0], sched.steps)?;
+    Ok(reverse_unchecked(net, sched, s, x_k, counts, opts))
+}
+
+/// [`reverse_sorted`] for counts known to be valid.
+fn reverse_unchecked(
     net: &EpsNet,
     sched: &VpSchedule,
     s: &Tensor,
@@ -134,19 +193,32 @@ pub fn sample_from_noise(net: &EpsNet, sched: &VpSchedule, s: &Tensor, act_dim: 
     let rows = s.size()[0];
     let x_t = Tensor::randn([rows, act_dim], (Kind::Float, s.device()));
     let counts = vec![rows; sched.steps + 1];
-    reverse_sorted(net, sched, s, &x_t, &counts, opts)
+    reverse_unchecked(net, sched, s, &x_t, &counts, opts)
 }
 
 /// Draws k ~ U{1..T} for `rows` rows, sorted descending, with `counts[t]` = #rows with k ≥ t.
-pub fn sorted_steps(rows: i64, steps: usize, device: Device) -> (Tensor, Vec<i64>) {
+pub fn sorted_steps(rows: i64, steps: usize, device: Device) -> Result<(Tensor, Vec<i64>), DiffusionError> {
     let k = Tensor::randint_low(1, steps as i64 + 1, [rows], (Kind::Int64, device));
     let (k_sorted, _) = k.sort(0, true);
-    let ks: Vec<i64> = Vec::<i64>::try_from(&k_sorted.to_device(Device::Cpu)).unwrap_or_default();
-    let mut counts = vec![0i64; steps + 1];
-    for t in 0..=steps {
-        counts[t] = ks.iter().filter(|&&v| v as usize >= t).count() as i64;
+    let counts = counts_of_sorted(&k_sorted, steps)?;
+    Ok((k_sorted.view([-1, 1]), counts))
+}
+
+/// `counts[t]` = #rows with k ≥ t for steps `k` (any shape, int64) sorted descending; checked
+/// with [`check_counts`], so a failed read-back is an error rather than all-zero counts.
+pub fn counts_of_sorted(k_sorted: &Tensor, steps: usize) -> Result<Vec<i64>, DiffusionError> {
+    let ks: Vec<i64> = Vec::<i64>::try_from(&k_sorted.reshape([-1]).to_kind(Kind::Int64).to_device(Device::Cpu))?;
+    let counts: Vec<i64> = (0..=steps).map(|t| ks.iter().filter(|&&v| v >= t as i64).count() as i64).collect();
+    if ks.windows(2).any(|w| w[0] < w[1]) {
+        return Err(DiffusionError::Counts {
+            counts,
+            rows: ks.len() as i64,
+            steps,
+            why: "steps are not sorted descending",
+        });
     }
-    (k_sorted.view([-1, 1]), counts)
+    check_counts(&counts, ks.len() as i64, steps)?;
+    Ok(counts)
 }
 
 #[cfg(test)]
@@ -176,23 +248,45 @@ mod tests {
         let x1 = Tensor::randn([4, 3], (Kind::Float, Device::Cpu)) * 3.0;
         // All rows at k = 1: one step, no noise, output = clip(x̂0).
         let counts = [4, 4, 0, 0, 0, 0];
-        let opts = ReverseOptions { sampler: Sampler::Ddpm, clip: true, temperature: 1.0 };
-        let out = reverse_sorted(&net, &sched, &s, &x1, &counts, opts);
+        let opts = ReverseOptions::new(Sampler::Ddpm, true, 1.0);
+        let out = reverse_sorted(&net, &sched, &s, &x1, &counts, opts).expect("valid counts");
         let t = Tensor::full([4, 1], 1.0, (Kind::Float, Device::Cpu));
         let ah = sched.alpha_hats[1];
         let x0 = ((&x1 - net.forward(&s, &x1, &t) * (1.0 - ah).sqrt()) / ah.sqrt()).clamp(-1.0, 1.0);
         assert!((out - x0).abs().max().double_value(&[]) < 1e-5);
         // Rows with k = 0 (counts exclude them) are untouched.
         let counts = [4, 2, 2, 0, 0, 0];
-        let out = reverse_sorted(&net, &sched, &s, &x1, &counts, opts);
+        let out = reverse_sorted(&net, &sched, &s, &x1, &counts, opts).expect("valid counts");
         assert!((out.narrow(0, 2, 2) - x1.narrow(0, 2, 2)).abs().max().double_value(&[]) == 0.0);
         assert!(out.narrow(0, 0, 2).abs().max().double_value(&[]) <= 1.0 + 1e-6);
     }
 
     #[test]
+    fn empty_counts_are_an_error_not_a_silent_no_op() {
+        tch::manual_seed(5);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = EpsNet::new(&vs.root(), 2, 3, &[8], 16, 32);
+        let sched = VpSchedule::new(5);
+        let s = Tensor::randn([4, 2], (Kind::Float, Device::Cpu));
+        let x = Tensor::randn([4, 3], (Kind::Float, Device::Cpu));
+        let opts = ReverseOptions::new(Sampler::Ddpm, true, 1.0);
+        // All-zero counts (what a failed read-back of the steps produced) used to return x as is.
+        let err = reverse_sorted(&net, &sched, &s, &x, &[0; 6], opts).expect_err("empty counts");
+        assert!(err.to_string().contains("counts[0]"), "{err}");
+        assert!(reverse_sorted(&net, &sched, &s, &x, &[4, 4, 4], opts).is_err(), "too few counts");
+        assert!(reverse_sorted(&net, &sched, &s, &x, &[4, 2, 3, 0, 0, 0], opts).is_err(), "increasing");
+        assert!(reverse_sorted(&net, &sched, &s, &x, &[5, 5, 0, 0, 0, 0], opts).is_err(), "more than the rows");
+        // Steps read back from a tensor: unsorted steps are an error too.
+        let k = Tensor::from_slice(&[1i64, 3, 2]);
+        assert!(counts_of_sorted(&k, 5).is_err());
+        let k = Tensor::from_slice(&[3i64, 2, 2, 1]);
+        assert_eq!(counts_of_sorted(&k, 5).expect("sorted"), vec![4, 4, 3, 1, 0, 0]);
+    }
+
+    #[test]
     fn sorted_steps_counts_are_consistent() {
         tch::manual_seed(0);
-        let (k, counts) = sorted_steps(1000, 5, Device::Cpu);
+        let (k, counts) = sorted_steps(1000, 5, Device::Cpu).expect("counts");
         assert_eq!(counts[0], 1000);
         assert_eq!(counts[1], 1000);
         assert!(counts.windows(2).all(|w| w[0] >= w[1]));

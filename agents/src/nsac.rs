@@ -13,7 +13,7 @@
 
 use tch::Tensor;
 
-use crate::diffusion::{reverse_sorted, ReverseOptions, VpSchedule};
+use crate::diffusion::{reverse_sorted, DiffusionError, ReverseOptions, VpSchedule};
 use crate::nets::{Critic, EpsNet};
 
 /// Which form of ĝ to compute.
@@ -58,7 +58,14 @@ impl Default for NsacConfig {
 ///
 /// `q`: (B, N) values of the samples, `a`: (B, N, d) the samples, `x_k`: (B, d) the latents,
 /// `sqrt_ah` and `one_minus_ah`: (B, 1) schedule coefficients of each row's k.
-pub fn nspg_estimate(q: &Tensor, a: &Tensor, x_k: &Tensor, sqrt_ah: &Tensor, one_minus_ah: &Tensor, form: GradientForm) -> Tensor {
+pub fn nspg_estimate(
+    q: &Tensor,
+    a: &Tensor,
+    x_k: &Tensor,
+    sqrt_ah: &Tensor,
+    one_minus_ah: &Tensor,
+    form: GradientForm,
+) -> Tensor {
     let adv = q - q.mean_dim(1, true, tch::Kind::Float);
     let w = adv.unsqueeze(-1);
     match form {
@@ -79,6 +86,28 @@ pub struct NspgStats {
     pub q_mc: f64,
 }
 
+/// The N clean actions per latent of the Monte-Carlo passes, (B, N, d): the reverse process from
+/// each (x_k, k) (rows sorted by k descending, `counts` as in [`reverse_sorted`]) with the last
+/// step as in `opts`. Runs under no_grad.
+pub fn mc_actions(
+    actor: &EpsNet,
+    sched: &VpSchedule,
+    s: &Tensor,
+    x_k: &Tensor,
+    counts: &[i64],
+    cfg: &NsacConfig,
+    opts: ReverseOptions,
+) -> Result<Tensor, DiffusionError> {
+    tch::no_grad(|| {
+        let n = cfg.mc_samples.max(1);
+        let (b, d) = (x_k.size()[0], x_k.size()[1]);
+        let s_rep = s.repeat_interleave_self_int(n, 0, None);
+        let x_rep = x_k.repeat_interleave_self_int(n, 0, None);
+        let counts_rep: Vec<i64> = counts.iter().map(|c| c * n).collect();
+        Ok(reverse_sorted(actor, sched, &s_rep, &x_rep, &counts_rep, opts)?.view([b, n, d]))
+    })
+}
+
 /// ĝ for a batch of latents `x_k` at (sorted) steps `k` with row counts `counts` (see
 /// [`crate::diffusion::reverse_sorted`]). Runs under no_grad; the result is a constant for the actor.
 #[allow(clippy::too_many_arguments)]
@@ -92,16 +121,13 @@ pub fn nspg_guidance(
     counts: &[i64],
     cfg: &NsacConfig,
     opts: ReverseOptions,
-) -> (Tensor, NspgStats) {
+) -> Result<(Tensor, NspgStats), DiffusionError> {
     tch::no_grad(|| {
         let n = cfg.mc_samples.max(1);
         let (b, d) = (x_k.size()[0], x_k.size()[1]);
+        let a = mc_actions(actor, sched, s, x_k, counts, cfg, opts)?;
         let s_rep = s.repeat_interleave_self_int(n, 0, None);
-        let x_rep = x_k.repeat_interleave_self_int(n, 0, None);
-        let counts_rep: Vec<i64> = counts.iter().map(|c| c * n).collect();
-        let a = reverse_sorted(actor, sched, &s_rep, &x_rep, &counts_rep, opts);
-        let q = critic_target.forward(&s_rep, &a).mean_dim(0, false, tch::Kind::Float).view([b, n]);
-        let a = a.view([b, n, d]);
+        let q = critic_target.forward(&s_rep, &a.view([b * n, d])).mean_dim(0, false, tch::Kind::Float).view([b, n]);
         let sqrt_ah = sched.sqrt_alpha_hat(k);
         let one_minus_ah = sched.gather(k, |t| 1.0 - sched.alpha_hats[t]);
         let g = nspg_estimate(&q, &a, x_k, &sqrt_ah, &one_minus_ah, cfg.gradient_form);
@@ -110,7 +136,7 @@ pub fn nspg_guidance(
             adv_abs: adv.abs().mean(tch::Kind::Float).double_value(&[]),
             q_mc: q.mean(tch::Kind::Float).double_value(&[]),
         };
-        (g, stats)
+        Ok((g, stats))
     })
 }
 
@@ -118,6 +144,26 @@ pub fn nspg_guidance(
 mod tests {
     use super::*;
     use tch::{Device, Kind};
+
+    #[test]
+    fn plain_chain_gives_no_guidance_at_k1() {
+        // The paper's reverse chain adds no noise at t = 1, so from k = 1 all N draws are the same
+        // clean action: every advantage is 0 and ĝ = 0 exactly.
+        tch::manual_seed(6);
+        let vs = tch::nn::VarStore::new(Device::Cpu);
+        let actor = EpsNet::new(&vs.root(), 2, 2, &[16], 16, 32);
+        let critic = Critic::new(&vs.root(), 3, 2, 2, &[16]);
+        let sched = VpSchedule::new(5);
+        let (b, f) = (6, (Kind::Float, Device::Cpu));
+        let (s, x) = (Tensor::randn([b, 2], f), Tensor::randn([b, 2], f));
+        let k = Tensor::ones([b, 1], (Kind::Int64, Device::Cpu));
+        let counts = [b, b, 0, 0, 0, 0];
+        let opts = ReverseOptions::new(crate::diffusion::Sampler::Ddpm, true, 1.0);
+        let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &x, &k, &counts, &NsacConfig::default(), opts)
+            .expect("guidance");
+        assert_eq!(g.abs().max().double_value(&[]), 0.0);
+        assert_eq!(stats.adv_abs, 0.0);
+    }
 
     #[test]
     fn both_forms_agree_and_advantages_sum_to_zero() {
