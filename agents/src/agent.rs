@@ -4,7 +4,8 @@
 //!
 //! - `nsac`: ĝ from the noisy-space policy gradient (`nsac.rs`), critic only on clean actions;
 //! - `dac`: the critic's gradient at the noisy latent (`dac.rs`), optional dual ascent on η;
-//! - `bc`: no guidance (λ = 0), the plain diffusion behaviour-cloning loss.
+//! - `bc`: behaviour cloning: no critic step, no guidance, and [`DiffusionAgent::act`] returns one
+//!   policy sample (the critic tensors exist only so that every checkpoint has the same layout).
 //!
 //! Per update: the critic step (Bellman LCB target with samples of the target actor), then the
 //! actor step η·mean‖ε̂ − ε‖² + λ·mean(sqrt(1 − ᾱ_k)·g·ε̂). `update(batch)` returns the metrics.
@@ -29,7 +30,7 @@ pub enum Algo {
     Nsac,
     /// Critic gradient at the noisy latent (Diffusion Actor-Critic).
     Dac,
-    /// Diffusion behaviour cloning (no guidance).
+    /// Diffusion behaviour cloning: no critic, no guidance, one policy sample per action.
     Bc,
 }
 
@@ -115,7 +116,7 @@ pub struct AgentConfig {
     pub grad_clip: f64,
     /// Cosine-decay the learning rates to 0 over this many steps (0 = constant, the paper's choice).
     pub lr_decay_steps: i64,
-    /// Candidates per state at evaluation (argmax of the ensemble-mean target Q).
+    /// Candidates per state at evaluation (argmax of the ensemble-mean target Q; bc draws one).
     pub eval_candidates: i64,
     /// NSAC settings.
     pub nsac: NsacConfig,
@@ -320,7 +321,8 @@ impl DiffusionAgent {
         self.check_batch(b)?;
         tch::manual_seed(step_seed(self.seed, self.step));
         self.set_lr();
-        let mut m = self.critic_step(b);
+        // BC has no critic: its critic tensors stay as initialised and are never used.
+        let mut m = if self.cfg.algo == Algo::Bc { Metrics::new() } else { self.critic_step(b) };
         m.extend(self.actor_step(b)?);
         self.step += 1;
         if self.step % self.cfg.actor_ema_every.max(1) == 0 && self.step > self.cfg.actor_ema_start {
@@ -433,9 +435,13 @@ impl DiffusionAgent {
         tch::no_grad(|| sample_from_noise(&self.actor, &self.sched, obs, self.act_dim, self.reverse_opts()))
     }
 
-    /// Evaluation actions: `eval_candidates` samples per state from the online actor, the argmax
-    /// of the ensemble-mean target Q, clipped to [-1, 1]. `obs` is (B, ds).
+    /// Evaluation actions, clipped to [-1, 1], for `obs` (B, ds): under nsac and dac the argmax of
+    /// the ensemble-mean target Q over `eval_candidates` samples per state from the online actor;
+    /// under bc one sample of the online actor.
     pub fn act(&self, obs: &Tensor) -> Tensor {
+        if self.cfg.algo == Algo::Bc {
+            return self.sample_policy(obs).clamp(-1.0, 1.0);
+        }
         tch::no_grad(|| {
             let n = self.cfg.eval_candidates;
             let bsz = obs.size()[0];
@@ -559,6 +565,28 @@ pub fn best_candidates(cand: &Tensor, q: &Tensor, bsz: i64, n: i64) -> Tensor {
 mod tests {
     use super::*;
 
+    fn small(algo: Algo) -> AgentConfig {
+        AgentConfig {
+            algo,
+            hidden_dims: vec![16, 16],
+            num_critics: 3,
+            num_target_samples: 4,
+            eval_candidates: 6,
+            ..AgentConfig::default()
+        }
+    }
+
+    fn batch(rows: i64, obs_dim: i64, act_dim: i64, masks: &[f32]) -> Batch {
+        let f = (Kind::Float, Device::Cpu);
+        Batch {
+            obs: Tensor::randn([rows, obs_dim], f),
+            actions: Tensor::randn([rows, act_dim], f).clamp(-0.9, 0.9),
+            rewards: Tensor::randn([rows], f),
+            next_obs: Tensor::randn([rows, obs_dim], f),
+            masks: Tensor::from_slice(masks),
+        }
+    }
+
     fn to_vec(t: &Tensor) -> Vec<f64> {
         Vec::<f64>::try_from(t.to_kind(Kind::Double).reshape([-1])).expect("vec")
     }
@@ -597,5 +625,22 @@ mod tests {
         let q = Tensor::from_slice(&[0.0f32, 1.0, 5.0, 2.0, 9.0, 1.0, 1.0, 0.0, -3.0, -2.0, -4.0, -1.0]);
         let got = to_vec(&best_candidates(&cand, &q, 3, 4));
         assert_eq!(got, vec![2.0, -2.0, 10.0, 0.0, 23.0, -3.0]);
+    }
+
+    #[test]
+    fn bc_trains_no_critic_and_acts_with_one_policy_sample() {
+        let mut agent = DiffusionAgent::new(small(Algo::Bc), 3, 2, Device::Cpu, 3).expect("agent");
+        let critic_before: Vec<Tensor> =
+            agent.named_tensors().into_iter().filter(|(n, _)| n.starts_with("critic")).map(|(_, t)| t.copy()).collect();
+        tch::manual_seed(1);
+        let b = batch(16, 3, 2, &[1.0; 16]);
+        let m = agent.update(&b).expect("update");
+        assert!(!m.contains_key("losses/critic") && !m.contains_key("losses/guidance"), "{m:?}");
+        assert!(m.contains_key("losses/bc"), "{m:?}");
+        let critic_after: Vec<Tensor> =
+            agent.named_tensors().into_iter().filter(|(n, _)| n.starts_with("critic")).map(|(_, t)| t).collect();
+        for (a, b) in critic_before.iter().zip(&critic_after) {
+            assert_eq!((a - b).abs().max().double_value(&[]), 0.0, "the critic must not train under BC");
+        }
     }
 }

@@ -107,3 +107,17 @@ fn act_returns_the_argmax_candidate_of_each_state() {
     }
     assert!(non_first > 0, "the check needs states whose best candidate is not the first");
 }
+
+#[test]
+fn bc_acts_with_one_policy_sample() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let agent = DiffusionAgent::new(small(Algo::Bc), 3, 2, Device::Cpu, 3).expect("agent");
+    tch::manual_seed(4);
+    let obs = Tensor::randn([5, 3], (Kind::Float, Device::Cpu));
+    tch::manual_seed(8);
+    let a = agent.act(&obs);
+    tch::manual_seed(8);
+    let one = agent.sample_policy(&obs).clamp(-1.0, 1.0);
+    assert_eq!(a.size(), vec![5, 2]);
+    assert!((a - one).abs().max().double_value(&[]) < 1e-7, "BC acts with one sample, not the best of several");
+}

@@ -143,7 +143,8 @@ fn non_finite_loss_stops_with_step_and_metrics() {
         ("next_observations", Array::F32(Array2::<f32>::zeros((n, 11)).into_dyn())),
     ];
     write_npz(&path, &arrays, false).expect("write");
-    let mut cfg = small(Algo::Bc, &path, 10);
+    // A critic is needed to see the rewards: BC trains none.
+    let mut cfg = small(Algo::Dac, &path, 10);
     cfg.train.reward_tune = nspg_agents::data::RewardTune::None;
     let run = dir.path().join("run");
     let err = train(&cfg, &run, TrainOptions { quiet: true, ..Default::default() }).expect_err("diverges").to_string();
