@@ -415,6 +415,9 @@ impl DiffusionAgent {
             let guid = (coef * g * &eps_hat).mean(Kind::Float);
             m.insert("losses/guidance".into(), guid.double_value(&[]));
             m.insert("stats/g_abs".into(), g.abs().mean(Kind::Float).double_value(&[]));
+            for (t, v) in abs_mean_per_step(g, &counts) {
+                m.insert(format!("stats/g_abs_k{t}"), v);
+            }
             loss += guid * self.cfg.lambda;
         }
         let gnorm = self.actor_opt.backward_step(&loss);
@@ -559,6 +562,18 @@ pub fn best_candidates(cand: &Tensor, q: &Tensor, bsz: i64, n: i64) -> Tensor {
     let best = q.view([bsz, n]).argmax(1, false);
     let idx = Tensor::arange(bsz, (Kind::Int64, cand.device())) * n + best;
     cand.index_select(0, &idx)
+}
+
+/// Mean |g| over the rows of each step t = 1..T that has rows, for rows sorted by k descending
+/// with `counts[t]` = #rows with k ≥ t (rows with k = t are `counts[t + 1]..counts[t]`).
+fn abs_mean_per_step(g: &Tensor, counts: &[i64]) -> Vec<(usize, f64)> {
+    let steps = counts.len().saturating_sub(1);
+    (1..=steps)
+        .filter_map(|t| {
+            let (start, end) = (counts.get(t + 1).copied().unwrap_or(0), counts[t]);
+            (end > start).then(|| (t, g.narrow(0, start, end - start).abs().mean(Kind::Float).double_value(&[])))
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -79,12 +79,16 @@ pub struct ReverseOptions {
     pub clip: bool,
     /// Scale of the injected noise (1 = DDPM, 0 = its mean path).
     pub temperature: f64,
+    /// DDPM only: also add noise at t = 1, with σ² = β_1 (DDPM's other variance choice; the plain
+    /// chain uses the posterior variance, which is 0 there, so x_0 = x̂0). With `clip` the result
+    /// is clipped to [-1, 1]. Meant for NSAC's Monte-Carlo passes only.
+    pub last_step_noise: bool,
 }
 
 impl ReverseOptions {
-    /// The options of a sampler.
+    /// The plain chain: no noise at t = 1.
     pub fn new(sampler: Sampler, clip: bool, temperature: f64) -> Self {
-        Self { sampler, clip, temperature }
+        Self { sampler, clip, temperature, last_step_noise: false }
     }
 }
 
@@ -173,6 +177,13 @@ fn reverse_unchecked(
                 let mean = (x0 * (ah_prev.sqrt() * beta) + &xa * (alpha.sqrt() * (1.0 - ah_prev))) / (1.0 - ah);
                 if t > 1 && opts.temperature > 0.0 {
                     mean + Tensor::randn_like(&xa) * (beta.sqrt() * opts.temperature)
+                } else if t == 1 && opts.last_step_noise && opts.temperature > 0.0 {
+                    let a = mean + Tensor::randn_like(&xa) * (beta.sqrt() * opts.temperature);
+                    if opts.clip {
+                        a.clamp(-1.0, 1.0)
+                    } else {
+                        a
+                    }
                 } else {
                     mean
                 }
@@ -281,6 +292,29 @@ mod tests {
         assert!(counts_of_sorted(&k, 5).is_err());
         let k = Tensor::from_slice(&[3i64, 2, 2, 1]);
         assert_eq!(counts_of_sorted(&k, 5).expect("sorted"), vec![4, 4, 3, 1, 0, 0]);
+    }
+
+    #[test]
+    fn last_step_noise_has_variance_beta_1() {
+        tch::manual_seed(6);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = EpsNet::new(&vs.root(), 1, 2, &[8], 16, 32);
+        let sched = VpSchedule::new(5);
+        let rows = 20_000;
+        let s = Tensor::zeros([rows, 1], (Kind::Float, Device::Cpu));
+        let x = Tensor::zeros([rows, 2], (Kind::Float, Device::Cpu));
+        let counts = [rows, rows, 0, 0, 0, 0];
+        let plain = reverse_sorted(&net, &sched, &s, &x, &counts, ReverseOptions::new(Sampler::Ddpm, false, 1.0))
+            .expect("plain");
+        let opts = ReverseOptions { last_step_noise: true, ..ReverseOptions::new(Sampler::Ddpm, false, 1.0) };
+        let noisy = reverse_sorted(&net, &sched, &s, &x, &counts, opts).expect("noisy");
+        // Same x_1 in every row: the plain chain gives one action, the noisy one x̂0 + sqrt(β_1) z.
+        assert_eq!(plain.std_dim(0, false, false).max().double_value(&[]), 0.0);
+        let var = (&noisy - &plain).var_dim(0, false, false);
+        for j in 0..2 {
+            let v = var.double_value(&[j]);
+            assert!((v - sched.betas[1]).abs() < 0.01, "dim {j}: var {v} vs beta_1 {}", sched.betas[1]);
+        }
     }
 
     #[test]

@@ -10,6 +10,11 @@
 //! cancels and ĝ = sqrt(ᾱ_k)/(1 − ᾱ_k) · (1/N) Σ_i A_i a_i (the "simplified" form; both forms are
 //! implemented and tested to agree). The actor loss is then η‖ε̂ − ε‖² + λ·sqrt(1 − ᾱ_k)·ĝᵀε̂
 //! (per-element means), see `agent.rs`.
+//!
+//! The paper's reverse chain adds no noise at its last step (the DDPM posterior variance is 0 at
+//! t = 1), so from k = 1 all N draws coincide, every A_i = 0 and ĝ = 0, although p̃_1(a | x_1) is
+//! no point mass. [`McLastStep::Beta`] adds σ² = β_1 noise at t = 1 in these Monte-Carlo passes
+//! only (targets and evaluation keep the plain chain); the default stays the paper's.
 
 use tch::Tensor;
 
@@ -36,6 +41,17 @@ pub enum McActor {
     Target,
 }
 
+/// The last reverse step (t = 1) of the Monte-Carlo passes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum McLastStep {
+    /// The paper's plain chain: x_0 = clip(x̂0), no noise (so ĝ = 0 for every row with k = 1).
+    #[default]
+    Deterministic,
+    /// DDPM's other variance choice at t = 1: x_0 = clip(x̂0 + sqrt(β_1)·z).
+    Beta,
+}
+
 /// NSAC-specific settings.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -46,11 +62,18 @@ pub struct NsacConfig {
     pub mc_actor: McActor,
     /// Which algebraic form of ĝ to use.
     pub gradient_form: GradientForm,
+    /// Noise at the last step of the Monte-Carlo passes (not of targets or evaluation).
+    pub mc_last_step: McLastStep,
 }
 
 impl Default for NsacConfig {
     fn default() -> Self {
-        Self { mc_samples: 4, mc_actor: McActor::Online, gradient_form: GradientForm::Simplified }
+        Self {
+            mc_samples: 4,
+            mc_actor: McActor::Online,
+            gradient_form: GradientForm::Simplified,
+            mc_last_step: McLastStep::Deterministic,
+        }
     }
 }
 
@@ -88,7 +111,7 @@ pub struct NspgStats {
 
 /// The N clean actions per latent of the Monte-Carlo passes, (B, N, d): the reverse process from
 /// each (x_k, k) (rows sorted by k descending, `counts` as in [`reverse_sorted`]) with the last
-/// step as in `opts`. Runs under no_grad.
+/// step chosen by `cfg.mc_last_step`. Runs under no_grad.
 pub fn mc_actions(
     actor: &EpsNet,
     sched: &VpSchedule,
@@ -104,6 +127,7 @@ pub fn mc_actions(
         let s_rep = s.repeat_interleave_self_int(n, 0, None);
         let x_rep = x_k.repeat_interleave_self_int(n, 0, None);
         let counts_rep: Vec<i64> = counts.iter().map(|c| c * n).collect();
+        let opts = ReverseOptions { last_step_noise: cfg.mc_last_step == McLastStep::Beta, ..opts };
         Ok(reverse_sorted(actor, sched, &s_rep, &x_rep, &counts_rep, opts)?.view([b, n, d]))
     })
 }
@@ -163,6 +187,15 @@ mod tests {
             .expect("guidance");
         assert_eq!(g.abs().max().double_value(&[]), 0.0);
         assert_eq!(stats.adv_abs, 0.0);
+        // With σ² = β_1 at the last step the N draws differ and ĝ is not 0.
+        let cfg = NsacConfig { mc_last_step: McLastStep::Beta, mc_samples: 64, ..NsacConfig::default() };
+        let a = mc_actions(&actor, &sched, &s, &x, &counts, &cfg, opts).expect("draws");
+        assert_eq!(a.size(), vec![b, 64, 2]);
+        let spread = a.std_dim(1, false, false).mean(Kind::Float).double_value(&[]);
+        assert!(spread > 0.2, "draws from one x_1 spread like sqrt(β_1) = 0.44 (less where clipped): {spread}");
+        assert!(a.abs().max().double_value(&[]) <= 1.0, "clipped to the action box");
+        let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &x, &k, &counts, &cfg, opts).expect("guidance");
+        assert!(g.abs().min().double_value(&[]) > 0.0 && stats.adv_abs > 0.0);
     }
 
     #[test]
