@@ -324,6 +324,16 @@ impl DiffusionAgent {
         // BC has no critic: its critic tensors stay as initialised and are never used.
         let mut m = if self.cfg.algo == Algo::Bc { Metrics::new() } else { self.critic_step(b) };
         m.extend(self.actor_step(b)?);
+        if self.cfg.algo != Algo::Bc {
+            // The target critic on the data's actions and on one fresh policy sample per state.
+            let (q_data, q_policy) = tch::no_grad(|| {
+                let a_pi = sample_from_noise(&self.actor, &self.sched, &b.obs, self.act_dim, self.reverse_opts());
+                let q = |a: &Tensor| self.critic_target.forward(&b.obs, a).mean(Kind::Float).double_value(&[]);
+                (q(&b.actions), q(&a_pi))
+            });
+            m.insert("stats/q_data".into(), q_data);
+            m.insert("stats/q_policy".into(), q_policy);
+        }
         self.step += 1;
         if self.step % self.cfg.actor_ema_every.max(1) == 0 && self.step > self.cfg.actor_ema_start {
             ema_update(&self.actor_target_vs, &self.actor_vs, self.cfg.tau);
@@ -411,9 +421,15 @@ impl DiffusionAgent {
         let bc = (&eps_hat - &eps).square().mean(Kind::Float);
         let mut loss = &bc * self.eta;
         if let Some(g) = &guidance {
-            let coef = self.sched.sqrt_one_minus_alpha_hat(&k);
-            let guid = (coef * g * &eps_hat).mean(Kind::Float);
+            let coef_g = self.sched.sqrt_one_minus_alpha_hat(&k) * g;
+            let guid = (&coef_g * &eps_hat).mean(Kind::Float);
             m.insert("losses/guidance".into(), guid.double_value(&[]));
+            // How hard each term pulls on ε̂: the norms of their gradients with respect to ε̂.
+            let pull = |t: Tensor| t.square().sum(Kind::Float).sqrt().double_value(&[]);
+            let (g_pull, bc_pull) = tch::no_grad(|| {
+                (pull(coef_g.shallow_clone() * self.cfg.lambda), pull((&eps_hat - &eps) * (2.0 * self.eta)))
+            });
+            m.insert("stats/guidance_to_bc".into(), if bc_pull > 0.0 { g_pull / bc_pull } else { 0.0 });
             m.insert("stats/g_abs".into(), g.abs().mean(Kind::Float).double_value(&[]));
             for (t, v) in abs_mean_per_step(g, &counts) {
                 m.insert(format!("stats/g_abs_k{t}"), v);
@@ -651,7 +667,7 @@ mod tests {
         let b = batch(16, 3, 2, &[1.0; 16]);
         let m = agent.update(&b).expect("update");
         assert!(!m.contains_key("losses/critic") && !m.contains_key("losses/guidance"), "{m:?}");
-        assert!(m.contains_key("losses/bc"), "{m:?}");
+        assert!(m.contains_key("losses/bc") && !m.contains_key("stats/q_data"), "{m:?}");
         let critic_after: Vec<Tensor> =
             agent.named_tensors().into_iter().filter(|(n, _)| n.starts_with("critic")).map(|(_, t)| t).collect();
         for (a, b) in critic_before.iter().zip(&critic_after) {

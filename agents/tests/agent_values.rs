@@ -121,3 +121,46 @@ fn bc_acts_with_one_policy_sample() {
     assert_eq!(a.size(), vec![5, 2]);
     assert!((a - one).abs().max().double_value(&[]) < 1e-7, "BC acts with one sample, not the best of several");
 }
+
+#[test]
+fn update_statistics_have_their_defined_values() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let f = (Kind::Float, Device::Cpu);
+    tch::manual_seed(12);
+    let b = Batch {
+        obs: Tensor::randn([32, 3], f),
+        actions: Tensor::randn([32, 2], f).clamp(-0.9, 0.9),
+        rewards: Tensor::randn([32], f),
+        next_obs: Tensor::randn([32, 3], f),
+        masks: Tensor::ones([32], f),
+    };
+    for algo in [Algo::Nsac, Algo::Dac] {
+        let run = |lambda: f64, eta: f64| {
+            let mut agent =
+                DiffusionAgent::new(AgentConfig { lambda, eta, ..small(algo) }, 3, 2, Device::Cpu, 5).expect("agent");
+            let m = agent.update(&b).expect("update");
+            (m, agent)
+        };
+        let (m1, agent) = run(1.0, 1.0);
+        // q_data: the target critic (as it is after the update) on the batch's own actions.
+        let q_data = agent.q_value(&b.obs, &b.actions).mean(Kind::Float).double_value(&[]);
+        assert!((m1["stats/q_data"] - q_data).abs() < 1e-6, "{algo:?}: {} vs {q_data}", m1["stats/q_data"]);
+        assert!(m1["stats/q_policy"].is_finite() && m1["stats/q_policy"] != m1["stats/q_data"]);
+        // guidance_to_bc = ‖λ·sqrt(1 − ᾱ_k)·g‖ / ‖2η(ε̂ − ε)‖: the first update draws the same noise
+        // and starts from the same weights whatever λ and η are, so the ratio scales as λ/η.
+        let (m2, _) = run(2.0, 1.0);
+        let (m3, _) = run(1.0, 4.0);
+        let r = m1["stats/guidance_to_bc"];
+        assert!(r > 0.0, "{algo:?}: {r}");
+        assert!(
+            (m2["stats/guidance_to_bc"] / r - 2.0).abs() < 1e-4,
+            "{algo:?}: {} vs 2·{r}",
+            m2["stats/guidance_to_bc"]
+        );
+        assert!(
+            (m3["stats/guidance_to_bc"] / r - 0.25).abs() < 1e-4,
+            "{algo:?}: {} vs {r}/4",
+            m3["stats/guidance_to_bc"]
+        );
+    }
+}
