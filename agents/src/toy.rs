@@ -2,18 +2,21 @@
 //! behaviour prior μ(a) = 0.8·N(μ0, Σ0) + 0.2·N(μ1, Σ1) over a ∈ R², a value landscape
 //! Q(a) = 0.55·N(μ0, Σ0) + 2.35·N(μ1, Σ1) (the dense mode is worth less), the analytic
 //! diffusion-induced posterior p̃_k(a | x_k) ∝ μ(a) q_k(x_k | a), Q_noisy and its gradient, the
-//! decoded-gradient baseline ∇ Q(x_k / sqrt(ᾱ_k)), the NSPG Monte-Carlo estimator, a figure, and
-//! NSAC/DAC/BC trained on an offline dataset drawn from μ with reward Q.
+//! decoded-gradient baseline ∇ Q(x_k / sqrt(ᾱ_k)), the NSPG Monte-Carlo estimator (the
+//! production tensor code of `nsac.rs`), a figure, and NSAC/DAC/BC trained on an offline dataset
+//! drawn from μ with reward Q.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use nspg_envs::Rng;
 use plotters::prelude::*;
-use tch::Device;
+use tch::{Device, Kind, Tensor};
 
-use crate::agent::{AgentConfig, Algo, DiffusionAgent};
+use crate::agent::{AgentConfig, Algo, DiffusionAgent, Metrics};
 use crate::data::{bandit, EpochSampler};
-use crate::diffusion::VpSchedule;
+use crate::diffusion::{ReverseOptions, Sampler, VpSchedule};
+use crate::nsac::{mc_actions, nspg_estimate, GradientForm, McLastStep, NsacConfig};
 
 type V2 = [f64; 2];
 type M2 = [[f64; 2]; 2];
@@ -90,16 +93,16 @@ impl Toy {
         let ah = self.sched.alpha_hats[k];
         let mut comps = [(0.0, [0.0; 2], I2); 2];
         let mut total = 0.0;
-        for m in 0..2 {
-            let pred = add(&scale(&self.covs[m], ah), &scale(&I2, 1.0 - ah));
-            let mean_x = [ah.sqrt() * self.means[m][0], ah.sqrt() * self.means[m][1]];
-            let w = self.prior[m] * gauss(x, &mean_x, &pred);
-            let prec = add(&inv(&self.covs[m]), &scale(&I2, ah / (1.0 - ah)));
+        for (comp, ((mean, cov), prior)) in comps.iter_mut().zip(self.means.iter().zip(&self.covs).zip(&self.prior)) {
+            let pred = add(&scale(cov, ah), &scale(&I2, 1.0 - ah));
+            let mean_x = [ah.sqrt() * mean[0], ah.sqrt() * mean[1]];
+            let w = prior * gauss(x, &mean_x, &pred);
+            let prec = add(&inv(cov), &scale(&I2, ah / (1.0 - ah)));
             let p = inv(&prec);
-            let rhs = mv(&inv(&self.covs[m]), &self.means[m]);
+            let rhs = mv(&inv(cov), mean);
             let c = ah.sqrt() / (1.0 - ah);
             let nu = mv(&p, &[rhs[0] + c * x[0], rhs[1] + c * x[1]]);
-            comps[m] = (w, nu, p);
+            *comp = (w, nu, p);
             total += w;
         }
         for c in &mut comps {
@@ -112,7 +115,9 @@ impl Toy {
     pub fn q_noisy(&self, x: &V2, k: usize) -> f64 {
         self.posterior(x, k)
             .iter()
-            .map(|(w, nu, p)| w * (0..2).map(|j| self.value[j] * gauss(nu, &self.means[j], &add(&self.covs[j], p))).sum::<f64>())
+            .map(|(w, nu, p)| {
+                w * (0..2).map(|j| self.value[j] * gauss(nu, &self.means[j], &add(&self.covs[j], p))).sum::<f64>()
+            })
             .sum()
     }
 
@@ -144,20 +149,36 @@ impl Toy {
         [m[0] + l00 * z0, m[1] + l10 * z0 + l11 * z1]
     }
 
-    /// The NSPG Monte-Carlo estimate with N actions drawn from the analytic posterior.
-    pub fn nspg_estimate(&self, x: &V2, k: usize, n: usize, rng: &mut Rng) -> V2 {
+    /// The NSPG Monte-Carlo estimate with N actions drawn from the analytic posterior, computed
+    /// by the production estimator [`crate::nsac::nspg_estimate`].
+    pub fn nspg_estimate(&self, x: &V2, k: usize, n: usize, rng: &mut Rng) -> anyhow::Result<V2> {
         let comps = self.posterior(x, k);
         let a: Vec<V2> = (0..n).map(|_| Self::sample_mixture(&comps, rng)).collect();
-        let q: Vec<f64> = a.iter().map(|ai| self.q(ai)).collect();
-        let qbar = q.iter().sum::<f64>() / n as f64;
-        let ah = self.sched.alpha_hats[k];
-        let c = ah.sqrt() / (1.0 - ah) / n as f64;
-        let mut g = [0.0; 2];
-        for (ai, qi) in a.iter().zip(&q) {
-            g[0] += c * (qi - qbar) * ai[0];
-            g[1] += c * (qi - qbar) * ai[1];
-        }
-        g
+        let flat: Vec<f32> = a.iter().flat_map(|ai| [ai[0] as f32, ai[1] as f32]).collect();
+        let g = self.estimate_from_draws(&[*x], k, &Tensor::from_slice(&flat).view([1, n as i64, 2]))?;
+        Ok(g[0])
+    }
+
+    /// ĝ by [`crate::nsac::nspg_estimate`] for latents `xs` at step k from clean draws `a`
+    /// (B, N, 2), each scored with the analytic Q.
+    pub fn estimate_from_draws(&self, xs: &[V2], k: usize, a: &Tensor) -> anyhow::Result<Vec<V2>> {
+        let (b, n) = (xs.len() as i64, a.size()[1]);
+        let av: Vec<f32> = Vec::try_from(a.to_kind(Kind::Float).reshape([-1]))?;
+        let q: Vec<f32> = av.chunks(2).map(|c| self.q(&[f64::from(c[0]), f64::from(c[1])]) as f32).collect();
+        let xf: Vec<f32> = xs.iter().flat_map(|x| [x[0] as f32, x[1] as f32]).collect();
+        let kt = Tensor::full([b, 1], k as i64, (Kind::Int64, Device::Cpu));
+        let sqrt_ah = self.sched.sqrt_alpha_hat(&kt);
+        let oma = self.sched.gather(&kt, |t| 1.0 - self.sched.alpha_hats[t]);
+        let g = nspg_estimate(
+            &Tensor::from_slice(&q).view([b, n]),
+            &a.to_kind(Kind::Float),
+            &Tensor::from_slice(&xf).view([b, 2]),
+            &sqrt_ah,
+            &oma,
+            GradientForm::Simplified,
+        );
+        let gv: Vec<f32> = Vec::try_from(g.reshape([-1]))?;
+        Ok(gv.chunks(2).map(|c| [f64::from(c[0]), f64::from(c[1])]).collect())
     }
 
     /// Draws n actions from μ.
@@ -180,7 +201,7 @@ pub fn probe_points(toy: &Toy) -> Vec<(V2, usize)> {
 }
 
 /// RMS relative error ‖ĝ − ∇Q_noisy‖ / ‖∇Q_noisy‖ over the probe points and `reps` replicates.
-pub fn estimator_error(toy: &Toy, n: usize, reps: usize, seed: u64) -> f64 {
+pub fn estimator_error(toy: &Toy, n: usize, reps: usize, seed: u64) -> anyhow::Result<f64> {
     let mut rng = Rng::seed_from_u64(seed);
     let pts = probe_points(toy);
     let mut acc = 0.0;
@@ -188,12 +209,80 @@ pub fn estimator_error(toy: &Toy, n: usize, reps: usize, seed: u64) -> f64 {
         let g = toy.grad_q_noisy(x, *k);
         let gn = (g[0] * g[0] + g[1] * g[1]).sqrt();
         for _ in 0..reps {
-            let e = toy.nspg_estimate(x, *k, n, &mut rng);
+            let e = toy.nspg_estimate(x, *k, n, &mut rng)?;
             let d = ((e[0] - g[0]).powi(2) + (e[1] - g[1]).powi(2)).sqrt() / gn;
             acc += d * d;
         }
     }
-    (acc / (pts.len() * reps) as f64).sqrt()
+    Ok((acc / (pts.len() * reps) as f64).sqrt())
+}
+
+/// The estimator with the agent's own Monte-Carlo pass at one step k.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct McCheck {
+    /// The diffusion step.
+    pub k: usize,
+    /// Last-step noise of the Monte-Carlo pass.
+    pub last_step: McLastStep,
+    /// RMS over probe points and replicates of ‖ĝ − ∇Q_noisy‖ / ‖∇Q_noisy‖.
+    pub relative_error: f64,
+    /// Mean |ĝ| per coordinate.
+    pub g_abs: f64,
+    /// Mean |∇Q_noisy| per coordinate (analytic).
+    pub analytic_abs: f64,
+    /// Cosine between the replicate-mean ĝ and ∇Q_noisy, averaged over the probe points.
+    pub cosine: f64,
+}
+
+/// Runs the production Monte-Carlo pass ([`crate::nsac::mc_actions`], N draws per latent) of
+/// `agent`'s online actor from the probe latents at step `k`, scores the draws with the analytic
+/// Q and compares ĝ with the analytic ∇Q_noisy (`reps` replicates per probe point).
+pub fn mc_check(
+    toy: &Toy,
+    agent: &DiffusionAgent,
+    k: usize,
+    last_step: McLastStep,
+    n: i64,
+    reps: i64,
+) -> anyhow::Result<McCheck> {
+    let s = toy.sched.alpha_hats[k].sqrt();
+    let xs: Vec<V2> = [[0.05, 0.1], [0.3, 0.2], [-0.1, 0.3], [0.5, 0.45], [-0.4, -0.3]]
+        .iter()
+        .map(|a| [s * a[0], s * a[1]])
+        .collect();
+    let rows: Vec<V2> = xs.iter().flat_map(|x| std::iter::repeat_n(*x, reps as usize)).collect();
+    let b = rows.len() as i64;
+    let xf: Vec<f32> = rows.iter().flat_map(|x| [x[0] as f32, x[1] as f32]).collect();
+    let x_k = Tensor::from_slice(&xf).view([b, 2]);
+    let obs = Tensor::zeros([b, 1], (Kind::Float, Device::Cpu));
+    let mut counts = vec![0i64; toy.sched.steps + 1];
+    counts.iter_mut().take(k + 1).for_each(|c| *c = b);
+    let cfg = NsacConfig { mc_samples: n, mc_last_step: last_step, ..NsacConfig::default() };
+    let opts = ReverseOptions::new(Sampler::Ddpm, true, 1.0);
+    let a = mc_actions(agent.actor(), &toy.sched, &obs, &x_k, &counts, &cfg, opts)?;
+    let g = toy.estimate_from_draws(&rows, k, &a)?;
+    let (mut sq, mut gabs, mut aabs, mut cos) = (0.0, 0.0, 0.0, 0.0);
+    for (i, x) in xs.iter().enumerate() {
+        let want = toy.grad_q_noisy(x, k);
+        let wn = want[0].hypot(want[1]);
+        aabs += 0.5 * (want[0].abs() + want[1].abs()) / xs.len() as f64;
+        let mut mean = [0.0; 2];
+        for e in &g[i * reps as usize..(i + 1) * reps as usize] {
+            sq += ((e[0] - want[0]).powi(2) + (e[1] - want[1]).powi(2)) / (wn * wn);
+            gabs += 0.5 * (e[0].abs() + e[1].abs());
+            mean = [mean[0] + e[0] / reps as f64, mean[1] + e[1] / reps as f64];
+        }
+        let mn = mean[0].hypot(mean[1]);
+        cos += if mn > 0.0 { (mean[0] * want[0] + mean[1] * want[1]) / (mn * wn) } else { 0.0 } / xs.len() as f64;
+    }
+    Ok(McCheck {
+        k,
+        last_step,
+        relative_error: (sq / b as f64).sqrt(),
+        g_abs: gabs / b as f64,
+        analytic_abs: aabs,
+        cosine: cos,
+    })
 }
 
 /// Settings of the toy training runs.
@@ -218,16 +307,48 @@ pub struct ToyTrainConfig {
 
 impl Default for ToyTrainConfig {
     fn default() -> Self {
-        Self { steps: 1500, dataset_size: 20_000, seeds: vec![0, 1, 2], hidden_dims: vec![128, 128, 128], lambdas: vec![1.0, 10.0], eval_samples: 2000, num_critics: 10 }
+        Self {
+            steps: 1500,
+            dataset_size: 20_000,
+            seeds: vec![0, 1, 2],
+            hidden_dims: vec![128, 128, 128],
+            lambdas: vec![1.0, 10.0],
+            eval_samples: 2000,
+            num_critics: 10,
+        }
     }
+}
+
+/// One toy training run.
+#[derive(Debug)]
+pub struct ToyRun {
+    /// Share of policy samples in the high-value mode.
+    pub share: f64,
+    /// Each metric averaged over the steps that reported it.
+    pub mean_metrics: Metrics,
+    /// The trained agent.
+    pub agent: DiffusionAgent,
 }
 
 /// Trains `algo` on the toy bandit and returns the share of policy samples in the high-value mode.
 pub fn train_toy(toy: &Toy, algo: Algo, lambda: f64, cfg: &ToyTrainConfig, seed: u64) -> anyhow::Result<f64> {
+    Ok(train_toy_run(toy, algo, lambda, &NsacConfig::default(), cfg, seed)?.share)
+}
+
+/// [`train_toy`] with NSAC settings `nsac`, returning the agent and the run-mean metrics too.
+pub fn train_toy_run(
+    toy: &Toy,
+    algo: Algo,
+    lambda: f64,
+    nsac: &NsacConfig,
+    cfg: &ToyTrainConfig,
+    seed: u64,
+) -> anyhow::Result<ToyRun> {
     let mut rng = Rng::seed_from_u64(1000 + seed);
     let acts = toy.sample_prior(cfg.dataset_size, &mut rng);
     let lim = 1.0 - 1e-5;
-    let flat: Vec<f32> = acts.iter().flat_map(|a| [a[0].clamp(-lim, lim) as f32, a[1].clamp(-lim, lim) as f32]).collect();
+    let flat: Vec<f32> =
+        acts.iter().flat_map(|a| [a[0].clamp(-lim, lim) as f32, a[1].clamp(-lim, lim) as f32]).collect();
     let rewards: Vec<f32> = acts.iter().map(|a| toy.q(a) as f32).collect();
     let data = bandit(1, 2, flat, rewards);
     let agent_cfg = AgentConfig {
@@ -237,22 +358,35 @@ pub fn train_toy(toy: &Toy, algo: Algo, lambda: f64, cfg: &ToyTrainConfig, seed:
         rho: 0.0,
         lambda,
         actor_ema_start: 200,
+        nsac: nsac.clone(),
         ..AgentConfig::default()
     };
     let device = Device::Cpu;
     let mut agent = DiffusionAgent::new(agent_cfg, 1, 2, device, seed)?;
     let dev = data.to_device(device);
     let mut sampler = EpochSampler::new(data.len(), seed);
+    let mut sums: BTreeMap<String, (f64, f64)> = BTreeMap::new();
     for _ in 0..cfg.steps {
         let m = agent.update(&dev.batch(&sampler.next_batch(256)))?;
         if let Some((k, v)) = m.iter().find(|(_, v)| !v.is_finite()) {
             anyhow::bail!("toy {algo:?} seed {seed}: non-finite {k} = {v} at step {}", agent.step);
         }
+        for (k, v) in m {
+            let e = sums.entry(k).or_insert((0.0, 0.0));
+            *e = (e.0 + v, e.1 + 1.0);
+        }
     }
-    let obs = tch::Tensor::zeros([cfg.eval_samples, 1], (tch::Kind::Float, device));
-    let a: Vec<f32> = Vec::try_from(agent.sample_policy(&obs).view([-1]))?;
+    let share = high_mode_share(toy, &agent, cfg.eval_samples)?;
+    let mean_metrics = sums.into_iter().map(|(k, (s, n))| (k, s / n)).collect();
+    Ok(ToyRun { share, mean_metrics, agent })
+}
+
+/// The share of `n` raw policy samples (one per state, no critic selection) in the high-value mode.
+pub fn high_mode_share(toy: &Toy, agent: &DiffusionAgent, n: i64) -> anyhow::Result<f64> {
+    let obs = Tensor::zeros([n, 1], (Kind::Float, agent.device));
+    let a: Vec<f32> = Vec::try_from(agent.sample_policy(&obs).to_device(Device::Cpu).view([-1]))?;
     let high = a.chunks(2).filter(|c| toy.in_high_mode(&[f64::from(c[0]), f64::from(c[1])])).count();
-    Ok(high as f64 / cfg.eval_samples as f64)
+    Ok(high as f64 / n as f64)
 }
 
 /// Draws the figure: for k in `steps`, the NSPG field (top) and the decoded field (bottom).
@@ -291,12 +425,18 @@ pub fn figure(toy: &Toy, path: &Path) -> Result<(), Box<dyn std::error::Error>> 
             // Arrows: normalised gradient directions on a coarse grid.
             let n = 12;
             for i in 0..n * n {
-                let x = [-lim + (i % n) as f64 * 2.0 * lim / n as f64 + lim / n as f64, -lim + (i / n) as f64 * 2.0 * lim / n as f64 + lim / n as f64];
+                let x = [
+                    -lim + (i % n) as f64 * 2.0 * lim / n as f64 + lim / n as f64,
+                    -lim + (i / n) as f64 * 2.0 * lim / n as f64 + lim / n as f64,
+                ];
                 let g = field(&x).1;
                 let gn = (g[0] * g[0] + g[1] * g[1]).sqrt();
                 if gn > 1e-9 {
                     let l = 0.9 * lim / n as f64;
-                    chart.draw_series(std::iter::once(PathElement::new(vec![(x[0], x[1]), (x[0] + l * g[0] / gn, x[1] + l * g[1] / gn)], BLACK)))?;
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(x[0], x[1]), (x[0] + l * g[0] / gn, x[1] + l * g[1] / gn)],
+                        BLACK,
+                    )))?;
                 }
             }
             // Ascent rollouts from fixed starts (normalised steps).
@@ -331,28 +471,54 @@ pub fn run_toy(out: &Path, cfg: &ToyTrainConfig) -> anyhow::Result<serde_json::V
     let toy = Toy::default();
     figure(&toy, &out.join("toy_fields.png")).map_err(|e| anyhow::anyhow!("drawing the figure: {e}"))?;
     let ns = [16usize, 64, 256, 1024, 4096];
-    let errs: Vec<f64> = ns.iter().map(|&n| estimator_error(&toy, n, 50, 7)).collect();
+    let errs: Vec<f64> = ns.iter().map(|&n| estimator_error(&toy, n, 50, 7)).collect::<anyhow::Result<_>>()?;
     let slope = {
         let xs: Vec<f64> = ns.iter().map(|&n| (n as f64).ln()).collect();
         let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
         let (mx, my) = (xs.iter().sum::<f64>() / 5.0, ys.iter().sum::<f64>() / 5.0);
-        xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>() / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>()
+        xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>()
+            / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>()
     };
     let mut rng = Rng::seed_from_u64(5);
     let prior_share = toy.sample_prior(20000, &mut rng).iter().filter(|a| toy.in_high_mode(a)).count() as f64 / 20000.0;
     let mut shares = serde_json::Map::new();
-    let run = |algo: Algo, lambda: f64| -> anyhow::Result<serde_json::Value> {
-        let per_seed: Vec<f64> = cfg.seeds.iter().map(|&s| train_toy(&toy, algo, lambda, cfg, s)).collect::<anyhow::Result<_>>()?;
+    let mut bc_agent = None;
+    let mut run = |algo: Algo, lambda: f64, nsac: &NsacConfig| -> anyhow::Result<serde_json::Value> {
+        let mut per_seed = Vec::new();
+        let mut g_abs_k: BTreeMap<String, f64> = BTreeMap::new();
+        for &s in &cfg.seeds {
+            let r = train_toy_run(&toy, algo, lambda, nsac, cfg, s)?;
+            per_seed.push(r.share);
+            for (k, v) in r.mean_metrics.iter().filter(|(k, _)| k.starts_with("stats/g_abs_k")) {
+                *g_abs_k.entry(k.trim_start_matches("stats/").to_string()).or_insert(0.0) += v / cfg.seeds.len() as f64;
+            }
+            if algo == Algo::Bc && bc_agent.is_none() {
+                bc_agent = Some(r.agent);
+            }
+        }
         let mean = per_seed.iter().sum::<f64>() / per_seed.len().max(1) as f64;
-        Ok(serde_json::json!({"lambda": lambda, "mean": mean, "per_seed": per_seed}))
+        Ok(serde_json::json!({"lambda": lambda, "mean": mean, "per_seed": per_seed, "mean_g_abs_per_k": g_abs_k}))
     };
-    shares.insert("bc".into(), serde_json::json!([run(Algo::Bc, 0.0)?]));
-    for algo in [Algo::Dac, Algo::Nsac] {
-        let rows: Vec<serde_json::Value> = cfg.lambdas.iter().map(|&l| run(algo, l)).collect::<anyhow::Result<_>>()?;
-        shares.insert(format!("{algo:?}").to_lowercase(), serde_json::Value::Array(rows));
+    let plain = NsacConfig::default();
+    shares.insert("bc".into(), serde_json::json!([run(Algo::Bc, 0.0, &plain)?]));
+    for (name, algo, nsac) in [("dac", Algo::Dac, &plain), ("nsac", Algo::Nsac, &plain)] {
+        let rows: Vec<serde_json::Value> =
+            cfg.lambdas.iter().map(|&l| run(algo, l, nsac)).collect::<anyhow::Result<_>>()?;
+        shares.insert(name.into(), serde_json::Value::Array(rows));
+    }
+    // The production Monte-Carlo pass (BC actor of the first seed, i.e. a model of μ) against the
+    // analytic ∇Q_noisy, per k, with and without the stochastic last step.
+    let mut mc = Vec::new();
+    if let Some(agent) = &bc_agent {
+        for last in [McLastStep::Deterministic, McLastStep::Beta] {
+            for k in 1..=toy.sched.steps {
+                mc.push(mc_check(&toy, agent, k, last, 256, 32)?);
+            }
+        }
     }
     let metrics = serde_json::json!({
         "estimator": {"n": ns, "relative_error": errs, "log_log_slope": slope},
+        "mc_pass_vs_analytic": mc,
         "high_mode_share": shares,
         "prior_high_mode_share": prior_share,
         "train": cfg,

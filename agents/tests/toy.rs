@@ -2,13 +2,14 @@
 //! ordering of the high-value-mode share that is observed robustly (guided > BC).
 
 use nspg_agents::agent::Algo;
-use nspg_agents::toy::{estimator_error, train_toy, Toy, ToyTrainConfig};
+use nspg_agents::nsac::{McLastStep, NsacConfig};
+use nspg_agents::toy::{estimator_error, mc_check, train_toy, train_toy_run, Toy, ToyTrainConfig};
 
 #[test]
 fn estimator_matches_the_analytic_gradient_and_error_falls_like_one_over_sqrt_n() {
     let toy = Toy::default();
     let ns = [64usize, 256, 1024, 4096];
-    let errs: Vec<f64> = ns.iter().map(|&n| estimator_error(&toy, n, 20, 11)).collect();
+    let errs: Vec<f64> = ns.iter().map(|&n| estimator_error(&toy, n, 20, 11).expect("estimate")).collect();
     assert!(errs[3] < 0.05, "relative error at N = 4096: {}", errs[3]);
     // Each 4× more samples halves the error (1/√N), within Monte-Carlo slack.
     for w in errs.windows(2) {
@@ -47,11 +48,20 @@ fn guided_agents_put_more_actions_in_the_high_value_mode_than_bc() {
         eval_samples: 1000,
         num_critics: 4,
     };
-    let bc = train_toy(&toy, Algo::Bc, 0.0, &cfg, 0).expect("bc");
+    let bc_run = train_toy_run(&toy, Algo::Bc, 0.0, &NsacConfig::default(), &cfg, 0).expect("bc");
+    let bc = bc_run.share;
+    assert!(!bc_run.mean_metrics.contains_key("losses/critic"), "BC trains no critic");
     let dac = train_toy(&toy, Algo::Dac, 10.0, &cfg, 0).expect("dac");
     let nsac = train_toy(&toy, Algo::Nsac, 10.0, &cfg, 0).expect("nsac");
     // BC reproduces the prior's 20 % (within training noise).
     assert!((0.05..0.35).contains(&bc), "bc share {bc}");
     assert!(dac > bc + 0.25, "dac {dac} vs bc {bc}");
     assert!(nsac > bc + 0.25, "nsac {nsac} vs bc {bc}");
+    // The Monte-Carlo pass of the BC actor (a model of μ) from latents at k = 1: the plain chain
+    // gives ĝ = 0 up to f32 rounding (relative error 1); σ² = β_1 at the last step gives a
+    // non-zero ĝ.
+    let plain = mc_check(&toy, &bc_run.agent, 1, McLastStep::Deterministic, 64, 8).expect("check");
+    assert!((plain.relative_error - 1.0).abs() < 1e-6 && plain.g_abs < 1e-6, "{plain:?}");
+    let beta = mc_check(&toy, &bc_run.agent, 1, McLastStep::Beta, 64, 8).expect("check");
+    assert!(beta.g_abs > 0.0 && beta.relative_error.is_finite(), "{beta:?}");
 }
