@@ -63,5 +63,7 @@ fn guided_agents_put_more_actions_in_the_high_value_mode_than_bc() {
     let plain = mc_check(&toy, &bc_run.agent, 1, McLastStep::Deterministic, 64, 8).expect("check");
     assert!((plain.relative_error - 1.0).abs() < 1e-6 && plain.g_abs < 1e-6, "{plain:?}");
     let beta = mc_check(&toy, &bc_run.agent, 1, McLastStep::Beta, 64, 8).expect("check");
-    assert!(beta.g_abs > 0.0 && beta.relative_error.is_finite(), "{beta:?}");
+    // `nspg toy`'s own check (1,500 steps, 3×128) measured |ĝ| 0.81 against |∇Q_noisy| 4.32 here,
+    // cosine 0.999: the direction is right, the magnitude low (σ² = β_1 over-disperses the draws).
+    assert!(beta.g_abs > 0.02 * beta.analytic_abs && beta.cosine > 0.5, "{beta:?}");
 }
