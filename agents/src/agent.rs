@@ -4,7 +4,8 @@
 //!
 //! - `nsac`: ĝ from the noisy-space policy gradient (`nsac.rs`), critic only on clean actions;
 //! - `dac`: the critic's gradient at the noisy latent (`dac.rs`), optional dual ascent on η;
-//! - `bc`: no guidance (λ = 0), the plain diffusion behaviour-cloning loss.
+//! - `bc`: behaviour cloning: no critic step, no guidance, and [`DiffusionAgent::act`] returns one
+//!   policy sample (the critic tensors exist only so that every checkpoint has the same layout).
 //!
 //! Per update: the critic step (Bellman LCB target with samples of the target actor), then the
 //! actor step η·mean‖ε̂ − ε‖² + λ·mean(sqrt(1 − ᾱ_k)·g·ε̂). `update(batch)` returns the metrics.
@@ -13,8 +14,10 @@ use std::collections::BTreeMap;
 
 use tch::{nn::VarStore, Device, Kind, Tensor};
 
-use crate::dac::{critic_gradient_at_latent, dual_ascent, DacConfig};
-use crate::diffusion::{reverse_sorted, sample_from_noise, sorted_steps, ReverseOptions, Sampler, VpSchedule};
+use crate::dac::{critic_gradient_at_latent, dual_ascent, DacConfig, DacError};
+use crate::diffusion::{
+    reverse_sorted, sample_from_noise, sorted_steps, DiffusionError, ReverseOptions, Sampler, VpSchedule,
+};
 use crate::nets::{Critic, EpsNet};
 use crate::nsac::{nspg_guidance, McActor, NsacConfig};
 use crate::optim::{ema_update, AdamW, AdamWConfig};
@@ -27,7 +30,7 @@ pub enum Algo {
     Nsac,
     /// Critic gradient at the noisy latent (Diffusion Actor-Critic).
     Dac,
-    /// Diffusion behaviour cloning (no guidance).
+    /// Diffusion behaviour cloning: no critic, no guidance, one policy sample per action.
     Bc,
 }
 
@@ -113,7 +116,7 @@ pub struct AgentConfig {
     pub grad_clip: f64,
     /// Cosine-decay the learning rates to 0 over this many steps (0 = constant, the paper's choice).
     pub lr_decay_steps: i64,
-    /// Candidates per state at evaluation (argmax of the ensemble-mean target Q).
+    /// Candidates per state at evaluation (argmax of the ensemble-mean target Q; bc draws one).
     pub eval_candidates: i64,
     /// NSAC settings.
     pub nsac: NsacConfig,
@@ -184,6 +187,12 @@ pub enum AgentError {
     /// A libtorch error.
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),
+    /// The reverse sampler was given inconsistent steps.
+    #[error(transparent)]
+    Diffusion(#[from] DiffusionError),
+    /// DAC's critic gradient failed.
+    #[error(transparent)]
+    Dac(#[from] DacError),
 }
 
 /// The agent: networks, targets, optimisers and counters.
@@ -252,7 +261,8 @@ impl DiffusionAgent {
         let critic_target = Critic::new(&critic_target_vs.root(), cfg.num_critics, obs_dim, act_dim, &cfg.hidden_dims);
         critic_target_vs.copy(&critic_vs)?;
         critic_target_vs.freeze();
-        let opt = |lr| AdamWConfig { lr, weight_decay: cfg.weight_decay, max_grad_norm: cfg.grad_clip, ..Default::default() };
+        let opt =
+            |lr| AdamWConfig { lr, weight_decay: cfg.weight_decay, max_grad_norm: cfg.grad_clip, ..Default::default() };
         let actor_opt = AdamW::new(&actor_vs, opt(cfg.actor_lr));
         let critic_opt = AdamW::new(&critic_vs, opt(cfg.critic_lr));
         Ok(Self {
@@ -283,7 +293,7 @@ impl DiffusionAgent {
     }
 
     fn reverse_opts(&self) -> ReverseOptions {
-        ReverseOptions { sampler: self.cfg.sampler, clip: self.cfg.clip_sampler, temperature: 1.0 }
+        ReverseOptions::new(self.cfg.sampler, self.cfg.clip_sampler, 1.0)
     }
 
     fn check_batch(&self, b: &Batch) -> Result<(), AgentError> {
@@ -311,8 +321,19 @@ impl DiffusionAgent {
         self.check_batch(b)?;
         tch::manual_seed(step_seed(self.seed, self.step));
         self.set_lr();
-        let mut m = self.critic_step(b);
-        m.extend(self.actor_step(b));
+        // BC has no critic: its critic tensors stay as initialised and are never used.
+        let mut m = if self.cfg.algo == Algo::Bc { Metrics::new() } else { self.critic_step(b) };
+        m.extend(self.actor_step(b)?);
+        if self.cfg.algo != Algo::Bc {
+            // The target critic on the data's actions and on one fresh policy sample per state.
+            let (q_data, q_policy) = tch::no_grad(|| {
+                let a_pi = sample_from_noise(&self.actor, &self.sched, &b.obs, self.act_dim, self.reverse_opts());
+                let q = |a: &Tensor| self.critic_target.forward(&b.obs, a).mean(Kind::Float).double_value(&[]);
+                (q(&b.actions), q(&a_pi))
+            });
+            m.insert("stats/q_data".into(), q_data);
+            m.insert("stats/q_policy".into(), q_policy);
+        }
         self.step += 1;
         if self.step % self.cfg.actor_ema_every.max(1) == 0 && self.step > self.cfg.actor_ema_start {
             ema_update(&self.actor_target_vs, &self.actor_vs, self.cfg.tau);
@@ -321,8 +342,8 @@ impl DiffusionAgent {
         Ok(m)
     }
 
-    /// The Bellman LCB target with `num_target_samples` target-actor samples per next state.
-    fn target_values(&self, b: &Batch) -> Tensor {
+    /// The Bellman LCB target (B) with `num_target_samples` target-actor samples per next state.
+    pub fn bellman_target(&self, b: &Batch) -> Tensor {
         tch::no_grad(|| {
             // Only non-terminal rows need the bootstrap term; a batch of terminals (a bandit) needs none.
             if b.masks.sum(Kind::Float).double_value(&[]) == 0.0 {
@@ -333,17 +354,12 @@ impl DiffusionAgent {
             let s_rep = b.next_obs.repeat_interleave_self_int(n, 0, None);
             let a_next = sample_from_noise(&self.actor_target, &self.sched, &s_rep, self.act_dim, self.reverse_opts());
             let q = self.critic_target.forward(&s_rep, &a_next).view([self.cfg.num_critics, bsz, n]);
-            let v = match self.cfg.target_reduction {
-                TargetReduction::Mean => q.mean_dim(2, false, Kind::Float),
-                TargetReduction::Max => q.amax(2, false),
-            };
-            let lcb = v.mean_dim(0, false, Kind::Float) - v.std_dim(0, false, false) * self.cfg.rho;
-            &b.rewards + &b.masks * lcb * self.cfg.gamma
+            lcb_target(&q, &b.rewards, &b.masks, self.cfg.gamma, self.cfg.rho, self.cfg.target_reduction)
         })
     }
 
     fn critic_step(&mut self, b: &Batch) -> Metrics {
-        let y = self.target_values(b);
+        let y = self.bellman_target(b);
         let q = self.critic.forward(&b.obs, &b.actions);
         let loss = (&q - y.unsqueeze(0)).square().mean(Kind::Float);
         let gnorm = self.critic_opt.backward_step(&loss);
@@ -356,9 +372,9 @@ impl DiffusionAgent {
         m
     }
 
-    fn actor_step(&mut self, b: &Batch) -> Metrics {
+    fn actor_step(&mut self, b: &Batch) -> Result<Metrics, AgentError> {
         let bsz = b.obs.size()[0];
-        let (k, counts) = sorted_steps(bsz, self.sched.steps, self.device);
+        let (k, counts) = sorted_steps(bsz, self.sched.steps, self.device)?;
         let eps = Tensor::randn([bsz, self.act_dim], (Kind::Float, self.device));
         let x_k = self.sched.noise(&b.actions, &k, &eps);
         let mut m = Metrics::new();
@@ -368,7 +384,7 @@ impl DiffusionAgent {
         let guidance = match self.cfg.algo {
             Algo::Bc => None,
             Algo::Dac => {
-                let g = critic_gradient_at_latent(&self.critic_target, &b.obs, &x_k);
+                let g = critic_gradient_at_latent(&self.critic_target, &b.obs, &x_k)?;
                 Some(g)
             }
             Algo::Nsac => {
@@ -376,8 +392,17 @@ impl DiffusionAgent {
                     McActor::Online => &self.actor,
                     McActor::Target => &self.actor_target,
                 };
-                let (g, stats) =
-                    nspg_guidance(actor, &self.critic_target, &self.sched, &b.obs, &x_k, &k, &counts, &self.cfg.nsac, self.reverse_opts());
+                let (g, stats) = nspg_guidance(
+                    actor,
+                    &self.critic_target,
+                    &self.sched,
+                    &b.obs,
+                    &x_k,
+                    &k,
+                    &counts,
+                    &self.cfg.nsac,
+                    self.reverse_opts(),
+                )?;
                 m.insert("stats/adv_abs".into(), stats.adv_abs);
                 m.insert("stats/q_mc".into(), stats.q_mc);
                 Some(g)
@@ -396,10 +421,19 @@ impl DiffusionAgent {
         let bc = (&eps_hat - &eps).square().mean(Kind::Float);
         let mut loss = &bc * self.eta;
         if let Some(g) = &guidance {
-            let coef = self.sched.sqrt_one_minus_alpha_hat(&k);
-            let guid = (coef * g * &eps_hat).mean(Kind::Float);
+            let coef_g = self.sched.sqrt_one_minus_alpha_hat(&k) * g;
+            let guid = (&coef_g * &eps_hat).mean(Kind::Float);
             m.insert("losses/guidance".into(), guid.double_value(&[]));
+            // How hard each term pulls on ε̂: the norms of their gradients with respect to ε̂.
+            let pull = |t: Tensor| t.square().sum(Kind::Float).sqrt().double_value(&[]);
+            let (g_pull, bc_pull) = tch::no_grad(|| {
+                (pull(coef_g.shallow_clone() * self.cfg.lambda), pull((&eps_hat - &eps) * (2.0 * self.eta)))
+            });
+            m.insert("stats/guidance_to_bc".into(), if bc_pull > 0.0 { g_pull / bc_pull } else { 0.0 });
             m.insert("stats/g_abs".into(), g.abs().mean(Kind::Float).double_value(&[]));
+            for (t, v) in abs_mean_per_step(g, &counts) {
+                m.insert(format!("stats/g_abs_k{t}"), v);
+            }
             loss += guid * self.cfg.lambda;
         }
         let gnorm = self.actor_opt.backward_step(&loss);
@@ -412,7 +446,7 @@ impl DiffusionAgent {
             });
             self.eta = dual_ascent(self.eta, new_bc, &self.cfg.dac);
         }
-        m
+        Ok(m)
     }
 
     /// Raw policy samples (online actor from pure noise, no critic selection), (B, d).
@@ -420,24 +454,31 @@ impl DiffusionAgent {
         tch::no_grad(|| sample_from_noise(&self.actor, &self.sched, obs, self.act_dim, self.reverse_opts()))
     }
 
-    /// Evaluation actions: `eval_candidates` samples per state from the online actor, the argmax
-    /// of the ensemble-mean target Q, clipped to [-1, 1]. `obs` is (B, ds).
+    /// Evaluation actions, clipped to [-1, 1], for `obs` (B, ds): under nsac and dac the argmax of
+    /// the ensemble-mean target Q over `eval_candidates` samples per state from the online actor;
+    /// under bc one sample of the online actor.
     pub fn act(&self, obs: &Tensor) -> Tensor {
+        if self.cfg.algo == Algo::Bc {
+            return self.sample_policy(obs).clamp(-1.0, 1.0);
+        }
         tch::no_grad(|| {
             let n = self.cfg.eval_candidates;
             let bsz = obs.size()[0];
             let s_rep = obs.repeat_interleave_self_int(n, 0, None);
             let cand = sample_from_noise(&self.actor, &self.sched, &s_rep, self.act_dim, self.reverse_opts());
-            let q = self.critic_target.forward(&s_rep, &cand).mean_dim(0, false, Kind::Float).view([bsz, n]);
-            let best = q.argmax(1, false);
-            let idx = Tensor::arange(bsz, (Kind::Int64, self.device)) * n + best;
-            cand.index_select(0, &idx).clamp(-1.0, 1.0)
+            let q = self.critic_target.forward(&s_rep, &cand).mean_dim(0, false, Kind::Float);
+            best_candidates(&cand, &q, bsz, n).clamp(-1.0, 1.0)
         })
     }
 
     /// Ensemble-mean target Q of (s, a), (B).
     pub fn q_value(&self, obs: &Tensor, actions: &Tensor) -> Tensor {
         tch::no_grad(|| self.critic_target.forward(obs, actions).mean_dim(0, false, Kind::Float))
+    }
+
+    /// Every head of the target critic at (s, a), (H, B).
+    pub fn target_q_heads(&self, obs: &Tensor, actions: &Tensor) -> Tensor {
+        tch::no_grad(|| self.critic_target.forward(obs, actions))
     }
 
     /// Every tensor of the training state, by name (networks, targets, optimiser moments).
@@ -502,7 +543,135 @@ impl DiffusionAgent {
     }
 
     /// Runs the reverse process from given latents at per-row steps (for tests and the toy).
-    pub fn reverse_from(&self, obs: &Tensor, x_k: &Tensor, counts: &[i64]) -> Tensor {
-        tch::no_grad(|| reverse_sorted(&self.actor, &self.sched, obs, x_k, counts, self.reverse_opts()))
+    pub fn reverse_from(&self, obs: &Tensor, x_k: &Tensor, counts: &[i64]) -> Result<Tensor, AgentError> {
+        Ok(tch::no_grad(|| reverse_sorted(&self.actor, &self.sched, obs, x_k, counts, self.reverse_opts()))?)
+    }
+
+    /// The online actor (for the toy's Monte-Carlo measurements).
+    pub fn actor(&self) -> &EpsNet {
+        &self.actor
+    }
+}
+
+/// The Bellman target r + γ·mask·LCB from target-critic values `q` (H, B, N) of N next-action
+/// samples per row: reduce over the samples (mean or max), then LCB = mean_h − ρ·std_h
+/// (population std over the H heads).
+pub fn lcb_target(
+    q: &Tensor,
+    rewards: &Tensor,
+    masks: &Tensor,
+    gamma: f64,
+    rho: f64,
+    reduction: TargetReduction,
+) -> Tensor {
+    let v = match reduction {
+        TargetReduction::Mean => q.mean_dim(2, false, Kind::Float),
+        TargetReduction::Max => q.amax(2, false),
+    };
+    let lcb = v.mean_dim(0, false, Kind::Float) - v.std_dim(0, false, false) * rho;
+    rewards + masks * lcb * gamma
+}
+
+/// Per state, the candidate with the largest value: `cand` (B·n, d) and `q` (B·n) hold state i's
+/// candidates in rows i·n .. i·n + n (the order of `repeat_interleave`); returns (B, d).
+pub fn best_candidates(cand: &Tensor, q: &Tensor, bsz: i64, n: i64) -> Tensor {
+    let best = q.view([bsz, n]).argmax(1, false);
+    let idx = Tensor::arange(bsz, (Kind::Int64, cand.device())) * n + best;
+    cand.index_select(0, &idx)
+}
+
+/// Mean |g| over the rows of each step t = 1..T that has rows, for rows sorted by k descending
+/// with `counts[t]` = #rows with k ≥ t (rows with k = t are `counts[t + 1]..counts[t]`).
+fn abs_mean_per_step(g: &Tensor, counts: &[i64]) -> Vec<(usize, f64)> {
+    let steps = counts.len().saturating_sub(1);
+    (1..=steps)
+        .filter_map(|t| {
+            let (start, end) = (counts.get(t + 1).copied().unwrap_or(0), counts[t]);
+            (end > start).then(|| (t, g.narrow(0, start, end - start).abs().mean(Kind::Float).double_value(&[])))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small(algo: Algo) -> AgentConfig {
+        AgentConfig {
+            algo,
+            hidden_dims: vec![16, 16],
+            num_critics: 3,
+            num_target_samples: 4,
+            eval_candidates: 6,
+            ..AgentConfig::default()
+        }
+    }
+
+    fn batch(rows: i64, obs_dim: i64, act_dim: i64, masks: &[f32]) -> Batch {
+        let f = (Kind::Float, Device::Cpu);
+        Batch {
+            obs: Tensor::randn([rows, obs_dim], f),
+            actions: Tensor::randn([rows, act_dim], f).clamp(-0.9, 0.9),
+            rewards: Tensor::randn([rows], f),
+            next_obs: Tensor::randn([rows, obs_dim], f),
+            masks: Tensor::from_slice(masks),
+        }
+    }
+
+    fn to_vec(t: &Tensor) -> Vec<f64> {
+        Vec::<f64>::try_from(t.to_kind(Kind::Double).reshape([-1])).expect("vec")
+    }
+
+    #[test]
+    fn lcb_target_matches_hand_values() {
+        // H = 2 heads, B = 2 rows, N = 3 samples.
+        let q = Tensor::from_slice(&[1.0f32, 2.0, 6.0, 0.0, -3.0, 0.0, 3.0, 4.0, 2.0, 2.0, -1.0, 2.0]).view([2, 2, 3]);
+        let r = Tensor::from_slice(&[0.5f32, -1.0]);
+        let m = Tensor::from_slice(&[1.0f32, 1.0]);
+        // Mean over samples: head 0 → (3, −1), head 1 → (3, 1). Max: head 0 → (6, 0), head 1 → (4, 2).
+        // LCB over heads (population std): mean (3, 0) std (0, 1); max: mean (5, 1) std (1, 1).
+        let cases = [
+            (0.0, TargetReduction::Mean, [0.5 + 0.9 * 3.0, -1.0 + 0.0]),
+            (2.0, TargetReduction::Mean, [0.5 + 0.9 * 3.0, -1.0 + 0.9 * (0.0 - 2.0)]),
+            (0.0, TargetReduction::Max, [0.5 + 0.9 * 5.0, -1.0 + 0.9 * 1.0]),
+            (2.0, TargetReduction::Max, [0.5 + 0.9 * (5.0 - 2.0), -1.0 + 0.9 * (1.0 - 2.0)]),
+        ];
+        for (rho, red, want) in cases {
+            let y = to_vec(&lcb_target(&q, &r, &m, 0.9, rho, red));
+            for (g, w) in y.iter().zip(want) {
+                assert!((g - w).abs() < 1e-6, "rho {rho} {red:?}: {y:?} vs {want:?}");
+            }
+        }
+        // A terminal row keeps its reward.
+        let y = to_vec(&lcb_target(&q, &r, &Tensor::from_slice(&[0.0f32, 1.0]), 0.9, 0.0, TargetReduction::Max));
+        assert!((y[0] - 0.5).abs() < 1e-7 && (y[1] - (-1.0 + 0.9)).abs() < 1e-6, "{y:?}");
+    }
+
+    #[test]
+    fn best_candidates_picks_each_states_argmax_row() {
+        // B = 3 states, n = 4 candidates each, d = 2; candidate j of state i is (10 i + j, −j).
+        let cand: Vec<f32> =
+            (0..3).flat_map(|i| (0..4).flat_map(move |j| [(10 * i + j) as f32, -(j as f32)])).collect();
+        let cand = Tensor::from_slice(&cand).view([12, 2]);
+        let q = Tensor::from_slice(&[0.0f32, 1.0, 5.0, 2.0, 9.0, 1.0, 1.0, 0.0, -3.0, -2.0, -4.0, -1.0]);
+        let got = to_vec(&best_candidates(&cand, &q, 3, 4));
+        assert_eq!(got, vec![2.0, -2.0, 10.0, 0.0, 23.0, -3.0]);
+    }
+
+    #[test]
+    fn bc_trains_no_critic_and_acts_with_one_policy_sample() {
+        let mut agent = DiffusionAgent::new(small(Algo::Bc), 3, 2, Device::Cpu, 3).expect("agent");
+        let critic_before: Vec<Tensor> =
+            agent.named_tensors().into_iter().filter(|(n, _)| n.starts_with("critic")).map(|(_, t)| t.copy()).collect();
+        tch::manual_seed(1);
+        let b = batch(16, 3, 2, &[1.0; 16]);
+        let m = agent.update(&b).expect("update");
+        assert!(!m.contains_key("losses/critic") && !m.contains_key("losses/guidance"), "{m:?}");
+        assert!(m.contains_key("losses/bc") && !m.contains_key("stats/q_data"), "{m:?}");
+        let critic_after: Vec<Tensor> =
+            agent.named_tensors().into_iter().filter(|(n, _)| n.starts_with("critic")).map(|(_, t)| t).collect();
+        for (a, b) in critic_before.iter().zip(&critic_after) {
+            assert_eq!((a - b).abs().max().double_value(&[]), 0.0, "the critic must not train under BC");
+        }
     }
 }
