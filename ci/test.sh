@@ -9,6 +9,9 @@ bash ci/setup.sh
 export CARGO_TERM_COLOR=never
 # One thread per OpenMP/BLAS pool: tests share 2 cores and run in parallel.
 export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
+# Style gates: the project's rustfmt.toml, and clippy with every warning an error.
+cargo fmt --all -- --check
+cargo clippy --release --workspace --all-targets -- -D warnings
 cargo build --release --workspace --bins
 cargo test --release --workspace
 NSPG_BIN="$ROOT/target/release/nspg" .venv/bin/python -m pytest -q -W ignore::DeprecationWarning tests

@@ -12,15 +12,13 @@
 
 use std::collections::BTreeMap;
 
-use tch::{nn::VarStore, Device, Kind, Tensor};
+use tch::{Device, Kind, Tensor, nn::VarStore};
 
-use crate::dac::{critic_gradient_at_latent, dual_ascent, DacConfig, DacError};
-use crate::diffusion::{
-    reverse_sorted, sample_from_noise, sorted_steps, DiffusionError, ReverseOptions, Sampler, VpSchedule,
-};
+use crate::dac::{DacConfig, DacError, critic_gradient_at_latent, dual_ascent};
+use crate::diffusion::{DiffusionError, ReverseOptions, Sampler, VpSchedule, reverse_sorted, sample_from_noise, sorted_steps};
 use crate::nets::{Critic, EpsNet};
-use crate::nsac::{nspg_guidance, McActor, NsacConfig};
-use crate::optim::{ema_update, AdamW, AdamWConfig};
+use crate::nsac::{McActor, NsacConfig, nspg_guidance};
+use crate::optim::{AdamW, AdamWConfig, ema_update};
 
 /// The algorithm: which guidance term the actor loss uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -251,8 +249,7 @@ impl DiffusionAgent {
         let actor_vs = VarStore::new(device);
         let actor = EpsNet::new(&actor_vs.root(), obs_dim, act_dim, &cfg.hidden_dims, cfg.time_dim, cfg.time_hidden);
         let mut actor_target_vs = VarStore::new(device);
-        let actor_target =
-            EpsNet::new(&actor_target_vs.root(), obs_dim, act_dim, &cfg.hidden_dims, cfg.time_dim, cfg.time_hidden);
+        let actor_target = EpsNet::new(&actor_target_vs.root(), obs_dim, act_dim, &cfg.hidden_dims, cfg.time_dim, cfg.time_hidden);
         actor_target_vs.copy(&actor_vs)?;
         actor_target_vs.freeze();
         let critic_vs = VarStore::new(device);
@@ -261,8 +258,7 @@ impl DiffusionAgent {
         let critic_target = Critic::new(&critic_target_vs.root(), cfg.num_critics, obs_dim, act_dim, &cfg.hidden_dims);
         critic_target_vs.copy(&critic_vs)?;
         critic_target_vs.freeze();
-        let opt =
-            |lr| AdamWConfig { lr, weight_decay: cfg.weight_decay, max_grad_norm: cfg.grad_clip, ..Default::default() };
+        let opt = |lr| AdamWConfig { lr, weight_decay: cfg.weight_decay, max_grad_norm: cfg.grad_clip, ..Default::default() };
         let actor_opt = AdamW::new(&actor_vs, opt(cfg.actor_lr));
         let critic_opt = AdamW::new(&critic_vs, opt(cfg.critic_lr));
         Ok(Self {
@@ -378,9 +374,7 @@ impl DiffusionAgent {
         let eps = Tensor::randn([bsz, self.act_dim], (Kind::Float, self.device));
         let x_k = self.sched.noise(&b.actions, &k, &eps);
         let mut m = Metrics::new();
-        let q_norm = || {
-            tch::no_grad(|| self.critic_target.forward(&b.obs, &b.actions).abs().mean(Kind::Float).double_value(&[]))
-        };
+        let q_norm = || tch::no_grad(|| self.critic_target.forward(&b.obs, &b.actions).abs().mean(Kind::Float).double_value(&[]));
         let guidance = match self.cfg.algo {
             Algo::Bc => None,
             Algo::Dac => {
@@ -392,17 +386,8 @@ impl DiffusionAgent {
                     McActor::Online => &self.actor,
                     McActor::Target => &self.actor_target,
                 };
-                let (g, stats) = nspg_guidance(
-                    actor,
-                    &self.critic_target,
-                    &self.sched,
-                    &b.obs,
-                    &x_k,
-                    &k,
-                    &counts,
-                    &self.cfg.nsac,
-                    self.reverse_opts(),
-                )?;
+                let (g, stats) =
+                    nspg_guidance(actor, &self.critic_target, &self.sched, &b.obs, &x_k, &k, &counts, &self.cfg.nsac, self.reverse_opts())?;
                 m.insert("stats/adv_abs".into(), stats.adv_abs);
                 m.insert("stats/q_mc".into(), stats.q_mc);
                 Some(g)
@@ -426,9 +411,8 @@ impl DiffusionAgent {
             m.insert("losses/guidance".into(), guid.double_value(&[]));
             // How hard each term pulls on ε̂: the norms of their gradients with respect to ε̂.
             let pull = |t: Tensor| t.square().sum(Kind::Float).sqrt().double_value(&[]);
-            let (g_pull, bc_pull) = tch::no_grad(|| {
-                (pull(coef_g.shallow_clone() * self.cfg.lambda), pull((&eps_hat - &eps) * (2.0 * self.eta)))
-            });
+            let (g_pull, bc_pull) =
+                tch::no_grad(|| (pull(coef_g.shallow_clone() * self.cfg.lambda), pull((&eps_hat - &eps) * (2.0 * self.eta))));
             m.insert("stats/guidance_to_bc".into(), if bc_pull > 0.0 { g_pull / bc_pull } else { 0.0 });
             m.insert("stats/g_abs".into(), g.abs().mean(Kind::Float).double_value(&[]));
             for (t, v) in abs_mean_per_step(g, &counts) {
@@ -441,9 +425,7 @@ impl DiffusionAgent {
         m.insert("losses/actor".into(), loss.double_value(&[]));
         m.insert("stats/actor_grad_norm".into(), gnorm);
         if self.cfg.algo == Algo::Dac && self.cfg.dac.eta_lr > 0.0 {
-            let new_bc = tch::no_grad(|| {
-                (self.actor.forward(&b.obs, &x_k, &t_in) - &eps).square().mean(Kind::Float).double_value(&[])
-            });
+            let new_bc = tch::no_grad(|| (self.actor.forward(&b.obs, &x_k, &t_in) - &eps).square().mean(Kind::Float).double_value(&[]));
             self.eta = dual_ascent(self.eta, new_bc, &self.cfg.dac);
         }
         Ok(m)
@@ -556,14 +538,7 @@ impl DiffusionAgent {
 /// The Bellman target r + γ·mask·LCB from target-critic values `q` (H, B, N) of N next-action
 /// samples per row: reduce over the samples (mean or max), then LCB = mean_h − ρ·std_h
 /// (population std over the H heads).
-pub fn lcb_target(
-    q: &Tensor,
-    rewards: &Tensor,
-    masks: &Tensor,
-    gamma: f64,
-    rho: f64,
-    reduction: TargetReduction,
-) -> Tensor {
+pub fn lcb_target(q: &Tensor, rewards: &Tensor, masks: &Tensor, gamma: f64, rho: f64, reduction: TargetReduction) -> Tensor {
     let v = match reduction {
         TargetReduction::Mean => q.mean_dim(2, false, Kind::Float),
         TargetReduction::Max => q.amax(2, false),
@@ -597,14 +572,7 @@ mod tests {
     use super::*;
 
     fn small(algo: Algo) -> AgentConfig {
-        AgentConfig {
-            algo,
-            hidden_dims: vec![16, 16],
-            num_critics: 3,
-            num_target_samples: 4,
-            eval_candidates: 6,
-            ..AgentConfig::default()
-        }
+        AgentConfig { algo, hidden_dims: vec![16, 16], num_critics: 3, num_target_samples: 4, eval_candidates: 6, ..AgentConfig::default() }
     }
 
     fn batch(rows: i64, obs_dim: i64, act_dim: i64, masks: &[f32]) -> Batch {
@@ -650,8 +618,7 @@ mod tests {
     #[test]
     fn best_candidates_picks_each_states_argmax_row() {
         // B = 3 states, n = 4 candidates each, d = 2; candidate j of state i is (10 i + j, −j).
-        let cand: Vec<f32> =
-            (0..3).flat_map(|i| (0..4).flat_map(move |j| [(10 * i + j) as f32, -(j as f32)])).collect();
+        let cand: Vec<f32> = (0..3).flat_map(|i| (0..4).flat_map(move |j| [(10 * i + j) as f32, -(j as f32)])).collect();
         let cand = Tensor::from_slice(&cand).view([12, 2]);
         let q = Tensor::from_slice(&[0.0f32, 1.0, 5.0, 2.0, 9.0, 1.0, 1.0, 0.0, -3.0, -2.0, -4.0, -1.0]);
         let got = to_vec(&best_candidates(&cand, &q, 3, 4));

@@ -3,10 +3,10 @@
 
 use std::time::Instant;
 
+use nspg_envs::locomotion::{Version, walker2d::Walker2dConfig};
 use nspg_envs::locomotion::{ant::AntConfig, half_cheetah::HalfCheetahConfig, hopper::HopperConfig};
-use nspg_envs::locomotion::{walker2d::Walker2dConfig, Version};
 use nspg_envs::mujoco_env::{MujocoEnv, Task};
-use nspg_envs::{registration, Env, EnvSpec, ResetOptions, Rng, State};
+use nspg_envs::{Env, EnvSpec, ResetOptions, Rng, State, registration};
 use serde::Serialize;
 
 /// The Gymnasium reference measurement script (run with the project's Python).
@@ -174,7 +174,7 @@ pub struct UpdateBenchRow {
 }
 
 fn time_updates(cfg: crate::agent::AgentConfig, device: tch::Device, warmup: usize, iters: usize) -> anyhow::Result<f64> {
-    use crate::data::{bandit, EpochSampler};
+    use crate::data::{EpochSampler, bandit};
     let (obs_dim, act_dim, n) = (17usize, 6usize, 4096usize);
     let mut rng = Rng::seed_from_u64(1);
     let acts: Vec<f32> = (0..n * act_dim).map(|_| rng.uniform(-0.99, 0.99) as f32).collect();
@@ -220,7 +220,12 @@ pub fn bench_update(ns: &[i64], iters: usize, threads: i32) -> anyhow::Result<Ve
             let mut cfg = AgentConfig { algo: Algo::Nsac, ..AgentConfig::default() };
             cfg.nsac.mc_samples = n;
             let ms = time_updates(cfg, device, 3, iters)?;
-            rows.push(UpdateBenchRow { name: format!("nsac N={n}"), device: format!("{device:?}"), ms_per_update: ms, ratio_to_dac: Some(ms / dac) });
+            rows.push(UpdateBenchRow {
+                name: format!("nsac N={n}"),
+                device: format!("{device:?}"),
+                ms_per_update: ms,
+                ratio_to_dac: Some(ms / dac),
+            });
         }
     }
     Ok(rows)

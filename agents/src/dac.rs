@@ -60,7 +60,7 @@ pub fn dual_ascent(eta: f64, new_bc: f64, cfg: &DacConfig) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tch::{nn, Device, Kind};
+    use tch::{Device, Kind, nn};
 
     #[test]
     fn per_sample_gradient_matches_finite_differences() {
@@ -80,10 +80,7 @@ mod tests {
             let err = (fd - g.narrow(1, j, 1).squeeze_dim(1)).abs().max().double_value(&[]);
             assert!(err < 2e-3, "dim {j}: {err}");
         }
-        assert!(vs
-            .variables()
-            .values()
-            .all(|v| !v.grad().defined() || v.grad().abs().sum(Kind::Float).double_value(&[]) == 0.0));
+        assert!(vs.variables().values().all(|v| !v.grad().defined() || v.grad().abs().sum(Kind::Float).double_value(&[]) == 0.0));
     }
 
     #[test]

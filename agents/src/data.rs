@@ -5,7 +5,7 @@ use std::path::Path;
 
 use std::collections::BTreeMap;
 
-use nspg_datasets::{read_arrays, Array};
+use nspg_datasets::{Array, read_arrays};
 use nspg_envs::Rng;
 use tch::{Device, Kind, Tensor};
 

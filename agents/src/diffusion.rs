@@ -146,14 +146,7 @@ pub fn reverse_sorted(
 }
 
 /// [`reverse_sorted`] for counts known to be valid.
-fn reverse_unchecked(
-    net: &EpsNet,
-    sched: &VpSchedule,
-    s: &Tensor,
-    x_k: &Tensor,
-    counts: &[i64],
-    opts: ReverseOptions,
-) -> Tensor {
+fn reverse_unchecked(net: &EpsNet, sched: &VpSchedule, s: &Tensor, x_k: &Tensor, counts: &[i64], opts: ReverseOptions) -> Tensor {
     let rows = x_k.size()[0];
     let mut x = x_k.shallow_clone();
     let device = x_k.device();
@@ -179,11 +172,7 @@ fn reverse_unchecked(
                     mean + Tensor::randn_like(&xa) * (beta.sqrt() * opts.temperature)
                 } else if t == 1 && opts.last_step_noise && opts.temperature > 0.0 {
                     let a = mean + Tensor::randn_like(&xa) * (beta.sqrt() * opts.temperature);
-                    if opts.clip {
-                        a.clamp(-1.0, 1.0)
-                    } else {
-                        a
-                    }
+                    if opts.clip { a.clamp(-1.0, 1.0) } else { a }
                 } else {
                     mean
                 }
@@ -221,12 +210,7 @@ pub fn counts_of_sorted(k_sorted: &Tensor, steps: usize) -> Result<Vec<i64>, Dif
     let ks: Vec<i64> = Vec::<i64>::try_from(&k_sorted.reshape([-1]).to_kind(Kind::Int64).to_device(Device::Cpu))?;
     let counts: Vec<i64> = (0..=steps).map(|t| ks.iter().filter(|&&v| v >= t as i64).count() as i64).collect();
     if ks.windows(2).any(|w| w[0] < w[1]) {
-        return Err(DiffusionError::Counts {
-            counts,
-            rows: ks.len() as i64,
-            steps,
-            why: "steps are not sorted descending",
-        });
+        return Err(DiffusionError::Counts { counts, rows: ks.len() as i64, steps, why: "steps are not sorted descending" });
     }
     check_counts(&counts, ks.len() as i64, steps)?;
     Ok(counts)
@@ -304,8 +288,7 @@ mod tests {
         let s = Tensor::zeros([rows, 1], (Kind::Float, Device::Cpu));
         let x = Tensor::zeros([rows, 2], (Kind::Float, Device::Cpu));
         let counts = [rows, rows, 0, 0, 0, 0];
-        let plain = reverse_sorted(&net, &sched, &s, &x, &counts, ReverseOptions::new(Sampler::Ddpm, false, 1.0))
-            .expect("plain");
+        let plain = reverse_sorted(&net, &sched, &s, &x, &counts, ReverseOptions::new(Sampler::Ddpm, false, 1.0)).expect("plain");
         let opts = ReverseOptions { last_step_noise: true, ..ReverseOptions::new(Sampler::Ddpm, false, 1.0) };
         let noisy = reverse_sorted(&net, &sched, &s, &x, &counts, opts).expect("noisy");
         // Same x_1 in every row: the plain chain gives one action, the noisy one x̂0 + sqrt(β_1) z.

@@ -2,7 +2,7 @@
 //! `DiffusionAgent::act` (N_a candidates, argmax of the ensemble-mean target Q, clipped to
 //! [-1, 1]), D4RL-normalised score where the task has reference scores, else the mean return.
 
-use nspg_envs::{make, normalized_score, Env, VectorEnv};
+use nspg_envs::{Env, VectorEnv, make, normalized_score};
 use tch::Device;
 
 use crate::agent::DiffusionAgent;

@@ -25,12 +25,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use ndarray::{Array1, ArrayD, IxDyn};
-use nspg_datasets::{read_arrays, write_hdf5, write_npz, Array};
-use nspg_envs::{make, Env, ResetOptions, Rng};
+use nspg_datasets::{Array, read_arrays, write_hdf5, write_npz};
+use nspg_envs::{Env, ResetOptions, Rng, make};
 use serde::Serialize;
 
 use crate::data::OfflineData;
-use crate::policy::{act_one, check_dims, load_any, Policy};
+use crate::policy::{Policy, act_one, check_dims, load_any};
 
 /// The container format of a written dataset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -269,10 +269,13 @@ impl Columns {
         let n = self.n;
         let shape: Vec<usize> = std::iter::once(n).chain(self.obs_shape.iter().copied()).collect();
         Ok(vec![
-            ("observations", match self.obs {
-                ObsColumn::F32(v) => Array::F32(ArrayD::from_shape_vec(IxDyn(&shape), v)?),
-                ObsColumn::U8(v) => Array::U8(ArrayD::from_shape_vec(IxDyn(&shape), v)?),
-            }),
+            (
+                "observations",
+                match self.obs {
+                    ObsColumn::F32(v) => Array::F32(ArrayD::from_shape_vec(IxDyn(&shape), v)?),
+                    ObsColumn::U8(v) => Array::U8(ArrayD::from_shape_vec(IxDyn(&shape), v)?),
+                },
+            ),
             ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, self.act_dim]), self.act)?)),
             ("rewards", Array::F32(Array1::from(self.rew).into_dyn())),
             ("terminals", Array::Bool(Array1::from(self.term).into_dyn())),
@@ -408,14 +411,21 @@ pub fn bench_dataset(envs: &[(&str, &str)], steps: usize, repeats: usize, with_p
         } else {
             None
         };
-        rows.push(DatasetBenchRow { env: id.into(), reference_env: reference.into(), steps, nspg_steps_per_s: best, python_steps_per_s: python });
+        rows.push(DatasetBenchRow {
+            env: id.into(),
+            reference_env: reference.into(),
+            steps,
+            nspg_steps_per_s: best,
+            python_steps_per_s: python,
+        });
     }
     Ok(rows)
 }
 
 /// The rows of `nspg bench dataset` as a Markdown table.
 pub fn dataset_table(rows: &[DatasetBenchRow]) -> String {
-    let mut s = String::from("| env (reference) | steps | nspg steps/s | Gymnasium + h5py steps/s | nspg / Python |\n|---|---|---|---|---|\n");
+    let mut s =
+        String::from("| env (reference) | steps | nspg steps/s | Gymnasium + h5py steps/s | nspg / Python |\n|---|---|---|---|---|\n");
     for r in rows {
         let (py, ratio) = match r.python_steps_per_s {
             Some(p) => (format!("{p:.0}"), format!("{:.2}×", r.nspg_steps_per_s / p)),

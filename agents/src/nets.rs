@@ -214,7 +214,7 @@ impl EpsNet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tch::{nn, Device};
+    use tch::{Device, nn};
 
     #[test]
     fn ensemble_heads_are_independent_mlps() {

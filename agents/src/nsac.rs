@@ -18,7 +18,7 @@
 
 use tch::Tensor;
 
-use crate::diffusion::{reverse_sorted, DiffusionError, ReverseOptions, VpSchedule};
+use crate::diffusion::{DiffusionError, ReverseOptions, VpSchedule, reverse_sorted};
 use crate::nets::{Critic, EpsNet};
 
 /// Which form of ĝ to compute.
@@ -68,12 +68,7 @@ pub struct NsacConfig {
 
 impl Default for NsacConfig {
     fn default() -> Self {
-        Self {
-            mc_samples: 4,
-            mc_actor: McActor::Online,
-            gradient_form: GradientForm::Simplified,
-            mc_last_step: McLastStep::Deterministic,
-        }
+        Self { mc_samples: 4, mc_actor: McActor::Online, gradient_form: GradientForm::Simplified, mc_last_step: McLastStep::Deterministic }
     }
 }
 
@@ -81,14 +76,7 @@ impl Default for NsacConfig {
 ///
 /// `q`: (B, N) values of the samples, `a`: (B, N, d) the samples, `x_k`: (B, d) the latents,
 /// `sqrt_ah` and `one_minus_ah`: (B, 1) schedule coefficients of each row's k.
-pub fn nspg_estimate(
-    q: &Tensor,
-    a: &Tensor,
-    x_k: &Tensor,
-    sqrt_ah: &Tensor,
-    one_minus_ah: &Tensor,
-    form: GradientForm,
-) -> Tensor {
+pub fn nspg_estimate(q: &Tensor, a: &Tensor, x_k: &Tensor, sqrt_ah: &Tensor, one_minus_ah: &Tensor, form: GradientForm) -> Tensor {
     let adv = q - q.mean_dim(1, true, tch::Kind::Float);
     let w = adv.unsqueeze(-1);
     match form {
@@ -156,10 +144,8 @@ pub fn nspg_guidance(
         let one_minus_ah = sched.gather(k, |t| 1.0 - sched.alpha_hats[t]);
         let g = nspg_estimate(&q, &a, x_k, &sqrt_ah, &one_minus_ah, cfg.gradient_form);
         let adv = &q - q.mean_dim(1, true, tch::Kind::Float);
-        let stats = NspgStats {
-            adv_abs: adv.abs().mean(tch::Kind::Float).double_value(&[]),
-            q_mc: q.mean(tch::Kind::Float).double_value(&[]),
-        };
+        let stats =
+            NspgStats { adv_abs: adv.abs().mean(tch::Kind::Float).double_value(&[]), q_mc: q.mean(tch::Kind::Float).double_value(&[]) };
         Ok((g, stats))
     })
 }
@@ -183,8 +169,7 @@ mod tests {
         let k = Tensor::ones([b, 1], (Kind::Int64, Device::Cpu));
         let counts = [b, b, 0, 0, 0, 0];
         let opts = ReverseOptions::new(crate::diffusion::Sampler::Ddpm, true, 1.0);
-        let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &x, &k, &counts, &NsacConfig::default(), opts)
-            .expect("guidance");
+        let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &x, &k, &counts, &NsacConfig::default(), opts).expect("guidance");
         assert_eq!(g.abs().max().double_value(&[]), 0.0);
         assert_eq!(stats.adv_abs, 0.0);
         // With σ² = β_1 at the last step the N draws differ and ĝ is not 0.

@@ -1,7 +1,7 @@
 //! AdamW with decoupled weight decay and global-norm gradient clipping (optax's
 //! `clip_by_global_norm` → `adamw`), with its moments exposed so checkpoints hold the whole state.
 
-use tch::{nn::VarStore, Tensor};
+use tch::{Tensor, nn::VarStore};
 
 /// Optimiser settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,20 +72,12 @@ impl AdamW {
                 .iter()
                 .map(|p| {
                     let g = p.grad();
-                    if g.defined() {
-                        g
-                    } else {
-                        p.zeros_like()
-                    }
+                    if g.defined() { g } else { p.zeros_like() }
                 })
                 .collect();
             let sq: Vec<Tensor> = grads.iter().map(|g| g.square().sum(tch::Kind::Float)).collect();
             let norm = Tensor::stack(&sq, 0).sum(tch::Kind::Float).sqrt().double_value(&[]);
-            let scale = if self.cfg.max_grad_norm > 0.0 && norm > self.cfg.max_grad_norm {
-                self.cfg.max_grad_norm / norm
-            } else {
-                1.0
-            };
+            let scale = if self.cfg.max_grad_norm > 0.0 && norm > self.cfg.max_grad_norm { self.cfg.max_grad_norm / norm } else { 1.0 };
             self.step += 1;
             let (b1, b2) = (self.cfg.beta1, self.cfg.beta2);
             let bc1 = 1.0 - b1.powi(self.step as i32);
@@ -152,7 +144,7 @@ pub fn hard_copy(target: &mut VarStore, online: &VarStore) -> Result<(), tch::Tc
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tch::{nn, Device, Kind};
+    use tch::{Device, Kind, nn};
 
     #[test]
     fn matches_a_hand_computed_adam_step_with_clipping() {

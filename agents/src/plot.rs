@@ -34,11 +34,8 @@ pub fn learning_curves(jsonl: &Path, png: &Path) -> PlotResult {
     let series: Vec<(&str, Vec<(f64, f64)>)> = keys
         .iter()
         .map(|k| {
-            let pts = rows
-                .iter()
-                .filter_map(|r| Some((r["step"].as_f64()?, r.get(*k)?.as_f64()?)))
-                .filter(|(_, y)| y.is_finite())
-                .collect();
+            let pts =
+                rows.iter().filter_map(|r| Some((r["step"].as_f64()?, r.get(*k)?.as_f64()?))).filter(|(_, y)| y.is_finite()).collect();
             (*k, pts)
         })
         .filter(|(_, p): &(&str, Vec<(f64, f64)>)| !p.is_empty())

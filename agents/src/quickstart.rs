@@ -10,7 +10,7 @@ use std::path::Path;
 
 use nspg_datasets::read_arrays;
 
-use crate::generate::{generate, DatasetSummary, GenerateArgs};
+use crate::generate::{DatasetSummary, GenerateArgs, generate};
 
 /// A random-policy dataset of `env` in D4RL's layout (HDF5 or, for a `.npz` path, npz).
 pub fn random_dataset(env: &str, steps: usize, seed: u64, path: &Path) -> anyhow::Result<DatasetSummary> {
@@ -129,7 +129,13 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
             train_md,
             "- data: {steps} steps of the committed SAC snapshot `agents/behaviour/hopper-sac-medium` (SAC step {policy_step}, evaluation return {policy_return:.0})"
         );
-        let _ = writeln!(train_md, "- {} gradient steps in {secs:.0} s ({:.1} steps/s), run directory `{}`", summary.steps, summary.steps as f64 / secs, run_dir.display());
+        let _ = writeln!(
+            train_md,
+            "- {} gradient steps in {secs:.0} s ({:.1} steps/s), run directory `{}`",
+            summary.steps,
+            summary.steps as f64 / secs,
+            run_dir.display()
+        );
         let evals: Vec<String> = summary.evals.iter().map(|(s, v)| format!("{s}: {v:.1}")).collect();
         let _ = writeln!(train_md, "- evaluations (step: D4RL-normalised score, {} episodes each): {}", q.eval_episodes, evals.join(", "));
         if let Some(f) = summary.final_score {
@@ -144,7 +150,8 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
     md += "| env | transitions | episodes | mean return | D4RL score | file |\n|---|---|---|---|---|---|\n";
     for s in &summaries {
         let score = s.normalized_score.map_or("n/a".to_string(), |x| format!("{x:.1}"));
-        let _ = writeln!(md, "| {} | {} | {} | {:.1} | {score} | {} |", s.env, s.transitions, s.episodes, s.mean_return, s.dataset.display());
+        let _ =
+            writeln!(md, "| {} | {} | {} | {:.1} | {score} | {} |", s.env, s.transitions, s.episodes, s.mean_return, s.dataset.display());
     }
     md += &train_md;
     md += "\n## Env speed (one short run, no reference; see `nspg bench envs`)\n\n";

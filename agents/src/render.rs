@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use nspg_envs::{make, Env, Image, ResetOptions, Rng};
+use nspg_envs::{Env, Image, ResetOptions, Rng, make};
 use serde::Serialize;
 
 const PY_RENDER_SCRIPT: &str = include_str!("../benches/render_python.py");
@@ -206,7 +206,9 @@ pub fn bench_render(env: &str, seconds: f64, with_python: bool) -> anyhow::Resul
 
 /// Formats the rows as a Markdown table.
 pub fn render_table(rows: &[RenderBenchRow]) -> String {
-    let mut s = String::from("| case | preset | size | nspg frames/s | Python mujoco.Renderer frames/s | nspg / Python |\n|---|---|---|---|---|---|\n");
+    let mut s = String::from(
+        "| case | preset | size | nspg frames/s | Python mujoco.Renderer frames/s | nspg / Python |\n|---|---|---|---|---|---|\n",
+    );
     for r in rows {
         let (p, ratio) = match r.python_fps {
             Some(p) => (format!("{p:.1}"), format!("{:.2}×", r.nspg_fps / p)),

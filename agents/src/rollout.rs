@@ -5,8 +5,8 @@ use nspg_envs::Observation;
 use std::path::{Path, PathBuf};
 
 use ndarray::{Array1, Array2, ArrayD, IxDyn};
-use nspg_datasets::{read_npy_f64, read_npz, write_npz, Array};
-use nspg_envs::{make, Env, InfoValue, ResetOptions, State};
+use nspg_datasets::{Array, read_npy_f64, read_npz, write_npz};
+use nspg_envs::{Env, InfoValue, ResetOptions, State, make};
 use serde_json::Value;
 
 /// What to replay.
@@ -72,7 +72,13 @@ fn info_number(v: &InfoValue) -> Option<f64> {
 
 /// Runs one episode of `env` from `reset(seed)` (then `set_state(init)` if given) with the rows of
 /// `actions`, stopping at termination, truncation or the end of the actions.
-pub fn run_episode(env: &mut dyn Env, seed: u64, options: &ResetOptions, init: Option<&InitState>, actions: &Array2<f64>) -> anyhow::Result<Trajectory> {
+pub fn run_episode(
+    env: &mut dyn Env,
+    seed: u64,
+    options: &ResetOptions,
+    init: Option<&InitState>,
+    actions: &Array2<f64>,
+) -> anyhow::Result<Trajectory> {
     let (mut obs0, mut reset_info) = env.reset(Some(seed), options)?;
     if let Some(state) = init {
         match state {
@@ -162,9 +168,13 @@ pub fn write_trajectory(path: &Path, t: &Trajectory) -> anyhow::Result<()> {
     }
     for (k, v) in &t.init {
         let a = match k.as_str() {
-            "task_id" | "elapsed_steps" | "target_block" | "target_button" => Array::I64(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] as i64])?),
+            "task_id" | "elapsed_steps" | "target_block" | "target_button" => {
+                Array::I64(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] as i64])?)
+            }
             "success" => Array::Bool(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] != 0.0])?),
-            "button_states" | "target_button_states" => Array::I64(Array1::from(v.iter().map(|&x| x as i64).collect::<Vec<_>>()).into_dyn()),
+            "button_states" | "target_button_states" => {
+                Array::I64(Array1::from(v.iter().map(|&x| x as i64).collect::<Vec<_>>()).into_dyn())
+            }
             "mocap_pos" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 3, 3]), v.clone())?),
             "mocap_quat" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 4, 4]), v.clone())?),
             "cfrc_ext" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 6, 6]), v.clone())?),
@@ -184,9 +194,7 @@ pub fn read_init_state(path: &Path) -> anyhow::Result<InitState> {
     let arrays = read_npz(path)?;
     let flat = |a: &Array| -> Vec<f64> { a.to_f64().iter().copied().collect() };
     if arrays.contains_key("init/qpos") {
-        return Ok(InitState::Full(
-            arrays.iter().filter_map(|(k, a)| k.strip_prefix("init/").map(|k| (k.to_string(), flat(a)))).collect(),
-        ));
+        return Ok(InitState::Full(arrays.iter().filter_map(|(k, a)| k.strip_prefix("init/").map(|k| (k.to_string(), flat(a)))).collect()));
     }
     if arrays.contains_key("qacc_warmstart") {
         return Ok(InitState::Full(arrays.iter().map(|(k, a)| (k.clone(), flat(a))).collect()));
@@ -223,7 +231,10 @@ pub fn parse_reset_options(json: &str) -> anyhow::Result<ResetOptions> {
     for (k, v) in map {
         match k.as_str() {
             "task_id" => {
-                let t = v.as_u64().filter(|&t| t >= 1).ok_or_else(|| anyhow::anyhow!("--reset-options task_id must be an integer >= 1, got {v}"))?;
+                let t = v
+                    .as_u64()
+                    .filter(|&t| t >= 1)
+                    .ok_or_else(|| anyhow::anyhow!("--reset-options task_id must be an integer >= 1, got {v}"))?;
                 out.task_id = Some(t as usize);
             }
             other => anyhow::bail!("--reset-options: unknown option '{other}' (valid: task_id)"),

@@ -20,7 +20,7 @@ use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
 use crate::nets::{Activation, Critic, Mlp};
-use crate::optim::{ema_update, AdamW, AdamWConfig};
+use crate::optim::{AdamW, AdamWConfig, ema_update};
 use crate::policy::Policy;
 
 /// SAC hyperparameters (CleanRL's defaults where it has them).
@@ -180,8 +180,11 @@ impl SacAgent {
         target_vs.freeze();
         let alpha_vs = VarStore::new(device);
         let log_alpha = alpha_vs.root().var("log_alpha", &[1], tch::nn::Init::Const(cfg.init_alpha.ln()));
-        let (actor_opt, critic_opt, alpha_opt) =
-            (AdamW::new(&actor_vs, adam(cfg.actor_lr)), AdamW::new(&critic_vs, adam(cfg.critic_lr)), AdamW::new(&alpha_vs, adam(cfg.alpha_lr)));
+        let (actor_opt, critic_opt, alpha_opt) = (
+            AdamW::new(&actor_vs, adam(cfg.actor_lr)),
+            AdamW::new(&critic_vs, adam(cfg.critic_lr)),
+            AdamW::new(&alpha_vs, adam(cfg.alpha_lr)),
+        );
         Ok(Self {
             cfg,
             obs_dim,
@@ -287,8 +290,9 @@ impl SacPolicy {
 
     /// Loads a policy written by [`SacAgent::save_policy`].
     pub fn load(dir: &Path) -> anyhow::Result<Self> {
-        let meta: serde_json::Value = serde_json::from_slice(&fs::read(dir.join("sac.json")).with_context(|| format!("reading {}", dir.join("sac.json").display()))?)
-            .with_context(|| format!("{}: sac.json is not valid JSON", dir.display()))?;
+        let meta: serde_json::Value =
+            serde_json::from_slice(&fs::read(dir.join("sac.json")).with_context(|| format!("reading {}", dir.join("sac.json").display()))?)
+                .with_context(|| format!("{}: sac.json is not valid JSON", dir.display()))?;
         anyhow::ensure!(meta["kind"] == "sac-policy", "{}: sac.json is not a SAC policy", dir.display());
         let cfg: SacConfig = serde_json::from_value(meta["config"].clone()).context("sac.json config is invalid")?;
         let dim = |k: &str| meta[k].as_i64().with_context(|| format!("sac.json lacks {k}"));
@@ -430,7 +434,13 @@ impl ReplayBuffer {
             Tensor::from_slice(&v).view([b as i64, d as i64]).to_device(device)
         };
         let col = |src: &[f32]| Tensor::from_slice(&idx.iter().map(|&i| src[i]).collect::<Vec<f32>>()).to_device(device);
-        SacBatch { obs: rows(&self.obs, o), actions: rows(&self.actions, a), rewards: col(&self.rewards), next_obs: rows(&self.next_obs, o), masks: col(&self.masks) }
+        SacBatch {
+            obs: rows(&self.obs, o),
+            actions: rows(&self.actions, a),
+            rewards: col(&self.rewards),
+            next_obs: rows(&self.next_obs, o),
+            masks: col(&self.masks),
+        }
     }
 }
 
@@ -477,7 +487,12 @@ pub struct SacSummary {
 /// Trains SAC online on envs made by `make_env` (one to collect, fresh ones to evaluate), writing
 /// `metrics.jsonl`, `summary.json`, a policy snapshot `policies/step-<N>` per evaluation and,
 /// with `save_replay`, `replay.hdf5` into `out`.
-pub fn train_sac(make_env: &dyn Fn() -> anyhow::Result<Box<dyn Env>>, cfg: &SacRunConfig, out: &Path, quiet: bool) -> anyhow::Result<SacSummary> {
+pub fn train_sac(
+    make_env: &dyn Fn() -> anyhow::Result<Box<dyn Env>>,
+    cfg: &SacRunConfig,
+    out: &Path,
+    quiet: bool,
+) -> anyhow::Result<SacSummary> {
     anyhow::ensure!(cfg.steps > 0 && cfg.eval_every > 0 && cfg.eval_episodes > 0, "steps, eval_every and eval_episodes must be positive");
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     tch::set_num_threads(cfg.threads.max(1));

@@ -14,9 +14,9 @@ use plotters::prelude::*;
 use tch::{Device, Kind, Tensor};
 
 use crate::agent::{AgentConfig, Algo, DiffusionAgent, Metrics};
-use crate::data::{bandit, EpochSampler};
+use crate::data::{EpochSampler, bandit};
 use crate::diffusion::{ReverseOptions, Sampler, VpSchedule};
-use crate::nsac::{mc_actions, nspg_estimate, GradientForm, McLastStep, NsacConfig};
+use crate::nsac::{GradientForm, McLastStep, NsacConfig, mc_actions, nspg_estimate};
 
 type V2 = [f64; 2];
 type M2 = [[f64; 2]; 2];
@@ -115,9 +115,7 @@ impl Toy {
     pub fn q_noisy(&self, x: &V2, k: usize) -> f64 {
         self.posterior(x, k)
             .iter()
-            .map(|(w, nu, p)| {
-                w * (0..2).map(|j| self.value[j] * gauss(nu, &self.means[j], &add(&self.covs[j], p))).sum::<f64>()
-            })
+            .map(|(w, nu, p)| w * (0..2).map(|j| self.value[j] * gauss(nu, &self.means[j], &add(&self.covs[j], p))).sum::<f64>())
             .sum()
     }
 
@@ -237,19 +235,9 @@ pub struct McCheck {
 /// Runs the production Monte-Carlo pass ([`crate::nsac::mc_actions`], N draws per latent) of
 /// `agent`'s online actor from the probe latents at step `k`, scores the draws with the analytic
 /// Q and compares ĝ with the analytic ∇Q_noisy (`reps` replicates per probe point).
-pub fn mc_check(
-    toy: &Toy,
-    agent: &DiffusionAgent,
-    k: usize,
-    last_step: McLastStep,
-    n: i64,
-    reps: i64,
-) -> anyhow::Result<McCheck> {
+pub fn mc_check(toy: &Toy, agent: &DiffusionAgent, k: usize, last_step: McLastStep, n: i64, reps: i64) -> anyhow::Result<McCheck> {
     let s = toy.sched.alpha_hats[k].sqrt();
-    let xs: Vec<V2> = [[0.05, 0.1], [0.3, 0.2], [-0.1, 0.3], [0.5, 0.45], [-0.4, -0.3]]
-        .iter()
-        .map(|a| [s * a[0], s * a[1]])
-        .collect();
+    let xs: Vec<V2> = [[0.05, 0.1], [0.3, 0.2], [-0.1, 0.3], [0.5, 0.45], [-0.4, -0.3]].iter().map(|a| [s * a[0], s * a[1]]).collect();
     let rows: Vec<V2> = xs.iter().flat_map(|x| std::iter::repeat_n(*x, reps as usize)).collect();
     let b = rows.len() as i64;
     let xf: Vec<f32> = rows.iter().flat_map(|x| [x[0] as f32, x[1] as f32]).collect();
@@ -275,14 +263,7 @@ pub fn mc_check(
         let mn = mean[0].hypot(mean[1]);
         cos += if mn > 0.0 { (mean[0] * want[0] + mean[1] * want[1]) / (mn * wn) } else { 0.0 } / xs.len() as f64;
     }
-    Ok(McCheck {
-        k,
-        last_step,
-        relative_error: (sq / b as f64).sqrt(),
-        g_abs: gabs / b as f64,
-        analytic_abs: aabs,
-        cosine: cos,
-    })
+    Ok(McCheck { k, last_step, relative_error: (sq / b as f64).sqrt(), g_abs: gabs / b as f64, analytic_abs: aabs, cosine: cos })
 }
 
 /// Settings of the toy training runs.
@@ -336,19 +317,11 @@ pub fn train_toy(toy: &Toy, algo: Algo, lambda: f64, cfg: &ToyTrainConfig, seed:
 }
 
 /// [`train_toy`] with NSAC settings `nsac`, returning the agent and the run-mean metrics too.
-pub fn train_toy_run(
-    toy: &Toy,
-    algo: Algo,
-    lambda: f64,
-    nsac: &NsacConfig,
-    cfg: &ToyTrainConfig,
-    seed: u64,
-) -> anyhow::Result<ToyRun> {
+pub fn train_toy_run(toy: &Toy, algo: Algo, lambda: f64, nsac: &NsacConfig, cfg: &ToyTrainConfig, seed: u64) -> anyhow::Result<ToyRun> {
     let mut rng = Rng::seed_from_u64(1000 + seed);
     let acts = toy.sample_prior(cfg.dataset_size, &mut rng);
     let lim = 1.0 - 1e-5;
-    let flat: Vec<f32> =
-        acts.iter().flat_map(|a| [a[0].clamp(-lim, lim) as f32, a[1].clamp(-lim, lim) as f32]).collect();
+    let flat: Vec<f32> = acts.iter().flat_map(|a| [a[0].clamp(-lim, lim) as f32, a[1].clamp(-lim, lim) as f32]).collect();
     let rewards: Vec<f32> = acts.iter().map(|a| toy.q(a) as f32).collect();
     let data = bandit(1, 2, flat, rewards);
     let agent_cfg = AgentConfig {
@@ -476,8 +449,7 @@ pub fn run_toy(out: &Path, cfg: &ToyTrainConfig) -> anyhow::Result<serde_json::V
         let xs: Vec<f64> = ns.iter().map(|&n| (n as f64).ln()).collect();
         let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
         let (mx, my) = (xs.iter().sum::<f64>() / 5.0, ys.iter().sum::<f64>() / 5.0);
-        xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>()
-            / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>()
+        xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>() / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>()
     };
     let mut rng = Rng::seed_from_u64(5);
     let prior_share = toy.sample_prior(20000, &mut rng).iter().filter(|a| toy.in_high_mode(a)).count() as f64 / 20000.0;
@@ -502,8 +474,7 @@ pub fn run_toy(out: &Path, cfg: &ToyTrainConfig) -> anyhow::Result<serde_json::V
     let plain = NsacConfig::default();
     shares.insert("bc".into(), serde_json::json!([run(Algo::Bc, 0.0, &plain)?]));
     for (name, algo, nsac) in [("dac", Algo::Dac, &plain), ("nsac", Algo::Nsac, &plain)] {
-        let rows: Vec<serde_json::Value> =
-            cfg.lambdas.iter().map(|&l| run(algo, l, nsac)).collect::<anyhow::Result<_>>()?;
+        let rows: Vec<serde_json::Value> = cfg.lambdas.iter().map(|&l| run(algo, l, nsac)).collect::<anyhow::Result<_>>()?;
         shares.insert(name.into(), serde_json::Value::Array(rows));
     }
     // The production Monte-Carlo pass (BC actor of the first seed, i.e. a model of μ) against the

@@ -185,38 +185,38 @@ fn non_negative(field: &str, v: f64) -> anyhow::Result<()> {
 
 /// Checks the agent's sizes, counts and rates (see [`RunConfig::validate`]).
 pub fn validate_agent(a: &AgentConfig) -> anyhow::Result<()> {
-        anyhow::ensure!(!a.hidden_dims.is_empty(), "agent.hidden_dims is empty: give at least one layer width");
-        for (i, &w) in a.hidden_dims.iter().enumerate() {
-            anyhow::ensure!((1..=1 << 16).contains(&w), "agent.hidden_dims[{i}] = {w}: must be in 1..=65536");
-        }
-        anyhow::ensure!(
-            a.time_dim >= 2 && a.time_dim % 2 == 0,
-            "agent.time_dim = {}: must be an even number >= 2 (sin and cos halves)",
-            a.time_dim
-        );
-        at_least("agent.time_hidden", a.time_hidden, 1)?;
-        anyhow::ensure!((1..=1000).contains(&a.diffusion_steps), "agent.diffusion_steps = {}: must be in 1..=1000", a.diffusion_steps);
-        at_least("agent.num_critics", a.num_critics, 1)?;
-        at_least("agent.num_target_samples", a.num_target_samples, 1)?;
-        at_least("agent.eval_candidates", a.eval_candidates, 1)?;
-        at_least("agent.actor_ema_every", a.actor_ema_every, 1)?;
-        at_least("agent.actor_ema_start", a.actor_ema_start, 0)?;
-        at_least("agent.lr_decay_steps", a.lr_decay_steps, 0)?;
-        at_least("agent.nsac.mc_samples", a.nsac.mc_samples, 1)?;
-        in_unit("agent.gamma", a.gamma, false)?;
-        in_unit("agent.tau", a.tau, true)?;
-        for (field, v) in [
-            ("agent.rho", a.rho),
-            ("agent.eta", a.eta),
-            ("agent.lambda", a.lambda),
-            ("agent.weight_decay", a.weight_decay),
-            ("agent.grad_clip", a.grad_clip),
-        ] {
-            non_negative(field, v)?;
-        }
-        for (field, v) in [("agent.actor_lr", a.actor_lr), ("agent.critic_lr", a.critic_lr)] {
-            anyhow::ensure!(v.is_finite() && v > 0.0, "{field} = {v}: must be a finite number > 0");
-        }
+    anyhow::ensure!(!a.hidden_dims.is_empty(), "agent.hidden_dims is empty: give at least one layer width");
+    for (i, &w) in a.hidden_dims.iter().enumerate() {
+        anyhow::ensure!((1..=1 << 16).contains(&w), "agent.hidden_dims[{i}] = {w}: must be in 1..=65536");
+    }
+    anyhow::ensure!(
+        a.time_dim >= 2 && a.time_dim % 2 == 0,
+        "agent.time_dim = {}: must be an even number >= 2 (sin and cos halves)",
+        a.time_dim
+    );
+    at_least("agent.time_hidden", a.time_hidden, 1)?;
+    anyhow::ensure!((1..=1000).contains(&a.diffusion_steps), "agent.diffusion_steps = {}: must be in 1..=1000", a.diffusion_steps);
+    at_least("agent.num_critics", a.num_critics, 1)?;
+    at_least("agent.num_target_samples", a.num_target_samples, 1)?;
+    at_least("agent.eval_candidates", a.eval_candidates, 1)?;
+    at_least("agent.actor_ema_every", a.actor_ema_every, 1)?;
+    at_least("agent.actor_ema_start", a.actor_ema_start, 0)?;
+    at_least("agent.lr_decay_steps", a.lr_decay_steps, 0)?;
+    at_least("agent.nsac.mc_samples", a.nsac.mc_samples, 1)?;
+    in_unit("agent.gamma", a.gamma, false)?;
+    in_unit("agent.tau", a.tau, true)?;
+    for (field, v) in [
+        ("agent.rho", a.rho),
+        ("agent.eta", a.eta),
+        ("agent.lambda", a.lambda),
+        ("agent.weight_decay", a.weight_decay),
+        ("agent.grad_clip", a.grad_clip),
+    ] {
+        non_negative(field, v)?;
+    }
+    for (field, v) in [("agent.actor_lr", a.actor_lr), ("agent.critic_lr", a.critic_lr)] {
+        anyhow::ensure!(v.is_finite() && v > 0.0, "{field} = {v}: must be a finite number > 0");
+    }
     Ok(())
 }
 
@@ -426,13 +426,15 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
         truncate_jsonl(&metrics_path, agent.step)?;
     } else {
         let _ = fs::remove_file(&metrics_path);
-        append_jsonl(&run_dir.join("run.jsonl"), &serde_json::json!({"event": "start", "reward_factor": reward_factor,
-            "device": format!("{device:?}"), "transitions": data.len()}))?;
+        append_jsonl(
+            &run_dir.join("run.jsonl"),
+            &serde_json::json!({"event": "start", "reward_factor": reward_factor,
+            "device": format!("{device:?}"), "transitions": data.len()}),
+        )?;
     }
     let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(t.steps as u64) };
     bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} {per_sec} eta {eta} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template("{bar:30} {pos}/{len} {per_sec} eta {eta} {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_position(agent.step as u64);
     let mut last = Metrics::new();
@@ -466,8 +468,11 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
             let r = evaluate(&agent, &t.task, t.eval_episodes, t.seed.wrapping_mul(1_000_003).wrapping_add(step as u64), device)?;
             evals.push((step, r.score()));
             last_eval = format!("{:.1}", r.score());
-            append_jsonl(&metrics_path, &serde_json::json!({"step": step, "eval/score": r.score(),
-                "eval/return": r.mean_return, "eval/length": r.mean_length}))?;
+            append_jsonl(
+                &metrics_path,
+                &serde_json::json!({"step": step, "eval/score": r.score(),
+                "eval/return": r.mean_return, "eval/length": r.mean_length}),
+            )?;
         }
         if (t.checkpoint_every > 0 && step % t.checkpoint_every == 0) || step == t.steps {
             let ck = save_checkpoint(&run_dir, &agent, &sampler, &evals)?;
@@ -536,7 +541,9 @@ pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
         );
         latest_checkpoint(&ck_root)?
     };
-    let state: serde_json::Value = serde_json::from_slice(&fs::read(dir.join("state.json")).with_context(|| format!("reading {}", dir.join("state.json").display()))?)?;
+    let state: serde_json::Value = serde_json::from_slice(
+        &fs::read(dir.join("state.json")).with_context(|| format!("reading {}", dir.join("state.json").display()))?,
+    )?;
     let cfg: AgentConfig = serde_json::from_value(state["config"].clone()).context("checkpoint config is invalid")?;
     validate_agent(&cfg).with_context(|| format!("{}: checkpoint config", dir.display()))?;
     let dim = |k: &str| -> anyhow::Result<i64> {

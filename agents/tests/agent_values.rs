@@ -10,14 +10,7 @@ use tch::{Device, Kind, Tensor};
 static RNG: Mutex<()> = Mutex::new(());
 
 fn small(algo: Algo) -> AgentConfig {
-    AgentConfig {
-        algo,
-        hidden_dims: vec![16, 16],
-        num_critics: 3,
-        num_target_samples: 4,
-        eval_candidates: 6,
-        ..AgentConfig::default()
-    }
+    AgentConfig { algo, hidden_dims: vec![16, 16], num_critics: 3, num_target_samples: 4, eval_candidates: 6, ..AgentConfig::default() }
 }
 
 fn to_vec(t: &Tensor) -> Vec<f64> {
@@ -28,12 +21,7 @@ fn to_vec(t: &Tensor) -> Vec<f64> {
 fn bellman_lcb_target_on_a_non_terminal_batch() {
     let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
     let f = (Kind::Float, Device::Cpu);
-    let cases = [
-        (0.0, TargetReduction::Mean),
-        (1.5, TargetReduction::Mean),
-        (0.0, TargetReduction::Max),
-        (1.5, TargetReduction::Max),
-    ];
+    let cases = [(0.0, TargetReduction::Mean), (1.5, TargetReduction::Mean), (0.0, TargetReduction::Max), (1.5, TargetReduction::Max)];
     for (rho, red) in cases {
         let cfg = AgentConfig { rho, target_reduction: red, gamma: 0.9, ..small(Algo::Nsac) };
         let (n, h) = (cfg.num_target_samples as usize, cfg.num_critics as usize);
@@ -98,11 +86,7 @@ fn act_returns_the_argmax_candidate_of_each_state() {
         non_first += usize::from(best != 0);
         for d in 0..2 {
             let want = c[(i * n + best) * 2 + d].clamp(-1.0, 1.0);
-            assert!(
-                (got[i * 2 + d] - want).abs() < 1e-6,
-                "state {i} dim {d}: {} vs {want} (best {best})",
-                got[i * 2 + d]
-            );
+            assert!((got[i * 2 + d] - want).abs() < 1e-6, "state {i} dim {d}: {} vs {want} (best {best})", got[i * 2 + d]);
         }
     }
     assert!(non_first > 0, "the check needs states whose best candidate is not the first");
@@ -136,8 +120,7 @@ fn update_statistics_have_their_defined_values() {
     };
     for algo in [Algo::Nsac, Algo::Dac] {
         let run = |lambda: f64, eta: f64| {
-            let mut agent =
-                DiffusionAgent::new(AgentConfig { lambda, eta, ..small(algo) }, 3, 2, Device::Cpu, 5).expect("agent");
+            let mut agent = DiffusionAgent::new(AgentConfig { lambda, eta, ..small(algo) }, 3, 2, Device::Cpu, 5).expect("agent");
             let m = agent.update(&b).expect("update");
             (m, agent)
         };
@@ -152,15 +135,7 @@ fn update_statistics_have_their_defined_values() {
         let (m3, _) = run(1.0, 4.0);
         let r = m1["stats/guidance_to_bc"];
         assert!(r > 0.0, "{algo:?}: {r}");
-        assert!(
-            (m2["stats/guidance_to_bc"] / r - 2.0).abs() < 1e-4,
-            "{algo:?}: {} vs 2·{r}",
-            m2["stats/guidance_to_bc"]
-        );
-        assert!(
-            (m3["stats/guidance_to_bc"] / r - 0.25).abs() < 1e-4,
-            "{algo:?}: {} vs {r}/4",
-            m3["stats/guidance_to_bc"]
-        );
+        assert!((m2["stats/guidance_to_bc"] / r - 2.0).abs() < 1e-4, "{algo:?}: {} vs 2·{r}", m2["stats/guidance_to_bc"]);
+        assert!((m3["stats/guidance_to_bc"] / r - 0.25).abs() < 1e-4, "{algo:?}: {} vs {r}/4", m3["stats/guidance_to_bc"]);
     }
 }

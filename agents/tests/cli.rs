@@ -4,11 +4,7 @@ use std::process::Command;
 
 fn nspg(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_nspg")).args(args).output().expect("run nspg");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
 fn write_actions(path: &std::path::Path, rows: usize, cols: usize, fill: f64) {
@@ -30,12 +26,8 @@ fn list_shows_the_registry() {
 fn output_into_a_closed_pipe_ends_quietly() {
     use std::io::Read;
     use std::process::Stdio;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_nspg"))
-        .arg("list")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn");
+    let mut child =
+        Command::new(env!("CARGO_BIN_EXE_nspg")).arg("list").stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawn");
     // Close the read end at once, as `| head -0` would.
     drop(child.stdout.take());
     let mut err = String::new();

@@ -6,20 +6,12 @@ use std::path::Path;
 
 use ndarray::{ArrayD, IxDyn};
 use nspg_agents::data::OfflineData;
-use nspg_agents::generate::{convert_qlearning, describe, generate, GenerateArgs};
-use nspg_datasets::{read_arrays, write_hdf5, write_npz, Array};
-use nspg_envs::{make, State};
+use nspg_agents::generate::{GenerateArgs, convert_qlearning, describe, generate};
+use nspg_datasets::{Array, read_arrays, write_hdf5, write_npz};
+use nspg_envs::{State, make};
 
 fn args(env: &str, steps: usize, out: &Path) -> GenerateArgs {
-    GenerateArgs {
-        env: env.into(),
-        kwargs: serde_json::Value::Null,
-        steps,
-        seed: 3,
-        policy: None,
-        noise: 0.0,
-        out: out.to_path_buf(),
-    }
+    GenerateArgs { env: env.into(), kwargs: serde_json::Value::Null, steps, seed: 3, policy: None, noise: 0.0, out: out.to_path_buf() }
 }
 
 fn f32s(a: &Array) -> Vec<f32> {
@@ -110,8 +102,14 @@ fn fixture() -> Vec<(&'static str, Array)> {
         ("observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[7, 2]), obs).expect("shape"))),
         ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[7, 1]), act).expect("shape"))),
         ("rewards", Array::F32(ArrayD::from_shape_vec(IxDyn(&[7, 1]), (0..7).map(|i| i as f32).collect()).expect("shape"))),
-        ("terminals", Array::Bool(ArrayD::from_shape_vec(IxDyn(&[7]), vec![false, false, true, false, false, false, false]).expect("shape"))),
-        ("timeouts", Array::Bool(ArrayD::from_shape_vec(IxDyn(&[7]), vec![false, false, false, false, true, false, false]).expect("shape"))),
+        (
+            "terminals",
+            Array::Bool(ArrayD::from_shape_vec(IxDyn(&[7]), vec![false, false, true, false, false, false, false]).expect("shape")),
+        ),
+        (
+            "timeouts",
+            Array::Bool(ArrayD::from_shape_vec(IxDyn(&[7]), vec![false, false, false, false, true, false, false]).expect("shape")),
+        ),
     ]
 }
 

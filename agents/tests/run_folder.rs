@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use nspg_agents::agent::Algo;
-use nspg_agents::train::{load_policy, resolve_config, train, RunConfig, TrainOptions};
+use nspg_agents::train::{RunConfig, TrainOptions, load_policy, resolve_config, train};
 
 static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
 

@@ -1,8 +1,8 @@
 //! SAC for behaviour policies: it learns a small control task, its snapshots reload to the same
 //! actions, and a snapshot drives `nspg dataset generate`.
 
-use nspg_agents::policy::{load_any, Policy};
-use nspg_agents::sac::{train_sac, SacConfig, SacPolicy, SacRunConfig};
+use nspg_agents::policy::{Policy, load_any};
+use nspg_agents::sac::{SacConfig, SacPolicy, SacRunConfig, train_sac};
 use nspg_envs::{BoxSpace, DType, Env, EnvSpec, Info, ResetOptions, Rng, State, Step};
 
 /// A point on a line driven towards a goal: obs (x, goal), x ← clip(x + 0.1·a), reward −|x − goal|,

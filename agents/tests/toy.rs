@@ -3,7 +3,7 @@
 
 use nspg_agents::agent::Algo;
 use nspg_agents::nsac::{McLastStep, NsacConfig};
-use nspg_agents::toy::{estimator_error, mc_check, train_toy, train_toy_run, Toy, ToyTrainConfig};
+use nspg_agents::toy::{Toy, ToyTrainConfig, estimator_error, mc_check, train_toy, train_toy_run};
 
 #[test]
 fn estimator_matches_the_analytic_gradient_and_error_falls_like_one_over_sqrt_n() {

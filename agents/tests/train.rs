@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use nspg_agents::agent::Algo;
-use nspg_agents::train::{resolve_config, train, RunConfig, TrainOptions};
+use nspg_agents::train::{RunConfig, TrainOptions, resolve_config, train};
 
 /// libtorch's generator is process-global: tests that train take this lock so that runs in
 /// parallel test threads do not draw from each other's stream.
@@ -134,7 +134,7 @@ fn non_finite_loss_stops_with_step_and_metrics() {
     let path = dir.path().join("huge.npz");
     let n = 64;
     use ndarray::{Array1, Array2};
-    use nspg_datasets::{write_npz, Array};
+    use nspg_datasets::{Array, write_npz};
     let arrays = vec![
         ("observations", Array::F32(Array2::<f32>::zeros((n, 11)).into_dyn())),
         ("actions", Array::F32(Array2::<f32>::zeros((n, 3)).into_dyn())),
@@ -185,7 +185,8 @@ fn presets_follow_the_paper_and_overrides_win() {
     assert_eq!((cfg.agent.lambda, cfg.agent.eta, cfg.agent.rho), (30.0, 1.0, 1.0));
     assert_eq!(cfg.agent.hidden_dims, vec![256, 256, 256, 256]);
     assert_eq!(cfg.agent.nsac.mc_samples, 4);
-    let cfg = resolve_config(Algo::Nsac, "hopper-medium-v2", None, &["agent.lambda=3".into(), "agent.nsac.mc_samples=8".into()]).expect("set");
+    let cfg =
+        resolve_config(Algo::Nsac, "hopper-medium-v2", None, &["agent.lambda=3".into(), "agent.nsac.mc_samples=8".into()]).expect("set");
     assert_eq!(cfg.agent.lambda, 3.0);
     assert_eq!(cfg.agent.nsac.mc_samples, 8);
     let dac = resolve_config(Algo::Dac, "hopper-medium-expert-v2", None, &[]).expect("dac");

@@ -52,11 +52,7 @@ fn batch_err(e: BatchError) -> PyErr {
             let err = env_err(source);
             Python::attach(|py| {
                 let msg = format!("sub-env {index}: {}", err.value(py));
-                if err.is_instance_of::<PyValueError>(py) {
-                    PyValueError::new_err(msg)
-                } else {
-                    PyRuntimeError::new_err(msg)
-                }
+                if err.is_instance_of::<PyValueError>(py) { PyValueError::new_err(msg) } else { PyRuntimeError::new_err(msg) }
             })
         }
         BatchError::StepFailed { index, source, ref failed } => {
@@ -116,8 +112,7 @@ fn batched_info<'py>(py: Python<'py>, infos: &[Info]) -> PyResult<Bound<'py, PyD
                 PyArray1::from_vec(py, col).into_any()
             }
             Some(InfoValue::Bool(_)) => {
-                let col: Vec<bool> =
-                    infos.iter().map(|i| matches!(i.get(key), Some(InfoValue::Bool(true)))).collect();
+                let col: Vec<bool> = infos.iter().map(|i| matches!(i.get(key), Some(InfoValue::Bool(true)))).collect();
                 PyArray1::from_vec(py, col).into_any()
             }
             Some(InfoValue::Int(_)) => {
@@ -431,10 +426,7 @@ impl RustBatch {
             })
             .map_err(batch_err)?;
         let (obs_dim, act_dim) = (batch.obs_dim(), batch.act_dim());
-        let obs_space = batch
-            .first()
-            .map(|e| e.observation_space().clone())
-            .ok_or_else(|| PyRuntimeError::new_err("empty batch"))?;
+        let obs_space = batch.first().map(|e| e.observation_space().clone()).ok_or_else(|| PyRuntimeError::new_err("empty batch"))?;
         Ok(Self { batch: Mutex::new(batch), num_envs, obs_dim, act_dim, obs_space, stage: Stage::default() })
     }
 
@@ -478,12 +470,7 @@ impl RustBatch {
 
     /// Resets every sub-env with `seeds` (a list of int-or-None, one per env), writing the
     /// observations into `obs` (float64, shape (num_envs, obs_dim)); returns the batched info.
-    fn reset<'py>(
-        &mut self,
-        py: Python<'py>,
-        seeds: Vec<Option<u64>>,
-        obs: Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    fn reset<'py>(&mut self, py: Python<'py>, seeds: Vec<Option<u64>>, obs: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
         let Self { batch, stage, .. } = self;
         let batch = batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
         let infos = match obs_buffer(&obs)? {
@@ -506,10 +493,7 @@ impl RustBatch {
     ) -> PyResult<Bound<'py, PyDict>> {
         let (n, m) = (self.num_envs, self.act_dim);
         if actions.shape() != [n, m] {
-            return Err(PyValueError::new_err(format!(
-                "actions have shape {}, expected shape ({n}, {m})",
-                fmt_shape(actions.shape())
-            )));
+            return Err(PyValueError::new_err(format!("actions have shape {}, expected shape ({n}, {m})", fmt_shape(actions.shape()))));
         }
         let a = actions.as_slice().map_err(|e| PyValueError::new_err(format!("actions: {e}")))?;
         for (name, buf) in [("reward", reward.len()), ("terminated", terminated.len()), ("truncated", truncated.len())] {
@@ -618,9 +602,7 @@ fn normalized_score(env_id: &str, episode_return: f64) -> PyResult<Option<f64>> 
 fn dataset_err(e: nspg_datasets::DatasetError) -> PyErr {
     use nspg_datasets::DatasetError;
     match e {
-        DatasetError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
-            PyFileNotFoundError::new_err(e.to_string())
-        }
+        DatasetError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(e.to_string()),
         DatasetError::Io { .. } => pyo3::exceptions::PyOSError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }
@@ -651,9 +633,7 @@ fn read_arrays<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound
 /// next_observations, rewards (float32) and terminals, plus nspg's `episode_ends` (bool).
 #[pyfunction]
 fn qlearning_dataset<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let t = py
-        .detach(|| nspg_datasets::read_arrays(&path).and_then(|f| nspg_datasets::d4rl::qlearning(&path, &f)))
-        .map_err(dataset_err)?;
+    let t = py.detach(|| nspg_datasets::read_arrays(&path).and_then(|f| nspg_datasets::d4rl::qlearning(&path, &f))).map_err(dataset_err)?;
     let d = PyDict::new(py);
     let (n, o, a) = (t.len(), t.obs_dim, t.act_dim);
     d.set_item("observations", PyArray1::from_vec(py, t.observations).reshape([n, o])?)?;

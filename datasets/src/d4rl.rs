@@ -73,9 +73,8 @@ fn as_1d(path: &Path, key: &str, a: &Array) -> Result<Vec<f64>> {
 /// ```
 pub fn qlearning(path: &Path, f: &BTreeMap<String, Array>) -> Result<Transitions> {
     let need = |k: &str| {
-        f.get(k).ok_or_else(|| {
-            invalid(path, format!("missing array '{k}' (file has: {})", f.keys().cloned().collect::<Vec<_>>().join(", ")))
-        })
+        f.get(k)
+            .ok_or_else(|| invalid(path, format!("missing array '{k}' (file has: {})", f.keys().cloned().collect::<Vec<_>>().join(", "))))
     };
     let (n, obs_dim, obs) = as_2d(path, "observations", need("observations")?)?;
     let (na, act_dim, actions) = as_2d(path, "actions", need("actions")?)?;

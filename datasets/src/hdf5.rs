@@ -14,8 +14,8 @@
 use std::collections::{BTreeMap, HashSet};
 use std::path::Path;
 
-use hdf5_metno as h5;
 use h5::types::{FloatSize, IntSize, TypeDescriptor, VarLenAscii, VarLenUnicode};
+use hdf5_metno as h5;
 use ndarray::ArrayD;
 
 use crate::atomic::TempFile;
@@ -264,10 +264,9 @@ fn check_size(ctx: &Ctx, key: &str, ds: &h5::Dataset, file_item: u64, memory_ite
 
 fn type_name(td: &TypeDescriptor) -> String {
     match td {
-        TypeDescriptor::FixedAscii(_)
-        | TypeDescriptor::FixedUnicode(_)
-        | TypeDescriptor::VarLenAscii
-        | TypeDescriptor::VarLenUnicode => "string".into(),
+        TypeDescriptor::FixedAscii(_) | TypeDescriptor::FixedUnicode(_) | TypeDescriptor::VarLenAscii | TypeDescriptor::VarLenUnicode => {
+            "string".into()
+        }
         other => other.to_string(),
     }
 }
@@ -309,9 +308,7 @@ fn write_into(tmp: &Path, target: &Path, arrays: &[(&str, Array)], attrs: &[(&st
         write_array(&group, name, array, compress).map_err(|e| h5_err(target, &format!("dataset '{key}'"), e))?;
     }
     for (name, value) in attrs {
-        let v: VarLenUnicode = value
-            .parse()
-            .map_err(|e| fmt_err(target, format!("attribute '{name}' is not a valid string: {e:?}")))?;
+        let v: VarLenUnicode = value.parse().map_err(|e| fmt_err(target, format!("attribute '{name}' is not a valid string: {e:?}")))?;
         let attr = file.new_attr::<VarLenUnicode>().shape(()).create(*name).map_err(|e| h5_err(target, name, e))?;
         attr.write_scalar(&v).map_err(|e| h5_err(target, name, e))?;
     }

@@ -17,9 +17,9 @@ mod npy;
 pub mod npz;
 
 pub use atomic::write_atomic;
-pub use hdf5::{is_hdf5, read_hdf5, read_hdf5_with, write_hdf5, Hdf5Contents};
+pub use hdf5::{Hdf5Contents, is_hdf5, read_hdf5, read_hdf5_with, write_hdf5};
 pub use limits::ReadLimits;
-pub use npz::{read_npy_f64, read_npy_f64_with, read_npz, read_npz_with, write_npz, Array};
+pub use npz::{Array, read_npy_f64, read_npy_f64_with, read_npz, read_npz_with, write_npz};
 
 use std::collections::BTreeMap;
 

@@ -199,11 +199,7 @@ fn parse_header(text: &[u8]) -> std::result::Result<Header, String> {
         return Err("trailing characters after the header dict".into());
     }
     let get = |name: &str| {
-        items
-            .iter()
-            .find(|(k, _)| matches!(k, Lit::Str(s) if s == name))
-            .map(|(_, v)| v)
-            .ok_or_else(|| format!("header has no '{name}'"))
+        items.iter().find(|(k, _)| matches!(k, Lit::Str(s) if s == name)).map(|(_, v)| v).ok_or_else(|| format!("header has no '{name}'"))
     };
     let dtype = match get("descr")? {
         Lit::Str(d) => Dtype::parse(d)?,
@@ -283,11 +279,7 @@ pub(crate) fn read_npy<R: Read>(r: &mut R, available: u64, file: &Path, key: &st
     }
     let memory = (n as u64).saturating_mul(header.dtype.memory_size() as u64);
     if memory > limits.max_array_bytes {
-        return Err(size_err(
-            memory,
-            &format!("the read limit ({}) is", crate::limits::MAX_ARRAY_BYTES_ENV),
-            limits.max_array_bytes,
-        ));
+        return Err(size_err(memory, &format!("the read limit ({}) is", crate::limits::MAX_ARRAY_BYTES_ENV), limits.max_array_bytes));
     }
     let dt = header.dtype;
     let array = match (dt.kind, dt.size) {

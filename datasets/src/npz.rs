@@ -9,7 +9,7 @@ use ndarray::{ArrayD, Ix2};
 use ndarray_npy::NpzWriter;
 
 use crate::atomic::TempFile;
-use crate::{npy, DatasetError, ReadLimits, Result};
+use crate::{DatasetError, ReadLimits, Result, npy};
 
 /// A NumPy array of one of the dtypes offline-RL files use.
 #[derive(Debug, Clone, PartialEq)]
@@ -161,12 +161,7 @@ pub fn read_npy_f64_with(path: &Path, limits: &ReadLimits) -> Result<ndarray::Ar
             let n = shape[0];
             a.into_shape_with_order((n, 1)).map_err(|e| fmt_err(path, e))
         }
-        _ => Err(DatasetError::Shape {
-            path: path.to_path_buf(),
-            key: "(npy)".into(),
-            shape,
-            expected: "(steps, action_dim)".into(),
-        }),
+        _ => Err(DatasetError::Shape { path: path.to_path_buf(), key: "(npy)".into(), shape, expected: "(steps, action_dim)".into() }),
     }
 }
 

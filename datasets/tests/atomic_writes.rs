@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use ndarray::{ArrayD, IxDyn};
-use nspg_datasets::{write_hdf5, write_npz, Array};
+use nspg_datasets::{Array, write_hdf5, write_npz};
 
 fn arrays() -> Vec<(&'static str, Array)> {
     vec![("rewards", Array::F32(ArrayD::from_elem(IxDyn(&[3]), 1.0)))]

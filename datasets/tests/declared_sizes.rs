@@ -35,8 +35,7 @@ fn npz(path: &Path, entries: &[(&str, Vec<u8>)], deflated: bool) {
 fn npy_declaring_2_pow_40_rows_is_an_error() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("huge.npy");
-    std::fs::write(&path, npy("{'descr': '<f8', 'fortran_order': False, 'shape': (1099511627776, 3), }", &[0; 48]))
-        .expect("write");
+    std::fs::write(&path, npy("{'descr': '<f8', 'fortran_order': False, 'shape': (1099511627776, 3), }", &[0; 48])).expect("write");
     let err = read_npy_f64(&path).expect_err("huge shape").to_string();
     // 2^40 × 3 × 8 bytes declared, 48 present.
     assert!(err.contains("huge.npy") && err.contains("26388279066624") && err.contains("48"), "{err}");

@@ -9,12 +9,12 @@
 //! a hunt with other seeds (`FUZZ_SEED`, `PROPTEST_CASES`, `FUZZ_LAST_INPUT=FILE` to keep the
 //! input being read) can hit it.
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use ndarray::{ArrayD, IxDyn};
-use nspg_datasets::{read_arrays_with, read_hdf5_with, read_npy_f64_with, read_npz_with, write_hdf5, write_npz, Array, ReadLimits};
+use nspg_datasets::{Array, ReadLimits, read_arrays_with, read_hdf5_with, read_npy_f64_with, read_npz_with, write_hdf5, write_npz};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 

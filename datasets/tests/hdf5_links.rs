@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use hdf5_metno as h5;
-use nspg_datasets::{read_hdf5, read_hdf5_with, ReadLimits};
+use nspg_datasets::{ReadLimits, read_hdf5, read_hdf5_with};
 
 fn with_rewards(path: &Path) -> h5::File {
     let f = h5::File::create(path).expect("create");
@@ -53,11 +53,7 @@ fn external_raw_storage_is_refused_by_default() {
     let path = dir.path().join("extraw.hdf5");
     {
         let f = h5::File::create(&path).expect("create");
-        f.new_dataset::<f32>()
-            .shape(3)
-            .external(raw.to_str().expect("utf-8"), 0, 12)
-            .create("observations")
-            .expect("external dataset");
+        f.new_dataset::<f32>().shape(3).external(raw.to_str().expect("utf-8"), 0, 12).create("observations").expect("external dataset");
     }
     let err = read_hdf5(&path).expect_err("external storage").to_string();
     assert!(err.contains("extraw.hdf5") && err.contains("'observations'") && err.contains("raw.bin"), "{err}");

@@ -166,17 +166,11 @@ pub trait Env: Send + std::fmt::Debug {
     /// Renders an RGB frame (H×W×3 bytes, top row first) of the current state with the env's
     /// camera and size (Gymnasium's `render()` in `rgb_array` mode).
     fn render(&mut self) -> Result<Image> {
-        Err(crate::error::EnvError::RenderUnavailable(format!(
-            "{} has no renderer in this build",
-            self.spec().id
-        )))
+        Err(crate::error::EnvError::RenderUnavailable(format!("{} has no renderer in this build", self.spec().id)))
     }
     /// Renders a depth frame (metres, top row first) with the same camera and size as `render`.
     fn render_depth(&mut self) -> Result<DepthImage> {
-        Err(crate::error::EnvError::RenderUnavailable(format!(
-            "{} has no depth renderer in this build",
-            self.spec().id
-        )))
+        Err(crate::error::EnvError::RenderUnavailable(format!("{} has no depth renderer in this build", self.spec().id)))
     }
 }
 

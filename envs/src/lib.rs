@@ -25,12 +25,12 @@ pub mod rng;
 pub mod space;
 pub mod vector;
 
-pub use env::{check_action, Env, EnvSpec, Info, InfoValue, ResetOptions, State, Step};
-pub use image::{DepthImage, Image, Observation};
+pub use env::{Env, EnvSpec, Info, InfoValue, ResetOptions, State, Step, check_action};
 pub use error::{EnvError, Result};
+pub use image::{DepthImage, Image, Observation};
 pub use physics::Physics;
+pub use registry::{Registration, ids, make, make_with_limit, normalized_score, registration};
 pub use render::{FrameStack, Quality, RenderError};
-pub use registry::{ids, make, make_with_limit, normalized_score, registration, Registration};
-pub use vector::{VectorEnv, VectorError, VectorStep};
 pub use rng::Rng;
 pub use space::{BoxSpace, DType};
+pub use vector::{VectorEnv, VectorError, VectorStep};

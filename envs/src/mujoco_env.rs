@@ -5,7 +5,7 @@
 //! from an action to the actuator controls, the substeps, observation, reward, termination and
 //! info keys. Every env family (locomotion, maze, manipulation) is a set of tasks over this.
 
-use crate::env::{check_action, Env, EnvSpec, Info, InfoValue, ResetOptions, State, Step};
+use crate::env::{Env, EnvSpec, Info, InfoValue, ResetOptions, State, Step, check_action};
 use crate::error::{EnvError, Result};
 use crate::image::{DepthImage, Image, Observation};
 use crate::kwargs::Kwargs;
@@ -160,11 +160,7 @@ impl<T: Task> MujocoEnv<T> {
             (None, Some(name)) => CameraSpec::Named(name.clone()),
         };
         let settings = RenderSettings { quality: rk.render_quality, max_geom: rk.max_geom, visual_flags: rk.visual_options.clone() };
-        self.renderer = EnvRenderer::new(
-            self.physics.model(),
-            settings,
-            vec![ViewConfig { width: rk.width, height: rk.height, camera }],
-        )?;
+        self.renderer = EnvRenderer::new(self.physics.model(), settings, vec![ViewConfig { width: rk.width, height: rk.height, camera }])?;
         self.obs_type = rk.obs_type;
         if rk.obs_type == ObsType::Pixels {
             self.observation_space = BoxSpace::image(rk.height, rk.width, 3);
@@ -307,7 +303,11 @@ impl<T: Task> Env for MujocoEnv<T> {
                 "elapsed_steps" => Some(1),
                 other if known.iter().any(|n| n == other) => None,
                 other => {
-                    return Err(EnvError::BadState(format!("{}: the state has no key '{other}' (keys: {})", self.spec.id, known.join(", "))));
+                    return Err(EnvError::BadState(format!(
+                        "{}: the state has no key '{other}' (keys: {})",
+                        self.spec.id,
+                        known.join(", ")
+                    )));
                 }
             };
             if let Some(n) = want

@@ -63,8 +63,7 @@ impl BoxSpace {
 
     /// Whether `x` has the right size and lies within the bounds (NaN is never contained).
     pub fn contains(&self, x: &[f64]) -> bool {
-        x.len() == self.size()
-            && x.iter().zip(self.low.iter().zip(&self.high)).all(|(v, (lo, hi))| *v >= *lo && *v <= *hi)
+        x.len() == self.size() && x.iter().zip(self.low.iter().zip(&self.high)).all(|(v, (lo, hi))| *v >= *lo && *v <= *hi)
     }
 
     /// A sample as Gymnasium's `Box.sample`: uniform where bounded, exponential where half-bounded,

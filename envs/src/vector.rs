@@ -20,7 +20,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::{JoinHandle, Thread};
 use std::time::{Duration, Instant};
 
-use crate::env::{check_action, Env, Info, ResetOptions, State, Step};
+use crate::env::{Env, Info, ResetOptions, State, Step, check_action};
 use crate::error::EnvError;
 use crate::image::{Image, Observation};
 
@@ -87,11 +87,7 @@ impl ObsElem for u8 {
 }
 
 fn check_row_len(row: usize, obs: &Observation) -> std::result::Result<(), String> {
-    if row == obs.len() {
-        Ok(())
-    } else {
-        Err(format!("an observation has {} entries, the buffer row {row}", obs.len()))
-    }
+    if row == obs.len() { Ok(()) } else { Err(format!("an observation has {} entries, the buffer row {row}", obs.len())) }
 }
 
 /// One sub-env and its autoreset flag.
@@ -171,7 +167,7 @@ impl Mailbox {
                     return;
                 }
                 spins += 1;
-                if spins % 64 == 0 && t0.elapsed() > SPIN {
+                if spins.is_multiple_of(64) && t0.elapsed() > SPIN {
                     // The poster always unparks after posting, so a job posted after the check
                     // above leaves a token and this returns at once.
                     std::thread::park();
@@ -208,7 +204,7 @@ impl Mailbox {
                 _ => {}
             }
             spins += 1;
-            if spins % 64 == 0 && t0.elapsed() > SPIN {
+            if spins.is_multiple_of(64) && t0.elapsed() > SPIN {
                 *self.caller.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(std::thread::current());
                 self.caller_waiting.store(true, Ordering::SeqCst);
                 while !matches!(self.state.load(Ordering::SeqCst), DONE | LOST) {
@@ -509,12 +505,7 @@ impl VectorEnv {
         if obs.len() == self.num_envs * self.obs_dim {
             Ok(())
         } else {
-            Err(VectorError::Shape(format!(
-                "observation buffer has {} entries, expected {} × {}",
-                obs.len(),
-                self.num_envs,
-                self.obs_dim
-            )))
+            Err(VectorError::Shape(format!("observation buffer has {} entries, expected {} × {}", obs.len(), self.num_envs, self.obs_dim)))
         }
     }
 }
@@ -537,10 +528,7 @@ mod tests {
 
     fn envs(n: usize) -> Vec<Box<dyn Env>> {
         (0..n)
-            .map(|_| {
-                crate::registry::make_with_limit("Hopper-v5", &serde_json::json!({"max_episode_steps": 5}), true)
-                    .expect("hopper")
-            })
+            .map(|_| crate::registry::make_with_limit("Hopper-v5", &serde_json::json!({"max_episode_steps": 5}), true).expect("hopper"))
             .collect()
     }
 

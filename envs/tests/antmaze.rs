@@ -3,7 +3,7 @@
 //! sparse reward and termination, time limits.
 
 use nspg_envs::maze::antmaze::{AntMazeConfig, Maze};
-use nspg_envs::{make, registration, Env, EnvSpec, ResetOptions, State};
+use nspg_envs::{Env, EnvSpec, ResetOptions, State, make, registration};
 use serde_json::json;
 
 fn spec(id: &str) -> EnvSpec {
@@ -25,7 +25,8 @@ fn model_walls_and_spaces_follow_d4rl() {
         // One 4 x 4 x 2 m box per wall cell, centred at (4j - 4, 4i - 4, 1).
         let rows = maze.rows();
         let walls: usize = rows.iter().map(|r| r.chars().filter(|&c| c == '1').count()).sum();
-        let boxes: Vec<usize> = (0..m.geom_size().len()).filter(|&g| m.geom_type()[g] == mujoco_rs::prelude::MjtGeomBase::mjGEOM_BOX).collect();
+        let boxes: Vec<usize> =
+            (0..m.geom_size().len()).filter(|&g| m.geom_type()[g] == mujoco_rs::prelude::MjtGeomBase::mjGEOM_BOX).collect();
         assert_eq!(boxes.len(), walls, "{maze:?}");
         for &g in &boxes {
             let (p, s) = (m.geom_pos()[g], m.geom_size()[g]);
@@ -54,7 +55,9 @@ fn actions_become_thirty_times_the_clipped_action() {
 
 #[test]
 fn reset_goal_and_observation() {
-    for (id, cell) in [("antmaze-umaze-v2", [0.0, 8.0]), ("antmaze-medium-play-v2", [20.0, 20.0]), ("antmaze-large-diverse-v2", [32.0, 24.0])] {
+    for (id, cell) in
+        [("antmaze-umaze-v2", [0.0, 8.0]), ("antmaze-medium-play-v2", [20.0, 20.0]), ("antmaze-large-diverse-v2", [32.0, 24.0])]
+    {
         let mut env = make(id, &json!(null)).expect("make");
         for seed in 0..20 {
             let (obs, info) = env.reset(Some(seed), &ResetOptions::default()).expect("reset");
@@ -74,7 +77,11 @@ fn reset_goal_and_observation() {
     // v2 draws a new goal at every reset; v0 keeps the first one for the env's life.
     let goals = |id: &str| -> Vec<f64> {
         let mut env = make(id, &json!(null)).expect("make");
-        (0..3).map(|i| env.reset(if i == 0 { Some(5) } else { None }, &ResetOptions::default()).expect("reset").1.get_f64("goal_x").expect("goal")).collect()
+        (0..3)
+            .map(|i| {
+                env.reset(if i == 0 { Some(5) } else { None }, &ResetOptions::default()).expect("reset").1.get_f64("goal_x").expect("goal")
+            })
+            .collect()
     };
     let v2 = goals("antmaze-umaze-v2");
     assert!(v2[0] != v2[1] && v2[1] != v2[2], "{v2:?}");

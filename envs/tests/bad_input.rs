@@ -1,6 +1,6 @@
 //! Bad but plausible input gets an error naming the problem, never a panic or a process exit.
 
-use nspg_envs::{make, EnvError, ResetOptions};
+use nspg_envs::{EnvError, ResetOptions, make};
 use serde_json::json;
 
 fn model_file(dir: &tempfile::TempDir, name: &str, xml: &str) -> String {
@@ -22,11 +22,8 @@ fn a_user_model_without_the_joints_or_actuators_a_task_reads_is_an_error() {
         let msg = make(id, &json!({"xml_file": one_joint})).expect_err("too few joints").to_string();
         assert!(msg.contains("slider.xml") && msg.contains("rootx, rootz, rooty"), "{id}: {msg}");
     }
-    let no_actuator = model_file(
-        &dir,
-        "passive.xml",
-        r#"<mujoco><worldbody><body><joint type="free"/><geom size=".1"/></body></worldbody></mujoco>"#,
-    );
+    let no_actuator =
+        model_file(&dir, "passive.xml", r#"<mujoco><worldbody><body><joint type="free"/><geom size=".1"/></body></worldbody></mujoco>"#);
     for id in ["Ant-v5", "HalfCheetah-v5", "Hopper-v5"] {
         let err = make(id, &json!({"xml_file": no_actuator})).expect_err("no actuators");
         assert!(matches!(err, EnvError::ModelMismatch { .. }), "{id}: {err}");
@@ -44,9 +41,7 @@ fn a_nul_byte_in_a_name_is_an_error_naming_the_key() {
 
 #[test]
 fn a_max_geom_that_would_make_mujoco_exit_is_an_error() {
-    let msg = make("Hopper-v5", &json!({"max_geom": 2147483647u64, "render_mode": "rgb_array"}))
-        .expect_err("huge max_geom")
-        .to_string();
+    let msg = make("Hopper-v5", &json!({"max_geom": 2147483647u64, "render_mode": "rgb_array"})).expect_err("huge max_geom").to_string();
     assert!(msg.contains("max_geom") && msg.contains("1000000"), "{msg}");
     // The largest accepted value still renders.
     let mut e = make("Hopper-v5", &json!({"max_geom": 1000000, "width": 16, "height": 16})).expect("make");

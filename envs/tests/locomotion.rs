@@ -1,8 +1,8 @@
 //! Behaviour of the locomotion envs that needs no Python reference: shapes, seeding, errors,
 //! time limits and the D4RL v2 differences.
 
-use nspg_envs::{make, Env, EnvError, ResetOptions, Rng};
-use serde_json::{json, Value};
+use nspg_envs::{Env, EnvError, ResetOptions, Rng, make};
+use serde_json::{Value, json};
 
 const V5: [&str; 4] = ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"];
 

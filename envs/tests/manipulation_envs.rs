@@ -2,7 +2,7 @@
 //! Lights-Out press rule, the full-state round trip and bad input. Step-by-step parity with
 //! ogbench is `tests/parity/test_manip_parity.py`.
 
-use nspg_envs::{make, EnvError, InfoValue, ResetOptions};
+use nspg_envs::{EnvError, InfoValue, ResetOptions, make};
 use serde_json::json;
 
 fn vector(info: &nspg_envs::Info, key: &str) -> Vec<f64> {
@@ -16,7 +16,8 @@ fn vector(info: &nspg_envs::Info, key: &str) -> Vec<f64> {
 fn singletask_first_step_rewards_are_ogbenchs() {
     // envs.md §5.7: the first step gives −1 (cube-single task1), −2 (cube-double default task),
     // −5 (puzzle-3x3 default task 4: 010/101/010 → all ones, five buttons differ).
-    for (id, first) in [("cube-single-singletask-task1-v0", -1.0), ("cube-double-singletask-v0", -2.0), ("puzzle-3x3-singletask-v0", -5.0)] {
+    for (id, first) in [("cube-single-singletask-task1-v0", -1.0), ("cube-double-singletask-v0", -2.0), ("puzzle-3x3-singletask-v0", -5.0)]
+    {
         let mut e = make(id, &json!(null)).expect("make");
         let (obs, info) = e.reset(Some(1), &ResetOptions::default()).expect("reset");
         assert_eq!(obs.len(), e.observation_space().size(), "{id}");
@@ -48,7 +49,9 @@ fn task_ids_select_the_scene_and_are_checked() {
     let mut dc = make("cube-double-v0", &json!({"mode": "data_collection"})).expect("make");
     assert!(dc.reset(Some(0), &ResetOptions { task_id: Some(1) }).is_err());
     dc.reset(Some(0), &ResetOptions::default()).expect("data-collection reset");
-    for (kw, key) in [(json!({"mode": "play"}), "mode"), (json!({"ob_type": "rgb"}), "ob_type"), (json!({"reward_task_id": 9}), "reward_task_id")] {
+    for (kw, key) in
+        [(json!({"mode": "play"}), "mode"), (json!({"ob_type": "rgb"}), "ob_type"), (json!({"reward_task_id": 9}), "reward_task_id")]
+    {
         let msg = make("puzzle-4x4-v0", &kw).expect_err("bad kwarg").to_string();
         assert!(msg.contains(key), "{msg}");
     }

@@ -4,7 +4,7 @@
 //! `tests/parity/test_manip_models.py`).
 
 use mujoco_rs::prelude::*;
-use nspg_envs::manipulation::scene::{compile, compile_with, Objects, SceneOptions, ARM_KP};
+use nspg_envs::manipulation::scene::{ARM_KP, Objects, SceneOptions, compile, compile_with};
 
 #[test]
 fn scenes_have_the_reference_sizes_and_gains() {

@@ -1,7 +1,7 @@
 //! Checks every registered id (dm_control's suite test, EnvPool's determinism test): a new env
 //! is covered the moment it is registered, with no hand-kept list of ids.
 
-use nspg_envs::{ids, make, registration, EnvError, Observation, ResetOptions, Rng};
+use nspg_envs::{EnvError, Observation, ResetOptions, Rng, ids, make, registration};
 use serde_json::Value;
 
 /// Steps after reset in each check (enough to leave the reset state, few enough for 90+ ids).

@@ -1,6 +1,6 @@
 //! Rendering tests on the machine's EGL (Mesa llvmpipe on CPU machines).
 
-use nspg_envs::{make, Env, Image, ResetOptions};
+use nspg_envs::{Env, Image, ResetOptions, make};
 use serde_json::json;
 
 fn env(id: &str, kw: serde_json::Value) -> Box<dyn Env> {

@@ -1,7 +1,7 @@
 //! Rendering memory test, alone in its own test binary: RSS is per process, so other tests
 //! running in parallel threads would show up as growth.
 
-use nspg_envs::{make, Env, Image, ResetOptions};
+use nspg_envs::{Env, Image, ResetOptions, make};
 use serde_json::json;
 
 fn env(id: &str, kw: serde_json::Value) -> Box<dyn Env> {
@@ -47,4 +47,3 @@ fn create_render_drop_cycles_keep_memory_flat() {
     let growth = after.saturating_sub(warm) as f64 / 1e6;
     assert!(growth < 20.0, "RSS grew {growth:.1} MB over 40 create/render/drop cycles");
 }
-

@@ -1,7 +1,7 @@
 //! Without a usable GL, rendering is an error that says what to install, never a process exit.
 //! A separate test binary: it changes the process environment before any rendering.
 
-use nspg_envs::{make, ResetOptions};
+use nspg_envs::{ResetOptions, make};
 
 #[test]
 fn missing_egl_or_unsupported_backend_is_a_clear_error() {

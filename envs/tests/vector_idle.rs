@@ -2,9 +2,7 @@
 //! (no CPU use), and a sub-env that panics on a worker is an error, not a hang. A separate test
 //! binary, so other tests' threads do not share the CPU accounting.
 
-use nspg_envs::{
-    make_with_limit, BoxSpace, DType, Env, EnvSpec, Info, Observation, ResetOptions, State, Step, VectorEnv, VectorError,
-};
+use nspg_envs::{BoxSpace, DType, Env, EnvSpec, Info, Observation, ResetOptions, State, Step, VectorEnv, VectorError, make_with_limit};
 
 /// CPU ticks (utime + stime, 1/100 s) of this process's threads named `nspg-vec-*`.
 fn worker_ticks() -> u64 {

@@ -1,6 +1,6 @@
 //! Helpers shared by the cross-crate tests.
 
-use nspg_envs::{make, Env, ResetOptions, Rng};
+use nspg_envs::{Env, ResetOptions, Rng, make};
 
 /// A seeded random action sequence for `env`, as rows.
 pub fn random_actions(env: &dyn Env, n: usize, seed: u64) -> Vec<Vec<f64>> {

@@ -2,7 +2,7 @@
 
 use ndarray::Array2;
 use nspg_agents::rollout::{run_episode, write_trajectory};
-use nspg_datasets::{read_npz, Array};
+use nspg_datasets::{Array, read_npz};
 use nspg_envs::make;
 use nspg_tests::{direct_observations, random_actions};
 
@@ -37,7 +37,10 @@ fn quickstart_writes_datasets_and_a_report() {
     let dir = tempfile::tempdir().expect("tempdir");
     let q = nspg_agents::quickstart::QuickstartConfig { transitions: 300, train_steps: 30, eval_episodes: 1, seed: 1 };
     let md = nspg_agents::quickstart::quickstart(dir.path(), &q).expect("quickstart");
-    assert!(md.contains("hopper-random-v2") && md.contains("hopper-medium-v2") && md.contains("steps/s") && md.contains("final score"), "{md}");
+    assert!(
+        md.contains("hopper-random-v2") && md.contains("hopper-medium-v2") && md.contains("steps/s") && md.contains("final score"),
+        "{md}"
+    );
     // The medium data comes from the committed SAC snapshot, which the quickstart also writes out.
     assert!(dir.path().join("behaviour/hopper-sac-medium/actor.ot").is_file());
     let medium = nspg_datasets::read_arrays(&dir.path().join("hopper-medium-v2_sac.hdf5")).expect("medium dataset");

@@ -331,7 +331,9 @@ fn main() -> anyhow::Result<()> {
         }
         Command::Model { env, out } => {
             let objects = nspg_envs::manipulation::scene::Objects::from_env_id(&env).with_context(|| {
-                format!("'{env}' is not an OGBench manipulation id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, visual-...)")
+                format!(
+                    "'{env}' is not an OGBench manipulation id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, visual-...)"
+                )
             })?;
             let opts = nspg_envs::manipulation::scene::SceneOptions::for_obs(env.starts_with("visual-"));
             let model = nspg_envs::manipulation::scene::compile(objects, opts)?;
@@ -349,8 +351,7 @@ fn main() -> anyhow::Result<()> {
             let rows = nspg_agents::bench::bench_envs(&env, steps, repeats.max(1), !no_reference)?;
             print!("{}", nspg_agents::bench::env_table(&rows));
             if let Some(path) = json {
-                std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
-                    .with_context(|| format!("writing {}", path.display()))?;
+                std::fs::write(&path, serde_json::to_string_pretty(&rows)?).with_context(|| format!("writing {}", path.display()))?;
             }
         }
         Command::Train { algo, task, dataset, config, seed, steps, mut overrides, out, resume, force } => {
@@ -416,8 +417,7 @@ fn main() -> anyhow::Result<()> {
             let rows = nspg_agents::render::bench_render(&env, seconds, !no_reference)?;
             print!("{}", nspg_agents::render::render_table(&rows));
             if let Some(path) = json {
-                std::fs::write(&path, serde_json::to_string_pretty(&rows)?)
-                    .with_context(|| format!("writing {}", path.display()))?;
+                std::fs::write(&path, serde_json::to_string_pretty(&rows)?).with_context(|| format!("writing {}", path.display()))?;
             }
         }
         Command::Sac { env, kwargs, steps, seed, eval_every, eval_episodes, learning_starts, hidden, threads, save_replay, out } => {

@@ -1,14 +1,14 @@
 //! Ant-v5 (Gymnasium 1.4.0) and ant-*-v2 (D4RL on gym 0.18.3).
 
-use super::{sum_sq, ResetNoise, Version};
-use crate::mujoco_env::{load_model, MujocoEnv, Outcome, Task};
-use crate::rng::Rng;
+use super::{ResetNoise, Version, sum_sq};
 use crate::env::ResetOptions;
-use crate::space::BoxSpace;
 use crate::env::{EnvSpec, Info};
 use crate::error::{EnvError, Result};
 use crate::kwargs::{Kwargs, NameOrIndex};
+use crate::mujoco_env::{MujocoEnv, Outcome, Task, load_model};
 use crate::physics::Physics;
+use crate::rng::Rng;
+use crate::space::BoxSpace;
 
 /// The model, embedded in the binary.
 pub const XML: &str = include_str!("../../assets/ant.xml");
@@ -85,8 +85,7 @@ impl AntConfig {
             reset_noise_scale: kw.finite_f64("reset_noise_scale", d.reset_noise_scale)?,
             exclude_current_positions_from_observation: kw
                 .bool("exclude_current_positions_from_observation", d.exclude_current_positions_from_observation)?,
-            include_cfrc_ext_in_observation: kw
-                .bool("include_cfrc_ext_in_observation", d.include_cfrc_ext_in_observation)?,
+            include_cfrc_ext_in_observation: kw.bool("include_cfrc_ext_in_observation", d.include_cfrc_ext_in_observation)?,
             version,
         })
     }
@@ -232,7 +231,6 @@ impl Task for AntTask {
         }
         info
     }
-
 
     /// Gymnasium v5 calls `mj_rnePostConstraint` after every step; it only writes `cacc`,
     /// `cfrc_int` and `cfrc_ext`, which only Ant reads, so the other tasks skip it (the same bits).

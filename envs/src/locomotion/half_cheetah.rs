@@ -1,14 +1,14 @@
 //! HalfCheetah-v5 (Gymnasium 1.4.0) and halfcheetah-*-v2 (D4RL on gym 0.18.3).
 
-use super::{sum_sq, ResetNoise, Version};
-use crate::mujoco_env::{load_model, MujocoEnv, Outcome, Task};
-use crate::rng::Rng;
+use super::{ResetNoise, Version, sum_sq};
 use crate::env::ResetOptions;
-use crate::space::BoxSpace;
 use crate::env::{EnvSpec, Info};
 use crate::error::Result;
 use crate::kwargs::Kwargs;
+use crate::mujoco_env::{MujocoEnv, Outcome, Task, load_model};
 use crate::physics::Physics;
+use crate::rng::Rng;
+use crate::space::BoxSpace;
 
 /// The model, embedded in the binary.
 pub const XML: &str = include_str!("../../assets/half_cheetah.xml");
@@ -146,5 +146,4 @@ impl Task for HalfCheetahTask {
         }
         info
     }
-
 }

@@ -1,14 +1,14 @@
 //! Hopper-v5 (Gymnasium 1.4.0) and hopper-*-v2 (D4RL on gym 0.18.3).
 
-use super::{push_clipped, sum_sq, ResetNoise, Version};
-use crate::mujoco_env::{load_model, MujocoEnv, Outcome, Task};
-use crate::rng::Rng;
+use super::{ResetNoise, Version, push_clipped, sum_sq};
 use crate::env::ResetOptions;
-use crate::space::BoxSpace;
 use crate::env::{EnvSpec, Info};
 use crate::error::Result;
 use crate::kwargs::Kwargs;
+use crate::mujoco_env::{MujocoEnv, Outcome, Task, load_model};
 use crate::physics::Physics;
+use crate::rng::Rng;
+use crate::space::BoxSpace;
 
 /// The model, embedded in the binary.
 pub const XML: &str = include_str!("../../assets/hopper.xml");
@@ -126,7 +126,13 @@ impl Task for HopperTask {
     /// Gymnasium's `DEFAULT_CAMERA_CONFIG` for this env (v5; the v2 ids use the same camera).
     fn default_camera_config(&self) -> crate::render::CameraConfig {
         use crate::render::CameraConfig;
-        CameraConfig { trackbodyid: Some(2), distance: Some(3.0), lookat: Some([0.0, 0.0, 1.15]), elevation: Some(-20.0), ..CameraConfig::default() }
+        CameraConfig {
+            trackbodyid: Some(2),
+            distance: Some(3.0),
+            lookat: Some([0.0, 0.0, 1.15]),
+            elevation: Some(-20.0),
+            ..CameraConfig::default()
+        }
     }
 
     fn obs_dim(&self) -> usize {
@@ -196,5 +202,4 @@ impl Task for HopperTask {
         }
         info
     }
-
 }

@@ -178,4 +178,3 @@ pub(crate) fn sum_sq(a: &[f64]) -> f64 {
 pub(crate) fn push_clipped(out: &mut Vec<f64>, v: &[f64], lim: f64) {
     out.extend(v.iter().map(|x| x.clamp(-lim, lim)));
 }
-

@@ -1,15 +1,15 @@
 //! Walker2d-v5 (Gymnasium 1.4.0) and walker2d-*-v2 (D4RL on gym 0.18.3).
 
-use super::{push_clipped, sum_sq, ResetNoise, Version};
-use crate::mujoco_env::{load_model, MujocoEnv, Outcome, Task};
-use crate::rng::Rng;
+use super::{ResetNoise, Version, push_clipped, sum_sq};
 use crate::env::ResetOptions;
-use crate::space::BoxSpace;
 use crate::env::{EnvSpec, Info};
 use crate::error::{EnvError, Result};
-use mujoco_rs::prelude::MjtObjBase;
 use crate::kwargs::Kwargs;
+use crate::mujoco_env::{MujocoEnv, Outcome, Task, load_model};
 use crate::physics::Physics;
+use crate::rng::Rng;
+use crate::space::BoxSpace;
+use mujoco_rs::prelude::MjtObjBase;
 
 /// The model (v5: both feet friction 1.9), embedded in the binary.
 pub const XML: &str = include_str!("../../assets/walker2d.xml");
@@ -96,7 +96,13 @@ impl Walker2dConfig {
             model.geom_friction_mut()[foot][0] = mu;
         }
         let physics = Physics::new(model)?;
-        crate::mujoco_env::check_model(&physics, self.xml_file.as_deref().unwrap_or("walker2d_v5.xml"), "Walker2d", 3, "rootx, rootz, rooty")?;
+        crate::mujoco_env::check_model(
+            &physics,
+            self.xml_file.as_deref().unwrap_or("walker2d_v5.xml"),
+            "Walker2d",
+            3,
+            "rootx, rootz, rooty",
+        )?;
         let obs_dim = physics.nq() + physics.nv() - usize::from(self.exclude_current_positions_from_observation);
         let init_z = physics.data().qpos()[1];
         MujocoEnv::new(physics, Walker2dTask { cfg: self.clone(), obs_dim, init_z, before: [0.0; 2] }, spec)
@@ -128,7 +134,13 @@ impl Task for Walker2dTask {
     /// Gymnasium's `DEFAULT_CAMERA_CONFIG` for this env (v5; the v2 ids use the same camera).
     fn default_camera_config(&self) -> crate::render::CameraConfig {
         use crate::render::CameraConfig;
-        CameraConfig { trackbodyid: Some(2), distance: Some(4.0), lookat: Some([0.0, 0.0, 1.15]), elevation: Some(-20.0), ..CameraConfig::default() }
+        CameraConfig {
+            trackbodyid: Some(2),
+            distance: Some(4.0),
+            lookat: Some([0.0, 0.0, 1.15]),
+            elevation: Some(-20.0),
+            ..CameraConfig::default()
+        }
     }
 
     fn obs_dim(&self) -> usize {
@@ -198,5 +210,4 @@ impl Task for Walker2dTask {
         }
         info
     }
-
 }

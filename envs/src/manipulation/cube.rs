@@ -15,7 +15,7 @@
 use crate::env::{Info, InfoValue, ResetOptions};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
-use crate::manipulation::arm::{self, colors, id, Arm, XYZ_CENTER, XYZ_SCALER};
+use crate::manipulation::arm::{self, Arm, XYZ_CENTER, XYZ_SCALER, colors, id};
 use crate::manipulation::ik::DiffIk;
 use crate::manipulation::lie::{self, Quat};
 use crate::mujoco_env::{Outcome, Task};
@@ -187,9 +187,13 @@ impl CommonKwargs {
 pub fn check_task_option(options: &ResetOptions, mode: Mode, num_tasks: usize) -> Result<()> {
     match (options.task_id, mode) {
         (None, _) => Ok(()),
-        (Some(_), Mode::DataCollection) => Err(EnvError::BadResetOption { key: "task_id".into(), reason: "data-collection mode has no evaluation tasks".into() }),
+        (Some(_), Mode::DataCollection) => {
+            Err(EnvError::BadResetOption { key: "task_id".into(), reason: "data-collection mode has no evaluation tasks".into() })
+        }
         (Some(t), Mode::Task) if (1..=num_tasks).contains(&t) => Ok(()),
-        (Some(t), Mode::Task) => Err(EnvError::BadResetOption { key: "task_id".into(), reason: format!("{t} is not a task id (1..={num_tasks})") }),
+        (Some(t), Mode::Task) => {
+            Err(EnvError::BadResetOption { key: "task_id".into(), reason: format!("{t} is not a task id (1..={num_tasks})") })
+        }
     }
 }
 
@@ -197,16 +201,19 @@ impl CubeConfig {
     /// Reads the keyword arguments over the defaults of a registered id.
     pub fn from_kwargs(kw: &mut Kwargs, num_cubes: usize, singletask: Option<usize>, visual: bool) -> Result<(Self, CommonKwargs)> {
         let c = CommonKwargs::read(kw, &crate::manipulation::scene::Objects::Cubes(num_cubes).family(), singletask, 2, visual)?;
-        Ok((Self {
-            num_cubes,
-            terminate_at_goal: c.terminate_at_goal,
-            success_timing: c.success_timing,
-            mode: c.mode,
-            reward_task_id: c.reward_task_id,
-            permute_blocks: kw.bool("permute_blocks", singletask.is_none())?,
-            visualize_info: c.visualize_info,
-            pixels: c.pixels,
-        }, c))
+        Ok((
+            Self {
+                num_cubes,
+                terminate_at_goal: c.terminate_at_goal,
+                success_timing: c.success_timing,
+                mode: c.mode,
+                reward_task_id: c.reward_task_id,
+                permute_blocks: kw.bool("permute_blocks", singletask.is_none())?,
+                visualize_info: c.visualize_info,
+                pixels: c.pixels,
+            },
+            c,
+        ))
     }
 }
 
@@ -385,7 +392,11 @@ impl CubeTask {
         let n = self.cfg.num_cubes;
         let xyz: Vec<[f64; 3]> = (0..n).map(|i| self.cube_pos(p, i)).collect();
         let top: Vec<usize> = (0..n)
-            .filter(|&i| !(0..n).any(|j| j != i && xyz[j][2] > xyz[i][2] && ((xyz[i][0] - xyz[j][0]).powi(2) + (xyz[i][1] - xyz[j][1]).powi(2)).sqrt() < 0.02))
+            .filter(|&i| {
+                !(0..n).any(|j| {
+                    j != i && xyz[j][2] > xyz[i][2] && ((xyz[i][0] - xyz[j][0]).powi(2) + (xyz[i][1] - xyz[j][1]).powi(2)).sqrt() < 0.02
+                })
+            })
             .collect();
         self.target_block = top[(rng.next_f64() * top.len() as f64) as usize % top.len()];
         let stack = top.len() >= 2 && rng.next_f64() < p_stack;
@@ -506,9 +517,9 @@ impl Task for CubeTask {
                 let saved_qpos = p.data().qpos().to_vec();
                 let saved_qvel = p.data().qvel().to_vec();
                 self.arm.initialize(p, rng);
-                for i in 0..n {
-                    self.set_cube(p, i, goal[i], [1.0, 0.0, 0.0, 0.0]);
-                    self.set_target(p, i, goal[i], [1.0, 0.0, 0.0, 0.0]);
+                for (i, &g) in goal.iter().enumerate() {
+                    self.set_cube(p, i, g, [1.0, 0.0, 0.0, 0.0]);
+                    self.set_target(p, i, g, [1.0, 0.0, 0.0, 0.0]);
                 }
                 p.forward();
                 for _ in 0..2 {

@@ -8,7 +8,7 @@ use mujoco_rs::prelude::*;
 use mujoco_rs::wrappers::fun::utility::{mju_mul_quat, mju_neg_quat, mju_quat_2_vel};
 
 use crate::error::{EnvError, Result};
-use crate::manipulation::lie::{from_matrix, Quat};
+use crate::manipulation::lie::{Quat, from_matrix};
 
 /// The controller: its own model and data of the arm alone.
 #[derive(Debug)]
@@ -34,7 +34,8 @@ impl DiffIk {
             .ok_or_else(|| EnvError::MissingElement { kind: "site", name: site.to_string() })?;
         let nv = model.ffi().nv as usize;
         let model = Arc::new(model);
-        let data = MjData::try_new(Arc::clone(&model)).map_err(|e| EnvError::ModelLoad { source_name: "IK model".into(), message: e.to_string() })?;
+        let data = MjData::try_new(Arc::clone(&model))
+            .map_err(|e| EnvError::ModelLoad { source_name: "IK model".into(), message: e.to_string() })?;
         Ok(Self { model, data, site: site_id, nv })
     }
 
@@ -101,11 +102,12 @@ fn solve6(mut a: [[f64; 6]; 6], mut b: [f64; 6]) -> [f64; 6] {
         if piv == 0.0 {
             continue;
         }
+        let pivot_row = a[c];
         for r in c + 1..6 {
             let f = a[r][c] / piv;
             a[r][c] = f;
-            for k in c + 1..6 {
-                a[r][k] -= f * a[c][k];
+            for (x, &y) in a[r][c + 1..].iter_mut().zip(&pivot_row[c + 1..]) {
+                *x -= f * y;
             }
             b[r] -= f * b[c];
         }

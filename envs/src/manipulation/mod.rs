@@ -15,13 +15,18 @@ use std::sync::Arc;
 use crate::env::{Env, EnvSpec};
 use crate::error::Result;
 use crate::kwargs::Kwargs;
-use crate::mujoco_env::{render_kwargs_sized, MujocoEnv};
+use crate::mujoco_env::{MujocoEnv, render_kwargs_sized};
 use crate::physics::Physics;
 use crate::registry::Registration;
 
 /// The render keywords (ogbench's 200×200 `front` camera by default), the compiled scene and
 /// the arm-only IK controller.
-fn scene_parts(kw: &mut Kwargs, objects: scene::Objects, common: &cube::CommonKwargs, visual: bool) -> Result<(crate::mujoco_env::RenderKwargs, Physics, ik::DiffIk)> {
+fn scene_parts(
+    kw: &mut Kwargs,
+    objects: scene::Objects,
+    common: &cube::CommonKwargs,
+    visual: bool,
+) -> Result<(crate::mujoco_env::RenderKwargs, Physics, ik::DiffIk)> {
     let size = if visual { (64, 64) } else { (200, 200) };
     let mut render = render_kwargs_sized(kw, size)?;
     if render.camera_id.is_none() && render.camera_name.is_none() {
@@ -66,10 +71,22 @@ pub fn registrations() -> Vec<Registration> {
                 description,
                 build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| build_cube(kw, spec, n, singletask, visual)),
             };
-            out.push(reg(format!("{pre}cube-{name}-v0"), format!("OGBench cube-{name} (goal-conditioned, 5 evaluation tasks{what})"), None));
-            out.push(reg(format!("{pre}cube-{name}-singletask-v0"), format!("OGBench cube-{name}, singletask (default task 2{what})"), Some(2)));
+            out.push(reg(
+                format!("{pre}cube-{name}-v0"),
+                format!("OGBench cube-{name} (goal-conditioned, 5 evaluation tasks{what})"),
+                None,
+            ));
+            out.push(reg(
+                format!("{pre}cube-{name}-singletask-v0"),
+                format!("OGBench cube-{name}, singletask (default task 2{what})"),
+                Some(2),
+            ));
             for t in 1..=5 {
-                out.push(reg(format!("{pre}cube-{name}-singletask-task{t}-v0"), format!("OGBench cube-{name}, singletask task {t}{what}"), Some(t)));
+                out.push(reg(
+                    format!("{pre}cube-{name}-singletask-task{t}-v0"),
+                    format!("OGBench cube-{name}, singletask task {t}{what}"),
+                    Some(t),
+                ));
             }
         }
     }
@@ -85,7 +102,11 @@ pub fn registrations() -> Vec<Registration> {
                 description,
                 build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| build_puzzle(kw, spec, rows, cols, singletask, visual)),
             };
-            out.push(reg(format!("{pre}{name}-v0"), format!("OGBench {name} (Lights-Out, goal-conditioned, 5 evaluation tasks{what})"), None));
+            out.push(reg(
+                format!("{pre}{name}-v0"),
+                format!("OGBench {name} (Lights-Out, goal-conditioned, 5 evaluation tasks{what})"),
+                None,
+            ));
             out.push(reg(format!("{pre}{name}-singletask-v0"), format!("OGBench {name}, singletask (default task 4{what})"), Some(4)));
             for t in 1..=5 {
                 out.push(reg(format!("{pre}{name}-singletask-task{t}-v0"), format!("OGBench {name}, singletask task {t}{what}"), Some(t)));

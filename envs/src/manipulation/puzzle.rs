@@ -11,7 +11,7 @@
 use crate::env::{Info, InfoValue, ResetOptions};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
-use crate::manipulation::arm::{self, colors, id, Arm};
+use crate::manipulation::arm::{self, Arm, colors, id};
 use crate::manipulation::cube::{Mode, SuccessTiming};
 use crate::manipulation::ik::DiffIk;
 use crate::mujoco_env::{Outcome, Task};
@@ -24,9 +24,60 @@ use mujoco_rs::prelude::*;
 pub const PRESS: f64 = -0.02;
 /// The button joint's scale in the observation.
 const BUTTON_SCALER: f64 = 120.0;
-const STATE_KEYS: [&str; 16] = ["privileged/button_0_state", "privileged/button_1_state", "privileged/button_2_state", "privileged/button_3_state", "privileged/button_4_state", "privileged/button_5_state", "privileged/button_6_state", "privileged/button_7_state", "privileged/button_8_state", "privileged/button_9_state", "privileged/button_10_state", "privileged/button_11_state", "privileged/button_12_state", "privileged/button_13_state", "privileged/button_14_state", "privileged/button_15_state"];
-const POS_KEYS: [&str; 16] = ["privileged/button_0_pos", "privileged/button_1_pos", "privileged/button_2_pos", "privileged/button_3_pos", "privileged/button_4_pos", "privileged/button_5_pos", "privileged/button_6_pos", "privileged/button_7_pos", "privileged/button_8_pos", "privileged/button_9_pos", "privileged/button_10_pos", "privileged/button_11_pos", "privileged/button_12_pos", "privileged/button_13_pos", "privileged/button_14_pos", "privileged/button_15_pos"];
-const VEL_KEYS: [&str; 16] = ["privileged/button_0_vel", "privileged/button_1_vel", "privileged/button_2_vel", "privileged/button_3_vel", "privileged/button_4_vel", "privileged/button_5_vel", "privileged/button_6_vel", "privileged/button_7_vel", "privileged/button_8_vel", "privileged/button_9_vel", "privileged/button_10_vel", "privileged/button_11_vel", "privileged/button_12_vel", "privileged/button_13_vel", "privileged/button_14_vel", "privileged/button_15_vel"];
+const STATE_KEYS: [&str; 16] = [
+    "privileged/button_0_state",
+    "privileged/button_1_state",
+    "privileged/button_2_state",
+    "privileged/button_3_state",
+    "privileged/button_4_state",
+    "privileged/button_5_state",
+    "privileged/button_6_state",
+    "privileged/button_7_state",
+    "privileged/button_8_state",
+    "privileged/button_9_state",
+    "privileged/button_10_state",
+    "privileged/button_11_state",
+    "privileged/button_12_state",
+    "privileged/button_13_state",
+    "privileged/button_14_state",
+    "privileged/button_15_state",
+];
+const POS_KEYS: [&str; 16] = [
+    "privileged/button_0_pos",
+    "privileged/button_1_pos",
+    "privileged/button_2_pos",
+    "privileged/button_3_pos",
+    "privileged/button_4_pos",
+    "privileged/button_5_pos",
+    "privileged/button_6_pos",
+    "privileged/button_7_pos",
+    "privileged/button_8_pos",
+    "privileged/button_9_pos",
+    "privileged/button_10_pos",
+    "privileged/button_11_pos",
+    "privileged/button_12_pos",
+    "privileged/button_13_pos",
+    "privileged/button_14_pos",
+    "privileged/button_15_pos",
+];
+const VEL_KEYS: [&str; 16] = [
+    "privileged/button_0_vel",
+    "privileged/button_1_vel",
+    "privileged/button_2_vel",
+    "privileged/button_3_vel",
+    "privileged/button_4_vel",
+    "privileged/button_5_vel",
+    "privileged/button_6_vel",
+    "privileged/button_7_vel",
+    "privileged/button_8_vel",
+    "privileged/button_9_vel",
+    "privileged/button_10_vel",
+    "privileged/button_11_vel",
+    "privileged/button_12_vel",
+    "privileged/button_13_vel",
+    "privileged/button_14_vel",
+    "privileged/button_15_vel",
+];
 
 /// The 5 evaluation tasks of a rows × cols grid (row-major, envs.md §5.6): (init, goal).
 pub fn tasks(rows: usize, cols: usize) -> Vec<(Vec<u8>, Vec<u8>)> {
@@ -72,9 +123,26 @@ pub struct PuzzleConfig {
 
 impl PuzzleConfig {
     /// Reads the keyword arguments over the defaults of a registered id.
-    pub fn from_kwargs(kw: &mut Kwargs, rows: usize, cols: usize, singletask: Option<usize>, visual: bool) -> Result<(Self, crate::manipulation::cube::CommonKwargs)> {
+    pub fn from_kwargs(
+        kw: &mut Kwargs,
+        rows: usize,
+        cols: usize,
+        singletask: Option<usize>,
+        visual: bool,
+    ) -> Result<(Self, crate::manipulation::cube::CommonKwargs)> {
         let c = crate::manipulation::cube::CommonKwargs::read(kw, &format!("puzzle-{rows}x{cols}"), singletask, 4, visual)?;
-        Ok((Self { rows, cols, terminate_at_goal: c.terminate_at_goal, success_timing: c.success_timing, mode: c.mode, reward_task_id: c.reward_task_id, pixels: c.pixels }, c))
+        Ok((
+            Self {
+                rows,
+                cols,
+                terminate_at_goal: c.terminate_at_goal,
+                success_timing: c.success_timing,
+                mode: c.mode,
+                reward_task_id: c.reward_task_id,
+                pixels: c.pixels,
+            },
+            c,
+        ))
     }
 }
 
@@ -371,7 +439,15 @@ impl Task for PuzzleTask {
             if v.len() != n {
                 return Err(EnvError::BadState(format!("'{key}' has {} entries, expected {n}", v.len())));
             }
-            v.iter().map(|&x| if x == 0.0 || x == 1.0 { Ok(x as u8) } else { Err(EnvError::BadState(format!("'{key}' holds {x}; button states are 0 or 1"))) }).collect()
+            v.iter()
+                .map(|&x| {
+                    if x == 0.0 || x == 1.0 {
+                        Ok(x as u8)
+                    } else {
+                        Err(EnvError::BadState(format!("'{key}' holds {x}; button states are 0 or 1")))
+                    }
+                })
+                .collect()
         };
         match key {
             "button_states" => {

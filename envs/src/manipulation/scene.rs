@@ -53,10 +53,15 @@ impl Objects {
     /// The scene of an OGBench env id (`cube-single-v0`, `visual-puzzle-4x4-singletask-task1-v0`, ...).
     pub fn from_env_id(id: &str) -> Option<Self> {
         let id = id.strip_prefix("visual-").unwrap_or(id);
-        [("cube-single", Objects::Cubes(1)), ("cube-double", Objects::Cubes(2)), ("puzzle-3x3", Objects::Buttons(3, 3)), ("puzzle-4x4", Objects::Buttons(4, 4))]
-            .into_iter()
-            .find(|(f, _)| id.starts_with(&format!("{f}-")))
-            .map(|(_, o)| o)
+        [
+            ("cube-single", Objects::Cubes(1)),
+            ("cube-double", Objects::Cubes(2)),
+            ("puzzle-3x3", Objects::Buttons(3, 3)),
+            ("puzzle-4x4", Objects::Buttons(4, 4)),
+        ]
+        .into_iter()
+        .find(|(f, _)| id.starts_with(&format!("{f}-")))
+        .map(|(_, o)| o)
     }
 }
 
@@ -129,11 +134,16 @@ pub fn arena_xml(objects: Objects, assets: &Path, size: (usize, usize)) -> Strin
                     y = num(y)
                 ));
             }
-            (["1.287 0 0.509", "0 1 0 -0.342 0 0.940", "1.053 -0.014 0.639", "0 1 0 -0.628 0.001 0.778"], ([0.25, -0.35, 0.20], [0.6, 0.35, 0.35]))
+            (
+                ["1.287 0 0.509", "0 1 0 -0.342 0 0.940", "1.053 -0.014 0.639", "0 1 0 -0.628 0.001 0.778"],
+                ([0.25, -0.35, 0.20], [0.6, 0.35, 0.35]),
+            )
         }
         Objects::Buttons(rows, cols) => {
             let dir = assets.display();
-            compiler = format!("  <compiler angle=\"radian\" inertiafromgeom=\"auto\" inertiagrouprange=\"1 5\" meshdir=\"{dir}\" texturedir=\"{dir}\"/>\n");
+            compiler = format!(
+                "  <compiler angle=\"radian\" inertiafromgeom=\"auto\" inertiagrouprange=\"1 5\" meshdir=\"{dir}\" texturedir=\"{dir}\"/>\n"
+            );
             defaults.push_str(BUTTON_DEFAULTS);
             assets_xml.push_str(BUTTON_ASSETS);
             // The arena's floor and four walls are root geoms 0-4; dm_control names the

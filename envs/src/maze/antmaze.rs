@@ -16,13 +16,13 @@
 //!   from NumPy's global generator, so a v0 goal was fixed for the env's life).
 
 use crate::env::{EnvSpec, Info, InfoValue, ResetOptions};
-use crate::locomotion::{normalized_box, reset_with_noise, ResetNoise};
-use crate::mujoco_env::{MujocoEnv, Outcome, Task};
-use crate::space::{BoxSpace, DType};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
+use crate::locomotion::{ResetNoise, normalized_box, reset_with_noise};
+use crate::mujoco_env::{MujocoEnv, Outcome, Task};
 use crate::physics::Physics;
 use crate::rng::Rng;
+use crate::space::{BoxSpace, DType};
 
 /// The ant of D4RL's locomotion suite, with a marker where the walls go.
 pub const XML: &str = include_str!("../../assets/antmaze_ant.xml");
@@ -144,7 +144,11 @@ impl AntMazeConfig {
         };
         let goal_radius = kw.finite_f64("goal_radius", d.goal_radius)?;
         if goal_radius <= 0.0 {
-            return Err(EnvError::BadKwarg { env: "antmaze".into(), key: "goal_radius".into(), reason: format!("must be > 0, got {goal_radius}") });
+            return Err(EnvError::BadKwarg {
+                env: "antmaze".into(),
+                key: "goal_radius".into(),
+                reason: format!("must be > 0, got {goal_radius}"),
+            });
         }
         Ok(Self { goal_radius, fixed_goal, reset_noise_scale: kw.finite_f64("reset_noise_scale", d.reset_noise_scale)?, ..d })
     }
@@ -265,7 +269,4 @@ impl Task for AntMazeTask {
         }
         info
     }
-
-
-
 }

@@ -44,7 +44,9 @@ impl CameraConfig {
     pub fn from_json(v: &serde_json::Value) -> Result<Self, RenderError> {
         let obj = v.as_object().ok_or_else(|| bad(format!("expected an object, got {v}")))?;
         let mut c = Self::default();
-        let num = |k: &str, x: &serde_json::Value| x.as_f64().filter(|f| f.is_finite()).ok_or_else(|| bad(format!("{k}: expected a finite number, got {x}")));
+        let num = |k: &str, x: &serde_json::Value| {
+            x.as_f64().filter(|f| f.is_finite()).ok_or_else(|| bad(format!("{k}: expected a finite number, got {x}")))
+        };
         let int = |k: &str, x: &serde_json::Value| {
             x.as_i64().and_then(|i| i32::try_from(i).ok()).ok_or_else(|| bad(format!("{k}: expected an integer, got {x}")))
         };

@@ -100,13 +100,12 @@ fn load_library() -> Result<EglInstance, RenderError> {
 
 fn open_display() -> Result<EglDisplay, RenderError> {
     let egl = load_library()?;
-    let client_ext = egl
-        .query_string(None, egl::EXTENSIONS)
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let client_ext = egl.query_string(None, egl::EXTENSIONS).map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let device_id = match std::env::var("MUJOCO_EGL_DEVICE_ID") {
         Err(_) => None,
-        Ok(v) => Some(v.trim().parse::<usize>().map_err(|_| RenderError::BadDeviceId(v.clone(), "it must be a non-negative integer".into()))?),
+        Ok(v) => {
+            Some(v.trim().parse::<usize>().map_err(|_| RenderError::BadDeviceId(v.clone(), "it must be a non-negative integer".into()))?)
+        }
     };
     let mut tried = Vec::new();
     let mut found: Option<(egl::Display, String)> = None;
@@ -162,11 +161,24 @@ fn open_display() -> Result<EglDisplay, RenderError> {
     }
     let (display, platform) = found.ok_or_else(|| RenderError::NoDisplay(tried.join("; ")))?;
     let attribs = [
-        egl::RED_SIZE, 8, egl::GREEN_SIZE, 8, egl::BLUE_SIZE, 8, egl::ALPHA_SIZE, 8,
-        egl::DEPTH_SIZE, 24, egl::STENCIL_SIZE, 8,
-        egl::COLOR_BUFFER_TYPE, egl::RGB_BUFFER,
-        egl::SURFACE_TYPE, egl::PBUFFER_BIT,
-        egl::RENDERABLE_TYPE, egl::OPENGL_BIT,
+        egl::RED_SIZE,
+        8,
+        egl::GREEN_SIZE,
+        8,
+        egl::BLUE_SIZE,
+        8,
+        egl::ALPHA_SIZE,
+        8,
+        egl::DEPTH_SIZE,
+        24,
+        egl::STENCIL_SIZE,
+        8,
+        egl::COLOR_BUFFER_TYPE,
+        egl::RGB_BUFFER,
+        egl::SURFACE_TYPE,
+        egl::PBUFFER_BIT,
+        egl::RENDERABLE_TYPE,
+        egl::OPENGL_BIT,
         egl::NONE,
     ];
     let config = egl
@@ -178,17 +190,13 @@ fn open_display() -> Result<EglDisplay, RenderError> {
 
 /// The EGL devices, each with whether it is Mesa's software device.
 fn query_devices(egl: &EglInstance) -> Vec<(*mut c_void, bool)> {
-    let (Some(qd), Some(qs)) = (egl.get_proc_address("eglQueryDevicesEXT"), egl.get_proc_address("eglQueryDeviceStringEXT"))
-    else {
+    let (Some(qd), Some(qs)) = (egl.get_proc_address("eglQueryDevicesEXT"), egl.get_proc_address("eglQueryDeviceStringEXT")) else {
         return Vec::new();
     };
     // SAFETY: eglGetProcAddress returned these entry points for the names whose signatures
     // (EGL_EXT_device_enumeration / EGL_EXT_device_query) the aliases spell out.
     let (qd, qs): (QueryDevices, QueryDeviceString) = unsafe {
-        (
-            std::mem::transmute::<extern "system" fn(), QueryDevices>(qd),
-            std::mem::transmute::<extern "system" fn(), QueryDeviceString>(qs),
-        )
+        (std::mem::transmute::<extern "system" fn(), QueryDevices>(qd), std::mem::transmute::<extern "system" fn(), QueryDeviceString>(qs))
     };
     let mut devices = vec![std::ptr::null_mut::<c_void>(); 16];
     let mut n: egl::Int = 0;

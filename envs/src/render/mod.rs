@@ -22,7 +22,7 @@ use std::thread::ThreadId;
 
 use mujoco_rs::prelude::*;
 use mujoco_rs::wrappers::mj_rendering::{MjrContext, MjrRectangle, MjtDepthMap};
-use mujoco_rs::wrappers::mj_visualization::{MjvCamera, MjvOption, MjvPerturb, MjvScene, MjtRndFlag};
+use mujoco_rs::wrappers::mj_visualization::{MjtRndFlag, MjvCamera, MjvOption, MjvPerturb, MjvScene};
 
 pub use camera::{CameraConfig, CameraSpec};
 pub use frames::FrameStack;
@@ -187,7 +187,10 @@ impl EnvRenderer {
         }
         if settings.max_geom == 0 || settings.max_geom > MAX_GEOM {
             // MuJoCo ends the process when it cannot allocate the scene.
-            return Err(RenderError::BadSetting { key: "max_geom".into(), reason: format!("{} is outside 1..={MAX_GEOM}", settings.max_geom) });
+            return Err(RenderError::BadSetting {
+                key: "max_geom".into(),
+                reason: format!("{} is outside 1..={MAX_GEOM}", settings.max_geom),
+            });
         }
         Ok(Self {
             key: NEXT_KEY.fetch_add(1, Ordering::Relaxed),
@@ -215,10 +218,8 @@ impl EnvRenderer {
         data: &mut MjData<Arc<MjModel>>,
         with_depth: bool,
     ) -> Result<(Image, Option<DepthImage>), RenderError> {
-        let v = self.views.get_mut(view).ok_or_else(|| RenderError::BadSetting {
-            key: "view".into(),
-            reason: format!("no view {view}"),
-        })?;
+        let v =
+            self.views.get_mut(view).ok_or_else(|| RenderError::BadSetting { key: "view".into(), reason: format!("no view {view}") })?;
         let cam = v.cam.get_or_insert_with(|| v.cfg.camera.initial_camera(data));
         let (w, h) = (v.cfg.width, v.cfg.height);
         let tid = std::thread::current().id();
@@ -288,9 +289,7 @@ thread_local! {
 /// Runs `f` with this thread's GL store, creating the GL context on first use.
 fn with_thread_gl<T>(f: impl FnOnce(&mut ThreadGl) -> Result<T, RenderError>) -> Result<T, RenderError> {
     THREAD_GL.with(|t| {
-        let mut slot = t
-            .try_borrow_mut()
-            .map_err(|_| RenderError::Context("re-entrant render call on this thread".into()))?;
+        let mut slot = t.try_borrow_mut().map_err(|_| RenderError::Context("re-entrant render call on this thread".into()))?;
         if slot.is_none() {
             *slot = Some(ThreadGl { gl: egl::GlContext::new()?, renderers: HashMap::new() });
         }
