@@ -1,14 +1,11 @@
 //! Ant-v5 (Gymnasium 1.4.0) and ant-*-v2 (D4RL on gym 0.18.3).
 
-use super::{ResetNoise, Version, sum_sq};
-use crate::env::ResetOptions;
+use super::{Version, sum_sq};
 use crate::env::{EnvSpec, Info};
 use crate::error::{EnvError, Result};
 use crate::kwargs::{Kwargs, NameOrIndex};
 use crate::mujoco_env::{MujocoEnv, Outcome, Task, load_model};
 use crate::physics::Physics;
-use crate::rng::Rng;
-use crate::space::BoxSpace;
 
 /// The model, embedded in the binary.
 pub const XML: &str = include_str!("../../assets/ant.xml");
@@ -171,17 +168,7 @@ impl Task for AntTask {
         Ok(())
     }
 
-    fn n_substeps(&self) -> usize {
-        self.cfg.frame_skip
-    }
-
-    fn action_space(&self, p: &Physics) -> BoxSpace {
-        self.cfg.version.action_space(p)
-    }
-
-    fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, _options: &ResetOptions) -> Result<()> {
-        super::reset_with_noise(p, rng, ResetNoise::UniformNormal(self.cfg.reset_noise_scale), |_| ())
-    }
+    super::versioned_task_methods!(UniformNormal);
 
     fn after_step(&mut self, p: &mut Physics, action: &[f64], dt: f64) -> Result<Outcome> {
         let p = &*p;

@@ -1,14 +1,11 @@
 //! Hopper-v5 (Gymnasium 1.4.0) and hopper-*-v2 (D4RL on gym 0.18.3).
 
-use super::{ResetNoise, Version, push_clipped, sum_sq};
-use crate::env::ResetOptions;
+use super::{Version, push_clipped, sum_sq};
 use crate::env::{EnvSpec, Info};
 use crate::error::Result;
 use crate::kwargs::Kwargs;
 use crate::mujoco_env::{MujocoEnv, Outcome, Task, load_model};
 use crate::physics::Physics;
-use crate::rng::Rng;
-use crate::space::BoxSpace;
 
 /// The model, embedded in the binary.
 pub const XML: &str = include_str!("../../assets/hopper.xml");
@@ -151,17 +148,7 @@ impl Task for HopperTask {
         Ok(())
     }
 
-    fn n_substeps(&self) -> usize {
-        self.cfg.frame_skip
-    }
-
-    fn action_space(&self, p: &Physics) -> BoxSpace {
-        self.cfg.version.action_space(p)
-    }
-
-    fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, _options: &ResetOptions) -> Result<()> {
-        super::reset_with_noise(p, rng, ResetNoise::UniformBoth(self.cfg.reset_noise_scale), |_| ())
-    }
+    super::versioned_task_methods!(UniformBoth);
 
     fn after_step(&mut self, p: &mut Physics, action: &[f64], dt: f64) -> Result<Outcome> {
         let p = &*p;

@@ -100,6 +100,25 @@ pub(crate) fn reset_with_noise(physics: &mut Physics, rng: &mut Rng, noise: Rese
     physics.set_qpos_qvel(&qpos, &qvel)
 }
 
+/// The `Task` methods every locomotion task shares: `frame_skip` substeps, the version's action
+/// space, and Gymnasium's `reset_model` with the task's reset-noise distribution.
+macro_rules! versioned_task_methods {
+    ($noise:ident) => {
+        fn n_substeps(&self) -> usize {
+            self.cfg.frame_skip
+        }
+
+        fn action_space(&self, p: &Physics) -> crate::space::BoxSpace {
+            self.cfg.version.action_space(p)
+        }
+
+        fn initialize_episode(&mut self, p: &mut Physics, rng: &mut crate::rng::Rng, _options: &crate::env::ResetOptions) -> Result<()> {
+            super::reset_with_noise(p, rng, super::ResetNoise::$noise(self.cfg.reset_noise_scale), |_| ())
+        }
+    };
+}
+pub(crate) use versioned_task_methods;
+
 /// The builder of a locomotion id: a config read from the keyword arguments, then the render keywords.
 macro_rules! locomotion_builder {
     ($cfg:ty, $version:expr) => {
