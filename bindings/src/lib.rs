@@ -262,11 +262,18 @@ impl RustEnv {
         self.env_mut().dt()
     }
 
-    /// Starts an episode; `seed` reseeds the Rust generator, None continues its stream.
-    #[pyo3(signature = (seed=None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+    /// Starts an episode; `seed` reseeds the Rust generator, None continues its stream;
+    /// `task_id` selects an OGBench evaluation task (1-based).
+    #[pyo3(signature = (seed=None, task_id=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        task_id: Option<usize>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
         let env = self.env.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let (obs, info) = py.detach(|| env.reset(seed, &ResetOptions::default())).map_err(env_err)?;
+        let options = ResetOptions { task_id };
+        let (obs, info) = py.detach(|| env.reset(seed, &options)).map_err(env_err)?;
         Ok((obs_array(py, obs, &self.obs_space)?, info_dict(py, &info)?))
     }
 
@@ -295,6 +302,28 @@ impl RustEnv {
     fn set_state(&mut self, qpos: PyReadonlyArrayDyn<'_, f64>, qvel: PyReadonlyArrayDyn<'_, f64>) -> PyResult<()> {
         let state = State { qpos: vec_f64(&qpos, "qpos")?, qvel: vec_f64(&qvel, "qvel")? };
         self.env_mut().set_state(&state).map_err(env_err)
+    }
+
+    /// Every array an exact replay needs (`Env::full_state`), as a dict of float64 arrays.
+    fn full_state<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in self.env_mut().full_state() {
+            d.set_item(k, PyArray1::from_vec(py, v))?;
+        }
+        Ok(d)
+    }
+
+    /// Restores a [`full_state`] dict (a subset of its keys; qpos and qvel required).
+    fn set_full_state(&mut self, state: &Bound<'_, PyDict>) -> PyResult<()> {
+        let mut entries = Vec::with_capacity(state.len());
+        for (k, v) in state.iter() {
+            let key: String = k.extract().map_err(|_| PyValueError::new_err("full-state keys must be strings"))?;
+            // Any shape (scalars, (nmocap, 3), ...), flattened in C order, as `full_state` gives them.
+            let arr = numpy::PyArrayLikeDyn::<f64, numpy::AllowTypeChange>::extract(v.as_borrowed())
+                .map_err(|_| PyValueError::new_err(format!("full-state '{key}' is not a numeric array")))?;
+            entries.push((key, arr.as_array().iter().copied().collect()));
+        }
+        self.env_mut().set_full_state(&entries).map_err(env_err)
     }
 
     /// The observation of the current state.
@@ -470,12 +499,20 @@ impl RustBatch {
 
     /// Resets every sub-env with `seeds` (a list of int-or-None, one per env), writing the
     /// observations into `obs` (float64, shape (num_envs, obs_dim)); returns the batched info.
-    fn reset<'py>(&mut self, py: Python<'py>, seeds: Vec<Option<u64>>, obs: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    #[pyo3(signature = (seeds, obs, task_id=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Vec<Option<u64>>,
+        obs: Bound<'py, PyAny>,
+        task_id: Option<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let Self { batch, stage, .. } = self;
         let batch = batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let options = ResetOptions { task_id };
         let infos = match obs_buffer(&obs)? {
-            ObsBuffer::F64(a) => staged(py, batch, &mut stage.obs_f64, &a, |b, out| b.reset(&seeds, out))?,
-            ObsBuffer::U8(a) => staged(py, batch, &mut stage.obs_u8, &a, |b, out| b.reset(&seeds, out))?,
+            ObsBuffer::F64(a) => staged(py, batch, &mut stage.obs_f64, &a, |b, out| b.reset_with(&seeds, &options, out))?,
+            ObsBuffer::U8(a) => staged(py, batch, &mut stage.obs_u8, &a, |b, out| b.reset_with(&seeds, &options, out))?,
         };
         batched_info(py, &infos)
     }

@@ -375,14 +375,21 @@ impl VectorEnv {
     /// Resets every sub-env (`seeds[i]` as in `Env::reset`) and writes the observations into
     /// `obs` (row-major `num_envs × obs_dim`).
     pub fn reset<T: ObsElem>(&mut self, seeds: &[Option<u64>], obs: &mut [T]) -> Result<Vec<Info>> {
+        self.reset_with(seeds, &ResetOptions::default(), obs)
+    }
+
+    /// As [`reset`](Self::reset), with the same reset options for every sub-env (an OGBench
+    /// `task_id`); the autoresets after an episode's end use no options.
+    pub fn reset_with<T: ObsElem>(&mut self, seeds: &[Option<u64>], options: &ResetOptions, obs: &mut [T]) -> Result<Vec<Info>> {
         if seeds.len() != self.num_envs {
             return Err(VectorError::Shape(format!("expected {} seeds, got {}", self.num_envs, seeds.len())));
         }
         self.check_obs_buffer(obs)?;
         let seeds: Arc<[Option<u64>]> = seeds.into();
+        let options = Arc::new(options.clone());
         let results = self.map(move |i, slot| {
             slot.autoreset = false;
-            slot.env.reset(seeds[i], &ResetOptions::default())
+            slot.env.reset(seeds[i], &options)
         })?;
         let mut infos = Vec::with_capacity(self.num_envs);
         for (i, (r, row)) in results.into_iter().zip(obs.chunks_exact_mut(self.obs_dim)).enumerate() {

@@ -53,3 +53,19 @@ def with_render_mode(kwargs: dict[str, Any], render_mode: str | None, modes: lis
         valid = ", ".join(repr(m) for m in [None, *modes])
         raise ValueError(f"render_mode {render_mode!r} is not supported (valid: {valid})")
     return {**kwargs, "render_mode": render_mode}
+
+
+def reset_task_id(options: dict[str, Any] | None) -> int | None:
+    """The ``task_id`` of Gymnasium reset ``options`` (OGBench's evaluation tasks, 1-based);
+    ``None`` without one. Other options are refused, naming the ones nspg takes."""
+    if not options:
+        return None
+    unknown = sorted(set(options) - {"task_id", "reset_mask"})
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; nspg envs take 'task_id' (OGBench evaluation tasks)")
+    task = options.get("task_id")
+    if task is None:
+        return None
+    if isinstance(task, bool) or not isinstance(task, (int, np.integer)) or task < 1:
+        raise ValueError(f"reset option 'task_id' must be an integer >= 1, got {task!r}")
+    return int(task)

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from nspg import _core
-from nspg._util import box, kwargs_json, with_render_mode
+from nspg._util import box, kwargs_json, reset_task_id, with_render_mode
 
 
 class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -37,13 +37,18 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
         self._rust_seeded = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        """Starts an episode; a seed (or the first reset) reseeds the Rust generator from ``np_random``."""
+        """Starts an episode; a seed (or the first reset) reseeds the Rust generator from ``np_random``.
+
+        ``options={"task_id": i}`` picks OGBench's evaluation task ``i`` (1-based); envs without
+        tasks refuse it, and any other option is a ``ValueError``.
+        """
+        task_id = reset_task_id(options)
         super().reset(seed=seed)
         rseed = None
         if seed is not None or not self._rust_seeded:
             rseed = int(self.np_random.integers(2**63))
             self._rust_seeded = True
-        return self._env.reset(rseed)
+        return self._env.reset(rseed, task_id)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One step; a wrong shape or a NaN/inf entry raises ``ValueError``."""
@@ -58,6 +63,17 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
     def set_state(self, qpos: Any, qvel: Any) -> None:
         """Sets ``qpos``/``qvel`` and recomputes derived quantities (``mj_forward``)."""
         self._env.set_state(np.ascontiguousarray(qpos, dtype=np.float64), np.ascontiguousarray(qvel, dtype=np.float64))
+
+    def full_state(self) -> dict[str, np.ndarray]:
+        """Every array an exact replay needs: ``qpos``, ``qvel``, ``qacc_warmstart``, mocap targets,
+        ``cfrc_ext``, ``elapsed_steps`` and, for OGBench envs, ``task_id``, ``success`` and
+        ``button_states``/``target_button_states`` (all flattened float64)."""
+        return self._env.full_state()
+
+    def set_full_state(self, state: dict[str, Any]) -> None:
+        """Restores :meth:`full_state` (a subset of its keys; ``qpos`` and ``qvel`` required); a
+        wrong key or length is a ``ValueError`` naming it, and nothing moves."""
+        self._env.set_full_state(dict(state))
 
     def _get_obs(self) -> np.ndarray:
         """The observation of the current state (as Gymnasium's ``MujocoEnv._get_obs``)."""
