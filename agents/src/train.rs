@@ -259,11 +259,10 @@ pub struct RunSummary {
     pub last_metrics: Metrics,
 }
 
+/// Writes a run file atomically (temporary file removed on every error path, fsync of the file
+/// and its folder), naming the path in the error.
 fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let tmp = path.with_extension("tmp");
-    fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
-    Ok(())
+    nspg_datasets::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Writes a checkpoint directory atomically (temporary directory + rename) and points `latest` at it.
