@@ -1,4 +1,5 @@
-"""Steps/s of Gymnasium's own MuJoCo envs, for `nspg bench envs` (run as a subprocess).
+"""Steps/s of Gymnasium's own MuJoCo envs (or ogbench's, for its ids), for `nspg bench envs`
+(run as a subprocess).
 
 Usage: python gym_envs.py ENV_ID STEPS REPEATS
 Prints one JSON line: {"env": ..., "steps_per_s": best of REPEATS, "all": [...]}.
@@ -11,9 +12,14 @@ import time
 
 import gymnasium as gym
 
+try:  # registers ogbench's ids (cube-single-v0, ...) when it is installed
+    import ogbench  # noqa: F401
+except ImportError:
+    pass
+
 
 def measure(env_id: str, steps: int) -> float:
-    env = gym.make(env_id)
+    env = gym.make(env_id, disable_env_checker=True) if env_id[0].islower() else gym.make(env_id)
     env.reset(seed=0)
     env.action_space.seed(0)
     actions = [env.action_space.sample() for _ in range(steps)]

@@ -113,11 +113,77 @@ fn gymnasium_rate(id: &str, steps: usize, repeats: usize) -> Option<f64> {
         .ok()
 }
 
-/// Benchmarks the v5 locomotion envs (`ids` filters them; empty = all).
+/// An OGBench manipulation env: nspg steps/s (random actions, resets included), the raw bound
+/// (the same controls through 25 × `mj_step` + `mj_rnePostConstraint`, plus the `mj_forward`
+/// puzzles do after each step, on a second physics of the same model), and ogbench's rate.
+fn bench_manipulation(id: &str, steps: usize, repeats: usize, with_reference: bool) -> anyhow::Result<EnvBenchRow> {
+    let puzzle = id.contains("puzzle");
+    let mut env = nspg_envs::make(id, &serde_json::Value::Null)?;
+    let mut rng = Rng::seed_from_u64(0);
+    let actions: Vec<Vec<f64>> = (0..steps).map(|_| env.action_space().sample(&mut rng)).collect();
+    let (mut ours, mut raw) = (0.0f64, 0.0f64);
+    let objects = nspg_envs::manipulation::scene::Objects::from_env_id(id).ok_or_else(|| anyhow::anyhow!("{id} is not an OGBench id"))?;
+    let model = nspg_envs::manipulation::scene::compile(objects, nspg_envs::manipulation::scene::SceneOptions::for_obs(false))?;
+    let mut physics = nspg_envs::Physics::new(model)?;
+    for _ in 0..repeats {
+        let mut starts = Vec::new();
+        let mut ctrls = Vec::with_capacity(steps);
+        env.reset(Some(0), &ResetOptions::default())?;
+        starts.push((0usize, env.full_state()));
+        let t0 = Instant::now();
+        for (i, a) in actions.iter().enumerate() {
+            let s = env.step(a)?;
+            if let Some(nspg_envs::InfoValue::Vector(c)) = s.info.get("control") {
+                ctrls.push(c.clone());
+            }
+            if s.terminated || s.truncated {
+                env.reset(None, &ResetOptions::default())?;
+                starts.push((i + 1, env.full_state()));
+            }
+        }
+        ours = ours.max(steps as f64 / t0.elapsed().as_secs_f64());
+        anyhow::ensure!(ctrls.len() == steps, "{id}: no control in the step info");
+        let mut next = 0;
+        let t0 = Instant::now();
+        for (i, c) in ctrls.iter().enumerate() {
+            if let Some((at, state)) = starts.get(next)
+                && *at == i
+            {
+                physics.reset();
+                let get = |k: &str| state.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone()).unwrap_or_default();
+                {
+                    let d = physics.data_mut();
+                    d.mocap_pos_mut().iter_mut().flatten().zip(get("mocap_pos")).for_each(|(x, y)| *x = y);
+                    d.mocap_quat_mut().iter_mut().flatten().zip(get("mocap_quat")).for_each(|(x, y)| *x = y);
+                }
+                physics.set_qpos_qvel(&get("qpos"), &get("qvel"))?;
+                physics.data_mut().qacc_warmstart_mut().copy_from_slice(&get("qacc_warmstart"));
+                next += 1;
+            }
+            let _ = physics.step(c, 25, true);
+            if puzzle {
+                physics.forward();
+            }
+        }
+        raw = raw.max(steps as f64 / t0.elapsed().as_secs_f64());
+    }
+    let reference = if with_reference { gymnasium_rate(id, steps, repeats) } else { None };
+    Ok(EnvBenchRow { env: id.to_string(), nspg_steps_per_s: ours, raw_steps_per_s: raw, gymnasium_steps_per_s: reference })
+}
+
+/// Benchmarks the v5 locomotion envs and the named OGBench ids (`ids` filters the locomotion
+/// ones; empty = all four; OGBench ids run only when named).
 pub fn bench_envs(ids: &[String], steps: usize, repeats: usize, with_gymnasium: bool) -> anyhow::Result<Vec<EnvBenchRow>> {
     let all = ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"];
     let mut rows = Vec::new();
-    for id in all.iter().filter(|id| ids.is_empty() || ids.iter().any(|x| x == *id)) {
+    for id in ids.iter().filter(|id| nspg_envs::manipulation::scene::Objects::from_env_id(id).is_some()) {
+        rows.push(bench_manipulation(id, steps, repeats, with_gymnasium)?);
+    }
+    let wanted = |id: &str| ids.is_empty() || ids.iter().any(|x| x == id);
+    if !ids.is_empty() && !ids.iter().any(|x| all.contains(&x.as_str())) {
+        return Ok(rows);
+    }
+    for id in all.iter().filter(|id| wanted(id)) {
         let reg = registration(id)?;
         let spec = EnvSpec {
             id: id.to_string(),
@@ -140,7 +206,7 @@ pub fn bench_envs(ids: &[String], steps: usize, repeats: usize, with_gymnasium: 
 /// Formats the rows as a Markdown table.
 pub fn env_table(rows: &[EnvBenchRow]) -> String {
     let mut s = String::from(
-        "| env | nspg steps/s | raw mj_step bound | overhead vs raw | Gymnasium 1.4.0 steps/s | nspg / Gymnasium |\n|---|---|---|---|---|---|\n",
+        "| env | nspg steps/s | raw mj_step bound | overhead vs raw | reference steps/s (Gymnasium 1.4.0 / ogbench 1.2.2) | nspg / reference |\n|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let (g, ratio) = match (r.gymnasium_steps_per_s, r.speedup_vs_gymnasium()) {

@@ -245,7 +245,8 @@ enum DatasetCommand {
 enum BenchCommand {
     /// Single-env steps/s beside the raw mj_step bound and Gymnasium (same run).
     Envs {
-        /// Env ids to run (default: the four v5 locomotion envs).
+        /// Env ids to run (default: the four v5 locomotion envs; OGBench state ids such as
+        /// cube-single-v0 are measured against ogbench 1.2.2).
         #[arg(long)]
         env: Vec<String>,
         /// Steps per measurement.
