@@ -116,9 +116,26 @@ impl Behaviour {
     }
 }
 
+/// Checks before any work that `out` can be written: not a directory, in a folder that exists (or
+/// can be made) and takes a new file. Collecting a large dataset and then failing to write it
+/// would lose the work.
+pub fn check_output(out: &std::path::Path) -> anyhow::Result<()> {
+    anyhow::ensure!(!out.is_dir(), "--out {} is a directory; name a file such as {}/data.hdf5", out.display(), out.display());
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir).with_context(|| format!("--out {}: cannot create the folder {}", out.display(), dir.display()))?;
+    let probe = tempfile::NamedTempFile::new_in(&dir)
+        .with_context(|| format!("--out {}: the folder {} cannot be written", out.display(), dir.display()))?;
+    drop(probe);
+    Ok(())
+}
+
 /// Collects `args.steps` rows in D4RL's layout and writes them (see the module docs).
 pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
     anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
+    check_output(&args.out)?;
     anyhow::ensure!(args.noise.is_finite() && args.noise >= 0.0, "--noise must be a finite number >= 0, got {}", args.noise);
     let mut env = make(&args.env, &args.kwargs)?;
     let behaviour = match &args.policy {

@@ -180,3 +180,26 @@ fn pixel_observations_are_stored_as_uint8_frames() {
     assert_eq!(frame.rgb, obs.iter().take(16 * 24 * 3).copied().collect::<Vec<u8>>());
     assert!(describe(&path, None).expect("describe").contains("[30, 16, 24, 3]"));
 }
+
+#[test]
+fn an_unwritable_output_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().expect("tmp");
+    // A directory as --out, and a folder under a regular file (cannot be created).
+    let file = dir.path().join("plain");
+    std::fs::write(&file, b"x").expect("write");
+    for (out, want) in [(dir.path().to_path_buf(), "is a directory"), (file.join("sub/data.hdf5"), "cannot create the folder")] {
+        let t0 = std::time::Instant::now();
+        let args = nspg_agents::generate::GenerateArgs {
+            env: "Hopper-v5".into(),
+            kwargs: serde_json::Value::Null,
+            policy: None,
+            noise: 0.0,
+            steps: 1_000_000,
+            seed: 0,
+            out: out.clone(),
+        };
+        let err = format!("{:#}", nspg_agents::generate::generate(&args).expect_err("refused"));
+        assert!(err.contains(want) && err.contains(&out.display().to_string()), "{err}");
+        assert!(t0.elapsed().as_secs_f64() < 5.0, "the refusal came after collecting");
+    }
+}
