@@ -1,25 +1,20 @@
 //! nspg-agents: the NSAC diffusion-policy agent with DAC and BC baselines (tch), its training and
-//! evaluation, SAC for behaviour policies, dataset generation, and the library side of the `nspg`
-//! command line.
+//! evaluation, SAC behaviour policies and dataset generation, and the `nspg` commands.
 //!
-//! The binary (`src/bin/nspg.rs`) only parses arguments; every command is a function here.
+//! Layout: `algo` (the agent, NSAC, DAC), `nn` (networks, diffusion, optimiser), `data` (offline
+//! transitions and batches), `eval` (the protocol and the [`eval::policy::Policy`] trait), `config`
+//! and `train` (a run), `checkpoint` (save/load, policies for acting), `behaviour` (SAC, dataset
+//! generation), `toy` (the paper's toy), `cmd` (one file per command; the binary only parses).
 
-pub mod agent;
-pub mod bench;
-pub mod dac;
+pub mod algo;
+pub mod behaviour;
+pub mod checkpoint;
+pub mod cmd;
+pub mod config;
 pub mod data;
-pub mod diffusion;
 pub mod eval;
-pub mod generate;
-pub mod nets;
-pub mod nsac;
-pub mod optim;
+pub mod nn;
 pub mod plot;
-pub mod policy;
 pub mod python;
-pub mod quickstart;
-pub mod render;
-pub mod rollout;
-pub mod sac;
 pub mod toy;
 pub mod train;

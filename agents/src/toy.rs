@@ -13,10 +13,10 @@ use nspg_envs::Rng;
 use plotters::prelude::*;
 use tch::{Device, Kind, Tensor};
 
-use crate::agent::{AgentConfig, Algo, DiffusionAgent, Metrics};
-use crate::data::{EpochSampler, bandit};
-use crate::diffusion::{ReverseOptions, Sampler, VpSchedule};
-use crate::nsac::{GradientForm, McLastStep, NsacConfig, mc_actions, nspg_estimate};
+use crate::algo::agent::{AgentConfig, Algo, DiffusionAgent, Metrics};
+use crate::algo::nsac::{GradientForm, McLastStep, NsacConfig, mc_actions, nspg_estimate};
+use crate::data::{DeviceData, EpochSampler, bandit};
+use crate::nn::diffusion::{ReverseOptions, Sampler, VpSchedule};
 
 type V2 = [f64; 2];
 type M2 = [[f64; 2]; 2];
@@ -148,7 +148,7 @@ impl Toy {
     }
 
     /// The NSPG Monte-Carlo estimate with N actions drawn from the analytic posterior, computed
-    /// by the production estimator [`crate::nsac::nspg_estimate`].
+    /// by the production estimator [`crate::algo::nsac::nspg_estimate`].
     pub fn nspg_estimate(&self, x: &V2, k: usize, n: usize, rng: &mut Rng) -> anyhow::Result<V2> {
         let comps = self.posterior(x, k);
         let a: Vec<V2> = (0..n).map(|_| Self::sample_mixture(&comps, rng)).collect();
@@ -157,7 +157,7 @@ impl Toy {
         Ok(g[0])
     }
 
-    /// ĝ by [`crate::nsac::nspg_estimate`] for latents `xs` at step k from clean draws `a`
+    /// ĝ by [`crate::algo::nsac::nspg_estimate`] for latents `xs` at step k from clean draws `a`
     /// (B, N, 2), each scored with the analytic Q.
     pub fn estimate_from_draws(&self, xs: &[V2], k: usize, a: &Tensor) -> anyhow::Result<Vec<V2>> {
         let (b, n) = (xs.len() as i64, a.size()[1]);
@@ -232,7 +232,7 @@ pub struct McCheck {
     pub cosine: f64,
 }
 
-/// Runs the production Monte-Carlo pass ([`crate::nsac::mc_actions`], N draws per latent) of
+/// Runs the production Monte-Carlo pass ([`crate::algo::nsac::mc_actions`], N draws per latent) of
 /// `agent`'s online actor from the probe latents at step `k`, scores the draws with the analytic
 /// Q and compares ĝ with the analytic ∇Q_noisy (`reps` replicates per probe point).
 pub fn mc_check(toy: &Toy, agent: &DiffusionAgent, k: usize, last_step: McLastStep, n: i64, reps: i64) -> anyhow::Result<McCheck> {
@@ -266,23 +266,30 @@ pub fn mc_check(toy: &Toy, agent: &DiffusionAgent, k: usize, last_step: McLastSt
     Ok(McCheck { k, last_step, relative_error: (sq / b as f64).sqrt(), g_abs: gabs / b as f64, analytic_abs: aabs, cosine: cos })
 }
 
-/// Settings of the toy training runs.
-#[derive(Debug, Clone, serde::Serialize)]
+/// Settings of the toy training runs (those with a flag are `nspg toy`'s arguments).
+#[derive(Debug, Clone, serde::Serialize, clap::Args)]
 pub struct ToyTrainConfig {
-    /// Gradient steps per run.
+    /// Gradient steps per training run.
+    #[arg(long, default_value_t = ToyTrainConfig::default().steps)]
     pub steps: i64,
     /// Dataset size.
+    #[arg(skip = ToyTrainConfig::default().dataset_size)]
     pub dataset_size: usize,
-    /// Seeds per algorithm.
+    /// Seeds per algorithm and λ (repeatable).
+    #[arg(long = "seed", default_values_t = ToyTrainConfig::default().seeds)]
     pub seeds: Vec<u64>,
     /// Hidden widths (smaller than the paper's so the toy runs in seconds).
+    #[arg(skip = ToyTrainConfig::default().hidden_dims)]
     pub hidden_dims: Vec<i64>,
-    /// Guidance weights λ tried for NSAC and DAC (their guidance scales differ, so one shared λ
-    /// would favour one of them; BC has none).
+    /// Guidance weights λ tried for NSAC and DAC (repeatable; their guidance scales differ, so
+    /// one shared λ would favour one of them; BC has none).
+    #[arg(long = "lambda", default_values_t = ToyTrainConfig::default().lambdas)]
     pub lambdas: Vec<f64>,
     /// Actions sampled to measure the high-mode share.
+    #[arg(skip = ToyTrainConfig::default().eval_samples)]
     pub eval_samples: i64,
     /// Critic heads.
+    #[arg(skip = ToyTrainConfig::default().num_critics)]
     pub num_critics: i64,
 }
 
@@ -336,7 +343,7 @@ pub fn train_toy_run(toy: &Toy, algo: Algo, lambda: f64, nsac: &NsacConfig, cfg:
     };
     let device = Device::Cpu;
     let mut agent = DiffusionAgent::new(agent_cfg, 1, 2, device, seed)?;
-    let dev = data.to_device(device);
+    let dev = DeviceData::new(&data, device);
     let mut sampler = EpochSampler::new(data.len(), seed);
     let mut sums: BTreeMap<String, (f64, f64)> = BTreeMap::new();
     for _ in 0..cfg.steps {

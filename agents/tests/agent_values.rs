@@ -4,7 +4,7 @@
 
 use std::sync::Mutex;
 
-use nspg_agents::agent::{AgentConfig, Algo, Batch, DiffusionAgent, TargetReduction};
+use nspg_agents::algo::agent::{AgentConfig, Algo, Batch, DiffusionAgent, TargetReduction};
 use tch::{Device, Kind, Tensor};
 
 static RNG: Mutex<()> = Mutex::new(());

@@ -67,7 +67,7 @@ fn rollout_errors_are_clear() {
     write_actions(&acts, 5, 3, 0.0);
     let (code, _, err) = nspg(&["rollout", "--env", "Hopper-v5", "--kwargs", "{bad", "--actions", a, "--out", o]);
     assert_ne!(code, 0);
-    assert!(err.contains("--kwargs is not valid JSON"), "{err}");
+    assert!(err.contains("--kwargs") && err.contains("not valid JSON"), "{err}");
 
     let (code, _, err) = nspg(&["rollout", "--env", "Hopper-v5", "--actions", a, "--init-state", a, "--out", o]);
     assert_ne!(code, 0);

@@ -5,8 +5,8 @@
 use std::path::Path;
 
 use ndarray::{ArrayD, IxDyn};
-use nspg_agents::data::OfflineData;
-use nspg_agents::generate::{GenerateArgs, convert_qlearning, describe, generate};
+use nspg_agents::behaviour::generate::{GenerateArgs, convert_qlearning, describe, generate};
+use nspg_agents::data::load;
 use nspg_datasets::{Array, read_arrays, write_hdf5, write_npz};
 use nspg_envs::{State, make};
 
@@ -81,7 +81,7 @@ fn time_limit_rows_are_timeouts_and_qlearning_drops_them() {
     let at: Vec<usize> = (0..tout.len()).filter(|&i| tout[i]).collect();
     assert_eq!(at, vec![999, 1999, 2199]);
     assert!(bools(&f["terminals"]).iter().all(|t| !t));
-    let d = OfflineData::from_file(&path).expect("load");
+    let d = load(&path).expect("load");
     // qlearning_dataset: rows 999 and 1999 are timeouts (dropped), and the last row has no successor.
     assert_eq!(d.len(), 2200 - 3);
     assert_eq!(d.trajectory_returns().len(), 3);
@@ -119,15 +119,15 @@ fn qlearning_edge_cases_on_a_fixture_in_both_formats() {
     let (h5, npz) = (dir.path().join("f.hdf5"), dir.path().join("f.npz"));
     write_hdf5(&h5, &fixture(), &[], true).expect("hdf5");
     write_npz(&npz, &fixture(), false).expect("npz");
-    let a = OfflineData::from_file(&h5).expect("hdf5 load");
-    let b = OfflineData::from_file(&npz).expect("npz load");
+    let a = load(&h5).expect("hdf5 load");
+    let b = load(&npz).expect("npz load");
     assert_eq!(a, b, "same arrays, same transitions, whatever the container");
     // Kept: 0→1, 1→2, 2→3 (terminal), 3→4, 5→6. Dropped: row 4 (timeout) and row 6 (last).
     let kept = [0usize, 1, 2, 3, 5];
     assert_eq!(a.len(), kept.len());
     for (t, &i) in kept.iter().enumerate() {
-        assert_eq!(a.obs[t * 2..t * 2 + 2], [i as f32, 10.0 + i as f32], "obs of transition {t}");
-        assert_eq!(a.next_obs[t * 2..t * 2 + 2], [(i + 1) as f32, 11.0 + i as f32], "next obs of transition {t}");
+        assert_eq!(a.observations[t * 2..t * 2 + 2], [i as f32, 10.0 + i as f32], "obs of transition {t}");
+        assert_eq!(a.next_observations[t * 2..t * 2 + 2], [(i + 1) as f32, 11.0 + i as f32], "next obs of transition {t}");
         assert_eq!(a.rewards[t], i as f32);
         assert_eq!(a.terminals[t], i == 2);
     }
@@ -143,17 +143,17 @@ fn bad_files_are_errors_that_name_the_problem() {
     let path = dir.path().join("no_rewards.hdf5");
     let arrays: Vec<_> = fixture().into_iter().filter(|(k, _)| *k != "rewards").collect();
     write_hdf5(&path, &arrays, &[], false).expect("write");
-    let err = OfflineData::from_file(&path).expect_err("missing rewards").to_string();
+    let err = load(&path).expect_err("missing rewards").to_string();
     assert!(err.contains("no_rewards.hdf5") && err.contains("'rewards'") && err.contains("observations"), "{err}");
     let short = dir.path().join("short.hdf5");
     let mut arrays = fixture();
     arrays[3] = ("terminals", Array::Bool(ArrayD::from_elem(IxDyn(&[5]), false)));
     write_hdf5(&short, &arrays, &[], false).expect("write");
-    let err = OfflineData::from_file(&short).expect_err("lengths").to_string();
+    let err = load(&short).expect_err("lengths").to_string();
     assert!(err.contains("lengths differ"), "{err}");
     let junk = dir.path().join("junk.hdf5");
     std::fs::write(&junk, b"\x89HDF\r\n\x1a\n but nothing after the signature").expect("write");
-    let err = OfflineData::from_file(&junk).expect_err("junk").to_string();
+    let err = load(&junk).expect_err("junk").to_string();
     assert!(err.contains("junk.hdf5") && err.contains("HDF5"), "{err}");
     let e = generate(&args("NoSuchEnv-v0", 10, &dir.path().join("x.hdf5"))).expect_err("unknown env").to_string();
     assert!(e.contains("NoSuchEnv-v0"), "{e}");
@@ -189,7 +189,7 @@ fn an_unwritable_output_is_refused_before_any_work() {
     std::fs::write(&file, b"x").expect("write");
     for (out, want) in [(dir.path().to_path_buf(), "is a directory"), (file.join("sub/data.hdf5"), "cannot create the folder")] {
         let t0 = std::time::Instant::now();
-        let args = nspg_agents::generate::GenerateArgs {
+        let args = nspg_agents::behaviour::generate::GenerateArgs {
             env: "Hopper-v5".into(),
             kwargs: serde_json::Value::Null,
             policy: None,
@@ -198,7 +198,7 @@ fn an_unwritable_output_is_refused_before_any_work() {
             seed: 0,
             out: out.clone(),
         };
-        let err = format!("{:#}", nspg_agents::generate::generate(&args).expect_err("refused"));
+        let err = format!("{:#}", nspg_agents::behaviour::generate::generate(&args).expect_err("refused"));
         assert!(err.contains(want) && err.contains(&out.display().to_string()), "{err}");
         assert!(t0.elapsed().as_secs_f64() < 5.0, "the refusal came after collecting");
     }

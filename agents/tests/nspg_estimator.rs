@@ -1,7 +1,7 @@
 //! The production tensor NSPG estimator (`nsac::nspg_estimate`, both forms) against the toy's
 //! analytic ∇Q_noisy, with clean actions drawn from the analytic posterior p̃_k(a | x_k).
 
-use nspg_agents::nsac::{GradientForm, nspg_estimate};
+use nspg_agents::algo::nsac::{GradientForm, nspg_estimate};
 use nspg_agents::toy::{Toy, probe_points};
 use nspg_envs::Rng;
 use tch::{Device, Kind, Tensor};

@@ -5,8 +5,10 @@
 
 use std::path::Path;
 
-use nspg_agents::agent::Algo;
-use nspg_agents::train::{RunConfig, TrainOptions, load_policy, resolve_config, train};
+use nspg_agents::algo::agent::Algo;
+use nspg_agents::checkpoint::load_policy;
+use nspg_agents::config::{RunConfig, resolve_config};
+use nspg_agents::train::{TrainOptions, train};
 
 static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
@@ -42,7 +44,7 @@ fn an_existing_run_is_refused_kept_and_replaced_only_with_force() {
     let _g = lock();
     let dir = tempfile::tempdir().expect("tmp");
     let data = dir.path().join("hopper.hdf5");
-    nspg_agents::quickstart::random_dataset("Hopper-v5", 300, 0, &data).expect("collect");
+    nspg_agents::cmd::quickstart::random_dataset("Hopper-v5", 300, 0, &data).expect("collect");
     let run = dir.path().join("run");
     train(&config(&data, 12, &[]).expect("cfg"), &run, quiet()).expect("first run");
     let metrics = std::fs::read_to_string(run.join("metrics.jsonl")).expect("metrics");

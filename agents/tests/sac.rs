@@ -1,8 +1,9 @@
 //! SAC for behaviour policies: it learns a small control task, its snapshots reload to the same
 //! actions, and a snapshot drives `nspg dataset generate`.
 
-use nspg_agents::policy::{Policy, load_any};
-use nspg_agents::sac::{SacConfig, SacPolicy, SacRunConfig, train_sac};
+use nspg_agents::behaviour::load_any;
+use nspg_agents::behaviour::sac::{SacConfig, SacPolicy, SacRunConfig, train_sac};
+use nspg_agents::eval::policy::Policy;
 use nspg_envs::{BoxSpace, DType, Env, EnvSpec, Info, ResetOptions, Rng, State, Step};
 
 /// A point on a line driven towards a goal: obs (x, goal), x ← clip(x + 0.1·a), reward −|x − goal|,
@@ -142,7 +143,7 @@ fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
     cfg.eval_episodes = 1;
     let s = train_sac(&make, &cfg, dir.path(), true).expect("train");
     let out = dir.path().join("hopper-sac.hdf5");
-    let args = nspg_agents::generate::GenerateArgs {
+    let args = nspg_agents::behaviour::generate::GenerateArgs {
         env: "hopper-medium-v2".into(),
         kwargs: serde_json::Value::Null,
         steps: 300,
@@ -151,13 +152,14 @@ fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
         noise: 0.0,
         out: out.clone(),
     };
-    let g = nspg_agents::generate::generate(&args).expect("generate");
+    let g = nspg_agents::behaviour::generate::generate(&args).expect("generate");
     assert!(g.behaviour.contains("step-000000600"), "{}", g.behaviour);
     let f = nspg_datasets::read_arrays(&out).expect("read");
     assert_eq!(f["actions"].shape(), &[300, 3]);
     // Same seed, same file: the Gaussian's samples are seeded.
     let again = dir.path().join("again.hdf5");
-    nspg_agents::generate::generate(&nspg_agents::generate::GenerateArgs { out: again.clone(), ..args.clone() }).expect("again");
+    nspg_agents::behaviour::generate::generate(&nspg_agents::behaviour::generate::GenerateArgs { out: again.clone(), ..args.clone() })
+        .expect("again");
     assert_eq!(nspg_datasets::read_arrays(&again).expect("read")["actions"], f["actions"]);
     // A snapshot with a broken sac.json names the file.
     let broken = dir.path().join("broken");
@@ -166,7 +168,7 @@ fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
     std::fs::write(broken.join("sac.json"), "{not json").expect("write");
     let err = load_any(&broken).expect_err("broken").to_string();
     assert!(err.contains("sac.json"), "{err}");
-    let wrong = nspg_agents::generate::GenerateArgs { env: "Ant-v5".into(), ..args };
-    let err = nspg_agents::generate::generate(&wrong).expect_err("dims").to_string();
+    let wrong = nspg_agents::behaviour::generate::GenerateArgs { env: "Ant-v5".into(), ..args };
+    let err = nspg_agents::behaviour::generate::generate(&wrong).expect_err("dims").to_string();
     assert!(err.contains("Ant-v5") && err.contains("obs dim 11"), "{err}");
 }

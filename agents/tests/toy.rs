@@ -1,8 +1,8 @@
 //! The paper's toy example: the NSPG Monte-Carlo estimator against the analytic gradient, and the
 //! ordering of the high-value-mode share that is observed robustly (guided > BC).
 
-use nspg_agents::agent::Algo;
-use nspg_agents::nsac::{McLastStep, NsacConfig};
+use nspg_agents::algo::agent::Algo;
+use nspg_agents::algo::nsac::{McLastStep, NsacConfig};
 use nspg_agents::toy::{Toy, ToyTrainConfig, estimator_error, mc_check, train_toy, train_toy_run};
 
 #[test]

@@ -3,8 +3,9 @@
 
 use std::path::Path;
 
-use nspg_agents::agent::Algo;
-use nspg_agents::train::{RunConfig, TrainOptions, resolve_config, train};
+use nspg_agents::algo::agent::Algo;
+use nspg_agents::config::{RunConfig, resolve_config};
+use nspg_agents::train::{TrainOptions, train};
 
 /// libtorch's generator is process-global: tests that train take this lock so that runs in
 /// parallel test threads do not draw from each other's stream.
@@ -17,7 +18,7 @@ fn lock() -> std::sync::MutexGuard<'static, ()> {
 /// A small random-policy Hopper dataset (the quickstart's generator, D4RL HDF5 layout).
 fn hopper_dataset(dir: &Path, n: usize) -> std::path::PathBuf {
     let path = dir.join("hopper.hdf5");
-    nspg_agents::quickstart::random_dataset("Hopper-v5", n, 0, &path).expect("collect");
+    nspg_agents::cmd::quickstart::random_dataset("Hopper-v5", n, 0, &path).expect("collect");
     path
 }
 
@@ -61,9 +62,9 @@ fn a_run_writes_its_directory_and_a_final_score() {
     let n = std::fs::read_dir(run.join("checkpoints")).expect("ls").filter(|e| e.as_ref().is_ok_and(|e| e.path().is_dir())).count();
     assert_eq!(n, 2);
     // The run directory is a policy: it acts like the trained agent and drives `nspg render`.
-    let agent = nspg_agents::train::load_policy(&run).expect("policy");
+    let agent = nspg_agents::checkpoint::load_policy(&run).expect("policy");
     assert_eq!((agent.obs_dim, agent.act_dim, agent.step), (11, 3, 40));
-    let args = nspg_agents::render::RenderArgs {
+    let args = nspg_agents::cmd::render::RenderArgs {
         env: "Hopper-v5".into(),
         kwargs: serde_json::json!({"width": 32, "height": 32, "render_quality": "fast"}),
         seed: 0,
@@ -74,13 +75,13 @@ fn a_run_writes_its_directory_and_a_final_score() {
         png_dir: None,
         fps: None,
     };
-    let (frames, _) = nspg_agents::render::record_episode(&args).expect("render with policy");
+    let (frames, _) = nspg_agents::cmd::render::record_episode(&args).expect("render with policy");
     assert!(!frames.is_empty() && frames[0].width == 32);
-    let bad = nspg_agents::render::RenderArgs { env: "Ant-v5".into(), ..args };
-    let err = nspg_agents::render::record_episode(&bad).expect_err("dims").to_string();
+    let bad = nspg_agents::cmd::render::RenderArgs { env: "Ant-v5".into(), ..args };
+    let err = nspg_agents::cmd::render::record_episode(&bad).expect_err("dims").to_string();
     assert!(err.contains("obs dim 11") && err.contains("Ant-v5"), "{err}");
     // ... and a behaviour policy for `nspg dataset generate`, with and without noise.
-    let gen_args = |noise: f64, out: &str| nspg_agents::generate::GenerateArgs {
+    let gen_args = |noise: f64, out: &str| nspg_agents::behaviour::generate::GenerateArgs {
         env: "Hopper-v5".into(),
         kwargs: serde_json::Value::Null,
         steps: 60,
@@ -89,9 +90,9 @@ fn a_run_writes_its_directory_and_a_final_score() {
         noise,
         out: dir.path().join(out),
     };
-    let s = nspg_agents::generate::generate(&gen_args(0.0, "p.hdf5")).expect("policy data");
+    let s = nspg_agents::behaviour::generate::generate(&gen_args(0.0, "p.hdf5")).expect("policy data");
     assert!(s.behaviour.starts_with("policy:"), "{}", s.behaviour);
-    nspg_agents::generate::generate(&gen_args(0.3, "pn.hdf5")).expect("noisy policy data");
+    nspg_agents::behaviour::generate::generate(&gen_args(0.3, "pn.hdf5")).expect("noisy policy data");
     let actions = |f: &str| match &nspg_datasets::read_arrays(&dir.path().join(f)).expect("read")["actions"] {
         nspg_datasets::Array::F32(a) => a.iter().copied().collect::<Vec<f32>>(),
         _ => panic!("actions are float32"),
@@ -100,8 +101,8 @@ fn a_run_writes_its_directory_and_a_final_score() {
     assert!(noisy.iter().chain(&clean).all(|a| (-1.0..=1.0).contains(a)), "actions stay in the box");
     // The first observation is the same (same seed): the policy's action and its noisy version differ.
     assert_ne!(clean[..3], noisy[..3]);
-    let wrong = nspg_agents::generate::GenerateArgs { env: "Ant-v5".into(), ..gen_args(0.0, "w.hdf5") };
-    let err = nspg_agents::generate::generate(&wrong).expect_err("dims").to_string();
+    let wrong = nspg_agents::behaviour::generate::GenerateArgs { env: "Ant-v5".into(), ..gen_args(0.0, "w.hdf5") };
+    let err = nspg_agents::behaviour::generate::generate(&wrong).expect_err("dims").to_string();
     assert!(err.contains("obs dim 11") && err.contains("Ant-v5"), "{err}");
 }
 
@@ -192,7 +193,7 @@ fn presets_follow_the_paper_and_overrides_win() {
     let dac = resolve_config(Algo::Dac, "hopper-medium-expert-v2", None, &[]).expect("dac");
     assert_eq!(dac.agent.algo, Algo::Dac);
     assert_eq!((dac.agent.dac.eta_lr, dac.agent.dac.bc_threshold, dac.agent.rho), (0.001, 0.05, 1.5));
-    for (algo, task) in nspg_agents::train::preset_names() {
+    for (algo, task) in nspg_agents::config::preset_names() {
         let a: Algo = algo.parse().expect("algo");
         resolve_config(a, task, None, &[]).unwrap_or_else(|e| panic!("{algo}/{task}: {e:#}"));
     }

@@ -37,6 +37,31 @@ impl Transitions {
     pub fn is_empty(&self) -> bool {
         self.rewards.is_empty()
     }
+
+    /// Clips actions to ±(1 − eps) (every offline-RL reference does before training: the
+    /// diffusion targets live in (−1, 1)).
+    pub fn clip_actions(&mut self, eps: f32) {
+        let lim = 1.0 - eps;
+        self.actions.iter_mut().for_each(|a| *a = a.clamp(-lim, lim));
+    }
+
+    /// Returns of the trajectories (split at episode ends; a last unfinished one counts if its
+    /// return is not 0).
+    pub fn trajectory_returns(&self) -> Vec<f64> {
+        let mut out = Vec::new();
+        let mut acc = 0.0;
+        for (r, end) in self.rewards.iter().zip(&self.episode_ends) {
+            acc += f64::from(*r);
+            if *end {
+                out.push(acc);
+                acc = 0.0;
+            }
+        }
+        if acc != 0.0 {
+            out.push(acc);
+        }
+        out
+    }
 }
 
 fn invalid(path: &Path, message: impl Into<String>) -> DatasetError {

@@ -1,7 +1,7 @@
 //! envs → agents::rollout → datasets: a recorded trajectory reads back exactly as the env ran.
 
 use ndarray::Array2;
-use nspg_agents::rollout::{run_episode, write_trajectory};
+use nspg_agents::cmd::rollout::{run_episode, write_trajectory};
 use nspg_datasets::{Array, read_npz};
 use nspg_envs::make;
 use nspg_tests::{direct_observations, random_actions};
@@ -35,8 +35,8 @@ fn trajectory_file_matches_a_direct_run() {
 #[test]
 fn quickstart_writes_datasets_and_a_report() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let q = nspg_agents::quickstart::QuickstartConfig { transitions: 300, train_steps: 30, eval_episodes: 1, seed: 1 };
-    let md = nspg_agents::quickstart::quickstart(dir.path(), &q).expect("quickstart");
+    let q = nspg_agents::cmd::quickstart::QuickstartConfig { transitions: 300, train_steps: 30, eval_episodes: 1, seed: 1 };
+    let md = nspg_agents::cmd::quickstart::quickstart(dir.path(), &q).expect("quickstart");
     assert!(
         md.contains("hopper-random-v2") && md.contains("hopper-medium-v2") && md.contains("steps/s") && md.contains("final score"),
         "{md}"

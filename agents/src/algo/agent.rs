@@ -14,11 +14,11 @@ use std::collections::BTreeMap;
 
 use tch::{Device, Kind, Tensor, nn::VarStore};
 
-use crate::dac::{DacConfig, DacError, critic_gradient_at_latent, dual_ascent};
-use crate::diffusion::{DiffusionError, ReverseOptions, Sampler, VpSchedule, reverse_sorted, sample_from_noise, sorted_steps};
-use crate::nets::{Critic, EpsNet};
-use crate::nsac::{McActor, NsacConfig, nspg_guidance};
-use crate::optim::{AdamW, AdamWConfig, ema_update};
+use crate::algo::dac::{DacConfig, DacError, critic_gradient_at_latent, dual_ascent};
+use crate::algo::nsac::{McActor, NsacConfig, nspg_guidance};
+use crate::nn::diffusion::{DiffusionError, ReverseOptions, Sampler, VpSchedule, reverse_sorted, sample_from_noise, sorted_steps};
+use crate::nn::nets::{Critic, EpsNet};
+use crate::nn::optim::{AdamW, AdamWConfig, ema_update};
 
 /// The algorithm: which guidance term the actor loss uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -30,6 +30,17 @@ pub enum Algo {
     Dac,
     /// Diffusion behaviour cloning: no critic, no guidance, one policy sample per action.
     Bc,
+}
+
+impl Algo {
+    /// The lowercase name used in presets, run folders and flags.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::Nsac => "nsac",
+            Algo::Dac => "dac",
+            Algo::Bc => "bc",
+        }
+    }
 }
 
 impl std::str::FromStr for Algo {
@@ -170,7 +181,11 @@ pub struct Batch {
     pub masks: Tensor,
 }
 
-/// Metrics of one update, by name (`losses/*`, `stats/*`).
+/// Metrics of one update, by name. One vocabulary for NSAC, DAC, BC and SAC: `losses/<term>`
+/// (what an optimiser minimised: `critic`, `actor`, `bc`, `guidance`, `alpha`), `stats/<name>`
+/// (diagnostics: Q on data and on sampled actions, gradient norms, η, α, entropy, episode
+/// returns while collecting), and `eval/<name>` rows (`score`, `return`, `length`) written by
+/// the training loops.
 pub type Metrics = BTreeMap<String, f64>;
 
 /// A dimension mismatch or invalid setting.

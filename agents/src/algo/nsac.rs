@@ -18,8 +18,8 @@
 
 use tch::Tensor;
 
-use crate::diffusion::{DiffusionError, ReverseOptions, VpSchedule, reverse_sorted};
-use crate::nets::{Critic, EpsNet};
+use crate::nn::diffusion::{DiffusionError, ReverseOptions, VpSchedule, reverse_sorted};
+use crate::nn::nets::{Critic, EpsNet};
 
 /// Which form of ĝ to compute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -121,7 +121,7 @@ pub fn mc_actions(
 }
 
 /// ĝ for a batch of latents `x_k` at (sorted) steps `k` with row counts `counts` (see
-/// [`crate::diffusion::reverse_sorted`]). Runs under no_grad; the result is a constant for the actor.
+/// [`crate::nn::diffusion::reverse_sorted`]). Runs under no_grad; the result is a constant for the actor.
 #[allow(clippy::too_many_arguments)]
 pub fn nspg_guidance(
     actor: &EpsNet,
@@ -168,7 +168,7 @@ mod tests {
         let (s, x) = (Tensor::randn([b, 2], f), Tensor::randn([b, 2], f));
         let k = Tensor::ones([b, 1], (Kind::Int64, Device::Cpu));
         let counts = [b, b, 0, 0, 0, 0];
-        let opts = ReverseOptions::new(crate::diffusion::Sampler::Ddpm, true, 1.0);
+        let opts = ReverseOptions::new(crate::nn::diffusion::Sampler::Ddpm, true, 1.0);
         let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &x, &k, &counts, &NsacConfig::default(), opts).expect("guidance");
         assert_eq!(g.abs().max().double_value(&[]), 0.0);
         assert_eq!(stats.adv_abs, 0.0);

@@ -36,7 +36,7 @@ impl Activation {
 }
 
 /// Xavier-uniform bound for a (fan_in, fan_out) kernel (Flax's `xavier_uniform`).
-fn xavier(fan_in: i64, fan_out: i64) -> Init {
+pub(crate) fn xavier(fan_in: i64, fan_out: i64) -> Init {
     let b = (6.0 / (fan_in + fan_out) as f64).sqrt();
     Init::Uniform { lo: -b, up: b }
 }

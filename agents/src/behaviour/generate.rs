@@ -29,8 +29,8 @@ use nspg_datasets::{Array, read_arrays, write_hdf5, write_npz};
 use nspg_envs::{Env, ResetOptions, Rng, make};
 use serde::Serialize;
 
-use crate::data::OfflineData;
-use crate::policy::{Policy, act_one, check_dims, load_any};
+use crate::behaviour::load_any;
+use crate::eval::policy::{Policy, act_one, check_dims};
 
 /// The container format of a written dataset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -50,22 +50,29 @@ impl Format {
 }
 
 /// What `nspg dataset generate` collects.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct GenerateArgs {
-    /// The registered env id (a D4RL id such as `hopper-random-v2` applies its variant).
+    /// The registered env id, e.g. hopper-random-v2 (D4RL ids apply their v2 variant) or Hopper-v5.
+    #[arg(long)]
     pub env: String,
-    /// Keyword arguments of the env (a JSON object or null).
+    /// Keyword arguments of the env as a JSON object.
+    #[arg(long, default_value = "{}", value_parser = crate::cmd::parse_json)]
     pub kwargs: serde_json::Value,
     /// Steps (rows) to collect.
+    #[arg(long, default_value_t = 100_000)]
     pub steps: usize,
     /// Seed of the first reset and of the behaviour's randomness.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// A trained agent: a SAC snapshot (`nspg sac`, sampled from its Gaussian) or a `nspg train`
-    /// run or checkpoint directory; uniform random actions without it.
+    /// A trained agent: a SAC snapshot (OUT/policies/step-N of `nspg sac`, sampled from its
+    /// Gaussian) or a `nspg train` run/checkpoint directory; uniform random actions without it.
+    #[arg(long)]
     pub policy: Option<PathBuf>,
     /// Standard deviation of Gaussian noise added to the policy's actions (then clipped to the action box).
+    #[arg(long, default_value_t = 0.0)]
     pub noise: f64,
-    /// Output file; `.npz` writes npz, anything else HDF5.
+    /// Output file: .hdf5 (D4RL layout) or .npz (same keys).
+    #[arg(long)]
     pub out: PathBuf,
 }
 
@@ -323,7 +330,7 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
     for (k, v) in &attrs {
         let _ = writeln!(out, "  @{k} = {v}");
     }
-    let data = OfflineData::from_arrays(path, &arrays)?;
+    let data = crate::data::from_arrays(path, &arrays)?;
     let returns = data.trajectory_returns();
     let mean = returns.iter().sum::<f64>() / returns.len().max(1) as f64;
     let (lo, hi) = returns.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| (a.min(r), b.max(r)));
@@ -357,13 +364,13 @@ fn dtype_name(a: &Array) -> &'static str {
 /// `episode_ends`) of any dataset file as a compressed `.npz`.
 pub fn convert_qlearning(input: &Path, out: &Path) -> anyhow::Result<usize> {
     // The file's own action values: no training-time clipping in an export.
-    let d = OfflineData::from_arrays_unclipped(input, &read_arrays(input)?)?;
+    let d = nspg_datasets::d4rl::qlearning(input, &read_arrays(input)?)?;
     let n = d.len();
     let f32_2d = |v: Vec<f32>, dim: usize| -> anyhow::Result<Array> { Ok(Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, dim]), v)?)) };
     let list = vec![
-        ("observations", f32_2d(d.obs, d.obs_dim)?),
+        ("observations", f32_2d(d.observations, d.obs_dim)?),
         ("actions", f32_2d(d.actions, d.act_dim)?),
-        ("next_observations", f32_2d(d.next_obs, d.obs_dim)?),
+        ("next_observations", f32_2d(d.next_observations, d.obs_dim)?),
         ("rewards", Array::F32(Array1::from(d.rewards).into_dyn())),
         ("terminals", Array::Bool(Array1::from(d.terminals).into_dyn())),
         ("episode_ends", Array::Bool(Array1::from(d.episode_ends).into_dyn())),
@@ -373,7 +380,7 @@ pub fn convert_qlearning(input: &Path, out: &Path) -> anyhow::Result<usize> {
 }
 
 /// The Python reference of `nspg bench dataset` (Gymnasium + h5py doing the same collection).
-const PY_DATASET_SCRIPT: &str = include_str!("../benches/dataset_python.py");
+const PY_DATASET_SCRIPT: &str = include_str!("../../benches/dataset_python.py");
 
 /// One row of `nspg bench dataset`.
 #[derive(Debug, Clone, Serialize)]

@@ -6,8 +6,7 @@ use std::path::Path;
 
 use tch::Tensor;
 
-use crate::agent::DiffusionAgent;
-use crate::sac::SacPolicy;
+use crate::algo::agent::DiffusionAgent;
 
 /// A policy: a batch of observations (B, obs_dim) in, actions (B, act_dim) in [-1, 1] out.
 pub trait Policy: std::fmt::Debug {
@@ -31,22 +30,6 @@ impl Policy for DiffusionAgent {
     /// The evaluation protocol's selection (candidates, argmax of the target Q).
     fn act(&self, obs: &Tensor) -> Tensor {
         DiffusionAgent::act(self, obs)
-    }
-}
-
-/// Loads a policy from `path`: a SAC snapshot (`sac.json` + `actor.ot`), or a `nspg train` run
-/// or checkpoint directory.
-pub fn load_any(path: &Path) -> anyhow::Result<Box<dyn Policy>> {
-    if SacPolicy::is_sac_policy(path) || path.join("sac.json").is_file() {
-        Ok(Box::new(SacPolicy::load(path)?))
-    } else if path.join("tensors.ot").is_file() || path.join("checkpoints").is_dir() {
-        Ok(Box::new(crate::train::load_policy(path)?))
-    } else {
-        anyhow::bail!(
-            "{}: {}not a policy: not a SAC snapshot (sac.json + actor.ot), not a checkpoint (tensors.ot) nor a run directory (checkpoints/)",
-            path.display(),
-            if path.exists() { "" } else { "does not exist, so " }
-        )
     }
 }
 

@@ -9,23 +9,30 @@ use nspg_datasets::{Array, read_npy_f64, read_npz, write_npz};
 use nspg_envs::{Env, InfoValue, ResetOptions, State, make};
 use serde_json::Value;
 
-/// What to replay.
-#[derive(Debug, Clone)]
+/// What to replay (the arguments of `nspg rollout`).
+#[derive(Debug, Clone, clap::Args)]
 pub struct RolloutArgs {
-    /// The registered env id.
+    /// The registered env id, e.g. Hopper-v5.
+    #[arg(long)]
     pub env: String,
-    /// Keyword arguments (a JSON object).
+    /// Keyword arguments as a JSON object, e.g. '{"ctrl_cost_weight": 0.1}'.
+    #[arg(long, default_value = "{}", value_parser = crate::cmd::parse_json)]
     pub kwargs: Value,
     /// The reset seed.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// A float64 `.npy` file of shape (steps, action_dim).
+    #[arg(long)]
     pub actions: PathBuf,
     /// An optional `.npz` to start from instead of the seeded reset state: `qpos` and `qvel`,
     /// or the full state (`init/<key>` as this command writes it, or the same keys unprefixed).
+    #[arg(long)]
     pub init_state: Option<PathBuf>,
-    /// Gymnasium's reset `options` (`task_id` for OGBench's evaluation tasks).
+    /// Gymnasium's reset `options` as a JSON object, e.g. '{"task_id": 3}'.
+    #[arg(long, default_value = "{}", value_parser = parse_reset_options)]
     pub reset_options: ResetOptions,
-    /// Where to write the trajectory `.npz`.
+    /// Where to write the trajectory `.npz` (keys obs, reward, terminated, truncated, qpos, qvel, info/*).
+    #[arg(long)]
     pub out: PathBuf,
 }
 
@@ -241,6 +248,13 @@ pub fn parse_reset_options(json: &str) -> anyhow::Result<ResetOptions> {
         }
     }
     Ok(out)
+}
+
+/// `nspg rollout`: replays the actions and reports what it wrote.
+pub fn run(args: &RolloutArgs) -> anyhow::Result<()> {
+    let t = rollout(args)?;
+    eprintln!("wrote {} steps to {}", t.reward.len(), args.out.display());
+    Ok(())
 }
 
 /// The whole `nspg rollout` command.

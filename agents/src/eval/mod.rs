@@ -2,12 +2,14 @@
 //! `DiffusionAgent::act` (N_a candidates, argmax of the ensemble-mean target Q, clipped to
 //! [-1, 1]), D4RL-normalised score where the task has reference scores, else the mean return.
 
+pub mod policy;
+
 use nspg_envs::{Env, VectorEnv, make, normalized_score};
 use tch::Device;
 
-use crate::agent::DiffusionAgent;
+use crate::algo::agent::DiffusionAgent;
 use crate::data::obs_tensor;
-use crate::policy::Policy;
+use policy::Policy;
 
 /// The outcome of one evaluation.
 #[derive(Debug, Clone, serde::Serialize)]

@@ -6,11 +6,11 @@
 //! run directory.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use nspg_datasets::read_arrays;
 
-use crate::generate::{DatasetSummary, GenerateArgs, generate};
+use crate::behaviour::generate::{DatasetSummary, GenerateArgs, generate};
 
 /// A random-policy dataset of `env` in D4RL's layout (HDF5 or, for a `.npz` path, npz).
 pub fn random_dataset(env: &str, steps: usize, seed: u64, path: &Path) -> anyhow::Result<DatasetSummary> {
@@ -28,9 +28,9 @@ pub fn random_dataset(env: &str, steps: usize, seed: u64, path: &Path) -> anyhow
 
 /// The committed Hopper SAC snapshot behind the quickstart's medium dataset
 /// (`agents/behaviour/hopper-sac-medium/`, made as its README says).
-const HOPPER_MEDIUM_ACTOR: &[u8] = include_bytes!("../behaviour/hopper-sac-medium/actor.ot");
+const HOPPER_MEDIUM_ACTOR: &[u8] = include_bytes!("../../behaviour/hopper-sac-medium/actor.ot");
 /// Its `sac.json` (config, dimensions, training step and evaluation return).
-const HOPPER_MEDIUM_META: &str = include_str!("../behaviour/hopper-sac-medium/sac.json");
+const HOPPER_MEDIUM_META: &str = include_str!("../../behaviour/hopper-sac-medium/sac.json");
 
 /// Writes the committed Hopper SAC behaviour policy into `dir`, a `--policy` directory, and
 /// returns its recorded (training step, evaluation return).
@@ -43,16 +43,39 @@ pub fn write_hopper_medium_policy(dir: &Path) -> anyhow::Result<(u64, f64)> {
 }
 
 /// Quickstart sizes.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, clap::Args)]
 pub struct QuickstartConfig {
     /// Transitions collected per env.
+    #[arg(long, default_value_t = QuickstartConfig::default().transitions)]
     pub transitions: usize,
     /// NSAC gradient steps (0 skips training).
+    #[arg(long, default_value_t = QuickstartConfig::default().train_steps)]
     pub train_steps: i64,
     /// Evaluation episodes per evaluation.
+    #[arg(long, default_value_t = QuickstartConfig::default().eval_episodes)]
     pub eval_episodes: usize,
     /// Seed.
+    #[arg(long, default_value_t = QuickstartConfig::default().seed)]
     pub seed: u64,
+}
+
+/// Arguments of `nspg quickstart`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct QuickstartArgs {
+    /// Output folder.
+    #[arg(long, default_value = "runs/quickstart")]
+    pub out: PathBuf,
+    /// The sizes.
+    #[command(flatten)]
+    pub sizes: QuickstartConfig,
+}
+
+/// `nspg quickstart`: runs the job and prints the report.
+pub fn run(args: &QuickstartArgs) -> anyhow::Result<()> {
+    let md = quickstart(&args.out, &args.sizes)?;
+    println!("{md}");
+    println!("report: {}", args.out.join("report.md").display());
+    Ok(())
 }
 
 impl Default for QuickstartConfig {
@@ -62,7 +85,7 @@ impl Default for QuickstartConfig {
 }
 
 /// The NSAC config of the quickstart: the paper's algorithm with CPU-sized networks.
-pub fn quick_nsac_config(dataset: &Path, task: &str, q: &QuickstartConfig) -> anyhow::Result<crate::train::RunConfig> {
+pub fn quick_nsac_config(dataset: &Path, task: &str, q: &QuickstartConfig) -> anyhow::Result<crate::config::RunConfig> {
     let sets = vec![
         "agent.hidden_dims=[128, 128, 128]".to_string(),
         "agent.num_critics=5".into(),
@@ -81,7 +104,7 @@ pub fn quick_nsac_config(dataset: &Path, task: &str, q: &QuickstartConfig) -> an
         format!("train.checkpoint_every={}", q.train_steps.max(1)),
         "train.reward_tune=\"iql_locomotion\"".into(),
     ];
-    crate::train::resolve_config(crate::agent::Algo::Nsac, task, None, &sets)
+    crate::config::resolve_config(crate::algo::agent::Algo::Nsac, task, None, &sets)
 }
 
 /// Runs the quickstart into `out_dir` and returns the report's Markdown.
@@ -144,7 +167,7 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
         let _ = writeln!(train_md, "- learning curves: `{}`", run_dir.join("curves.png").display());
         train_json = serde_json::to_value(&summary)?;
     }
-    let bench = crate::bench::bench_envs(&[], 2000, 1, false)?;
+    let bench = crate::cmd::bench::bench_envs(&[], 2000, 1, false)?;
     let mut md = String::from("# nspg quickstart report\n\n## Datasets\n\n");
     md += "D4RL layout (HDF5: observations, actions, rewards, terminals, timeouts, infos/qpos, infos/qvel), made by `nspg dataset generate`: uniform random actions for the four envs, and the committed SAC behaviour policy for hopper-medium-v2.\n\n";
     md += "| env | transitions | episodes | mean return | D4RL score | file |\n|---|---|---|---|---|---|\n";
@@ -155,7 +178,7 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
     }
     md += &train_md;
     md += "\n## Env speed (one short run, no reference; see `nspg bench envs`)\n\n";
-    md += &crate::bench::env_table(&bench);
+    md += &crate::cmd::bench::env_table(&bench);
     std::fs::write(out_dir.join("report.md"), &md)?;
     let json = serde_json::json!({"datasets": summaries, "training": train_json, "bench": bench});
     std::fs::write(out_dir.join("report.json"), serde_json::to_string_pretty(&json)?)?;

@@ -3,7 +3,7 @@
 
 use tch::{Device, Kind, Tensor};
 
-use crate::nets::EpsNet;
+use crate::nn::nets::EpsNet;
 
 /// DAC's VP schedule: `beta_t = 1 - exp(-b_min/T - (b_max - b_min)(2t - 1)/(2T^2))`, t = 1..T,
 /// with index 0 prepended (β_0 = 0, ᾱ_0 = 1), so arrays are indexed by the integer step.

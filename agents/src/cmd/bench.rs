@@ -1,5 +1,6 @@
-//! `nspg bench envs`: single-env steps/s beside the raw MuJoCo bound and beside Gymnasium,
-//! measured in the same run and printed as ratios.
+//! `nspg bench`: single-env steps/s beside the raw MuJoCo bound and beside Gymnasium (`envs`),
+//! ms per update beside PyTorch (`update`), dataset generation (`dataset`) and render frames/s
+//! (`render`), each measured beside its reference in the same run and printed as ratios.
 
 use std::time::Instant;
 
@@ -10,7 +11,7 @@ use nspg_envs::{Env, EnvSpec, ResetOptions, Rng, State, registration};
 use serde::Serialize;
 
 /// The Gymnasium reference measurement script (run with the project's Python).
-const GYM_SCRIPT: &str = include_str!("../benches/gym_envs.py");
+const GYM_SCRIPT: &str = include_str!("../../benches/gym_envs.py");
 
 /// One row of the env benchmark.
 #[derive(Debug, Clone, Serialize)]
@@ -239,18 +240,18 @@ pub struct UpdateBenchRow {
     pub ratio_to_dac: Option<f64>,
 }
 
-fn time_updates(cfg: crate::agent::AgentConfig, device: tch::Device, warmup: usize, iters: usize) -> anyhow::Result<f64> {
-    use crate::data::{EpochSampler, bandit};
+fn time_updates(cfg: crate::algo::agent::AgentConfig, device: tch::Device, warmup: usize, iters: usize) -> anyhow::Result<f64> {
+    use crate::data::{DeviceData, EpochSampler, bandit};
     let (obs_dim, act_dim, n) = (17usize, 6usize, 4096usize);
     let mut rng = Rng::seed_from_u64(1);
     let acts: Vec<f32> = (0..n * act_dim).map(|_| rng.uniform(-0.99, 0.99) as f32).collect();
     let rewards: Vec<f32> = (0..n).map(|_| rng.uniform(0.0, 1.0) as f32).collect();
     let mut data = bandit(obs_dim, act_dim, acts, rewards);
-    data.obs.iter_mut().chain(data.next_obs.iter_mut()).for_each(|x| *x = rng.standard_normal() as f32);
+    data.observations.iter_mut().chain(data.next_observations.iter_mut()).for_each(|x| *x = rng.standard_normal() as f32);
     data.terminals.iter_mut().for_each(|t| *t = false);
-    let dev = data.to_device(device);
+    let dev = DeviceData::new(&data, device);
     let mut sampler = EpochSampler::new(n, 0);
-    let mut agent = crate::agent::DiffusionAgent::new(cfg, obs_dim as i64, act_dim as i64, device, 0)?;
+    let mut agent = crate::algo::agent::DiffusionAgent::new(cfg, obs_dim as i64, act_dim as i64, device, 0)?;
     let mut times = Vec::with_capacity(iters);
     for i in 0..warmup + iters {
         let batch = dev.batch(&sampler.next_batch(256));
@@ -270,7 +271,7 @@ fn time_updates(cfg: crate::agent::AgentConfig, device: tch::Device, warmup: usi
 /// ms per update for NSAC with N ∈ `ns` and for DAC, with the paper's networks and batch 256, on
 /// the CPU (and CUDA when libtorch sees a GPU).
 pub fn bench_update(ns: &[i64], iters: usize, threads: i32) -> anyhow::Result<Vec<UpdateBenchRow>> {
-    use crate::agent::{AgentConfig, Algo};
+    use crate::algo::agent::{AgentConfig, Algo};
     if threads > 0 {
         tch::set_num_threads(threads);
     }
@@ -315,6 +316,112 @@ pub fn update_table(rows: &[UpdateBenchRow]) -> String {
 /// The same DAC update written in PyTorch (`agents/benches/torch_dac.py`), timed in a Python
 /// subprocess of the project's interpreter; needs `torch` importable there.
 pub fn torch_dac_reference(iters: usize, threads: i32) -> anyhow::Result<f64> {
-    const SCRIPT: &str = include_str!("../benches/torch_dac.py");
+    const SCRIPT: &str = include_str!("../../benches/torch_dac.py");
     crate::python::run_json_script(SCRIPT, &[iters.to_string(), threads.to_string()], &[], "ms_per_update")
+}
+
+/// The `nspg bench` subcommands.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum BenchCommand {
+    /// Single-env steps/s beside the raw mj_step bound and Gymnasium (same run).
+    Envs {
+        /// Env ids to run (default: the four v5 locomotion envs; OGBench state ids such as
+        /// cube-single-v0 are measured against ogbench 1.2.2).
+        #[arg(long)]
+        env: Vec<String>,
+        /// Steps per measurement.
+        #[arg(long, default_value_t = 10000)]
+        steps: usize,
+        /// Measurements per env (the best is reported).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Skip the Gymnasium reference.
+        #[arg(long)]
+        no_reference: bool,
+        /// Also write the rows as JSON here.
+        #[arg(long)]
+        json: Option<std::path::PathBuf>,
+    },
+    /// ms per update of NSAC (N = 2, 4, 8, 16) and DAC with the paper's networks, batch 256.
+    Update {
+        /// Timed updates per row.
+        #[arg(long, default_value_t = 20)]
+        iters: usize,
+        /// libtorch threads (1 = the single-thread comparison).
+        #[arg(long, default_value_t = 1)]
+        threads: i32,
+        /// Skip the PyTorch reference.
+        #[arg(long)]
+        no_reference: bool,
+    },
+    /// Dataset generation steps/s (random actions, collect + HDF5 write) beside Gymnasium + h5py.
+    Dataset {
+        /// Steps per dataset.
+        #[arg(long, default_value_t = 20_000)]
+        steps: usize,
+        /// Measurements per env (the best is reported).
+        #[arg(long, default_value_t = 2)]
+        repeats: usize,
+        /// Skip the Python reference.
+        #[arg(long)]
+        no_reference: bool,
+    },
+    /// Render frames/s (64×64, 256×256; reference and fast presets) beside Python's mujoco.Renderer.
+    Render {
+        /// The env for the single-env rows.
+        #[arg(long, default_value = "Hopper-v5")]
+        env: String,
+        /// Seconds per measurement.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+        /// Skip the Python reference.
+        #[arg(long)]
+        no_reference: bool,
+        /// Also write the rows as JSON here.
+        #[arg(long)]
+        json: Option<std::path::PathBuf>,
+    },
+}
+
+/// Runs one benchmark and prints its table.
+pub fn run(what: BenchCommand) -> anyhow::Result<()> {
+    match what {
+        BenchCommand::Envs { env, steps, repeats, no_reference, json } => {
+            let rows = bench_envs(&env, steps, repeats.max(1), !no_reference)?;
+            print!("{}", env_table(&rows));
+            if let Some(path) = json {
+                crate::cmd::write_json(&path, &rows)?;
+            }
+        }
+        BenchCommand::Update { iters, threads, no_reference } => {
+            let rows = bench_update(&[2, 4, 8, 16], iters, threads)?;
+            print!("{}", update_table(&rows));
+            if !no_reference {
+                match torch_dac_reference(iters, threads) {
+                    Ok(ms) => {
+                        let ours = rows.iter().find(|r| r.name == "dac" && r.device == "Cpu").map(|r| r.ms_per_update);
+                        println!("PyTorch DAC update (CPU, {threads} thread(s)): {ms:.2} ms");
+                        if let Some(o) = ours {
+                            println!("tch / PyTorch speed-up: {:.2}x", ms / o);
+                        }
+                    }
+                    Err(e) => eprintln!("PyTorch reference not run: {e}"),
+                }
+            }
+        }
+        BenchCommand::Dataset { steps, repeats, no_reference } => {
+            // The same env on both sides, so only the collection and the write differ.
+            let envs = [("Hopper-v5", "Hopper-v5"), ("HalfCheetah-v5", "HalfCheetah-v5"), ("Ant-v5", "Ant-v5")];
+            let rows = crate::behaviour::generate::bench_dataset(&envs, steps, repeats, !no_reference)?;
+            print!("{}", crate::behaviour::generate::dataset_table(&rows));
+        }
+        BenchCommand::Render { env, seconds, no_reference, json } => {
+            let rows = crate::cmd::render::bench_render(&env, seconds, !no_reference)?;
+            print!("{}", crate::cmd::render::render_table(&rows));
+            if let Some(path) = json {
+                crate::cmd::write_json(&path, &rows)?;
+            }
+        }
+    }
+    Ok(())
 }

@@ -8,7 +8,7 @@
 //! CleanRL, Mish selectable), the two critics as one 2-head ensemble (one batched matmul), and a
 //! seeded replay sampler of our own so a run is reproducible.
 
-use crate::policy::state_obs;
+use crate::eval::policy::state_obs;
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -19,41 +19,55 @@ use serde::{Deserialize, Serialize};
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
-use crate::nets::{Activation, Critic, Mlp};
-use crate::optim::{AdamW, AdamWConfig, ema_update};
-use crate::policy::Policy;
+use crate::eval::policy::Policy;
+use crate::nn::nets::{Activation, Critic, Mlp};
+use crate::nn::optim::{AdamW, AdamWConfig, ema_update};
 
-/// SAC hyperparameters (CleanRL's defaults where it has them).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// SAC hyperparameters (CleanRL's defaults where it has them; those with a flag are `nspg sac`'s arguments).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct SacConfig {
-    /// Hidden widths of the actor and of each critic.
+    /// Hidden widths of the actor and of each critic, comma separated.
+    #[arg(long = "hidden", value_delimiter = ',', default_values_t = SacConfig::default().hidden_dims)]
     pub hidden_dims: Vec<i64>,
     /// Actor learning rate.
+    #[arg(skip = SacConfig::default().actor_lr)]
     pub actor_lr: f64,
     /// Critic learning rate.
+    #[arg(skip = SacConfig::default().critic_lr)]
     pub critic_lr: f64,
     /// Temperature learning rate.
+    #[arg(skip = SacConfig::default().alpha_lr)]
     pub alpha_lr: f64,
     /// Discount γ.
+    #[arg(skip = SacConfig::default().gamma)]
     pub gamma: f64,
     /// Polyak rate τ of the target critics.
+    #[arg(skip = SacConfig::default().tau)]
     pub tau: f64,
     /// Minibatch size.
+    #[arg(skip = SacConfig::default().batch_size)]
     pub batch_size: i64,
     /// Replay capacity (transitions).
+    #[arg(skip = SacConfig::default().buffer_size)]
     pub buffer_size: usize,
     /// Uniform random actions before the first update.
+    #[arg(long, default_value_t = SacConfig::default().learning_starts)]
     pub learning_starts: usize,
     /// Actor (and α) updates every this many critic updates, each time this many of them (CleanRL's delayed update).
+    #[arg(skip = SacConfig::default().policy_frequency)]
     pub policy_frequency: usize,
     /// Initial temperature α.
+    #[arg(skip = SacConfig::default().init_alpha)]
     pub init_alpha: f64,
     /// Learn α towards the target entropy −|A| (false keeps `init_alpha`).
+    #[arg(skip = SacConfig::default().autotune)]
     pub autotune: bool,
     /// log σ bounds of the actor's Gaussian.
+    #[arg(skip = SacConfig::default().log_std_range)]
     pub log_std_range: (f64, f64),
     /// The nonlinearity of both networks (CleanRL: ReLU).
+    #[arg(skip = SacConfig::default().activation)]
     pub activation: Activation,
 }
 
@@ -176,7 +190,7 @@ impl SacAgent {
         let critic = Critic::with_activation(&(critic_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation);
         let mut target_vs = VarStore::new(device);
         let target = Critic::with_activation(&(target_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation);
-        crate::optim::hard_copy(&mut target_vs, &critic_vs)?;
+        crate::nn::optim::hard_copy(&mut target_vs, &critic_vs)?;
         target_vs.freeze();
         let alpha_vs = VarStore::new(device);
         let log_alpha = alpha_vs.root().var("log_alpha", &[1], tch::nn::Init::Const(cfg.init_alpha.ln()));
@@ -229,7 +243,7 @@ impl SacAgent {
         let critic_loss = (&q - target_q.unsqueeze(0)).square().mean(Kind::Float) * 2.0;
         self.critic_opt.backward_step(&critic_loss);
         m.insert("losses/critic".into(), critic_loss.double_value(&[]));
-        m.insert("values/q".into(), q.mean(Kind::Float).double_value(&[]));
+        m.insert("stats/q_data".into(), q.mean(Kind::Float).double_value(&[]));
         if self.step % self.cfg.policy_frequency as i64 == 0 {
             for _ in 0..self.cfg.policy_frequency {
                 let (a, lp) = self.actor.sample(&b.obs);
@@ -239,7 +253,7 @@ impl SacAgent {
                 self.actor_opt.backward_step(&actor_loss);
                 // The critic's gradients from this pass are discarded by its next zero_grad.
                 m.insert("losses/actor".into(), actor_loss.double_value(&[]));
-                m.insert("values/entropy".into(), -lp.mean(Kind::Float).double_value(&[]));
+                m.insert("stats/entropy".into(), -lp.mean(Kind::Float).double_value(&[]));
                 if self.cfg.autotune {
                     let target_entropy = -(self.act_dim as f64);
                     let alpha_loss = (-self.log_alpha.exp() * (lp.detach() + target_entropy)).mean(Kind::Float);
@@ -249,7 +263,7 @@ impl SacAgent {
             }
         }
         ema_update(&self.target_vs, &self.critic_vs, self.cfg.tau);
-        m.insert("values/alpha".into(), self.alpha());
+        m.insert("stats/alpha".into(), self.alpha());
         self.step += 1;
         m
     }
@@ -445,23 +459,30 @@ impl ReplayBuffer {
 }
 
 /// Settings of one online SAC run.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, clap::Args)]
 #[serde(default, deny_unknown_fields)]
 pub struct SacRunConfig {
     /// Env steps in all.
+    #[arg(long, default_value_t = SacRunConfig::default().steps)]
     pub steps: usize,
     /// Seed of the env, the replay sampler and libtorch.
+    #[arg(long, default_value_t = SacRunConfig::default().seed)]
     pub seed: u64,
     /// Evaluate (deterministic actor) and save a policy snapshot every this many steps.
+    #[arg(long, default_value_t = SacRunConfig::default().eval_every)]
     pub eval_every: usize,
     /// Episodes per evaluation.
+    #[arg(long, default_value_t = SacRunConfig::default().eval_episodes)]
     pub eval_episodes: usize,
     /// libtorch CPU threads.
+    #[arg(long, default_value_t = SacRunConfig::default().threads)]
     pub threads: i32,
     /// Also write the whole replay buffer as `replay.hdf5` (D4RL keys plus `next_observations`):
     /// the material of D4RL's `medium-replay`/`full-replay` datasets.
+    #[arg(long)]
     pub save_replay: bool,
     /// The agent.
+    #[command(flatten)]
     pub agent: SacConfig,
 }
 
@@ -549,7 +570,7 @@ pub fn train_sac(
                 row[k] = serde_json::json!(v);
             }
             if let Some(tr) = summary.train_returns.last() {
-                row["train/return"] = serde_json::json!(tr);
+                row["stats/episode_return"] = serde_json::json!(tr);
             }
             use std::io::Write as _;
             writeln!(metrics, "{row}")?;

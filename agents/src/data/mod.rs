@@ -9,7 +9,7 @@ use nspg_datasets::{Array, read_arrays};
 use nspg_envs::Rng;
 use tch::{Device, Kind, Tensor};
 
-use crate::agent::Batch;
+use crate::algo::agent::Batch;
 
 /// A dataset problem (missing keys, inconsistent lengths, dimension mismatches).
 #[derive(Debug, thiserror::Error)]
@@ -39,147 +39,64 @@ pub enum RewardTune {
     IqlAntmaze,
 }
 
-/// Transitions (s, a, r, s', terminal) as flat f32 rows.
-#[derive(Debug, Clone, PartialEq)]
-pub struct OfflineData {
-    /// State dimension.
-    pub obs_dim: usize,
-    /// Action dimension.
-    pub act_dim: usize,
-    /// States, n × obs_dim.
-    pub obs: Vec<f32>,
-    /// Actions, n × act_dim.
-    pub actions: Vec<f32>,
-    /// Rewards.
-    pub rewards: Vec<f32>,
-    /// Next states, n × obs_dim.
-    pub next_obs: Vec<f32>,
-    /// Terminal flags (true MDP termination, not time limits).
-    pub terminals: Vec<bool>,
-    /// Episode ends (terminal, timeout or a discontinuity), for trajectory returns.
-    pub episode_ends: Vec<bool>,
-}
+pub use nspg_datasets::d4rl::Transitions;
 
 fn invalid(path: &Path, message: impl Into<String>) -> DataError {
     DataError::Invalid { path: path.display().to_string(), message: message.into() }
 }
 
-impl OfflineData {
-    /// Number of transitions.
-    pub fn len(&self) -> usize {
-        self.rewards.len()
-    }
+/// Loads a dataset file (D4RL HDF5 or `.npz`, told apart by signature) with `observations`,
+/// `actions`, `rewards`, `terminals` and either `next_observations` or consecutive rows.
+pub fn load(path: &Path) -> Result<Transitions, DataError> {
+    from_arrays(path, &read_arrays(path)?)
+}
 
-    /// Whether there are no transitions.
-    pub fn is_empty(&self) -> bool {
-        self.rewards.is_empty()
-    }
+/// The transitions of D4RL-named arrays (`path` names them in errors). With
+/// `next_observations`, every row is a transition; without it, `d4rl.qlearning_dataset`'s
+/// rule applies: row i pairs with row i + 1, rows with `timeouts` set are dropped (the
+/// transition would cross into the next episode), and so is the last row:
+///
+/// ```text
+/// row:        0    1    2(T)  3    4(t/o) 5    6(last)
+/// kept:       0→1  1→2  2→3*  3→4  -      5→6  -        (* terminal: next is masked)
+/// ```
+///
+/// Actions are then clipped to ±(1 − 1e-5), as every reference does before training.
+pub fn from_arrays(path: &Path, f: &BTreeMap<String, Array>) -> Result<Transitions, DataError> {
+    let mut data = nspg_datasets::d4rl::qlearning(path, f)?;
+    data.clip_actions(1e-5);
+    Ok(data)
+}
 
-    /// Loads a dataset file (D4RL HDF5 or `.npz`, told apart by signature) with `observations`,
-    /// `actions`, `rewards`, `terminals` and either `next_observations` or consecutive rows.
-    pub fn from_file(path: &Path) -> Result<Self, DataError> {
-        Self::from_arrays(path, &read_arrays(path)?)
+/// Checks the dimensions against a task's spaces.
+pub fn check_dims(data: &Transitions, path: &Path, obs_dim: usize, act_dim: usize, task: &str) -> Result<(), DataError> {
+    if data.obs_dim != obs_dim || data.act_dim != act_dim {
+        return Err(invalid(
+            path,
+            format!(
+                "dataset has obs dim {} and action dim {}, but {task} has obs dim {obs_dim} and action dim {act_dim}",
+                data.obs_dim, data.act_dim
+            ),
+        ));
     }
+    Ok(())
+}
 
-    /// The transitions of D4RL-named arrays (`path` names them in errors). With
-    /// `next_observations`, every row is a transition; without it, `d4rl.qlearning_dataset`'s
-    /// rule applies: row i pairs with row i + 1, rows with `timeouts` set are dropped (the
-    /// transition would cross into the next episode), and so is the last row:
-    ///
-    /// ```text
-    /// row:        0    1    2(T)  3    4(t/o) 5    6(last)
-    /// kept:       0→1  1→2  2→3*  3→4  -      5→6  -        (* terminal: next is masked)
-    /// ```
-    ///
-    /// Actions are then clipped to ±(1 − 1e-5), as every reference does before training.
-    pub fn from_arrays(path: &Path, f: &BTreeMap<String, Array>) -> Result<Self, DataError> {
-        let mut data = Self::from_arrays_unclipped(path, f)?;
-        data.clip_actions(1e-5);
-        Ok(data)
-    }
-
-    /// [`OfflineData::from_arrays`] without the action clipping (the file's values).
-    pub fn from_arrays_unclipped(path: &Path, f: &BTreeMap<String, Array>) -> Result<Self, DataError> {
-        let t = nspg_datasets::d4rl::qlearning(path, f)?;
-        Ok(OfflineData {
-            obs_dim: t.obs_dim,
-            act_dim: t.act_dim,
-            obs: t.observations,
-            actions: t.actions,
-            rewards: t.rewards,
-            next_obs: t.next_observations,
-            terminals: t.terminals,
-            episode_ends: t.episode_ends,
-        })
-    }
-
-    /// Clips actions to ±(1 − eps) (every reference does; the diffusion targets live in (−1, 1)).
-    pub fn clip_actions(&mut self, eps: f32) {
-        let lim = 1.0 - eps;
-        self.actions.iter_mut().for_each(|a| *a = a.clamp(-lim, lim));
-    }
-
-    /// Checks the dimensions against a task's spaces.
-    pub fn check_dims(&self, path: &Path, obs_dim: usize, act_dim: usize, task: &str) -> Result<(), DataError> {
-        if self.obs_dim != obs_dim || self.act_dim != act_dim {
-            return Err(invalid(
-                path,
-                format!(
-                    "dataset has obs dim {} and action dim {}, but {task} has obs dim {obs_dim} and action dim {act_dim}",
-                    self.obs_dim, self.act_dim
-                ),
-            ));
+/// Applies a reward rescaling; returns the factor or offset used, for the run record.
+pub fn tune_rewards(data: &mut Transitions, mode: RewardTune) -> f64 {
+    match mode {
+        RewardTune::None => 1.0,
+        RewardTune::IqlLocomotion => {
+            let rets = data.trajectory_returns();
+            let (lo, hi) = rets.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| (l.min(r), h.max(r)));
+            let span = hi - lo;
+            let scale = if span > 1e-8 { 1000.0 / span } else { 1.0 };
+            data.rewards.iter_mut().for_each(|r| *r = (f64::from(*r) * scale) as f32);
+            scale
         }
-        Ok(())
-    }
-
-    /// Returns of the trajectories (split at episode ends).
-    pub fn trajectory_returns(&self) -> Vec<f64> {
-        let mut out = Vec::new();
-        let mut acc = 0.0;
-        for (r, end) in self.rewards.iter().zip(&self.episode_ends) {
-            acc += f64::from(*r);
-            if *end {
-                out.push(acc);
-                acc = 0.0;
-            }
-        }
-        if acc != 0.0 {
-            out.push(acc);
-        }
-        out
-    }
-
-    /// Applies a reward rescaling; returns the factor or offset used, for the run record.
-    pub fn tune_rewards(&mut self, mode: RewardTune) -> f64 {
-        match mode {
-            RewardTune::None => 1.0,
-            RewardTune::IqlLocomotion => {
-                let rets = self.trajectory_returns();
-                let (lo, hi) = rets.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| (l.min(r), h.max(r)));
-                let span = hi - lo;
-                let scale = if span > 1e-8 { 1000.0 / span } else { 1.0 };
-                self.rewards.iter_mut().for_each(|r| *r = (f64::from(*r) * scale) as f32);
-                scale
-            }
-            RewardTune::IqlAntmaze => {
-                self.rewards.iter_mut().for_each(|r| *r -= 1.0);
-                -1.0
-            }
-        }
-    }
-
-    /// Moves the arrays to `device` as tensors.
-    pub fn to_device(&self, device: Device) -> DeviceData {
-        let n = self.len() as i64;
-        let t2 = |v: &[f32], d: usize| Tensor::from_slice(v).view([n, d as i64]).to_device(device);
-        let masks: Vec<f32> = self.terminals.iter().map(|&t| if t { 0.0 } else { 1.0 }).collect();
-        DeviceData {
-            obs: t2(&self.obs, self.obs_dim),
-            actions: t2(&self.actions, self.act_dim),
-            rewards: Tensor::from_slice(&self.rewards).to_device(device),
-            next_obs: t2(&self.next_obs, self.obs_dim),
-            masks: Tensor::from_slice(&masks).to_device(device),
+        RewardTune::IqlAntmaze => {
+            data.rewards.iter_mut().for_each(|r| *r -= 1.0);
+            -1.0
         }
     }
 }
@@ -195,6 +112,20 @@ pub struct DeviceData {
 }
 
 impl DeviceData {
+    /// Moves the arrays of `data` to `device` as tensors.
+    pub fn new(data: &Transitions, device: Device) -> Self {
+        let n = data.len() as i64;
+        let t2 = |v: &[f32], d: usize| Tensor::from_slice(v).view([n, d as i64]).to_device(device);
+        let masks: Vec<f32> = data.terminals.iter().map(|&t| if t { 0.0 } else { 1.0 }).collect();
+        DeviceData {
+            obs: t2(&data.observations, data.obs_dim),
+            actions: t2(&data.actions, data.act_dim),
+            rewards: Tensor::from_slice(&data.rewards).to_device(device),
+            next_obs: t2(&data.next_observations, data.obs_dim),
+            masks: Tensor::from_slice(&masks).to_device(device),
+        }
+    }
+
     /// Gathers the rows `idx` into a batch.
     pub fn batch(&self, idx: &[i64]) -> Batch {
         let i = Tensor::from_slice(idx).to_device(self.obs.device());
@@ -272,15 +203,15 @@ impl EpochSampler {
 
 /// Makes a one-step bandit dataset: states of dimension `obs_dim` (zeros), actions `actions`
 /// (n × act_dim), rewards `rewards`, every transition terminal.
-pub fn bandit(obs_dim: usize, act_dim: usize, actions: Vec<f32>, rewards: Vec<f32>) -> OfflineData {
+pub fn bandit(obs_dim: usize, act_dim: usize, actions: Vec<f32>, rewards: Vec<f32>) -> Transitions {
     let n = rewards.len();
-    OfflineData {
+    Transitions {
         obs_dim,
         act_dim,
-        obs: vec![0.0; n * obs_dim],
+        observations: vec![0.0; n * obs_dim],
         actions,
         rewards,
-        next_obs: vec![0.0; n * obs_dim],
+        next_observations: vec![0.0; n * obs_dim],
         terminals: vec![true; n],
         episode_ends: vec![true; n],
     }
@@ -314,7 +245,7 @@ mod tests {
     #[test]
     fn iql_locomotion_scales_by_return_span() {
         let mut d = bandit(1, 1, vec![0.0; 4], vec![1.0, 2.0, 3.0, 6.0]);
-        let scale = d.tune_rewards(RewardTune::IqlLocomotion);
+        let scale = tune_rewards(&mut d, RewardTune::IqlLocomotion);
         assert!((scale - 200.0).abs() < 1e-9);
         assert_eq!(d.rewards, vec![200.0, 400.0, 600.0, 1200.0]);
     }

@@ -5,7 +5,7 @@
 
 use tch::Tensor;
 
-use crate::nets::Critic;
+use crate::nn::nets::Critic;
 
 /// DAC-specific settings.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -7,29 +7,46 @@ use anyhow::Context;
 use nspg_envs::{Env, Image, ResetOptions, Rng, make};
 use serde::Serialize;
 
-const PY_RENDER_SCRIPT: &str = include_str!("../benches/render_python.py");
+const PY_RENDER_SCRIPT: &str = include_str!("../../benches/render_python.py");
 
 /// Arguments of `nspg render`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct RenderArgs {
-    /// The env id.
+    /// The env id, e.g. Hopper-v5.
+    #[arg(long)]
     pub env: String,
-    /// Keyword arguments (rendering ones included: width, height, camera_*, render_quality).
+    /// Keyword arguments as a JSON object, rendering ones included, e.g. '{"width": 256, "height": 256, "render_quality": "fast"}'.
+    #[arg(long, default_value = "{}", value_parser = crate::cmd::parse_json)]
     pub kwargs: serde_json::Value,
     /// Reset seed (also seeds the random actions).
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Steps to take after the reset (frames = steps + 1, fewer if the episode ends).
+    #[arg(long, default_value_t = 200)]
     pub steps: usize,
-    /// A trained agent: a `nspg train` run directory or one of its checkpoint directories.
+    /// A trained agent: a `nspg train` run directory or one of its checkpoint directories; random actions without it.
+    #[arg(long)]
     pub policy: Option<PathBuf>,
     /// An .npz with qpos and qvel to start from instead of the seeded reset noise.
+    #[arg(long)]
     pub init_state: Option<PathBuf>,
     /// Output GIF path, or a folder for PNG frames when it has no `.gif` extension.
+    #[arg(long)]
     pub out: Option<PathBuf>,
-    /// A folder for PNG frames (`frame_00000.png`, ...).
+    /// A folder for PNG frames (`frame_00000.png`, ...), with or without --out.
+    #[arg(long)]
     pub png_dir: Option<PathBuf>,
     /// GIF frames per second (default: the env's 1/dt, capped at 50).
+    #[arg(long)]
     pub fps: Option<f64>,
+}
+
+/// `nspg render`: records the episode and reports what it wrote.
+pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
+    let s = render(args)?;
+    let paths: Vec<String> = s.written.iter().map(|p| p.display().to_string()).collect();
+    eprintln!("wrote {} frames to {}", s.frames, paths.join(", "));
+    Ok(())
 }
 
 /// What `nspg render` wrote.
@@ -43,21 +60,21 @@ pub struct RenderSummary {
 
 /// Runs one episode (random actions, or the evaluation actions of `--policy`) and records every frame.
 pub fn record_episode(args: &RenderArgs) -> anyhow::Result<(Vec<Image>, f64)> {
-    let policy = args.policy.as_deref().map(crate::policy::load_any).transpose()?;
+    let policy = args.policy.as_deref().map(crate::behaviour::load_any).transpose()?;
     let mut env = make(&args.env, &args.kwargs)?;
     let (mut obs, _) = env.reset(Some(args.seed), &ResetOptions::default())?;
     if let Some(path) = &args.init_state {
-        env.set_state(&crate::rollout::read_state(path)?)?;
+        env.set_state(&crate::cmd::rollout::read_state(path)?)?;
         obs = env.observation();
     }
     if let (Some(agent), Some(path)) = (&policy, &args.policy) {
-        crate::policy::check_dims(agent.as_ref(), path, &args.env, env.observation_space().size(), env.action_space().size())?;
+        crate::eval::policy::check_dims(agent.as_ref(), path, &args.env, env.observation_space().size(), env.action_space().size())?;
     }
     let mut rng = Rng::seed_from_u64(args.seed ^ 0x0005_eed0_fac7);
     let mut frames = vec![env.render()?];
     for _ in 0..args.steps {
         let a = match &policy {
-            Some(agent) => crate::policy::act_one(agent.as_ref(), &crate::policy::state_obs(obs.clone())?)?,
+            Some(agent) => crate::eval::policy::act_one(agent.as_ref(), &crate::eval::policy::state_obs(obs.clone())?)?,
             None => env.action_space().sample(&mut rng),
         };
         let step = env.step(&a)?;

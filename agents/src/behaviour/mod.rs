@@ -1,0 +1,28 @@
+//! Behaviour policies and the datasets they make: SAC trained online (`sac`) and `nspg dataset
+//! generate` (`generate`: random, SAC or trained-agent actions in D4RL's layout), and
+//! [`load_any`], which loads whichever kind of policy a path holds.
+
+pub mod generate;
+pub mod sac;
+
+use std::path::Path;
+
+use crate::checkpoint::load_policy;
+use crate::eval::policy::Policy;
+use sac::SacPolicy;
+
+/// Loads a policy from `path`: a SAC snapshot (`sac.json` + `actor.ot`), or a `nspg train` run
+/// or checkpoint directory.
+pub fn load_any(path: &Path) -> anyhow::Result<Box<dyn Policy>> {
+    if SacPolicy::is_sac_policy(path) || path.join("sac.json").is_file() {
+        Ok(Box::new(SacPolicy::load(path)?))
+    } else if path.join("tensors.ot").is_file() || path.join("checkpoints").is_dir() {
+        Ok(Box::new(load_policy(path)?))
+    } else {
+        anyhow::bail!(
+            "{}: {}not a policy: not a SAC snapshot (sac.json + actor.ot), not a checkpoint (tensors.ot) nor a run directory (checkpoints/)",
+            path.display(),
+            if path.exists() { "" } else { "does not exist, so " }
+        )
+    }
+}

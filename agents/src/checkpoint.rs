@@ -1,0 +1,108 @@
+//! Checkpoints: a run's whole training state written atomically (`checkpoints/step-N`, pointed at
+//! by `checkpoints/latest`), read back for `--resume`, and loaded as an agent for acting
+//! ([`load_policy`]).
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use tch::{Device, Tensor};
+
+use crate::algo::agent::{AgentConfig, DiffusionAgent};
+use crate::config::validate_agent;
+use crate::data::EpochSampler;
+
+/// Writes a run file atomically (temporary file removed on every error path, fsync of the file
+/// and its folder), naming the path in the error.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    nspg_datasets::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Writes a checkpoint directory atomically (temporary directory + rename) and points `latest` at it.
+pub fn save_checkpoint(run_dir: &Path, agent: &DiffusionAgent, sampler: &EpochSampler, evals: &[(i64, f64)]) -> anyhow::Result<PathBuf> {
+    let ck_root = run_dir.join("checkpoints");
+    fs::create_dir_all(&ck_root)?;
+    let name = format!("step-{:09}", agent.step);
+    let tmp = ck_root.join(format!(".{name}.tmp"));
+    let _ = fs::remove_dir_all(&tmp);
+    fs::create_dir_all(&tmp)?;
+    let named = agent.named_tensors();
+    let refs: Vec<(&str, &Tensor)> = named.iter().map(|(n, t)| (n.as_str(), t)).collect();
+    Tensor::save_multi(&refs, tmp.join("tensors.ot")).context("saving tensors")?;
+    let state = serde_json::json!({
+        "agent": agent.scalars(), "sampler": sampler.state(), "evals": evals, "config": agent.cfg,
+    });
+    fs::write(tmp.join("state.json"), serde_json::to_vec_pretty(&state)?)?;
+    let dst = ck_root.join(&name);
+    let _ = fs::remove_dir_all(&dst);
+    fs::rename(&tmp, &dst)?;
+    write_atomic(&ck_root.join("latest"), name.as_bytes())?;
+    // Keep the checkpoint just written and the newest one before it.
+    let mut older: Vec<PathBuf> = fs::read_dir(&ck_root)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir() && *p != dst && p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("step-")))
+        .collect();
+    older.sort();
+    older.retain(|p| p.file_name() < dst.file_name());
+    for old in older.iter().rev().skip(1) {
+        let _ = fs::remove_dir_all(old);
+    }
+    Ok(dst)
+}
+
+/// The checkpoint folder that `checkpoints/latest` names: it must be a `step-N` folder inside
+/// `ck_root` (never a path elsewhere on the machine).
+pub fn latest_checkpoint(ck_root: &Path) -> anyhow::Result<PathBuf> {
+    let latest = ck_root.join("latest");
+    let name = fs::read_to_string(&latest).with_context(|| format!("reading {}", latest.display()))?;
+    let name = name.trim();
+    let ok = name.strip_prefix("step-").is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+    anyhow::ensure!(ok, "{}: '{name}' is not a checkpoint name (step-N)", latest.display());
+    let dir = ck_root.join(name);
+    anyhow::ensure!(dir.is_dir(), "{} names {name}, which is not a folder in {}", latest.display(), ck_root.display());
+    Ok(dir)
+}
+
+/// Loads the latest checkpoint of `run_dir` into `agent` and `sampler`; returns the evaluations so far.
+pub fn load_checkpoint(run_dir: &Path, agent: &mut DiffusionAgent, sampler: &mut EpochSampler) -> anyhow::Result<Vec<(i64, f64)>> {
+    let ck_root = run_dir.join("checkpoints");
+    anyhow::ensure!(ck_root.join("latest").is_file(), "{} has no checkpoint to resume from", run_dir.display());
+    let dir = latest_checkpoint(&ck_root)?;
+    let tensors = Tensor::load_multi(dir.join("tensors.ot")).with_context(|| format!("reading {}", dir.display()))?;
+    let state: serde_json::Value = serde_json::from_slice(&fs::read(dir.join("state.json"))?)?;
+    agent.load(&tensors.into_iter().collect(), &state["agent"])?;
+    sampler.restore(&state["sampler"]).context("checkpoint sampler state is invalid")?;
+    let evals = serde_json::from_value(state["evals"].clone()).unwrap_or_default();
+    Ok(evals)
+}
+
+/// Loads a trained agent for acting: `path` is a run directory (its latest checkpoint) or a
+/// `checkpoints/step-*` directory. The agent lives on the CPU.
+pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
+    let dir = if path.join("tensors.ot").is_file() {
+        path.to_path_buf()
+    } else {
+        let ck_root = path.join("checkpoints");
+        anyhow::ensure!(
+            ck_root.join("latest").is_file(),
+            "{}: not a checkpoint (no tensors.ot) nor a run directory (no checkpoints/latest)",
+            path.display()
+        );
+        latest_checkpoint(&ck_root)?
+    };
+    let state: serde_json::Value = serde_json::from_slice(
+        &fs::read(dir.join("state.json")).with_context(|| format!("reading {}", dir.join("state.json").display()))?,
+    )?;
+    let cfg: AgentConfig = serde_json::from_value(state["config"].clone()).context("checkpoint config is invalid")?;
+    validate_agent(&cfg).with_context(|| format!("{}: checkpoint config", dir.display()))?;
+    let dim = |k: &str| -> anyhow::Result<i64> {
+        let v = state["agent"][k].as_i64().with_context(|| format!("checkpoint lacks agent.{k}"))?;
+        anyhow::ensure!((1..=1 << 24).contains(&v), "{}: agent.{k} = {v} is not a dimension", dir.display());
+        Ok(v)
+    };
+    let seed = state["agent"]["seed"].as_u64().unwrap_or(0);
+    let mut agent = DiffusionAgent::new(cfg, dim("obs_dim")?, dim("act_dim")?, Device::Cpu, seed)?;
+    let tensors = Tensor::load_multi(dir.join("tensors.ot")).with_context(|| format!("reading {}", dir.display()))?;
+    agent.load(&tensors.into_iter().collect(), &state["agent"])?;
+    Ok(agent)
+}

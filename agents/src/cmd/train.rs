@@ -1,0 +1,79 @@
+//! `nspg train`: resolves the run's config from the preset, a file and the flags, picks the run
+//! folder and trains.
+
+use std::path::PathBuf;
+
+use crate::algo::agent::Algo;
+use crate::config::{RunConfig, resolve_config};
+use crate::train::{TrainOptions, train};
+
+/// Arguments of `nspg train`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TrainArgs {
+    /// nsac, dac or bc.
+    #[arg(long)]
+    pub algo: Algo,
+    /// Task id (a registered env, e.g. hopper-medium-v2); selects the preset.
+    #[arg(long)]
+    pub task: String,
+    /// Dataset (D4RL HDF5, or .npz with D4RL key names).
+    #[arg(long)]
+    pub dataset: Option<PathBuf>,
+    /// A TOML file with [train] and [agent] tables, applied over the preset.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Gradient steps.
+    #[arg(long)]
+    pub steps: Option<i64>,
+    /// Any field, e.g. --set agent.lambda=30 --set train.eval_every=5000 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+    /// Run directory (default runs/<task>-<algo>-s<seed>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Resume or replace.
+    #[command(flatten)]
+    pub options: TrainOptions,
+}
+
+/// A TOML string literal.
+fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
+
+impl TrainArgs {
+    /// The run's config: defaults ← preset ← `--config` ← the flags (`--dataset`, `--seed`,
+    /// `--steps`, then every `--set`, in that order).
+    pub fn resolve(&self) -> anyhow::Result<RunConfig> {
+        let mut overrides = Vec::new();
+        if let Some(d) = &self.dataset {
+            overrides.push(format!("train.dataset={}", toml_string(&d.display().to_string())));
+        }
+        if let Some(s) = self.seed {
+            overrides.push(format!("train.seed={s}"));
+        }
+        if let Some(s) = self.steps {
+            overrides.push(format!("train.steps={s}"));
+        }
+        overrides.extend(self.overrides.iter().cloned());
+        let cfg = resolve_config(self.algo, &self.task, self.config.as_deref(), &overrides)?;
+        anyhow::ensure!(!cfg.train.dataset.as_os_str().is_empty(), "no dataset: pass --dataset PATH");
+        Ok(cfg)
+    }
+
+    /// `--out`, or `runs/<task>-<algo>-s<seed>`.
+    pub fn run_dir(&self, cfg: &RunConfig) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}-s{}", self.task, self.algo.name(), cfg.train.seed)))
+    }
+}
+
+/// Trains and prints the run's summary.
+pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+    let cfg = args.resolve()?;
+    let summary = train(&cfg, &args.run_dir(&cfg), args.options)?;
+    println!("{}", serde_json::to_string_pretty(&summary)?);
+    Ok(())
+}

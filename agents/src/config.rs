@@ -1,0 +1,240 @@
+//! A run's configuration: the `[train]` and `[agent]` tables, the per-task presets shipped under
+//! `agents/configs/`, `--set` overrides, and the range checks that run before anything is written.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use tch::Device;
+
+use crate::algo::agent::{AgentConfig, Algo};
+use crate::data::RewardTune;
+
+/// Settings of a training run (the `[train]` table of a config file).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The task (a registered env id used for evaluation, e.g. hopper-medium-v2).
+    pub task: String,
+    /// The dataset file (D4RL HDF5, or .npz with D4RL/OGBench key names).
+    pub dataset: PathBuf,
+    /// Gradient steps.
+    pub steps: i64,
+    /// Batch size.
+    pub batch_size: usize,
+    /// Seed of networks, sampler and evaluation.
+    pub seed: u64,
+    /// Evaluate every this many steps (0 = only at the end).
+    pub eval_every: i64,
+    /// Episodes per evaluation (0 = no evaluation).
+    pub eval_episodes: usize,
+    /// The final score is the mean of the evaluations in the last this-many steps.
+    pub final_window: i64,
+    /// Log metrics every this many steps.
+    pub log_every: i64,
+    /// Write a checkpoint every this many steps (0 = only at the end).
+    pub checkpoint_every: i64,
+    /// Reward rescaling applied to the dataset.
+    pub reward_tune: RewardTune,
+    /// Use CUDA when libtorch sees a GPU.
+    pub cuda_if_available: bool,
+    /// libtorch intra-op threads (0 = libtorch's default).
+    pub threads: i32,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            task: String::new(),
+            dataset: PathBuf::new(),
+            steps: 2_000_000,
+            batch_size: 256,
+            seed: 0,
+            eval_every: 10_000,
+            eval_episodes: 10,
+            final_window: 50_000,
+            log_every: 1000,
+            checkpoint_every: 50_000,
+            reward_tune: RewardTune::IqlLocomotion,
+            cuda_if_available: true,
+            threads: 0,
+        }
+    }
+}
+
+/// A whole run's configuration: `[train]` and `[agent]`.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    /// Loop settings.
+    pub train: TrainConfig,
+    /// Agent settings.
+    pub agent: AgentConfig,
+}
+
+macro_rules! presets {
+    ($($algo:literal / $task:literal),* $(,)?) => {
+        /// The per-task presets shipped under `agents/configs/<algo>/<task>.toml`.
+        pub fn preset(algo: Algo, task: &str) -> Option<&'static str> {
+            let a = algo.name();
+            match (a, task) {
+                $(($algo, $task) => Some(include_str!(concat!("../configs/", $algo, "/", $task, ".toml"))),)*
+                _ => None,
+            }
+        }
+        /// (algo, task) pairs that have presets.
+        pub fn preset_names() -> Vec<(&'static str, &'static str)> {
+            vec![$(($algo, $task)),*]
+        }
+    };
+}
+
+presets! {
+    "nsac" / "halfcheetah-medium-v2", "nsac" / "hopper-medium-v2", "nsac" / "walker2d-medium-v2",
+    "nsac" / "halfcheetah-medium-replay-v2", "nsac" / "hopper-medium-replay-v2", "nsac" / "walker2d-medium-replay-v2",
+    "nsac" / "halfcheetah-medium-expert-v2", "nsac" / "hopper-medium-expert-v2", "nsac" / "walker2d-medium-expert-v2",
+    "nsac" / "antmaze-medium-play-v0", "nsac" / "antmaze-medium-diverse-v0",
+    "nsac" / "antmaze-large-play-v0", "nsac" / "antmaze-large-diverse-v0",
+    "dac" / "halfcheetah-medium-v2", "dac" / "hopper-medium-v2", "dac" / "walker2d-medium-v2",
+    "dac" / "halfcheetah-medium-replay-v2", "dac" / "hopper-medium-replay-v2", "dac" / "walker2d-medium-replay-v2",
+    "dac" / "halfcheetah-medium-expert-v2", "dac" / "hopper-medium-expert-v2", "dac" / "walker2d-medium-expert-v2",
+}
+
+/// Sets `path` (dotted, e.g. `agent.lambda`) in a TOML document to `value` (a TOML literal, or a
+/// bare string).
+pub fn set_override(doc: &mut toml::Value, path: &str, value: &str) -> anyhow::Result<()> {
+    let parsed: toml::Value = format!("v = {value}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let mut cur = doc;
+    let parts: Vec<&str> = path.split('.').collect();
+    for (i, p) in parts.iter().enumerate() {
+        let table = cur.as_table_mut().with_context(|| format!("--set {path}: '{p}' is not inside a table"))?;
+        if i + 1 == parts.len() {
+            table.insert(p.to_string(), parsed);
+            return Ok(());
+        }
+        cur = table.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    }
+    anyhow::bail!("--set needs KEY=VALUE with a non-empty key")
+}
+
+/// Resolves a run config: defaults ← preset of (algo, task) ← `--config` file ← `--set` overrides.
+pub fn resolve_config(algo: Algo, task: &str, file: Option<&Path>, overrides: &[String]) -> anyhow::Result<RunConfig> {
+    let mut doc = toml::Value::try_from(RunConfig::default())?;
+    let mut layers: Vec<(String, String)> = Vec::new();
+    if let Some(p) = preset(algo, task) {
+        layers.push((format!("preset {algo:?}/{task}"), p.to_string()));
+    }
+    if let Some(f) = file {
+        layers.push((f.display().to_string(), fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?));
+    }
+    for (name, text) in layers {
+        let layer: toml::Table = text.parse().with_context(|| format!("{name} is not valid TOML"))?;
+        merge(&mut doc, toml::Value::Table(layer));
+    }
+    for o in overrides {
+        let (k, v) = o.split_once('=').with_context(|| format!("--set '{o}': expected KEY=VALUE"))?;
+        set_override(&mut doc, k.trim(), v.trim())?;
+    }
+    set_override(&mut doc, "agent.algo", &format!("\"{}\"", format!("{algo:?}").to_lowercase()))?;
+    set_override(&mut doc, "train.task", &format!("\"{task}\""))?;
+    let cfg: RunConfig = doc.try_into().context("invalid configuration")?;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+impl RunConfig {
+    /// Checks every count, size and rate against its allowed range, naming the field, so a bad
+    /// value is an error before any run folder is touched (not a panic inside libtorch).
+    pub fn validate(&self) -> anyhow::Result<()> {
+        let (t, a) = (&self.train, &self.agent);
+        at_least("train.steps", t.steps, 1)?;
+        at_least("train.batch_size", t.batch_size as i64, 1)?;
+        at_least("train.eval_every", t.eval_every, 0)?;
+        at_least("train.log_every", t.log_every, 1)?;
+        at_least("train.checkpoint_every", t.checkpoint_every, 0)?;
+        at_least("train.final_window", t.final_window, 0)?;
+        at_least("train.threads", i64::from(t.threads), 0)?;
+        validate_agent(a)
+    }
+}
+
+fn at_least(field: &str, v: i64, min: i64) -> anyhow::Result<()> {
+    anyhow::ensure!(v >= min, "{field} = {v}: must be at least {min}");
+    Ok(())
+}
+
+fn in_unit(field: &str, v: f64, open_low: bool) -> anyhow::Result<()> {
+    let ok = v.is_finite() && v <= 1.0 && if open_low { v > 0.0 } else { v >= 0.0 };
+    anyhow::ensure!(ok, "{field} = {v}: must be in {}0, 1]", if open_low { "(" } else { "[" });
+    Ok(())
+}
+
+fn non_negative(field: &str, v: f64) -> anyhow::Result<()> {
+    anyhow::ensure!(v.is_finite() && v >= 0.0, "{field} = {v}: must be a finite number >= 0");
+    Ok(())
+}
+
+/// Checks the agent's sizes, counts and rates (see [`RunConfig::validate`]).
+pub fn validate_agent(a: &AgentConfig) -> anyhow::Result<()> {
+    anyhow::ensure!(!a.hidden_dims.is_empty(), "agent.hidden_dims is empty: give at least one layer width");
+    for (i, &w) in a.hidden_dims.iter().enumerate() {
+        anyhow::ensure!((1..=1 << 16).contains(&w), "agent.hidden_dims[{i}] = {w}: must be in 1..=65536");
+    }
+    anyhow::ensure!(
+        a.time_dim >= 2 && a.time_dim % 2 == 0,
+        "agent.time_dim = {}: must be an even number >= 2 (sin and cos halves)",
+        a.time_dim
+    );
+    at_least("agent.time_hidden", a.time_hidden, 1)?;
+    anyhow::ensure!((1..=1000).contains(&a.diffusion_steps), "agent.diffusion_steps = {}: must be in 1..=1000", a.diffusion_steps);
+    at_least("agent.num_critics", a.num_critics, 1)?;
+    at_least("agent.num_target_samples", a.num_target_samples, 1)?;
+    at_least("agent.eval_candidates", a.eval_candidates, 1)?;
+    at_least("agent.actor_ema_every", a.actor_ema_every, 1)?;
+    at_least("agent.actor_ema_start", a.actor_ema_start, 0)?;
+    at_least("agent.lr_decay_steps", a.lr_decay_steps, 0)?;
+    at_least("agent.nsac.mc_samples", a.nsac.mc_samples, 1)?;
+    in_unit("agent.gamma", a.gamma, false)?;
+    in_unit("agent.tau", a.tau, true)?;
+    for (field, v) in [
+        ("agent.rho", a.rho),
+        ("agent.eta", a.eta),
+        ("agent.lambda", a.lambda),
+        ("agent.weight_decay", a.weight_decay),
+        ("agent.grad_clip", a.grad_clip),
+    ] {
+        non_negative(field, v)?;
+    }
+    for (field, v) in [("agent.actor_lr", a.actor_lr), ("agent.critic_lr", a.critic_lr)] {
+        anyhow::ensure!(v.is_finite() && v > 0.0, "{field} = {v}: must be a finite number > 0");
+    }
+    Ok(())
+}
+
+fn merge(base: &mut toml::Value, layer: toml::Value) {
+    match (base, layer) {
+        (toml::Value::Table(b), toml::Value::Table(l)) => {
+            for (k, v) in l {
+                match b.get_mut(&k) {
+                    Some(slot @ toml::Value::Table(_)) if v.is_table() => merge(slot, v),
+                    _ => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, l) => *b = l,
+    }
+}
+
+/// Picks the device and thread count of a run.
+pub fn device_for(cfg: &TrainConfig) -> Device {
+    if cfg.threads > 0 {
+        tch::set_num_threads(cfg.threads);
+    }
+    if cfg.cuda_if_available { Device::cuda_if_available() } else { Device::Cpu }
+}
