@@ -27,6 +27,17 @@ pub enum Array {
 }
 
 impl Array {
+    /// NumPy's name of the dtype (`float32`, `uint8`, ...), for messages.
+    pub fn dtype_name(&self) -> &'static str {
+        match self {
+            Array::F64(_) => "float64",
+            Array::F32(_) => "float32",
+            Array::Bool(_) => "bool",
+            Array::I64(_) => "int64",
+            Array::U8(_) => "uint8",
+        }
+    }
+
     /// The shape.
     pub fn shape(&self) -> &[usize] {
         match self {

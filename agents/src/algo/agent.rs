@@ -17,6 +17,7 @@ use tch::{Device, Kind, Tensor, nn::VarStore};
 use crate::algo::dac::{DacConfig, DacError, critic_gradient_at_latent, dual_ascent};
 use crate::algo::nsac::{McActor, NsacConfig, nspg_guidance};
 use crate::nn::diffusion::{DiffusionError, ReverseOptions, Sampler, VpSchedule, reverse_sorted, sample_from_noise, sorted_steps};
+use crate::nn::encoder::{Encoder, EncoderKind};
 use crate::nn::nets::{Critic, EpsNet};
 use crate::nn::optim::{AdamW, AdamWConfig, ema_update};
 
@@ -127,6 +128,10 @@ pub struct AgentConfig {
     pub lr_decay_steps: i64,
     /// Candidates per state at evaluation (argmax of the ensemble-mean target Q; bc draws one).
     pub eval_candidates: i64,
+    /// The observation encoder of the actor and of the critic (each has its own, with its own EMA
+    /// target; the critic's is shared by its H heads): `none` for state vectors, `impala_small`
+    /// for (H, W, C) uint8 frames.
+    pub encoder: EncoderKind,
     /// NSAC settings.
     pub nsac: NsacConfig,
     /// DAC settings.
@@ -160,6 +165,7 @@ impl Default for AgentConfig {
             grad_clip: 1.0,
             lr_decay_steps: 0,
             eval_candidates: 10,
+            encoder: EncoderKind::None,
             nsac: NsacConfig::default(),
             dac: DacConfig::default(),
         }
@@ -169,13 +175,13 @@ impl Default for AgentConfig {
 /// A training batch on the agent's device.
 #[derive(Debug)]
 pub struct Batch {
-    /// States (B, ds).
+    /// States (B, ds), or frames (B, H, W, C) uint8 for a pixel agent.
     pub obs: Tensor,
     /// Dataset actions (B, d), within (−1, 1).
     pub actions: Tensor,
     /// Rewards (B).
     pub rewards: Tensor,
-    /// Next states (B, ds).
+    /// Next states (B, ds), or next frames (B, H, W, C) uint8.
     pub next_obs: Tensor,
     /// 1 − terminal (B).
     pub masks: Tensor,
@@ -212,8 +218,13 @@ pub enum AgentError {
 pub struct DiffusionAgent {
     /// The settings.
     pub cfg: AgentConfig,
-    /// State dimension.
+    /// Observation size (the product of `obs_shape`).
     pub obs_dim: i64,
+    /// Observation shape: [ds] for states, [H, W, C] for frames.
+    pub obs_shape: Vec<i64>,
+    /// Frames stacked on the channel axis of a pixel observation (1 for states): acting in an
+    /// env stacks this many of its frames (see [`crate::eval`]).
+    pub frame_stack: usize,
     /// Action dimension.
     pub act_dim: i64,
     /// Where the tensors live.
@@ -227,12 +238,16 @@ pub struct DiffusionAgent {
     sched: VpSchedule,
     actor_vs: VarStore,
     actor: EpsNet,
+    actor_enc: Encoder,
     actor_target_vs: VarStore,
     actor_target: EpsNet,
+    actor_target_enc: Encoder,
     critic_vs: VarStore,
     critic: Critic,
+    critic_enc: Encoder,
     critic_target_vs: VarStore,
     critic_target: Critic,
+    critic_target_enc: Encoder,
     actor_opt: AdamW,
     critic_opt: AdamW,
 }
@@ -252,25 +267,41 @@ fn step_seed(seed: u64, step: i64) -> i64 {
 }
 
 impl DiffusionAgent {
-    /// Builds the networks for (obs_dim, act_dim) on `device`; targets start equal to the online nets.
+    /// Builds the networks for state vectors of `obs_dim` and actions of `act_dim` on `device`;
+    /// targets start equal to the online nets.
     pub fn new(cfg: AgentConfig, obs_dim: i64, act_dim: i64, device: Device, seed: u64) -> Result<Self, AgentError> {
+        Self::with_obs_shape(cfg, &[obs_dim], act_dim, device, seed)
+    }
+
+    /// Builds the networks for observations of `obs_shape` ([ds] states or [H, W, C] frames,
+    /// which need `cfg.encoder`); targets start equal to the online nets.
+    pub fn with_obs_shape(cfg: AgentConfig, obs_shape: &[i64], act_dim: i64, device: Device, seed: u64) -> Result<Self, AgentError> {
         if cfg.diffusion_steps == 0 || cfg.num_critics < 1 || cfg.hidden_dims.is_empty() {
             return Err(AgentError::Config("diffusion_steps, num_critics and hidden_dims must be positive".into()));
         }
         if cfg.num_target_samples < 1 || cfg.eval_candidates < 1 || cfg.nsac.mc_samples < 1 {
             return Err(AgentError::Config("sample counts must be at least 1".into()));
         }
+        if obs_shape.is_empty() || obs_shape.iter().any(|&d| d < 1) || act_dim < 1 {
+            return Err(AgentError::Config(format!("observation shape {obs_shape:?} and action dim {act_dim} must be positive")));
+        }
         tch::manual_seed(step_seed(seed, -1));
+        let enc = |vs: &VarStore| Encoder::new(&(vs.root() / "encoder"), cfg.encoder, obs_shape).map_err(AgentError::Config);
         let actor_vs = VarStore::new(device);
-        let actor = EpsNet::new(&actor_vs.root(), obs_dim, act_dim, &cfg.hidden_dims, cfg.time_dim, cfg.time_hidden);
+        let actor_enc = enc(&actor_vs)?;
+        let feat = actor_enc.features(obs_shape);
+        let actor = EpsNet::new(&actor_vs.root(), feat, act_dim, &cfg.hidden_dims, cfg.time_dim, cfg.time_hidden);
         let mut actor_target_vs = VarStore::new(device);
-        let actor_target = EpsNet::new(&actor_target_vs.root(), obs_dim, act_dim, &cfg.hidden_dims, cfg.time_dim, cfg.time_hidden);
+        let actor_target_enc = enc(&actor_target_vs)?;
+        let actor_target = EpsNet::new(&actor_target_vs.root(), feat, act_dim, &cfg.hidden_dims, cfg.time_dim, cfg.time_hidden);
         actor_target_vs.copy(&actor_vs)?;
         actor_target_vs.freeze();
         let critic_vs = VarStore::new(device);
-        let critic = Critic::new(&critic_vs.root(), cfg.num_critics, obs_dim, act_dim, &cfg.hidden_dims);
+        let critic_enc = enc(&critic_vs)?;
+        let critic = Critic::new(&critic_vs.root(), cfg.num_critics, feat, act_dim, &cfg.hidden_dims);
         let mut critic_target_vs = VarStore::new(device);
-        let critic_target = Critic::new(&critic_target_vs.root(), cfg.num_critics, obs_dim, act_dim, &cfg.hidden_dims);
+        let critic_target_enc = enc(&critic_target_vs)?;
+        let critic_target = Critic::new(&critic_target_vs.root(), cfg.num_critics, feat, act_dim, &cfg.hidden_dims);
         critic_target_vs.copy(&critic_vs)?;
         critic_target_vs.freeze();
         let opt = |lr| AdamWConfig { lr, weight_decay: cfg.weight_decay, max_grad_norm: cfg.grad_clip, ..Default::default() };
@@ -280,19 +311,25 @@ impl DiffusionAgent {
             eta: cfg.eta,
             sched: VpSchedule::new(cfg.diffusion_steps),
             cfg,
-            obs_dim,
+            obs_dim: obs_shape.iter().product(),
+            obs_shape: obs_shape.to_vec(),
+            frame_stack: 1,
             act_dim,
             device,
             seed,
             step: 0,
             actor_vs,
             actor,
+            actor_enc,
             actor_target_vs,
             actor_target,
+            actor_target_enc,
             critic_vs,
             critic,
+            critic_enc,
             critic_target_vs,
             critic_target,
+            critic_target_enc,
             actor_opt,
             critic_opt,
         })
@@ -309,13 +346,18 @@ impl DiffusionAgent {
 
     fn check_batch(&self, b: &Batch) -> Result<(), AgentError> {
         let (o, a) = (b.obs.size(), b.actions.size());
-        if o.len() != 2 || o[1] != self.obs_dim || a.len() != 2 || a[1] != self.act_dim || o[0] != a[0] {
+        if o.len() != self.obs_shape.len() + 1 || o[1..] != self.obs_shape[..] || a.len() != 2 || a[1] != self.act_dim || o[0] != a[0] {
             return Err(AgentError::Shape(format!(
-                "batch obs {o:?} / actions {a:?}, agent expects (B, {}) / (B, {})",
-                self.obs_dim, self.act_dim
+                "batch obs {o:?} / actions {a:?}, agent expects (B, {:?}) / (B, {})",
+                self.obs_shape, self.act_dim
             )));
         }
         Ok(())
+    }
+
+    /// Forward passes of the encoders so far: (actor, actor target, critic, critic target).
+    pub fn encoder_calls(&self) -> [usize; 4] {
+        [self.actor_enc.calls(), self.actor_target_enc.calls(), self.critic_enc.calls(), self.critic_target_enc.calls()]
     }
 
     fn set_lr(&mut self) {
@@ -328,6 +370,11 @@ impl DiffusionAgent {
     }
 
     /// One gradient step of the critic, then of the actor. Returns the metrics.
+    ///
+    /// Each network encodes each state at most once per update (the embedding is reused across
+    /// the reverse-diffusion steps, the target samples, the Monte-Carlo samples and the heads):
+    /// the actor and the critic encode `obs`, the target actor `next_obs`, the target critic
+    /// `next_obs` and `obs`.
     pub fn update(&mut self, b: &Batch) -> Result<Metrics, AgentError> {
         self.check_batch(b)?;
         tch::manual_seed(step_seed(self.seed, self.step));
@@ -335,16 +382,6 @@ impl DiffusionAgent {
         // BC has no critic: its critic tensors stay as initialised and are never used.
         let mut m = if self.cfg.algo == Algo::Bc { Metrics::new() } else { self.critic_step(b) };
         m.extend(self.actor_step(b)?);
-        if self.cfg.algo != Algo::Bc {
-            // The target critic on the data's actions and on one fresh policy sample per state.
-            let (q_data, q_policy) = tch::no_grad(|| {
-                let a_pi = sample_from_noise(&self.actor, &self.sched, &b.obs, self.act_dim, self.reverse_opts());
-                let q = |a: &Tensor| self.critic_target.forward(&b.obs, a).mean(Kind::Float).double_value(&[]);
-                (q(&b.actions), q(&a_pi))
-            });
-            m.insert("stats/q_data".into(), q_data);
-            m.insert("stats/q_policy".into(), q_policy);
-        }
         self.step += 1;
         if self.step % self.cfg.actor_ema_every.max(1) == 0 && self.step > self.cfg.actor_ema_start {
             ema_update(&self.actor_target_vs, &self.actor_vs, self.cfg.tau);
@@ -355,6 +392,12 @@ impl DiffusionAgent {
 
     /// The Bellman LCB target (B) with `num_target_samples` target-actor samples per next state.
     pub fn bellman_target(&self, b: &Batch) -> Tensor {
+        self.bellman_target_with(b, |enc, x| tch::no_grad(|| enc.forward(x)))
+    }
+
+    /// [`DiffusionAgent::bellman_target`] with the target networks' embeddings of `next_obs`
+    /// made by `embed` (each target encoder once).
+    fn bellman_target_with(&self, b: &Batch, embed: impl Fn(&Encoder, &Tensor) -> Tensor) -> Tensor {
         tch::no_grad(|| {
             // Only non-terminal rows need the bootstrap term; a batch of terminals (a bandit) needs none.
             if b.masks.sum(Kind::Float).double_value(&[]) == 0.0 {
@@ -362,16 +405,18 @@ impl DiffusionAgent {
             }
             let n = self.cfg.num_target_samples;
             let bsz = b.obs.size()[0];
-            let s_rep = b.next_obs.repeat_interleave_self_int(n, 0, None);
-            let a_next = sample_from_noise(&self.actor_target, &self.sched, &s_rep, self.act_dim, self.reverse_opts());
-            let q = self.critic_target.forward(&s_rep, &a_next).view([self.cfg.num_critics, bsz, n]);
+            let s_actor = embed(&self.actor_target_enc, &b.next_obs).repeat_interleave_self_int(n, 0, None);
+            let s_critic = embed(&self.critic_target_enc, &b.next_obs).repeat_interleave_self_int(n, 0, None);
+            let a_next = sample_from_noise(&self.actor_target, &self.sched, &s_actor, self.act_dim, self.reverse_opts());
+            let q = self.critic_target.forward(&s_critic, &a_next).view([self.cfg.num_critics, bsz, n]);
             lcb_target(&q, &b.rewards, &b.masks, self.cfg.gamma, self.cfg.rho, self.cfg.target_reduction)
         })
     }
 
     fn critic_step(&mut self, b: &Batch) -> Metrics {
-        let y = self.bellman_target(b);
-        let q = self.critic.forward(&b.obs, &b.actions);
+        let y = self.bellman_target_with(b, |enc, x| enc.forward(x));
+        let s = self.critic_enc.forward(&b.obs);
+        let q = self.critic.forward(&s, &b.actions);
         let loss = (&q - y.unsqueeze(0)).square().mean(Kind::Float);
         let gnorm = self.critic_opt.backward_step(&loss);
         ema_update(&self.critic_target_vs, &self.critic_vs, self.cfg.tau);
@@ -389,35 +434,47 @@ impl DiffusionAgent {
         let eps = Tensor::randn([bsz, self.act_dim], (Kind::Float, self.device));
         let x_k = self.sched.noise(&b.actions, &k, &eps);
         let mut m = Metrics::new();
-        let q_norm = || tch::no_grad(|| self.critic_target.forward(&b.obs, &b.actions).abs().mean(Kind::Float).double_value(&[]));
-        let guidance = match self.cfg.algo {
-            Algo::Bc => None,
-            Algo::Dac => {
-                let g = critic_gradient_at_latent(&self.critic_target, &b.obs, &x_k)?;
-                Some(g)
-            }
-            Algo::Nsac => {
-                let actor = match self.cfg.nsac.mc_actor {
-                    McActor::Online => &self.actor,
-                    McActor::Target => &self.actor_target,
+        // The actor's embedding carries the gradient into its encoder; its detached copy feeds
+        // the no-grad passes (Monte-Carlo draws, the policy sample of the Q statistics).
+        let s_actor = self.actor_enc.forward(&b.obs);
+        let s_actor_const = s_actor.detach();
+        // The target critic's embedding of obs (no encoder gradient): guidance and statistics.
+        let s_critic = (self.cfg.algo != Algo::Bc).then(|| tch::no_grad(|| self.critic_target_enc.forward(&b.obs)));
+        let guidance = match (self.cfg.algo, &s_critic) {
+            (Algo::Bc, _) | (_, None) => None,
+            (Algo::Dac, Some(sc)) => Some(critic_gradient_at_latent(&self.critic_target, sc, &x_k)?),
+            (Algo::Nsac, Some(sc)) => {
+                let (actor, s_mc) = match self.cfg.nsac.mc_actor {
+                    McActor::Online => (&self.actor, s_actor_const.shallow_clone()),
+                    McActor::Target => (&self.actor_target, tch::no_grad(|| self.actor_target_enc.forward(&b.obs))),
                 };
-                let (g, stats) =
-                    nspg_guidance(actor, &self.critic_target, &self.sched, &b.obs, &x_k, &k, &counts, &self.cfg.nsac, self.reverse_opts())?;
+                let (g, stats) = nspg_guidance(
+                    actor,
+                    &self.critic_target,
+                    &self.sched,
+                    &s_mc,
+                    sc,
+                    &x_k,
+                    &k,
+                    &counts,
+                    &self.cfg.nsac,
+                    self.reverse_opts(),
+                )?;
                 m.insert("stats/adv_abs".into(), stats.adv_abs);
                 m.insert("stats/q_mc".into(), stats.q_mc);
                 Some(g)
             }
         };
-        let guidance = guidance.map(|g| match self.cfg.guidance_norm {
-            GuidanceNorm::DacAbsMeanQ => {
-                let qn = q_norm();
+        let guidance = match (guidance, &s_critic) {
+            (Some(g), Some(sc)) if self.cfg.guidance_norm == GuidanceNorm::DacAbsMeanQ => {
+                let qn = tch::no_grad(|| self.critic_target.forward(sc, &b.actions).abs().mean(Kind::Float).double_value(&[]));
                 m.insert("stats/q_norm".into(), qn);
-                g / (qn + 1e-6)
+                Some(g / (qn + 1e-6))
             }
-            GuidanceNorm::None => g,
-        });
+            (g, _) => g,
+        };
         let t_in = k.to_kind(Kind::Float);
-        let eps_hat = self.actor.forward(&b.obs, &x_k, &t_in);
+        let eps_hat = self.actor.forward(&s_actor, &x_k, &t_in);
         let bc = (&eps_hat - &eps).square().mean(Kind::Float);
         let mut loss = &bc * self.eta;
         if let Some(g) = &guidance {
@@ -440,20 +497,44 @@ impl DiffusionAgent {
         m.insert("losses/actor".into(), loss.double_value(&[]));
         m.insert("stats/actor_grad_norm".into(), gnorm);
         if self.cfg.algo == Algo::Dac && self.cfg.dac.eta_lr > 0.0 {
-            let new_bc = tch::no_grad(|| (self.actor.forward(&b.obs, &x_k, &t_in) - &eps).square().mean(Kind::Float).double_value(&[]));
+            // The BC loss after the step, on the embedding made before it (for state vectors the
+            // embedding is the state, so this is exactly the new network's loss).
+            let new_bc =
+                tch::no_grad(|| (self.actor.forward(&s_actor_const, &x_k, &t_in) - &eps).square().mean(Kind::Float).double_value(&[]));
             self.eta = dual_ascent(self.eta, new_bc, &self.cfg.dac);
+        }
+        if let Some(sc) = &s_critic {
+            // The target critic on the data's actions and on one fresh sample of the updated policy.
+            let (q_data, q_policy) = tch::no_grad(|| {
+                let a_pi = sample_from_noise(&self.actor, &self.sched, &s_actor_const, self.act_dim, self.reverse_opts());
+                let q = |a: &Tensor| self.critic_target.forward(sc, a).mean(Kind::Float).double_value(&[]);
+                (q(&b.actions), q(&a_pi))
+            });
+            m.insert("stats/q_data".into(), q_data);
+            m.insert("stats/q_policy".into(), q_policy);
         }
         Ok(m)
     }
 
-    /// Raw policy samples (online actor from pure noise, no critic selection), (B, d).
-    pub fn sample_policy(&self, obs: &Tensor) -> Tensor {
-        tch::no_grad(|| sample_from_noise(&self.actor, &self.sched, obs, self.act_dim, self.reverse_opts()))
+    /// The online actor's embedding of `obs` (the states themselves without an encoder).
+    fn embed_actor(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.actor_enc.forward(obs))
     }
 
-    /// Evaluation actions, clipped to [-1, 1], for `obs` (B, ds): under nsac and dac the argmax of
-    /// the ensemble-mean target Q over `eval_candidates` samples per state from the online actor;
-    /// under bc one sample of the online actor.
+    /// The target critic's embedding of `obs`.
+    fn embed_critic(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.critic_target_enc.forward(obs))
+    }
+
+    /// Raw policy samples (online actor from pure noise, no critic selection), (B, d).
+    pub fn sample_policy(&self, obs: &Tensor) -> Tensor {
+        let s = self.embed_actor(obs);
+        tch::no_grad(|| sample_from_noise(&self.actor, &self.sched, &s, self.act_dim, self.reverse_opts()))
+    }
+
+    /// Evaluation actions, clipped to [-1, 1], for `obs` (B, ds) or frames (B, H, W, C): under
+    /// nsac and dac the argmax of the ensemble-mean target Q over `eval_candidates` samples per
+    /// state from the online actor; under bc one sample of the online actor.
     pub fn act(&self, obs: &Tensor) -> Tensor {
         if self.cfg.algo == Algo::Bc {
             return self.sample_policy(obs).clamp(-1.0, 1.0);
@@ -461,21 +542,24 @@ impl DiffusionAgent {
         tch::no_grad(|| {
             let n = self.cfg.eval_candidates;
             let bsz = obs.size()[0];
-            let s_rep = obs.repeat_interleave_self_int(n, 0, None);
-            let cand = sample_from_noise(&self.actor, &self.sched, &s_rep, self.act_dim, self.reverse_opts());
-            let q = self.critic_target.forward(&s_rep, &cand).mean_dim(0, false, Kind::Float);
+            let s_actor = self.embed_actor(obs).repeat_interleave_self_int(n, 0, None);
+            let s_critic = self.embed_critic(obs).repeat_interleave_self_int(n, 0, None);
+            let cand = sample_from_noise(&self.actor, &self.sched, &s_actor, self.act_dim, self.reverse_opts());
+            let q = self.critic_target.forward(&s_critic, &cand).mean_dim(0, false, Kind::Float);
             best_candidates(&cand, &q, bsz, n).clamp(-1.0, 1.0)
         })
     }
 
     /// Ensemble-mean target Q of (s, a), (B).
     pub fn q_value(&self, obs: &Tensor, actions: &Tensor) -> Tensor {
-        tch::no_grad(|| self.critic_target.forward(obs, actions).mean_dim(0, false, Kind::Float))
+        let s = self.embed_critic(obs);
+        tch::no_grad(|| self.critic_target.forward(&s, actions).mean_dim(0, false, Kind::Float))
     }
 
     /// Every head of the target critic at (s, a), (H, B).
     pub fn target_q_heads(&self, obs: &Tensor, actions: &Tensor) -> Tensor {
-        tch::no_grad(|| self.critic_target.forward(obs, actions))
+        let s = self.embed_critic(obs);
+        tch::no_grad(|| self.critic_target.forward(&s, actions))
     }
 
     /// Every tensor of the training state, by name (networks, targets, optimiser moments).
@@ -501,7 +585,7 @@ impl DiffusionAgent {
         serde_json::json!({
             "step": self.step, "eta": self.eta, "seed": self.seed,
             "actor_opt_step": self.actor_opt.step, "critic_opt_step": self.critic_opt.step,
-            "obs_dim": self.obs_dim, "act_dim": self.act_dim,
+            "obs_dim": self.obs_dim, "obs_shape": self.obs_shape, "frame_stack": self.frame_stack, "act_dim": self.act_dim,
         })
     }
 
@@ -534,6 +618,7 @@ impl DiffusionAgent {
         let num = |k: &str| scalars.get(k).and_then(|v| v.as_f64());
         self.step = num("step").unwrap_or(0.0) as i64;
         self.eta = num("eta").unwrap_or(self.cfg.eta);
+        self.frame_stack = num("frame_stack").map_or(1, |s| s.max(1.0) as usize);
         self.actor_opt.step = num("actor_opt_step").unwrap_or(0.0) as i64;
         self.critic_opt.step = num("critic_opt_step").unwrap_or(0.0) as i64;
         Ok(())
@@ -541,7 +626,8 @@ impl DiffusionAgent {
 
     /// Runs the reverse process from given latents at per-row steps (for tests and the toy).
     pub fn reverse_from(&self, obs: &Tensor, x_k: &Tensor, counts: &[i64]) -> Result<Tensor, AgentError> {
-        Ok(tch::no_grad(|| reverse_sorted(&self.actor, &self.sched, obs, x_k, counts, self.reverse_opts()))?)
+        let s = self.embed_actor(obs);
+        Ok(tch::no_grad(|| reverse_sorted(&self.actor, &self.sched, &s, x_k, counts, self.reverse_opts()))?)
     }
 
     /// The online actor (for the toy's Monte-Carlo measurements).
@@ -638,6 +724,41 @@ mod tests {
         let q = Tensor::from_slice(&[0.0f32, 1.0, 5.0, 2.0, 9.0, 1.0, 1.0, 0.0, -3.0, -2.0, -4.0, -1.0]);
         let got = to_vec(&best_candidates(&cand, &q, 3, 4));
         assert_eq!(got, vec![2.0, -2.0, 10.0, 0.0, 23.0, -3.0]);
+    }
+
+    #[test]
+    fn a_pixel_agent_encodes_each_state_once_per_update() {
+        use crate::nn::encoder::EncoderKind;
+        for algo in [Algo::Nsac, Algo::Dac, Algo::Bc] {
+            let cfg = AgentConfig { encoder: EncoderKind::ImpalaSmall, ..small(algo) };
+            let mut agent = DiffusionAgent::with_obs_shape(cfg, &[16, 16, 6], 2, Device::Cpu, 4).expect("agent");
+            let u8s = |n: i64| Tensor::randint(256, [n, 16, 16, 6], (Kind::Uint8, Device::Cpu));
+            let f = (Kind::Float, Device::Cpu);
+            let b = Batch {
+                obs: u8s(8),
+                actions: Tensor::rand([8, 2], f) * 1.8 - 0.9,
+                rewards: Tensor::randn([8], f),
+                next_obs: u8s(8),
+                masks: Tensor::ones([8], f),
+            };
+            let before = agent.encoder_calls();
+            let m = agent.update(&b).expect("update");
+            let after = agent.encoder_calls();
+            let per_update: Vec<usize> = after.iter().zip(before).map(|(a, b)| a - b).collect();
+            // actor: obs; target actor: next_obs; critic: obs; target critic: next_obs and obs.
+            let want = if algo == Algo::Bc { vec![1, 0, 0, 0] } else { vec![1, 1, 1, 2] };
+            assert_eq!(per_update, want, "{algo:?}: {m:?}");
+            assert!(m.values().all(|v| v.is_finite()), "{m:?}");
+            // Acting encodes once per network too, whatever the number of candidates.
+            let before = agent.encoder_calls();
+            let a = agent.act(&u8s(3));
+            assert_eq!(a.size(), vec![3, 2]);
+            let acted: Vec<usize> = agent.encoder_calls().iter().zip(before).map(|(a, b)| a - b).collect();
+            assert_eq!(acted, if algo == Algo::Bc { vec![1, 0, 0, 0] } else { vec![1, 0, 0, 1] });
+            // A state batch for a pixel agent is a shape error, not a libtorch panic.
+            let bad = batch(8, 3, 2, &[1.0; 8]);
+            assert!(matches!(agent.update(&bad), Err(AgentError::Shape(_))));
+        }
     }
 
     #[test]

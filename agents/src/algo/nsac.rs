@@ -121,13 +121,16 @@ pub fn mc_actions(
 }
 
 /// ĝ for a batch of latents `x_k` at (sorted) steps `k` with row counts `counts` (see
-/// [`crate::nn::diffusion::reverse_sorted`]). Runs under no_grad; the result is a constant for the actor.
+/// [`crate::nn::diffusion::reverse_sorted`]), with the states as the actor's embedding `s_actor`
+/// (for the Monte-Carlo passes) and the target critic's `s_critic` (for Q); for state vectors
+/// both are the states. Runs under no_grad; the result is a constant for the actor.
 #[allow(clippy::too_many_arguments)]
 pub fn nspg_guidance(
     actor: &EpsNet,
     critic_target: &Critic,
     sched: &VpSchedule,
-    s: &Tensor,
+    s_actor: &Tensor,
+    s_critic: &Tensor,
     x_k: &Tensor,
     k: &Tensor,
     counts: &[i64],
@@ -137,8 +140,8 @@ pub fn nspg_guidance(
     tch::no_grad(|| {
         let n = cfg.mc_samples.max(1);
         let (b, d) = (x_k.size()[0], x_k.size()[1]);
-        let a = mc_actions(actor, sched, s, x_k, counts, cfg, opts)?;
-        let s_rep = s.repeat_interleave_self_int(n, 0, None);
+        let a = mc_actions(actor, sched, s_actor, x_k, counts, cfg, opts)?;
+        let s_rep = s_critic.repeat_interleave_self_int(n, 0, None);
         let q = critic_target.forward(&s_rep, &a.view([b * n, d])).mean_dim(0, false, tch::Kind::Float).view([b, n]);
         let sqrt_ah = sched.sqrt_alpha_hat(k);
         let one_minus_ah = sched.gather(k, |t| 1.0 - sched.alpha_hats[t]);
@@ -169,7 +172,7 @@ mod tests {
         let k = Tensor::ones([b, 1], (Kind::Int64, Device::Cpu));
         let counts = [b, b, 0, 0, 0, 0];
         let opts = ReverseOptions::new(crate::nn::diffusion::Sampler::Ddpm, true, 1.0);
-        let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &x, &k, &counts, &NsacConfig::default(), opts).expect("guidance");
+        let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &s, &x, &k, &counts, &NsacConfig::default(), opts).expect("guidance");
         assert_eq!(g.abs().max().double_value(&[]), 0.0);
         assert_eq!(stats.adv_abs, 0.0);
         // With σ² = β_1 at the last step the N draws differ and ĝ is not 0.
@@ -179,7 +182,7 @@ mod tests {
         let spread = a.std_dim(1, false, false).mean(Kind::Float).double_value(&[]);
         assert!(spread > 0.2, "draws from one x_1 spread like sqrt(β_1) = 0.44 (less where clipped): {spread}");
         assert!(a.abs().max().double_value(&[]) <= 1.0, "clipped to the action box");
-        let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &x, &k, &counts, &cfg, opts).expect("guidance");
+        let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &s, &x, &k, &counts, &cfg, opts).expect("guidance");
         assert!(g.abs().min().double_value(&[]) > 0.0 && stats.adv_abs > 0.0);
     }
 

@@ -322,7 +322,7 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
         (nspg_datasets::read_npz(path)?, Default::default(), Vec::new())
     };
     for (k, a) in &arrays {
-        let _ = writeln!(out, "  {k:<24} {:<14} {}", format!("{:?}", a.shape()), dtype_name(a));
+        let _ = writeln!(out, "  {k:<24} {:<14} {}", format!("{:?}", a.shape()), a.dtype_name());
     }
     for s in &skipped {
         let _ = writeln!(out, "  {s} (not read)");
@@ -348,16 +348,6 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
         let _ = writeln!(out, "D4RL-normalised mean return ({id}): {score:.1}");
     }
     Ok(out)
-}
-
-fn dtype_name(a: &Array) -> &'static str {
-    match a {
-        Array::F64(_) => "float64",
-        Array::F32(_) => "float32",
-        Array::Bool(_) => "bool",
-        Array::I64(_) => "int64",
-        Array::U8(_) => "uint8",
-    }
 }
 
 /// Writes the transitions training uses (`d4rl.qlearning_dataset`'s five arrays plus

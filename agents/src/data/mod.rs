@@ -1,6 +1,8 @@
 //! Offline transition datasets in memory: loading (D4RL HDF5, or D4RL/OGBench key names in `.npz`), validation
 //! against the env, action clipping, reward scaling, and the epoch sampler of the trainer.
 
+pub mod pixels;
+
 use std::path::Path;
 
 use std::collections::BTreeMap;

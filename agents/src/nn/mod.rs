@@ -2,5 +2,6 @@
 //! schedule and reverse sampler (`diffusion`), AdamW and EMA (`optim`).
 
 pub mod diffusion;
+pub mod encoder;
 pub mod nets;
 pub mod optim;
