@@ -101,7 +101,16 @@ pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
         Ok(v)
     };
     let seed = state["agent"]["seed"].as_u64().unwrap_or(0);
-    let mut agent = DiffusionAgent::new(cfg, dim("obs_dim")?, dim("act_dim")?, Device::Cpu, seed)?;
+    // Checkpoints from before pixel agents record only obs_dim.
+    let obs_shape: Vec<i64> = match state["agent"]["obs_shape"].as_array() {
+        Some(dims) => {
+            let dims: Option<Vec<i64>> = dims.iter().map(|d| d.as_i64().filter(|d| (1..=1 << 24).contains(d))).collect();
+            dims.filter(|d| !d.is_empty() && d.len() <= 3)
+                .with_context(|| format!("{}: agent.obs_shape = {} is not a shape", dir.display(), state["agent"]["obs_shape"]))?
+        }
+        None => vec![dim("obs_dim")?],
+    };
+    let mut agent = DiffusionAgent::with_obs_shape(cfg, &obs_shape, dim("act_dim")?, Device::Cpu, seed)?;
     let tensors = Tensor::load_multi(dir.join("tensors.ot")).with_context(|| format!("reading {}", dir.display()))?;
     agent.load(&tensors.into_iter().collect(), &state["agent"])?;
     Ok(agent)

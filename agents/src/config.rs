@@ -40,6 +40,16 @@ pub struct TrainConfig {
     pub cuda_if_available: bool,
     /// libtorch intra-op threads (0 = libtorch's default).
     pub threads: i32,
+    /// Pixel agents: frames stacked on the channel axis, in the data and in the evaluation env
+    /// (FQL's visual setting: 3).
+    pub frame_stack: usize,
+    /// Pixel agents: probability that a batch gets random-crop augmentation (FQL: 0.5).
+    pub p_aug: f64,
+    /// Train although `env_kwargs` asks for another render preset than the dataset was made with.
+    pub allow_preset_mismatch: bool,
+    /// Keyword arguments of the evaluation env (`nspg train --env-kwargs JSON`); empty means the
+    /// kwargs the dataset records (a suite-made file), else the env's defaults.
+    pub env_kwargs: toml::Table,
 }
 
 impl Default for TrainConfig {
@@ -58,6 +68,10 @@ impl Default for TrainConfig {
             reward_tune: RewardTune::IqlLocomotion,
             cuda_if_available: true,
             threads: 0,
+            frame_stack: 1,
+            p_aug: 0.0,
+            allow_preset_mismatch: false,
+            env_kwargs: toml::Table::new(),
         }
     }
 }
@@ -158,6 +172,14 @@ impl RunConfig {
         at_least("train.checkpoint_every", t.checkpoint_every, 0)?;
         at_least("train.final_window", t.final_window, 0)?;
         at_least("train.threads", i64::from(t.threads), 0)?;
+        anyhow::ensure!((1..=16).contains(&t.frame_stack), "train.frame_stack = {}: must be in 1..=16", t.frame_stack);
+        in_unit("train.p_aug", t.p_aug, false)?;
+        if t.frame_stack > 1 || t.p_aug > 0.0 {
+            anyhow::ensure!(
+                a.encoder != crate::nn::encoder::EncoderKind::None,
+                "train.frame_stack and train.p_aug apply to pixel agents: set agent.encoder = \"impala_small\""
+            );
+        }
         validate_agent(a)
     }
 }

@@ -3,18 +3,22 @@
 //! NaN/inf guard that stops with the step and the last metrics while keeping the last good
 //! checkpoint.
 
+use std::collections::BTreeMap;
 use std::fs;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
+use tch::Device;
 
 use crate::algo::agent::{DiffusionAgent, Metrics};
 use crate::checkpoint::{load_checkpoint, save_checkpoint, write_atomic};
 use crate::config::{RunConfig, device_for};
-use crate::data::{DeviceData, EpochSampler, check_dims, load, tune_rewards};
+use crate::data::pixels::{PixelData, PixelOptions};
+use crate::data::{DeviceData, EpochSampler, check_dims, from_arrays, tune_rewards};
 use crate::eval::evaluate;
+use crate::nn::encoder::EncoderKind;
 
 /// What a finished run reports.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -94,6 +98,9 @@ pub struct TrainOptions {
 pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Result<RunSummary> {
     let TrainOptions { resume, force, quiet, stop_after } = opts;
     cfg.validate()?;
+    let (arrays, attrs) = read_dataset(&cfg.train.dataset)?;
+    // The evaluation env's kwargs are part of the run: the requested ones, else the dataset's.
+    let cfg = &resolve_env_kwargs(cfg, &attrs)?;
     let t = &cfg.train;
     let existing = run_files(run_dir);
     if !resume && !force && !existing.is_empty() {
@@ -113,13 +120,19 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     }
     let mut run_dir: PathBuf = staging.clone().unwrap_or_else(|| final_dir.clone());
     let device = device_for(t);
-    let mut data = load(&t.dataset)?;
+    let env_kwargs = serde_json::to_value(&t.env_kwargs)?;
+    let mut data = if cfg.agent.encoder == EncoderKind::None {
+        TrainData::State(from_arrays(&t.dataset, &arrays)?)
+    } else {
+        let opts = PixelOptions { frame_stack: t.frame_stack, p_aug: t.p_aug, ..PixelOptions::default() };
+        TrainData::Pixels(PixelData::from_arrays(&t.dataset, arrays, opts, t.seed)?)
+    };
     if t.eval_episodes > 0 {
-        let env = nspg_envs::make(&t.task, &serde_json::Value::Null)?;
-        check_dims(&data, &t.dataset, env.observation_space().size(), env.action_space().size(), &t.task)?;
+        let env = nspg_envs::make(&t.task, &env_kwargs)?;
+        data.check_env(&t.dataset, env.as_ref(), &t.task)?;
     }
-    let reward_factor = tune_rewards(&mut data, t.reward_tune);
-    let dev_data = DeviceData::new(&data, device);
+    let reward_factor = data.tune_rewards(t.reward_tune);
+    let batches = data.into_batches(device);
     fs::create_dir_all(&run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
     let cfg_path = run_dir.join("config.toml");
     if resume {
@@ -128,8 +141,9 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     } else {
         write_atomic(&cfg_path, toml::to_string_pretty(cfg)?.as_bytes())?;
     }
-    let mut agent = DiffusionAgent::new(cfg.agent.clone(), data.obs_dim as i64, data.act_dim as i64, device, t.seed)?;
-    let mut sampler = EpochSampler::new(data.len(), t.seed);
+    let mut agent = DiffusionAgent::with_obs_shape(cfg.agent.clone(), &batches.obs_shape(), batches.act_dim(), device, t.seed)?;
+    agent.frame_stack = t.frame_stack;
+    let mut sampler = EpochSampler::new(batches.len(), t.seed);
     let mut metrics_path = run_dir.join("metrics.jsonl");
     let mut evals: Vec<(i64, f64)> = Vec::new();
     if resume {
@@ -140,7 +154,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
         append_jsonl(
             &run_dir.join("run.jsonl"),
             &serde_json::json!({"event": "start", "reward_factor": reward_factor,
-            "device": format!("{device:?}"), "transitions": data.len()}),
+            "device": format!("{device:?}"), "transitions": batches.len()}),
         )?;
     }
     let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(t.steps as u64) };
@@ -152,7 +166,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     let mut last_eval = String::from("-");
     let mut last_good: Option<PathBuf> = None;
     while agent.step < t.steps {
-        let batch = dev_data.batch(&sampler.next_batch(t.batch_size));
+        let batch = batches.batch(&sampler.next_batch(t.batch_size), agent.step, device);
         let m = agent.update(&batch)?;
         if let Some((k, v)) = m.iter().find(|(_, v)| !v.is_finite()) {
             let ck = last_good.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "none yet".into());
@@ -176,14 +190,16 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
         }
         let eval_now = t.eval_episodes > 0 && ((t.eval_every > 0 && step % t.eval_every == 0) || step == t.steps);
         if eval_now {
-            let r = evaluate(&agent, &t.task, t.eval_episodes, t.seed.wrapping_mul(1_000_003).wrapping_add(step as u64), device)?;
+            let r =
+                evaluate(&agent, &t.task, &env_kwargs, t.eval_episodes, t.seed.wrapping_mul(1_000_003).wrapping_add(step as u64), device)?;
             evals.push((step, r.score()));
             last_eval = format!("{:.1}", r.score());
-            append_jsonl(
-                &metrics_path,
-                &serde_json::json!({"step": step, "eval/score": r.score(),
-                "eval/return": r.mean_return, "eval/length": r.mean_length}),
-            )?;
+            let mut row = serde_json::json!({"step": step, "eval/score": r.score(),
+                "eval/return": r.mean_return, "eval/length": r.mean_length});
+            if let Some(s) = r.success_rate {
+                row["eval/success"] = s.into();
+            }
+            append_jsonl(&metrics_path, &row)?;
         }
         if (t.checkpoint_every > 0 && step % t.checkpoint_every == 0) || step == t.steps {
             let ck = save_checkpoint(&run_dir, &agent, &sampler, &evals)?;
@@ -210,6 +226,131 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     let summary = RunSummary { run_dir: run_dir.clone(), steps: agent.step, final_score, evals, last_metrics: last };
     write_atomic(&run_dir.join("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
     Ok(summary)
+}
+
+/// A dataset file's arrays and (HDF5) root attributes, read once.
+fn read_dataset(path: &Path) -> anyhow::Result<(BTreeMap<String, nspg_datasets::Array>, BTreeMap<String, String>)> {
+    if nspg_datasets::is_hdf5(path) {
+        let c = nspg_datasets::read_hdf5(path)?;
+        Ok((c.arrays, c.attrs))
+    } else {
+        Ok((nspg_datasets::read_arrays(path)?, BTreeMap::new()))
+    }
+}
+
+/// The render preset of env kwargs (`reference` when not given, the envs' default).
+fn preset_of(kwargs: &toml::Table) -> String {
+    kwargs.get("render_quality").and_then(|v| v.as_str()).unwrap_or("reference").to_string()
+}
+
+/// `cfg` with `train.env_kwargs` filled from the dataset's `env_kwargs` record when the run asks
+/// for none; a run asking for another render preset than the data's is an error unless
+/// `train.allow_preset_mismatch`.
+pub fn resolve_env_kwargs(cfg: &RunConfig, attrs: &BTreeMap<String, String>) -> anyhow::Result<RunConfig> {
+    let mut out = cfg.clone();
+    let path = cfg.train.dataset.display();
+    let recorded: Option<toml::Table> = match attrs.get("env_kwargs") {
+        None => None,
+        Some(s) => {
+            let v: serde_json::Value = serde_json::from_str(s).with_context(|| format!("{path}: attribute env_kwargs is not JSON: {s}"))?;
+            Some(toml::Table::try_from(v).with_context(|| format!("{path}: attribute env_kwargs is not a JSON object: {s}"))?)
+        }
+    };
+    match recorded {
+        Some(rec) if cfg.train.env_kwargs.is_empty() => out.train.env_kwargs = rec,
+        Some(rec) => {
+            let (want, have) = (preset_of(&cfg.train.env_kwargs), preset_of(&rec));
+            anyhow::ensure!(
+                want == have || cfg.train.allow_preset_mismatch,
+                "train.env_kwargs asks for render preset '{want}', but {path} was made with '{have}' (env_kwargs {}); \
+                 pass --allow-preset-mismatch to train anyway",
+                attrs.get("env_kwargs").map_or("", String::as_str)
+            );
+        }
+        None => {}
+    }
+    Ok(out)
+}
+
+/// The training data: state transitions or uint8 frames.
+enum TrainData {
+    State(crate::data::Transitions),
+    Pixels(PixelData),
+}
+
+impl TrainData {
+    fn check_env(&self, path: &Path, env: &dyn nspg_envs::Env, task: &str) -> anyhow::Result<()> {
+        let space = env.observation_space();
+        match self {
+            TrainData::State(d) => Ok(check_dims(d, path, space.size(), env.action_space().size(), task)?),
+            TrainData::Pixels(d) => {
+                let env_shape: Vec<i64> = space.shape.iter().map(|&s| s as i64).collect();
+                anyhow::ensure!(
+                    env_shape == d.frame_shape && d.act_dim == env.action_space().size(),
+                    "{}: frames {:?} and action dim {}, but {task} with these env_kwargs gives frames {:?} and action dim {} \
+                     (set train.env_kwargs / --env-kwargs to the kwargs the data was made with)",
+                    path.display(),
+                    d.frame_shape,
+                    d.act_dim,
+                    space.shape,
+                    env.action_space().size()
+                );
+                Ok(())
+            }
+        }
+    }
+
+    fn tune_rewards(&mut self, mode: crate::data::RewardTune) -> f64 {
+        match self {
+            TrainData::State(d) => tune_rewards(d, mode),
+            TrainData::Pixels(d) => d.tune_rewards(mode),
+        }
+    }
+
+    fn into_batches(self, device: Device) -> Batches {
+        match self {
+            TrainData::State(d) => {
+                Batches::State { dev: DeviceData::new(&d, device), obs_dim: d.obs_dim, act_dim: d.act_dim, len: d.len() }
+            }
+            TrainData::Pixels(d) => Batches::Pixels(d),
+        }
+    }
+}
+
+/// Where training batches come from.
+enum Batches {
+    State { dev: DeviceData, obs_dim: usize, act_dim: usize, len: usize },
+    Pixels(PixelData),
+}
+
+impl Batches {
+    fn len(&self) -> usize {
+        match self {
+            Batches::State { len, .. } => *len,
+            Batches::Pixels(d) => d.len(),
+        }
+    }
+
+    fn obs_shape(&self) -> Vec<i64> {
+        match self {
+            Batches::State { obs_dim, .. } => vec![*obs_dim as i64],
+            Batches::Pixels(d) => d.obs_shape().to_vec(),
+        }
+    }
+
+    fn act_dim(&self) -> i64 {
+        match self {
+            Batches::State { act_dim, .. } => *act_dim as i64,
+            Batches::Pixels(d) => d.act_dim as i64,
+        }
+    }
+
+    fn batch(&self, idx: &[i64], step: i64, device: Device) -> crate::algo::agent::Batch {
+        match self {
+            Batches::State { dev, .. } => dev.batch(idx),
+            Batches::Pixels(d) => d.batch(idx, step, device),
+        }
+    }
 }
 
 /// The files of a run that `run_dir` already holds (empty for a new or empty folder).

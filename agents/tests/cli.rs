@@ -108,3 +108,43 @@ fn render_errors_are_clear() {
     assert!(err.contains("no camera named 'top'") && err.contains("track"), "{err}");
     assert!(!gif.exists(), "nothing is written on error");
 }
+
+#[test]
+fn a_pixel_agent_trains_from_the_command_line() {
+    // The visual path's CI smoke test: `nspg dataset generate` with pixel kwargs, then
+    // `nspg train --env-kwargs` with the encoder, a frame stack and crops, tiny networks.
+    let dir = tempfile::tempdir().expect("tmp");
+    let data = dir.path().join("px.hdf5");
+    let kw = r#"{"obs_type": "pixels", "width": 64, "height": 64, "render_quality": "fast"}"#;
+    let d = data.to_str().expect("utf8");
+    let (code, _, err) = nspg(&["dataset", "generate", "--env", "Hopper-v5", "--kwargs", kw, "--steps", "120", "--out", d]);
+    assert_eq!(code, 0, "{err}");
+    let run = dir.path().join("run");
+    let r = run.to_str().expect("utf8");
+    let sets = [
+        "agent.encoder=\"impala_small\"",
+        "train.frame_stack=3",
+        "train.p_aug=0.5",
+        "agent.hidden_dims=[16,16]",
+        "agent.num_critics=2",
+        "agent.num_target_samples=2",
+        "agent.eval_candidates=2",
+        "train.batch_size=4",
+        "train.eval_episodes=1",
+        "train.cuda_if_available=false",
+    ];
+    let mut args = vec!["train", "--algo", "dac", "--task", "Hopper-v5", "--dataset", d, "--steps", "3", "--env-kwargs", kw, "--out", r];
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    let (code, out, err) = nspg(&args);
+    assert_eq!(code, 0, "{err}");
+    let summary: serde_json::Value = serde_json::from_str(&out).expect("summary JSON");
+    assert_eq!(summary["steps"], 3);
+    assert!(summary["final_score"].as_f64().is_some_and(f64::is_finite), "{summary}");
+    // --env-kwargs must be a JSON object.
+    let (code, _, err) =
+        nspg(&["train", "--algo", "bc", "--task", "Hopper-v5", "--dataset", d, "--env-kwargs", "[1]", "--out", r, "--force"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--env-kwargs must be a JSON object"), "{err}");
+}

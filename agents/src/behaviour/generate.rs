@@ -200,8 +200,11 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
     };
     let arrays = cols.into_arrays()?;
     let seed = args.seed.to_string();
+    // The env's kwargs (render preset included), so training evaluates in the same env.
+    let env_kwargs = if args.kwargs.is_null() { "{}".to_string() } else { args.kwargs.to_string() };
     let attrs = [
         ("env_id", args.env.as_str()),
+        ("env_kwargs", env_kwargs.as_str()),
         ("behaviour", behaviour_name.as_str()),
         ("generator", concat!("nspg ", env!("CARGO_PKG_VERSION"), " dataset generate")),
         ("seed", seed.as_str()),
@@ -330,15 +333,20 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
     for (k, v) in &attrs {
         let _ = writeln!(out, "  @{k} = {v}");
     }
-    let data = crate::data::from_arrays(path, &arrays)?;
-    let returns = data.trajectory_returns();
+    let frames = matches!(arrays.get("observations"), Some(Array::U8(o)) if o.ndim() >= 3);
+    let (len, returns, terminals) = if frames {
+        // Pixel files: the frames stay uint8 (no float copy for a summary).
+        let data = crate::data::pixels::PixelData::from_arrays(path, arrays, Default::default(), 0)?;
+        (data.len(), data.trajectory_returns(), data.terminal_transitions())
+    } else {
+        let data = crate::data::from_arrays(path, &arrays)?;
+        (data.len(), data.trajectory_returns(), data.terminals.iter().filter(|&&t| t).count())
+    };
     let mean = returns.iter().sum::<f64>() / returns.len().max(1) as f64;
     let (lo, hi) = returns.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| (a.min(r), b.max(r)));
-    let terminals = data.terminals.iter().filter(|&&t| t).count();
     let _ = writeln!(
         out,
-        "transitions (qlearning_dataset): {}, terminals: {terminals}, trajectories: {}, return mean {mean:.2} min {lo:.2} max {hi:.2}",
-        data.len(),
+        "transitions (qlearning_dataset): {len}, terminals: {terminals}, trajectories: {}, return mean {mean:.2} min {lo:.2} max {hi:.2}",
         returns.len()
     );
     let env = env.or_else(|| attrs.get("env_id").map(String::as_str));

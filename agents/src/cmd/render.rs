@@ -72,9 +72,10 @@ pub fn record_episode(args: &RenderArgs) -> anyhow::Result<(Vec<Image>, f64)> {
     }
     let mut rng = Rng::seed_from_u64(args.seed ^ 0x0005_eed0_fac7);
     let mut frames = vec![env.render()?];
+    let mut input = crate::eval::policy::PolicyInput::default();
     for _ in 0..args.steps {
         let a = match &policy {
-            Some(agent) => crate::eval::policy::act_one(agent.as_ref(), &crate::eval::policy::state_obs(obs.clone())?)?,
+            Some(agent) => input.act(agent.as_ref(), &obs)?,
             None => env.action_space().sample(&mut rng),
         };
         let step = env.step(&a)?;

@@ -31,6 +31,13 @@ pub struct TrainArgs {
     /// Any field, e.g. --set agent.lambda=30 --set train.eval_every=5000 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
+    /// Keyword arguments of the evaluation env as a JSON object, e.g. '{"obs_type": "pixels",
+    /// "width": 64, "height": 64, "render_quality": "fast"}' (default: those the dataset records).
+    #[arg(long, value_parser = crate::cmd::parse_json)]
+    pub env_kwargs: Option<serde_json::Value>,
+    /// Train although --env-kwargs asks for another render preset than the dataset was made with.
+    #[arg(long)]
+    pub allow_preset_mismatch: bool,
     /// Run directory (default runs/<task>-<algo>-s<seed>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -58,8 +65,17 @@ impl TrainArgs {
         if let Some(s) = self.steps {
             overrides.push(format!("train.steps={s}"));
         }
+        if self.allow_preset_mismatch {
+            overrides.push("train.allow_preset_mismatch=true".into());
+        }
         overrides.extend(self.overrides.iter().cloned());
-        let cfg = resolve_config(self.algo, &self.task, self.config.as_deref(), &overrides)?;
+        let mut cfg = resolve_config(self.algo, &self.task, self.config.as_deref(), &overrides)?;
+        if let Some(kw) = &self.env_kwargs {
+            cfg.train.env_kwargs = match kw {
+                serde_json::Value::Object(_) => toml::Table::try_from(kw.clone()).map_err(|e| anyhow::anyhow!("--env-kwargs {kw}: {e}"))?,
+                other => anyhow::bail!("--env-kwargs must be a JSON object, got {other}"),
+            };
+        }
         anyhow::ensure!(!cfg.train.dataset.as_os_str().is_empty(), "no dataset: pass --dataset PATH");
         Ok(cfg)
     }

@@ -65,6 +65,17 @@ pub fn load(path: &Path) -> Result<Transitions, DataError> {
 ///
 /// Actions are then clipped to ±(1 − 1e-5), as every reference does before training.
 pub fn from_arrays(path: &Path, f: &BTreeMap<String, Array>) -> Result<Transitions, DataError> {
+    if let Some(Array::U8(o)) = f.get("observations")
+        && o.ndim() >= 3
+    {
+        return Err(invalid(
+            path,
+            format!(
+                "'observations' holds uint8 frames of shape {:?}, not state vectors: train a pixel agent (agent.encoder = \"impala_small\")",
+                o.shape()
+            ),
+        ));
+    }
     let mut data = nspg_datasets::d4rl::qlearning(path, f)?;
     data.clip_actions(1e-5);
     Ok(data)
@@ -86,18 +97,23 @@ pub fn check_dims(data: &Transitions, path: &Path, obs_dim: usize, act_dim: usiz
 
 /// Applies a reward rescaling; returns the factor or offset used, for the run record.
 pub fn tune_rewards(data: &mut Transitions, mode: RewardTune) -> f64 {
+    let rets = data.trajectory_returns();
+    tune_reward_column(&mut data.rewards, &rets, mode)
+}
+
+/// [`tune_rewards`] on a reward column with its trajectories' returns `returns`.
+pub fn tune_reward_column(rewards: &mut [f32], returns: &[f64], mode: RewardTune) -> f64 {
     match mode {
         RewardTune::None => 1.0,
         RewardTune::IqlLocomotion => {
-            let rets = data.trajectory_returns();
-            let (lo, hi) = rets.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| (l.min(r), h.max(r)));
+            let (lo, hi) = returns.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| (l.min(r), h.max(r)));
             let span = hi - lo;
             let scale = if span > 1e-8 { 1000.0 / span } else { 1.0 };
-            data.rewards.iter_mut().for_each(|r| *r = (f64::from(*r) * scale) as f32);
+            rewards.iter_mut().for_each(|r| *r = (f64::from(*r) * scale) as f32);
             scale
         }
         RewardTune::IqlAntmaze => {
-            data.rewards.iter_mut().for_each(|r| *r -= 1.0);
+            rewards.iter_mut().for_each(|r| *r -= 1.0);
             -1.0
         }
     }

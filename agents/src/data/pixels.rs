@@ -46,9 +46,10 @@ pub struct PixelData {
     pub frame_shape: [i64; 3],
     /// Action dimension.
     pub act_dim: usize,
-    actions: Tensor,
-    rewards: Tensor,
-    masks: Tensor,
+    actions: Vec<f32>,
+    rewards: Vec<f32>,
+    masks: Vec<f32>,
+    ends: Vec<bool>,
     /// Row of each transition (its next observation is the row after it).
     rows: Vec<i64>,
     /// First row of each row's episode.
@@ -182,15 +183,15 @@ impl PixelData {
         let strides = [dims[1] * dims[2] * dims[3], dims[2] * dims[3], dims[3], 1];
         let tensor = unsafe { Tensor::f_from_blob(frames.as_ptr(), &dims, &strides, Kind::Uint8, Device::Cpu) }
             .map_err(|e| bad(format!("frames: {e}")))?;
-        let col = |v: &[f32], w: i64| Tensor::from_slice(v).view([n as i64, w]);
         Ok(Self {
             frames: tensor,
             frame_buf: frames,
             frame_shape: [dims[1], dims[2], dims[3]],
             act_dim,
-            actions: col(&actions, act_dim as i64),
-            rewards: Tensor::from_slice(&rewards),
-            masks: Tensor::from_slice(&masks),
+            actions,
+            rewards,
+            masks,
+            ends: ends.to_vec(),
             rows,
             starts,
             options,
@@ -206,6 +207,34 @@ impl PixelData {
     /// Whether there are none (never: construction refuses an empty dataset).
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
+    }
+
+    /// Applies a reward rescaling (see [`crate::data::tune_rewards`]); returns the factor used.
+    pub fn tune_rewards(&mut self, mode: crate::data::RewardTune) -> f64 {
+        let returns = self.trajectory_returns();
+        crate::data::tune_reward_column(&mut self.rewards, &returns, mode)
+    }
+
+    /// Returns of the stored trajectories (split at episode ends).
+    pub fn trajectory_returns(&self) -> Vec<f64> {
+        let mut returns = Vec::new();
+        let mut acc = 0.0;
+        for (r, &end) in self.rewards.iter().zip(&self.ends) {
+            acc += f64::from(*r);
+            if end {
+                returns.push(acc);
+                acc = 0.0;
+            }
+        }
+        if acc != 0.0 {
+            returns.push(acc);
+        }
+        returns
+    }
+
+    /// Transitions whose bootstrap is masked (terminal).
+    pub fn terminal_transitions(&self) -> usize {
+        self.rows.iter().filter(|&&t| self.masks[t as usize] == 0.0).count()
     }
 
     /// Bytes held by the frames (the one copy).
@@ -245,13 +274,15 @@ impl PixelData {
             obs = crop(&obs, &offsets, self.options.crop_pad);
             next_obs = crop(&next_obs, &offsets, self.options.crop_pad);
         }
-        let t = Tensor::from_slice(&rows);
+        let d = self.act_dim;
+        let actions: Vec<f32> = rows.iter().flat_map(|&t| self.actions[t as usize * d..(t as usize + 1) * d].iter().copied()).collect();
+        let pick = |v: &[f32]| Tensor::from_slice(&rows.iter().map(|&t| v[t as usize]).collect::<Vec<f32>>()).to_device(device);
         Batch {
             obs: obs.to_device(device),
-            actions: self.actions.index_select(0, &t).to_device(device),
-            rewards: self.rewards.index_select(0, &t).to_device(device),
+            actions: Tensor::from_slice(&actions).view([rows.len() as i64, d as i64]).to_device(device),
+            rewards: pick(&self.rewards),
             next_obs: next_obs.to_device(device),
-            masks: self.masks.index_select(0, &t).to_device(device),
+            masks: pick(&self.masks),
         }
     }
 

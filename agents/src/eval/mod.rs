@@ -1,11 +1,15 @@
 //! The evaluation protocol of the paper: E episodes of the task env, actions from
 //! `DiffusionAgent::act` (N_a candidates, argmax of the ensemble-mean target Q, clipped to
 //! [-1, 1]), D4RL-normalised score where the task has reference scores, else the mean return.
+//! OGBench's protocol for envs with a `success` flag (agents.md §2.8): the success rate is the
+//! mean of `info["success"]` at each episode's final step, reported ×100 as the score.
+//! Pixel policies see the env's frames stacked on the channel axis, the deque filled with the
+//! first frame at reset (FQL's `FrameStackWrapper`).
 
 pub mod policy;
 
-use nspg_envs::{Env, VectorEnv, make, normalized_score};
-use tch::Device;
+use nspg_envs::{DType, Env, InfoValue, VectorEnv, make, normalized_score};
+use tch::{Device, Kind, Tensor};
 
 use crate::algo::agent::DiffusionAgent;
 use crate::data::obs_tensor;
@@ -20,59 +24,153 @@ pub struct EvalResult {
     pub normalized_score: Option<f64>,
     /// Mean episode length.
     pub mean_length: f64,
+    /// Fraction of episodes whose final step reported `success` (envs with that info key).
+    pub success_rate: Option<f64>,
 }
 
 impl EvalResult {
-    /// The number reported as "score": the normalised score if any, else the mean return.
+    /// The number reported as "score": the success rate ×100 for goal-reaching envs, else the
+    /// normalised score if any, else the mean return.
     pub fn score(&self) -> f64 {
-        self.normalized_score.unwrap_or(self.mean_return)
+        self.success_rate.map(|s| 100.0 * s).or(self.normalized_score).unwrap_or(self.mean_return)
     }
 }
 
-/// Runs `episodes` episodes of `task` in lockstep (one batched action selection per step), with
-/// reset seeds `seed, seed + 1, …`.
-pub fn evaluate(agent: &DiffusionAgent, task: &str, episodes: usize, seed: u64, device: Device) -> anyhow::Result<EvalResult> {
-    let envs: Vec<Box<dyn Env>> = (0..episodes).map(|_| make(task, &serde_json::Value::Null)).collect::<Result<_, _>>()?;
+/// Runs `episodes` episodes of `task` made with `kwargs` in lockstep (one batched action
+/// selection per step), with reset seeds `seed, seed + 1, …`.
+pub fn evaluate(
+    agent: &DiffusionAgent,
+    task: &str,
+    kwargs: &serde_json::Value,
+    episodes: usize,
+    seed: u64,
+    device: Device,
+) -> anyhow::Result<EvalResult> {
+    let envs: Vec<Box<dyn Env>> = (0..episodes).map(|_| make(task, kwargs)).collect::<Result<_, _>>()?;
     let mut r = evaluate_envs(agent, envs, seed, device)?;
     r.normalized_score = normalized_score(task, r.mean_return)?;
     Ok(r)
 }
 
+/// Per-env frame deques of a pixel policy: S frames of H·W·C bytes each, oldest first.
+struct FrameStacks {
+    stack: usize,
+    frame: usize,
+    frames: Vec<Vec<u8>>,
+}
+
+impl FrameStacks {
+    fn new(envs: usize, stack: usize, frame: usize, first: &[u8]) -> Self {
+        let frames = (0..envs).map(|i| first[i * frame..(i + 1) * frame].repeat(stack)).collect();
+        Self { stack, frame, frames }
+    }
+
+    fn push(&mut self, i: usize, frame: &[u8]) {
+        let f = &mut self.frames[i];
+        f.copy_within(self.frame.., 0);
+        let at = (self.stack - 1) * self.frame;
+        f[at..].copy_from_slice(frame);
+    }
+
+    /// The stacked observations (B, H, W, S·C) of envs `idx`.
+    fn tensor(&self, idx: &[usize], shape: [i64; 3]) -> Tensor {
+        let [h, w, c] = shape;
+        let (b, s) = (idx.len() as i64, self.stack as i64);
+        let flat: Vec<u8> = idx.iter().flat_map(|&i| self.frames[i].iter().copied()).collect();
+        Tensor::from_slice(&flat).view([b, s, h, w, c]).permute([0, 2, 3, 1, 4]).reshape([b, h, w, s * c])
+    }
+}
+
+/// The flag an info value holds, if it is one.
+fn flag(v: &InfoValue) -> Option<bool> {
+    match v {
+        InfoValue::Bool(b) => Some(*b),
+        InfoValue::Float(x) => Some(*x != 0.0),
+        InfoValue::Int(i) => Some(*i != 0),
+        _ => None,
+    }
+}
+
 /// One episode in each of `envs` (reset seeds `seed, seed + 1, …`) in lockstep with any
 /// [`Policy`], stepped by the native vector env (finished episodes stay finished); observations
-/// go to `device`. The score is the mean return (no task known here).
+/// go to `device`. The score is the mean return, or the success rate where the env reports one.
 pub fn evaluate_envs(agent: &dyn Policy, envs: Vec<Box<dyn Env>>, seed: u64, device: Device) -> anyhow::Result<EvalResult> {
     let episodes = envs.len();
     anyhow::ensure!(episodes > 0, "no evaluation episodes");
     let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    let space = envs[0].observation_space().clone();
+    let pixels = space.dtype == DType::Uint8;
     let mut venv = VectorEnv::new(envs, threads)?;
     let (d, a_dim) = (venv.obs_dim(), venv.act_dim());
-    let mut obs = vec![0.0f64; episodes * d];
     let seeds: Vec<Option<u64>> = (0..episodes as u64).map(|i| Some(seed + i)).collect();
-    venv.reset(&seeds, &mut obs)?;
+    let stack = agent.frame_stack().max(1);
+    let frame_shape: [i64; 3] = match space.shape.as_slice() {
+        &[h, w, c] if pixels => [h as i64, w as i64, c as i64],
+        _ => [0; 3],
+    };
+    if pixels {
+        let want = vec![frame_shape[0], frame_shape[1], frame_shape[2] * stack as i64];
+        anyhow::ensure!(
+            agent.obs_shape() == want,
+            "the policy takes observations of shape {:?} ({stack} stacked frames), but the env gives frames of shape {:?}",
+            agent.obs_shape(),
+            space.shape
+        );
+    } else {
+        anyhow::ensure!(
+            agent.obs_shape() == vec![d as i64],
+            "the policy takes observations of shape {:?}, but the env gives state vectors of size {d}",
+            agent.obs_shape()
+        );
+    }
+    let mut obs_f = vec![0.0f64; if pixels { 0 } else { episodes * d }];
+    let mut obs_u = vec![0u8; if pixels { episodes * d } else { 0 }];
+    if pixels {
+        venv.reset(&seeds, &mut obs_u)?;
+    } else {
+        venv.reset(&seeds, &mut obs_f)?;
+    }
+    let mut stacks = pixels.then(|| FrameStacks::new(episodes, stack, d, &obs_u));
     let mut alive: Vec<bool> = vec![true; episodes];
     let mut returns = vec![0.0; episodes];
     let mut lengths = vec![0usize; episodes];
+    let mut success: Vec<Option<bool>> = vec![None; episodes];
     let mut actions = vec![0.0f64; episodes * a_dim];
     while alive.iter().any(|&a| a) {
         let idx: Vec<usize> = (0..episodes).filter(|&i| alive[i]).collect();
-        let rows: Vec<Vec<f64>> = idx.iter().map(|&i| obs[i * d..(i + 1) * d].to_vec()).collect();
-        let chosen = agent.act(&obs_tensor(&rows, device)).to_device(Device::Cpu);
+        let input = match &stacks {
+            Some(st) => st.tensor(&idx, frame_shape).to_device(device),
+            None => {
+                let rows: Vec<Vec<f64>> = idx.iter().map(|&i| obs_f[i * d..(i + 1) * d].to_vec()).collect();
+                obs_tensor(&rows, device)
+            }
+        };
+        let chosen = agent.act(&input).to_device(Device::Cpu).to_kind(Kind::Float);
         let chosen: Vec<f32> = Vec::try_from(chosen.view([-1]))?;
         for (j, &i) in idx.iter().enumerate() {
             for (dst, &x) in actions[i * a_dim..(i + 1) * a_dim].iter_mut().zip(&chosen[j * a_dim..(j + 1) * a_dim]) {
                 *dst = f64::from(x);
             }
         }
-        let s = venv.step_active(&actions, &alive, &mut obs)?;
+        let s = if pixels { venv.step_active(&actions, &alive, &mut obs_u)? } else { venv.step_active(&actions, &alive, &mut obs_f)? };
         for &i in &idx {
             returns[i] += s.reward[i];
             lengths[i] += 1;
+            if let Some(st) = stacks.as_mut() {
+                st.push(i, &obs_u[i * d..(i + 1) * d]);
+            }
             if s.terminated[i] || s.truncated[i] {
                 alive[i] = false;
+                success[i] = s.info[i].get("success").and_then(flag);
             }
         }
     }
-    let mean_return = returns.iter().sum::<f64>() / episodes as f64;
-    Ok(EvalResult { mean_return, normalized_score: None, mean_length: lengths.iter().sum::<usize>() as f64 / episodes as f64 })
+    let n = episodes as f64;
+    let success_rate = success.iter().all(Option::is_some).then(|| success.iter().filter(|s| **s == Some(true)).count() as f64 / n);
+    Ok(EvalResult {
+        mean_return: returns.iter().sum::<f64>() / n,
+        normalized_score: None,
+        mean_length: lengths.iter().sum::<usize>() as f64 / n,
+        success_rate,
+    })
 }
