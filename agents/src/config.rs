@@ -109,6 +109,8 @@ presets! {
     "nsac" / "halfcheetah-medium-expert-v2", "nsac" / "hopper-medium-expert-v2", "nsac" / "walker2d-medium-expert-v2",
     "nsac" / "antmaze-medium-play-v0", "nsac" / "antmaze-medium-diverse-v0",
     "nsac" / "antmaze-large-play-v0", "nsac" / "antmaze-large-diverse-v0",
+    "nsac" / "visual-cube-single-singletask-task1-v0", "nsac" / "visual-cube-double-singletask-task1-v0",
+    "nsac" / "visual-puzzle-3x3-singletask-task1-v0", "nsac" / "visual-puzzle-4x4-singletask-task1-v0",
     "dac" / "halfcheetah-medium-v2", "dac" / "hopper-medium-v2", "dac" / "walker2d-medium-v2",
     "dac" / "halfcheetah-medium-replay-v2", "dac" / "hopper-medium-replay-v2", "dac" / "walker2d-medium-replay-v2",
     "dac" / "halfcheetah-medium-expert-v2", "dac" / "hopper-medium-expert-v2", "dac" / "walker2d-medium-expert-v2",
@@ -135,8 +137,36 @@ pub fn set_override(doc: &mut toml::Value, path: &str, value: &str) -> anyhow::R
     anyhow::bail!("--set needs KEY=VALUE with a non-empty key")
 }
 
+/// An OGBench combined task name split as `ogbench.make_env_and_datasets` does:
+/// `visual-cube-single-play-singletask-task1-v0` → the env `visual-cube-single-singletask-task1-v0`
+/// and the dataset `visual-cube-single-play-v0` (`-play`/`-noisy` name the data, not the env).
+/// Env ids and other names give `None`.
+pub fn split_ogbench_task(task: &str) -> Option<(String, String)> {
+    let rest = task.strip_suffix("-v0")?;
+    let (head, tail) = match rest.find("-singletask") {
+        Some(i) => (&rest[..i], &rest[i..]),
+        None => (rest, ""),
+    };
+    for kind in ["-play", "-noisy"] {
+        if let Some(env_base) = head.strip_suffix(kind) {
+            return Some((format!("{env_base}{tail}-v0"), format!("{head}-v0")));
+        }
+    }
+    None
+}
+
+/// The env id a task names: OGBench's combined names resolve to their env (see
+/// [`split_ogbench_task`]); anything else is already an env id.
+pub fn task_env_id(task: &str) -> String {
+    split_ogbench_task(task).map_or_else(|| task.to_string(), |(env, _)| env)
+}
+
 /// Resolves a run config: defaults ← preset of (algo, task) ← `--config` file ← `--set` overrides.
+/// Presets are keyed by the env id, so an OGBench combined name finds its env's preset; the
+/// run's `train.task` is the env id.
 pub fn resolve_config(algo: Algo, task: &str, file: Option<&Path>, overrides: &[String]) -> anyhow::Result<RunConfig> {
+    let task = task_env_id(task);
+    let task = task.as_str();
     let mut doc = toml::Value::try_from(RunConfig::default())?;
     let mut layers: Vec<(String, String)> = Vec::new();
     if let Some(p) = preset(algo, task) {

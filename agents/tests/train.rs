@@ -198,3 +198,27 @@ fn presets_follow_the_paper_and_overrides_win() {
         resolve_config(a, task, None, &[]).unwrap_or_else(|e| panic!("{algo}/{task}: {e:#}"));
     }
 }
+
+#[test]
+fn visual_presets_are_found_by_env_id_and_by_ogbenchs_combined_name() {
+    use nspg_agents::config::split_ogbench_task;
+    use nspg_agents::nn::encoder::EncoderKind;
+    assert_eq!(
+        split_ogbench_task("visual-cube-single-play-singletask-task1-v0"),
+        Some(("visual-cube-single-singletask-task1-v0".into(), "visual-cube-single-play-v0".into()))
+    );
+    assert_eq!(split_ogbench_task("puzzle-4x4-noisy-v0"), Some(("puzzle-4x4-v0".into(), "puzzle-4x4-noisy-v0".into())));
+    assert_eq!(split_ogbench_task("cube-single-singletask-task1-v0"), None);
+    assert_eq!(split_ogbench_task("hopper-medium-v2"), None);
+    for (task, lambda) in [
+        ("visual-cube-single-singletask-task1-v0", 0.3),
+        ("visual-cube-double-play-singletask-task1-v0", 0.3),
+        ("visual-puzzle-3x3-play-singletask-task1-v0", 5.0),
+        ("visual-puzzle-4x4-singletask-task1-v0", 3.0),
+    ] {
+        let cfg = resolve_config(Algo::Nsac, task, None, &[]).expect("visual preset");
+        assert!(cfg.train.task.starts_with("visual-") && !cfg.train.task.contains("-play"), "{}", cfg.train.task);
+        assert_eq!((cfg.agent.lambda, cfg.agent.eta, cfg.agent.rho), (lambda, 0.3, 0.0), "{task}");
+        assert_eq!((cfg.agent.encoder, cfg.train.frame_stack, cfg.train.p_aug), (EncoderKind::ImpalaSmall, 3, 0.5), "{task}");
+    }
+}
