@@ -167,7 +167,12 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     let mut last_good: Option<PathBuf> = None;
     while agent.step < t.steps {
         let batch = batches.batch(&sampler.next_batch(t.batch_size), agent.step, device);
-        let m = agent.update(&batch)?;
+        // Metrics are read from the device only where they are used: logging, evaluation and
+        // checkpoint steps (the NaN guard checks them there, before a checkpoint is written).
+        let next = agent.step + 1;
+        let every = |n: i64| n > 0 && next % n == 0;
+        let report = next == t.steps || every(t.log_every) || every(t.checkpoint_every) || (t.eval_episodes > 0 && every(t.eval_every));
+        let m = agent.update_reporting(&batch, report)?;
         if let Some((k, v)) = m.iter().find(|(_, v)| !v.is_finite()) {
             let ck = last_good.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "none yet".into());
             anyhow::bail!(
@@ -176,7 +181,9 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
                 serde_json::to_string(&last)?
             );
         }
-        last = m;
+        if report {
+            last = m;
+        }
         let step = agent.step;
         if step % t.log_every.max(1) == 0 || step == t.steps {
             let mut row = serde_json::to_value(&last)?;

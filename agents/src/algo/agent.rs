@@ -194,6 +194,32 @@ pub struct Batch {
 /// the training loops.
 pub type Metrics = BTreeMap<String, f64>;
 
+/// Metrics being collected by one update: each value is computed and read from the device only
+/// when the update was asked to report (a logging step), so other updates never wait on the
+/// device for a number nobody reads.
+struct Meter {
+    read: bool,
+    m: Metrics,
+}
+
+impl Meter {
+    fn new(read: bool) -> Self {
+        Self { read, m: Metrics::new() }
+    }
+
+    /// Records `name` = `value()` when reporting.
+    fn put(&mut self, name: impl Into<String>, value: impl FnOnce() -> f64) {
+        if self.read {
+            self.m.insert(name.into(), value());
+        }
+    }
+
+    /// Records a 0-d tensor when reporting.
+    fn put_t(&mut self, name: &str, t: &Tensor) {
+        self.put(name, || t.double_value(&[]));
+    }
+}
+
 /// A dimension mismatch or invalid setting.
 #[derive(Debug, thiserror::Error)]
 pub enum AgentError {
@@ -376,18 +402,30 @@ impl DiffusionAgent {
     /// the actor and the critic encode `obs`, the target actor `next_obs`, the target critic
     /// `next_obs` and `obs`.
     pub fn update(&mut self, b: &Batch) -> Result<Metrics, AgentError> {
+        self.update_reporting(b, true)
+    }
+
+    /// [`DiffusionAgent::update`] that computes and reads its metrics only when `report` (the
+    /// training loop's logging steps): otherwise the returned map is empty and the update reads
+    /// nothing back from the device (DAC's dual ascent on η, when enabled, reads its BC loss).
+    /// The training itself is identical either way.
+    pub fn update_reporting(&mut self, b: &Batch, report: bool) -> Result<Metrics, AgentError> {
         self.check_batch(b)?;
         tch::manual_seed(step_seed(self.seed, self.step));
         self.set_lr();
+        let mut m = Meter::new(report);
         // BC has no critic: its critic tensors stay as initialised and are never used.
-        let mut m = if self.cfg.algo == Algo::Bc { Metrics::new() } else { self.critic_step(b) };
-        m.extend(self.actor_step(b)?);
+        if self.cfg.algo != Algo::Bc {
+            self.critic_step(b, &mut m);
+        }
+        self.actor_step(b, &mut m)?;
         self.step += 1;
         if self.step % self.cfg.actor_ema_every.max(1) == 0 && self.step > self.cfg.actor_ema_start {
             ema_update(&self.actor_target_vs, &self.actor_vs, self.cfg.tau);
         }
-        m.insert("stats/eta".into(), self.eta);
-        Ok(m)
+        let eta = self.eta;
+        m.put("stats/eta", || eta);
+        Ok(m.m)
     }
 
     /// The Bellman LCB target (B) with `num_target_samples` target-actor samples per next state.
@@ -413,27 +451,24 @@ impl DiffusionAgent {
         })
     }
 
-    fn critic_step(&mut self, b: &Batch) -> Metrics {
+    fn critic_step(&mut self, b: &Batch, m: &mut Meter) {
         let y = self.bellman_target_with(b, |enc, x| enc.forward(x));
         let s = self.critic_enc.forward(&b.obs);
         let q = self.critic.forward(&s, &b.actions);
         let loss = (&q - y.unsqueeze(0)).square().mean(Kind::Float);
         let gnorm = self.critic_opt.backward_step(&loss);
         ema_update(&self.critic_target_vs, &self.critic_vs, self.cfg.tau);
-        let mut m = Metrics::new();
-        m.insert("losses/critic".into(), loss.double_value(&[]));
-        m.insert("stats/q_mean".into(), q.mean(Kind::Float).double_value(&[]));
-        m.insert("stats/target_mean".into(), y.mean(Kind::Float).double_value(&[]));
-        m.insert("stats/critic_grad_norm".into(), gnorm);
-        m
+        m.put_t("losses/critic", &loss);
+        m.put("stats/q_mean", || q.mean(Kind::Float).double_value(&[]));
+        m.put("stats/target_mean", || y.mean(Kind::Float).double_value(&[]));
+        m.put_t("stats/critic_grad_norm", &gnorm);
     }
 
-    fn actor_step(&mut self, b: &Batch) -> Result<Metrics, AgentError> {
+    fn actor_step(&mut self, b: &Batch, m: &mut Meter) -> Result<(), AgentError> {
         let bsz = b.obs.size()[0];
         let (k, counts) = sorted_steps(bsz, self.sched.steps, self.device)?;
         let eps = Tensor::randn([bsz, self.act_dim], (Kind::Float, self.device));
         let x_k = self.sched.noise(&b.actions, &k, &eps);
-        let mut m = Metrics::new();
         // The actor's embedding carries the gradient into its encoder; its detached copy feeds
         // the no-grad passes (Monte-Carlo draws, the policy sample of the Q statistics).
         let s_actor = self.actor_enc.forward(&b.obs);
@@ -460,15 +495,15 @@ impl DiffusionAgent {
                     &self.cfg.nsac,
                     self.reverse_opts(),
                 )?;
-                m.insert("stats/adv_abs".into(), stats.adv_abs);
-                m.insert("stats/q_mc".into(), stats.q_mc);
+                m.put_t("stats/adv_abs", &stats.adv_abs);
+                m.put_t("stats/q_mc", &stats.q_mc);
                 Some(g)
             }
         };
         let guidance = match (guidance, &s_critic) {
             (Some(g), Some(sc)) if self.cfg.guidance_norm == GuidanceNorm::DacAbsMeanQ => {
-                let qn = tch::no_grad(|| self.critic_target.forward(sc, &b.actions).abs().mean(Kind::Float).double_value(&[]));
-                m.insert("stats/q_norm".into(), qn);
+                let qn = tch::no_grad(|| self.critic_target.forward(sc, &b.actions).abs().mean(Kind::Float));
+                m.put_t("stats/q_norm", &qn);
                 Some(g / (qn + 1e-6))
             }
             (g, _) => g,
@@ -480,22 +515,26 @@ impl DiffusionAgent {
         if let Some(g) = &guidance {
             let coef_g = self.sched.sqrt_one_minus_alpha_hat(&k) * g;
             let guid = (&coef_g * &eps_hat).mean(Kind::Float);
-            m.insert("losses/guidance".into(), guid.double_value(&[]));
+            m.put_t("losses/guidance", &guid);
             // How hard each term pulls on ε̂: the norms of their gradients with respect to ε̂.
             let pull = |t: Tensor| t.square().sum(Kind::Float).sqrt().double_value(&[]);
-            let (g_pull, bc_pull) =
-                tch::no_grad(|| (pull(coef_g.shallow_clone() * self.cfg.lambda), pull((&eps_hat - &eps) * (2.0 * self.eta))));
-            m.insert("stats/guidance_to_bc".into(), if bc_pull > 0.0 { g_pull / bc_pull } else { 0.0 });
-            m.insert("stats/g_abs".into(), g.abs().mean(Kind::Float).double_value(&[]));
-            for (t, v) in abs_mean_per_step(g, &counts) {
-                m.insert(format!("stats/g_abs_k{t}"), v);
+            let (lambda, eta) = (self.cfg.lambda, self.eta);
+            m.put("stats/guidance_to_bc", || {
+                let (g_pull, bc_pull) = tch::no_grad(|| (pull(coef_g.shallow_clone() * lambda), pull((&eps_hat - &eps) * (2.0 * eta))));
+                if bc_pull > 0.0 { g_pull / bc_pull } else { 0.0 }
+            });
+            m.put("stats/g_abs", || g.abs().mean(Kind::Float).double_value(&[]));
+            if m.read {
+                for (t, v) in abs_mean_per_step(g, &counts) {
+                    m.put(format!("stats/g_abs_k{t}"), || v);
+                }
             }
             loss += guid * self.cfg.lambda;
         }
         let gnorm = self.actor_opt.backward_step(&loss);
-        m.insert("losses/bc".into(), bc.double_value(&[]));
-        m.insert("losses/actor".into(), loss.double_value(&[]));
-        m.insert("stats/actor_grad_norm".into(), gnorm);
+        m.put_t("losses/bc", &bc);
+        m.put_t("losses/actor", &loss);
+        m.put_t("stats/actor_grad_norm", &gnorm);
         if self.cfg.algo == Algo::Dac && self.cfg.dac.eta_lr > 0.0 {
             // The BC loss after the step, on the embedding made before it (for state vectors the
             // embedding is the state, so this is exactly the new network's loss).
@@ -507,13 +546,13 @@ impl DiffusionAgent {
             // The target critic on the data's actions and on one fresh sample of the updated policy.
             let (q_data, q_policy) = tch::no_grad(|| {
                 let a_pi = sample_from_noise(&self.actor, &self.sched, &s_actor_const, self.act_dim, self.reverse_opts());
-                let q = |a: &Tensor| self.critic_target.forward(sc, a).mean(Kind::Float).double_value(&[]);
+                let q = |a: &Tensor| self.critic_target.forward(sc, a).mean(Kind::Float);
                 (q(&b.actions), q(&a_pi))
             });
-            m.insert("stats/q_data".into(), q_data);
-            m.insert("stats/q_policy".into(), q_policy);
+            m.put("stats/q_data", || q_data.double_value(&[]));
+            m.put("stats/q_policy", || q_policy.double_value(&[]));
         }
-        Ok(m)
+        Ok(())
     }
 
     /// The online actor's embedding of `obs` (the states themselves without an encoder).
@@ -758,6 +797,23 @@ mod tests {
             // A state batch for a pixel agent is a shape error, not a libtorch panic.
             let bad = batch(8, 3, 2, &[1.0; 8]);
             assert!(matches!(agent.update(&bad), Err(AgentError::Shape(_))));
+        }
+    }
+
+    #[test]
+    fn quiet_updates_train_exactly_like_reporting_ones() {
+        for algo in [Algo::Nsac, Algo::Dac] {
+            tch::manual_seed(9);
+            let batches: Vec<Batch> = (0..3).map(|_| batch(16, 3, 2, &[1.0; 16])).collect();
+            let mut loud = DiffusionAgent::new(small(algo), 3, 2, Device::Cpu, 7).expect("agent");
+            let mut quiet = DiffusionAgent::new(small(algo), 3, 2, Device::Cpu, 7).expect("agent");
+            for b in &batches {
+                assert!(!loud.update(b).expect("update").is_empty());
+                assert!(quiet.update_reporting(b, false).expect("update").is_empty());
+            }
+            for ((n, a), (_, b)) in loud.named_tensors().iter().zip(quiet.named_tensors().iter()) {
+                assert!(a.equal(b), "{algo:?}: {n} differs between reporting and quiet updates");
+            }
         }
     }
 

@@ -89,12 +89,12 @@ pub fn nspg_estimate(q: &Tensor, a: &Tensor, x_k: &Tensor, sqrt_ah: &Tensor, one
 }
 
 /// Diagnostics of one guidance computation.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug)]
 pub struct NspgStats {
-    /// Mean |A_i|.
-    pub adv_abs: f64,
-    /// Mean Q of the sampled clean actions.
-    pub q_mc: f64,
+    /// Mean |A_i| (0-d, on the device).
+    pub adv_abs: Tensor,
+    /// Mean Q of the sampled clean actions (0-d, on the device).
+    pub q_mc: Tensor,
 }
 
 /// The N clean actions per latent of the Monte-Carlo passes, (B, N, d): the reverse process from
@@ -147,8 +147,7 @@ pub fn nspg_guidance(
         let one_minus_ah = sched.gather(k, |t| 1.0 - sched.alpha_hats[t]);
         let g = nspg_estimate(&q, &a, x_k, &sqrt_ah, &one_minus_ah, cfg.gradient_form);
         let adv = &q - q.mean_dim(1, true, tch::Kind::Float);
-        let stats =
-            NspgStats { adv_abs: adv.abs().mean(tch::Kind::Float).double_value(&[]), q_mc: q.mean(tch::Kind::Float).double_value(&[]) };
+        let stats = NspgStats { adv_abs: adv.abs().mean(tch::Kind::Float), q_mc: q.mean(tch::Kind::Float) };
         Ok((g, stats))
     })
 }
@@ -174,7 +173,7 @@ mod tests {
         let opts = ReverseOptions::new(crate::nn::diffusion::Sampler::Ddpm, true, 1.0);
         let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &s, &x, &k, &counts, &NsacConfig::default(), opts).expect("guidance");
         assert_eq!(g.abs().max().double_value(&[]), 0.0);
-        assert_eq!(stats.adv_abs, 0.0);
+        assert_eq!(stats.adv_abs.double_value(&[]), 0.0);
         // With σ² = β_1 at the last step the N draws differ and ĝ is not 0.
         let cfg = NsacConfig { mc_last_step: McLastStep::Beta, mc_samples: 64, ..NsacConfig::default() };
         let a = mc_actions(&actor, &sched, &s, &x, &counts, &cfg, opts).expect("draws");
@@ -183,7 +182,7 @@ mod tests {
         assert!(spread > 0.2, "draws from one x_1 spread like sqrt(β_1) = 0.44 (less where clipped): {spread}");
         assert!(a.abs().max().double_value(&[]) <= 1.0, "clipped to the action box");
         let (g, stats) = nspg_guidance(&actor, &critic, &sched, &s, &s, &x, &k, &counts, &cfg, opts).expect("guidance");
-        assert!(g.abs().min().double_value(&[]) > 0.0 && stats.adv_abs > 0.0);
+        assert!(g.abs().min().double_value(&[]) > 0.0 && stats.adv_abs.double_value(&[]) > 0.0);
     }
 
     #[test]

@@ -241,7 +241,7 @@ impl SacAgent {
         });
         let q = self.critic.forward(&b.obs, &b.actions);
         let critic_loss = (&q - target_q.unsqueeze(0)).square().mean(Kind::Float) * 2.0;
-        self.critic_opt.backward_step(&critic_loss);
+        let _ = self.critic_opt.backward_step(&critic_loss);
         m.insert("losses/critic".into(), critic_loss.double_value(&[]));
         m.insert("stats/q_data".into(), q.mean(Kind::Float).double_value(&[]));
         if self.step % self.cfg.policy_frequency as i64 == 0 {
@@ -250,14 +250,14 @@ impl SacAgent {
                 let qpi = self.critic.forward(&b.obs, &a).min_dim(0, false).0;
                 let alpha = self.log_alpha.exp().detach();
                 let actor_loss = (&alpha * &lp - qpi).mean(Kind::Float);
-                self.actor_opt.backward_step(&actor_loss);
+                let _ = self.actor_opt.backward_step(&actor_loss);
                 // The critic's gradients from this pass are discarded by its next zero_grad.
                 m.insert("losses/actor".into(), actor_loss.double_value(&[]));
                 m.insert("stats/entropy".into(), -lp.mean(Kind::Float).double_value(&[]));
                 if self.cfg.autotune {
                     let target_entropy = -(self.act_dim as f64);
                     let alpha_loss = (-self.log_alpha.exp() * (lp.detach() + target_entropy)).mean(Kind::Float);
-                    self.alpha_opt.backward_step(&alpha_loss);
+                    let _ = self.alpha_opt.backward_step(&alpha_loss);
                     m.insert("losses/alpha".into(), alpha_loss.double_value(&[]));
                 }
             }

@@ -268,6 +268,62 @@ fn time_updates(cfg: crate::algo::agent::AgentConfig, device: tch::Device, warmu
     Ok(times[times.len() / 2])
 }
 
+/// ms per update of a pixel agent (`impala_small` per network, 64×64×9 uint8 frames: a 3-frame
+/// stack), batch `batch`, on random frames.
+fn time_visual_updates(cfg: crate::algo::agent::AgentConfig, device: tch::Device, batch: i64, iters: usize) -> anyhow::Result<f64> {
+    use crate::nn::encoder::EncoderKind;
+    let cfg = crate::algo::agent::AgentConfig { encoder: EncoderKind::ImpalaSmall, ..cfg };
+    let mut agent = crate::algo::agent::DiffusionAgent::with_obs_shape(cfg, &[64, 64, 9], 5, device, 0)?;
+    tch::manual_seed(1);
+    let frames = |n: i64| tch::Tensor::randint(256, [n, 64, 64, 9], (tch::Kind::Uint8, device));
+    let f = (tch::Kind::Float, device);
+    let mut times = Vec::with_capacity(iters);
+    for i in 0..1 + iters {
+        let b = crate::algo::agent::Batch {
+            obs: frames(batch),
+            actions: tch::Tensor::rand([batch, 5], f) * 1.98 - 0.99,
+            rewards: tch::Tensor::rand([batch], f) - 1.0,
+            next_obs: frames(batch),
+            masks: tch::Tensor::ones([batch], f),
+        };
+        let t0 = Instant::now();
+        let m = agent.update(&b)?;
+        let dt = t0.elapsed().as_secs_f64() * 1e3;
+        anyhow::ensure!(m.values().all(|v| v.is_finite()), "non-finite metrics in the benchmark");
+        if i >= 1 {
+            times.push(dt);
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
+/// ms per update of the pixel agents (NSAC N = 4 and DAC, `impala_small`, the paper's MLPs) at
+/// batch `batch`, on the CPU (and CUDA when libtorch sees a GPU).
+pub fn bench_update_visual(batch: i64, iters: usize, threads: i32) -> anyhow::Result<Vec<UpdateBenchRow>> {
+    use crate::algo::agent::{AgentConfig, Algo};
+    if threads > 0 {
+        tch::set_num_threads(threads);
+    }
+    let mut devices = vec![tch::Device::Cpu];
+    if tch::Cuda::is_available() {
+        devices.push(tch::Device::Cuda(0));
+    }
+    let mut rows = Vec::new();
+    for device in devices {
+        let dac = time_visual_updates(AgentConfig { algo: Algo::Dac, ..AgentConfig::default() }, device, batch, iters)?;
+        rows.push(UpdateBenchRow { name: "visual dac".into(), device: format!("{device:?}"), ms_per_update: dac, ratio_to_dac: Some(1.0) });
+        let ms = time_visual_updates(AgentConfig { algo: Algo::Nsac, ..AgentConfig::default() }, device, batch, iters)?;
+        rows.push(UpdateBenchRow {
+            name: "visual nsac N=4".into(),
+            device: format!("{device:?}"),
+            ms_per_update: ms,
+            ratio_to_dac: Some(ms / dac),
+        });
+    }
+    Ok(rows)
+}
+
 /// ms per update for NSAC with N ∈ `ns` and for DAC, with the paper's networks and batch 256, on
 /// the CPU (and CUDA when libtorch sees a GPU).
 pub fn bench_update(ns: &[i64], iters: usize, threads: i32) -> anyhow::Result<Vec<UpdateBenchRow>> {
@@ -320,6 +376,18 @@ pub fn torch_dac_reference(iters: usize, threads: i32) -> anyhow::Result<f64> {
     crate::python::run_json_script(SCRIPT, &[iters.to_string(), threads.to_string()], &[], "ms_per_update")
 }
 
+/// The visual DAC update (an `impala_small` per network, 64×64×9 uint8 frames, batch `batch`)
+/// in PyTorch, timed like [`torch_dac_reference`].
+pub fn torch_dac_visual_reference(iters: usize, threads: i32, batch: i64) -> anyhow::Result<f64> {
+    const SCRIPT: &str = include_str!("../../benches/torch_dac.py");
+    crate::python::run_json_script(
+        SCRIPT,
+        &[iters.to_string(), threads.to_string(), "visual".into(), batch.to_string()],
+        &[],
+        "ms_per_update",
+    )
+}
+
 /// The `nspg bench` subcommands.
 #[derive(Debug, Clone, clap::Subcommand)]
 pub enum BenchCommand {
@@ -342,11 +410,18 @@ pub enum BenchCommand {
         #[arg(long)]
         json: Option<std::path::PathBuf>,
     },
-    /// ms per update of NSAC (N = 2, 4, 8, 16) and DAC with the paper's networks, batch 256.
+    /// ms per update of NSAC (N = 2, 4, 8, 16) and DAC with the paper's networks, batch 256;
+    /// with --visual, of the pixel agents (impala_small encoders, 64×64×9 frames).
     Update {
-        /// Timed updates per row.
-        #[arg(long, default_value_t = 20)]
-        iters: usize,
+        /// Timed updates per row (--visual: default 3).
+        #[arg(long)]
+        iters: Option<usize>,
+        /// The pixel agents instead of the state agents.
+        #[arg(long)]
+        visual: bool,
+        /// Batch size of the --visual rows.
+        #[arg(long, default_value_t = 256)]
+        batch: i64,
         /// libtorch threads (1 = the single-thread comparison).
         #[arg(long, default_value_t = 1)]
         threads: i32,
@@ -393,14 +468,19 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
                 crate::cmd::write_json(&path, &rows)?;
             }
         }
-        BenchCommand::Update { iters, threads, no_reference } => {
-            let rows = bench_update(&[2, 4, 8, 16], iters, threads)?;
+        BenchCommand::Update { iters, visual, batch, threads, no_reference } => {
+            let iters = iters.unwrap_or(if visual { 3 } else { 20 }).max(1);
+            anyhow::ensure!(batch >= 1, "--batch must be at least 1");
+            let rows = if visual { bench_update_visual(batch, iters, threads)? } else { bench_update(&[2, 4, 8, 16], iters, threads)? };
             print!("{}", update_table(&rows));
             if !no_reference {
-                match torch_dac_reference(iters, threads) {
+                let reference =
+                    if visual { torch_dac_visual_reference(iters, threads, batch) } else { torch_dac_reference(iters, threads) };
+                let dac_name = if visual { "visual dac" } else { "dac" };
+                match reference {
                     Ok(ms) => {
-                        let ours = rows.iter().find(|r| r.name == "dac" && r.device == "Cpu").map(|r| r.ms_per_update);
-                        println!("PyTorch DAC update (CPU, {threads} thread(s)): {ms:.2} ms");
+                        let ours = rows.iter().find(|r| r.name == dac_name && r.device == "Cpu").map(|r| r.ms_per_update);
+                        println!("PyTorch {dac_name} update (CPU, {threads} thread(s)): {ms:.2} ms");
                         if let Some(o) = ours {
                             println!("tch / PyTorch speed-up: {:.2}x", ms / o);
                         }

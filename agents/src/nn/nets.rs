@@ -164,10 +164,16 @@ impl Critic {
 
 /// Fixed Fourier features of the integer diffusion step (DAC's `FourierFeatures`, not learnable):
 /// `[cos(t f), sin(t f)]` with `f_j = exp(-j ln(10000) / (half - 1))`.
+/// The features of the integer steps 0..=`TABLE_STEPS` are computed once (a cached table, the
+/// same numbers as computing them per call); other steps are computed on the fly.
 #[derive(Debug)]
 pub struct FourierFeatures {
     freqs: Tensor,
+    table: Tensor,
 }
+
+/// Steps covered by the cached table (diffusion_steps is at most 1000).
+const TABLE_STEPS: i64 = 1000;
 
 impl FourierFeatures {
     /// `dim` output features (even).
@@ -175,13 +181,26 @@ impl FourierFeatures {
         let half = (dim / 2).max(1);
         let denom = ((half - 1).max(1)) as f64;
         let f: Vec<f32> = (0..half).map(|j| (-(j as f64) * 10000f64.ln() / denom).exp() as f32).collect();
-        Self { freqs: Tensor::from_slice(&f).to_device(device).unsqueeze(0) }
+        let freqs = Tensor::from_slice(&f).to_device(device).unsqueeze(0);
+        let steps = Tensor::arange(TABLE_STEPS + 1, (Kind::Float, device)).view([-1, 1]);
+        let table = Self::compute(&freqs, &steps);
+        Self { freqs, table }
     }
 
-    /// Features of t (B, 1) → (B, dim).
-    pub fn forward(&self, t: &Tensor) -> Tensor {
-        let arg = t.to_kind(Kind::Float).matmul(&self.freqs);
+    fn compute(freqs: &Tensor, t: &Tensor) -> Tensor {
+        let arg = t.to_kind(Kind::Float).matmul(freqs);
         Tensor::cat(&[arg.cos(), arg.sin()], 1)
+    }
+
+    /// Features of integer steps t (B, 1) → (B, dim), looked up in the table.
+    pub fn forward(&self, t: &Tensor) -> Tensor {
+        let idx = t.view([-1]).to_kind(Kind::Int64);
+        self.table.index_select(0, &idx.clamp(0, TABLE_STEPS))
+    }
+
+    /// Features computed from t (B, 1) without the table (any real t).
+    pub fn forward_exact(&self, t: &Tensor) -> Tensor {
+        Self::compute(&self.freqs, t)
     }
 }
 
@@ -215,6 +234,14 @@ impl EpsNet {
 mod tests {
     use super::*;
     use tch::{Device, nn};
+
+    #[test]
+    fn the_cached_time_table_equals_the_computed_features() {
+        let f = FourierFeatures::new(16, Device::Cpu);
+        let t = Tensor::from_slice(&[0.0f32, 1.0, 3.0, 5.0, 999.0]).view([-1, 1]);
+        assert!(f.forward(&t).equal(&f.forward_exact(&t)));
+        assert_eq!(f.forward(&t).size(), vec![5, 16]);
+    }
 
     #[test]
     fn ensemble_heads_are_independent_mlps() {

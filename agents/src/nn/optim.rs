@@ -57,15 +57,16 @@ impl AdamW {
         }
     }
 
-    /// backward(loss), clip, update; returns the pre-clip global gradient norm.
-    pub fn backward_step(&mut self, loss: &Tensor) -> f64 {
+    /// backward(loss), clip, update; returns the pre-clip global gradient norm (a 0-d tensor on
+    /// the parameters' device: reading it is the caller's choice, the step itself never syncs).
+    pub fn backward_step(&mut self, loss: &Tensor) -> Tensor {
         self.zero_grad();
         loss.backward();
         self.apply_gradients()
     }
 
-    /// Applies the gradients currently stored in the parameters; returns the global norm.
-    pub fn apply_gradients(&mut self) -> f64 {
+    /// Applies the gradients currently stored in the parameters; returns the global norm (0-d).
+    pub fn apply_gradients(&mut self) -> Tensor {
         tch::no_grad(|| {
             let grads: Vec<Tensor> = self
                 .params
@@ -76,14 +77,19 @@ impl AdamW {
                 })
                 .collect();
             let sq: Vec<Tensor> = grads.iter().map(|g| g.square().sum(tch::Kind::Float)).collect();
-            let norm = Tensor::stack(&sq, 0).sum(tch::Kind::Float).sqrt().double_value(&[]);
-            let scale = if self.cfg.max_grad_norm > 0.0 && norm > self.cfg.max_grad_norm { self.cfg.max_grad_norm / norm } else { 1.0 };
+            let norm = Tensor::stack(&sq, 0).sum(tch::Kind::Float).sqrt();
+            // min(1, max / norm) on the device: clipping needs no host read.
+            let scale = if self.cfg.max_grad_norm > 0.0 {
+                (norm.reciprocal() * self.cfg.max_grad_norm).clamp_max(1.0)
+            } else {
+                Tensor::ones([], (tch::Kind::Float, norm.device()))
+            };
             self.step += 1;
             let (b1, b2) = (self.cfg.beta1, self.cfg.beta2);
             let bc1 = 1.0 - b1.powi(self.step as i32);
             let bc2 = 1.0 - b2.powi(self.step as i32);
             for (((p, g), m), v) in self.params.iter_mut().zip(&grads).zip(&mut self.m).zip(&mut self.v) {
-                let g = g * scale;
+                let g = g * &scale;
                 let _ = m.g_mul_scalar_(b1).g_add_(&(&g * (1.0 - b1)));
                 let _ = v.g_mul_scalar_(b2).g_add_(&(g.square() * (1.0 - b2)));
                 if self.cfg.weight_decay > 0.0 {
@@ -154,7 +160,7 @@ mod tests {
         let mut opt = AdamW::new(&vs, cfg);
         // loss = 3 w0 + 4 w1 → grad (3, 4), norm 5, clipped to (0.6, 0.8).
         let loss = (&p * Tensor::from_slice(&[3.0f32, 4.0])).sum(Kind::Float);
-        let norm = opt.backward_step(&loss);
+        let norm = opt.backward_step(&loss).double_value(&[]);
         assert!((norm - 5.0).abs() < 1e-5);
         // First Adam step moves each coordinate by lr·sign(g) (bias-corrected m/sqrt(v) = ±1).
         let w: Vec<f32> = Vec::try_from(&p).expect("vec");
@@ -175,9 +181,9 @@ mod tests {
         let cfg = AdamWConfig { lr: 0.1, weight_decay: 0.1, max_grad_norm: 1.0, ..Default::default() };
         let mut opt = AdamW::new(&vs, cfg);
         let lin = |c: [f32; 2]| (&p * Tensor::from_slice(&c)).sum(Kind::Float);
-        let n1 = opt.backward_step(&lin([3.0, 4.0]));
+        let n1 = opt.backward_step(&lin([3.0, 4.0])).double_value(&[]);
         let w1: Vec<f32> = Vec::try_from(&p).expect("vec");
-        let n2 = opt.backward_step(&lin([6.0, -8.0]));
+        let n2 = opt.backward_step(&lin([6.0, -8.0])).double_value(&[]);
         let w2: Vec<f32> = Vec::try_from(&p).expect("vec");
         assert!((n1 - 5.0).abs() < 1e-5 && (n2 - 10.0).abs() < 1e-5, "pre-clip norms {n1} {n2}");
         assert!((w1[0] - 0.89).abs() < 1e-6 && (w1[1] - 0.89).abs() < 1e-6, "{w1:?}");
