@@ -133,7 +133,12 @@ impl PixelData {
         // ends after a terminal or a timeout.
         let valid: Vec<bool> = (0..n).map(|t| t + 1 < n && !timeouts[t]).collect();
         let ends: Vec<bool> = (0..n).map(|t| terminals[t] || timeouts[t]).collect();
-        let buf = frames.as_standard_layout().into_owned().into_raw_vec_and_offset().0;
+        // A file's array is already in standard (C) order: take its buffer as it is (no copy).
+        let frames = if frames.is_standard_layout() { frames } else { frames.as_standard_layout().into_owned() };
+        let (buf, offset) = frames.into_raw_vec_and_offset();
+        if offset.is_some_and(|o| o != 0) {
+            return Err(invalid(path, "'observations' is a view into a larger buffer"));
+        }
         Self::from_parts(buf, [shape[0], shape[1], shape[2], shape[3]], act_dim, actions, rewards, masks, &valid, &ends, options, seed)
     }
 
