@@ -74,7 +74,16 @@ pub(crate) fn fmt_err(path: &Path, e: impl std::fmt::Display) -> DatasetError {
 pub fn write_npz(path: &Path, arrays: &[(&str, Array)], compressed: bool) -> Result<()> {
     let tmp = TempFile::for_target(path)?;
     let file = BufWriter::new(File::create(tmp.path()).map_err(io_err(tmp.path()))?);
-    let mut npz = if compressed { NpzWriter::new_compressed(file) } else { NpzWriter::new(file) };
+    // Entries of 4 GiB or more need ZIP64 (NumPy writes and reads it); smaller files keep the
+    // plain layout.
+    let bytes = |a: &Array| -> u64 {
+        let n: usize = a.shape().iter().product();
+        n as u64 * if matches!(a, Array::F64(_) | Array::I64(_)) { 8 } else if matches!(a, Array::F32(_)) { 4 } else { 1 }
+    };
+    let large = arrays.iter().any(|(_, a)| bytes(a) >= (1u64 << 32) - (1 << 20));
+    let method = if compressed { zip::CompressionMethod::Deflated } else { zip::CompressionMethod::Stored };
+    let options = zip::write::SimpleFileOptions::default().compression_method(method).large_file(large);
+    let mut npz = NpzWriter::new_with_options(file, options);
     for (key, array) in arrays {
         let r = match array {
             Array::F64(a) => npz.add_array(*key, a),
