@@ -12,14 +12,21 @@
 mod atomic;
 pub mod d4rl;
 pub mod hdf5;
+pub mod info;
 pub mod limits;
 mod npy;
 pub mod npz;
+pub mod npz_stream;
+pub mod ogbench;
 
 pub use atomic::write_atomic;
 pub use hdf5::{Hdf5Contents, is_hdf5, read_hdf5, read_hdf5_with, write_hdf5};
+pub use info::{DatasetFormat, DatasetInfo, dataset_info};
 pub use limits::ReadLimits;
-pub use npz::{Array, read_npy_f64, read_npy_f64_with, read_npz, read_npz_with, write_npz};
+pub use npy::NpyHeader;
+pub use npz::{
+    Array, read_npy_f64, read_npy_f64_with, read_npz, read_npz_comment, read_npz_headers, read_npz_keys_with, read_npz_with, write_npz,
+};
 
 use std::collections::BTreeMap;
 

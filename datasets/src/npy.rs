@@ -222,10 +222,41 @@ fn parse_header(text: &[u8]) -> std::result::Result<Header, String> {
     Ok(Header { dtype, fortran_order, shape })
 }
 
-/// Reads one `.npy` stream of which at most `available` bytes may be consumed (the file's length
-/// or the npz entry's declared size), all of which must belong to the array. `file` and `key`
-/// name it in errors.
-pub(crate) fn read_npy<R: Read>(r: &mut R, available: u64, file: &Path, key: &str, limits: &ReadLimits) -> Result<Array> {
+/// What an `.npy` header declares, as [`read_npy_header`] reports it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NpyHeader {
+    /// NumPy's dtype name (`float32`, `uint8`, `bool`, `int64`, ...).
+    pub dtype: &'static str,
+    /// The shape.
+    pub shape: Vec<usize>,
+}
+
+impl Dtype {
+    /// NumPy's name of the dtype as stored.
+    fn name(&self) -> &'static str {
+        match (self.kind, self.size) {
+            (b'f', 8) => "float64",
+            (b'f', 4) => "float32",
+            (b'b', _) => "bool",
+            (b'i', 1) => "int8",
+            (b'i', 2) => "int16",
+            (b'i', 4) => "int32",
+            (b'i', _) => "int64",
+            (b'u', 1) => "uint8",
+            (b'u', 2) => "uint16",
+            _ => "uint32",
+        }
+    }
+}
+
+/// Reads only the header of an `.npy` stream (`available` bytes at most, as [`read_npy`]).
+pub(crate) fn read_npy_header<R: Read>(r: &mut R, available: u64, file: &Path, key: &str) -> Result<NpyHeader> {
+    let (header, _) = read_header(r, available, file, key)?;
+    Ok(NpyHeader { dtype: header.dtype.name(), shape: header.shape })
+}
+
+/// The `.npy` header of a stream and the number of bytes it took.
+fn read_header<R: Read>(r: &mut R, available: u64, file: &Path, key: &str) -> Result<(Header, u64)> {
     let fmt = |message: String| DatasetError::Format { path: file.to_path_buf(), message: format!("array '{key}': {message}") };
     let io = |e: std::io::Error| {
         if e.kind() == std::io::ErrorKind::UnexpectedEof {
@@ -261,7 +292,22 @@ pub(crate) fn read_npy<R: Read>(r: &mut R, available: u64, file: &Path, key: &st
     }
     let mut text = vec![0u8; header_len as usize];
     r.read_exact(&mut text).map_err(io)?;
-    let header = parse_header(&text).map_err(fmt)?;
+    Ok((parse_header(&text).map_err(fmt)?, header_total))
+}
+
+/// Reads one `.npy` stream of which at most `available` bytes may be consumed (the file's length
+/// or the npz entry's declared size), all of which must belong to the array. `file` and `key`
+/// name it in errors.
+pub(crate) fn read_npy<R: Read>(r: &mut R, available: u64, file: &Path, key: &str, limits: &ReadLimits) -> Result<Array> {
+    let fmt = |message: String| DatasetError::Format { path: file.to_path_buf(), message: format!("array '{key}': {message}") };
+    let io = |e: std::io::Error| {
+        if e.kind() == std::io::ErrorKind::UnexpectedEof {
+            fmt("the data ends early (truncated or corrupt)".into())
+        } else {
+            fmt(e.to_string())
+        }
+    };
+    let (header, header_total) = read_header(r, available, file, key)?;
     let size_err = |declared: u64, what: &str, available: u64| DatasetError::Size {
         path: file.to_path_buf(),
         key: key.to_string(),

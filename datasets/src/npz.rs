@@ -95,40 +95,88 @@ pub fn read_npz(path: &Path) -> Result<BTreeMap<String, Array>> {
 /// size must match the entry, the entry must fit its compressed size and the file, and the
 /// decompressed stream must be exactly as long as declared.
 pub fn read_npz_with(path: &Path, limits: &ReadLimits) -> Result<BTreeMap<String, Array>> {
+    read_npz_selected(path, None, limits)
+}
+
+/// Reads only the arrays named in `keys` (those the archive has; absent keys are simply not in
+/// the result), under explicit limits, checked as [`read_npz_with`]. The other entries are not
+/// decompressed.
+pub fn read_npz_keys_with(path: &Path, keys: &[&str], limits: &ReadLimits) -> Result<BTreeMap<String, Array>> {
+    read_npz_selected(path, Some(keys), limits)
+}
+
+fn open_zip(path: &Path) -> Result<(zip::ZipArchive<BufReader<File>>, u64)> {
     let file = File::open(path).map_err(io_err(path))?;
     let file_len = file.metadata().map_err(io_err(path))?.len();
-    let mut zip = zip::ZipArchive::new(BufReader::new(file)).map_err(|e| fmt_err(path, e))?;
+    Ok((zip::ZipArchive::new(BufReader::new(file)).map_err(|e| fmt_err(path, e))?, file_len))
+}
+
+/// The entry's key and its declared (decompressed) size, after the size checks of [`read_npz_with`].
+fn checked_entry<R: std::io::Read>(path: &Path, entry: &zip::read::ZipFile<'_, R>, file_len: u64) -> Result<(String, u64)> {
+    let name = entry.name().to_string();
+    let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();
+    let size_err = |declared: u64, what: &str, available: u64| DatasetError::Size {
+        path: path.to_path_buf(),
+        key: key.clone(),
+        declared,
+        what: what.to_string(),
+        available,
+    };
+    let (declared, compressed) = (entry.size(), entry.compressed_size());
+    if compressed > file_len {
+        return Err(size_err(compressed, "(compressed) the file holds", file_len));
+    }
+    let bound = match entry.compression() {
+        zip::CompressionMethod::Stored => compressed,
+        zip::CompressionMethod::Deflated => compressed.saturating_mul(DEFLATE_MAX_RATIO).saturating_add(DEFLATE_SLACK),
+        other => return Err(fmt_err(path, format!("array '{key}': compression {other} is not supported (stored, deflated)"))),
+    };
+    if declared > bound {
+        return Err(size_err(declared, &format!("its {compressed} compressed bytes can hold at most"), bound));
+    }
+    Ok((key, declared))
+}
+
+fn read_npz_selected(path: &Path, keys: Option<&[&str]>, limits: &ReadLimits) -> Result<BTreeMap<String, Array>> {
+    let (mut zip, file_len) = open_zip(path)?;
     let mut out = BTreeMap::new();
     for i in 0..zip.len() {
         let mut entry = zip.by_index(i).map_err(|e| fmt_err(path, format!("entry {i}: {e}")))?;
         if entry.is_dir() {
             continue;
         }
-        let name = entry.name().to_string();
-        let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();
-        let size_err = |declared: u64, what: &str, available: u64| DatasetError::Size {
-            path: path.to_path_buf(),
-            key: key.clone(),
-            declared,
-            what: what.to_string(),
-            available,
-        };
-        let (declared, compressed) = (entry.size(), entry.compressed_size());
-        if compressed > file_len {
-            return Err(size_err(compressed, "(compressed) the file holds", file_len));
-        }
-        let bound = match entry.compression() {
-            zip::CompressionMethod::Stored => compressed,
-            zip::CompressionMethod::Deflated => compressed.saturating_mul(DEFLATE_MAX_RATIO).saturating_add(DEFLATE_SLACK),
-            other => return Err(fmt_err(path, format!("array '{key}': compression {other} is not supported (stored, deflated)"))),
-        };
-        if declared > bound {
-            return Err(size_err(declared, &format!("its {compressed} compressed bytes can hold at most"), bound));
+        let (key, declared) = checked_entry(path, &entry, file_len)?;
+        if keys.is_some_and(|k| !k.contains(&key.as_str())) {
+            continue;
         }
         let array = npy::read_npy(&mut entry, declared, path, &key, limits)?;
         out.insert(key, array);
     }
     Ok(out)
+}
+
+/// The dtype and shape of every array of an `.npz` archive, from the `.npy` headers alone
+/// (only the start of each entry is decompressed), by key.
+pub fn read_npz_headers(path: &Path) -> Result<BTreeMap<String, npy::NpyHeader>> {
+    let (mut zip, file_len) = open_zip(path)?;
+    let mut out = BTreeMap::new();
+    for i in 0..zip.len() {
+        let mut entry = zip.by_index(i).map_err(|e| fmt_err(path, format!("entry {i}: {e}")))?;
+        if entry.is_dir() {
+            continue;
+        }
+        let (key, declared) = checked_entry(path, &entry, file_len)?;
+        let header = npy::read_npy_header(&mut entry, declared, path, &key)?;
+        out.insert(key, header);
+    }
+    Ok(out)
+}
+
+/// The archive comment of an `.npz` file (where `nspg dataset generate` records its attributes;
+/// NumPy ignores it), as text; empty when there is none.
+pub fn read_npz_comment(path: &Path) -> Result<String> {
+    let (zip, _) = open_zip(path)?;
+    Ok(String::from_utf8_lossy(zip.comment()).into_owned())
 }
 
 /// Reads a 2-D float64 `.npy` file (for example an action sequence, one row per step), under

@@ -1,0 +1,169 @@
+//! `nspg dataset info`: what a dataset file holds, after its format's loader semantics
+//! (`d4rl.qlearning_dataset` for D4RL files, `ogbench.load_dataset` for OGBench files).
+
+use std::path::Path;
+
+use crate::npz::{read_npz_comment, read_npz_headers, read_npz_keys_with};
+use crate::{Array, DatasetError, ReadLimits, Result, d4rl, is_hdf5, ogbench, read_arrays_with};
+
+/// A dataset file's layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DatasetFormat {
+    /// D4RL's flat keys with rewards, terminals and timeouts (HDF5, or an npz with `rewards`).
+    D4rl,
+    /// OGBench's trajectories (`observations`, `actions`, `terminals`; npz).
+    Ogbench,
+}
+
+impl DatasetFormat {
+    /// Parses `d4rl` or `ogbench`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "d4rl" => Some(DatasetFormat::D4rl),
+            "ogbench" => Some(DatasetFormat::Ogbench),
+            _ => None,
+        }
+    }
+
+    /// Guesses the format from the file: HDF5 is D4RL; an npz with `rewards` is D4RL-laid-out;
+    /// any other npz is OGBench.
+    pub fn guess(path: &Path) -> Result<Self> {
+        if is_hdf5(path) {
+            return Ok(DatasetFormat::D4rl);
+        }
+        let headers = read_npz_headers(path)?;
+        Ok(if headers.contains_key("rewards") { DatasetFormat::D4rl } else { DatasetFormat::Ogbench })
+    }
+}
+
+/// What `nspg dataset info --json` prints (and `nspg.datasets.info(path)` returns).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DatasetInfo {
+    /// The file.
+    pub path: String,
+    /// Its layout.
+    pub format: DatasetFormat,
+    /// Trajectories (D4RL: ended by a terminal, a timeout or the data's end; OGBench: terminal rows).
+    pub episodes: usize,
+    /// Transitions after the format's loader semantics.
+    pub transitions: usize,
+    /// Shape of one observation.
+    pub obs_shape: Vec<usize>,
+    /// NumPy dtype of the stored observations.
+    pub obs_dtype: String,
+    /// Action dimension.
+    pub action_dim: usize,
+    /// Sum of the rewards of those transitions; `None` for files without rewards (play data).
+    pub reward_sum: Option<f64>,
+    /// Attributes recorded in the file (HDF5 attributes, or the JSON comment of an nspg-written npz).
+    pub attributes: std::collections::BTreeMap<String, String>,
+}
+
+fn dtype_of(a: &Array) -> &'static str {
+    match a {
+        Array::F64(_) => "float64",
+        Array::F32(_) => "float32",
+        Array::Bool(_) => "bool",
+        Array::I64(_) => "int64",
+        Array::U8(_) => "uint8",
+    }
+}
+
+/// Describes `path`, in `format` or the guessed one, under [`ReadLimits::from_env`].
+pub fn dataset_info(path: &Path, format: Option<DatasetFormat>) -> Result<DatasetInfo> {
+    let limits = ReadLimits::from_env(path)?;
+    let format = match format {
+        Some(f) => f,
+        None => DatasetFormat::guess(path)?,
+    };
+    match format {
+        DatasetFormat::D4rl => d4rl_info(path, &limits),
+        DatasetFormat::Ogbench => ogbench_info(path, &limits),
+    }
+}
+
+fn d4rl_info(path: &Path, limits: &ReadLimits) -> Result<DatasetInfo> {
+    let (arrays, attributes) = if is_hdf5(path) {
+        let c = crate::read_hdf5_with(path, limits)?;
+        (c.arrays, c.attrs)
+    } else {
+        (read_arrays_with(path, limits)?, npz_attributes(path)?)
+    };
+    let t = d4rl::qlearning(path, &arrays)?;
+    let obs = arrays.get("observations").map(|a| (a.shape()[1..].to_vec(), dtype_of(a)));
+    let (obs_shape, obs_dtype) = obs.unwrap_or_default();
+    Ok(DatasetInfo {
+        path: path.display().to_string(),
+        format: DatasetFormat::D4rl,
+        episodes: t.episode_ends.iter().filter(|&&e| e).count(),
+        transitions: t.len(),
+        obs_shape,
+        obs_dtype: obs_dtype.to_string(),
+        action_dim: t.act_dim,
+        reward_sum: Some(t.rewards.iter().map(|&r| f64::from(r)).sum()),
+        attributes,
+    })
+}
+
+/// The `key: value` pairs of an nspg-written npz's JSON comment (strings as they are, other
+/// values as JSON); empty for other files.
+fn npz_attributes(path: &Path) -> Result<std::collections::BTreeMap<String, String>> {
+    let comment = read_npz_comment(path)?;
+    let mut out = std::collections::BTreeMap::new();
+    if let Ok(serde_json::Value::Object(m)) = serde_json::from_str::<serde_json::Value>(&comment) {
+        for (k, v) in m {
+            out.insert(k, v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string()));
+        }
+    }
+    Ok(out)
+}
+
+/// OGBench: the observation shape from its header alone (a 12 GB pixel array is not read); the
+/// row checks of `load_dataset` on actions and terminals.
+fn ogbench_info(path: &Path, limits: &ReadLimits) -> Result<DatasetInfo> {
+    if is_hdf5(path) {
+        return Err(DatasetError::Format {
+            path: path.to_path_buf(),
+            message: "an HDF5 file is not an OGBench npz (try --format d4rl)".into(),
+        });
+    }
+    let headers = read_npz_headers(path)?;
+    let available = headers.keys().cloned().collect::<Vec<_>>().join(", ");
+    let obs = headers.get("observations").ok_or_else(|| DatasetError::MissingKey {
+        path: path.to_path_buf(),
+        key: "observations".into(),
+        available: available.clone(),
+    })?;
+    let mut arrays = read_npz_keys_with(path, &["actions", "terminals", "rewards"], limits)?;
+    // Stand-in observations of the declared row count, so the loader's checks apply unchanged.
+    let rows = obs.shape.first().copied().unwrap_or(0);
+    let stand_in = if obs.shape.len() == 1 { vec![rows] } else { vec![rows, 1] };
+    arrays.insert("observations".into(), Array::F32(ndarray::ArrayD::zeros(ndarray::IxDyn(&stand_in))));
+    let rewards = arrays.remove("rewards");
+    let ds = ogbench::from_arrays(path, arrays, &ogbench::LoadOptions::default())?;
+    let reward_sum = match rewards {
+        Some(r) => {
+            let v: Vec<f64> = r.to_f64().iter().copied().collect();
+            if v.len() != ds.file_rows {
+                return Err(DatasetError::Invalid {
+                    path: path.to_path_buf(),
+                    message: format!("'rewards' has {} rows, expected {}", v.len(), ds.file_rows),
+                });
+            }
+            Some(ds.rows.iter().map(|&r| v[r]).sum())
+        }
+        None => None,
+    };
+    Ok(DatasetInfo {
+        path: path.display().to_string(),
+        format: DatasetFormat::Ogbench,
+        episodes: ds.episodes,
+        transitions: ds.len(),
+        obs_shape: if obs.shape.len() > 1 { obs.shape[1..].to_vec() } else { Vec::new() },
+        obs_dtype: obs.dtype.to_string(),
+        action_dim: ds.act_dim,
+        reward_sum,
+        attributes: npz_attributes(path)?,
+    })
+}
