@@ -183,6 +183,13 @@ impl<T: Task> MujocoEnv<T> {
         &self.task
     }
 
+    /// The task and the physics, mutably (for data collection's `set_new_target`, which moves the
+    /// goal mid-episode; state observations do not change, pixel ones only through colours that
+    /// the next step renders).
+    pub fn task_and_physics_mut(&mut self) -> (&mut T, &mut Physics) {
+        (&mut self.task, &mut self.physics)
+    }
+
     /// Steps taken since the last reset.
     pub fn elapsed_steps(&self) -> usize {
         self.elapsed_steps

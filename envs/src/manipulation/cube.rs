@@ -423,7 +423,7 @@ impl CubeTask {
     }
 
     /// `compute_ob_info`, in ogbench's key order.
-    fn ob_info(&self, p: &Physics) -> Info {
+    pub fn ob_info(&self, p: &Physics) -> Info {
         let d = p.data();
         let mut info = Info::with_capacity(24);
         let v = InfoValue::Vector;

@@ -7,6 +7,8 @@ pub mod arm;
 pub mod cube;
 pub mod ik;
 pub mod lie;
+pub mod oracle;
+pub mod play;
 pub mod puzzle;
 pub mod scene;
 
@@ -41,19 +43,150 @@ fn scene_parts(
 }
 
 /// Builds a cube env: the composed scene, the arm-only IK model, the task.
-fn build_cube(kw: &mut Kwargs, spec: EnvSpec, num_cubes: usize, singletask: Option<usize>, visual: bool) -> Result<Box<dyn Env>> {
+fn cube_env(
+    kw: &mut Kwargs,
+    spec: EnvSpec,
+    num_cubes: usize,
+    singletask: Option<usize>,
+    visual: bool,
+) -> Result<MujocoEnv<cube::CubeTask>> {
     let (cfg, common) = cube::CubeConfig::from_kwargs(kw, num_cubes, singletask, visual)?;
     let (render, mut physics, ik) = scene_parts(kw, scene::Objects::Cubes(num_cubes), &common, visual)?;
     let task = cube::CubeTask::new(cfg, &mut physics, ik)?;
-    Ok(Box::new(MujocoEnv::new(physics, task, spec)?.with_render(&render)?))
+    MujocoEnv::new(physics, task, spec)?.with_render(&render)
+}
+
+fn build_cube(kw: &mut Kwargs, spec: EnvSpec, num_cubes: usize, singletask: Option<usize>, visual: bool) -> Result<Box<dyn Env>> {
+    Ok(Box::new(cube_env(kw, spec, num_cubes, singletask, visual)?))
 }
 
 /// Builds a puzzle env.
-fn build_puzzle(kw: &mut Kwargs, spec: EnvSpec, rows: usize, cols: usize, singletask: Option<usize>, visual: bool) -> Result<Box<dyn Env>> {
+fn puzzle_env(
+    kw: &mut Kwargs,
+    spec: EnvSpec,
+    rows: usize,
+    cols: usize,
+    singletask: Option<usize>,
+    visual: bool,
+) -> Result<MujocoEnv<puzzle::PuzzleTask>> {
     let (cfg, common) = puzzle::PuzzleConfig::from_kwargs(kw, rows, cols, singletask, visual)?;
     let (render, mut physics, ik) = scene_parts(kw, scene::Objects::Buttons(rows, cols), &common, visual)?;
     let task = puzzle::PuzzleTask::new(cfg, &mut physics, ik)?;
-    Ok(Box::new(MujocoEnv::new(physics, task, spec)?.with_render(&render)?))
+    MujocoEnv::new(physics, task, spec)?.with_render(&render)
+}
+
+fn build_puzzle(kw: &mut Kwargs, spec: EnvSpec, rows: usize, cols: usize, singletask: Option<usize>, visual: bool) -> Result<Box<dyn Env>> {
+    Ok(Box::new(puzzle_env(kw, spec, rows, cols, singletask, visual)?))
+}
+
+/// A manipulation env with its task type known (what the oracles and data collection need:
+/// `set_new_target` and the info dict of the current state).
+#[derive(Debug)]
+pub enum ManipEnv {
+    /// A cube env.
+    Cube(MujocoEnv<cube::CubeTask>),
+    /// A puzzle env.
+    Puzzle(MujocoEnv<puzzle::PuzzleTask>),
+}
+
+/// What an OGBench manipulation id names: the scene, the singletask task, pixels or not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ManipId {
+    /// The objects.
+    pub objects: scene::Objects,
+    /// The singletask task (the family default for `-singletask-v0`), if a singletask id.
+    pub singletask: Option<usize>,
+    /// A `visual-` id.
+    pub visual: bool,
+}
+
+impl ManipId {
+    /// Parses a registered cube or puzzle id (`visual-cube-double-singletask-task3-v0`, ...).
+    pub fn parse(id: &str) -> Result<Self> {
+        let unknown = || crate::error::EnvError::UnknownEnv {
+            id: id.to_string(),
+            hint: String::new(),
+            valid: registrations().iter().map(|r| r.id.clone()).collect::<Vec<_>>().join(", "),
+        };
+        let objects = scene::Objects::from_env_id(id).ok_or_else(unknown)?;
+        let visual = id.starts_with("visual-");
+        let rest = id.strip_prefix("visual-").unwrap_or(id).strip_prefix(&objects.family()).ok_or_else(unknown)?;
+        let default_task = if matches!(objects, scene::Objects::Cubes(_)) { 2 } else { 4 };
+        let singletask = match rest {
+            "-v0" => None,
+            "-singletask-v0" => Some(default_task),
+            r => {
+                let t = r.strip_prefix("-singletask-task").and_then(|t| t.strip_suffix("-v0")).and_then(|t| t.parse::<usize>().ok());
+                match t {
+                    Some(t @ 1..=5) => Some(t),
+                    _ => return Err(unknown()),
+                }
+            }
+        };
+        Ok(ManipId { objects, singletask, visual })
+    }
+}
+
+/// Builds a cube or puzzle id with its task type known (keyword arguments as [`crate::make`];
+/// the registered time limit applies unless `max_episode_steps` is given).
+pub fn make_manip(id: &str, kwargs: &serde_json::Value) -> Result<ManipEnv> {
+    let parsed = ManipId::parse(id)?;
+    let reg = crate::registry::registration(id)?;
+    let mut kw = Kwargs::new(id, kwargs)?;
+    let max_episode_steps = kw.positive_usize("max_episode_steps", reg.max_episode_steps)?;
+    let spec = EnvSpec { id: reg.id.clone(), max_episode_steps: Some(max_episode_steps), reward_threshold: None, ref_scores: None };
+    let env = match parsed.objects {
+        scene::Objects::Cubes(n) => ManipEnv::Cube(cube_env(&mut kw, spec, n, parsed.singletask, parsed.visual)?),
+        scene::Objects::Buttons(r, c) => ManipEnv::Puzzle(puzzle_env(&mut kw, spec, r, c, parsed.singletask, parsed.visual)?),
+    };
+    kw.finish()?;
+    Ok(env)
+}
+
+impl ManipEnv {
+    /// The env through Gymnasium's interface.
+    pub fn env(&mut self) -> &mut dyn Env {
+        match self {
+            ManipEnv::Cube(e) => e,
+            ManipEnv::Puzzle(e) => e,
+        }
+    }
+
+    /// `set_new_target` (data-collection mode; cubes stack with probability `p_stack`) and the
+    /// info dict of the state with the new target (`compute_ob_info`).
+    pub fn set_new_target(&mut self, rng: &mut crate::rng::Rng, p_stack: f64) -> crate::env::Info {
+        match self {
+            ManipEnv::Cube(e) => {
+                let (task, physics) = e.task_and_physics_mut();
+                task.set_new_target(physics, rng, p_stack);
+                task.ob_info(physics)
+            }
+            ManipEnv::Puzzle(e) => {
+                let (task, physics) = e.task_and_physics_mut();
+                task.set_new_target(physics, rng);
+                task.ob_info(physics)
+            }
+        }
+    }
+}
+
+/// The fixed goal a singletask id's relabelling uses (`relabel_dataset` reads the env's mocap
+/// targets or target button states after `reset`): the task's goal per cube, or per button.
+pub fn singletask_goal(id: &str) -> Result<nspg_datasets::ogbench::TaskGoal> {
+    let parsed = ManipId::parse(id)?;
+    let Some(t) = parsed.singletask else {
+        return Err(crate::error::EnvError::BadKwarg {
+            env: id.to_string(),
+            key: "task".into(),
+            reason: "relabelling needs a singletask id such as cube-single-singletask-task1-v0".into(),
+        });
+    };
+    Ok(match parsed.objects {
+        scene::Objects::Cubes(n) => nspg_datasets::ogbench::TaskGoal::Cubes(cube::tasks(n)[t - 1].goal.clone()),
+        scene::Objects::Buttons(r, c) => {
+            nspg_datasets::ogbench::TaskGoal::Buttons(puzzle::tasks(r, c)[t - 1].1.iter().map(|&b| i64::from(b)).collect())
+        }
+    })
 }
 
 /// The cube and puzzle ids: goal-conditioned `cube-{single,double}-v0`, singletask `-singletask-v0` (the

@@ -288,7 +288,8 @@ impl PuzzleTask {
         p.data_mut().kinematics();
     }
 
-    fn ob_info(&self, p: &Physics) -> Info {
+    /// `compute_ob_info`, in ogbench's key order.
+    pub fn ob_info(&self, p: &Physics) -> Info {
         let d = p.data();
         let mut info = Info::with_capacity(16 + 3 * self.n());
         let v = InfoValue::Vector;

@@ -1,0 +1,97 @@
+//! The scripted oracles and play-data generation (issue 12): the cube plan oracle solves
+//! cube-single's evaluation tasks, generated files have OGBench's layout, and they depend on the
+//! seed only (not on the number of threads).
+
+use std::collections::BTreeMap;
+
+use nspg_datasets::Array;
+use nspg_datasets::ogbench::{LoadOptions, load};
+use nspg_envs::manipulation::make_manip;
+use nspg_envs::manipulation::oracle::OracleNoise;
+use nspg_envs::manipulation::play::{PlayConfig, PlayDataset, generate_play, solve_cube_task};
+
+#[test]
+fn cube_plan_oracle_solves_each_cube_single_task_in_80_percent_of_episodes() {
+    let mut env = make_manip("cube-single-v0", &serde_json::Value::Null).expect("env");
+    let episodes = 10;
+    for task in 1..=5 {
+        let solved = (0..episodes)
+            .filter(|&k| solve_cube_task(&mut env, task, 1000 * task as u64 + k, OracleNoise::default()).expect("episode"))
+            .count();
+        eprintln!("task {task}: solved {solved}/{episodes}");
+        assert!(solved * 10 >= episodes as usize * 8, "task {task}: solved {solved}/{episodes}");
+    }
+}
+
+fn small(dataset: &str, dir: &std::path::Path, threads: usize) -> PlayConfig {
+    let mut cfg = PlayConfig::new(dataset, &dir.join(format!("{dataset}.npz")));
+    cfg.episodes = 3;
+    cfg.val_episodes = 1;
+    cfg.episode_steps = 120;
+    cfg.seed = 7;
+    cfg.threads = threads;
+    cfg
+}
+
+#[test]
+fn play_files_have_ogbench_layout_and_do_not_depend_on_threads() {
+    let d1 = tempfile::tempdir().expect("tempdir");
+    let d2 = tempfile::tempdir().expect("tempdir");
+    let mut calls = 0;
+    let s1 = generate_play(&small("cube-single-play-v0", d1.path(), 1), &mut |_| calls += 1).expect("generate");
+    assert_eq!(calls, 4);
+    let s2 = generate_play(&small("cube-single-play-v0", d2.path(), 2), &mut |_| {}).expect("generate");
+    for name in ["cube-single-play-v0.npz", "cube-single-play-v0-val.npz"] {
+        let a = std::fs::read(d1.path().join(name)).expect("read");
+        let b = std::fs::read(d2.path().join(name)).expect("read");
+        assert!(a == b, "{name} differs between 1 and 2 threads");
+    }
+    assert_eq!((s1.train_rows, s1.val_rows), (360, 120));
+    assert_eq!(s1.subgoals, s2.subgoals);
+    assert!(s1.subgoals >= 4, "120 steps hold at least one ~90-step sub-goal per episode: {}", s1.subgoals);
+    assert!(s1.oracle_success_rate > 0.5, "{s1:?}");
+    let raw: BTreeMap<String, Array> = nspg_datasets::read_npz(&s1.train_path).expect("read");
+    assert_eq!(raw["observations"].shape(), &[360, 28]);
+    assert!(matches!(raw["observations"], Array::F32(_)));
+    assert_eq!(raw["actions"].shape(), &[360, 5]);
+    assert_eq!(raw["qpos"].shape(), &[360, 21]);
+    assert_eq!(raw["qvel"].shape(), &[360, 20]);
+    let Array::Bool(t) = &raw["terminals"] else { panic!("terminals dtype") };
+    let ends: Vec<usize> = t.iter().enumerate().filter(|(_, x)| **x).map(|(i, _)| i).collect();
+    assert_eq!(ends, vec![119, 239, 359]);
+    let Array::F32(a) = &raw["actions"] else { panic!("actions dtype") };
+    assert!(a.iter().all(|x| x.abs() <= 1.0));
+    let ds = load(&s1.train_path, &LoadOptions { add_info: true, ..Default::default() }).expect("load");
+    assert_eq!(ds.len(), 357);
+    let comment = nspg_datasets::read_npz_comment(&s1.train_path).expect("comment");
+    assert!(comment.contains("\"seed\":7") && comment.contains("cube-single-v0"), "{comment}");
+    // A different seed gives different data.
+    let d3 = tempfile::tempdir().expect("tempdir");
+    let mut c = small("cube-single-play-v0", d3.path(), 2);
+    c.seed = 8;
+    generate_play(&c, &mut |_| {}).expect("generate");
+    assert!(std::fs::read(d3.path().join("cube-single-play-v0.npz")).expect("read") != std::fs::read(&s1.train_path).expect("read"));
+}
+
+#[test]
+fn puzzle_files_record_int64_button_states_that_the_oracle_changes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = generate_play(&small("puzzle-3x3-play-v0", dir.path(), 2), &mut |_| {}).expect("generate");
+    let raw = nspg_datasets::read_npz(&s.train_path).expect("read");
+    assert_eq!(raw["button_states"].shape(), &[360, 9]);
+    assert!(matches!(raw["button_states"], Array::I64(_)));
+    let Array::I64(b) = &raw["button_states"] else { panic!("dtype") };
+    // The oracle presses buttons: the states change within episodes.
+    let rows: Vec<Vec<i64>> = b.outer_iter().map(|r| r.iter().copied().collect()).collect();
+    assert!(rows.windows(2).take(119).any(|w| w[0] != w[1]), "no button changed in the first episode");
+    assert!(s.subgoals_succeeded > 0, "{s:?}");
+}
+
+#[test]
+fn dataset_names_are_checked() {
+    for bad in ["cube-single-v0", "cube-triple-play-v0", "cube-single-singletask-play-v0", "puzzle-3x3-expert-v0"] {
+        assert!(PlayDataset::parse(bad).is_err(), "{bad}");
+    }
+    let d = PlayDataset::parse("visual-puzzle-4x4-noisy-v0").expect("name");
+    assert!(d.visual && d.env_id == "visual-puzzle-4x4-v0");
+}
