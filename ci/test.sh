@@ -12,7 +12,7 @@ export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 # Style gates: the project's rustfmt.toml, and clippy with every warning an error.
 cargo fmt --all -- --check
 cargo clippy --release --workspace --all-targets -- -D warnings
-cargo build --release --workspace --bins
+cargo build --release --workspace --bins --examples
 cargo test --release --workspace
 NSPG_BIN="$ROOT/target/release/nspg" .venv/bin/python -m pytest -q -W ignore::DeprecationWarning tests
 # The Python package: pip builds it with the venv's maturin through cargo's cache (seconds when
