@@ -178,7 +178,12 @@ pub fn from_arrays(path: &Path, mut arrays: BTreeMap<String, Array>, opts: &Load
         Array::F32(a) if a.ndim() == 2 => (a.shape()[1], a.into_raw_vec_and_offset().0),
         Array::F32(a) if a.ndim() == 1 && a.is_empty() => (0, Vec::new()),
         other => {
-            return Err(shape_err(path, "actions", other.shape(), format!("float32 (N, action_dim) (the file has {})", dtype_name(&other))));
+            return Err(shape_err(
+                path,
+                "actions",
+                other.shape(),
+                format!("float32 (N, action_dim) (the file has {})", dtype_name(&other)),
+            ));
         }
     };
     let na = actions.len().checked_div(act_dim).unwrap_or(0);
@@ -408,13 +413,14 @@ pub fn relabel(ds: &OgbenchDataset, goal: &TaskGoal) -> Result<Relabelled> {
                 Vec::new()
             } else {
                 let cols = qpos.shape().get(1).copied().unwrap_or(0);
+                // A cube scene's qpos is the arm and gripper (14) and 7 per cube, nothing else.
                 let want = QPOS_CUBE_START + QPOS_CUBE_LEN * goals.len();
-                if cols < want {
+                if cols != want || ds.info.contains_key("button_states") {
                     return Err(shape_err(
                         &ds.path,
                         "qpos",
                         qpos.shape(),
-                        format!("(N, ≥ {want}) for {} cubes: this task is not one of this dataset's env", goals.len()),
+                        format!("(N, {want}) of a {}-cube scene: this task is not one of this dataset's env", goals.len()),
                     ));
                 }
                 let q = qpos_f64(qpos);
@@ -607,7 +613,7 @@ mod tests {
         assert!(from_arrays(p, m, &opts).expect_err("0.5").to_string().contains("row 2 is 0.5"));
         let ds = from_arrays(p, two_trajectories(), &LoadOptions { add_info: true, ..opts }).expect("load");
         let e = relabel(&ds, &TaskGoal::Cubes(vec![[0.0; 3]; 2])).expect_err("two cubes").to_string();
-        assert!(e.contains("'qpos'") && e.contains("2 cubes"), "{e}");
+        assert!(e.contains("'qpos'") && e.contains("2-cube scene"), "{e}");
         let e = relabel(&ds, &TaskGoal::Buttons(vec![0; 9])).expect_err("puzzle").to_string();
         assert!(e.contains("button_states"), "{e}");
     }

@@ -95,3 +95,53 @@ fn dataset_names_are_checked() {
     let d = PlayDataset::parse("visual-puzzle-4x4-noisy-v0").expect("name");
     assert!(d.visual && d.env_id == "visual-puzzle-4x4-v0");
 }
+
+#[test]
+fn visual_play_data_is_uint8_frames_and_thread_independent() {
+    let d1 = tempfile::tempdir().expect("tempdir");
+    let d2 = tempfile::tempdir().expect("tempdir");
+    let mk = |dir: &std::path::Path, threads| {
+        let mut c = small("visual-cube-single-play-v0", dir, threads);
+        c.episodes = 2;
+        c.val_episodes = 1;
+        c.episode_steps = 25;
+        c
+    };
+    let s = generate_play(&mk(d1.path(), 1), &mut |_| {}).expect("generate");
+    generate_play(&mk(d2.path(), 2), &mut |_| {}).expect("generate");
+    for name in ["visual-cube-single-play-v0.npz", "visual-cube-single-play-v0-val.npz"] {
+        assert!(std::fs::read(d1.path().join(name)).expect("read") == std::fs::read(d2.path().join(name)).expect("read"), "{name}");
+    }
+    let raw = nspg_datasets::read_npz(&s.train_path).expect("read");
+    let Array::U8(o) = &raw["observations"] else { panic!("observations dtype") };
+    assert_eq!(o.shape(), &[50, 64, 64, 3]);
+    // Frames change as the arm moves, and are not blank.
+    assert!(o.iter().any(|&p| p > 0));
+    let first: Vec<u8> = o.outer_iter().next().expect("row").iter().copied().collect();
+    let last: Vec<u8> = o.outer_iter().nth(24).expect("row").iter().copied().collect();
+    assert!(first != last);
+    let comment = nspg_datasets::read_npz_comment(&s.train_path).expect("comment");
+    assert!(comment.contains("\"render_preset\":\"fast\""), "{comment}");
+}
+
+#[test]
+fn singletask_loading_relabels_and_checks_the_env() {
+    use nspg_envs::manipulation::offline::load_singletask;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = generate_play(&small("cube-single-play-v0", dir.path(), 2), &mut |_| {}).expect("generate");
+    let d = load_singletask("cube-single-singletask-task2-v0", &s.train_path, false, false).expect("load");
+    assert_eq!(d.train.len(), 357);
+    assert_eq!(d.val.len(), 119);
+    assert_eq!(d.train_labels.rewards.len(), 357);
+    assert!(d.train_labels.rewards.iter().all(|&r| r == -1.0 || r == 0.0));
+    assert!(d.train.info.is_empty());
+    for (task, what) in [
+        ("cube-double-singletask-task1-v0", "2-cube scene"),
+        ("puzzle-3x3-singletask-task1-v0", "button_states"),
+        ("visual-cube-single-singletask-task1-v0", "uint8"),
+        ("cube-single-v0", "singletask"),
+    ] {
+        let e = load_singletask(task, &s.train_path, false, false).expect_err(task).to_string();
+        assert!(e.contains(what), "{task}: {e}");
+    }
+}

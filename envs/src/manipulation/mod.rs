@@ -7,6 +7,7 @@ pub mod arm;
 pub mod cube;
 pub mod ik;
 pub mod lie;
+pub mod offline;
 pub mod oracle;
 pub mod play;
 pub mod puzzle;

@@ -421,18 +421,19 @@ pub fn generate_play(cfg: &PlayConfig, progress: &mut dyn FnMut(PlayProgress)) -
     let threads = cfg.threads.max(1);
     let start = std::time::Instant::now();
     let val_path = nspg_datasets::ogbench::val_path(&cfg.out);
-    // The array sizes, from a probe env (which also fails early on a bad setup).
+    // The array sizes, from the first worker's env before any reset: nothing is rendered on this
+    // thread (a GL context belongs to the thread that made it current).
     let mut probe = collection_env(&ds, cfg)?;
-    let (obs, info) = probe.env().reset(Some(0), &ResetOptions::default())?;
     let st = probe.env().state();
+    let space = probe.env().observation_space().shape.clone();
     let dims = Dims {
-        obs: match &obs {
-            Observation::State(v) => vec![v.len()],
-            Observation::Pixels(img) => vec![img.height, img.width, 3],
-        },
+        obs: space,
         nq: st.qpos.len(),
         nv: st.qvel.len(),
-        buttons: matches!(ds.objects, Objects::Buttons(..)).then(|| info_vec(&info, "button_states").map(<[f64]>::len)).transpose()?,
+        buttons: match ds.objects {
+            Objects::Buttons(r, c) => Some(r * c),
+            Objects::Cubes(_) => None,
+        },
     };
     let total = cfg.episodes + cfg.val_episodes;
     // Workers take episodes in order, at most `window` ahead of the writer.
