@@ -167,3 +167,83 @@ fn ogbench_info(path: &Path, limits: &ReadLimits) -> Result<DatasetInfo> {
         attributes: npz_attributes(path)?,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{ArrayD, IxDyn};
+
+    fn f32a(shape: &[usize], v: Vec<f32>) -> Array {
+        Array::F32(ArrayD::from_shape_vec(IxDyn(shape), v).expect("shape"))
+    }
+
+    fn boola(v: Vec<bool>) -> Array {
+        Array::Bool(ArrayD::from_shape_vec(IxDyn(&[v.len()]), v).expect("shape"))
+    }
+
+    #[test]
+    fn d4rl_files_report_qlearning_transitions_and_rewards() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        // 5 rows, a timeout at row 2: qlearning keeps rows 0, 1, 3 (row 2 crosses episodes, row 4 is last).
+        let arrays = vec![
+            ("observations", f32a(&[5, 3], (0..15).map(|x| x as f32).collect())),
+            ("actions", f32a(&[5, 2], vec![0.0; 10])),
+            ("rewards", f32a(&[5], vec![1.0, 2.0, 4.0, 8.0, 16.0])),
+            ("terminals", boola(vec![false; 5])),
+            ("timeouts", boola(vec![false, false, true, false, false])),
+        ];
+        for name in ["d.hdf5", "d.npz"] {
+            let path = dir.path().join(name);
+            if name.ends_with("hdf5") {
+                crate::write_hdf5(&path, &arrays, &[("env_id", "Hopper-v5")], false).expect("write");
+            } else {
+                crate::write_npz(&path, &arrays, true).expect("write");
+            }
+            let info = dataset_info(&path, None).expect("info");
+            assert_eq!(info.format, DatasetFormat::D4rl, "{name}");
+            assert_eq!(info.transitions, 3);
+            assert_eq!(info.episodes, 2);
+            assert_eq!(info.obs_shape, vec![3]);
+            assert_eq!(info.obs_dtype, "float32");
+            assert_eq!(info.action_dim, 2);
+            assert_eq!(info.reward_sum, Some(11.0));
+            if name.ends_with("hdf5") {
+                assert_eq!(info.attributes.get("env_id").map(String::as_str), Some("Hopper-v5"));
+                let e = dataset_info(&path, Some(DatasetFormat::Ogbench)).expect_err("hdf5 as ogbench").to_string();
+                assert!(e.contains("d.hdf5") && e.contains("--format d4rl"), "{e}");
+            }
+        }
+    }
+
+    #[test]
+    fn ogbench_files_report_load_dataset_transitions_without_rewards() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("play.npz");
+        let arrays = vec![
+            ("observations", Array::U8(ArrayD::zeros(IxDyn(&[6, 4, 4, 3])))),
+            ("actions", f32a(&[6, 5], vec![0.0; 30])),
+            ("terminals", boola(vec![false, false, true, false, false, true])),
+        ];
+        crate::write_npz(&path, &arrays, true).expect("write");
+        let info = dataset_info(&path, None).expect("info");
+        assert_eq!(info.format, DatasetFormat::Ogbench);
+        assert_eq!((info.transitions, info.episodes), (4, 2));
+        assert_eq!(info.obs_shape, vec![4, 4, 3]);
+        assert_eq!(info.obs_dtype, "uint8");
+        assert_eq!(info.action_dim, 5);
+        assert_eq!(info.reward_sum, None);
+        let json = serde_json::to_value(&info).expect("json");
+        assert_eq!(json["format"], "ogbench");
+        assert!(json["reward_sum"].is_null());
+        // Unequal lengths are an error naming the file.
+        let bad = dir.path().join("bad.npz");
+        let arrays = vec![
+            ("observations", f32a(&[6, 2], vec![0.0; 12])),
+            ("actions", f32a(&[5, 5], vec![0.0; 25])),
+            ("terminals", boola(vec![false, false, true, false, false, true])),
+        ];
+        crate::write_npz(&bad, &arrays, true).expect("write");
+        let e = dataset_info(&bad, None).expect_err("lengths").to_string();
+        assert!(e.contains("bad.npz") && e.contains("actions 5"), "{e}");
+    }
+}

@@ -84,6 +84,7 @@ pub struct NpzStreamWriter {
     tmp: TempFile,
     zip: Option<zip::ZipWriter<BufWriter<File>>>,
     compressed: bool,
+    zip64_always: bool,
     open: Option<Open>,
 }
 
@@ -99,7 +100,14 @@ impl NpzStreamWriter {
         let tmp = TempFile::for_target(path)?;
         let file = File::create(tmp.path()).map_err(io_err(tmp.path()))?;
         let zip = zip::ZipWriter::new(BufWriter::with_capacity(1 << 20, file));
-        Ok(Self { path: path.to_path_buf(), tmp, zip: Some(zip), compressed, open: None })
+        Ok(Self { path: path.to_path_buf(), tmp, zip: Some(zip), compressed, zip64_always: false, open: None })
+    }
+
+    /// Writes every entry in ZIP64 form, not only those past 4 GiB (so readers' ZIP64 handling
+    /// can be checked on small files).
+    pub fn force_zip64(mut self) -> Self {
+        self.zip64_always = true;
+        self
     }
 
     fn zip(&mut self) -> Result<&mut zip::ZipWriter<BufWriter<File>>> {
@@ -130,7 +138,7 @@ impl NpzStreamWriter {
             .compression_method(method)
             .last_modified_time(zip::DateTime::default())
             .unix_permissions(0o644)
-            .large_file(bytes >= u64::from(u32::MAX) - (1 << 20));
+            .large_file(self.zip64_always || bytes >= u64::from(u32::MAX) - (1 << 20));
         let path = self.path.clone();
         let zip = self.zip()?;
         zip.start_file(format!("{key}.npy"), options).map_err(|e| fmt_err(&path, format!("array '{key}': {e}")))?;
@@ -233,8 +241,11 @@ mod tests {
     fn streamed_arrays_read_back_with_the_comment() {
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("s.npz");
-        for compressed in [false, true] {
+        for (compressed, zip64) in [(false, false), (true, false), (true, true)] {
             let mut w = NpzStreamWriter::create(&path, compressed).expect("create");
+            if zip64 {
+                w = w.force_zip64();
+            }
             w.start_array("observations", NpyDtype::U8, &[2, 2, 2, 3]).expect("start");
             w.write_u8(&[1; 12]).expect("row 0");
             w.write_u8(&[2; 12]).expect("row 1");

@@ -5,6 +5,7 @@
 //! ogbench_dataset load FILE OUT.npz [--compact] [--add-info] [--task SINGLETASK_ENV_ID]
 //! ogbench_dataset generate DATASET OUT.npz [--episodes N] [--val-episodes N] [--steps N] [--seed N] [--threads N] [--quality fast|reference]
 //! ogbench_dataset info FILE
+//! ogbench_dataset zip64 OUT.npz
 //! ```
 //!
 //! `load` writes the dict `ogbench.load_dataset` returns (plus `rewards` and `masks` of the
@@ -60,6 +61,18 @@ fn main() -> Res<()> {
             }
             let s = generate_play(&cfg, &mut |_| {})?;
             println!("{}", serde_json::to_string(&s)?);
+        }
+        Some("zip64") if args.len() >= 2 => {
+            // A small file whose entries are all in ZIP64 form, as those of a > 4 GiB array are.
+            use nspg_datasets::npz_stream::{NpyDtype, NpzStreamWriter};
+            let mut w = NpzStreamWriter::create(&PathBuf::from(&args[1]), true)?.force_zip64();
+            w.start_array("observations", NpyDtype::U8, &[3, 64, 64, 3])?;
+            for r in 0..3u8 {
+                w.write_u8(&vec![r; 64 * 64 * 3])?;
+            }
+            w.start_array("terminals", NpyDtype::Bool, &[3])?;
+            w.write_bool(&[false, false, true])?;
+            w.finish("{\"zip64\": true}")?;
         }
         Some("info") if args.len() >= 2 => {
             let info = nspg_datasets::dataset_info(&PathBuf::from(&args[1]), None)?;

@@ -204,3 +204,20 @@ def test_relabelling_matches_ogbench_near_the_goals(tmp_path, family):
         ref = relabel_reference(path, env_name, False)
         assert len(np.unique(ref["rewards"])) >= 2, f"{env_name}: the test data should hit and miss the goal"
         assert_same(rust_load(path, tmp_path, False, True, env_name), ref, f"{path.name} {env_name}")
+
+
+def test_numpy_reads_zip64_entries_and_ignores_the_comment(tmp_path):
+    """Arrays past 4 GiB (a visual dataset's observations) are ZIP64 entries; np.load must read
+    them, and the JSON attributes in the archive comment must not disturb it."""
+    path = tmp_path / "z.npz"
+    run("zip64", path)
+    with np.load(path) as f:
+        assert f.files == ["observations", "terminals"]
+        obs = f["observations"]
+        assert obs.dtype == np.uint8 and obs.shape == (3, 64, 64, 3)
+        assert [int(obs[i].max()) for i in range(3)] == [0, 1, 2]
+        assert f["terminals"].tolist() == [False, False, True]
+    import zipfile
+    with zipfile.ZipFile(path) as z:
+        assert json.loads(z.comment) == {"zip64": True}
+        assert all(i.extra for i in z.infolist()), "entries should carry ZIP64 extra fields"
