@@ -39,6 +39,11 @@ fn main() -> Res<()> {
         Some("load") if args.len() >= 3 => {
             let opts = LoadOptions { compact: flag(&args, "--compact"), add_info: flag(&args, "--add-info"), ..Default::default() };
             let ds = load(&PathBuf::from(&args[1]), &opts)?;
+            if args[2] == "-" {
+                // Load only (for peak-memory measurements).
+                println!("{} transitions", ds.len());
+                return Ok(());
+            }
             let mut arrays = ds.to_arrays()?;
             if let Some(task) = value(&args, "--task") {
                 let r = relabel(&ds, &nspg_envs::manipulation::singletask_goal(&task)?)?;

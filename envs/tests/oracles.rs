@@ -145,3 +145,38 @@ fn singletask_loading_relabels_and_checks_the_env() {
         assert!(e.contains(what), "{task}: {e}");
     }
 }
+
+#[test]
+fn markov_oracles_of_noisy_datasets_complete_most_subgoals() {
+    for (name, min_rate) in [("cube-single-noisy-v0", 0.6), ("puzzle-3x3-noisy-v0", 0.8)] {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let mut c = small(name, dir.path(), 2);
+        c.episodes = 2;
+        c.val_episodes = 0;
+        c.episode_steps = 400;
+        let s = generate_play(&c, &mut |_| {}).expect("generate");
+        assert!(s.subgoals >= 3, "{name}: {s:?}");
+        assert!(s.oracle_success_rate >= min_rate, "{name}: {s:?}");
+        // Zero val episodes still give a readable val file of zero rows.
+        let val = nspg_datasets::read_npz(&s.val_path).expect("val");
+        assert_eq!(val["observations"].shape()[0], 0);
+    }
+}
+
+#[test]
+fn bad_requests_fail_before_collecting() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut c = small("cube-single-play-v0", dir.path(), 1);
+    c.out = dir.path().to_path_buf();
+    let e = generate_play(&c, &mut |_| {}).expect_err("directory").to_string();
+    assert!(e.contains("is a directory"), "{e}");
+    std::fs::create_dir(dir.path().join("x-val.npz")).expect("mkdir");
+    c.out = dir.path().join("x.npz");
+    let e = generate_play(&c, &mut |_| {}).expect_err("val directory").to_string();
+    assert!(e.contains("x-val.npz") && !c.out.exists(), "{e}");
+    let mut c = small("cube-single-play-v0", dir.path(), 1);
+    c.noise.noise = f64::NAN;
+    assert!(generate_play(&c, &mut |_| {}).expect_err("nan").to_string().contains("--noise"));
+    c = small("cube-single-expert-v0", dir.path(), 1);
+    assert!(generate_play(&c, &mut |_| {}).is_err());
+}

@@ -2,9 +2,9 @@
 //! Rust, written in OGBench's file layout (envs.md §5.8, §5.10).
 //!
 //! Per episode: a data-collection env (`terminate_at_goal=False`), reset; an oracle picks
-//! actions (clipped to ±1 and rounded to float32 before the env steps with them, so a stored
-//! `(qpos, qvel, action)` replays exactly); when the oracle is done, `set_new_target` and a new
-//! sub-goal. Every step stores the observation before it, its action, `terminals` (the episode's
+//! actions (clipped to ±1 and rounded to float32 before the env steps with them, so the stored
+//! actions are exactly those the env was stepped with); when the oracle is done,
+//! `set_new_target` and a new sub-goal. Every step stores the observation before it, its action, `terminals` (the episode's
 //! last step), `qpos`/`qvel` of that observation's state, and for puzzles `button_states`.
 //!
 //! Reproducible where OGBench's generator is not: episode `e` draws everything from generators
@@ -421,6 +421,17 @@ pub fn generate_play(cfg: &PlayConfig, progress: &mut dyn FnMut(PlayProgress)) -
     let threads = cfg.threads.max(1);
     let start = std::time::Instant::now();
     let val_path = nspg_datasets::ogbench::val_path(&cfg.out);
+    // Both files are checked before any work (the val file is opened only after the train file).
+    for p in [&cfg.out, &val_path] {
+        if p.is_dir() {
+            return Err(PlayError::Config(format!(
+                "{} is a directory; name the dataset file, such as {}/{}.npz",
+                p.display(),
+                p.display(),
+                cfg.dataset
+            )));
+        }
+    }
     // The array sizes, from the first worker's env before any reset: nothing is rendered on this
     // thread (a GL context belongs to the thread that made it current).
     let mut probe = collection_env(&ds, cfg)?;
