@@ -86,6 +86,9 @@ pub struct OgbenchDataset {
     pub terminals: Vec<f32>,
     /// `valids` of each row (compact only).
     pub valids: Option<Vec<f32>>,
+    /// The file row where each transition's trajectory starts (frame stacking repeats that
+    /// row's observation before it, as FQL's `initial_locs`).
+    pub traj_start: Vec<usize>,
     /// `qpos`, `qvel`, `button_states` as stored (all file rows), when loaded with `add_info`.
     pub info: BTreeMap<String, Array>,
     /// Number of rows in the file.
@@ -240,9 +243,15 @@ pub fn from_arrays(path: &Path, mut arrays: BTreeMap<String, Array>, opts: &Load
         let terms = rows.iter().map(|&t| f32::from(u8::from(next_term(t)))).collect();
         (rows, terms, None)
     };
+    let mut start_of_row = Vec::with_capacity(n);
+    for r in 0..n {
+        start_of_row.push(if r == 0 || raw_terms[r - 1] { r } else { start_of_row[r - 1] });
+    }
+    let traj_start = rows.iter().map(|&r| start_of_row[r]).collect();
     Ok(OgbenchDataset {
         path: path.to_path_buf(),
         compact: opts.compact,
+        traj_start,
         obs_shape,
         observations,
         act_dim,
@@ -564,6 +573,7 @@ mod tests {
         let p = Path::new("x.npz");
         let ds = from_arrays(p, two_trajectories(), &LoadOptions { add_info: true, ..Default::default() }).expect("load");
         assert_eq!(ds.rows, vec![0, 1, 3, 4]);
+        assert_eq!(ds.traj_start, vec![0, 0, 3, 3]);
         assert_eq!(ds.terminals, vec![0.0, 1.0, 0.0, 1.0]);
         assert_eq!(ds.episodes, 2);
         let a = ds.to_arrays().expect("arrays");
