@@ -98,7 +98,8 @@ pub struct TrainOptions {
 pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Result<RunSummary> {
     let TrainOptions { resume, force, quiet, stop_after } = opts;
     cfg.validate()?;
-    let (arrays, attrs) = read_dataset(&cfg.train.dataset)?;
+    let ogbench = nspg_datasets::DatasetFormat::guess(&cfg.train.dataset)? == nspg_datasets::DatasetFormat::Ogbench;
+    let (arrays, attrs) = if ogbench { (BTreeMap::new(), npz_attributes(&cfg.train.dataset)?) } else { read_dataset(&cfg.train.dataset)? };
     // The evaluation env's kwargs are part of the run: the requested ones, else the dataset's.
     let cfg = &resolve_env_kwargs(cfg, &attrs)?;
     let t = &cfg.train;
@@ -121,11 +122,14 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     let mut run_dir: PathBuf = staging.clone().unwrap_or_else(|| final_dir.clone());
     let device = device_for(t);
     let env_kwargs = serde_json::to_value(&t.env_kwargs)?;
-    let mut data = if cfg.agent.encoder == EncoderKind::None {
-        TrainData::State(from_arrays(&t.dataset, &arrays)?)
-    } else {
-        let opts = PixelOptions { frame_stack: t.frame_stack, p_aug: t.p_aug, ..PixelOptions::default() };
+    let opts = PixelOptions { frame_stack: t.frame_stack, p_aug: t.p_aug, ..PixelOptions::default() };
+    let pixels = cfg.agent.encoder != EncoderKind::None;
+    let mut data = if ogbench {
+        singletask_data(&t.task, &t.dataset, pixels, opts, t.seed)?
+    } else if pixels {
         TrainData::Pixels(PixelData::from_arrays(&t.dataset, arrays, opts, t.seed)?)
+    } else {
+        TrainData::State(from_arrays(&t.dataset, &arrays)?)
     };
     if t.eval_episodes > 0 {
         let env = nspg_envs::make(&t.task, &env_kwargs)?;
@@ -245,6 +249,75 @@ fn read_dataset(path: &Path) -> anyhow::Result<(BTreeMap<String, nspg_datasets::
     }
 }
 
+/// The attributes an nspg-written npz records in its archive comment (JSON); empty otherwise.
+fn npz_attributes(path: &Path) -> anyhow::Result<BTreeMap<String, String>> {
+    let comment = nspg_datasets::read_npz_comment(path)?;
+    let mut out = BTreeMap::new();
+    if let Ok(serde_json::Value::Object(m)) = serde_json::from_str::<serde_json::Value>(&comment) {
+        for (k, v) in m {
+            out.insert(k, v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string()));
+        }
+    }
+    Ok(out)
+}
+
+/// An OGBench file (no rewards) for the singletask id `task`: `load_dataset`'s transitions with
+/// `relabel_dataset`'s rewards and masks (`ogbench.make_env_and_datasets`), frames kept once.
+fn singletask_data(task: &str, path: &Path, pixels: bool, opts: PixelOptions, seed: u64) -> anyhow::Result<TrainData> {
+    use nspg_datasets::ogbench::{LoadOptions, ObsKind, Observations, load, relabel};
+    anyhow::ensure!(
+        task.contains("-singletask"),
+        "{} is an OGBench dataset (no rewards): train on a singletask id such as {}-singletask-task1-v0, or OGBench's name \
+         …-play-singletask-task1-v0 (got --task {task})",
+        path.display(),
+        task.trim_end_matches("-v0")
+    );
+    let goal = nspg_envs::manipulation::singletask_goal(task)?;
+    let expect = if pixels { ObsKind::Pixels } else { ObsKind::State };
+    let ds = load(path, &LoadOptions { compact: false, add_info: true, expect })?;
+    let labels = relabel(&ds, &goal)?;
+    let n = ds.file_rows;
+    anyhow::ensure!(!ds.rows.is_empty(), "{}: no transitions", path.display());
+    let mut rewards = vec![0.0f32; n];
+    let mut masks = vec![1.0f32; n];
+    let mut valid = vec![false; n];
+    let mut ends = vec![false; n];
+    for (i, &r) in ds.rows.iter().enumerate() {
+        rewards[r] = labels.rewards[i];
+        masks[r] = labels.masks[i];
+        valid[r] = true;
+        if ds.terminals[i] != 0.0 {
+            // The trajectory's last transition: the row after it is its last stored observation.
+            ends[r + 1] = true;
+        }
+    }
+    match ds.observations {
+        Observations::U8(frames) => {
+            let s = &ds.obs_shape;
+            anyhow::ensure!(s.len() == 3, "{}: frames of shape {s:?}, expected (H, W, C)", path.display());
+            let data =
+                PixelData::from_parts(frames, [n, s[0], s[1], s[2]], ds.act_dim, ds.actions, rewards, masks, &valid, &ends, opts, seed)?;
+            Ok(TrainData::Pixels(data))
+        }
+        Observations::F32(obs) => {
+            let d = ds.obs_shape.iter().product::<usize>();
+            let row = |r: usize| &obs[r * d..(r + 1) * d];
+            let mut t = crate::data::Transitions {
+                obs_dim: d,
+                act_dim: ds.act_dim,
+                observations: ds.rows.iter().flat_map(|&r| row(r).iter().copied()).collect(),
+                actions: ds.rows.iter().flat_map(|&r| ds.actions[r * ds.act_dim..(r + 1) * ds.act_dim].iter().copied()).collect(),
+                rewards: labels.rewards.clone(),
+                next_observations: ds.rows.iter().flat_map(|&r| row(r + 1).iter().copied()).collect(),
+                terminals: labels.masks.iter().map(|&m| m == 0.0).collect(),
+                episode_ends: ds.terminals.iter().map(|&x| x != 0.0).collect(),
+            };
+            t.clip_actions(1e-5);
+            Ok(TrainData::State(t))
+        }
+    }
+}
+
 /// The render preset of env kwargs (`reference` when not given, the envs' default).
 fn preset_of(kwargs: &toml::Table) -> String {
     kwargs.get("render_quality").and_then(|v| v.as_str()).unwrap_or("reference").to_string()
@@ -257,7 +330,12 @@ pub fn resolve_env_kwargs(cfg: &RunConfig, attrs: &BTreeMap<String, String>) -> 
     let mut out = cfg.clone();
     let path = cfg.train.dataset.display();
     let recorded: Option<toml::Table> = match attrs.get("env_kwargs") {
-        None => None,
+        // OGBench data made here records its render preset (visual files; "none" for states).
+        None => attrs.get("render_preset").filter(|p| *p == "fast" || *p == "reference").map(|p| {
+            let mut t = toml::Table::new();
+            t.insert("render_quality".into(), toml::Value::String(p.clone()));
+            t
+        }),
         Some(s) => {
             let v: serde_json::Value = serde_json::from_str(s).with_context(|| format!("{path}: attribute env_kwargs is not JSON: {s}"))?;
             Some(toml::Table::try_from(v).with_context(|| format!("{path}: attribute env_kwargs is not a JSON object: {s}"))?)

@@ -148,3 +148,28 @@ fn a_pixel_agent_trains_from_the_command_line() {
     assert_ne!(code, 0);
     assert!(err.contains("--env-kwargs must be a JSON object"), "{err}");
 }
+
+#[test]
+fn ogbench_play_data_and_dataset_info_from_the_command_line() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("puzzle-3x3-play-v0.npz");
+    let o = out.to_str().expect("utf8");
+    let args = ["dataset", "generate", "--env", "puzzle-3x3-play-v0", "--episodes", "2", "--episode-steps", "21", "--out", o];
+    let (code, stdout, err) = nspg(&args);
+    assert_eq!(code, 0, "{err}");
+    let s: serde_json::Value = serde_json::from_str(&stdout).expect("summary");
+    assert_eq!((s["train_rows"].as_u64(), s["env_id"].as_str()), (Some(42), Some("puzzle-3x3-v0")));
+    let (code, stdout, err) = nspg(&["dataset", "info", o, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let info: serde_json::Value = serde_json::from_str(&stdout).expect("info JSON");
+    assert_eq!(info["format"], "ogbench");
+    assert_eq!((info["episodes"].as_u64(), info["transitions"].as_u64()), (Some(2), Some(40)));
+    assert!(info["reward_sum"].is_null());
+    // Flags of the other kind of dataset are errors, not silently ignored.
+    let (code, _, err) = nspg(&["dataset", "generate", "--env", "puzzle-3x3-play-v0", "--kwargs", "{\"width\": 8}", "--out", o]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--kwargs does not apply"), "{err}");
+    let (code, _, err) = nspg(&["dataset", "info", o, "--format", "minari"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("d4rl or ogbench"), "{err}");
+}

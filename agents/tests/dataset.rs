@@ -11,7 +11,16 @@ use nspg_datasets::{Array, read_arrays, write_hdf5, write_npz};
 use nspg_envs::{State, make};
 
 fn args(env: &str, steps: usize, out: &Path) -> GenerateArgs {
-    GenerateArgs { env: env.into(), kwargs: serde_json::Value::Null, steps, seed: 3, policy: None, noise: 0.0, out: out.to_path_buf() }
+    GenerateArgs {
+        env: env.into(),
+        kwargs: serde_json::Value::Null,
+        steps,
+        seed: 3,
+        policy: None,
+        noise: None,
+        out: out.to_path_buf(),
+        play: Default::default(),
+    }
 }
 
 fn f32s(a: &Array) -> Vec<f32> {
@@ -157,7 +166,7 @@ fn bad_files_are_errors_that_name_the_problem() {
     assert!(err.contains("junk.hdf5") && err.contains("HDF5"), "{err}");
     let e = generate(&args("NoSuchEnv-v0", 10, &dir.path().join("x.hdf5"))).expect_err("unknown env").to_string();
     assert!(e.contains("NoSuchEnv-v0"), "{e}");
-    let e = generate(&GenerateArgs { noise: f64::NAN, ..args("Hopper-v5", 10, &dir.path().join("x.hdf5")) }).expect_err("nan");
+    let e = generate(&GenerateArgs { noise: Some(f64::NAN), ..args("Hopper-v5", 10, &dir.path().join("x.hdf5")) }).expect_err("nan");
     assert!(e.to_string().contains("--noise"), "{e}");
     assert!(!dir.path().join("x.hdf5").exists(), "nothing written for a refused request");
 }
@@ -193,7 +202,8 @@ fn an_unwritable_output_is_refused_before_any_work() {
             env: "Hopper-v5".into(),
             kwargs: serde_json::Value::Null,
             policy: None,
-            noise: 0.0,
+            noise: None,
+            play: Default::default(),
             steps: 1_000_000,
             seed: 0,
             out: out.clone(),

@@ -17,7 +17,16 @@ fn pixel_kwargs() -> serde_json::Value {
 
 fn pixel_dataset(dir: &Path, steps: usize) -> PathBuf {
     let out = dir.join("hopper-pixels.hdf5");
-    let args = GenerateArgs { env: "Hopper-v5".into(), kwargs: pixel_kwargs(), steps, seed: 3, policy: None, noise: 0.0, out: out.clone() };
+    let args = GenerateArgs {
+        env: "Hopper-v5".into(),
+        kwargs: pixel_kwargs(),
+        steps,
+        seed: 3,
+        policy: None,
+        noise: None,
+        out: out.clone(),
+        play: Default::default(),
+    };
     let s = generate(&args).expect("generate pixels");
     assert_eq!(s.transitions, steps);
     out

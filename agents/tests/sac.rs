@@ -149,7 +149,8 @@ fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
         steps: 300,
         seed: 1,
         policy: Some(s.policies[1].clone()),
-        noise: 0.0,
+        noise: None,
+        play: Default::default(),
         out: out.clone(),
     };
     let g = nspg_agents::behaviour::generate::generate(&args).expect("generate");

@@ -87,8 +87,9 @@ fn a_run_writes_its_directory_and_a_final_score() {
         steps: 60,
         seed: 2,
         policy: Some(run.clone()),
-        noise,
+        noise: Some(noise),
         out: dir.path().join(out),
+        play: Default::default(),
     };
     let s = nspg_agents::behaviour::generate::generate(&gen_args(0.0, "p.hdf5")).expect("policy data");
     assert!(s.behaviour.starts_with("policy:"), "{}", s.behaviour);

@@ -68,12 +68,104 @@ pub struct GenerateArgs {
     /// Gaussian) or a `nspg train` run/checkpoint directory; uniform random actions without it.
     #[arg(long)]
     pub policy: Option<PathBuf>,
-    /// Standard deviation of Gaussian noise added to the policy's actions (then clipped to the action box).
-    #[arg(long, default_value_t = 0.0)]
-    pub noise: f64,
-    /// Output file: .hdf5 (D4RL layout) or .npz (same keys).
+    /// Standard deviation of Gaussian noise added to the policy's actions (then clipped to the
+    /// action box); default 0. For OGBench oracle data, the plan oracle's noise (default 0.1).
+    #[arg(long)]
+    pub noise: Option<f64>,
+    /// Output file: .hdf5 (D4RL layout) or .npz (same keys); for an OGBench dataset name the
+    /// `.npz` training file, with `…-val.npz` written beside it.
     #[arg(long)]
     pub out: PathBuf,
+    /// OGBench play/noisy datasets only.
+    #[command(flatten)]
+    pub play: PlayArgs,
+}
+
+/// The settings of OGBench play/noisy datasets (`--env cube-single-play-v0` and the other
+/// OGBench dataset names), defaulting to OGBench's own.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct PlayArgs {
+    /// Training episodes (default 1000).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Validation episodes, written to `…-val.npz` (default episodes / 10).
+    #[arg(long)]
+    pub val_episodes: Option<usize>,
+    /// Rows per episode (default 1001).
+    #[arg(long)]
+    pub episode_steps: Option<usize>,
+    /// The plan oracle's noise smoothing (default 0.5).
+    #[arg(long)]
+    pub noise_smoothing: Option<f64>,
+    /// Worker threads (default: all cores; the files do not depend on it).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Render preset of visual datasets: fast (default) or reference.
+    #[arg(long)]
+    pub render_quality: Option<String>,
+    /// Store the arrays uncompressed (np.savez instead of np.savez_compressed).
+    #[arg(long)]
+    pub uncompressed: bool,
+}
+
+/// Whether `env` names an OGBench play/noisy dataset (`cube-single-play-v0`, ...).
+pub fn is_play_dataset(env: &str) -> bool {
+    nspg_envs::manipulation::play::PlayDataset::parse(env).is_ok()
+}
+
+/// Generates an OGBench play/noisy dataset with the scripted oracles (`args.env` is its name),
+/// with a progress bar (episodes/s, ETA, the oracle's success so far).
+pub fn generate_play(args: &GenerateArgs) -> anyhow::Result<nspg_envs::manipulation::play::PlaySummary> {
+    use nspg_envs::manipulation::oracle::OracleNoise;
+    use nspg_envs::manipulation::play::{PlayConfig, generate_play};
+    anyhow::ensure!(args.policy.is_none(), "--policy does not apply to {}: OGBench datasets are made by its scripted oracles", args.env);
+    anyhow::ensure!(
+        args.kwargs.is_null() || args.kwargs.as_object().is_some_and(|o| o.is_empty()),
+        "--kwargs does not apply to {} (its env settings are OGBench's; use --render-quality for visual data)",
+        args.env
+    );
+    let p = &args.play;
+    let mut cfg = PlayConfig::new(&args.env, &args.out);
+    cfg.seed = args.seed;
+    if let Some(e) = p.episodes {
+        anyhow::ensure!(e >= 1, "--episodes must be at least 1");
+        cfg.episodes = e;
+        cfg.val_episodes = e / 10;
+    }
+    if let Some(v) = p.val_episodes {
+        cfg.val_episodes = v;
+    }
+    if let Some(s) = p.episode_steps {
+        anyhow::ensure!(s >= 2, "--episode-steps must be at least 2");
+        cfg.episode_steps = s;
+    }
+    if let Some(t) = p.threads {
+        anyhow::ensure!(t >= 1, "--threads must be at least 1");
+        cfg.threads = t;
+    }
+    let defaults = OracleNoise::default();
+    cfg.noise = OracleNoise { noise: args.noise.unwrap_or(defaults.noise), smoothing: p.noise_smoothing.unwrap_or(defaults.smoothing) };
+    for (flag, v) in [("--noise", cfg.noise.noise), ("--noise-smoothing", cfg.noise.smoothing)] {
+        anyhow::ensure!(v.is_finite() && v >= 0.0, "{flag} must be a finite number >= 0, got {v}");
+    }
+    if let Some(q) = &p.render_quality {
+        cfg.render_quality = nspg_envs::Quality::parse(q)?;
+    }
+    cfg.compress = !p.uncompressed;
+    check_output(&args.out)?;
+    let bar = indicatif::ProgressBar::new((cfg.episodes + cfg.val_episodes) as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {per_sec} eta {eta} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let summary = generate_play(&cfg, &mut |pr| {
+        bar.set_position(pr.episodes_done as u64);
+        if pr.subgoals > 0 {
+            bar.set_message(format!("oracle success {:.0}%", 100.0 * pr.subgoals_succeeded as f64 / pr.subgoals as f64));
+        }
+    })?;
+    bar.finish_and_clear();
+    Ok(summary)
 }
 
 /// What was collected.
@@ -143,7 +235,8 @@ pub fn check_output(out: &std::path::Path) -> anyhow::Result<()> {
 pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
     anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
     check_output(&args.out)?;
-    anyhow::ensure!(args.noise.is_finite() && args.noise >= 0.0, "--noise must be a finite number >= 0, got {}", args.noise);
+    let noise = args.noise.unwrap_or(0.0);
+    anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
     let mut env = make(&args.env, &args.kwargs)?;
     let behaviour = match &args.policy {
         None => Behaviour::Random,
@@ -152,7 +245,7 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
             check_dims(agent.as_ref(), p, &args.env, env.observation_space().size(), env.action_space().size())?;
             // A SAC actor samples from its Gaussian, as D4RL's behaviour policies did.
             tch::manual_seed((args.seed % (1 << 62)) as i64);
-            Behaviour::Policy { agent, noise: args.noise }
+            Behaviour::Policy { agent, noise }
         }
     };
     let mut rng = Rng::seed_from_u64(args.seed ^ 0x0d47_a5e7);
@@ -196,7 +289,7 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
     let format = Format::from_path(&args.out);
     let behaviour_name = match &args.policy {
         None => "random".to_string(),
-        Some(p) => format!("policy:{} (noise {})", p.display(), args.noise),
+        Some(p) => format!("policy:{} (noise {noise})", p.display()),
     };
     let arrays = cols.into_arrays()?;
     let seed = args.seed.to_string();
@@ -411,7 +504,8 @@ pub fn bench_dataset(envs: &[(&str, &str)], steps: usize, repeats: usize, with_p
                 steps,
                 seed: r as u64,
                 policy: None,
-                noise: 0.0,
+                noise: None,
+                play: Default::default(),
                 out: out.clone(),
             })?;
             best = best.max(steps as f64 / t0.elapsed().as_secs_f64());

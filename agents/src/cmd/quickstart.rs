@@ -20,7 +20,8 @@ pub fn random_dataset(env: &str, steps: usize, seed: u64, path: &Path) -> anyhow
         steps,
         seed,
         policy: None,
-        noise: 0.0,
+        noise: None,
+        play: Default::default(),
         out: path.to_path_buf(),
     };
     generate(&args)
@@ -133,7 +134,8 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
         steps,
         seed,
         policy: Some(policy_dir.clone()),
-        noise: 0.0,
+        noise: None,
+        play: Default::default(),
         out: data.clone(),
     };
     summaries.push(generate(&args)?);
