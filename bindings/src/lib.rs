@@ -4,6 +4,7 @@
 //! Gymnasium classes live in Python (`python/nspg/`), because a pyo3 class cannot subclass
 //! `gymnasium.Env`. The GIL is released while Rust steps, resets or renders.
 
+use std::collections::BTreeMap;
 use std::sync::Mutex;
 
 use numpy::{PyArray1, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
@@ -682,6 +683,78 @@ fn qlearning_dataset<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult
     Ok(d)
 }
 
+/// A dict of NumPy arrays from the suite's arrays.
+fn arrays_to_dict<'py>(py: Python<'py>, arrays: BTreeMap<String, nspg_datasets::Array>) -> PyResult<Bound<'py, PyDict>> {
+    use nspg_datasets::Array;
+    use numpy::IntoPyArray;
+    let d = PyDict::new(py);
+    for (k, a) in arrays {
+        let obj = match a {
+            Array::F64(x) => x.into_pyarray(py).into_any(),
+            Array::F32(x) => x.into_pyarray(py).into_any(),
+            Array::Bool(x) => x.into_pyarray(py).into_any(),
+            Array::I64(x) => x.into_pyarray(py).into_any(),
+            Array::U8(x) => x.into_pyarray(py).into_any(),
+        };
+        d.set_item(k, obj)?;
+    }
+    Ok(d)
+}
+
+/// `nspg dataset info --json` of a file as a JSON string (`format`: "d4rl", "ogbench" or None to guess).
+#[pyfunction]
+#[pyo3(signature = (path, format=None))]
+fn dataset_info(py: Python<'_>, path: std::path::PathBuf, format: Option<&str>) -> PyResult<String> {
+    let format = match format {
+        None => None,
+        Some(f) => Some(
+            nspg_datasets::DatasetFormat::parse(f)
+                .ok_or_else(|| PyValueError::new_err(format!("format '{f}': expected 'd4rl' or 'ogbench'")))?,
+        ),
+    };
+    let info = py.detach(|| nspg_datasets::dataset_info(&path, format)).map_err(dataset_err)?;
+    serde_json::to_string(&info).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// `ogbench.utils.load_dataset` of an OGBench `.npz` (`ob_kind` "pixels" or "states"), with the
+/// singletask relabelling of `task` (a singletask env id) adding `rewards` and `masks`.
+#[pyfunction]
+#[pyo3(signature = (path, ob_kind, compact_dataset=false, add_info=false, task=None))]
+fn ogbench_load<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    ob_kind: &str,
+    compact_dataset: bool,
+    add_info: bool,
+    task: Option<String>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use nspg_datasets::ogbench::{LoadOptions, ObsKind, load, relabel};
+    let expect = match ob_kind {
+        "pixels" => ObsKind::Pixels,
+        "states" => ObsKind::State,
+        other => return Err(PyValueError::new_err(format!("ob_kind '{other}': expected 'pixels' or 'states'"))),
+    };
+    let goal = task.as_deref().map(nspg_envs::manipulation::singletask_goal).transpose().map_err(env_err)?;
+    let arrays = py
+        .detach(|| -> Result<_, nspg_datasets::DatasetError> {
+            let ds = load(&path, &LoadOptions { compact: compact_dataset, add_info: add_info || goal.is_some(), expect })?;
+            let labels = goal.as_ref().map(|g| relabel(&ds, g)).transpose()?;
+            let mut arrays = ds.to_arrays()?;
+            if let Some(l) = labels {
+                arrays.insert("rewards".into(), nspg_datasets::Array::F32(ndarray::Array1::from(l.rewards).into_dyn()));
+                arrays.insert("masks".into(), nspg_datasets::Array::F32(ndarray::Array1::from(l.masks).into_dyn()));
+            }
+            if !add_info {
+                for k in ["qpos", "qvel", "button_states"] {
+                    arrays.remove(k);
+                }
+            }
+            Ok(arrays)
+        })
+        .map_err(dataset_err)?;
+    arrays_to_dict(py, arrays)
+}
+
 /// The compiled module `nspg._core`.
 #[pymodule]
 #[pyo3(name = "_core")]
@@ -695,5 +768,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(normalized_score, m)?)?;
     m.add_function(wrap_pyfunction!(read_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(qlearning_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset_info, m)?)?;
+    m.add_function(wrap_pyfunction!(ogbench_load, m)?)?;
     Ok(())
 }

@@ -75,3 +75,15 @@ def registration(env_id: str) -> dict[str, Any]: ...
 def normalized_score(env_id: str, episode_return: float) -> float | None: ...
 def read_arrays(path: str | PathLike[str]) -> dict[str, np.ndarray]: ...
 def qlearning_dataset(path: str | PathLike[str]) -> dict[str, np.ndarray]: ...
+
+def dataset_info(path: str, format: str | None = None) -> str:
+    """``nspg dataset info --json`` of the file at ``path`` (a JSON object as a string)."""
+
+def ogbench_load(
+    path: str,
+    ob_kind: str,
+    compact_dataset: bool = False,
+    add_info: bool = False,
+    task: str | None = None,
+) -> dict[str, np.ndarray]:
+    """``ogbench.utils.load_dataset`` of an OGBench npz, relabelled for the singletask id ``task``."""

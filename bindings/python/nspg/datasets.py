@@ -9,13 +9,15 @@ text) are left out.
 
 from __future__ import annotations
 
+import json
 import os
+from typing import Any
 
 import numpy as np
 
 from nspg import _core
 
-__all__ = ["load", "qlearning_dataset"]
+__all__ = ["info", "load", "qlearning_dataset"]
 
 
 def load(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
@@ -32,3 +34,14 @@ def qlearning_dataset(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     timeout or discontinuity) for splitting trajectories. Actions are the file's, not clipped.
     """
     return _core.qlearning_dataset(os.fspath(path))
+
+
+def info(path: str | os.PathLike[str], format: str | None = None) -> dict[str, Any]:
+    """What ``nspg dataset info --json`` prints for the file at ``path``.
+
+    Keys: ``format`` (``"d4rl"`` or ``"ogbench"``, guessed from the file unless given),
+    ``episodes``, ``transitions`` (after that format's loader: ``qlearning_dataset`` or
+    ``load_dataset``), ``obs_shape``, ``obs_dtype``, ``action_dim``, ``reward_sum`` (None for
+    files without rewards, such as play data), ``attributes`` and ``path``.
+    """
+    return json.loads(_core.dataset_info(os.fspath(path), format))

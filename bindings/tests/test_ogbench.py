@@ -1,0 +1,75 @@
+"""nspg.ogbench.make_env_and_datasets and nspg.datasets.info against ogbench 1.2.2's own loader and
+relabelling, on play data made by ``nspg dataset generate`` (the binary the test suite builds)."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import subprocess
+
+import numpy as np
+import ogbench
+import pytest
+
+import nspg.datasets
+import nspg.ogbench
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+NSPG = os.environ.get("NSPG_BIN", str(ROOT / "target" / "release" / "nspg"))
+
+
+@pytest.fixture(scope="module")
+def play_dir(tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
+    d = tmp_path_factory.mktemp("ogbench")
+    for name in ("cube-single-play-v0", "puzzle-3x3-play-v0"):
+        out = d / f"{name}.npz"
+        cmd = [NSPG, "dataset", "generate", "--env", name, "--episodes", "3", "--val-episodes", "1", "--episode-steps", "41"]
+        subprocess.run([*cmd, "--seed", "4", "--out", str(out)], check=True, capture_output=True)
+    return d
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["cube-single-play-singletask-task1-v0", "cube-single-play-singletask-v0", "puzzle-3x3-play-singletask-task4-v0", "cube-single-play-v0"],
+)
+@pytest.mark.parametrize("compact", [False, True])
+def test_make_env_and_datasets_matches_ogbench(play_dir: pathlib.Path, name: str, compact: bool) -> None:
+    data = name.split("-singletask")[0] + "-v0" if "singletask" in name else name
+    path = str(play_dir / f"{data}.npz")
+    env, train, val = nspg.ogbench.make_env_and_datasets(name, dataset_path=path, compact_dataset=compact)
+    ref_env, ref_train, ref_val = ogbench.make_env_and_datasets(name, dataset_path=path, compact_dataset=compact)
+    assert env.observation_space.shape == ref_env.observation_space.shape
+    for ours, ref in ((train, ref_train), (val, ref_val)):
+        assert sorted(ours) == sorted(ref)
+        for k in ref:
+            assert ours[k].dtype == ref[k].dtype, k
+            np.testing.assert_array_equal(ours[k], ref[k], err_msg=k)
+    if "singletask" in name:
+        assert "rewards" in train and "masks" in train
+    env.close()
+    ref_env.close()
+
+
+def test_add_info_and_dataset_only(play_dir: pathlib.Path) -> None:
+    path = str(play_dir / "puzzle-3x3-play-v0.npz")
+    train, val = nspg.ogbench.make_env_and_datasets("puzzle-3x3-play-v0", dataset_path=path, dataset_only=True, add_info=True)
+    assert {"qpos", "qvel", "button_states"} <= set(train)
+    assert train["button_states"].dtype == np.int64
+    assert nspg.ogbench.make_env_and_datasets("puzzle-3x3-play-v0", env_only=True).spec is not None
+
+
+def test_a_missing_file_says_how_to_make_it(tmp_path: pathlib.Path) -> None:
+    with pytest.raises(FileNotFoundError, match="nspg dataset generate --env cube-single-play-v0"):
+        nspg.ogbench.make_env_and_datasets("cube-single-play-singletask-task1-v0", dataset_dir=str(tmp_path))
+
+
+def test_info_matches_the_command_line(play_dir: pathlib.Path) -> None:
+    path = play_dir / "cube-single-play-v0.npz"
+    info = nspg.datasets.info(path)
+    cli = json.loads(subprocess.run([NSPG, "dataset", "info", str(path), "--json"], check=True, capture_output=True, text=True).stdout)
+    assert info == cli
+    assert (info["format"], info["episodes"], info["transitions"], info["reward_sum"]) == ("ogbench", 3, 120, None)
+    assert info["obs_shape"] == [28] and info["action_dim"] == 5
+    with pytest.raises(ValueError, match="expected 'd4rl' or 'ogbench'"):
+        nspg.datasets.info(path, format="minari")
