@@ -255,9 +255,11 @@ fn time_updates(cfg: crate::algo::agent::AgentConfig, device: tch::Device, warmu
     let mut times = Vec::with_capacity(iters);
     for i in 0..warmup + iters {
         let batch = dev.batch(&sampler.next_batch(256));
+        // Warm-up updates report their metrics (checked finite); timed ones run as training runs
+        // between logging steps, then one scalar read synchronises the device for the clock.
         let t0 = Instant::now();
-        let m = agent.update(&batch)?;
-        // `update` already synchronises (it reads scalar metrics), so the clock is honest on CUDA.
+        let m = agent.update_reporting(&batch, i < warmup)?;
+        let _ = agent.q_value(&batch.obs.narrow(0, 0, 1), &batch.actions.narrow(0, 0, 1)).double_value(&[0]);
         let dt = t0.elapsed().as_secs_f64() * 1e3;
         anyhow::ensure!(m.values().all(|v| v.is_finite()), "non-finite metrics in the benchmark");
         if i >= warmup {
@@ -287,7 +289,8 @@ fn time_visual_updates(cfg: crate::algo::agent::AgentConfig, device: tch::Device
             masks: tch::Tensor::ones([batch], f),
         };
         let t0 = Instant::now();
-        let m = agent.update(&b)?;
+        let m = agent.update_reporting(&b, i < 1)?;
+        let _ = agent.q_value(&b.obs.narrow(0, 0, 1), &b.actions.narrow(0, 0, 1)).double_value(&[0]);
         let dt = t0.elapsed().as_secs_f64() * 1e3;
         anyhow::ensure!(m.values().all(|v| v.is_finite()), "non-finite metrics in the benchmark");
         if i >= 1 {

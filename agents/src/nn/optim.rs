@@ -88,15 +88,20 @@ impl AdamW {
             let (b1, b2) = (self.cfg.beta1, self.cfg.beta2);
             let bc1 = 1.0 - b1.powi(self.step as i32);
             let bc2 = 1.0 - b2.powi(self.step as i32);
-            for (((p, g), m), v) in self.params.iter_mut().zip(&grads).zip(&mut self.m).zip(&mut self.v) {
-                let g = g * &scale;
-                let _ = m.g_mul_scalar_(b1).g_add_(&(&g * (1.0 - b1)));
-                let _ = v.g_mul_scalar_(b2).g_add_(&(g.square() * (1.0 - b2)));
+            // In-place fused ops (lerp, addcmul, addcdiv): the same AdamW step as
+            // m/bc1 / (sqrt(v/bc2) + eps), with few temporaries.
+            let inv_sqrt_bc2 = 1.0 / bc2.sqrt();
+            for (((p, g), m), v) in self.params.iter_mut().zip(grads).zip(&mut self.m).zip(&mut self.v) {
+                let mut g = g;
+                let _ = g.g_mul_(&scale);
+                let _ = m.lerp_(&g, 1.0 - b1);
+                let _ = v.g_mul_scalar_(b2).addcmul_(&(&g * (1.0 - b2)), &g);
                 if self.cfg.weight_decay > 0.0 {
                     let _ = p.g_mul_scalar_(1.0 - self.cfg.lr * self.cfg.weight_decay);
                 }
-                let update = (&*m / bc1) / ((&*v / bc2).sqrt() + self.cfg.eps);
-                let _ = p.g_sub_(&(update * self.cfg.lr));
+                let mut denom = v.sqrt();
+                let _ = denom.g_mul_scalar_(inv_sqrt_bc2).g_add_scalar_(self.cfg.eps);
+                let _ = p.addcdiv_(&(&*m * (-self.cfg.lr / bc1)), &denom);
             }
             norm
         })
@@ -136,7 +141,7 @@ pub fn ema_update(target: &VarStore, online: &VarStore, tau: f64) {
         let online_vars = online.variables();
         for (name, mut t) in target.variables() {
             if let Some(o) = online_vars.get(&name) {
-                let _ = t.g_mul_scalar_(1.0 - tau).g_add_(&(o * tau));
+                let _ = t.lerp_(o, tau);
             }
         }
     });
