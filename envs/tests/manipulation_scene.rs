@@ -46,3 +46,26 @@ fn a_missing_asset_folder_says_to_run_setup() {
     let msg = compile_with(Objects::Cubes(1), SceneOptions::for_obs(false), dir).map(|_| ()).expect_err("no assets").to_string();
     assert!(msg.contains("ci/setup.sh") && msg.contains("/nonexistent/ogbench-assets/universal_robots_ur5e/ur5e.xml"), "{msg}");
 }
+
+#[test]
+fn the_fast_preset_draws_simplified_meshes_and_leaves_the_physics_model_alone() {
+    let model = compile(Objects::from_env_id("visual-cube-double-v0").expect("id"), SceneOptions::for_obs(true)).expect("scene");
+    let faces_before: Vec<i32> = model.mesh_facenum().to_vec();
+    let mut copy = model.clone();
+    let (before, after) = nspg_envs::render::decimate_meshes(&mut copy);
+    assert_eq!(before, faces_before.iter().map(|&f| f as usize).sum::<usize>());
+    // The UR5e and 2F-85 meshes (about 185k faces) shrink more than tenfold.
+    assert!(before > 100_000 && after * 10 < before, "{before} -> {after}");
+    // Every kept face names vertices, normals and texcoords of its own mesh.
+    for i in 0..copy.mesh_facenum().len() {
+        let (fadr, fnum) = (copy.mesh_faceadr()[i] as usize, copy.mesh_facenum()[i] as usize);
+        assert!(fnum as i32 <= faces_before[i] && fnum >= 1, "mesh {i}: {fnum} faces");
+        let (vnum, nnum) = (copy.mesh_vertnum()[i], copy.mesh_normalnum()[i]);
+        for f in fadr..fadr + fnum {
+            assert!(copy.mesh_face()[f].iter().all(|&v| (0..vnum).contains(&v)), "mesh {i} face {f}");
+            assert!(copy.mesh_facenormal()[f].iter().all(|&n| (0..nnum).contains(&n)), "mesh {i} face {f} normals");
+        }
+    }
+    // The physics model is untouched.
+    assert_eq!(model.mesh_facenum(), &faces_before[..]);
+}

@@ -322,6 +322,101 @@ pub fn live_renderers_on_this_thread() -> usize {
     THREAD_GL.with(|t| t.borrow().as_ref().map_or(0, |g| g.renderers.len()))
 }
 
+/// Meshes with fewer faces than this are drawn as they are in the fast preset.
+const FAST_MESH_MIN_FACES: usize = 200;
+/// The fast preset's mesh simplification bound, relative to each mesh's extent (meshoptimizer's
+/// error metric): 1 % of a 20 cm arm link is 2 mm, far below a pixel of a 64×64 frame.
+const FAST_MESH_ERROR: f32 = 0.01;
+/// The fraction of faces the simplifier aims for (the error bound usually stops it earlier).
+const FAST_MESH_RATIO: f64 = 0.02;
+
+/// The fast preset draws simplified meshes: in the rendering copy of the model (the physics
+/// model is untouched, so collisions, inertias and every simulated number stay exact), each mesh
+/// of at least [`FAST_MESH_MIN_FACES`] faces is decimated with meshoptimizer's simplifier within
+/// [`FAST_MESH_ERROR`]; the kept triangles reuse the mesh's own vertices, and each corner takes
+/// the normal and texture coordinate its vertex had in the original faces. Only `mesh_face*` and
+/// `mesh_facenum` change, which is what MuJoCo uploads to the GL context. Returns the faces
+/// (before, after).
+pub fn decimate_meshes(m: &mut MjModel) -> (usize, usize) {
+    let nmesh = usize::try_from(m.ffi().nmesh).unwrap_or(0);
+    let (mut before, mut after) = (0usize, 0usize);
+    for i in 0..nmesh {
+        let (vadr, vnum) = (m.mesh_vertadr()[i] as usize, m.mesh_vertnum()[i] as usize);
+        let (fadr, fnum) = (m.mesh_faceadr()[i] as usize, m.mesh_facenum()[i] as usize);
+        before += fnum;
+        if fnum < FAST_MESH_MIN_FACES || vnum < 3 {
+            after += fnum;
+            continue;
+        }
+        let verts: Vec<[f32; 3]> = m.mesh_vert()[vadr..vadr + vnum].to_vec();
+        let faces: Vec<[i32; 3]> = m.mesh_face()[fadr..fadr + fnum].to_vec();
+        let normals: Vec<[i32; 3]> = m.mesh_facenormal()[fadr..fadr + fnum].to_vec();
+        let texcoords: Vec<[i32; 3]> = m.mesh_facetexcoord()[fadr..fadr + fnum].to_vec();
+        if faces.iter().flatten().any(|&v| v < 0 || v as usize >= vnum) {
+            after += fnum;
+            continue;
+        }
+        // Weld vertices at equal positions first (mesh files often store each triangle's corners
+        // separately, which leaves the simplifier no edge to collapse); `rep` maps a welded
+        // vertex back to its first original vertex.
+        let mut weld: HashMap<[u32; 3], u32> = HashMap::with_capacity(vnum);
+        let mut rep: Vec<u32> = Vec::new();
+        let mut welded_pos: Vec<[f32; 3]> = Vec::new();
+        let remap: Vec<u32> = verts
+            .iter()
+            .enumerate()
+            .map(|(v, p)| {
+                *weld.entry([p[0].to_bits(), p[1].to_bits(), p[2].to_bits()]).or_insert_with(|| {
+                    rep.push(v as u32);
+                    welded_pos.push(*p);
+                    (rep.len() - 1) as u32
+                })
+            })
+            .collect();
+        let idx: Vec<u32> = faces.iter().flatten().map(|&v| remap[v as usize]).collect();
+        let target = 3 * ((fnum as f64 * FAST_MESH_RATIO) as usize).max(4);
+        let welded = meshopt::simplify_decoder(&idx, &welded_pos, target, FAST_MESH_ERROR, meshopt::SimplifyOptions::None, None);
+        if welded.len() < 3 || welded.len() >= idx.len() {
+            after += fnum;
+            continue;
+        }
+        let out: Vec<u32> = welded.iter().map(|&w| rep[w as usize]).collect();
+        // The normal and texcoord index each vertex had at its first corner.
+        let mut vnormal = vec![-1i32; vnum];
+        let mut vtex = vec![-1i32; vnum];
+        for ((f, n), t) in faces.iter().zip(&normals).zip(&texcoords) {
+            for k in 0..3 {
+                let v = f[k] as usize;
+                if vnormal[v] < 0 {
+                    vnormal[v] = n[k];
+                    vtex[v] = t[k];
+                }
+            }
+        }
+        let kept = out.len() / 3;
+        // SAFETY: the writes stay inside this mesh's face range (kept < fnum), in a model copy
+        // used only to build the render context; the indices written are valid vertex, normal
+        // and texcoord indices of the same mesh (taken from its own faces).
+        unsafe {
+            let face = m.mesh_face_mut();
+            for (j, tri) in out.chunks_exact(3).enumerate() {
+                face[fadr + j] = [tri[0] as i32, tri[1] as i32, tri[2] as i32];
+            }
+            let fnormal = m.mesh_facenormal_mut();
+            for (j, tri) in out.chunks_exact(3).enumerate() {
+                fnormal[fadr + j] = [vnormal[tri[0] as usize], vnormal[tri[1] as usize], vnormal[tri[2] as usize]];
+            }
+            let ftex = m.mesh_facetexcoord_mut();
+            for (j, tri) in out.chunks_exact(3).enumerate() {
+                ftex[fadr + j] = [vtex[tri[0] as usize], vtex[tri[1] as usize], vtex[tri[2] as usize]];
+            }
+            m.mesh_facenum_mut()[i] = kept as i32;
+        }
+        after += kept;
+    }
+    (before, after)
+}
+
 /// One model's MuJoCo render context and scene, on the thread of its GL context.
 struct ModelRenderer {
     ctx: MjrContext,
@@ -338,6 +433,9 @@ impl ModelRenderer {
     fn new(gl: &egl::GlContext, model: &MjModel, s: &RenderSettings, off: (usize, usize)) -> Result<Self, RenderError> {
         // The preset and the grown offscreen buffer are set on a copy of the model (same
         // layout) before the context is made, so the physics model stays untouched.
+        // The copy shares the model's layout record (computed here, before any edit): the fast
+        // preset's simplified meshes change face counts, not which ids the scene may name.
+        let _ = model.layout();
         let mut m = model.clone();
         {
             let vis = m.vis_mut();
@@ -373,6 +471,9 @@ impl ModelRenderer {
                     sizes[i][2] = sizes[i][2].max(span);
                 }
             }
+        }
+        if s.quality == Quality::Fast {
+            decimate_meshes(&mut m);
         }
         gl.make_current()?;
         // SAFETY: `gl` is current on this thread (checked just above: MuJoCo would end the
