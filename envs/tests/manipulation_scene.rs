@@ -57,9 +57,9 @@ fn the_fast_preset_draws_simplified_meshes_and_leaves_the_physics_model_alone() 
     // The UR5e and 2F-85 meshes (about 185k faces) shrink more than tenfold.
     assert!(before > 100_000 && after * 10 < before, "{before} -> {after}");
     // Every kept face names vertices, normals and texcoords of its own mesh.
-    for i in 0..copy.mesh_facenum().len() {
+    for (i, &was) in faces_before.iter().enumerate() {
         let (fadr, fnum) = (copy.mesh_faceadr()[i] as usize, copy.mesh_facenum()[i] as usize);
-        assert!(fnum as i32 <= faces_before[i] && fnum >= 1, "mesh {i}: {fnum} faces");
+        assert!(fnum as i32 <= was && fnum >= 1, "mesh {i}: {fnum} faces");
         let (vnum, nnum) = (copy.mesh_vertnum()[i], copy.mesh_normalnum()[i]);
         for f in fadr..fadr + fnum {
             assert!(copy.mesh_face()[f].iter().all(|&v| (0..vnum).contains(&v)), "mesh {i} face {f}");
