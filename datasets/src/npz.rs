@@ -78,7 +78,14 @@ pub fn write_npz(path: &Path, arrays: &[(&str, Array)], compressed: bool) -> Res
     // plain layout.
     let bytes = |a: &Array| -> u64 {
         let n: usize = a.shape().iter().product();
-        n as u64 * if matches!(a, Array::F64(_) | Array::I64(_)) { 8 } else if matches!(a, Array::F32(_)) { 4 } else { 1 }
+        n as u64
+            * if matches!(a, Array::F64(_) | Array::I64(_)) {
+                8
+            } else if matches!(a, Array::F32(_)) {
+                4
+            } else {
+                1
+            }
     };
     let large = arrays.iter().any(|(_, a)| bytes(a) >= (1u64 << 32) - (1 << 20));
     let method = if compressed { zip::CompressionMethod::Deflated } else { zip::CompressionMethod::Stored };
