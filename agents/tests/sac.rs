@@ -173,3 +173,26 @@ fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
     let err = nspg_agents::behaviour::generate::generate(&wrong).expect_err("dims").to_string();
     assert!(err.contains("Ant-v5") && err.contains("obs dim 11"), "{err}");
 }
+
+#[test]
+fn a_snapshot_replaces_the_old_one_whole_and_a_failed_save_keeps_it() {
+    use nspg_agents::behaviour::sac::SacAgent;
+    let dir = tempfile::tempdir().expect("tmp");
+    let snap = dir.path().join("step-1");
+    let agent = SacAgent::new(SacConfig { hidden_dims: vec![8], ..SacConfig::default() }, 3, 2, tch::Device::Cpu, 0).expect("agent");
+    agent.save_policy(&snap, &serde_json::json!({"n": 1})).expect("first save");
+    agent.save_policy(&snap, &serde_json::json!({"n": 2})).expect("second save");
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(snap.join("sac.json")).expect("meta")).expect("json");
+    assert_eq!(meta["note"]["n"], 2);
+    let names: Vec<String> =
+        std::fs::read_dir(dir.path()).expect("ls").map(|e| e.expect("entry").file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names, vec!["step-1".to_string()], "no .tmp or .old folder is left behind");
+    // A save whose temporary folder cannot be made (a file is in its way) fails and leaves the
+    // snapshot in place.
+    std::fs::write(snap.with_extension("tmp"), b"a file where the folder would go").expect("blocker");
+    let e = agent.save_policy(&snap, &serde_json::json!({"n": 3})).expect_err("blocked save").to_string();
+    assert!(e.contains("step-1.tmp"), "{e}");
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(snap.join("sac.json")).expect("meta")).expect("json");
+    assert_eq!(meta["note"]["n"], 2, "the old snapshot must survive a failed save");
+    assert!(SacPolicy::load(&snap).is_ok() && !snap.with_extension("old").exists());
+}

@@ -269,18 +269,41 @@ impl SacAgent {
     }
 
     /// Writes the actor (the policy) to `dir`: `actor.ot` and `sac.json` (config, dims, step).
+    /// The snapshot is written into a temporary folder (removed on any error) and swapped in;
+    /// an older snapshot in `dir` is moved aside first and removed only once the new one is in
+    /// place, so a failed save never leaves `dir` without a policy.
     pub fn save_policy(&self, dir: &Path, note: &serde_json::Value) -> anyhow::Result<PathBuf> {
         let tmp = dir.with_extension("tmp");
         let _ = fs::remove_dir_all(&tmp);
-        fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-        self.actor_vs.save(tmp.join("actor.ot")).context("saving the actor")?;
-        let meta = serde_json::json!({
-            "kind": "sac-policy", "obs_dim": self.obs_dim, "act_dim": self.act_dim, "step": self.step,
-            "config": self.cfg, "note": note,
-        });
-        fs::write(tmp.join("sac.json"), serde_json::to_vec_pretty(&meta)?)?;
-        let _ = fs::remove_dir_all(dir);
-        fs::rename(&tmp, dir).with_context(|| format!("renaming to {}", dir.display()))?;
+        let written = (|| -> anyhow::Result<()> {
+            fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+            self.actor_vs.save(tmp.join("actor.ot")).context("saving the actor")?;
+            let meta = serde_json::json!({
+                "kind": "sac-policy", "obs_dim": self.obs_dim, "act_dim": self.act_dim, "step": self.step,
+                "config": self.cfg, "note": note,
+            });
+            crate::checkpoint::write_atomic(&tmp.join("sac.json"), &serde_json::to_vec_pretty(&meta)?)
+        })();
+        if let Err(e) = written {
+            let _ = fs::remove_dir_all(&tmp);
+            return Err(e);
+        }
+        let old = dir.with_extension("old");
+        let had_old = dir.exists();
+        if had_old {
+            let _ = fs::remove_dir_all(&old);
+            fs::rename(dir, &old).with_context(|| format!("moving the old snapshot {} aside", dir.display()))?;
+        }
+        if let Err(e) = fs::rename(&tmp, dir) {
+            if had_old {
+                let _ = fs::rename(&old, dir);
+            }
+            let _ = fs::remove_dir_all(&tmp);
+            return Err(e).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()));
+        }
+        if had_old {
+            let _ = fs::remove_dir_all(&old);
+        }
         Ok(dir.to_path_buf())
     }
 }
@@ -528,7 +551,7 @@ pub fn train_sac(
     let mut agent = SacAgent::new(cfg.agent.clone(), obs_dim as i64, act_dim as i64, device, cfg.seed)?;
     let mut buffer = ReplayBuffer::new(cfg.agent.buffer_size, obs_dim, act_dim);
     let mut rng = Rng::seed_from_u64(cfg.seed ^ 0x5ac0_5ac0);
-    fs::write(out.join("config.json"), serde_json::to_vec_pretty(cfg)?)?;
+    crate::checkpoint::write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(cfg)?)?;
     let metrics_path = out.join("metrics.jsonl");
     let mut metrics = fs::File::create(&metrics_path).with_context(|| format!("creating {}", metrics_path.display()))?;
     let mut obs = state_obs(env.reset(Some(cfg.seed), &ResetOptions::default())?.0)?;
@@ -586,6 +609,6 @@ pub fn train_sac(
         let attrs = [("env_id", id.as_str()), ("behaviour", "sac replay buffer"), ("env_steps", steps.as_str())];
         nspg_datasets::write_hdf5(&out.join("replay.hdf5"), &buffer.to_arrays()?, &attrs, true)?;
     }
-    fs::write(out.join("summary.json"), serde_json::to_vec_pretty(&summary)?)?;
+    crate::checkpoint::write_atomic(&out.join("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
     Ok(summary)
 }

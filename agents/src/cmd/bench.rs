@@ -474,6 +474,77 @@ pub fn bench_load(frames: usize, dir: &std::path::Path) -> anyhow::Result<LoadBe
     })
 }
 
+/// One row of `nspg bench play`.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlayBenchRow {
+    /// What was timed.
+    pub name: String,
+    /// Worker threads (1 for the references).
+    pub threads: usize,
+    /// Rows (steps) per second.
+    pub steps_per_s: f64,
+}
+
+/// State play-data generation (`nspg dataset generate --env NAME`) with 1 and 2 threads, the same
+/// env stepped alone with random actions (the bound the generator's target is set against), and
+/// OGBench's generator loop with its own env and oracles (`agents/benches/ogbench_play.py`).
+pub fn bench_play(dataset: &str, episodes: usize, episode_steps: usize, with_reference: bool) -> anyhow::Result<Vec<PlayBenchRow>> {
+    use nspg_envs::manipulation::play::{PlayConfig, PlayDataset, generate_play};
+    let ds = PlayDataset::parse(dataset)?;
+    anyhow::ensure!(!ds.visual, "nspg bench play measures state datasets (visual generation is render-bound: see the README)");
+    anyhow::ensure!(episodes >= 1 && episode_steps >= 2, "--episodes must be at least 1 and --episode-steps at least 2");
+    let dir = tempfile::tempdir()?;
+    let mut rows = Vec::new();
+    // The env alone, in data-collection mode, with uniform random actions.
+    let kw = serde_json::json!({"mode": "data_collection", "terminate_at_goal": false, "max_episode_steps": episode_steps});
+    let mut env = nspg_envs::make(&ds.env_id, &kw)?;
+    let mut rng = Rng::seed_from_u64(0);
+    env.reset(Some(0), &ResetOptions::default())?;
+    let n = episodes * episode_steps;
+    let t0 = Instant::now();
+    for _ in 0..n {
+        let a = env.action_space().sample(&mut rng);
+        let s = env.step(&a)?;
+        if s.terminated || s.truncated {
+            env.reset(None, &ResetOptions::default())?;
+        }
+    }
+    rows.push(PlayBenchRow {
+        name: format!("{} alone (random actions)", ds.env_id),
+        threads: 1,
+        steps_per_s: n as f64 / t0.elapsed().as_secs_f64(),
+    });
+    for threads in [1usize, 2] {
+        let mut cfg = PlayConfig::new(dataset, &dir.path().join(format!("{dataset}-{threads}.npz")));
+        (cfg.episodes, cfg.val_episodes, cfg.episode_steps, cfg.threads) = (episodes, 0, episode_steps, threads);
+        let s = generate_play(&cfg, &mut |_| {})?;
+        rows.push(PlayBenchRow { name: "nspg dataset generate".into(), threads, steps_per_s: s.steps_per_second });
+    }
+    if with_reference {
+        const SCRIPT: &str = include_str!("../../benches/ogbench_play.py");
+        let out = dir.path().join("ogbench.npz").display().to_string();
+        let args = [ds.env_id.clone(), episodes.to_string(), episode_steps.to_string(), out];
+        match crate::python::run_json_script(SCRIPT, &args, &[("MUJOCO_GL", "egl")], "steps_per_s") {
+            Ok(r) => rows.push(PlayBenchRow { name: "ogbench 1.2.2 generator loop".into(), threads: 1, steps_per_s: r }),
+            Err(e) => eprintln!("ogbench reference not run: {e}"),
+        }
+    }
+    Ok(rows)
+}
+
+/// The play rows as a Markdown table with the targets' ratios.
+pub fn play_table(rows: &[PlayBenchRow]) -> String {
+    let env = rows.first().map_or(f64::NAN, |r| r.steps_per_s);
+    let reference = rows.iter().find(|r| r.name.starts_with("ogbench")).map(|r| r.steps_per_s);
+    let mut s = String::from("| generator | threads | steps/s | / (0.9 × env × threads) | / ogbench |\n|---|---|---|---|---|\n");
+    for r in rows {
+        let target = if r.name.starts_with("nspg") { format!("{:.2}", r.steps_per_s / (0.9 * env * r.threads as f64)) } else { "-".into() };
+        let vs = reference.filter(|_| !r.name.starts_with("ogbench")).map_or("-".into(), |x| format!("{:.2}×", r.steps_per_s / x));
+        s += &format!("| {} | {} | {:.0} | {target} | {vs} |\n", r.name, r.threads, r.steps_per_s);
+    }
+    s
+}
+
 /// The `nspg bench` subcommands.
 #[derive(Debug, Clone, clap::Subcommand)]
 pub enum BenchCommand {
@@ -540,6 +611,22 @@ pub enum BenchCommand {
         #[arg(long, hide = true)]
         read: Option<std::path::PathBuf>,
     },
+    /// State play-data generation (OGBench's datasets made here) with 1 and 2 threads, beside the
+    /// env alone and OGBench's generator loop (ogbench 1.2.2's env and oracles) in the same run.
+    Play {
+        /// The OGBench dataset name (state ids: cube-single-play-v0, puzzle-3x3-play-v0, ...).
+        #[arg(long, default_value = "cube-single-play-v0")]
+        env: String,
+        /// Episodes per measurement.
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// Rows per episode.
+        #[arg(long, default_value_t = 101)]
+        episode_steps: usize,
+        /// Skip the ogbench reference.
+        #[arg(long)]
+        no_reference: bool,
+    },
     /// Render frames/s (64×64, 256×256; reference and fast presets) beside Python's mujoco.Renderer.
     Render {
         /// The env for the single-env rows.
@@ -593,6 +680,9 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
             let envs = [("Hopper-v5", "Hopper-v5"), ("HalfCheetah-v5", "HalfCheetah-v5"), ("Ant-v5", "Ant-v5")];
             let rows = crate::behaviour::generate::bench_dataset(&envs, steps, repeats, !no_reference)?;
             print!("{}", crate::behaviour::generate::dataset_table(&rows));
+        }
+        BenchCommand::Play { env, episodes, episode_steps, no_reference } => {
+            print!("{}", play_table(&bench_play(&env, episodes, episode_steps, !no_reference)?));
         }
         BenchCommand::Load { frames, dir, read } => match read {
             Some(path) => println!("{}", serde_json::to_string(&measure_load(&path)?)?),
