@@ -61,7 +61,8 @@ if ! python3 -c 'import sys; sys.exit(sys.version_info < (3, 10))' 2>/dev/null; 
 fi
 
 # ---------------------------------------------------------------- Debian packages
-APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libhdf5-dev pkg-config unzip fonts-dejavu-core)
+# g++: the C++ parts of torch-sys and of meshoptimizer (the fast preset's mesh simplifier).
+APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libhdf5-dev pkg-config unzip fonts-dejavu-core g++)
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
