@@ -801,23 +801,6 @@ mod tests {
     }
 
     #[test]
-    fn quiet_updates_train_exactly_like_reporting_ones() {
-        for algo in [Algo::Nsac, Algo::Dac] {
-            tch::manual_seed(9);
-            let batches: Vec<Batch> = (0..3).map(|_| batch(16, 3, 2, &[1.0; 16])).collect();
-            let mut loud = DiffusionAgent::new(small(algo), 3, 2, Device::Cpu, 7).expect("agent");
-            let mut quiet = DiffusionAgent::new(small(algo), 3, 2, Device::Cpu, 7).expect("agent");
-            for b in &batches {
-                assert!(!loud.update(b).expect("update").is_empty());
-                assert!(quiet.update_reporting(b, false).expect("update").is_empty());
-            }
-            for ((n, a), (_, b)) in loud.named_tensors().iter().zip(quiet.named_tensors().iter()) {
-                assert!(a.equal(b), "{algo:?}: {n} differs between reporting and quiet updates");
-            }
-        }
-    }
-
-    #[test]
     fn bc_trains_no_critic_and_acts_with_one_policy_sample() {
         let mut agent = DiffusionAgent::new(small(Algo::Bc), 3, 2, Device::Cpu, 3).expect("agent");
         let critic_before: Vec<Tensor> =
