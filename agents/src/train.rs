@@ -99,7 +99,11 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     let TrainOptions { resume, force, quiet, stop_after } = opts;
     cfg.validate()?;
     let ogbench = nspg_datasets::DatasetFormat::guess(&cfg.train.dataset)? == nspg_datasets::DatasetFormat::Ogbench;
-    let (arrays, attrs) = if ogbench { (BTreeMap::new(), npz_attributes(&cfg.train.dataset)?) } else { read_dataset(&cfg.train.dataset)? };
+    let (arrays, attrs) = if ogbench {
+        (BTreeMap::new(), nspg_datasets::info::npz_attributes(&cfg.train.dataset)?)
+    } else {
+        read_dataset(&cfg.train.dataset)?
+    };
     // The evaluation env's kwargs are part of the run: the requested ones, else the dataset's.
     let cfg = &resolve_env_kwargs(cfg, &attrs)?;
     let t = &cfg.train;
@@ -247,18 +251,6 @@ fn read_dataset(path: &Path) -> anyhow::Result<(BTreeMap<String, nspg_datasets::
     } else {
         Ok((nspg_datasets::read_arrays(path)?, BTreeMap::new()))
     }
-}
-
-/// The attributes an nspg-written npz records in its archive comment (JSON); empty otherwise.
-fn npz_attributes(path: &Path) -> anyhow::Result<BTreeMap<String, String>> {
-    let comment = nspg_datasets::read_npz_comment(path)?;
-    let mut out = BTreeMap::new();
-    if let Ok(serde_json::Value::Object(m)) = serde_json::from_str::<serde_json::Value>(&comment) {
-        for (k, v) in m {
-            out.insert(k, v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string()));
-        }
-    }
-    Ok(out)
 }
 
 /// An OGBench file (no rewards) for the singletask id `task`: `load_dataset`'s transitions with

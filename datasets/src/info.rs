@@ -60,16 +60,6 @@ pub struct DatasetInfo {
     pub attributes: std::collections::BTreeMap<String, String>,
 }
 
-fn dtype_of(a: &Array) -> &'static str {
-    match a {
-        Array::F64(_) => "float64",
-        Array::F32(_) => "float32",
-        Array::Bool(_) => "bool",
-        Array::I64(_) => "int64",
-        Array::U8(_) => "uint8",
-    }
-}
-
 /// Describes `path`, in `format` or the guessed one, under [`ReadLimits::from_env`].
 pub fn dataset_info(path: &Path, format: Option<DatasetFormat>) -> Result<DatasetInfo> {
     let limits = ReadLimits::from_env(path)?;
@@ -91,7 +81,7 @@ fn d4rl_info(path: &Path, limits: &ReadLimits) -> Result<DatasetInfo> {
         (read_arrays_with(path, limits)?, npz_attributes(path)?)
     };
     let t = d4rl::qlearning(path, &arrays)?;
-    let obs = arrays.get("observations").map(|a| (a.shape()[1..].to_vec(), dtype_of(a)));
+    let obs = arrays.get("observations").map(|a| (a.shape()[1..].to_vec(), a.dtype_name()));
     let (obs_shape, obs_dtype) = obs.unwrap_or_default();
     Ok(DatasetInfo {
         path: path.display().to_string(),
@@ -108,7 +98,8 @@ fn d4rl_info(path: &Path, limits: &ReadLimits) -> Result<DatasetInfo> {
 
 /// The `key: value` pairs of an nspg-written npz's JSON comment (strings as they are, other
 /// values as JSON); empty for other files.
-fn npz_attributes(path: &Path) -> Result<std::collections::BTreeMap<String, String>> {
+/// The attributes an nspg-written npz records in its JSON zip comment (none for other files).
+pub fn npz_attributes(path: &Path) -> Result<std::collections::BTreeMap<String, String>> {
     let comment = read_npz_comment(path)?;
     let mut out = std::collections::BTreeMap::new();
     if let Ok(serde_json::Value::Object(m)) = serde_json::from_str::<serde_json::Value>(&comment) {

@@ -4,9 +4,10 @@
 
 use nspg_envs::{BoxSpace, DType, Env, EnvSpec, Info, Observation, ResetOptions, State, Step, VectorEnv, VectorError, make_with_limit};
 
-/// CPU ticks (utime + stime, 1/100 s) of this process's threads named `nspg-vec-*`.
-fn worker_ticks() -> u64 {
-    let mut total = 0;
+/// CPU ticks (utime + stime, 1/100 s) of each of this process's threads named `nspg-vec-*`,
+/// by thread id (threads that exit between two reads drop out of the comparison).
+fn worker_ticks() -> std::collections::HashMap<String, u64> {
+    let mut ticks = std::collections::HashMap::new();
     for task in std::fs::read_dir("/proc/self/task").expect("procfs").flatten() {
         let comm = std::fs::read_to_string(task.path().join("comm")).unwrap_or_default();
         if !comm.starts_with("nspg-vec") {
@@ -16,10 +17,15 @@ fn worker_ticks() -> u64 {
         // Fields after the ')' that closes the thread name: state is field 3, utime 14, stime 15.
         let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
         let f: Vec<&str> = rest.split_whitespace().collect();
-        total += f.get(11).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
-        total += f.get(12).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+        let t = f.get(11).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0) + f.get(12).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+        ticks.insert(task.file_name().to_string_lossy().into_owned(), t);
     }
-    total
+    ticks
+}
+
+/// Ticks used between two reads, summed over the threads present in both.
+fn ticks_between(before: &std::collections::HashMap<String, u64>, after: &std::collections::HashMap<String, u64>) -> u64 {
+    after.iter().filter_map(|(tid, a)| before.get(tid).map(|b| a.saturating_sub(*b))).sum()
 }
 
 #[test]
@@ -35,7 +41,9 @@ fn an_idle_vector_env_uses_no_cpu() {
     std::thread::sleep(std::time::Duration::from_millis(50));
     let before = worker_ticks();
     std::thread::sleep(std::time::Duration::from_millis(600));
-    let used = worker_ticks() - before;
+    let after = worker_ticks();
+    assert!(!after.is_empty(), "no nspg-vec worker threads found");
+    let used = ticks_between(&before, &after);
     // 3 spinning workers would use ~180 ticks in 0.6 s; parked ones use none.
     assert!(used <= 5, "idle workers used {used} ticks in 0.6 s");
     // And they wake up for the next step.

@@ -301,10 +301,9 @@ fn time_visual_updates(cfg: crate::algo::agent::AgentConfig, device: tch::Device
     Ok(times[times.len() / 2])
 }
 
-/// ms per update of the pixel agents (NSAC N = 4 and DAC, `impala_small`, the paper's MLPs) at
-/// batch `batch`, on the CPU (and CUDA when libtorch sees a GPU).
-pub fn bench_update_visual(batch: i64, iters: usize, threads: i32) -> anyhow::Result<Vec<UpdateBenchRow>> {
-    use crate::algo::agent::{AgentConfig, Algo};
+/// Sets libtorch's CPU threads (when `threads > 0`) and lists the devices to time: the CPU, and
+/// CUDA when libtorch sees a GPU.
+fn bench_devices(threads: i32) -> Vec<tch::Device> {
     if threads > 0 {
         tch::set_num_threads(threads);
     }
@@ -312,6 +311,14 @@ pub fn bench_update_visual(batch: i64, iters: usize, threads: i32) -> anyhow::Re
     if tch::Cuda::is_available() {
         devices.push(tch::Device::Cuda(0));
     }
+    devices
+}
+
+/// ms per update of the pixel agents (NSAC N = 4 and DAC, `impala_small`, the paper's MLPs) at
+/// batch `batch`, on the CPU (and CUDA when libtorch sees a GPU).
+pub fn bench_update_visual(batch: i64, iters: usize, threads: i32) -> anyhow::Result<Vec<UpdateBenchRow>> {
+    use crate::algo::agent::{AgentConfig, Algo};
+    let devices = bench_devices(threads);
     let mut rows = Vec::new();
     for device in devices {
         let dac = time_visual_updates(AgentConfig { algo: Algo::Dac, ..AgentConfig::default() }, device, batch, iters)?;
@@ -331,13 +338,7 @@ pub fn bench_update_visual(batch: i64, iters: usize, threads: i32) -> anyhow::Re
 /// the CPU (and CUDA when libtorch sees a GPU).
 pub fn bench_update(ns: &[i64], iters: usize, threads: i32) -> anyhow::Result<Vec<UpdateBenchRow>> {
     use crate::algo::agent::{AgentConfig, Algo};
-    if threads > 0 {
-        tch::set_num_threads(threads);
-    }
-    let mut devices = vec![tch::Device::Cpu];
-    if tch::Cuda::is_available() {
-        devices.push(tch::Device::Cuda(0));
-    }
+    let devices = bench_devices(threads);
     let mut rows = Vec::new();
     for device in devices {
         let dac = time_updates(AgentConfig { algo: Algo::Dac, ..AgentConfig::default() }, device, 3, iters)?;
