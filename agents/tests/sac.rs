@@ -196,3 +196,20 @@ fn a_snapshot_replaces_the_old_one_whole_and_a_failed_save_keeps_it() {
     assert_eq!(meta["note"]["n"], 2, "the old snapshot must survive a failed save");
     assert!(SacPolicy::load(&snap).is_ok() && !snap.with_extension("old").exists());
 }
+
+#[test]
+fn a_bad_env_writes_nothing_and_an_existing_run_is_never_overwritten() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let bad = || -> anyhow::Result<Box<dyn Env>> { Ok(nspg_envs::make("Nope-v0", &serde_json::Value::Null)?) };
+    let err = train_sac(&bad, &small_run(100), &out, true).expect_err("unknown id");
+    assert!(err.to_string().contains("Nope-v0"), "{err}");
+    assert!(!out.exists(), "a failed start leaves no run folder");
+    std::fs::create_dir_all(&out).expect("mkdir");
+    std::fs::write(out.join("metrics.jsonl"), "{\"step\": 1}\n").expect("write");
+    let make = || -> anyhow::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
+    let err = train_sac(&make, &small_run(100), &out, true).expect_err("existing run");
+    assert!(err.to_string().contains("already holds a SAC run"), "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("metrics.jsonl")).expect("read"), "{\"step\": 1}\n");
+}

@@ -538,8 +538,14 @@ pub fn train_sac(
     quiet: bool,
 ) -> anyhow::Result<SacSummary> {
     anyhow::ensure!(cfg.steps > 0 && cfg.eval_every > 0 && cfg.eval_episodes > 0, "steps, eval_every and eval_episodes must be positive");
-    fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    // A finished or running SAC run is never overwritten (its metrics would be truncated).
+    anyhow::ensure!(
+        !out.join("metrics.jsonl").exists(),
+        "{} already holds a SAC run (metrics.jsonl); choose another --out or remove it",
+        out.display()
+    );
     tch::set_num_threads(cfg.threads.max(1));
+    // The env is checked before anything is written: a bad id or action box leaves no folder.
     let mut env = make_env()?;
     let (obs_dim, act_dim) = (env.observation_space().size(), env.action_space().size());
     anyhow::ensure!(
@@ -547,6 +553,7 @@ pub fn train_sac(
         "SAC here acts in [-1, 1]; {} has another action box",
         env.spec().id
     );
+    fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let device = if tch::Cuda::is_available() { Device::Cuda(0) } else { Device::Cpu };
     let mut agent = SacAgent::new(cfg.agent.clone(), obs_dim as i64, act_dim as i64, device, cfg.seed)?;
     let mut buffer = ReplayBuffer::new(cfg.agent.buffer_size, obs_dim, act_dim);
