@@ -114,62 +114,59 @@ fn gymnasium_rate(id: &str, steps: usize, repeats: usize) -> Option<f64> {
         .ok()
 }
 
-/// An OGBench manipulation env: nspg steps/s (random actions, resets included), the raw bound
-/// (the same controls through 25 × `mj_step` + `mj_rnePostConstraint`, plus the `mj_forward`
-/// puzzles do after each step, on a second physics of the same model), and ogbench's rate.
+/// An OGBench manipulation env: nspg steps/s (random actions) beside the raw bound, the MuJoCo work
+/// ogbench's semantics require on the same states (25 × `mj_step` + `mj_rnePostConstraint`, plus
+/// the `mj_forward` puzzles do after each step), and ogbench's rate. The two are interleaved step
+/// by step: before each step the env's data is copied (`mj_copyData`, untimed) into a second
+/// physics of the same model, the env steps (timed), then the copy steps with the controls the env
+/// applied (timed). Load on a shared machine hits both alike; resets are timed for neither.
 fn bench_manipulation(id: &str, steps: usize, repeats: usize, with_reference: bool) -> anyhow::Result<EnvBenchRow> {
     let puzzle = id.contains("puzzle");
-    let mut env = nspg_envs::make(id, &serde_json::Value::Null)?;
-    let mut rng = Rng::seed_from_u64(0);
-    let actions: Vec<Vec<f64>> = (0..steps).map(|_| env.action_space().sample(&mut rng)).collect();
-    let (mut ours, mut raw) = (0.0f64, 0.0f64);
     let objects = nspg_envs::manipulation::scene::Objects::from_env_id(id).ok_or_else(|| anyhow::anyhow!("{id} is not an OGBench id"))?;
     let model = nspg_envs::manipulation::scene::compile(objects, nspg_envs::manipulation::scene::SceneOptions::for_obs(false))?;
-    let mut physics = nspg_envs::Physics::new(model)?;
-    for _ in 0..repeats {
-        let mut starts = Vec::new();
-        let mut ctrls = Vec::with_capacity(steps);
+    let mut raw = nspg_envs::Physics::new(model)?;
+    let (ours, bound) = match nspg_envs::manipulation::make_manip(id, &serde_json::Value::Null)? {
+        nspg_envs::manipulation::ManipEnv::Cube(mut e) => interleaved(&mut e, &mut raw, puzzle, steps, repeats)?,
+        nspg_envs::manipulation::ManipEnv::Puzzle(mut e) => interleaved(&mut e, &mut raw, puzzle, steps, repeats)?,
+    };
+    let reference = if with_reference { gymnasium_rate(id, steps, repeats) } else { None };
+    Ok(EnvBenchRow { env: id.to_string(), nspg_steps_per_s: ours, raw_steps_per_s: bound, gymnasium_steps_per_s: reference })
+}
+
+/// Steps/s of `env` and of the raw bound on the same states (see [`bench_manipulation`]), over
+/// `repeats` runs of `steps` random actions.
+fn interleaved<T: Task>(
+    env: &mut MujocoEnv<T>,
+    raw: &mut nspg_envs::Physics,
+    puzzle: bool,
+    steps: usize,
+    repeats: usize,
+) -> anyhow::Result<(f64, f64)> {
+    let mut rng = Rng::seed_from_u64(0);
+    let actions: Vec<Vec<f64>> = (0..steps).map(|_| env.action_space().sample(&mut rng)).collect();
+    let (mut t_ours, mut t_raw) = (0.0f64, 0.0f64);
+    for _ in 0..repeats.max(1) {
         env.reset(Some(0), &ResetOptions::default())?;
-        starts.push((0usize, env.full_state()));
-        let t0 = Instant::now();
-        for (i, a) in actions.iter().enumerate() {
+        for a in &actions {
+            env.physics().data().copy_to(raw.data_mut()).map_err(|e| anyhow::anyhow!("copying the env's data: {e}"))?;
+            let t0 = Instant::now();
             let s = env.step(a)?;
-            if let Some(nspg_envs::InfoValue::Vector(c)) = s.info.get("control") {
-                ctrls.push(c.clone());
+            t_ours += t0.elapsed().as_secs_f64();
+            raw.data_mut().ctrl_mut().copy_from_slice(env.physics().data().ctrl());
+            let t0 = Instant::now();
+            raw.raw_steps(25);
+            raw.data_mut().rne_post_constraint();
+            if puzzle {
+                raw.forward();
             }
+            t_raw += t0.elapsed().as_secs_f64();
             if s.terminated || s.truncated {
                 env.reset(None, &ResetOptions::default())?;
-                starts.push((i + 1, env.full_state()));
             }
         }
-        ours = ours.max(steps as f64 / t0.elapsed().as_secs_f64());
-        anyhow::ensure!(ctrls.len() == steps, "{id}: no control in the step info");
-        let mut next = 0;
-        let t0 = Instant::now();
-        for (i, c) in ctrls.iter().enumerate() {
-            if let Some((at, state)) = starts.get(next)
-                && *at == i
-            {
-                physics.reset();
-                let get = |k: &str| state.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone()).unwrap_or_default();
-                {
-                    let d = physics.data_mut();
-                    d.mocap_pos_mut().iter_mut().flatten().zip(get("mocap_pos")).for_each(|(x, y)| *x = y);
-                    d.mocap_quat_mut().iter_mut().flatten().zip(get("mocap_quat")).for_each(|(x, y)| *x = y);
-                }
-                physics.set_qpos_qvel(&get("qpos"), &get("qvel"))?;
-                physics.data_mut().qacc_warmstart_mut().copy_from_slice(&get("qacc_warmstart"));
-                next += 1;
-            }
-            let _ = physics.step(c, 25, true);
-            if puzzle {
-                physics.forward();
-            }
-        }
-        raw = raw.max(steps as f64 / t0.elapsed().as_secs_f64());
     }
-    let reference = if with_reference { gymnasium_rate(id, steps, repeats) } else { None };
-    Ok(EnvBenchRow { env: id.to_string(), nspg_steps_per_s: ours, raw_steps_per_s: raw, gymnasium_steps_per_s: reference })
+    let n = (steps * repeats.max(1)) as f64;
+    Ok((n / t_ours, n / t_raw))
 }
 
 /// Benchmarks the v5 locomotion envs and the named OGBench ids (`ids` filters the locomotion
