@@ -7,7 +7,9 @@
   singletask env, for every task of the fixtures' envs;
 - generated files read in plain `np.load` with OGBench's keys, dtypes and row counts.
 
-The Rust side runs through the `ogbench_dataset` example binary (built by
+Files are generated and described by the `nspg` binary users run (`nspg dataset generate`,
+`nspg dataset info --json`; $NSPG_BIN overrides). Loading and relabelling, which `nspg train` does
+in memory, are dumped to npz by the `ogbench_dataset` example binary (built by
 `cargo build --release -p nspg-envs --example ogbench_dataset`; $NSPG_OGBENCH_EXAMPLE overrides).
 """
 import json
@@ -25,6 +27,7 @@ from ogbench.utils import load_dataset
 from conftest import ROOT
 
 FIXTURES = pathlib.Path(os.environ.get("NSPG_OGBENCH_FIXTURES", ROOT.parent / "shared" / "ogbench-fixtures"))
+NSPG = pathlib.Path(os.environ.get("NSPG_BIN", ROOT / "target" / "release" / "nspg"))
 EXAMPLE = pathlib.Path(os.environ.get("NSPG_OGBENCH_EXAMPLE", ROOT / "target" / "release" / "examples" / "ogbench_dataset"))
 FIXTURE_ENVS = {
     "cube-single": "cube-single",
@@ -40,6 +43,15 @@ def run(*args):
     proc = subprocess.run([str(EXAMPLE), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
     if proc.returncode != 0:
         raise AssertionError(f"ogbench_dataset {' '.join(map(str, args))} failed:\n{proc.stderr}")
+    return proc.stdout
+
+
+def nspg(*args):
+    if not NSPG.is_file():
+        pytest.fail(f"{NSPG} not found; build it with `cargo build --release --bins`")
+    proc = subprocess.run([str(NSPG), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
+    if proc.returncode != 0:
+        raise AssertionError(f"nspg {' '.join(map(str, args))} failed:\n{proc.stderr}")
     return proc.stdout
 
 
@@ -135,8 +147,10 @@ def test_relabelling_rejects_a_task_of_another_env(tmp_path):
 ])
 def test_generated_files_have_ogbench_layout_and_load_identically(tmp_path, dataset, obs_shape, nq, nv, buttons):
     out = tmp_path / f"{dataset}.npz"
-    summary = json.loads(run("generate", dataset, out, "--episodes", 3, "--val-episodes", 1, "--steps", 60, "--seed", 3))
-    assert summary["train_rows"] == 180 and summary["val_rows"] == 60
+    nspg("dataset", "generate", "--env", dataset, "--out", out, "--episodes", 3, "--val-episodes", 1, "--episode-steps", 60, "--seed", 3)
+    info = json.loads(nspg("dataset", "info", "--json", out))
+    assert (info["format"], info["episodes"], info["obs_shape"]) == ("ogbench", 3, list(obs_shape)), info
+    assert info["transitions"] == len(load_dataset(str(out))["observations"]), info
     for path, rows in [(out, 180), (tmp_path / f"{dataset}-val.npz", 60)]:
         with np.load(path) as f:
             keys = ["observations", "actions", "terminals", "qpos", "qvel"] + (["button_states"] if buttons else [])
@@ -162,7 +176,7 @@ def test_dataset_info_on_ogbench_files(tmp_path):
     path = FIXTURES / "visual-cube-single-play-fixture.npz"
     if not path.is_file():
         pytest.skip("no fixtures")
-    info = json.loads(run("info", path))
+    info = json.loads(nspg("dataset", "info", "--json", path))
     ref = load_dataset(str(path), ob_dtype=np.uint8)
     assert info["format"] == "ogbench"
     assert info["transitions"] == len(ref["observations"]) == 100
