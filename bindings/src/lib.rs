@@ -79,6 +79,7 @@ fn info_value<'py>(py: Python<'py>, v: &InfoValue) -> PyResult<Bound<'py, PyAny>
         InfoValue::Int(i) => i.into_pyobject(py)?.into_any(),
         InfoValue::Vector(v) => PyArray1::from_slice(py, v).into_any(),
         InfoValue::Text(s) => s.into_pyobject(py)?.into_any(),
+        InfoValue::Image(img) => PyArray1::from_slice(py, &img.rgb).reshape([img.height, img.width, 3])?.into_any(),
     })
 }
 
@@ -137,6 +138,19 @@ fn batched_info<'py>(py: Python<'py>, infos: &[Info]) -> PyResult<Bound<'py, PyD
                     }
                 }
                 PyArray1::from_vec(py, flat).reshape([n, m])?.into_any()
+            }
+            // Frames of one size: stacked (num_envs, H, W, 3) uint8, black where absent.
+            Some(InfoValue::Image(f0)) => {
+                let (h, w) = (f0.height, f0.width);
+                let mut flat = vec![0u8; n * h * w * 3];
+                for (row, i) in flat.chunks_exact_mut((h * w * 3).max(1)).zip(infos) {
+                    if let Some(InfoValue::Image(f)) = i.get(key)
+                        && f.rgb.len() == row.len()
+                    {
+                        row.copy_from_slice(&f.rgb);
+                    }
+                }
+                PyArray1::from_vec(py, flat).reshape([n, h, w, 3])?.into_any()
             }
             // Text and anything else: an object array with None where absent.
             _ => {
@@ -264,16 +278,18 @@ impl RustEnv {
     }
 
     /// Starts an episode; `seed` reseeds the Rust generator, None continues its stream;
-    /// `task_id` selects an OGBench evaluation task (1-based).
-    #[pyo3(signature = (seed=None, task_id=None))]
+    /// `task_id` selects an OGBench evaluation task (1-based); `render_goal` adds the goal's
+    /// frame as `info["goal_rendered"]`.
+    #[pyo3(signature = (seed=None, task_id=None, render_goal=false))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         seed: Option<u64>,
         task_id: Option<usize>,
+        render_goal: bool,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
         let env = self.env.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let options = ResetOptions { task_id };
+        let options = ResetOptions { task_id, render_goal };
         let (obs, info) = py.detach(|| env.reset(seed, &options)).map_err(env_err)?;
         Ok((obs_array(py, obs, &self.obs_space)?, info_dict(py, &info)?))
     }
@@ -500,17 +516,18 @@ impl RustBatch {
 
     /// Resets every sub-env with `seeds` (a list of int-or-None, one per env), writing the
     /// observations into `obs` (float64, shape (num_envs, obs_dim)); returns the batched info.
-    #[pyo3(signature = (seeds, obs, task_id=None))]
+    #[pyo3(signature = (seeds, obs, task_id=None, render_goal=false))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         seeds: Vec<Option<u64>>,
         obs: Bound<'py, PyAny>,
         task_id: Option<usize>,
+        render_goal: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let Self { batch, stage, .. } = self;
         let batch = batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let options = ResetOptions { task_id };
+        let options = ResetOptions { task_id, render_goal };
         let infos = match obs_buffer(&obs)? {
             ObsBuffer::F64(a) => staged(py, batch, &mut stage.obs_f64, &a, |b, out| b.reset_with(&seeds, &options, out))?,
             ObsBuffer::U8(a) => staged(py, batch, &mut stage.obs_u8, &a, |b, out| b.reset_with(&seeds, &options, out))?,

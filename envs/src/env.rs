@@ -18,6 +18,13 @@ pub enum InfoValue {
     Vector(Vec<f64>),
     /// A message (for example a simulation warning).
     Text(String),
+    /// An RGB frame (OGBench's rendered goal of a visual env); serialised as its shape only.
+    Image(#[serde(serialize_with = "image_shape")] Image),
+}
+
+/// Serialises an image info value as `[height, width, 3]` (JSON reports carry no pixels).
+fn image_shape<S: serde::Serializer>(img: &Image, s: S) -> std::result::Result<S::Ok, S::Error> {
+    serde::Serialize::serialize(&[img.height, img.width, 3], s)
 }
 
 /// An ordered info dict with static keys, like the dict Gymnasium envs return.
@@ -100,6 +107,9 @@ pub struct Step {
 pub struct ResetOptions {
     /// OGBench-style evaluation task selection (1-based, as `options={"task_id": i}`).
     pub task_id: Option<usize>,
+    /// OGBench's `render_goal`: also return the goal state's `render()` frame as
+    /// `info["goal_rendered"]` (task mode only).
+    pub render_goal: bool,
 }
 
 /// The physical state that `state`/`set_state` exchange (Gymnasium's `set_state(qpos, qvel)`).

@@ -25,6 +25,27 @@ pub struct Outcome {
     pub info: Info,
 }
 
+/// A copy of the scene at a goal state, kept by a task-mode reset so that the env can render the
+/// goal frame once the episode has started (OGBench renders it before restoring the initial state).
+#[derive(Debug)]
+pub struct GoalScene {
+    /// The simulation data at the goal (a copy; it shares the compiled model).
+    pub data: mujoco_rs::wrappers::MjData<std::sync::Arc<mujoco_rs::wrappers::MjModel>>,
+    /// The model's geom colours at the goal (puzzle buttons show their goal states).
+    pub geom_rgba: Vec<[f32; 4]>,
+    /// Whether the frame is `info["goal"]` (pixel observations without `use_oracle_rep`).
+    pub as_goal: bool,
+    /// Whether the frame is `info["goal_rendered"]` (the `render_goal` reset option).
+    pub as_rendered: bool,
+}
+
+impl GoalScene {
+    /// The scene of `physics` now, or `None` when neither frame is wanted.
+    pub fn capture(physics: &Physics, as_goal: bool, as_rendered: bool) -> Option<Self> {
+        (as_goal || as_rendered).then(|| Self { data: physics.copy_data(), geom_rgba: physics.geom_rgba_all(), as_goal, as_rendered })
+    }
+}
+
 /// The task half of an environment, over [`Physics`].
 pub trait Task: Send + 'static {
     /// The dimension of the state observation.
@@ -66,6 +87,10 @@ pub trait Task: Send + 'static {
     fn after_step(&mut self, physics: &mut Physics, ctrl: &[f64], dt: f64) -> Result<Outcome>;
     /// The info dict of `reset`.
     fn reset_info(&self, physics: &Physics) -> Info;
+    /// The goal scene the last reset kept, if any, for the env to render into the reset info.
+    fn take_goal_scene(&mut self) -> Option<GoalScene> {
+        None
+    }
     /// Task state beyond the physics that an exact replay needs (`task_id`, `success`, ...).
     fn task_state(&self) -> Vec<(String, Vec<f64>)> {
         Vec::new()
@@ -195,6 +220,19 @@ impl<T: Task> MujocoEnv<T> {
         self.elapsed_steps
     }
 
+    /// `render()`'s frame of a goal scene: its colours are put on the model for the frame only.
+    fn render_goal_scene(
+        &mut self,
+        mut data: mujoco_rs::wrappers::MjData<std::sync::Arc<mujoco_rs::wrappers::MjModel>>,
+        geom_rgba: &[[f32; 4]],
+    ) -> Result<Image> {
+        let now = self.physics.geom_rgba_all();
+        self.physics.set_geom_rgba_all(geom_rgba);
+        let frame = self.renderer.render(0, &mut data, false);
+        self.physics.set_geom_rgba_all(&now);
+        Ok(frame?.0)
+    }
+
     /// The observation of the current state: the state vector (also left in `obs_buf`), or with
     /// pixel observations the rendered frame.
     fn obs_now(&mut self) -> Result<Observation> {
@@ -242,8 +280,18 @@ impl<T: Task> Env for MujocoEnv<T> {
         self.task.initialize_episode(&mut self.physics, rng, options)?;
         self.elapsed_steps = 0;
         let obs = self.obs_now()?;
+        let mut info = self.task.reset_info(&self.physics);
+        if let Some(scene) = self.task.take_goal_scene() {
+            let frame = self.render_goal_scene(scene.data, &scene.geom_rgba)?;
+            if scene.as_goal {
+                info.insert("goal", InfoValue::Image(frame.clone()));
+            }
+            if scene.as_rendered {
+                info.insert("goal_rendered", InfoValue::Image(frame));
+            }
+        }
         self.needs_reset = false;
-        Ok((obs, self.task.reset_info(&self.physics)))
+        Ok((obs, info))
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step> {

@@ -232,7 +232,8 @@ impl Physics {
         }
         let ptr = m.geom_rgba;
         // SAFETY: `geom < ngeom`, so the four floats lie inside the model's `geom_rgba` buffer.
-        // The model's `Arc` is created in `Physics::new` and only shared with this `MjData`, no
+        // The model's `Arc` is created in `Physics::new` and shared only with this `MjData` and
+        // the copies of `copy_data`, which the env uses inside its own `&mut self` methods; no
         // reference into the model outlives a `&self` borrow of `Physics`, and this method holds
         // `&mut self`: nothing reads the buffer while it is written.
         unsafe {
@@ -240,6 +241,24 @@ impl Physics {
                 ptr.add(4 * geom + k).write(*v);
             }
         }
+    }
+
+    /// Every geom's colour in the compiled model.
+    pub fn geom_rgba_all(&self) -> Vec<[f32; 4]> {
+        self.model().geom_rgba().to_vec()
+    }
+
+    /// Sets the colours of the first `rgba.len()` geoms (see [`Physics::set_geom_rgba`]).
+    pub fn set_geom_rgba_all(&mut self, rgba: &[[f32; 4]]) {
+        for (g, c) in rgba.iter().enumerate() {
+            self.set_geom_rgba(g, *c);
+        }
+    }
+
+    /// A copy of the simulation data (`mj_copyData`), sharing the compiled model: a goal scene
+    /// to render later.
+    pub fn copy_data(&self) -> MjData<Arc<MjModel>> {
+        self.data.clone()
     }
 
     /// A geom's colour in the compiled model.

@@ -32,7 +32,7 @@ fn singletask_first_step_rewards_are_ogbenchs() {
 fn task_ids_select_the_scene_and_are_checked() {
     let mut e = make("cube-single-v0", &json!(null)).expect("make");
     for t in 1..=5 {
-        e.reset(Some(0), &ResetOptions { task_id: Some(t) }).expect("reset");
+        e.reset(Some(0), &ResetOptions { task_id: Some(t), ..Default::default() }).expect("reset");
         let state = e.full_state();
         let task = state.iter().find(|(k, _)| k == "task_id").expect("task_id").1[0];
         assert_eq!(task, t as f64);
@@ -44,10 +44,10 @@ fn task_ids_select_the_scene_and_are_checked() {
             assert!((qpos[14] - 0.425).abs() <= 0.01 && (qpos[15] - 0.1).abs() <= 0.01, "{:?}", &qpos[14..17]);
         }
     }
-    let err = e.reset(Some(0), &ResetOptions { task_id: Some(6) }).expect_err("task 6");
+    let err = e.reset(Some(0), &ResetOptions { task_id: Some(6), ..Default::default() }).expect_err("task 6");
     assert!(matches!(err, EnvError::BadResetOption { .. }) && err.to_string().contains("1..=5"), "{err}");
     let mut dc = make("cube-double-v0", &json!({"mode": "data_collection"})).expect("make");
-    assert!(dc.reset(Some(0), &ResetOptions { task_id: Some(1) }).is_err());
+    assert!(dc.reset(Some(0), &ResetOptions { task_id: Some(1), ..Default::default() }).is_err());
     dc.reset(Some(0), &ResetOptions::default()).expect("data-collection reset");
     for (kw, key) in
         [(json!({"mode": "play"}), "mode"), (json!({"ob_type": "rgb"}), "ob_type"), (json!({"reward_task_id": 9}), "reward_task_id")]
@@ -60,7 +60,7 @@ fn task_ids_select_the_scene_and_are_checked() {
 #[test]
 fn a_button_pressed_through_minus_two_cm_toggles_itself_and_its_neighbours() {
     let mut e = make("puzzle-3x3-v0", &json!(null)).expect("make");
-    e.reset(Some(0), &ResetOptions { task_id: Some(1) }).expect("reset");
+    e.reset(Some(0), &ResetOptions { task_id: Some(1), ..Default::default() }).expect("reset");
     // Task 1 starts with every button off. Put the centre button's slide just above the
     // threshold, moving down fast, and step once.
     let mut state = e.full_state();
@@ -91,7 +91,7 @@ fn the_full_state_round_trips_and_replays_the_same_steps() {
     for id in ["cube-double-v0", "puzzle-4x4-v0"] {
         let mut a = make(id, &json!(null)).expect("make");
         let mut b = make(id, &json!(null)).expect("make");
-        a.reset(Some(3), &ResetOptions { task_id: Some(2) }).expect("reset");
+        a.reset(Some(3), &ResetOptions { task_id: Some(2), ..Default::default() }).expect("reset");
         b.reset(Some(99), &ResetOptions::default()).expect("reset");
         b.set_full_state(&a.full_state()).expect("inject");
         assert_eq!(a.observation(), b.observation(), "{id}");
@@ -102,4 +102,67 @@ fn the_full_state_round_trips_and_replays_the_same_steps() {
             assert_eq!((sa.obs, sa.reward), (sb.obs, sb.reward), "{id}");
         }
     }
+}
+
+fn frame(info: &nspg_envs::Info, key: &str) -> nspg_envs::Image {
+    match info.get(key) {
+        Some(InfoValue::Image(f)) => f.clone(),
+        other => panic!("{key}: {other:?}"),
+    }
+}
+
+fn mean_abs_diff(a: &[u8], b: &[u8]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| f64::from(x.abs_diff(*y))).sum::<f64>() / a.len() as f64
+}
+
+#[test]
+fn a_visual_task_reset_returns_the_rendered_goal_frame() {
+    // OGBench's visual envs return the goal state's frame as info["goal"]; for a puzzle the goal
+    // button colours are in it (task 1 of 3x3: all off → 110/101/011).
+    for (id, task) in [("visual-cube-double-v0", 5), ("visual-puzzle-3x3-v0", 1)] {
+        let mut a = make(id, &json!(null)).expect("make");
+        let opts = ResetOptions { task_id: Some(task), render_goal: true };
+        let (obs, info) = a.reset(Some(4), &opts).expect("reset");
+        let goal = frame(&info, "goal");
+        assert_eq!((goal.height, goal.width, goal.rgb.len()), (64, 64, 64 * 64 * 3), "{id}");
+        // render_goal's frame is render()'s, which for a visual env is the observation camera.
+        assert_eq!(frame(&info, "goal_rendered"), goal, "{id}");
+        let nspg_envs::Observation::Pixels(obs) = obs else { panic!("{id}: pixel observation") };
+        let d = mean_abs_diff(&obs.rgb, &goal.rgb);
+        assert!(d > 0.5, "{id}: the goal frame shows the goal scene, not the initial one (mean |Δ| {d})");
+        // The same seed gives the same goal frame; the env's colours are back to the episode's.
+        let mut b = make(id, &json!(null)).expect("make");
+        let (obs_b, info_b) = b.reset(Some(4), &ResetOptions { task_id: Some(task), ..Default::default() }).expect("reset");
+        assert_eq!(frame(&info_b, "goal"), goal, "{id}");
+        assert!(info_b.get("goal_rendered").is_none(), "{id}");
+        assert_eq!(obs_b, nspg_envs::Observation::Pixels(obs.clone()), "{id}");
+        let s = a.step(&[0.0; 5]).expect("step");
+        let t = b.step(&[0.0; 5]).expect("step");
+        assert_eq!(s.obs, t.obs, "{id}: rendering the goal left the scene as it was");
+    }
+}
+
+#[test]
+fn oracle_goal_representations_and_state_goal_frames() {
+    // use_oracle_rep: cube positions ((xyz - centre) × 10), or button states.
+    let mut c = make("cube-double-v0", &json!({"use_oracle_rep": true})).expect("make");
+    let (_, info) = c.reset(Some(0), &ResetOptions { task_id: Some(5), ..Default::default() }).expect("reset");
+    let g = vector(&info, "goal");
+    assert_eq!(g.len(), 6);
+    let mut z = [g[2], g[5]];
+    z.sort_by(f64::total_cmp);
+    assert!((z[0] - 0.2).abs() < 0.05 && (z[1] - 0.6).abs() < 0.05, "{g:?}");
+    let mut p = make("visual-puzzle-3x3-v0", &json!({"use_oracle_rep": true})).expect("make");
+    let (_, info) = p.reset(Some(0), &ResetOptions { task_id: Some(4), ..Default::default() }).expect("reset");
+    assert_eq!(vector(&info, "goal"), vec![1.0; 9], "task 4's goal: every button on");
+    // A state env renders its goal only when asked, at render()'s size (200×200, camera front).
+    let mut s = make("cube-single-v0", &json!(null)).expect("make");
+    let (_, info) = s.reset(Some(0), &ResetOptions { task_id: Some(2), render_goal: true }).expect("reset");
+    assert_eq!(vector(&info, "goal").len(), 28);
+    let f = frame(&info, "goal_rendered");
+    assert_eq!((f.height, f.width), (200, 200));
+    // Data collection has no goal.
+    let mut d = make("cube-single-v0", &json!({"mode": "data_collection"})).expect("make");
+    let (_, info) = d.reset(Some(0), &ResetOptions { render_goal: true, ..Default::default() }).expect("reset");
+    assert!(info.get("goal").is_none() && info.get("goal_rendered").is_none());
 }

@@ -110,7 +110,7 @@ fn every_id_rejects_bad_actions_and_bad_options_and_stays_usable() {
             other => panic!("{id}: a NaN action gave {other:?}"),
         }
         assert_eq!(env.state(), before, "{id}: a rejected action moved the env");
-        let bad = ResetOptions { task_id: Some(usize::MAX) };
+        let bad = ResetOptions { task_id: Some(usize::MAX), ..Default::default() };
         assert!(env.reset(Some(0), &bad).is_err(), "{id}: task_id {} accepted", usize::MAX);
         assert_eq!(env.state(), before, "{id}: a rejected reset option moved the env");
         env.step(&vec![0.0; n]).unwrap_or_else(|e| panic!("{id}: unusable after bad input: {e}"));

@@ -230,7 +230,7 @@ pub fn read_state(path: &Path) -> anyhow::Result<State> {
     Ok(State { qpos: get("qpos")?, qvel: get("qvel")? })
 }
 
-/// Gymnasium-style reset options from JSON: `{}` or `{"task_id": N}` (N ≥ 1).
+/// Gymnasium-style reset options from JSON: `{}`, `{"task_id": N}` (N ≥ 1), `{"render_goal": true}`.
 pub fn parse_reset_options(json: &str) -> anyhow::Result<ResetOptions> {
     let v: Value = serde_json::from_str(json).map_err(|e| anyhow::anyhow!("--reset-options is not valid JSON: {e}"))?;
     let Value::Object(map) = v else { anyhow::bail!("--reset-options must be a JSON object, got {json}") };
@@ -244,7 +244,11 @@ pub fn parse_reset_options(json: &str) -> anyhow::Result<ResetOptions> {
                     .ok_or_else(|| anyhow::anyhow!("--reset-options task_id must be an integer >= 1, got {v}"))?;
                 out.task_id = Some(t as usize);
             }
-            other => anyhow::bail!("--reset-options: unknown option '{other}' (valid: task_id)"),
+            "render_goal" => {
+                out.render_goal =
+                    v.as_bool().ok_or_else(|| anyhow::anyhow!("--reset-options render_goal must be true or false, got {v}"))?;
+            }
+            other => anyhow::bail!("--reset-options: unknown option '{other}' (valid: task_id, render_goal)"),
         }
     }
     Ok(out)

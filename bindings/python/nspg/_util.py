@@ -55,17 +55,23 @@ def with_render_mode(kwargs: dict[str, Any], render_mode: str | None, modes: lis
     return {**kwargs, "render_mode": render_mode}
 
 
-def reset_task_id(options: dict[str, Any] | None) -> int | None:
-    """The ``task_id`` of Gymnasium reset ``options`` (OGBench's evaluation tasks, 1-based);
-    ``None`` without one. Other options are refused, naming the ones nspg takes."""
+def reset_options(options: dict[str, Any] | None) -> tuple[int | None, bool]:
+    """``(task_id, render_goal)`` of Gymnasium reset ``options``: OGBench's evaluation task
+    (1-based, ``None`` without one) and whether to render the goal frame into
+    ``info["goal_rendered"]``. Other options are refused, naming the ones nspg takes."""
     if not options:
-        return None
-    unknown = sorted(set(options) - {"task_id", "reset_mask"})
+        return None, False
+    unknown = sorted(set(options) - {"task_id", "render_goal", "reset_mask"})
     if unknown:
-        raise ValueError(f"unknown reset option(s) {unknown}; nspg envs take 'task_id' (OGBench evaluation tasks)")
+        raise ValueError(
+            f"unknown reset option(s) {unknown}; nspg envs take 'task_id' and 'render_goal' (OGBench evaluation tasks)"
+        )
+    render_goal = options.get("render_goal", False)
+    if not isinstance(render_goal, (bool, np.bool_)):
+        raise ValueError(f"reset option 'render_goal' must be True or False, got {render_goal!r}")
     task = options.get("task_id")
     if task is None:
-        return None
+        return None, bool(render_goal)
     if isinstance(task, bool) or not isinstance(task, (int, np.integer)) or task < 1:
         raise ValueError(f"reset option 'task_id' must be an integer >= 1, got {task!r}")
-    return int(task)
+    return int(task), bool(render_goal)

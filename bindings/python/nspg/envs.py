@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from nspg import _core
-from nspg._util import box, kwargs_json, reset_task_id, with_render_mode
+from nspg._util import box, kwargs_json, reset_options, with_render_mode
 
 
 class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -40,15 +40,16 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
         """Starts an episode; a seed (or the first reset) reseeds the Rust generator from ``np_random``.
 
         ``options={"task_id": i}`` picks OGBench's evaluation task ``i`` (1-based); envs without
-        tasks refuse it, and any other option is a ``ValueError``.
+        tasks refuse it. ``options={"render_goal": True}`` adds the goal state's ``render()`` frame
+        as ``info["goal_rendered"]`` (task mode). Any other option is a ``ValueError``.
         """
-        task_id = reset_task_id(options)
+        task_id, render_goal = reset_options(options)
         super().reset(seed=seed)
         rseed = None
         if seed is not None or not self._rust_seeded:
             rseed = int(self.np_random.integers(2**63))
             self._rust_seeded = True
-        return self._env.reset(rseed, task_id)
+        return self._env.reset(rseed, task_id, render_goal)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One step; a wrong shape or a NaN/inf entry raises ``ValueError``."""

@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from nspg import _core
-from nspg._util import box, kwargs_json, reset_task_id, rust_seed, with_render_mode
+from nspg._util import box, kwargs_json, reset_options, rust_seed, with_render_mode
 
 
 class NspgVectorEnv(VectorEnv):
@@ -76,8 +76,8 @@ class NspgVectorEnv(VectorEnv):
         super().reset(seed=seeds[0] if isinstance(seed, (list, tuple)) else seed)
         if options and options.get("reset_mask") is not None:
             raise ValueError("reset_mask is only for AutoresetMode.DISABLED; this env uses NEXT_STEP")
-        task_id = reset_task_id(options)  # the same OGBench task for every sub-env
-        infos = self._batch.reset([None if s is None else rust_seed(int(s)) for s in seeds], self._obs, task_id)
+        task_id, render_goal = reset_options(options)  # the same OGBench task for every sub-env
+        infos = self._batch.reset([None if s is None else rust_seed(int(s)) for s in seeds], self._obs, task_id, render_goal)
         return (self._obs.copy() if self.copy else self._obs), infos
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:

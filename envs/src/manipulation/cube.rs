@@ -16,9 +16,10 @@ use crate::env::{Info, InfoValue, ResetOptions};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
 use crate::manipulation::arm::{self, Arm, XYZ_CENTER, XYZ_SCALER, colors, id};
+use crate::manipulation::episode::{self, Episode};
 use crate::manipulation::ik::DiffIk;
 use crate::manipulation::lie::{self, Quat};
-use crate::mujoco_env::{Outcome, Task};
+use crate::mujoco_env::{GoalScene, Outcome, Task};
 use crate::physics::Physics;
 use crate::rng::Rng;
 use crate::space::{BoxSpace, DType};
@@ -96,6 +97,8 @@ pub struct CubeConfig {
     pub visualize_info: bool,
     /// Pixel observations.
     pub pixels: bool,
+    /// `use_oracle_rep`.
+    pub use_oracle_rep: bool,
 }
 
 /// The keyword arguments every manipulation env takes (ogbench's `ManipSpaceEnv`).
@@ -115,6 +118,9 @@ pub struct CommonKwargs {
     pub pixels: bool,
     /// `pixel_transparent_arm`.
     pub transparent_arm: bool,
+    /// `use_oracle_rep`: `info["goal"]` is the oracle representation (cube positions, button
+    /// states) instead of the goal observation.
+    pub use_oracle_rep: bool,
 }
 
 impl CommonKwargs {
@@ -168,10 +174,8 @@ impl CommonKwargs {
                 return Err(bad(key, format!("only ogbench's {want} is supported, got {v}")));
             }
         }
-        if kw.bool("use_oracle_rep", false)? {
-            return Err(bad("use_oracle_rep", "oracle goal representations are not implemented yet".into()));
-        }
         Ok(Self {
+            use_oracle_rep: kw.bool("use_oracle_rep", false)?,
             transparent_arm: kw.bool("pixel_transparent_arm", true)?,
             terminate_at_goal: kw.bool("terminate_at_goal", true)?,
             success_timing,
@@ -211,6 +215,7 @@ impl CubeConfig {
                 permute_blocks: kw.bool("permute_blocks", singletask.is_none())?,
                 visualize_info: c.visualize_info,
                 pixels: c.pixels,
+                use_oracle_rep: c.use_oracle_rep,
             },
             c,
         ))
@@ -232,15 +237,11 @@ pub struct CubeTask {
     cube_geom: Vec<usize>,
     target_geom: Vec<usize>,
     tasks: Vec<CubeTaskInfo>,
-    cur_task: Option<usize>,
     target_block: usize,
-    success: bool,
     /// The state before the last step (ogbench's `_prev_qpos`/`_prev_qvel`).
     prev_qpos: Vec<f64>,
     prev_qvel: Vec<f64>,
-    /// `success_timing = pre`: success, reward and termination of the state before the action.
-    pre: Option<(bool, f64, bool)>,
-    goal_ob: Option<Vec<f64>>,
+    ep: Episode,
 }
 
 impl CubeTask {
@@ -270,20 +271,17 @@ impl CubeTask {
             cube_mocap,
             cube_geom,
             target_geom,
-            cur_task: None,
             target_block: 0,
-            success: false,
             prev_qpos: d.qpos().to_vec(),
             prev_qvel: d.qvel().to_vec(),
-            pre: None,
-            goal_ob: None,
+            ep: Episode::default(),
             cfg,
         })
     }
 
     /// The current evaluation task (1-based), if any.
     pub fn task_id(&self) -> Option<usize> {
-        self.cur_task.map(|t| t + 1)
+        self.ep.cur_task.map(|t| t + 1)
     }
 
     fn cube_pos(&self, p: &Physics, i: usize) -> [f64; 3] {
@@ -311,7 +309,7 @@ impl CubeTask {
 
     fn reward(&self, p: &Physics) -> f64 {
         match self.cfg.reward_task_id {
-            None => f64::from(u8::from(self.success)),
+            None => f64::from(u8::from(self.ep.success)),
             Some(_) => {
                 let s = self.successes(p);
                 (s.iter().filter(|&&x| x).count() as f64) - s.len() as f64
@@ -320,13 +318,13 @@ impl CubeTask {
     }
 
     fn terminated(&self) -> bool {
-        self.cfg.terminate_at_goal && self.success
+        self.cfg.terminate_at_goal && self.ep.success
     }
 
     /// `post_step`: the success flag of the current state, and the colours that show it.
     fn post_step(&mut self, p: &mut Physics) {
         let s = self.successes(p);
-        self.success = match self.cfg.mode {
+        self.ep.success = match self.cfg.mode {
             Mode::DataCollection => s[self.target_block],
             Mode::Task => s.iter().all(|&x| x),
         };
@@ -422,6 +420,27 @@ impl CubeTask {
         }
     }
 
+    /// ogbench's `compute_oracle_observation`: each cube's position, centred and scaled.
+    pub fn oracle_observation(&self, p: &Physics) -> Vec<f64> {
+        (0..self.cfg.num_cubes)
+            .flat_map(|i| {
+                let c = self.cube_pos(p, i);
+                (0..3).map(move |k| (c[k] - XYZ_CENTER[k]) * XYZ_SCALER)
+            })
+            .collect()
+    }
+
+    /// `_cur_goal_ob`: the observation (or with `use_oracle_rep` the oracle representation) of
+    /// the goal state.
+    fn goal_observation(&self, p: &Physics) -> Vec<f64> {
+        if self.cfg.use_oracle_rep {
+            return self.oracle_observation(p);
+        }
+        let mut ob = Vec::with_capacity(self.obs_dim());
+        self.observe(p, &mut ob);
+        ob
+    }
+
     /// `compute_ob_info`, in ogbench's key order.
     pub fn ob_info(&self, p: &Physics) -> Info {
         let d = p.data();
@@ -487,7 +506,7 @@ impl Task for CubeTask {
         let n = self.cfg.num_cubes;
         match self.cfg.mode {
             Mode::DataCollection => {
-                self.cur_task = None;
+                self.ep.no_task();
                 self.arm.initialize(p, rng);
                 for i in 0..n {
                     let xy = [rng.uniform(0.3, 0.55), rng.uniform(-0.3, 0.3)];
@@ -495,15 +514,9 @@ impl Task for CubeTask {
                     self.set_cube(p, i, [xy[0], xy[1], 0.02], lie::from_z(yaw));
                 }
                 self.set_new_target(p, rng, 0.5);
-                self.goal_ob = None;
             }
             Mode::Task => {
-                // reward_task_id > options' task_id > a random task.
-                let t = match (self.cfg.reward_task_id, options.task_id) {
-                    (Some(t), _) | (None, Some(t)) => t - 1,
-                    (None, None) => (rng.next_f64() * self.tasks.len() as f64) as usize % self.tasks.len(),
-                };
-                self.cur_task = Some(t);
+                let t = self.ep.choose_task(self.cfg.reward_task_id, options, rng, self.tasks.len());
                 let mut perm: Vec<usize> = (0..n).collect();
                 if self.cfg.permute_blocks {
                     for i in (1..n).rev() {
@@ -526,9 +539,8 @@ impl Task for CubeTask {
                     let a: Vec<f64> = (0..5).map(|_| f64::from(rng.uniform(-1.0, 1.0) as f32)).collect();
                     self.inner_step(p, &a);
                 }
-                let mut goal_ob = Vec::with_capacity(self.obs_dim());
-                self.observe(p, &mut goal_ob);
-                self.goal_ob = Some(goal_ob);
+                let ob = self.goal_observation(p);
+                self.ep.keep_goal(p, ob, self.cfg.pixels && !self.cfg.use_oracle_rep, options.render_goal);
                 p.data_mut().qpos_mut().copy_from_slice(&saved_qpos);
                 p.data_mut().qvel_mut().copy_from_slice(&saved_qvel);
                 self.arm.initialize(p, rng);
@@ -545,14 +557,14 @@ impl Task for CubeTask {
         self.pre_step(p);
         p.forward();
         self.post_step(p);
-        self.success = false;
+        self.ep.success = false;
         // CustomMuJoCoEnv.reset's own mj_forward after initialize_episode.
         p.forward();
         Ok(())
     }
 
     fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
-        self.pre = (self.cfg.success_timing == SuccessTiming::Pre).then(|| (self.success, self.reward(p), self.terminated()));
+        self.ep.pre = Episode::wants_pre(self.cfg.success_timing).then(|| (self.ep.success, self.reward(p), self.terminated()));
         self.arm.control(p, action, ctrl);
         self.pre_step(p);
         Ok(())
@@ -560,9 +572,9 @@ impl Task for CubeTask {
 
     fn after_step(&mut self, p: &mut Physics, _ctrl: &[f64], _dt: f64) -> Result<Outcome> {
         self.post_step(p);
-        let (success, reward, terminated) = match self.pre.take() {
+        let (success, reward, terminated) = match self.ep.pre.take() {
             Some(pre) => pre,
-            None => (self.success, self.reward(p), self.terminated()),
+            None => (self.ep.success, self.reward(p), self.terminated()),
         };
         let mut info = self.ob_info(p);
         info.insert("success", InfoValue::Bool(success));
@@ -571,47 +583,25 @@ impl Task for CubeTask {
 
     fn reset_info(&self, p: &Physics) -> Info {
         let mut info = self.ob_info(p);
-        // The goal observation of state envs; pixel envs' goal frame is not rendered yet.
-        if let Some(g) = self.goal_ob.as_ref().filter(|_| !self.cfg.pixels) {
-            info.insert("goal", InfoValue::Vector(g.clone()));
-        }
+        self.ep.insert_goal(&mut info, !self.cfg.pixels || self.cfg.use_oracle_rep);
         info
     }
 
+    fn take_goal_scene(&mut self) -> Option<GoalScene> {
+        self.ep.goal_scene.take()
+    }
+
     fn task_state(&self) -> Vec<(String, Vec<f64>)> {
-        vec![
-            ("task_id".into(), vec![self.task_id().map_or(-1.0, |t| t as f64)]),
-            ("success".into(), vec![f64::from(u8::from(self.success))]),
-            ("target_block".into(), vec![self.target_block as f64]),
-        ]
+        let mut state = self.ep.state();
+        state.push(("target_block".into(), vec![self.target_block as f64]));
+        state
     }
 
     fn set_task_state(&mut self, _p: &mut Physics, key: &str, value: &[f64]) -> Result<bool> {
-        let one = || -> Result<f64> {
-            match value {
-                [x] => Ok(*x),
-                _ => Err(EnvError::BadState(format!("'{key}' has {} entries, expected 1", value.len()))),
-            }
-        };
-        match key {
-            "task_id" => {
-                let t = one()?;
-                self.cur_task = match t as i64 {
-                    -1 => None,
-                    i if (1..=self.tasks.len() as i64).contains(&i) && t.fract() == 0.0 => Some(i as usize - 1),
-                    _ => return Err(EnvError::BadState(format!("task_id {t} is not -1 or 1..={}", self.tasks.len()))),
-                };
-            }
-            "success" => self.success = one()? != 0.0,
-            "target_block" => {
-                let b = one()?;
-                if b < 0.0 || b.fract() != 0.0 || b as usize >= self.cfg.num_cubes {
-                    return Err(EnvError::BadState(format!("target_block {b} is not a cube index")));
-                }
-                self.target_block = b as usize;
-            }
-            _ => return Ok(false),
+        if key == "target_block" {
+            self.target_block = episode::index(key, value, self.cfg.num_cubes, "a cube index")?;
+            return Ok(true);
         }
-        Ok(true)
+        self.ep.set_state(key, value, self.tasks.len())
     }
 }

@@ -5,6 +5,7 @@
 
 pub mod arm;
 pub mod cube;
+pub mod episode;
 pub mod ik;
 pub mod lie;
 pub mod offline;

@@ -568,7 +568,7 @@ pub fn solve_cube_task(env: &mut ManipEnv, task_id: usize, seed: u64, noise: Ora
     let ManipEnv::Cube(_) = env else {
         return Err(PlayError::Config("solve_cube_task drives cube envs".into()));
     };
-    let (_, mut info) = env.env().reset(Some(seed), &ResetOptions { task_id: Some(task_id) })?;
+    let (_, mut info) = env.env().reset(Some(seed), &ResetOptions { task_id: Some(task_id), ..Default::default() })?;
     let num_cubes = (0..).take_while(|i| info.get(&format!("privileged/block_{i}_pos")).is_some()).count();
     let goals = crate::manipulation::cube::tasks(num_cubes)
         .get(task_id.wrapping_sub(1))

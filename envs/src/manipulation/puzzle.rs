@@ -13,8 +13,9 @@ use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
 use crate::manipulation::arm::{self, Arm, colors, id};
 use crate::manipulation::cube::{Mode, SuccessTiming};
+use crate::manipulation::episode::{self, Episode};
 use crate::manipulation::ik::DiffIk;
-use crate::mujoco_env::{Outcome, Task};
+use crate::mujoco_env::{GoalScene, Outcome, Task};
 use crate::physics::Physics;
 use crate::rng::Rng;
 use crate::space::{BoxSpace, DType};
@@ -119,6 +120,8 @@ pub struct PuzzleConfig {
     pub reward_task_id: Option<usize>,
     /// Pixel observations.
     pub pixels: bool,
+    /// `use_oracle_rep`.
+    pub use_oracle_rep: bool,
 }
 
 impl PuzzleConfig {
@@ -140,6 +143,7 @@ impl PuzzleConfig {
                 mode: c.mode,
                 reward_task_id: c.reward_task_id,
                 pixels: c.pixels,
+                use_oracle_rep: c.use_oracle_rep,
             },
             c,
         ))
@@ -156,18 +160,15 @@ pub struct PuzzleTask {
     top_site: Vec<usize>,
     btn_geom: Vec<usize>,
     tasks: Vec<(Vec<u8>, Vec<u8>)>,
-    cur_task: Option<usize>,
     states: Vec<u8>,
     target_states: Vec<u8>,
     prev_states: Vec<u8>,
     target_button: usize,
-    success: bool,
     prev_qpos: Vec<f64>,
     prev_qvel: Vec<f64>,
     /// Button joint positions before the step (`_prev_ob_info[...pos]`).
     prev_joint: Vec<f64>,
-    pre: Option<(bool, f64, bool)>,
-    goal_ob: Option<Vec<f64>>,
+    ep: Episode,
 }
 
 impl PuzzleTask {
@@ -195,16 +196,13 @@ impl PuzzleTask {
             joint_dof,
             top_site,
             btn_geom,
-            cur_task: None,
             states: vec![0; n],
             target_states: vec![0; n],
             prev_states: vec![0; n],
             target_button: 0,
-            success: false,
             prev_qpos: d.qpos().to_vec(),
             prev_qvel: d.qvel().to_vec(),
-            pre: None,
-            goal_ob: None,
+            ep: Episode::default(),
             cfg,
         })
     }
@@ -227,7 +225,7 @@ impl PuzzleTask {
 
     fn reward(&self) -> f64 {
         match self.cfg.reward_task_id {
-            None => f64::from(u8::from(self.success)),
+            None => f64::from(u8::from(self.ep.success)),
             Some(_) => {
                 let s = self.successes();
                 (s.iter().filter(|&&x| x).count() as f64) - s.len() as f64
@@ -236,7 +234,7 @@ impl PuzzleTask {
     }
 
     fn terminated(&self) -> bool {
-        self.cfg.terminate_at_goal && self.success
+        self.cfg.terminate_at_goal && self.ep.success
     }
 
     fn pre_step(&mut self, p: &Physics) {
@@ -266,7 +264,7 @@ impl PuzzleTask {
         }
         self.apply_button_states(p);
         let s = self.successes();
-        self.success = match self.cfg.mode {
+        self.ep.success = match self.cfg.mode {
             Mode::DataCollection => s[self.target_button],
             Mode::Task => s.iter().all(|&x| x),
         };
@@ -350,21 +348,16 @@ impl Task for PuzzleTask {
         let n = self.n();
         match self.cfg.mode {
             Mode::DataCollection => {
-                self.cur_task = None;
+                self.ep.no_task();
                 self.arm.initialize(p, rng);
                 for i in 0..n {
                     self.states[i] = u8::from(rng.next_f64() < 0.5);
                 }
                 self.apply_button_states(p);
                 self.set_new_target(p, rng);
-                self.goal_ob = None;
             }
             Mode::Task => {
-                let t = match (self.cfg.reward_task_id, options.task_id) {
-                    (Some(t), _) | (None, Some(t)) => t - 1,
-                    (None, None) => (rng.next_f64() * self.tasks.len() as f64) as usize % self.tasks.len(),
-                };
-                self.cur_task = Some(t);
+                let t = self.ep.choose_task(self.cfg.reward_task_id, options, rng, self.tasks.len());
                 let (init, goal) = self.tasks[t].clone();
                 let saved_qpos = p.data().qpos().to_vec();
                 let saved_qvel = p.data().qvel().to_vec();
@@ -377,9 +370,15 @@ impl Task for PuzzleTask {
                     a[4] = 1.0;
                     self.inner_step(p, &a);
                 }
-                let mut goal_ob = Vec::with_capacity(self.obs_dim());
-                self.observe(p, &mut goal_ob);
-                self.goal_ob = Some(goal_ob);
+                let ob = if self.cfg.use_oracle_rep {
+                    // ogbench's `compute_oracle_observation`: the button states.
+                    self.states.iter().map(|&b| f64::from(b)).collect()
+                } else {
+                    let mut ob = Vec::with_capacity(self.obs_dim());
+                    self.observe(p, &mut ob);
+                    ob
+                };
+                self.ep.keep_goal(p, ob, self.cfg.pixels && !self.cfg.use_oracle_rep, options.render_goal);
                 p.data_mut().qpos_mut().copy_from_slice(&saved_qpos);
                 p.data_mut().qvel_mut().copy_from_slice(&saved_qvel);
                 self.arm.initialize(p, rng);
@@ -391,13 +390,13 @@ impl Task for PuzzleTask {
         self.pre_step(p);
         p.forward();
         self.post_step(p);
-        self.success = false;
+        self.ep.success = false;
         p.forward();
         Ok(())
     }
 
     fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
-        self.pre = (self.cfg.success_timing == SuccessTiming::Pre).then(|| (self.success, self.reward(), self.terminated()));
+        self.ep.pre = Episode::wants_pre(self.cfg.success_timing).then(|| (self.ep.success, self.reward(), self.terminated()));
         self.arm.control(p, action, ctrl);
         self.pre_step(p);
         Ok(())
@@ -405,9 +404,9 @@ impl Task for PuzzleTask {
 
     fn after_step(&mut self, p: &mut Physics, _ctrl: &[f64], _dt: f64) -> Result<Outcome> {
         self.post_step(p);
-        let (success, reward, terminated) = match self.pre.take() {
+        let (success, reward, terminated) = match self.ep.pre.take() {
             Some(pre) => pre,
-            None => (self.success, self.reward(), self.terminated()),
+            None => (self.ep.success, self.reward(), self.terminated()),
         };
         let mut info = self.ob_info(p);
         info.insert("success", InfoValue::Bool(success));
@@ -416,22 +415,23 @@ impl Task for PuzzleTask {
 
     fn reset_info(&self, p: &Physics) -> Info {
         let mut info = self.ob_info(p);
-        // The goal observation of state envs; pixel envs' goal frame is not rendered yet.
-        if let Some(g) = self.goal_ob.as_ref().filter(|_| !self.cfg.pixels) {
-            info.insert("goal", InfoValue::Vector(g.clone()));
-        }
+        self.ep.insert_goal(&mut info, !self.cfg.pixels || self.cfg.use_oracle_rep);
         info
+    }
+
+    fn take_goal_scene(&mut self) -> Option<GoalScene> {
+        self.ep.goal_scene.take()
     }
 
     fn task_state(&self) -> Vec<(String, Vec<f64>)> {
         let f = |v: &[u8]| v.iter().map(|&s| f64::from(s)).collect();
-        vec![
-            ("task_id".into(), vec![self.cur_task.map_or(-1.0, |t| (t + 1) as f64)]),
-            ("success".into(), vec![f64::from(u8::from(self.success))]),
+        let mut state = self.ep.state();
+        state.extend([
             ("button_states".into(), f(&self.states)),
             ("target_button_states".into(), f(&self.target_states)),
             ("target_button".into(), vec![self.target_button as f64]),
-        ]
+        ]);
+        state
     }
 
     fn set_task_state(&mut self, p: &mut Physics, key: &str, value: &[f64]) -> Result<bool> {
@@ -456,28 +456,8 @@ impl Task for PuzzleTask {
                 self.apply_button_states(p);
             }
             "target_button_states" => self.target_states = states(value)?,
-            "task_id" | "success" | "target_button" => {
-                let [x] = value else {
-                    return Err(EnvError::BadState(format!("'{key}' has {} entries, expected 1", value.len())));
-                };
-                match key {
-                    "task_id" => {
-                        self.cur_task = match *x as i64 {
-                            -1 => None,
-                            i if (1..=self.tasks.len() as i64).contains(&i) && x.fract() == 0.0 => Some(i as usize - 1),
-                            _ => return Err(EnvError::BadState(format!("task_id {x} is not -1 or 1..={}", self.tasks.len()))),
-                        }
-                    }
-                    "success" => self.success = *x != 0.0,
-                    _ => {
-                        if *x < 0.0 || x.fract() != 0.0 || *x as usize >= n {
-                            return Err(EnvError::BadState(format!("target_button {x} is not a button index")));
-                        }
-                        self.target_button = *x as usize;
-                    }
-                }
-            }
-            _ => return Ok(false),
+            "target_button" => self.target_button = episode::index(key, value, n, "a button index")?,
+            _ => return self.ep.set_state(key, value, self.tasks.len()),
         }
         Ok(true)
     }
