@@ -180,3 +180,21 @@ fn bad_requests_fail_before_collecting() {
     c = small("cube-single-expert-v0", dir.path(), 1);
     assert!(generate_play(&c, &mut |_| {}).is_err());
 }
+
+#[test]
+fn a_generated_file_replays_to_its_own_states() {
+    // The benchmark's denominator: the env alone on the file's states. Replaying each episode
+    // from its seed with the file's actions must reproduce the stored qpos row by row.
+    let dir = tempfile::tempdir().expect("tempdir");
+    for dataset in ["cube-single-play-v0", "puzzle-3x3-noisy-v0"] {
+        let mut cfg = small(dataset, dir.path(), 2);
+        cfg.val_episodes = 0;
+        generate_play(&cfg, &mut |_| {}).expect("generate");
+        let rate = nspg_envs::manipulation::play::replay_rate(&cfg, &cfg.out).expect("replay");
+        assert!(rate.is_finite() && rate > 0.0, "{dataset}: {rate}");
+        // Another seed's episodes start elsewhere: the check catches it.
+        let other = PlayConfig { seed: cfg.seed + 1, ..cfg.clone() };
+        let err = nspg_envs::manipulation::play::replay_rate(&other, &cfg.out).expect_err("wrong seed");
+        assert!(err.to_string().contains("row 0"), "{dataset}: {err}");
+    }
+}

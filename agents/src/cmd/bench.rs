@@ -493,29 +493,18 @@ pub fn bench_play(dataset: &str, episodes: usize, episode_steps: usize, with_ref
     anyhow::ensure!(episodes >= 1 && episode_steps >= 2, "--episodes must be at least 1 and --episode-steps at least 2");
     let dir = tempfile::tempdir()?;
     let mut rows = Vec::new();
-    // The env alone, in data-collection mode, with uniform random actions.
-    let kw = serde_json::json!({"mode": "data_collection", "terminate_at_goal": false, "max_episode_steps": episode_steps});
-    let mut env = nspg_envs::make(&ds.env_id, &kw)?;
-    let mut rng = Rng::seed_from_u64(0);
-    env.reset(Some(0), &ResetOptions::default())?;
-    let n = episodes * episode_steps;
-    let t0 = Instant::now();
-    for _ in 0..n {
-        let a = env.action_space().sample(&mut rng);
-        let s = env.step(&a)?;
-        if s.terminated || s.truncated {
-            env.reset(None, &ResetOptions::default())?;
-        }
-    }
-    rows.push(PlayBenchRow {
-        name: format!("{} alone (random actions)", ds.env_id),
-        threads: 1,
-        steps_per_s: n as f64 / t0.elapsed().as_secs_f64(),
-    });
+    let mut replay = None;
     for threads in [1usize, 2] {
-        let mut cfg = PlayConfig::new(dataset, &dir.path().join(format!("{dataset}-{threads}.npz")));
+        let path = dir.path().join(format!("{dataset}-{threads}.npz"));
+        let mut cfg = PlayConfig::new(dataset, &path);
         (cfg.episodes, cfg.val_episodes, cfg.episode_steps, cfg.threads) = (episodes, 0, episode_steps, threads);
         let s = generate_play(&cfg, &mut |_| {})?;
+        if replay.is_none() {
+            // The env alone on the same states and actions (the target's denominator).
+            let rate = nspg_envs::manipulation::play::replay_rate(&cfg, &path)?;
+            rows.push(PlayBenchRow { name: format!("{} alone on the generated states", ds.env_id), threads: 1, steps_per_s: rate });
+            replay = Some(rate);
+        }
         rows.push(PlayBenchRow { name: "nspg dataset generate".into(), threads, steps_per_s: s.steps_per_second });
     }
     if with_reference {
@@ -610,7 +599,8 @@ pub enum BenchCommand {
         read: Option<std::path::PathBuf>,
     },
     /// State play-data generation (OGBench's datasets made here) with 1 and 2 threads, beside the
-    /// env alone and OGBench's generator loop (ogbench 1.2.2's env and oracles) in the same run.
+    /// env alone on the generated states and OGBench's generator loop (ogbench 1.2.2's env and
+    /// oracles) in the same run.
     Play {
         /// The OGBench dataset name (state ids: cube-single-play-v0, puzzle-3x3-play-v0, ...).
         #[arg(long, default_value = "cube-single-play-v0")]

@@ -386,6 +386,42 @@ fn collection_env(ds: &PlayDataset, cfg: &PlayConfig) -> Result<ManipEnv, PlayEr
     Ok(make_manip(&ds.env_id, &kw)?)
 }
 
+/// Env steps/s of the collection env alone on the states of a generated file (`path`, made with
+/// `cfg`): each episode is reset with its seed and stepped with the file's actions, so the physics
+/// is generation's (the oracle's grasps and pushes cost more than random actions) without the
+/// oracle, the writer or env construction. The replay must reproduce the file's `qpos` (the
+/// target the oracle picks does not touch the physics), which is checked.
+pub fn replay_rate(cfg: &PlayConfig, path: &Path) -> Result<f64, PlayError> {
+    let ds = PlayDataset::parse(&cfg.dataset)?;
+    let arrays = nspg_datasets::read_arrays(path)?;
+    let f32s = |key: &str| -> Result<(Vec<f32>, usize), PlayError> {
+        match arrays.get(key) {
+            Some(nspg_datasets::Array::F32(a)) => Ok((a.iter().copied().collect(), a.shape().get(1).copied().unwrap_or(1))),
+            _ => Err(PlayError::Config(format!("{}: no float32 '{key}' array", path.display()))),
+        }
+    };
+    let ((actions, act_dim), (qpos, nq)) = (f32s("actions")?, f32s("qpos")?);
+    let n = cfg.episode_steps;
+    let episodes = actions.len() / act_dim / n;
+    let mut env = collection_env(&ds, cfg)?;
+    let mut seconds = 0.0;
+    for e in 0..episodes {
+        env.env().reset(Some(episode_seeds(cfg.seed, e).0), &ResetOptions::default())?;
+        for t in 0..n {
+            let row = e * n + t;
+            let q = env.env().state().qpos;
+            if q.iter().zip(&qpos[row * nq..(row + 1) * nq]).any(|(a, b)| *a as f32 != *b) {
+                return Err(PlayError::Config(format!("replay of {} left the file's states at row {row}", path.display())));
+            }
+            let a: Vec<f64> = actions[row * act_dim..(row + 1) * act_dim].iter().map(|&x| f64::from(x)).collect();
+            let t0 = std::time::Instant::now();
+            env.env().step(&a)?;
+            seconds += t0.elapsed().as_secs_f64();
+        }
+    }
+    Ok((episodes * n) as f64 / seconds.max(1e-9))
+}
+
 /// The JSON archive comment of a generated file.
 fn attributes(ds: &PlayDataset, cfg: &PlayConfig, split: &str, episodes: usize) -> String {
     let mut m = BTreeMap::new();
