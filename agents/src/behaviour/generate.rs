@@ -231,9 +231,16 @@ pub fn check_output(out: &std::path::Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The most rows `nspg dataset generate` collects into one file (its arrays are sized up front).
+pub const MAX_STEPS: usize = 20_000_000;
+
 /// Collects `args.steps` rows in D4RL's layout and writes them (see the module docs).
 pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
-    anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
+    anyhow::ensure!(
+        (1..=MAX_STEPS).contains(&args.steps),
+        "--steps {} is outside 1..={MAX_STEPS} (D4RL's largest dataset has 2M rows)",
+        args.steps
+    );
     check_output(&args.out)?;
     let noise = args.noise.unwrap_or(0.0);
     anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");

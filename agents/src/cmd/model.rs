@@ -23,8 +23,27 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
     let objects = scene::Objects::from_env_id(env).with_context(|| {
         format!("'{env}' is not an OGBench manipulation id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, visual-...)")
     })?;
+    anyhow::ensure!(
+        !args.out.is_dir(),
+        "--out {} is a directory; name a file such as {}/{env}.mjb",
+        args.out.display(),
+        args.out.display()
+    );
     let model = scene::compile(objects, scene::SceneOptions::for_obs(env.starts_with("visual-")))?;
-    model.save_to_file(&args.out).map_err(|e| anyhow::anyhow!("writing {}: {e}", args.out.display()))?;
+    // MuJoCo only warns when it cannot write: write beside the target, check, then rename.
+    let dir = match args.out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(".nspg-model-")
+        .suffix(".mjb")
+        .tempfile_in(&dir)
+        .with_context(|| format!("--out {}: the folder {} cannot be written", args.out.display(), dir.display()))?;
+    model.save_to_file(tmp.path()).map_err(|e| anyhow::anyhow!("writing {}: {e}", args.out.display()))?;
+    let written = std::fs::metadata(tmp.path()).map(|m| m.len()).unwrap_or(0);
+    anyhow::ensure!(written > 0, "writing {}: MuJoCo wrote nothing", args.out.display());
+    tmp.persist(&args.out).with_context(|| format!("writing {}", args.out.display()))?;
     eprintln!("wrote the {} scene (nq {}, nbody {}) to {}", objects.family(), model.ffi().nq, model.ffi().nbody, args.out.display());
     Ok(())
 }

@@ -1,0 +1,111 @@
+//! Bad input to every `nspg` command, as a table: each case runs in a fresh folder holding a few
+//! input files, and must exit with the expected code, print a message naming the bad key, value
+//! or file, never panic, and leave the folder exactly as it was (no output, no temporary file,
+//! no half-made run folder).
+
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::process::Command;
+
+/// Every path under `dir` (hidden ones included), relative to it.
+fn tree(dir: &Path) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("read_dir").flatten() {
+            let p = e.path();
+            out.insert(p.strip_prefix(dir).expect("prefix").display().to_string());
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// The input files of every case.
+fn inputs(dir: &Path) {
+    use ndarray_npy::WriteNpyExt;
+    let npy = |name: &str, a: ndarray::Array2<f64>| a.write_npy(std::fs::File::create(dir.join(name)).expect("create")).expect("write");
+    npy("ok.npy", ndarray::Array2::zeros((3, 3)));
+    npy("wide.npy", ndarray::Array2::zeros((3, 7)));
+    let mut nan = ndarray::Array2::zeros((2, 3));
+    nan[[0, 1]] = f64::NAN;
+    npy("nan.npy", nan);
+    std::fs::write(dir.join("bad.npy"), b"garbage").expect("write");
+    std::fs::write(dir.join("corrupt.npz"), b"PK\x03\x04garbage").expect("write");
+}
+
+#[test]
+fn every_command_rejects_bad_input_cleanly() {
+    let rollout = |extra: &[&'static str]| {
+        let mut a = vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "ok.npy", "--out", "t.npz"];
+        a.extend_from_slice(extra);
+        a
+    };
+    let train = |extra: &[&'static str]| {
+        let mut a = vec!["train", "--algo", "nsac", "--task", "hopper-medium-v2", "--dataset", "ok.npy"];
+        a.extend_from_slice(extra);
+        a
+    };
+    // (arguments, exit code, text the message must contain)
+    let cases: Vec<(Vec<&str>, i32, &str)> = vec![
+        (
+            vec!["rollout", "--env", "Nope-v0", "--seed", "0", "--actions", "ok.npy", "--out", "t.npz"],
+            1,
+            "unknown environment id 'Nope-v0'",
+        ),
+        (vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "nan.npy", "--out", "t.npz"], 1, "action entry 1 is not finite"),
+        (
+            vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "wide.npy", "--out", "t.npz"],
+            1,
+            "wide.npy: actions have shape (3, 7)",
+        ),
+        (vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "bad.npy", "--out", "t.npz"], 1, "bad.npy"),
+        (vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "missing.npy", "--out", "t.npz"], 1, "missing.npy"),
+        (vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "ok.npy", "--out", "."], 1, "is a directory"),
+        (rollout(&["--reset-options", r#"{"task_id": 1}"#]), 1, "task_id"),
+        (rollout(&["--reset-options", r#"{"render_goal": 3}"#]), 2, "render_goal must be true or false"),
+        (rollout(&["--kwargs", r#"{"camera_name": "a\u0000b"}"#]), 1, "NUL byte"),
+        (rollout(&["--kwargs", r#"{"bad_kw": 1}"#]), 1, "unknown keyword argument 'bad_kw'"),
+        (rollout(&["--kwargs", "{not json"]), 2, "--kwargs"),
+        (vec!["render", "--env", "Hopper-v5", "--kwargs", r#"{"camera_name": "nope"}"#, "--out", "r.gif"], 1, "no camera named 'nope'"),
+        (vec!["render", "--env", "Hopper-v5", "--kwargs", r#"{"width": 9000}"#, "--out", "r.gif"], 1, "'width': 9000"),
+        (train(&["--steps", "0"]), 1, "train.steps = 0"),
+        (train(&["--set", "agent.hidden_dims=[-1]"]), 1, "agent.hidden_dims[0] = -1"),
+        (train(&["--set", "agent.no_such_key=1"]), 1, "no_such_key"),
+        (vec!["train", "--algo", "nsac", "--task", "hopper-medium-v2", "--dataset", "missing.hdf5"], 1, "missing.hdf5"),
+        (vec!["train", "--algo", "nope", "--task", "hopper-medium-v2", "--dataset", "ok.npy"], 2, "unknown algorithm 'nope'"),
+        (
+            vec!["dataset", "generate", "--env", "hopper-random-v2", "--steps", "18446744073709551615", "--out", "x.hdf5"],
+            1,
+            "--steps 18446744073709551615 is outside",
+        ),
+        (vec!["dataset", "generate", "--env", "hopper-random-v2", "--steps", "10", "--out", "."], 1, "is a directory"),
+        (vec!["dataset", "generate", "--env", "Nope-v0", "--steps", "10", "--out", "x.hdf5"], 1, "Nope-v0"),
+        (vec!["dataset", "generate", "--env", "cube-single-play-v0", "--episodes", "0", "--out", "c.npz"], 1, "--episodes"),
+        (vec!["dataset", "info", "missing.npz"], 1, "missing.npz"),
+        (vec!["dataset", "info", "corrupt.npz"], 1, "corrupt.npz"),
+        (vec!["dataset", "info", "ok.npy", "--format", "nope"], 1, "--format nope"),
+        (vec!["model", "--env", "Hopper-v5", "--out", "m.mjb"], 1, "not an OGBench manipulation id"),
+        (vec!["model", "--env", "cube-single-v0", "--out", "."], 1, "is a directory"),
+        (vec!["sac", "--env", "Nope-v0", "--steps", "10", "--out", "sacrun"], 1, "Nope-v0"),
+    ];
+    for (args, code, needle) in cases {
+        let dir = tempfile::tempdir().expect("tempdir");
+        inputs(dir.path());
+        let before = tree(dir.path());
+        let out = Command::new(env!("CARGO_BIN_EXE_nspg"))
+            .args(&args)
+            .current_dir(dir.path())
+            .env("RUST_BACKTRACE", "0")
+            .output()
+            .expect("run nspg");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let what = args.join(" ");
+        assert_eq!(out.status.code(), Some(code), "nspg {what}: exit code; stderr:\n{stderr}");
+        assert!(stderr.contains(needle), "nspg {what}: the message should name '{needle}':\n{stderr}");
+        assert!(!stderr.contains("panicked"), "nspg {what} panicked:\n{stderr}");
+        assert_eq!(tree(dir.path()), before, "nspg {what} left files behind");
+    }
+}
