@@ -76,6 +76,10 @@ pub fn load_checkpoint(run_dir: &Path, agent: &mut DiffusionAgent, sampler: &mut
     Ok(evals)
 }
 
+/// The largest observation (entries of a state vector or of a frame stack) or action a checkpoint
+/// may declare: 2^20, above a 256×256×12 frame stack.
+pub const MAX_OBS_SIZE: i64 = 1 << 20;
+
 /// Loads a trained agent for acting: `path` is a run directory (its latest checkpoint) or a
 /// `checkpoints/step-*` directory. The agent lives on the CPU.
 pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
@@ -95,17 +99,18 @@ pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
     )?;
     let cfg: AgentConfig = serde_json::from_value(state["config"].clone()).context("checkpoint config is invalid")?;
     validate_agent(&cfg).with_context(|| format!("{}: checkpoint config", dir.display()))?;
+    // Bounds before any network is built from them: a corrupt file must not allocate gigabytes.
     let dim = |k: &str| -> anyhow::Result<i64> {
         let v = state["agent"][k].as_i64().with_context(|| format!("checkpoint lacks agent.{k}"))?;
-        anyhow::ensure!((1..=1 << 24).contains(&v), "{}: agent.{k} = {v} is not a dimension", dir.display());
+        anyhow::ensure!((1..=MAX_OBS_SIZE).contains(&v), "{}: agent.{k} = {v} is not a dimension (1..={MAX_OBS_SIZE})", dir.display());
         Ok(v)
     };
     let seed = state["agent"]["seed"].as_u64().unwrap_or(0);
     // Checkpoints from before pixel agents record only obs_dim.
     let obs_shape: Vec<i64> = match state["agent"]["obs_shape"].as_array() {
         Some(dims) => {
-            let dims: Option<Vec<i64>> = dims.iter().map(|d| d.as_i64().filter(|d| (1..=1 << 24).contains(d))).collect();
-            dims.filter(|d| !d.is_empty() && d.len() <= 3)
+            let dims: Option<Vec<i64>> = dims.iter().map(|d| d.as_i64().filter(|d| (1..=MAX_OBS_SIZE).contains(d))).collect();
+            dims.filter(|d| !d.is_empty() && d.len() <= 3 && d.iter().product::<i64>() <= MAX_OBS_SIZE)
                 .with_context(|| format!("{}: agent.obs_shape = {} is not a shape", dir.display(), state["agent"]["obs_shape"]))?
         }
         None => vec![dim("obs_dim")?],
