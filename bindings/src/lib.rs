@@ -773,6 +773,17 @@ fn ogbench_load<'py>(
 }
 
 /// The compiled module `nspg._core`.
+/// Panics with `message` (with the GIL released when `released`): the test that a Rust panic
+/// anywhere under a call surfaces as Python's `PanicException` and leaves the interpreter running.
+#[pyfunction]
+#[pyo3(signature = (message, released=false))]
+fn _panic_for_tests(py: Python<'_>, message: &str, released: bool) {
+    if released {
+        py.detach(|| panic!("{message}"));
+    }
+    panic!("{message}");
+}
+
 #[pymodule]
 #[pyo3(name = "_core")]
 fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -787,5 +798,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(qlearning_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset_info, m)?)?;
     m.add_function(wrap_pyfunction!(ogbench_load, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     Ok(())
 }

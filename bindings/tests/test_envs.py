@@ -228,3 +228,16 @@ def test_bad_render_settings_and_bad_models_are_value_errors_not_render_unavaila
         gym.make("nspg/Hopper-v5", xml_file=str(model))
     with pytest.raises(ValueError, match="rootx, rootz, rooty"):
         gym.make_vec("nspg/Hopper-v5", num_envs=2, vectorization_mode="vector_entry_point", xml_file=str(model))
+
+
+@pytest.mark.parametrize("released", [False, True])
+def test_a_rust_panic_is_a_python_exception_not_an_abort(released):
+    from nspg import _core
+
+    with pytest.raises(BaseException) as info:
+        _core._panic_for_tests("boom from Rust", released)
+    assert type(info.value).__name__ == "PanicException" and "boom from Rust" in str(info.value)
+    # The interpreter and the package go on working.
+    env = gym.make("nspg/Hopper-v5")
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (11,)

@@ -91,3 +91,5 @@ def ogbench_load(
     task: str | None = None,
 ) -> dict[str, np.ndarray]:
     """``ogbench.utils.load_dataset`` of an OGBench npz, relabelled for the singletask id ``task``."""
+
+def _panic_for_tests(message: str, released: bool = False) -> None: ...
