@@ -37,7 +37,7 @@ fn env_err(e: EnvError) -> PyErr {
         // A bad setting is the caller's mistake; only a missing or broken GL is "unavailable".
         EnvError::Render(nspg_envs::RenderError::BadSetting { .. }) => PyValueError::new_err(msg),
         EnvError::RenderUnavailable(_) | EnvError::Render(_) => RenderUnavailableError::new_err(msg),
-        EnvError::StepBeforeReset | EnvError::Diverged(_) => PyRuntimeError::new_err(msg),
+        EnvError::StepBeforeReset | EnvError::Diverged(_) | EnvError::Mujoco(_) => PyRuntimeError::new_err(msg),
     }
 }
 

@@ -1,5 +1,6 @@
 """The single-env class: Gymnasium's env checker, parity with the reference, seeding, bad input."""
 
+import pathlib
 import subprocess
 import sys
 import warnings
@@ -241,3 +242,23 @@ def test_a_rust_panic_is_a_python_exception_not_an_abort(released):
     env = gym.make("nspg/Hopper-v5")
     obs, _ = env.reset(seed=0)
     assert obs.shape == (11,)
+
+
+def test_a_mujoco_error_is_a_runtime_error_and_leaves_pythons_mujoco_alone(tmp_path):
+    import mujoco
+
+    src = (pathlib.Path(__file__).parents[2] / "envs" / "assets" / "hopper.xml").read_text()
+    small = tmp_path / "hopper-6k.xml"
+    small.write_text(src.replace('<mujoco model="hopper">', '<mujoco model="hopper"><size memory="6K"/>', 1))
+    env = gym.make("nspg/Hopper-v5", xml_file=str(small))
+    with pytest.raises(RuntimeError, match="MuJoCo error: mj_stackAlloc"):
+        env.reset(seed=0)
+    # Python's mujoco in the same process still raises its own FatalError.
+    m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><freejoint/><geom size='.1'/></body></worldbody></mujoco>")
+    d = mujoco.MjData(m)
+    d.pstack = d.narena
+    with pytest.raises(mujoco.FatalError, match="mj_stackAlloc"):
+        mujoco.mj_forward(m, d)
+    ok = gym.make("nspg/Hopper-v5")
+    ok.reset(seed=0)
+    ok.step(ok.action_space.sample())

@@ -5,6 +5,10 @@ use std::path::PathBuf;
 /// Everything that can go wrong while building, resetting or stepping an environment.
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
+    /// MuJoCo raised an error (`mju_error`) during a step, reset or state change: the simulation
+    /// cannot go on until the next reset.
+    #[error("MuJoCo error: {0} (the simulation cannot continue; reset the env)")]
+    Mujoco(String),
     /// The environment id is not in the registry.
     #[error("unknown environment id '{id}'{hint}; registered ids: {valid}")]
     UnknownEnv {

@@ -278,6 +278,7 @@ impl<T: Task> Env for MujocoEnv<T> {
         // Until the episode has started, stepping is refused (a failed start leaves no half episode).
         self.needs_reset = true;
         self.task.initialize_episode(&mut self.physics, rng, options)?;
+        self.physics.check_fatal()?;
         self.elapsed_steps = 0;
         let obs = self.obs_now()?;
         let mut info = self.task.reset_info(&self.physics);
@@ -301,6 +302,10 @@ impl<T: Task> Env for MujocoEnv<T> {
         check_action(action, self.action_space.size())?;
         self.task.before_step(&self.physics, action, &mut self.ctrl)?;
         let warning = self.physics.step(&self.ctrl, self.task.n_substeps(), self.task.rne_post_constraint());
+        if let Err(e) = self.physics.check_fatal() {
+            self.needs_reset = true;
+            return Err(e);
+        }
         let Outcome { reward, terminated, mut info } = self.task.after_step(&mut self.physics, &self.ctrl, self.dt)?;
         let obs = self.obs_now()?;
         if let Some(i) = self.obs_buf.iter().position(|x| !x.is_finite()) {
@@ -414,6 +419,7 @@ impl<T: Task> Env for MujocoEnv<T> {
                 return Err(EnvError::BadState(format!("{}: the state has no key '{k}'", self.spec.id)));
             }
         }
+        self.physics.check_fatal()?;
         self.needs_reset = false;
         if self.obs_type == ObsType::Pixels {
             self.obs_now()?;
@@ -425,6 +431,7 @@ impl<T: Task> Env for MujocoEnv<T> {
     /// the new state, so `observation()` describes it.
     fn set_state(&mut self, state: &State) -> Result<()> {
         self.physics.set_qpos_qvel(&state.qpos, &state.qvel)?;
+        self.physics.check_fatal()?;
         if self.obs_type == ObsType::Pixels {
             self.obs_now()?;
         }

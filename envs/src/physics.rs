@@ -4,11 +4,18 @@
 //! MuJoCo reports problems in two ways. *Warnings* (for example "Nan, Inf or huge value in QACC")
 //! go through its log handler, which nspg replaces so that nothing is written to `MUJOCO_LOG.TXT`;
 //! the messages are collected per thread and the per-step warning counters of `mjData` are checked,
-//! so a diverging simulation is reported to the caller. *Errors* end the process inside MuJoCo, so
-//! this wrapper validates every input (sizes, finiteness) before it reaches MuJoCo, and model
-//! compilation errors come back as [`EnvError::ModelLoad`].
+//! so a diverging simulation is reported to the caller. *Errors* (`mju_error`, such as a stack
+//! overflow of a model whose `<size memory>` is too small) do not return: MuJoCo's handler must
+//! leave by unwinding, as Python's `mujoco` does with `FatalError`. nspg's handler is an
+//! `extern "C-unwind"` function; the calls that can raise an error at run time (`mj_step`,
+//! `mj_forward`, `mj_resetData`, `mj_rnePostConstraint`) are declared `C-unwind` here and run
+//! under `catch_unwind`, so the error unwinds out of MuJoCo to that boundary and becomes
+//! [`EnvError::Mujoco`] (the episode is over; `reset` starts a fresh one). An error from any
+//! other MuJoCo call still ends the process, after printing the message. Inputs are validated
+//! before they reach MuJoCo (sizes, finiteness), and model compilation errors come back as
+//! [`EnvError::ModelLoad`].
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::path::Path;
 use std::sync::{Arc, Once};
 
@@ -18,13 +25,48 @@ use crate::error::{EnvError, Result};
 
 thread_local! {
     static MESSAGES: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
+    /// How many [`unwinding`] calls this thread is inside: an error may unwind only then.
+    static UNWIND_DEPTH: Cell<u32> = const { Cell::new(0) };
 }
 
-fn collect_message(message: &MjLogMessage) {
-    let text = match message.body() {
+/// The unwinding payload of a MuJoCo error, caught at the [`unwinding`] call boundary.
+struct MujocoFatal(String);
+
+/// MuJoCo calls that can raise an error at run time, declared `C-unwind` so that nspg's handler
+/// may unwind out of them (mujoco-rs declares them `extern "C"`, through which no unwinding is
+/// allowed). Called only through [`Physics::guarded`].
+mod unwinding {
+    use mujoco_rs::mujoco_c::{mjData, mjModel};
+    unsafe extern "C-unwind" {
+        pub fn mj_step(m: *const mjModel, d: *mut mjData);
+        pub fn mj_forward(m: *const mjModel, d: *mut mjData);
+        pub fn mj_resetData(m: *const mjModel, d: *mut mjData);
+        pub fn mj_rnePostConstraint(m: *const mjModel, d: *mut mjData);
+    }
+}
+
+fn message_text(message: &MjLogMessage) -> String {
+    match message.body() {
         Some(body) if !body.is_empty() => format!("{}: {}", message.subject(), body),
         _ => message.subject().to_string(),
-    };
+    }
+}
+
+/// nspg's MuJoCo log handler: messages go to the per-thread collector; an error unwinds to the
+/// [`unwinding`] call it came from, or outside one ends the process after printing it (what
+/// MuJoCo requires of a handler that cannot unwind).
+unsafe extern "C-unwind" fn log_hook(raw: *const mujoco_rs::mujoco_c::mjLogMessage) {
+    // SAFETY: MuJoCo passes a valid message that lives for the whole call.
+    let message = unsafe { &*raw };
+    let text = message_text(message);
+    if message.level() == MjtLogLevel::mjLOG_ERROR {
+        if UNWIND_DEPTH.with(Cell::get) > 0 {
+            // `resume_unwind`: no panic hook, so nothing is printed for an error that is returned.
+            std::panic::resume_unwind(Box::new(MujocoFatal(text)));
+        }
+        eprintln!("MuJoCo error (outside a call nspg can recover from): {text}");
+        std::process::exit(1);
+    }
     MESSAGES.with(|m| {
         let mut m = m.borrow_mut();
         if m.len() < 64 {
@@ -35,12 +77,19 @@ fn collect_message(message: &MjLogMessage) {
 
 static LOG_HOOK: Once = Once::new();
 
-/// Routes MuJoCo's messages to nspg's per-thread collector (idempotent, cheap after the first call).
+/// Makes nspg's handler MuJoCo's log handler (idempotent, cheap after the first call).
 pub fn install_log_handler() {
     LOG_HOOK.call_once(|| {
-        // SAFETY: `Once` serialises the installation; it runs before this process's first model
-        // load through nspg, and the handler only touches thread-local storage.
-        unsafe { set_log_handler(collect_message) };
+        let hook: unsafe extern "C-unwind" fn(*const mujoco_rs::mujoco_c::mjLogMessage) = log_hook;
+        // SAFETY: "C-unwind" and "C" are the same calling convention; the type only tells Rust
+        // whether unwinding may leave the function, and MuJoCo (which calls it) is built to be
+        // unwound through by its handler (Python's `mujoco` throws from its own). `Once`
+        // serialises the installation, which runs before this process's first model load
+        // through nspg; the handler touches only thread-local storage.
+        unsafe {
+            let hook: unsafe extern "C" fn(*const mujoco_rs::mujoco_c::mjLogMessage) = std::mem::transmute(hook);
+            mujoco_rs::mujoco_c::mju_setLogHandler(Some(hook));
+        }
     });
 }
 
@@ -67,6 +116,9 @@ pub struct FullState {
 pub struct Physics {
     data: MjData<Arc<MjModel>>,
     warning_counts: [i32; 8],
+    /// The MuJoCo error that ended the current simulation, until the next [`Physics::reset`];
+    /// while set, the other guarded calls do nothing.
+    fatal: Option<String>,
 }
 
 fn load_error(source_name: &str, e: impl std::fmt::Display) -> EnvError {
@@ -97,7 +149,8 @@ impl Physics {
     pub fn new(model: MjModel) -> Result<Self> {
         let model = Arc::new(model);
         let data = MjData::try_new(model).map_err(|e| load_error("mjData", e))?;
-        Ok(Self { data, warning_counts: [0; 8] })
+        install_log_handler();
+        Ok(Self { data, warning_counts: [0; 8], fatal: None })
     }
 
     /// The compiled model.
@@ -135,15 +188,49 @@ impl Physics {
         self.model().ffi().opt.timestep
     }
 
-    /// `mj_resetData`: qpos0, zero velocities, time 0, cleared warnings.
+    /// Runs `f` (MuJoCo calls of [`unwinding`] only) so that a MuJoCo error unwinds to here and
+    /// is kept in [`Physics::fatal`]; does nothing while an earlier error is kept.
+    fn guarded(&mut self, f: impl FnOnce(*const mujoco_rs::mujoco_c::mjModel, *mut mujoco_rs::mujoco_c::mjData)) {
+        if self.fatal.is_some() {
+            return;
+        }
+        let m: *const mujoco_rs::mujoco_c::mjModel = self.data.model().ffi();
+        // SAFETY: the pointer is used only by the MuJoCo calls inside `f`, during this `&mut self`
+        // borrow, which no other reference into the data outlives.
+        let d: *mut mujoco_rs::mujoco_c::mjData = unsafe { self.data.ffi_mut() };
+        UNWIND_DEPTH.with(|c| c.set(c.get() + 1));
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(m, d)));
+        UNWIND_DEPTH.with(|c| c.set(c.get() - 1));
+        if let Err(payload) = r {
+            match payload.downcast::<MujocoFatal>() {
+                Ok(fatal) => self.fatal = Some(fatal.0),
+                Err(other) => std::panic::resume_unwind(other),
+            }
+        }
+    }
+
+    /// The MuJoCo error that ended the simulation, if any, as an error value (see the module
+    /// docs); it stays until [`Physics::reset`].
+    pub fn check_fatal(&self) -> Result<()> {
+        match &self.fatal {
+            None => Ok(()),
+            Some(m) => Err(EnvError::Mujoco(m.clone())),
+        }
+    }
+
+    /// `mj_resetData`: qpos0, zero velocities, time 0, cleared warnings (and a kept MuJoCo
+    /// error: the data is fresh, its stack empty).
     pub fn reset(&mut self) {
-        self.data.reset();
+        self.fatal = None;
+        // SAFETY: valid model and data pointers of this physics (see `guarded`).
+        self.guarded(|m, d| unsafe { unwinding::mj_resetData(m, d) });
         self.warning_counts = [0; 8];
     }
 
     /// `mj_forward`.
     pub fn forward(&mut self) {
-        self.data.forward();
+        // SAFETY: valid model and data pointers of this physics (see `guarded`).
+        self.guarded(|m, d| unsafe { unwinding::mj_forward(m, d) });
     }
 
     /// Sets qpos and qvel (sizes checked), clears activations when the model has none, then runs
@@ -153,7 +240,7 @@ impl Physics {
         check_vec("qvel", qvel, self.nv())?;
         self.data.qpos_mut().copy_from_slice(qpos);
         self.data.qvel_mut().copy_from_slice(qvel);
-        self.data.forward();
+        self.forward();
         Ok(())
     }
 
@@ -179,7 +266,7 @@ impl Physics {
         self.data.qvel_mut().copy_from_slice(&s.qvel);
         self.data.act_mut().copy_from_slice(&s.act);
         self.data.set_time(s.time);
-        self.data.forward();
+        self.forward();
         Ok(())
     }
 
@@ -189,12 +276,15 @@ impl Physics {
     #[inline]
     pub fn step(&mut self, ctrl: &[f64], n_substeps: usize, rne_post_constraint: bool) -> Option<String> {
         self.data.ctrl_mut().copy_from_slice(ctrl);
-        for _ in 0..n_substeps {
-            self.data.step();
-        }
-        if rne_post_constraint {
-            self.data.rne_post_constraint();
-        }
+        // SAFETY: valid model and data pointers of this physics (see `guarded`).
+        self.guarded(|m, d| unsafe {
+            for _ in 0..n_substeps {
+                unwinding::mj_step(m, d);
+            }
+            if rne_post_constraint {
+                unwinding::mj_rnePostConstraint(m, d);
+            }
+        });
         self.new_warnings()
     }
 

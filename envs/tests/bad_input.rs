@@ -48,3 +48,27 @@ fn a_max_geom_that_would_make_mujoco_exit_is_an_error() {
     e.reset(Some(0), &ResetOptions::default()).expect("reset");
     e.render().expect("render with max_geom 1e6");
 }
+
+#[test]
+fn a_mujoco_error_at_run_time_is_an_error_value_not_a_process_exit() {
+    // A model whose <size memory> is too small compiles, then overflows MuJoCo's stack in the
+    // reset's mj_forward: mju_error, which used to end the process (exit code 1, no message).
+    let dir = tempfile::tempdir().expect("tempdir");
+    let hopper = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/hopper.xml")).expect("hopper.xml");
+    let small = hopper.replacen("<mujoco model=\"hopper\">", "<mujoco model=\"hopper\"><size memory=\"6K\"/>", 1);
+    assert_ne!(small, hopper, "the model tag was found");
+    let path = model_file(&dir, "hopper-6k.xml", &small);
+    let mut env = make("Hopper-v5", &json!({"xml_file": path})).expect("the model compiles");
+    for _ in 0..2 {
+        match env.reset(Some(0), &ResetOptions::default()) {
+            Err(EnvError::Mujoco(m)) => assert!(m.contains("mj_stackAlloc") && m.contains("memory"), "{m}"),
+            other => panic!("expected a MuJoCo error, got {other:?}"),
+        }
+        // No half-started episode.
+        assert!(matches!(env.step(&[0.0; 3]), Err(EnvError::StepBeforeReset)));
+    }
+    // Other envs in the process are untouched.
+    let mut ok = make("Hopper-v5", &json!(null)).expect("make");
+    ok.reset(Some(0), &ResetOptions::default()).expect("reset");
+    ok.step(&[0.0; 3]).expect("step");
+}
