@@ -1,0 +1,72 @@
+"""Bad input to the Python package, as a table: each case must raise the named exception type
+with a message naming the bad key, value or file; nothing is printed as a Rust panic, the
+interpreter goes on, and an env that refused an input stays usable."""
+
+from __future__ import annotations
+
+import pathlib
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nspg
+import nspg.datasets
+import nspg.ogbench
+
+
+def hopper(**kw):
+    return gym.make("nspg/Hopper-v5", disable_env_checker=True, **kw).unwrapped
+
+
+def reset_hopper():
+    env = hopper()
+    env.reset(seed=0)
+    return env
+
+
+def cube():
+    env = gym.make("nspg/cube-single-v0", disable_env_checker=True).unwrapped
+    env.reset(seed=0)
+    return env
+
+
+def write(tmp: pathlib.Path, name: str, data: bytes) -> str:
+    p = tmp / name
+    p.write_bytes(data)
+    return str(p)
+
+
+CASES = [
+    ("unknown keyword", lambda t: hopper(bad_kw=1), ValueError, "unknown keyword argument 'bad_kw'"),
+    ("NUL in a name", lambda t: hopper(camera_name="a\0b"), ValueError, "NUL byte"),
+    ("missing model file", lambda t: hopper(xml_file=str(t / "none.xml")), FileNotFoundError, "none.xml"),
+    ("frame too wide", lambda t: hopper(render_mode="rgb_array", width=9000), ValueError, "9000"),
+    ("unknown camera", lambda t: hopper(render_mode="rgb_array", camera_name="nope").render(), ValueError, "nope"),
+    ("unknown preset", lambda t: hopper(render_quality="ultra"), ValueError, "ultra"),
+    ("step before reset", lambda t: hopper().step(np.zeros(3)), RuntimeError, "reset"),
+    ("wrong action shape", lambda t: reset_hopper().step(np.zeros(4)), ValueError, r"shape \(4,\), expected shape \(3,\)"),
+    ("NaN action", lambda t: reset_hopper().step(np.array([0.0, np.nan, 0.0])), ValueError, "action entry 1 is not finite"),
+    ("task for a locomotion env", lambda t: hopper().reset(seed=0, options={"task_id": 1}), ValueError, "no evaluation tasks"),
+    ("unknown reset option", lambda t: hopper().reset(seed=0, options={"bogus": 1}), ValueError, "bogus"),
+    ("task out of range", lambda t: cube().reset(seed=0, options={"task_id": 9}), ValueError, "1..=5"),
+    ("render_goal not a bool", lambda t: cube().reset(seed=0, options={"render_goal": "yes"}), ValueError, "render_goal"),
+    ("unknown ob_type", lambda t: gym.make("nspg/cube-single-v0", ob_type="voxels"), ValueError, "voxels"),
+    ("state of the wrong size", lambda t: reset_hopper().set_state(np.zeros(2), np.zeros(6)), ValueError, "qpos"),
+    ("button states for a cube env", lambda t: cube().set_full_state({"button_states": np.zeros(9)}), ValueError, "button_states"),
+    ("missing dataset", lambda t: nspg.datasets.load(t / "none.hdf5"), FileNotFoundError, "none.hdf5"),
+    ("corrupt npz", lambda t: nspg.datasets.load(write(t, "bad.npz", b"PK\x03\x04garbage")), ValueError, "bad.npz"),
+    ("corrupt HDF5", lambda t: nspg.datasets.load(write(t, "bad.hdf5", b"\x89HDF\r\n\x1a\nbroken")), ValueError, "bad.hdf5"),
+    ("unknown dataset format", lambda t: nspg.datasets.info(write(t, "x.npz", b""), format="csv"), ValueError, "csv"),
+    ("missing OGBench file", lambda t: nspg.ogbench.make_env_and_datasets("cube-single-play-v0", dataset_dir=str(t)), FileNotFoundError, "cube-single-play-v0"),
+]
+
+
+@pytest.mark.parametrize("name,call,exc,match", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_raises_a_clear_error(name, call, exc, match, tmp_path, capfd):
+    with pytest.raises(exc, match=match):
+        call(tmp_path)
+    assert "panicked" not in capfd.readouterr().err
+    # The interpreter and the package go on.
+    env = reset_hopper()
+    env.step(np.zeros(3))
