@@ -37,22 +37,22 @@ FIXTURE_ENVS = {
 }
 
 
-def run(*args):
-    if not EXAMPLE.is_file():
-        pytest.fail(f"{EXAMPLE} not found; build it with `cargo build --release -p nspg-envs --example ogbench_dataset`")
-    proc = subprocess.run([str(EXAMPLE), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
+def run_binary(binary, build, *args):
+    """Runs a Rust binary of this repo; its stdout, or the test fails with its stderr."""
+    if not binary.is_file():
+        pytest.fail(f"{binary} not found; build it with `{build}`")
+    proc = subprocess.run([str(binary), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
     if proc.returncode != 0:
-        raise AssertionError(f"ogbench_dataset {' '.join(map(str, args))} failed:\n{proc.stderr}")
+        raise AssertionError(f"{binary.name} {' '.join(map(str, args))} failed:\n{proc.stderr}")
     return proc.stdout
+
+
+def run(*args):
+    return run_binary(EXAMPLE, "cargo build --release -p nspg-envs --example ogbench_dataset", *args)
 
 
 def nspg(*args):
-    if not NSPG.is_file():
-        pytest.fail(f"{NSPG} not found; build it with `cargo build --release --bins`")
-    proc = subprocess.run([str(NSPG), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
-    if proc.returncode != 0:
-        raise AssertionError(f"nspg {' '.join(map(str, args))} failed:\n{proc.stderr}")
-    return proc.stdout
+    return run_binary(NSPG, "cargo build --release --bins", *args)
 
 
 def rust_load(path, tmp_path, compact=False, add_info=False, task=None):
