@@ -169,6 +169,21 @@ fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
     std::fs::write(broken.join("sac.json"), "{not json").expect("write");
     let err = load_any(&broken).expect_err("broken").to_string();
     assert!(err.contains("sac.json"), "{err}");
+    // Negative or huge sizes in a snapshot's sac.json are errors naming the field, not a
+    // panic inside libtorch.
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(s.policies[1].join("sac.json")).expect("read")).expect("json");
+    for (key, value) in [("obs_dim", serde_json::json!(-3)), ("act_dim", serde_json::json!(1i64 << 40))] {
+        let mut bad = meta.clone();
+        bad[key] = value;
+        std::fs::write(broken.join("sac.json"), serde_json::to_vec(&bad).expect("json")).expect("write");
+        let err = format!("{:#}", load_any(&broken).expect_err("bad size"));
+        assert!(err.contains(key) && err.contains("sac.json"), "{err}");
+    }
+    let mut bad = meta.clone();
+    bad["config"]["hidden_dims"] = serde_json::json!([64, -1]);
+    std::fs::write(broken.join("sac.json"), serde_json::to_vec(&bad).expect("json")).expect("write");
+    let err = format!("{:#}", load_any(&broken).expect_err("bad hidden"));
+    assert!(err.contains("hidden_dims[1] = -1"), "{err}");
     let wrong = nspg_agents::behaviour::generate::GenerateArgs { env: "Ant-v5".into(), ..args };
     let err = nspg_agents::behaviour::generate::generate(&wrong).expect_err("dims").to_string();
     assert!(err.contains("Ant-v5") && err.contains("obs dim 11"), "{err}");

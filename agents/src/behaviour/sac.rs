@@ -178,10 +178,24 @@ fn adam(lr: f64) -> AdamWConfig {
     AdamWConfig { lr, weight_decay: 0.0, max_grad_norm: 0.0, ..AdamWConfig::default() }
 }
 
+/// Checks the sizes networks are built from (a corrupt `sac.json` or a bad `--hidden` must be an
+/// error naming the field, not a panic inside libtorch or a gigabyte allocation).
+fn check_sizes(cfg: &SacConfig, obs_dim: i64, act_dim: i64) -> anyhow::Result<()> {
+    let max = crate::checkpoint::MAX_OBS_SIZE;
+    anyhow::ensure!((1..=max).contains(&obs_dim), "obs_dim = {obs_dim}: must be in 1..={max}");
+    anyhow::ensure!((1..=max).contains(&act_dim), "act_dim = {act_dim}: must be in 1..={max}");
+    anyhow::ensure!(!cfg.hidden_dims.is_empty(), "hidden_dims is empty: SAC needs at least one hidden layer");
+    for (i, &h) in cfg.hidden_dims.iter().enumerate() {
+        anyhow::ensure!((1..=65_536).contains(&h), "hidden_dims[{i}] = {h}: must be in 1..=65536");
+    }
+    Ok(())
+}
+
 impl SacAgent {
     /// Fresh networks for (obs_dim, act_dim) on `device`; the target critics start equal to the online ones.
     pub fn new(cfg: SacConfig, obs_dim: i64, act_dim: i64, device: Device, seed: u64) -> anyhow::Result<Self> {
-        anyhow::ensure!(!cfg.hidden_dims.is_empty() && cfg.batch_size > 0, "SAC needs hidden_dims and batch_size > 0");
+        check_sizes(&cfg, obs_dim, act_dim)?;
+        anyhow::ensure!(cfg.batch_size > 0, "SAC needs batch_size > 0");
         anyhow::ensure!(cfg.policy_frequency > 0, "policy_frequency must be at least 1");
         tch::manual_seed(i64::try_from(seed % (1 << 62)).unwrap_or(0));
         let actor_vs = VarStore::new(device);
@@ -334,6 +348,7 @@ impl SacPolicy {
         let cfg: SacConfig = serde_json::from_value(meta["config"].clone()).context("sac.json config is invalid")?;
         let dim = |k: &str| meta[k].as_i64().with_context(|| format!("sac.json lacks {k}"));
         let (obs_dim, act_dim) = (dim("obs_dim")?, dim("act_dim")?);
+        check_sizes(&cfg, obs_dim, act_dim).with_context(|| format!("{}: sac.json", dir.display()))?;
         let mut vs = VarStore::new(Device::Cpu);
         let actor = Actor::new(&(vs.root() / "actor"), obs_dim, act_dim, &cfg);
         vs.load(dir.join("actor.ot")).with_context(|| format!("loading {}", dir.join("actor.ot").display()))?;
