@@ -189,7 +189,10 @@ fn a_generated_file_replays_to_its_own_states() {
     for dataset in ["cube-single-play-v0", "puzzle-3x3-noisy-v0"] {
         let mut cfg = small(dataset, dir.path(), 2);
         cfg.val_episodes = 0;
-        generate_play(&cfg, &mut |_| {}).expect("generate");
+        let summary = generate_play(&cfg, &mut |_| {}).expect("generate");
+        // The benchmark's in-run measure: the share of the workers' time inside the env's step.
+        let share = summary.env_share();
+        assert!(share > 0.0 && share <= 1.0 + 1e-9, "{dataset}: env share {share}");
         let rate = nspg_envs::manipulation::play::replay_rate(&cfg, &cfg.out).expect("replay");
         assert!(rate.is_finite() && rate > 0.0, "{dataset}: {rate}");
         // Another seed's episodes start elsewhere: the check catches it.

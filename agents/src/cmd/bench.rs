@@ -481,6 +481,9 @@ pub struct PlayBenchRow {
     pub threads: usize,
     /// Rows (steps) per second.
     pub steps_per_s: f64,
+    /// For generation: the share of the workers' time spent inside the env's step, over 0.9 (the
+    /// target "≥ 0.9 × env × threads", measured inside the same run; ≥ 1 meets it).
+    pub target: Option<f64>,
 }
 
 /// State play-data generation (`nspg dataset generate --env NAME`) with 1 and 2 threads, the same
@@ -502,17 +505,27 @@ pub fn bench_play(dataset: &str, episodes: usize, episode_steps: usize, with_ref
         if replay.is_none() {
             // The env alone on the same states and actions (the target's denominator).
             let rate = nspg_envs::manipulation::play::replay_rate(&cfg, &path)?;
-            rows.push(PlayBenchRow { name: format!("{} alone on the generated states", ds.env_id), threads: 1, steps_per_s: rate });
+            rows.push(PlayBenchRow {
+                name: format!("{} alone on the generated states", ds.env_id),
+                threads: 1,
+                steps_per_s: rate,
+                target: None,
+            });
             replay = Some(rate);
         }
-        rows.push(PlayBenchRow { name: "nspg dataset generate".into(), threads, steps_per_s: s.steps_per_second });
+        rows.push(PlayBenchRow {
+            name: "nspg dataset generate".into(),
+            threads,
+            steps_per_s: s.steps_per_second,
+            target: Some(s.env_share() / 0.9),
+        });
     }
     if with_reference {
         const SCRIPT: &str = include_str!("../../benches/ogbench_play.py");
         let out = dir.path().join("ogbench.npz").display().to_string();
         let args = [ds.env_id.clone(), episodes.to_string(), episode_steps.to_string(), out];
         match crate::python::run_json_script(SCRIPT, &args, &[("MUJOCO_GL", "egl")], "steps_per_s") {
-            Ok(r) => rows.push(PlayBenchRow { name: "ogbench 1.2.2 generator loop".into(), threads: 1, steps_per_s: r }),
+            Ok(r) => rows.push(PlayBenchRow { name: "ogbench 1.2.2 generator loop".into(), threads: 1, steps_per_s: r, target: None }),
             Err(e) => eprintln!("ogbench reference not run: {e}"),
         }
     }
@@ -523,11 +536,14 @@ pub fn bench_play(dataset: &str, episodes: usize, episode_steps: usize, with_ref
 pub fn play_table(rows: &[PlayBenchRow]) -> String {
     let env = rows.first().map_or(f64::NAN, |r| r.steps_per_s);
     let reference = rows.iter().find(|r| r.name.starts_with("ogbench")).map(|r| r.steps_per_s);
-    let mut s = String::from("| generator | threads | steps/s | / (0.9 × env × threads) | / ogbench |\n|---|---|---|---|---|\n");
+    let mut s = String::from(
+        "| generator | threads | steps/s | env share / 0.9 (same run) | / (0.9 × replay × threads) | / ogbench |\n|---|---|---|---|---|---|\n",
+    );
     for r in rows {
-        let target = if r.name.starts_with("nspg") { format!("{:.2}", r.steps_per_s / (0.9 * env * r.threads as f64)) } else { "-".into() };
+        let share = r.target.map_or("-".into(), |t| format!("{t:.2}"));
+        let replay = if r.name.starts_with("nspg") { format!("{:.2}", r.steps_per_s / (0.9 * env * r.threads as f64)) } else { "-".into() };
         let vs = reference.filter(|_| !r.name.starts_with("ogbench")).map_or("-".into(), |x| format!("{:.2}×", r.steps_per_s / x));
-        s += &format!("| {} | {} | {:.0} | {target} | {vs} |\n", r.name, r.threads, r.steps_per_s);
+        s += &format!("| {} | {} | {:.0} | {share} | {replay} | {vs} |\n", r.name, r.threads, r.steps_per_s);
     }
     s
 }

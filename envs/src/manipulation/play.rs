@@ -165,6 +165,18 @@ pub struct PlaySummary {
     pub steps_per_second: f64,
     /// Worker threads used.
     pub threads: usize,
+    /// Seconds the workers spent inside the env's `step`, summed over workers (the rest of their
+    /// time is the oracle, the copies and waiting for the writer).
+    pub env_step_seconds: f64,
+}
+
+impl PlaySummary {
+    /// The share of the workers' time spent stepping the env: `env_step_seconds / (threads ×
+    /// seconds)`. Generation runs at `share × threads ×` the env's own rate under the same load,
+    /// so the "≥ 0.9 × env × threads" target is `share ≥ 0.9`, measured inside one run.
+    pub fn env_share(&self) -> f64 {
+        self.env_step_seconds / (self.threads as f64 * self.seconds).max(1e-9)
+    }
 }
 
 /// Progress reported after each episode written.
@@ -183,6 +195,8 @@ pub struct PlayProgress {
 /// One episode's rows.
 #[derive(Debug, Default)]
 struct Episode {
+    /// Seconds inside `env.step`.
+    env_seconds: f64,
     obs_f32: Vec<f32>,
     obs_u8: Vec<u8>,
     actions: Vec<f32>,
@@ -292,7 +306,9 @@ fn run_episode(env: &mut ManipEnv, ds: &PlayDataset, cfg: &PlayConfig, e: usize)
         let a32: [f32; 5] = a.map(|x| x.clamp(-1.0, 1.0) as f32);
         ep.actions.extend_from_slice(&a32);
         ep.terminals.push(t + 1 == n);
+        let t0 = std::time::Instant::now();
         let step = env.env().step(&a32.map(f64::from))?;
+        ep.env_seconds += t0.elapsed().as_secs_f64();
         obs = step.obs;
         info = step.info;
         let done = match &driver {
@@ -502,6 +518,7 @@ pub fn generate_play(cfg: &PlayConfig, progress: &mut dyn FnMut(PlayProgress)) -
         seconds: 0.0,
         steps_per_second: 0.0,
         threads,
+        env_step_seconds: 0.0,
     };
     let result = std::thread::scope(|scope| -> Result<(), PlayError> {
         let mut first_env = Some(probe);
@@ -561,6 +578,7 @@ pub fn generate_play(cfg: &PlayConfig, progress: &mut dyn FnMut(PlayProgress)) -
             pending.insert(e, r.map_err(&fail)?);
             while let Some(ep) = pending.remove(&next_write) {
                 summary.subgoals += ep.subgoals;
+                summary.env_step_seconds += ep.env_seconds;
                 summary.subgoals_succeeded += ep.succeeded;
                 if let Some(s) = sink.as_mut() {
                     s.push(ep).map_err(&fail)?;
