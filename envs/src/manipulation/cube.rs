@@ -564,7 +564,7 @@ impl Task for CubeTask {
     }
 
     fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
-        self.ep.pre = Episode::wants_pre(self.cfg.success_timing).then(|| (self.ep.success, self.reward(p), self.terminated()));
+        self.ep.pre = (self.cfg.success_timing == SuccessTiming::Pre).then(|| (self.ep.success, self.reward(p), self.terminated()));
         self.arm.control(p, action, ctrl);
         self.pre_step(p);
         Ok(())

@@ -4,7 +4,6 @@
 
 use crate::env::{Info, InfoValue, ResetOptions};
 use crate::error::{EnvError, Result};
-use crate::manipulation::cube::SuccessTiming;
 use crate::mujoco_env::GoalScene;
 use crate::physics::Physics;
 use crate::rng::Rng;
@@ -48,11 +47,6 @@ impl Episode {
     pub fn keep_goal(&mut self, p: &Physics, ob: Vec<f64>, frame_goal: bool, render_goal: bool) {
         self.goal_ob = Some(ob);
         self.goal_scene = GoalScene::capture(p, frame_goal, render_goal);
-    }
-
-    /// Whether 'pre' timing is on, so [`Episode::pre`] must be filled before the step.
-    pub fn wants_pre(timing: SuccessTiming) -> bool {
-        timing == SuccessTiming::Pre
     }
 
     /// The reset info's `goal` vector, unless the goal is a frame (the env adds that one).

@@ -396,7 +396,7 @@ impl Task for PuzzleTask {
     }
 
     fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
-        self.ep.pre = Episode::wants_pre(self.cfg.success_timing).then(|| (self.ep.success, self.reward(), self.terminated()));
+        self.ep.pre = (self.cfg.success_timing == SuccessTiming::Pre).then(|| (self.ep.success, self.reward(), self.terminated()));
         self.arm.control(p, action, ctrl);
         self.pre_step(p);
         Ok(())
