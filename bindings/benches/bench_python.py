@@ -5,11 +5,14 @@ for nspg/<id> and <id>, random float32 actions drawn before the clock starts, re
 Vector: ``make_vec`` with nspg's native vector env (``num_threads`` 1 and 2) beside Gymnasium's
 SyncVectorEnv and AsyncVectorEnv of the reference, for N = 1, 2, 8, 32 (env steps/s = batch
 steps/s × N; the async workers' start-up is outside the clock), and EnvPool (``--envpool``:
-``pip install envpool`` into its own venv, ``.bench-envpool/``, measured there in a subprocess
-with the same N, batch = N, 2 threads; skipped with a note when it cannot be installed). Best
-of ``--repeats`` runs; random float32 actions drawn before the clock.
+``pip install envpool`` into its own venv, ``.bench-envpool/``, run there in a subprocess with
+the same N, batch = N, 2 threads; skipped with a note when it cannot be installed). The single
+env: best of ``--repeats`` runs. The vector cells: ``--rounds`` interleaved rounds, each
+variant (EnvPool's subprocess included) stepping ``--vec-steps`` env steps in turn, so that the
+machine's swings hit all of them alike; medians, and medians of the per-round ratios. Random
+float32 actions drawn before the clock.
 
-    .venv/bin/python bindings/benches/bench_python.py [--steps 10000] [--repeats 3] [--envpool]
+    .venv/bin/python bindings/benches/bench_python.py [--steps 10000] [--repeats 3] [--rounds 9] [--envpool]
 """
 
 from __future__ import annotations
@@ -49,27 +52,28 @@ def single_rate(env_id: str, steps: int, repeats: int) -> float:
     return best
 
 
-def vector_rate(env_id: str, n: int, mode: str, env_steps: int, repeats: int, **kwargs) -> float:
+def make_vector(env_id: str, n: int, mode: str, **kwargs):
+    """A reset vector env and `batches` of random float32 actions for it."""
     # The native env takes num_threads as an env kwarg; Gymnasium's take none here.
     envs = gym.make_vec(env_id, num_envs=n, vectorization_mode=mode, **kwargs)
     envs.action_space.seed(0)
-    batches = max(1, env_steps // n)
-    actions = [envs.action_space.sample() for _ in range(batches)]
-    best = 0.0
-    for r in range(repeats):
-        envs.reset(seed=r)
-        t0 = time.perf_counter()
-        for a in actions:
-            envs.step(a)
-        best = max(best, batches * n / (time.perf_counter() - t0))
-    envs.close()
-    return best
+    envs.reset(seed=0)
+    return envs
+
+
+def vector_round(envs, actions) -> float:
+    """Env steps/s of one pass of `actions` through `envs`."""
+    t0 = time.perf_counter()
+    for a in actions:
+        envs.step(a)
+    return len(actions) * envs.num_envs / (time.perf_counter() - t0)
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=10000, help="steps per single-env run (Ant: half)")
-    p.add_argument("--vec-steps", type=int, default=8000, help="env steps per vector run (Ant: half)")
+    p.add_argument("--vec-steps", type=int, default=2000, help="env steps per vector round (Ant: half)")
+    p.add_argument("--rounds", type=int, default=9, help="interleaved rounds per vector cell")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--envpool", action="store_true", help="also measure EnvPool (installs it into .bench-envpool/)")
     p.add_argument("--vector-only", action="store_true", help="skip the single-env table")
@@ -83,77 +87,115 @@ def main() -> None:
         ref = single_rate(env_id, steps, args.repeats)
         print(f"| {env_id} | {ours:.0f} | {ref:.0f} | {ours / ref:.2f}× |", flush=True)
 
-    envpool = envpool_rates(args) if args.envpool else None
+    envpool = EnvPool.start() if args.envpool else None
     if args.envpool and envpool is None:
         print("\n(EnvPool: could not be installed or run here; its column is empty)")
+    elif envpool is not None:
+        print(f"EnvPool {envpool.version}")
     print(
-        "\n| env | N | native 1 thread | native 2 threads | 2 / 1 threads | Gymnasium Sync | Gymnasium Async | EnvPool | native / EnvPool |"
+        f"\nMedians over {args.rounds} interleaved rounds (each variant in turn, every round); "
+        "ratios are medians of the per-round ratios."
+        "\n\n| env | N | native 1 thread | native 2 threads | 2 / 1 threads | Gymnasium Sync | Gymnasium Async | EnvPool | native 2 threads / EnvPool |"
         "\n|---|---|---|---|---|---|---|---|---|"
     )
     for env_id in ENVS:
         vsteps = args.vec_steps if env_id != "Ant-v5" else args.vec_steps // 2
         for n in (1, 2, 8, 32):
-            one = vector_rate(f"nspg/{env_id}", n, "vector_entry_point", vsteps, args.repeats, num_threads=1)
-            two = vector_rate(f"nspg/{env_id}", n, "vector_entry_point", vsteps, args.repeats, num_threads=2)
-            sync = vector_rate(env_id, n, "sync", vsteps, args.repeats)
-            asyn = vector_rate(env_id, n, "async", vsteps, args.repeats) if n > 1 else float("nan")
-            ep = (envpool or {}).get(f"{env_id}/{n}")
-            ep_s = f"{ep:.0f}" if ep else "–"
-            ratio = f"{max(one, two) / ep:.2f}×" if ep else "–"
+            variants = {
+                "one": make_vector(f"nspg/{env_id}", n, "vector_entry_point", num_threads=1),
+                "two": make_vector(f"nspg/{env_id}", n, "vector_entry_point", num_threads=2),
+                "sync": make_vector(env_id, n, "sync"),
+            }
+            if n > 1:
+                variants["async"] = make_vector(env_id, n, "async")
+            actions = [variants["one"].action_space.sample() for _ in range(max(1, vsteps // n))]
+            rates: dict[str, list[float]] = {k: [] for k in [*variants, "envpool"]}
+            for _ in range(args.rounds):
+                for k, envs in variants.items():
+                    rates[k].append(vector_round(envs, actions))
+                if envpool is not None:
+                    rates["envpool"].append(envpool.round(env_id, n, len(actions)))
+            for envs in variants.values():
+                envs.close()
+            med = {k: float(np.median(v)) if v else float("nan") for k, v in rates.items()}
+            two_one = float(np.median(np.array(rates["two"]) / np.array(rates["one"])))
+            ep = f"{med['envpool']:.0f}" if rates["envpool"] else "–"
+            vs_ep = f"{np.median(np.array(rates['two']) / np.array(rates['envpool'])):.2f}×" if rates["envpool"] else "–"
+            asyn = f"{med['async']:.0f}" if "async" in med else "–"
             print(
-                f"| {env_id} | {n} | {one:.0f} | {two:.0f} | {two / one:.2f}× | {sync:.0f} | {asyn:.0f} | {ep_s} | {ratio} |",
+                f"| {env_id} | {n} | {med['one']:.0f} | {med['two']:.0f} | {two_one:.2f}× | {med['sync']:.0f} | {asyn} | {ep} | {vs_ep} |",
                 flush=True,
             )
+    if envpool is not None:
+        envpool.stop()
 
 
 ENVPOOL_SCRIPT = r"""
 import json, sys, time
 import numpy as np
 import envpool
-steps, repeats = int(sys.argv[1]), int(sys.argv[2])
-out = {"version": envpool.__version__}
-for env_id in ("HalfCheetah-v5", "Ant-v5"):
-    vsteps = steps if env_id != "Ant-v5" else steps // 2
-    for n in (1, 2, 8, 32):
+print(json.dumps({"version": envpool.__version__}), flush=True)
+pools = {}
+for line in sys.stdin:
+    env_id, n, batches = line.split()
+    n, batches = int(n), int(batches)
+    if (env_id, n) not in pools:
+        for key in list(pools):
+            pools.pop(key)[0].close()
         env = envpool.make_gymnasium(env_id, num_envs=n, batch_size=n, num_threads=2, seed=0)
         rng = np.random.default_rng(0)
-        batches = max(1, vsteps // n)
         acts = [rng.uniform(-1, 1, (n,) + env.action_space.shape).astype(np.float32) for _ in range(batches)]
-        best = 0.0
-        for _ in range(repeats):
-            env.reset()
-            t0 = time.perf_counter()
-            for a in acts:
-                env.step(a)
-            best = max(best, batches * n / (time.perf_counter() - t0))
-        out[f"{env_id}/{n}"] = best
-        env.close()
-print(json.dumps(out))
+        env.reset()
+        pools[(env_id, n)] = (env, acts)
+    env, acts = pools[(env_id, n)]
+    t0 = time.perf_counter()
+    for a in acts[:batches]:
+        env.step(a)
+    print(json.dumps({"rate": batches * n / (time.perf_counter() - t0)}), flush=True)
 """
 
 
-def envpool_rates(args) -> dict | None:
-    """EnvPool's env steps/s per (env, N), measured in its own venv (it pins its own MuJoCo)."""
-    venv = Path(__file__).resolve().parents[2] / ".bench-envpool"
-    py = venv / "bin" / "python"
-    try:
-        if not py.exists():
-            subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-        if subprocess.run([str(py), "-c", "import envpool"], capture_output=True).returncode != 0:
-            subprocess.run([str(py), "-m", "pip", "install", "-q", "envpool"], check=True)
-        r = subprocess.run(
-            [str(py), "-c", ENVPOOL_SCRIPT, str(args.vec_steps), str(args.repeats)],
-            check=True,
-            capture_output=True,
-            text=True,
-            env={**os.environ, "OMP_NUM_THREADS": "1"},
-        )
-        rates = json.loads(r.stdout.strip().splitlines()[-1])
-        print(f"EnvPool {rates.pop('version')}")
-        return rates
-    except (subprocess.CalledProcessError, OSError, ValueError, IndexError) as e:
-        print(f"EnvPool skipped: {e}", file=sys.stderr)
-        return None
+class EnvPool:
+    """EnvPool in its own venv (it pins its own MuJoCo), as a subprocess that runs one round of
+    steps per request, so that its rounds interleave with nspg's in the same run."""
+
+    def __init__(self, proc: subprocess.Popen, version: str) -> None:
+        self.proc, self.version = proc, version
+
+    @classmethod
+    def start(cls) -> "EnvPool | None":
+        venv = Path(__file__).resolve().parents[2] / ".bench-envpool"
+        py = venv / "bin" / "python"
+        try:
+            if not py.exists():
+                subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+            if subprocess.run([str(py), "-c", "import envpool"], capture_output=True).returncode != 0:
+                subprocess.run([str(py), "-m", "pip", "install", "-q", "envpool"], check=True)
+            proc = subprocess.Popen(
+                [str(py), "-c", ENVPOOL_SCRIPT],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                text=True,
+                env={**os.environ, "OMP_NUM_THREADS": "1"},
+            )
+            assert proc.stdout is not None
+            return cls(proc, json.loads(proc.stdout.readline())["version"])
+        except (subprocess.CalledProcessError, OSError, ValueError, KeyError) as e:
+            print(f"EnvPool skipped: {e}", file=sys.stderr)
+            return None
+
+    def round(self, env_id: str, n: int, batches: int) -> float:
+        """EnvPool's env steps/s over `batches` steps of `n` envs (batch = n, 2 threads)."""
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(f"{env_id} {n} {batches}\n")
+        self.proc.stdin.flush()
+        return float(json.loads(self.proc.stdout.readline())["rate"])
+
+    def stop(self) -> None:
+        """Ends the subprocess."""
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        self.proc.wait(timeout=60)
 
 
 if __name__ == "__main__":

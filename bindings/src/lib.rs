@@ -11,7 +11,7 @@ use numpy::{PyArray1, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, 
 use pyo3::create_exception;
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
 use nspg_envs::vector::{VectorEnv as Batch, VectorError as BatchError};
 use nspg_envs::{BoxSpace, DType, Env, EnvError, Info, InfoValue, Observation, ResetOptions, State};
@@ -62,7 +62,7 @@ fn batch_err(e: BatchError) -> PyErr {
             Python::attach(|py| PyRuntimeError::new_err(format!("sub-env {index}: {}{note}", err.value(py))))
         }
         BatchError::Shape(m) => PyValueError::new_err(m),
-        BatchError::WorkerLost => PyRuntimeError::new_err(e.to_string()),
+        BatchError::WorkerLost | BatchError::Panicked { .. } => PyRuntimeError::new_err(e.to_string()),
     }
 }
 
@@ -92,15 +92,31 @@ fn info_dict<'py>(py: Python<'py>, info: &Info) -> PyResult<Bound<'py, PyDict>> 
     Ok(d)
 }
 
+/// The Python strings `key` and `_key` of an info key, made once per process (a batch step
+/// sets both for every key).
+fn info_key_names<'py>(py: Python<'py>, key: &'static str) -> (Bound<'py, PyString>, Bound<'py, PyString>) {
+    type Names = std::collections::HashMap<&'static str, (Py<PyString>, Py<PyString>)>;
+    static NAMES: Mutex<Option<Names>> = Mutex::new(None);
+    let mut names = NAMES.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let (k, m) = names
+        .get_or_insert_with(Default::default)
+        .entry(key)
+        .or_insert_with(|| (PyString::new(py, key).unbind(), PyString::new(py, &format!("_{key}")).unbind()));
+    (k.bind(py).clone(), m.bind(py).clone())
+}
+
 /// Gymnasium's vector info: for each key, an array over sub-envs plus a `_key` bool mask
 /// (`VectorEnv._add_info`'s layout and dtypes).
 fn batched_info<'py>(py: Python<'py>, infos: &[Info]) -> PyResult<Bound<'py, PyDict>> {
     let n = infos.len();
-    let mut keys: Vec<&'static str> = Vec::new();
-    for info in infos {
-        for k in info.keys() {
-            if !keys.contains(&k) {
-                keys.push(k);
+    let mut keys: Vec<&'static str> = infos.first().map(|i| i.keys().collect()).unwrap_or_default();
+    // Usually every sub-env has the same keys; otherwise collect them in first-seen order.
+    if !infos.iter().all(|i| i.len() == keys.len() && i.keys().zip(&keys).all(|(a, b)| a == *b)) {
+        for info in infos {
+            for k in info.keys() {
+                if !keys.contains(&k) {
+                    keys.push(k);
+                }
             }
         }
     }
@@ -111,11 +127,11 @@ fn batched_info<'py>(py: Python<'py>, infos: &[Info]) -> PyResult<Bound<'py, PyD
         let array: Bound<'py, PyAny> = match first {
             Some(InfoValue::Float(_)) => {
                 let col: Vec<f64> = infos.iter().map(|i| i.get_f64(key).unwrap_or(0.0)).collect();
-                PyArray1::from_vec(py, col).into_any()
+                PyArray1::from_slice(py, &col).into_any()
             }
             Some(InfoValue::Bool(_)) => {
                 let col: Vec<bool> = infos.iter().map(|i| matches!(i.get(key), Some(InfoValue::Bool(true)))).collect();
-                PyArray1::from_vec(py, col).into_any()
+                PyArray1::from_slice(py, &col).into_any()
             }
             Some(InfoValue::Int(_)) => {
                 let col: Vec<i64> = infos
@@ -125,7 +141,7 @@ fn batched_info<'py>(py: Python<'py>, infos: &[Info]) -> PyResult<Bound<'py, PyD
                         _ => 0,
                     })
                     .collect();
-                PyArray1::from_vec(py, col).into_any()
+                PyArray1::from_slice(py, &col).into_any()
             }
             Some(InfoValue::Vector(v0)) => {
                 let m = v0.len();
@@ -170,8 +186,9 @@ fn batched_info<'py>(py: Python<'py>, infos: &[Info]) -> PyResult<Bound<'py, PyD
                 arr
             }
         };
-        d.set_item(key, array)?;
-        d.set_item(format!("_{key}"), PyArray1::from_vec(py, mask))?;
+        let (name, mask_name) = info_key_names(py, key);
+        d.set_item(name, array)?;
+        d.set_item(mask_name, PyArray1::from_slice(py, &mask))?;
     }
     Ok(d)
 }
@@ -416,6 +433,60 @@ where
     Ok(r)
 }
 
+/// As [`staged`], into a new array of shape `(num_envs, *shape)`, returned with the result.
+fn fresh<'py, T, R>(
+    py: Python<'py>,
+    batch: &mut Batch,
+    stage: &mut Vec<T>,
+    shape: &[usize],
+    op: impl FnOnce(&mut Batch, &mut [T]) -> Result<R, BatchError> + Send,
+) -> PyResult<(Bound<'py, PyAny>, R)>
+where
+    T: numpy::Element + Copy + Default + Send,
+    R: Send,
+{
+    stage.resize(batch.num_envs() * batch.obs_dim(), T::default());
+    let r = py.detach(|| op(batch, stage)).map_err(batch_err)?;
+    let dims: Vec<usize> = std::iter::once(batch.num_envs()).chain(shape.iter().copied()).collect();
+    let out = PyArrayDyn::<T>::zeros(py, dims, false);
+    {
+        let mut w = out.try_readwrite().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?;
+        w.as_slice_mut().map_err(|e| PyValueError::new_err(format!("obs buffer: {e}")))?.copy_from_slice(stage);
+    }
+    Ok((out.into_any(), r))
+}
+
+/// Reads a `(n, m)` float32 or float64 action array into `out` as float64, checking its shape.
+fn read_actions(actions: &Bound<'_, PyAny>, n: usize, m: usize, out: &mut Vec<f64>) -> PyResult<()> {
+    let check = |shape: &[usize]| {
+        if shape == [n, m] {
+            Ok(())
+        } else {
+            Err(PyValueError::new_err(format!("actions have shape {}, expected shape ({n}, {m})", fmt_shape(shape))))
+        }
+    };
+    out.clear();
+    if let Ok(a) = actions.cast::<PyArrayDyn<f64>>() {
+        let a = a.try_readonly().map_err(|e| PyValueError::new_err(format!("actions: {e}")))?;
+        check(a.shape())?;
+        // `as_slice` also accepts Fortran order (memory order); only C order is row-major.
+        match a.as_slice() {
+            Ok(sl) if a.is_c_contiguous() => out.extend_from_slice(sl),
+            _ => out.extend(a.as_array().iter().copied()),
+        }
+    } else if let Ok(a) = actions.cast::<PyArrayDyn<f32>>() {
+        let a = a.try_readonly().map_err(|e| PyValueError::new_err(format!("actions: {e}")))?;
+        check(a.shape())?;
+        match a.as_slice() {
+            Ok(sl) if a.is_c_contiguous() => out.extend(sl.iter().map(|&x| f64::from(x))),
+            _ => out.extend(a.as_array().iter().map(|&x| f64::from(x))),
+        }
+    } else {
+        return Err(PyValueError::new_err("actions must be a float32 or float64 NumPy array"));
+    }
+    Ok(())
+}
+
 /// A batch's observation buffer: float64 for state observations, uint8 for pixels.
 enum ObsBuffer<'py> {
     /// `(num_envs, obs_dim)` float64.
@@ -509,7 +580,7 @@ impl RustBatch {
     /// The single-env spaces as dicts of low/high/shape/dtype.
     fn spaces<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         match self.batch_mut().first() {
-            Some(env) => spaces_dict(py, env),
+            Some(env) => spaces_dict(py, &*env),
             None => Err(PyRuntimeError::new_err("empty batch")),
         }
     }
@@ -535,53 +606,30 @@ impl RustBatch {
         batched_info(py, &infos)
     }
 
-    /// Steps every sub-env with `actions` (float64, (num_envs, action_dim)); observations go into
-    /// `obs`, rewards/terminated/truncated into the given 1-D buffers; returns the batched info.
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        actions: PyReadonlyArrayDyn<'py, f64>,
-        obs: Bound<'py, PyAny>,
-        reward: Bound<'py, PyArrayDyn<f64>>,
-        terminated: Bound<'py, PyArrayDyn<bool>>,
-        truncated: Bound<'py, PyArrayDyn<bool>>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    /// Steps every sub-env with `actions` (float32 or float64, (num_envs, action_dim)); returns
+    /// `(obs, reward, terminated, truncated, info)` as new arrays, except that the observations
+    /// go into `obs` and `obs` itself is returned when it is given (`copy=False`).
+    #[pyo3(signature = (actions, obs=None))]
+    fn step<'py>(&mut self, py: Python<'py>, actions: Bound<'py, PyAny>, obs: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyTuple>> {
         let (n, m) = (self.num_envs, self.act_dim);
-        if actions.shape() != [n, m] {
-            return Err(PyValueError::new_err(format!("actions have shape {}, expected shape ({n}, {m})", fmt_shape(actions.shape()))));
-        }
-        let a = actions.as_slice().map_err(|e| PyValueError::new_err(format!("actions: {e}")))?;
-        for (name, buf) in [("reward", reward.len()), ("terminated", terminated.len()), ("truncated", truncated.len())] {
-            if buf != n {
-                return Err(PyValueError::new_err(format!("{name} buffer must have shape ({n},), got {buf} entries")));
-            }
-        }
-        let Self { batch, stage, .. } = self;
+        let Self { batch, stage, obs_space, .. } = self;
         let batch = batch.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
-        stage.actions.clear();
-        stage.actions.extend_from_slice(a);
+        read_actions(&actions, n, m, &mut stage.actions)?;
         let acts = &stage.actions;
-        let s = match obs_buffer(&obs)? {
-            ObsBuffer::F64(b) => staged(py, batch, &mut stage.obs_f64, &b, |bt, out| bt.step(acts, out))?,
-            ObsBuffer::U8(b) => staged(py, batch, &mut stage.obs_u8, &b, |bt, out| bt.step(acts, out))?,
+        let pixels = obs_space.dtype == DType::Uint8;
+        let (obs, s) = match (obs, pixels) {
+            (Some(out), _) => match obs_buffer(&out)? {
+                ObsBuffer::F64(b) => (out, staged(py, batch, &mut stage.obs_f64, &b, |bt, o| bt.step(acts, o))?),
+                ObsBuffer::U8(b) => (out, staged(py, batch, &mut stage.obs_u8, &b, |bt, o| bt.step(acts, o))?),
+            },
+            (None, false) => fresh(py, batch, &mut stage.obs_f64, &obs_space.shape, |bt, o| bt.step(acts, o))?,
+            (None, true) => fresh(py, batch, &mut stage.obs_u8, &obs_space.shape, |bt, o| bt.step(acts, o))?,
         };
-        {
-            let mut w = reward.try_readwrite().map_err(|e| PyValueError::new_err(format!("reward buffer: {e}")))?;
-            let sl = w.as_slice_mut().map_err(|e| PyValueError::new_err(format!("reward buffer: {e}")))?;
-            if sl.len() != n {
-                return Err(PyValueError::new_err(format!("reward buffer must have shape ({n},)")));
-            }
-            sl.copy_from_slice(&s.reward);
-        }
-        for (dst, src) in [(&terminated, &s.terminated), (&truncated, &s.truncated)] {
-            let mut w = dst.try_readwrite().map_err(|e| PyValueError::new_err(format!("flag buffer: {e}")))?;
-            let sl = w.as_slice_mut().map_err(|e| PyValueError::new_err(format!("flag buffer: {e}")))?;
-            if sl.len() != n {
-                return Err(PyValueError::new_err(format!("flag buffers must have shape ({n},)")));
-            }
-            sl.copy_from_slice(src);
-        }
-        batched_info(py, &s.info)
+        let info = batched_info(py, &s.info)?;
+        let reward = PyArray1::from_slice(py, &s.reward).into_any();
+        let terminated = PyArray1::from_slice(py, &s.terminated).into_any();
+        let truncated = PyArray1::from_slice(py, &s.truncated).into_any();
+        PyTuple::new(py, [obs, reward, terminated, truncated, info.into_any()])
     }
 
     /// An RGB frame (H, W, 3) uint8 of every sub-env, as a list.

@@ -70,6 +70,42 @@ def test_copy_false_returns_the_preallocated_buffer():
     assert o1 is o2 and o1.base is None
 
 
+def test_action_dtypes_and_layouts_step_alike_and_results_are_fresh_arrays():
+    """float32, float64, non-contiguous, integer and list actions give the same step; with
+    copy=True every returned array is new (the next step does not overwrite it)."""
+    rng = np.random.default_rng(3)
+    a64 = rng.uniform(-1, 1, (3, 6)).astype(np.float32).astype(np.float64)  # exact in float32
+    variants = {
+        "float64": a64,
+        "float32": a64,
+        "strided": np.asfortranarray(a64),
+        "list": a64.tolist(),
+    }
+    ref = None
+    for name, a in variants.items():
+        envs = make_native("HalfCheetah-v5", 3, num_threads=2)
+        envs.reset(seed=5)
+        out = envs.step(np.asarray(a, dtype=np.float32) if name == "float32" else a)
+        if ref is None:
+            ref = out
+        else:
+            for x, y in zip(out[:4], ref[:4]):
+                assert np.array_equal(x, y), name
+        envs.close()
+    envs = make_native("HalfCheetah-v5", 3)
+    envs.reset(seed=5)
+    first = envs.step(np.zeros((3, 6), dtype=np.int64))
+    kept = [x.copy() for x in first[:4]]
+    envs.step(np.ones((3, 6), dtype=np.float32))
+    for x, y in zip(first[:4], kept):
+        assert np.array_equal(x, y)
+    assert first[0].dtype == np.float64 and first[0].shape == (3, 17) and first[0].flags.writeable
+    assert first[1].dtype == np.float64 and first[2].dtype == np.bool_ and first[3].dtype == np.bool_
+    envs.step(np.zeros((3, 6), dtype=np.float16))  # other dtypes go through NumPy
+    with pytest.raises(ValueError):
+        envs.step(np.full((3, 6), "x"))
+
+
 def test_state_and_set_state():
     envs = make_native("Ant-v5", 2)
     envs.reset(seed=0)

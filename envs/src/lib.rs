@@ -33,4 +33,4 @@ pub use registry::{Registration, ids, make, make_with_limit, normalized_score, r
 pub use render::{FrameStack, Quality, RenderError};
 pub use rng::Rng;
 pub use space::{BoxSpace, DType};
-pub use vector::{VectorEnv, VectorError, VectorStep};
+pub use vector::{EnvRef, Schedule, VectorEnv, VectorError, VectorStep};

@@ -3,19 +3,24 @@
 //! state observations, `u8` frames for pixels). The Python package's vector env and the agents'
 //! evaluation both run on it.
 //!
-//! The envs are split into contiguous chunks, one per worker; the calling thread steps the first
-//! chunk itself and `min(N, cores) - 1` persistent threads step the others. Every operation
-//! (step, reset, state, set_state, render) is a job posted to each worker's mailbox.
+//! The calling thread and `min(N, threads) - 1` persistent workers run every operation (step,
+//! reset, state, set_state, render) together. A step of state envs is claimed one env at a time
+//! from a shared counter ([`Schedule::Auto`]): a thread that the OS or a slow env holds up does
+//! not hold up the batch, so the batch waits at most one env step for its last thread. Pixel
+//! envs, resets, renders and state reads keep to fixed contiguous chunks, one per thread (a
+//! thread that renders an env holds a render context for it). Results depend only on the envs,
+//! never on which thread stepped them.
 //!
 //! The hand-off is sized for steps of a few tens of µs: a worker that finished a job spins on
 //! its mailbox for up to [`SPIN`] before it parks (a futex wait), so a vector env stepped in a
 //! loop hands work over without a wake-up, and an idle one parks its workers within [`SPIN`]
-//! and uses no CPU. The caller, having stepped its own chunk, spins for a worker's result for
-//! up to [`SPIN`], then parks until the worker wakes it. Pure Rust, so it is tested without
-//! Python.
+//! and uses no CPU. The caller, having run out of envs to claim, spins for the workers' results
+//! for up to [`SPIN`], then parks until they wake it. A panic in a sub-env is caught on the
+//! thread that stepped it and reported as [`VectorError::Panicked`]. Pure Rust, so it is tested
+//! without Python.
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::{JoinHandle, Thread};
 use std::time::{Duration, Instant};
@@ -23,6 +28,7 @@ use std::time::{Duration, Instant};
 use crate::env::{Env, Info, ResetOptions, State, Step, check_action};
 use crate::error::EnvError;
 use crate::image::{Image, Observation};
+use crate::space::DType;
 
 /// What can go wrong in a vector-env operation.
 #[derive(Debug, thiserror::Error)]
@@ -49,9 +55,18 @@ pub enum VectorError {
     /// An input with the wrong shape.
     #[error("{0}")]
     Shape(String),
-    /// A worker thread is gone (it panicked).
+    /// A worker thread is gone (it could not be started, or failed outside any sub-env).
     #[error("a worker thread of the vector env stopped unexpectedly")]
     WorkerLost,
+    /// A sub-env panicked (a bug in that env); its state is unknown, so the vector env refuses
+    /// every later operation.
+    #[error("sub-env {index} panicked: {message} (the vector env cannot be used any more; make a new one)")]
+    Panicked {
+        /// The sub-env.
+        index: usize,
+        /// The panic's message.
+        message: String,
+    },
 }
 
 /// Shorthand for vector-env results.
@@ -96,6 +111,9 @@ struct Slot {
     env: Box<dyn Env>,
     /// The last step ended the episode: the next `step` resets instead (NEXT_STEP).
     autoreset: bool,
+    /// A call into this env panicked (its message): the env's state is unknown, so every later
+    /// operation on the vector env is refused.
+    panicked: Option<String>,
 }
 
 impl Slot {
@@ -111,11 +129,28 @@ impl Slot {
     }
 }
 
+/// How the envs of one operation are shared out between the threads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Schedule {
+    /// Steps are claimed one env at a time from a shared counter by whichever thread is free
+    /// (so a thread that the OS or a slow env holds up does not hold up the batch), except for
+    /// pixel envs, which keep to their threads: each thread that renders an env holds a render
+    /// context for it. Resets, renders and state reads keep to fixed threads as well.
+    #[default]
+    Auto,
+    /// Every operation works on fixed contiguous chunks, one per thread.
+    Static,
+    /// Steps are claimed from a shared counter for every kind of env (pixel envs then build a
+    /// render context on each thread that steps them).
+    Dynamic,
+}
+
 /// How long a worker (or the waiting caller) spins before it parks: a few env steps' worth, so
 /// a vector env stepped in a loop never sleeps between steps, and an idle one sleeps soon.
 pub const SPIN: Duration = Duration::from_micros(200);
 
-type Job = Box<dyn FnOnce(&mut [Slot]) + Send>;
+/// A posted operation: run with the index of the thread that runs it (0 is the caller).
+type Job = Arc<dyn Fn(usize) + Send + Sync>;
 
 /// One wait iteration: a CPU spin hint for the first few (a hand-off on free cores takes well
 /// under a µs), then `sched_yield`, so a waiting thread gives its core to the one it waits for
@@ -133,7 +168,7 @@ fn relax(spins: u32) {
 const IDLE: u8 = 0;
 const POSTED: u8 = 1;
 const DONE: u8 = 2;
-/// The worker's job panicked; the worker and its envs are gone.
+/// The job itself (not an env: those are caught per env) panicked; the worker is gone.
 const LOST: u8 = 3;
 
 /// One worker's mailbox: the posted job, the state of the hand-off, and who to wake.
@@ -157,8 +192,8 @@ impl Mailbox {
         }
     }
 
-    /// The worker's loop: wait for a job (spin, then park), run it, report.
-    fn serve(&self, chunk: &mut [Slot]) {
+    /// The worker's loop: wait for a job (spin, then park), run it as thread `tid`, report.
+    fn serve(&self, tid: usize) {
         loop {
             let t0 = Instant::now();
             let mut spins = 0u32;
@@ -175,14 +210,15 @@ impl Mailbox {
                     relax(spins);
                 }
             }
-            let job = self.job.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take();
+            let job = lock(&self.job).take();
+            // The job (and the env slots it holds) is dropped before DONE is published.
             let ok = match job {
-                Some(job) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(chunk))).is_ok(),
+                Some(job) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || job(tid))).is_ok(),
                 None => true,
             };
             self.state.store(if ok { DONE } else { LOST }, Ordering::SeqCst);
             if self.caller_waiting.load(Ordering::SeqCst)
-                && let Some(t) = self.caller.lock().unwrap_or_else(std::sync::PoisonError::into_inner).as_ref()
+                && let Some(t) = lock(&self.caller).as_ref()
             {
                 t.unpark();
             }
@@ -205,7 +241,7 @@ impl Mailbox {
             }
             spins += 1;
             if spins.is_multiple_of(64) && t0.elapsed() > SPIN {
-                *self.caller.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(std::thread::current());
+                *lock(&self.caller) = Some(std::thread::current());
                 self.caller_waiting.store(true, Ordering::SeqCst);
                 while !matches!(self.state.load(Ordering::SeqCst), DONE | LOST) {
                     // The timeout only guards against a lost wake-up; the worker unparks us.
@@ -221,15 +257,19 @@ impl Mailbox {
     }
 }
 
+/// Locks a mutex, ignoring poisoning (every panic under these locks is caught and reported).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 struct Worker {
     mailbox: Arc<Mailbox>,
     handle: Option<JoinHandle<()>>,
-    range: Range<usize>,
 }
 
 impl std::fmt::Debug for Worker {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Worker").field("range", &self.range).finish()
+        f.debug_struct("Worker").finish_non_exhaustive()
     }
 }
 
@@ -239,13 +279,29 @@ impl Worker {
         if self.mailbox.state.load(Ordering::Acquire) == LOST {
             return Err(VectorError::WorkerLost);
         }
-        *self.mailbox.job.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(job);
+        *lock(&self.mailbox.job) = Some(job);
         self.mailbox.state.store(POSTED, Ordering::SeqCst);
         if let Some(h) = &self.handle {
             // Cheap when the worker is spinning (no syscall unless it is parked).
             h.thread().unpark();
         }
         Ok(())
+    }
+}
+
+/// A borrowed sub-env (see [`VectorEnv::first`]).
+pub struct EnvRef<'a>(std::sync::MutexGuard<'a, Slot>);
+
+impl std::ops::Deref for EnvRef<'_> {
+    type Target = dyn Env;
+    fn deref(&self) -> &(dyn Env + 'static) {
+        self.0.env.as_ref()
+    }
+}
+
+impl std::fmt::Debug for EnvRef<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.env.fmt(f)
     }
 }
 
@@ -265,8 +321,16 @@ pub struct VectorStep {
 /// N environments of one id, stepped in parallel.
 #[derive(Debug)]
 pub struct VectorEnv {
-    local: Vec<Slot>,
+    /// Every sub-env; each operation locks a slot on the one thread that claimed it.
+    slots: Arc<[Mutex<Slot>]>,
+    /// The fixed chunk of each thread (0 is the caller's), for static operations.
+    ranges: Arc<[Range<usize>]>,
     workers: Vec<Worker>,
+    schedule: Schedule,
+    /// Whether steps are claimed from a shared counter (from `schedule` and the obs type).
+    dynamic_steps: bool,
+    /// The first sub-env that panicked, and its message: every later operation is refused.
+    panicked: Option<(usize, String)>,
     num_envs: usize,
     obs_dim: usize,
     act_dim: usize,
@@ -286,29 +350,43 @@ fn split(n: usize, k: usize) -> Vec<Range<usize>> {
         .collect()
 }
 
+/// The message of a caught panic.
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>().map(|s| (*s).to_owned()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_else(|| "a panic".into())
+}
+
 impl VectorEnv {
     /// Builds a batch from `envs` (all of one id) with `threads` workers in all (the calling
-    /// thread included), clamped to `1..=envs.len()`.
+    /// thread included), clamped to `1..=envs.len()`, and the default [`Schedule::Auto`].
     pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Result<Self> {
+        Self::with_schedule(envs, threads, Schedule::Auto)
+    }
+
+    /// As [`new`](Self::new), with a chosen [`Schedule`].
+    pub fn with_schedule(envs: Vec<Box<dyn Env>>, threads: usize, schedule: Schedule) -> Result<Self> {
         let num_envs = envs.len();
         let first = envs.first().ok_or_else(|| VectorError::Shape("num_envs must be at least 1".into()))?;
         let obs_dim = first.observation_space().size();
         let act_dim = first.action_space().size();
-        let ranges = split(num_envs, threads.clamp(1, num_envs));
-        let mut slots = envs.into_iter().map(|env| Slot { env, autoreset: false });
-        let local: Vec<Slot> = slots.by_ref().take(ranges[0].len()).collect();
+        let pixels = first.observation_space().dtype == DType::Uint8;
+        let dynamic_steps = match schedule {
+            Schedule::Auto => !pixels,
+            Schedule::Static => false,
+            Schedule::Dynamic => true,
+        };
+        let ranges: Arc<[Range<usize>]> = split(num_envs, threads.clamp(1, num_envs)).into();
+        let slots: Arc<[Mutex<Slot>]> = envs.into_iter().map(|env| Mutex::new(Slot { env, autoreset: false, panicked: None })).collect();
         let mut workers = Vec::with_capacity(ranges.len() - 1);
-        for range in ranges.into_iter().skip(1) {
-            let mut chunk: Vec<Slot> = slots.by_ref().take(range.len()).collect();
+        for (tid, range) in ranges.iter().enumerate().skip(1) {
             let mailbox = Arc::new(Mailbox::new());
             let mb = Arc::clone(&mailbox);
             let handle = std::thread::Builder::new()
                 .name(format!("nspg-vec-{}", range.start))
-                .spawn(move || mb.serve(&mut chunk))
+                .spawn(move || mb.serve(tid))
                 .map_err(|_| VectorError::WorkerLost)?;
-            workers.push(Worker { mailbox, handle: Some(handle), range });
+            workers.push(Worker { mailbox, handle: Some(handle) });
         }
-        Ok(Self { local, workers, num_envs, obs_dim, act_dim })
+        Ok(Self { slots, ranges, workers, schedule, dynamic_steps, panicked: None, num_envs, obs_dim, act_dim })
     }
 
     /// The number of sub-envs.
@@ -319,6 +397,11 @@ impl VectorEnv {
     /// The number of threads stepping (the caller's included).
     pub fn num_threads(&self) -> usize {
         self.workers.len() + 1
+    }
+
+    /// The schedule this vector env was made with.
+    pub fn schedule(&self) -> Schedule {
+        self.schedule
     }
 
     /// The observation size of one sub-env.
@@ -332,42 +415,79 @@ impl VectorEnv {
     }
 
     /// The first sub-env (for its spaces and spec).
-    pub fn first(&self) -> Option<&dyn Env> {
-        self.local.first().map(|s| s.env.as_ref())
+    pub fn first(&self) -> Option<EnvRef<'_>> {
+        self.slots.first().map(|m| EnvRef(lock(m)))
     }
 
-    /// Runs `f(global_index, slot)` on every sub-env in parallel and returns the results in order.
-    fn map<R, F>(&mut self, f: F) -> Result<Vec<R>>
+    /// Runs `f(index, slot)` on every sub-env in parallel and returns the results in order:
+    /// claimed one at a time from a shared counter when `dynamic`, else in each thread's chunk.
+    /// A panic in `f` is caught per env and makes this and every later call an error.
+    fn map<R, F>(&mut self, dynamic: bool, f: F) -> Result<Vec<R>>
     where
         R: Send + 'static,
         F: Fn(usize, &mut Slot) -> R + Send + Sync + 'static,
     {
-        let f = Arc::new(f);
-        let mut replies = Vec::with_capacity(self.workers.len());
-        for w in &self.workers {
-            let reply: Arc<Mutex<Option<Vec<R>>>> = Arc::new(Mutex::new(None));
-            let (f, slot, start) = (Arc::clone(&f), Arc::clone(&reply), w.range.start);
-            w.post(Box::new(move |chunk: &mut [Slot]| {
-                let out = chunk.iter_mut().enumerate().map(|(i, s)| f(start + i, s)).collect();
-                *slot.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(out);
-            }))?;
-            replies.push(reply);
+        if let Some((index, message)) = &self.panicked {
+            return Err(VectorError::Panicked { index: *index, message: message.clone() });
         }
-        let mut out: Vec<R> = self.local.iter_mut().enumerate().map(|(i, s)| f(i, s)).collect();
+        let n = self.num_envs;
+        let results: Arc<[Mutex<Option<std::thread::Result<R>>>]> = (0..n).map(|_| Mutex::new(None)).collect();
+        let job: Job = {
+            let (slots, ranges, results) = (Arc::clone(&self.slots), Arc::clone(&self.ranges), Arc::clone(&results));
+            let next = AtomicUsize::new(0);
+            Arc::new(move |tid: usize| {
+                let run = |i: usize| {
+                    let mut slot = lock(&slots[i]);
+                    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(i, &mut slot)));
+                    if let Err(p) = &r {
+                        slot.panicked = Some(panic_message(p.as_ref()));
+                    }
+                    *lock(&results[i]) = Some(r);
+                };
+                if dynamic {
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= n {
+                            break;
+                        }
+                        run(i);
+                    }
+                } else if let Some(range) = ranges.get(tid) {
+                    range.clone().for_each(run);
+                }
+            })
+        };
+        let mut posted = 0;
         let mut lost = false;
-        for (w, reply) in self.workers.iter().zip(replies) {
-            // Every posted job is waited for, even after a loss, so no worker is left busy.
-            if !w.mailbox.wait_done() {
+        for w in &self.workers {
+            if w.post(Arc::clone(&job)).is_err() {
                 lost = true;
-                continue;
+                break;
             }
-            match reply.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take() {
-                Some(r) => out.extend(r),
-                None => lost = true,
-            }
+            posted += 1;
+        }
+        if !lost {
+            job(0);
+        }
+        drop(job);
+        // Every posted job is waited for, even after a loss, so no worker is left busy.
+        for w in &self.workers[..posted] {
+            lost |= !w.mailbox.wait_done();
         }
         if lost {
             return Err(VectorError::WorkerLost);
+        }
+        let mut out = Vec::with_capacity(n);
+        for (index, r) in results.iter().enumerate() {
+            match lock(r).take() {
+                Some(Ok(r)) => out.push(r),
+                Some(Err(p)) => {
+                    let message = panic_message(p.as_ref());
+                    self.panicked = Some((index, message.clone()));
+                    return Err(VectorError::Panicked { index, message });
+                }
+                None => return Err(VectorError::WorkerLost),
+            }
         }
         Ok(out)
     }
@@ -387,7 +507,7 @@ impl VectorEnv {
         self.check_obs_buffer(obs)?;
         let seeds: Arc<[Option<u64>]> = seeds.into();
         let options = Arc::new(options.clone());
-        let results = self.map(move |i, slot| {
+        let results = self.map(false, move |i, slot| {
             slot.autoreset = false;
             slot.env.reset(seeds[i], &options)
         })?;
@@ -435,7 +555,7 @@ impl VectorEnv {
         let act_dim = self.act_dim;
         let actions: Arc<[f64]> = actions.into();
         let mask = active.clone();
-        let results = self.map(move |i, slot| {
+        let results = self.map(self.dynamic_steps, move |i, slot| {
             if mask.as_ref().is_some_and(|a| !a[i]) {
                 return None;
             }
@@ -481,13 +601,13 @@ impl VectorEnv {
 
     /// An RGB frame of every sub-env (each rendered on the thread that steps it).
     pub fn render(&mut self) -> Result<Vec<Image>> {
-        let frames = self.map(|_, slot| slot.env.render())?;
+        let frames = self.map(false, |_, slot| slot.env.render())?;
         frames.into_iter().enumerate().map(|(index, r)| r.map_err(|source| VectorError::Env { index, source })).collect()
     }
 
     /// The qpos/qvel of every sub-env.
     pub fn states(&mut self) -> Result<Vec<State>> {
-        self.map(|_, slot| slot.env.state())
+        self.map(false, |_, slot| slot.env.state())
     }
 
     /// Sets the state of sub-env `index` (and clears its autoreset flag); returns its observation.
@@ -496,7 +616,7 @@ impl VectorEnv {
             return Err(VectorError::Shape(format!("sub-env index {index} out of range (num_envs = {})", self.num_envs)));
         }
         let state = Arc::new(state);
-        let results = self.map(move |i, slot| {
+        let results = self.map(false, move |i, slot| {
             (i == index).then(|| {
                 slot.autoreset = false;
                 slot.env.set_state(&state).map(|()| slot.env.observation())
@@ -547,11 +667,18 @@ mod tests {
 
     #[test]
     fn parallel_equals_serial_with_next_step_autoreset() {
+        for schedule in [Schedule::Auto, Schedule::Static, Schedule::Dynamic] {
+            parallel_equals_serial(schedule);
+        }
+    }
+
+    fn parallel_equals_serial(schedule: Schedule) {
         let n = 5;
         let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
-        let mut par = VectorEnv::new(envs(n), 3).expect("batch");
+        let mut par = VectorEnv::with_schedule(envs(n), 3, schedule).expect("batch");
         let mut ser = VectorEnv::new(envs(n), 1).expect("batch");
         assert_eq!(par.num_threads(), 3);
+        assert_eq!(par.dynamic_steps, schedule != Schedule::Static);
         let d = par.obs_dim();
         let (mut o1, mut o2) = (vec![0.0; n * d], vec![0.0; n * d]);
         par.reset(&seeds, &mut o1).expect("reset");

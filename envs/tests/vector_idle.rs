@@ -2,7 +2,9 @@
 //! (no CPU use), and a sub-env that panics on a worker is an error, not a hang. A separate test
 //! binary, so other tests' threads do not share the CPU accounting.
 
-use nspg_envs::{BoxSpace, DType, Env, EnvSpec, Info, Observation, ResetOptions, State, Step, VectorEnv, VectorError, make_with_limit};
+use nspg_envs::{
+    BoxSpace, DType, Env, EnvSpec, Info, Observation, ResetOptions, Schedule, State, Step, VectorEnv, VectorError, make_with_limit,
+};
 
 /// CPU ticks (utime + stime, 1/100 s) of each of this process's threads named `nspg-vec-*`,
 /// by thread id (threads that exit between two reads drop out of the comparison).
@@ -88,17 +90,25 @@ impl Env for Panicky {
 }
 
 #[test]
-fn a_panicking_sub_env_on_a_worker_is_an_error_not_a_hang() {
+fn a_panicking_sub_env_is_an_error_not_a_hang() {
     let spec = EnvSpec { id: "panicky".into(), max_episode_steps: None, reward_threshold: None, ref_scores: None };
     let space = BoxSpace::bounded(vec![-1.0], vec![1.0], DType::Float32);
-    let envs: Vec<Box<dyn Env>> = (0..2).map(|_| Box::new(Panicky { spec: spec.clone(), space: space.clone() }) as Box<dyn Env>).collect();
-    let mut v = VectorEnv::new(envs, 2).expect("vector env");
-    let mut obs = vec![0.0; 2];
-    v.reset(&[Some(0), Some(1)], &mut obs).expect("reset");
-    // Sub-env 1 lives on the worker; sub-env 0 on the caller, which would panic here too, so
-    // only the worker's env is stepped.
-    let r = v.step_active(&[0.0, 0.0], &[false, true], &mut obs);
-    assert!(matches!(r, Err(VectorError::WorkerLost)), "{r:?}");
-    let again = v.step_active(&[0.0, 0.0], &[false, true], &mut obs);
-    assert!(matches!(again, Err(VectorError::WorkerLost)), "{again:?}");
+    let make = || -> Vec<Box<dyn Env>> {
+        (0..3).map(|_| Box::new(Panicky { spec: spec.clone(), space: space.clone() }) as Box<dyn Env>).collect()
+    };
+    for schedule in [Schedule::Auto, Schedule::Static, Schedule::Dynamic] {
+        // Only sub-env 1 steps (on whichever thread claims it), then all of them (the caller's
+        // chunk panics too): both are errors naming a sub-env, and the vector env refuses more.
+        let mut v = VectorEnv::with_schedule(make(), 2, schedule).expect("vector env");
+        let mut obs = vec![0.0; 3];
+        v.reset(&[Some(0), Some(1), Some(2)], &mut obs).expect("reset");
+        let r = v.step_active(&[0.0; 3], &[false, true, false], &mut obs);
+        assert!(matches!(&r, Err(VectorError::Panicked { index: 1, message }) if message.contains("a bug in a user env")), "{r:?}");
+        let again = v.reset(&[None, None, None], &mut obs);
+        assert!(matches!(again, Err(VectorError::Panicked { index: 1, .. })), "{again:?}");
+        let mut v = VectorEnv::with_schedule(make(), 2, schedule).expect("vector env");
+        v.reset(&[Some(0), Some(1), Some(2)], &mut obs).expect("reset");
+        let r = v.step(&[0.0; 3], &mut obs);
+        assert!(matches!(r, Err(VectorError::Panicked { index: 0, .. })), "{r:?}");
+    }
 }

@@ -62,12 +62,15 @@ class RustBatch:
     ) -> dict[str, Any]: ...
     def step(
         self,
-        actions: npt.NDArray[np.float64],
-        obs: npt.NDArray[np.float64] | npt.NDArray[np.uint8],
-        reward: npt.NDArray[np.float64],
-        terminated: npt.NDArray[np.bool_],
-        truncated: npt.NDArray[np.bool_],
-    ) -> dict[str, Any]: ...
+        actions: npt.NDArray[np.float32] | npt.NDArray[np.float64],
+        obs: npt.NDArray[np.float64] | npt.NDArray[np.uint8] | None = None,
+    ) -> tuple[
+        npt.NDArray[np.float64] | npt.NDArray[np.uint8],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+    ]: ...
     def render(self) -> list[npt.NDArray[np.uint8]]: ...
     def states(self) -> tuple[list[npt.NDArray[np.float64]], list[npt.NDArray[np.float64]]]: ...
     def set_state(

@@ -52,9 +52,6 @@ class NspgVectorEnv(VectorEnv):
         n = self.num_envs
         # float64 (n, obs_dim) for state observations, uint8 (n, H, W, 3) for obs_type="pixels".
         self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=self.single_observation_space.dtype)
-        self._reward = np.zeros(n, dtype=np.float64)
-        self._terminated = np.zeros(n, dtype=np.bool_)
-        self._truncated = np.zeros(n, dtype=np.bool_)
 
     @property
     def num_threads(self) -> int:
@@ -82,10 +79,10 @@ class NspgVectorEnv(VectorEnv):
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every sub-env with its row of ``actions`` (shape (num_envs, action_dim))."""
-        a = np.asarray(actions, dtype=np.float64, order="C")
-        infos = self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated)
-        obs = self._obs.copy() if self.copy else self._obs
-        return obs, self._reward.copy(), self._terminated.copy(), self._truncated.copy(), infos
+        # float32 and float64 arrays go to Rust as they are (any layout); the rest via NumPy.
+        if type(actions) is not np.ndarray or actions.dtype.char not in "fd":
+            actions = np.asarray(actions, dtype=np.float64)
+        return self._batch.step(actions, None if self.copy else self._obs)
 
     def state(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """The ``(qpos, qvel)`` of every sub-env, as two lists."""

@@ -6,7 +6,8 @@
 //! no GL objects. The GL objects live in a per-thread store: one [`egl`] GL context per thread
 //! and, per handle, a `ModelRenderer` (`MjrContext` + `MjvScene`), all `!Send`. Rendering from a
 //! thread that has none creates them there; a handle dropped on another thread queues its
-//! renderers for removal by their own thread. `offscreen()` is re-selected before every frame
+//! renderers for removal by their own thread (unless that thread has exited, taking its store
+//! with it). `offscreen()` is re-selected before every frame
 //! (several `MjrContext`s in one GL context render black otherwise), and the EGL display is never
 //! terminated.
 
@@ -160,8 +161,16 @@ pub struct EnvRenderer {
 }
 
 static NEXT_KEY: AtomicU64 = AtomicU64::new(1);
-/// Renderers whose handle was dropped on another thread: (owning thread, key).
-static ORPHANS: Mutex<Vec<(ThreadId, u64)>> = Mutex::new(Vec::new());
+/// Renderers whose handle was dropped on another thread, and the threads that hold a GL store.
+static ORPHANS: Mutex<Orphans> = Mutex::new(Orphans { queue: Vec::new(), live: Vec::new() });
+
+/// The removal queue, kept with the threads it may name so that no entry outlives its thread.
+struct Orphans {
+    /// (owning thread, key) of renderers to remove.
+    queue: Vec<(ThreadId, u64)>,
+    /// Threads whose GL store is alive (a store's renderers go with it when its thread exits).
+    live: Vec<ThreadId>,
+}
 static ORPHAN_COUNT: AtomicUsize = AtomicUsize::new(0);
 
 impl EnvRenderer {
@@ -228,7 +237,7 @@ impl EnvRenderer {
         }
         let (key, settings, off) = (self.key, &self.settings, self.offscreen);
         with_thread_gl(|tgl| {
-            let ThreadGl { gl, renderers } = tgl;
+            let ThreadGl { gl, renderers, .. } = tgl;
             gl.make_current()?;
             let r = match renderers.entry(key) {
                 std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
@@ -253,11 +262,13 @@ impl Drop for EnvRenderer {
                 }
             });
         }
-        let others: Vec<(ThreadId, u64)> = self.threads.iter().filter(|t| **t != here).map(|t| (*t, self.key)).collect();
-        if !others.is_empty() {
+        if self.threads.iter().any(|t| *t != here) {
             let mut q = ORPHANS.lock().unwrap_or_else(|e| e.into_inner());
+            // Threads that have exited took their renderers with them.
+            let others: Vec<(ThreadId, u64)> =
+                self.threads.iter().filter(|t| **t != here && q.live.contains(t)).map(|t| (*t, self.key)).collect();
             ORPHAN_COUNT.fetch_add(others.len(), Ordering::Relaxed);
-            q.extend(others);
+            q.queue.extend(others);
         }
     }
 }
@@ -266,11 +277,21 @@ impl Drop for EnvRenderer {
 /// context current (an `MjrContext` frees GL objects), then the context.
 struct ThreadGl {
     gl: egl::GlContext,
+    /// The thread (read at creation: `thread::current` may not work during TLS teardown).
+    id: ThreadId,
     renderers: HashMap<u64, ModelRenderer>,
 }
 
 impl Drop for ThreadGl {
     fn drop(&mut self) {
+        let here = self.id;
+        {
+            let mut q = ORPHANS.lock().unwrap_or_else(|e| e.into_inner());
+            q.live.retain(|t| *t != here);
+            let before = q.queue.len();
+            q.queue.retain(|(t, _)| *t != here);
+            ORPHAN_COUNT.fetch_sub(before - q.queue.len(), Ordering::Relaxed);
+        }
         if self.gl.make_current().is_ok() {
             self.renderers.clear();
         } else {
@@ -291,14 +312,16 @@ fn with_thread_gl<T>(f: impl FnOnce(&mut ThreadGl) -> Result<T, RenderError>) ->
     THREAD_GL.with(|t| {
         let mut slot = t.try_borrow_mut().map_err(|_| RenderError::Context("re-entrant render call on this thread".into()))?;
         if slot.is_none() {
-            *slot = Some(ThreadGl { gl: egl::GlContext::new()?, renderers: HashMap::new() });
+            let id = std::thread::current().id();
+            *slot = Some(ThreadGl { gl: egl::GlContext::new()?, id, renderers: HashMap::new() });
+            ORPHANS.lock().unwrap_or_else(|e| e.into_inner()).live.push(id);
         }
         let tgl = slot.as_mut().ok_or_else(|| RenderError::Context("GL store missing".into()))?;
         if ORPHAN_COUNT.load(Ordering::Relaxed) > 0 {
             let here = std::thread::current().id();
             let mut q = ORPHANS.lock().unwrap_or_else(|e| e.into_inner());
-            let before = q.len();
-            q.retain(|(t, key)| {
+            let before = q.queue.len();
+            q.queue.retain(|(t, key)| {
                 if *t == here {
                     tgl.renderers.remove(key);
                     false
@@ -306,7 +329,7 @@ fn with_thread_gl<T>(f: impl FnOnce(&mut ThreadGl) -> Result<T, RenderError>) ->
                     true
                 }
             });
-            ORPHAN_COUNT.fetch_sub(before - q.len(), Ordering::Relaxed);
+            ORPHAN_COUNT.fetch_sub(before - q.queue.len(), Ordering::Relaxed);
         }
         f(tgl)
     })
