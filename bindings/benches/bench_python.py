@@ -22,6 +22,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -61,6 +62,25 @@ def make_vector(env_id: str, n: int, mode: str, **kwargs):
     return envs
 
 
+def free_round(halves, actions) -> float:
+    """Env steps/s of two Python threads, each stepping its own 1-thread native env of half the
+    envs with its half of `actions` (the GIL is released while Rust steps): the parallelism the
+    machine gives two independent threads at this moment, the ceiling of the 2-thread env."""
+    k = halves[0].num_envs
+
+    def run(i: int) -> None:
+        for a in actions:
+            halves[i].step(a[i * k : (i + 1) * k])
+
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return len(actions) * 2 * k / (time.perf_counter() - t0)
+
+
 def vector_round(envs, actions) -> float:
     """Env steps/s of one pass of `actions` through `envs`."""
     t0 = time.perf_counter()
@@ -95,8 +115,9 @@ def main() -> None:
     print(
         f"\nMedians over {args.rounds} interleaved rounds (each variant in turn, every round); "
         "ratios are medians of the per-round ratios."
-        "\n\n| env | N | native 1 thread | native 2 threads | 2 / 1 threads | Gymnasium Sync | Gymnasium Async | EnvPool | native 2 threads / EnvPool |"
-        "\n|---|---|---|---|---|---|---|---|---|"
+        " The ceiling: two Python threads each stepping a 1-thread native env of N/2 envs."
+        "\n\n| env | N | native 1 thread | native 2 threads | 2 / 1 threads | ceiling / 1 thread | Gymnasium Sync | Gymnasium Async | EnvPool | native 2 threads / EnvPool |"
+        "\n|---|---|---|---|---|---|---|---|---|---|"
     )
     for env_id in ENVS:
         vsteps = args.vec_steps if env_id != "Ant-v5" else args.vec_steps // 2
@@ -109,21 +130,25 @@ def main() -> None:
             if n > 1:
                 variants["async"] = make_vector(env_id, n, "async")
             actions = [variants["one"].action_space.sample() for _ in range(max(1, vsteps // n))]
-            rates: dict[str, list[float]] = {k: [] for k in [*variants, "envpool"]}
+            halves = [make_vector(f"nspg/{env_id}", n // 2, "vector_entry_point", num_threads=1) for _ in range(2)] if n > 1 else []
+            rates: dict[str, list[float]] = {k: [] for k in [*variants, "free", "envpool"]}
             for _ in range(args.rounds):
                 for k, envs in variants.items():
                     rates[k].append(vector_round(envs, actions))
+                if halves:
+                    rates["free"].append(free_round(halves, actions))
                 if envpool is not None:
                     rates["envpool"].append(envpool.round(env_id, n, len(actions)))
-            for envs in variants.values():
+            for envs in [*variants.values(), *halves]:
                 envs.close()
             med = {k: float(np.median(v)) if v else float("nan") for k, v in rates.items()}
             two_one = float(np.median(np.array(rates["two"]) / np.array(rates["one"])))
             ep = f"{med['envpool']:.0f}" if rates["envpool"] else "–"
             vs_ep = f"{np.median(np.array(rates['two']) / np.array(rates['envpool'])):.2f}×" if rates["envpool"] else "–"
             asyn = f"{med['async']:.0f}" if "async" in med else "–"
+            free = f"{np.median(np.array(rates['free']) / np.array(rates['one'])):.2f}×" if rates["free"] else "–"
             print(
-                f"| {env_id} | {n} | {med['one']:.0f} | {med['two']:.0f} | {two_one:.2f}× | {med['sync']:.0f} | {asyn} | {ep} | {vs_ep} |",
+                f"| {env_id} | {n} | {med['one']:.0f} | {med['two']:.0f} | {two_one:.2f}× | {free} | {med['sync']:.0f} | {asyn} | {ep} | {vs_ep} |",
                 flush=True,
             )
     if envpool is not None:
