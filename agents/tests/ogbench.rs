@@ -71,6 +71,37 @@ fn state_play_data_trains_a_singletask_agent_with_ogbench_success() {
     // Relabelled rewards are in {-1, 0} for one cube, so the critic's targets are small.
     assert!(s.last_metrics["stats/target_mean"].abs() < 5.0, "{:?}", s.last_metrics);
 
+    // `nspg eval` on the run: its task by default (one fixed task), success ×100 per episode;
+    // on the goal-conditioned id, OGBench's five evaluation tasks (or those asked for).
+    let eval = |env: Option<&str>, tasks: Option<Vec<usize>>| {
+        nspg_agents::cmd::eval::evaluate_policy(&nspg_agents::cmd::eval::EvalArgs {
+            policy: run.clone(),
+            env: env.map(str::to_string),
+            env_kwargs: None,
+            episodes: 2,
+            seed: 3,
+            tasks,
+            video: None,
+            json: false,
+        })
+    };
+    let r = eval(None, None).expect("eval the run");
+    assert_eq!(
+        (r.env.as_str(), r.protocol, r.episodes),
+        ("cube-single-singletask-task2-v0", nspg_agents::cmd::eval::Protocol::SuccessRate, 2)
+    );
+    assert_eq!(r.tasks.len(), 1);
+    assert!(r.scores.iter().all(|s| *s == 0.0 || *s == 100.0), "{:?}", r.scores);
+    let r = eval(Some("cube-single-v0"), None).expect("eval over the five tasks");
+    assert_eq!(r.tasks.iter().map(|t| t.task).collect::<Vec<_>>(), (1..=5).map(Some).collect::<Vec<_>>());
+    assert_eq!(r.episodes, 10);
+    let r = eval(Some("cube-single-v0"), Some(vec![4, 2])).expect("eval two tasks");
+    assert_eq!(r.tasks.iter().map(|t| t.task).collect::<Vec<_>>(), vec![Some(4), Some(2)]);
+    let e = format!("{:#}", eval(Some("cube-single-v0"), Some(vec![9])).expect_err("task 9"));
+    assert!(e.contains("task_id") && e.contains('9'), "{e}");
+    let e = format!("{:#}", eval(None, Some(vec![1])).expect_err("a singletask id fixes its task"));
+    assert!(e.contains("singletask"), "{e}");
+
     // Play data has no rewards: a task that is not singletask is an error naming the fix.
     let cfg = tiny("cube-single-v0", &data, false);
     let e = format!("{:#}", train(&cfg, &dir.path().join("r2"), TrainOptions { quiet: true, ..Default::default() }).expect_err("no task"));

@@ -14,8 +14,16 @@ use sac::SacPolicy;
 /// Loads a policy from `path`: a SAC snapshot (`sac.json` + `actor.ot`), or a `nspg train` run
 /// or checkpoint directory.
 pub fn load_any(path: &Path) -> anyhow::Result<Box<dyn Policy>> {
+    load_any_with(path, true)
+}
+
+/// As [`load_any`]; a SAC snapshot acts with tanh(mean) unless `stochastic` (evaluation's
+/// convention; a behaviour policy samples).
+pub fn load_any_with(path: &Path, stochastic: bool) -> anyhow::Result<Box<dyn Policy>> {
     if SacPolicy::is_sac_policy(path) || path.join("sac.json").is_file() {
-        Ok(Box::new(SacPolicy::load(path)?))
+        let mut p = SacPolicy::load(path)?;
+        p.stochastic = stochastic;
+        Ok(Box::new(p))
     } else if path.join("tensors.ot").is_file() || path.join("checkpoints").is_dir() {
         Ok(Box::new(load_policy(path)?))
     } else {

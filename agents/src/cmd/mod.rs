@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod dataset;
+pub mod eval;
 pub mod list;
 pub mod model;
 pub mod quickstart;
@@ -26,6 +27,8 @@ pub enum Command {
     Train(train::TrainArgs),
     /// The paper's toy example: figure, estimator check, NSAC/DAC/BC high-mode shares.
     Toy(toy::ToyArgs),
+    /// Evaluate a saved policy (a train run or checkpoint, a SAC snapshot) with the task's protocol.
+    Eval(eval::EvalArgs),
     /// Record an episode (random actions, or a trained agent's) as a GIF or a PNG sequence.
     Render(render::RenderArgs),
     /// Train a SAC behaviour policy online; a snapshot per evaluation goes to OUT/policies/.
@@ -54,6 +57,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Rollout(a) => rollout::run(&a),
         Command::Train(a) => train::run(a),
         Command::Toy(a) => toy::run(&a),
+        Command::Eval(a) => eval::run(&a),
         Command::Render(a) => render::run(&a),
         Command::Sac(a) => sac::run(&a),
         Command::Dataset { what } => dataset::run(what),

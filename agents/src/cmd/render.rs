@@ -60,9 +60,15 @@ pub struct RenderSummary {
 
 /// Runs one episode (random actions, or the evaluation actions of `--policy`) and records every frame.
 pub fn record_episode(args: &RenderArgs) -> anyhow::Result<(Vec<Image>, f64)> {
-    let policy = args.policy.as_deref().map(crate::behaviour::load_any).transpose()?;
+    record_episode_with(args, &ResetOptions::default(), true)
+}
+
+/// As [`record_episode`], with reset options (an OGBench `task_id`); a SAC snapshot acts with
+/// tanh(mean) unless `stochastic`.
+pub fn record_episode_with(args: &RenderArgs, options: &ResetOptions, stochastic: bool) -> anyhow::Result<(Vec<Image>, f64)> {
+    let policy = args.policy.as_deref().map(|p| crate::behaviour::load_any_with(p, stochastic)).transpose()?;
     let mut env = make(&args.env, &args.kwargs)?;
-    let (mut obs, _) = env.reset(Some(args.seed), &ResetOptions::default())?;
+    let (mut obs, _) = env.reset(Some(args.seed), options)?;
     if let Some(path) = &args.init_state {
         env.set_state(&crate::cmd::rollout::read_state(path)?)?;
         obs = env.observation();

@@ -8,7 +8,7 @@
 
 pub mod policy;
 
-use nspg_envs::{DType, Env, InfoValue, VectorEnv, make, normalized_score};
+use nspg_envs::{DType, Env, InfoValue, ResetOptions, VectorEnv, make, normalized_score};
 use tch::{Device, Kind, Tensor};
 
 use crate::algo::agent::DiffusionAgent;
@@ -95,6 +95,45 @@ fn flag(v: &InfoValue) -> Option<bool> {
 /// [`Policy`], stepped by the native vector env (finished episodes stay finished); observations
 /// go to `device`. The score is the mean return, or the success rate where the env reports one.
 pub fn evaluate_envs(agent: &dyn Policy, envs: Vec<Box<dyn Env>>, seed: u64, device: Device) -> anyhow::Result<EvalResult> {
+    Ok(run_episodes(agent, envs, seed, &ResetOptions::default(), device, &mut || ())?.summary())
+}
+
+/// The per-episode outcomes of an evaluation, in episode order.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct Episodes {
+    /// Undiscounted returns.
+    pub returns: Vec<f64>,
+    /// Lengths in steps.
+    pub lengths: Vec<usize>,
+    /// `info["success"]` at each episode's final step, where the env reports it.
+    pub success: Vec<Option<bool>>,
+}
+
+impl Episodes {
+    /// The mean return, length and success rate (success only if every episode reported it).
+    pub fn summary(&self) -> EvalResult {
+        let n = self.returns.len().max(1) as f64;
+        let success_rate = (!self.success.is_empty() && self.success.iter().all(Option::is_some))
+            .then(|| self.success.iter().filter(|s| **s == Some(true)).count() as f64 / n);
+        EvalResult {
+            mean_return: self.returns.iter().sum::<f64>() / n,
+            normalized_score: None,
+            mean_length: self.lengths.iter().sum::<usize>() as f64 / n,
+            success_rate,
+        }
+    }
+}
+
+/// As [`evaluate_envs`], resetting with `options` (an OGBench `task_id`), calling `on_done`
+/// once per finished episode, and returning every episode's outcome.
+pub fn run_episodes(
+    agent: &dyn Policy,
+    envs: Vec<Box<dyn Env>>,
+    seed: u64,
+    options: &ResetOptions,
+    device: Device,
+    on_done: &mut dyn FnMut(),
+) -> anyhow::Result<Episodes> {
     let episodes = envs.len();
     anyhow::ensure!(episodes > 0, "no evaluation episodes");
     let threads = std::thread::available_parallelism().map_or(1, usize::from);
@@ -126,9 +165,9 @@ pub fn evaluate_envs(agent: &dyn Policy, envs: Vec<Box<dyn Env>>, seed: u64, dev
     let mut obs_f = vec![0.0f64; if pixels { 0 } else { episodes * d }];
     let mut obs_u = vec![0u8; if pixels { episodes * d } else { 0 }];
     if pixels {
-        venv.reset(&seeds, &mut obs_u)?;
+        venv.reset_with(&seeds, options, &mut obs_u)?;
     } else {
-        venv.reset(&seeds, &mut obs_f)?;
+        venv.reset_with(&seeds, options, &mut obs_f)?;
     }
     let mut stacks = pixels.then(|| FrameStacks::new(episodes, stack, d, &obs_u));
     let mut alive: Vec<bool> = vec![true; episodes];
@@ -162,15 +201,9 @@ pub fn evaluate_envs(agent: &dyn Policy, envs: Vec<Box<dyn Env>>, seed: u64, dev
             if s.terminated[i] || s.truncated[i] {
                 alive[i] = false;
                 success[i] = s.info[i].get("success").and_then(flag);
+                on_done();
             }
         }
     }
-    let n = episodes as f64;
-    let success_rate = success.iter().all(Option::is_some).then(|| success.iter().filter(|s| **s == Some(true)).count() as f64 / n);
-    Ok(EvalResult {
-        mean_return: returns.iter().sum::<f64>() / n,
-        normalized_score: None,
-        mean_length: lengths.iter().sum::<usize>() as f64 / n,
-        success_rate,
-    })
+    Ok(Episodes { returns, lengths, success })
 }
