@@ -41,6 +41,8 @@ fn quickstart_writes_datasets_and_a_report() {
         md.contains("hopper-random-v2") && md.contains("hopper-medium-v2") && md.contains("steps/s") && md.contains("final score"),
         "{md}"
     );
+    // No env speed figures from a run this short: the report points to the benchmark instead.
+    assert!(!md.contains("raw mj_step bound") && md.contains("nspg bench envs"), "{md}");
     // The medium data comes from the committed SAC snapshot, which the quickstart also writes out.
     assert!(dir.path().join("behaviour/hopper-sac-medium/actor.ot").is_file());
     let medium = nspg_datasets::read_arrays(&dir.path().join("hopper-medium-v2_sac.hdf5")).expect("medium dataset");

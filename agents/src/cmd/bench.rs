@@ -169,6 +169,9 @@ fn interleaved<T: Task>(
     Ok((n / t_ours, n / t_raw))
 }
 
+/// The fewest steps per measurement `nspg bench envs` accepts.
+pub const MIN_BENCH_STEPS: usize = 2000;
+
 /// Benchmarks the v5 locomotion envs and the named OGBench ids (`ids` filters the locomotion
 /// ones; empty = all four; OGBench ids run only when named).
 pub fn bench_envs(ids: &[String], steps: usize, repeats: usize, with_gymnasium: bool) -> anyhow::Result<Vec<EnvBenchRow>> {
@@ -652,7 +655,13 @@ pub enum BenchCommand {
 pub fn run(what: BenchCommand) -> anyhow::Result<()> {
     match what {
         BenchCommand::Envs { env, steps, repeats, no_reference, json } => {
-            let rows = bench_envs(&env, steps, repeats.max(1), !no_reference)?;
+            // Shorter runs give figures that mean nothing on a shared machine (an env faster
+            // than its own raw bound); refuse them rather than print them.
+            anyhow::ensure!(
+                steps >= MIN_BENCH_STEPS && repeats >= 3,
+                "--steps {steps} --repeats {repeats}: too short to mean anything; use at least --steps {MIN_BENCH_STEPS} --repeats 3"
+            );
+            let rows = bench_envs(&env, steps, repeats, !no_reference)?;
             print!("{}", env_table(&rows));
             if let Some(path) = json {
                 crate::cmd::write_json(&path, &rows)?;

@@ -169,7 +169,6 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
         let _ = writeln!(train_md, "- learning curves: `{}`", run_dir.join("curves.png").display());
         train_json = serde_json::to_value(&summary)?;
     }
-    let bench = crate::cmd::bench::bench_envs(&[], 2000, 1, false)?;
     let mut md = String::from("# nspg quickstart report\n\n## Datasets\n\n");
     md += "D4RL layout (HDF5: observations, actions, rewards, terminals, timeouts, infos/qpos, infos/qvel), made by `nspg dataset generate`: uniform random actions for the four envs, and the committed SAC behaviour policy for hopper-medium-v2.\n\n";
     md += "| env | transitions | episodes | mean return | D4RL score | file |\n|---|---|---|---|---|---|\n";
@@ -179,10 +178,11 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
             writeln!(md, "| {} | {} | {} | {:.1} | {score} | {} |", s.env, s.transitions, s.episodes, s.mean_return, s.dataset.display());
     }
     md += &train_md;
-    md += "\n## Env speed (one short run, no reference; see `nspg bench envs`)\n\n";
-    md += &crate::cmd::bench::env_table(&bench);
+    // No env speed table here: a run short enough for a quickstart gives figures that mean
+    // nothing on a shared machine (seen: faster than the raw bound). The benchmarks measure it.
+    md += "\n## Env speed\n\nNot measured here: `nspg bench envs` times the envs against the raw `mj_step` bound and Gymnasium, interleaved over repeated runs (README, Benchmarks).\n";
     std::fs::write(out_dir.join("report.md"), &md)?;
-    let json = serde_json::json!({"datasets": summaries, "training": train_json, "bench": bench});
+    let json = serde_json::json!({"datasets": summaries, "training": train_json});
     std::fs::write(out_dir.join("report.json"), serde_json::to_string_pretty(&json)?)?;
     Ok(md)
 }
