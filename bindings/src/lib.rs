@@ -737,6 +737,11 @@ fn read_arrays<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound
 #[pyfunction]
 fn qlearning_dataset<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
     let t = py.detach(|| nspg_datasets::read_arrays(&path).and_then(|f| nspg_datasets::d4rl::qlearning(&path, &f))).map_err(dataset_err)?;
+    transitions_dict(py, t)
+}
+
+/// The Python dict of a qlearning dataset.
+fn transitions_dict<'py>(py: Python<'py>, t: nspg_datasets::d4rl::Transitions) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let (n, o, a) = (t.len(), t.obs_dim, t.act_dim);
     d.set_item("observations", PyArray1::from_vec(py, t.observations).reshape([n, o])?)?;
@@ -746,6 +751,42 @@ fn qlearning_dataset<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult
     d.set_item("terminals", PyArray1::from_vec(py, t.terminals))?;
     d.set_item("episode_ends", PyArray1::from_vec(py, t.episode_ends))?;
     Ok(d)
+}
+
+/// `d4rl.qlearning_dataset` of a dataset given as a dict of arrays (float64/32, bool, int64,
+/// uint8; the Python side converts other dtypes), as `env.get_dataset()` returns it.
+#[pyfunction]
+fn qlearning_arrays<'py>(py: Python<'py>, arrays: Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+    use nspg_datasets::Array;
+    let mut f = BTreeMap::new();
+    for (k, v) in arrays.iter() {
+        let key: String = k.extract()?;
+        let a = if let Ok(x) = v.cast::<PyArrayDyn<f64>>() {
+            Array::F64(x.readonly().as_array().to_owned())
+        } else if let Ok(x) = v.cast::<PyArrayDyn<f32>>() {
+            Array::F32(x.readonly().as_array().to_owned())
+        } else if let Ok(x) = v.cast::<PyArrayDyn<bool>>() {
+            Array::Bool(x.readonly().as_array().to_owned())
+        } else if let Ok(x) = v.cast::<PyArrayDyn<i64>>() {
+            Array::I64(x.readonly().as_array().to_owned())
+        } else if let Ok(x) = v.cast::<PyArrayDyn<u8>>() {
+            Array::U8(x.readonly().as_array().to_owned())
+        } else {
+            continue; // strings and other objects (D4RL's metadata), as the file readers skip them
+        };
+        f.insert(key, a);
+    }
+    let t = py.detach(|| nspg_datasets::d4rl::qlearning(std::path::Path::new("the dataset dict"), &f)).map_err(dataset_err)?;
+    transitions_dict(py, t)
+}
+
+/// D4RL's `env.get_dataset()` for `env_id`: the file at `path`, else `<env_id>.hdf5` (or `.npz`)
+/// in `$NSPG_DATA_DIR` (default `~/.nspg/datasets`), checked as D4RL checks it. No download.
+#[pyfunction]
+#[pyo3(signature = (env_id, path=None))]
+fn get_dataset<'py>(py: Python<'py>, env_id: &str, path: Option<std::path::PathBuf>) -> PyResult<Bound<'py, PyDict>> {
+    let arrays = py.detach(|| nspg_datasets::d4rl::get_dataset(env_id, path.as_deref())).map_err(dataset_err)?;
+    arrays_to_dict(py, arrays)
 }
 
 /// A dict of NumPy arrays from the suite's arrays.
@@ -844,6 +885,8 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(normalized_score, m)?)?;
     m.add_function(wrap_pyfunction!(read_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(qlearning_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(qlearning_arrays, m)?)?;
+    m.add_function(wrap_pyfunction!(get_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset_info, m)?)?;
     m.add_function(wrap_pyfunction!(ogbench_load, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;

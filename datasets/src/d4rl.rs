@@ -6,6 +6,53 @@ use std::path::Path;
 
 use crate::{Array, DatasetError, Result};
 
+/// The environment variable naming the folder where [`dataset_path`] looks for `<id>.hdf5`.
+pub const DATA_DIR_VAR: &str = "NSPG_DATA_DIR";
+
+/// The file D4RL's `env.get_dataset()` reads for `id`: `path` when given, else `<id>.hdf5` (or
+/// `<id>.npz`) in `$NSPG_DATA_DIR`, default `~/.nspg/datasets`. Nothing is downloaded: a file
+/// that is not there is an error naming the paths tried and how to make one.
+pub fn dataset_path(id: &str, path: Option<&Path>) -> Result<std::path::PathBuf> {
+    if let Some(p) = path {
+        return if p.is_file() {
+            Ok(p.to_path_buf())
+        } else {
+            Err(DatasetError::Io { path: p.to_path_buf(), source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file") })
+        };
+    }
+    let dir = match std::env::var_os(DATA_DIR_VAR) {
+        Some(d) if !d.is_empty() => std::path::PathBuf::from(d),
+        _ => std::env::var_os("HOME").map_or_else(|| std::path::PathBuf::from("."), std::path::PathBuf::from).join(".nspg/datasets"),
+    };
+    dataset_path_in(id, &dir)
+}
+
+/// `<id>.hdf5` (else `<id>.npz`) in `dir`, or the error [`dataset_path`] gives.
+pub fn dataset_path_in(id: &str, dir: &Path) -> Result<std::path::PathBuf> {
+    let tried: Vec<std::path::PathBuf> = ["hdf5", "npz"].iter().map(|ext| dir.join(format!("{id}.{ext}"))).collect();
+    tried.iter().find(|p| p.is_file()).cloned().ok_or_else(|| DatasetError::Io {
+        path: tried[0].clone(),
+        source: std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            format!(
+                "no dataset for {id} (looked for {} and {}; set {DATA_DIR_VAR} to the folder that holds them, or make one with `nspg dataset generate --env {id} --out {}`; nothing is downloaded)",
+                tried[0].display(),
+                tried[1].display(),
+                tried[0].display()
+            ),
+        ),
+    })
+}
+
+/// D4RL's `env.get_dataset()`: every array of [`dataset_path`]'s file, checked as D4RL checks
+/// it (`observations`, `actions`, `rewards`, `terminals` present with equal lengths).
+pub fn get_dataset(id: &str, path: Option<&Path>) -> Result<BTreeMap<String, Array>> {
+    let path = dataset_path(id, path)?;
+    let arrays = crate::read_arrays(&path)?;
+    qlearning(&path, &arrays)?;
+    Ok(arrays)
+}
+
 /// Transitions (s, a, r, s', terminal) as flat float32 rows, with the episode boundaries.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Transitions {

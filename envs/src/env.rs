@@ -138,6 +138,11 @@ pub struct EnvSpec {
 pub trait Env: Send + std::fmt::Debug {
     /// The registration facts.
     fn spec(&self) -> &EnvSpec;
+    /// D4RL's `get_normalized_score`: (return − random) / (expert − random) as a fraction (D4RL's
+    /// scripts print it ×100), for ids with D4RL reference scores (`*-v2`, AntMaze); else None.
+    fn get_normalized_score(&self, episode_return: f64) -> Option<f64> {
+        self.spec().ref_scores.map(|(lo, hi)| (episode_return - lo) / (hi - lo))
+    }
     /// The observation space.
     fn observation_space(&self) -> &BoxSpace;
     /// The action space.

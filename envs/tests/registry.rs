@@ -126,3 +126,19 @@ fn unknown_ids_and_keywords_name_the_valid_ones() {
         assert!(msg.contains("no_such_kwarg") && msg.contains(id), "{id}: {msg}");
     }
 }
+
+#[test]
+fn d4rl_ids_give_d4rls_normalised_score_as_a_fraction() {
+    let env = nspg_envs::make("hopper-medium-v2", &Value::Null).expect("make");
+    let (lo, hi) = nspg_envs::registration("hopper-medium-v2").expect("reg").ref_scores.expect("scores");
+    assert_eq!(env.get_normalized_score(hi), Some(1.0));
+    assert_eq!(env.get_normalized_score(lo), Some(0.0));
+    let x = 1234.5;
+    assert_eq!(env.get_normalized_score(x), Some((x - lo) / (hi - lo)));
+    // The CLI's score is the same ×100.
+    let cli = nspg_envs::normalized_score("hopper-medium-v2", x).expect("score").expect("some");
+    assert!((cli - 100.0 * (x - lo) / (hi - lo)).abs() < 1e-9);
+    let maze = nspg_envs::make("antmaze-umaze-v2", &Value::Null).expect("antmaze");
+    assert_eq!(maze.get_normalized_score(1.0), Some(1.0));
+    assert_eq!(nspg_envs::make("Hopper-v5", &Value::Null).expect("v5").get_normalized_score(1.0), None);
+}

@@ -25,15 +25,34 @@ def load(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     return _core.read_arrays(os.fspath(path))
 
 
-def qlearning_dataset(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """``d4rl.qlearning_dataset`` of the file at ``path`` (``terminate_on_end=False``).
+def qlearning_dataset(env_or_path: Any, dataset: dict[str, np.ndarray] | None = None, **kwargs: Any) -> dict[str, np.ndarray]:
+    """``d4rl.qlearning_dataset`` (``terminate_on_end=False``) of a file, or of an env's dataset.
 
-    Row i pairs with row i + 1; rows with ``timeouts`` set and the last row are dropped. With a
-    ``next_observations`` array every row is kept. Returns float32 ``observations``, ``actions``,
-    ``next_observations``, ``rewards`` and bool ``terminals``, plus ``episode_ends`` (terminal,
-    timeout or discontinuity) for splitting trajectories. Actions are the file's, not clipped.
+    ``qlearning_dataset(path)`` reads the file at ``path``. ``qlearning_dataset(env, dataset=None,
+    **kwargs)`` is D4RL's form: ``dataset`` (a dict as ``get_dataset`` returns) or else
+    ``env.unwrapped.get_dataset(**kwargs)``. Row i pairs with row i + 1; rows with ``timeouts``
+    set and the last row are dropped. With a ``next_observations`` array every row is kept.
+    Returns float32 ``observations``, ``actions``, ``next_observations``, ``rewards`` and bool
+    ``terminals``, plus ``episode_ends`` (terminal, timeout or discontinuity) for splitting
+    trajectories. Actions are the file's, not clipped.
     """
-    return _core.qlearning_dataset(os.fspath(path))
+    if isinstance(env_or_path, (str, os.PathLike)):
+        if dataset is not None or kwargs:
+            raise TypeError("qlearning_dataset(path) takes no dataset or keyword arguments")
+        return _core.qlearning_dataset(os.fspath(env_or_path))
+    if dataset is None:
+        unwrapped = getattr(env_or_path, "unwrapped", env_or_path)
+        if not hasattr(unwrapped, "get_dataset"):
+            raise TypeError(f"qlearning_dataset takes a path or an env with get_dataset(), not {type(env_or_path).__name__}")
+        dataset = unwrapped.get_dataset(**kwargs)
+    return _core.qlearning_arrays({k: _supported(v) for k, v in dataset.items() if isinstance(v, np.ndarray)})
+
+
+def _supported(a: np.ndarray) -> np.ndarray:
+    """The array in a dtype the Rust reader takes (f8, f4, bool, i8, u1); other ints as int64."""
+    if a.dtype in (np.float64, np.float32, np.bool_, np.int64, np.uint8) or a.dtype.kind not in "iuf":
+        return a
+    return a.astype(np.int64 if a.dtype.kind in "iu" else np.float64)
 
 
 def info(path: str | os.PathLike[str], format: str | None = None) -> dict[str, Any]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from typing import Any
 
 import gymnasium as gym
@@ -75,6 +77,26 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
         """Restores :meth:`full_state` (a subset of its keys; ``qpos`` and ``qvel`` required); a
         wrong key or length is a ``ValueError`` naming it, and nothing moves."""
         self._env.set_full_state(dict(state))
+
+    def get_normalized_score(self, score: float) -> float:
+        """D4RL's normalised score of an episode return, as a fraction (D4RL's scripts print it
+        ×100; ``nspg eval`` does): ``(score - random) / (expert - random)`` with D4RL's
+        reference returns. Only ids with reference scores have one (``*-v2``, AntMaze)."""
+        ref = _core.registration(self.env_id)["ref_scores"]
+        if ref is None:
+            raise ValueError(f"{self.env_id} has no D4RL reference scores (the *-v2 and antmaze ids have them)")
+        lo, hi = ref
+        return (float(score) - lo) / (hi - lo)
+
+    def get_dataset(self, path: str | os.PathLike[str] | None = None, h5path: str | os.PathLike[str] | None = None) -> dict[str, np.ndarray]:
+        """D4RL's ``env.get_dataset()``: the arrays of a local file, keys as D4RL's (``observations``,
+        ``actions``, ``rewards``, ``terminals``, ``timeouts``, ``infos/qpos``, ...). ``path`` (or
+        D4RL's ``h5path``) names the file; without it, ``<id>.hdf5`` (or ``.npz``) in the folder
+        ``$NSPG_DATA_DIR`` (default ``~/.nspg/datasets``). Nothing is downloaded: a missing file is
+        a ``FileNotFoundError`` naming the paths tried and how to make one
+        (``nspg dataset generate``)."""
+        chosen = path if path is not None else h5path
+        return _core.get_dataset(self.env_id, None if chosen is None else os.fspath(chosen))
 
     def _get_obs(self) -> np.ndarray:
         """The observation of the current state (as Gymnasium's ``MujocoEnv._get_obs``)."""
