@@ -338,6 +338,27 @@ impl RustEnv {
         self.env_mut().set_state(&state).map_err(env_err)
     }
 
+    /// The compiled model as `.mjb` bytes (for `mujoco.MjModel`), or None.
+    fn model_mjb<'py>(&mut self, py: Python<'py>) -> Option<Bound<'py, pyo3::types::PyBytes>> {
+        self.env_mut().model_mjb().map(|b| pyo3::types::PyBytes::new(py, &b))
+    }
+
+    /// Copies the env's `mjData` into the Python `mujoco.MjData` at `data_address` (its
+    /// `_address`), made for the `mujoco.MjModel` at `model_address`; False if their sizes differ.
+    /// Private to `NspgEnv.data`, which passes the addresses of objects it owns.
+    fn _copy_data_into(&mut self, model_address: usize, data_address: usize) -> bool {
+        let env = self.env_mut();
+        // SAFETY: the Python side passes `_address` of a live MjModel it loaded from this env's
+        // `.mjb` and of an MjData made for it, both held by the env object for this call (the GIL
+        // is held, so no other Python code touches them); sizes are checked before copying.
+        unsafe { env.copy_data_into(model_address as *const _, data_address as *mut _) }
+    }
+
+    /// `mj_getState(mjSTATE_INTEGRATION)` of the current data (float64), or None.
+    fn physics_state<'py>(&mut self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.env_mut().physics_state().map(|v| PyArray1::from_vec(py, v))
+    }
+
     /// Every array an exact replay needs (`Env::full_state`), as a dict of float64 arrays.
     fn full_state<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);

@@ -178,6 +178,27 @@ pub trait Env: Send + std::fmt::Debug {
     }
     /// The current observation, computed from the current state (pixel envs: the last frame).
     fn observation(&self) -> Observation;
+    /// The compiled model as MuJoCo's binary `.mjb` bytes (for Python's `mujoco.MjModel` of the
+    /// same model); None for envs without a MuJoCo model.
+    fn model_mjb(&self) -> Option<Vec<u8>> {
+        None
+    }
+    /// `mj_getState(mjSTATE_INTEGRATION)` of the current data: everything `mj_setState` needs
+    /// to rebuild it (then `mj_forward` for the derived quantities); None without a model.
+    fn physics_state(&self) -> Option<Vec<f64>> {
+        None
+    }
+    /// Copies the env's whole `mjData` (derived quantities as the last step left them) into
+    /// `dest` with `mj_copyData`, after checking that `dest_model`'s sizes equal this env's
+    /// model's; false when they differ or the env has no model.
+    ///
+    /// # Safety
+    /// `dest_model` and `dest` must point to a live `mjModel` and an `mjData` made for it (for
+    /// example Python's `mujoco.MjModel` loaded from [`Env::model_mjb`] and an `MjData` of it),
+    /// and nothing else may use `dest` during the call.
+    unsafe fn copy_data_into(&self, _dest_model: *const mujoco_rs::mujoco_c::mjModel, _dest: *mut mujoco_rs::mujoco_c::mjData) -> bool {
+        false
+    }
     /// Renders an RGB frame (H×W×3 bytes, top row first) of the current state with the env's
     /// camera and size (Gymnasium's `render()` in `rgb_array` mode).
     fn render(&mut self) -> Result<Image> {

@@ -328,6 +328,46 @@ impl<T: Task> Env for MujocoEnv<T> {
         State { qpos: self.physics.data().qpos().to_vec(), qvel: self.physics.data().qvel().to_vec() }
     }
 
+    fn model_mjb(&self) -> Option<Vec<u8>> {
+        let m = self.physics.model();
+        let mut buf = vec![0u8; m.size()];
+        m.save_to_buffer(&mut buf).ok().map(|()| buf)
+    }
+
+    fn physics_state(&self) -> Option<Vec<f64>> {
+        let spec = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as u32;
+        let mut out = vec![0.0; self.physics.model().state_size(spec)];
+        let n = self.physics.data().try_read_state_into(spec, &mut out).ok()?;
+        out.truncate(n);
+        Some(out)
+    }
+
+    unsafe fn copy_data_into(&self, dest_model: *const mujoco_rs::mujoco_c::mjModel, dest: *mut mujoco_rs::mujoco_c::mjData) -> bool {
+        let m = self.physics.model().ffi();
+        if dest_model.is_null() || dest.is_null() {
+            return false;
+        }
+        // SAFETY: the caller guarantees a live model; only its size fields are read.
+        let other = unsafe { &*dest_model };
+        let same = m.nq == other.nq
+            && m.nv == other.nv
+            && m.nu == other.nu
+            && m.na == other.na
+            && m.nbody == other.nbody
+            && m.nmocap == other.nmocap
+            && m.nuserdata == other.nuserdata
+            && m.nsensordata == other.nsensordata
+            && m.nplugin == other.nplugin
+            && m.nbuffer == other.nbuffer
+            && m.narena == other.narena;
+        if same {
+            // SAFETY: `dest` was made for a model of these sizes (checked above; the caller
+            // guarantees it is live and unaliased); the source is this env's own data.
+            unsafe { mujoco_rs::mujoco_c::mj_copyData(dest, m, self.physics.data().ffi()) };
+        }
+        same
+    }
+
     fn full_state(&self) -> Vec<(String, Vec<f64>)> {
         let d = self.physics.data();
         let mut out = vec![

@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 import os
-
+import tempfile
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
+from gymnasium.envs.mujoco import MujocoEnv
 
 from nspg import _core
 from nspg._util import box, kwargs_json, reset_options, with_render_mode
 
 
-class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
+class NspgEnv(MujocoEnv):
     """Any env of the nspg registry (``env_id``) with Gymnasium's API.
 
     Keyword arguments are the reference env's (``ctrl_cost_weight``, ``healthy_z_range``, ...).
@@ -22,6 +24,15 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
     ``height``, ``camera_name``/``camera_id``, ``render_quality`` as for ``render()``); actions
     are float32 Boxes (any array-like is accepted and converted to float64).
     ``set_state(qpos, qvel)`` and ``state()`` exist as on Gymnasium's ``MujocoEnv``.
+
+    It is a ``gymnasium.envs.mujoco.MujocoEnv`` with that class's surface: ``model`` and ``data``
+    are real ``mujoco.MjModel`` / ``mujoco.MjData`` of the same compiled model, built on first
+    read and brought up to date from the Rust env's data only when read after a step
+    (``mj_copyData`` within the one libmujoco both use, then ``mj_rnePostConstraint`` as
+    Gymnasium's step calls it, so derived quantities are as Gymnasium's step leaves them), so
+    stepping pays nothing for them. They are read-only views of the Rust state: writes go through
+    ``set_state``. ``frame_skip``, ``init_qpos``, ``init_qvel``, ``get_body_com(name)`` and
+    ``state_vector()`` are MujocoEnv's.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
@@ -34,9 +45,13 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
         sp = self._env.spaces()
         self.observation_space = box(sp["observation"])
         self.action_space = box(sp["action"])
-        self.dt: float = self._env.dt
-        self.metadata = {**type(self).metadata, "render_fps": int(np.round(1.0 / self.dt))}
+        self._dt: float = self._env.dt
+        self.metadata = {**type(self).metadata, "render_fps": int(np.round(1.0 / self._dt))}
         self._rust_seeded = False
+        self._kwargs = dict(kwargs)
+        self._model: mujoco.MjModel | None = None
+        self._data: mujoco.MjData | None = None
+        self._data_fresh = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Starts an episode; a seed (or the first reset) reseeds the Rust generator from ``np_random``.
@@ -46,7 +61,8 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
         as ``info["goal_rendered"]`` (task mode). Any other option is a ``ValueError``.
         """
         task_id, render_goal = reset_options(options)
-        super().reset(seed=seed)
+        gym.Env.reset(self, seed=seed)  # not MujocoEnv.reset: the Rust env resets itself
+        self._data_fresh = False
         rseed = None
         if seed is not None or not self._rust_seeded:
             rseed = int(self.np_random.integers(2**63))
@@ -57,6 +73,7 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
         """One step; a wrong shape or a NaN/inf entry raises ``ValueError``."""
         # asarray(order="C") = ascontiguousarray without its 0-d → (1,) promotion, so errors show the
         # caller's shape.
+        self._data_fresh = False
         return self._env.step(np.asarray(action, dtype=np.float64, order="C"))
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -65,6 +82,7 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def set_state(self, qpos: Any, qvel: Any) -> None:
         """Sets ``qpos``/``qvel`` and recomputes derived quantities (``mj_forward``)."""
+        self._data_fresh = False
         self._env.set_state(np.ascontiguousarray(qpos, dtype=np.float64), np.ascontiguousarray(qvel, dtype=np.float64))
 
     def full_state(self) -> dict[str, np.ndarray]:
@@ -76,7 +94,70 @@ class NspgEnv(gym.Env[np.ndarray, np.ndarray]):
     def set_full_state(self, state: dict[str, Any]) -> None:
         """Restores :meth:`full_state` (a subset of its keys; ``qpos`` and ``qvel`` required); a
         wrong key or length is a ``ValueError`` naming it, and nothing moves."""
+        self._data_fresh = False
         self._env.set_full_state(dict(state))
+
+    @property
+    def dt(self) -> float:
+        """Seconds of simulated time per step (``model.opt.timestep * frame_skip``)."""
+        return self._dt
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The env's compiled model as a ``mujoco.MjModel`` (loaded from its ``.mjb`` on first read)."""
+        if self._model is None:
+            mjb = self._env.model_mjb()
+            if mjb is None:
+                raise AttributeError(f"{self.env_id} has no MuJoCo model")
+            with tempfile.NamedTemporaryFile(suffix=".mjb") as f:
+                f.write(mjb)
+                f.flush()
+                self._model = mujoco.MjModel.from_binary_path(f.name)
+        return self._model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """A ``mujoco.MjData`` of the current state (rebuilt from the Rust state when stale)."""
+        if self._data is None:
+            self._data = mujoco.MjData(self.model)
+        if not self._data_fresh:
+            # The Rust env's whole mjData (mj_copyData, same libmujoco), derived quantities as the
+            # last step left them, exactly as Gymnasium's data after its step.
+            if not self._env._copy_data_into(self.model._address, self._data._address):
+                raise RuntimeError(f"{self.env_id}: the MjData view does not match the Rust model's sizes")
+            # Gymnasium's MujocoEnv calls this after every mj_step (cacc, cfrc_int, cfrc_ext); the
+            # Rust envs only where their task reads it. Same inputs, so the same values.
+            mujoco.mj_rnePostConstraint(self.model, self._data)
+            self._data_fresh = True
+        return self._data
+
+    @property
+    def observation_structure(self) -> dict[str, int]:
+        """Gymnasium v5's ``observation_structure`` (how many entries of each kind the observation
+        holds) for the four v5 locomotion envs; other ids have none (``AttributeError``)."""
+        skipped = {"HalfCheetah-v5": 1, "Hopper-v5": 1, "Walker2d-v5": 1, "Ant-v5": 2}.get(self.env_id)
+        if skipped is None:
+            raise AttributeError(f"{self.env_id} has no observation_structure (Gymnasium's v5 locomotion envs have one)")
+        skipped *= int(bool(self._kwargs.get("exclude_current_positions_from_observation", True)))
+        out = {"skipped_qpos": skipped, "qpos": self.model.nq - skipped, "qvel": self.model.nv}
+        if self.env_id == "Ant-v5":
+            out["cfrc_ext"] = (self.model.nbody - 1) * 6 * int(bool(self._kwargs.get("include_cfrc_ext_in_observation", True)))
+        return out
+
+    @property
+    def frame_skip(self) -> int:
+        """MuJoCo steps per env step."""
+        return int(round(self._dt / self.model.opt.timestep))
+
+    @property
+    def init_qpos(self) -> np.ndarray:
+        """The model's ``qpos0`` (what Gymnasium's ``MujocoEnv`` stores as ``init_qpos``)."""
+        return self.model.qpos0.copy()
+
+    @property
+    def init_qvel(self) -> np.ndarray:
+        """Zeros of size ``nv`` (Gymnasium's ``init_qvel``)."""
+        return np.zeros(self.model.nv)
 
     def get_normalized_score(self, score: float) -> float:
         """D4RL's normalised score of an episode return, as a fraction (D4RL's scripts print it
