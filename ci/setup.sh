@@ -42,6 +42,8 @@ PY_PACKAGES=(
   "imageio>=2.14"
   # The OGBench reference of the manipulation parity tests (pulls dm_control and scipy).
   "ogbench==${OGBENCH_VERSION}"
+  # The Minari reference of bindings/tests/test_minari.py (create: DataCollector, pulls jax).
+  "minari[hdf5,create]==0.5.4"
 )
 # The stamp changes whenever the package list does, so an edit here re-installs.
 PY_STAMP_VALUE="$(printf '%s\n' "${PY_PACKAGES[@]}" | sha256sum | cut -c1-16)"

@@ -289,12 +289,40 @@ fn attr_text(attr: &h5::Attribute) -> Option<String> {
 /// attributes to an HDF5 file, atomically; `compress` stores the datasets deflated (level 4).
 pub fn write_hdf5(path: &Path, arrays: &[(&str, Array)], attrs: &[(&str, &str)], compress: bool) -> Result<()> {
     let tmp = TempFile::for_target(path)?;
-    write_into(tmp.path(), path, arrays, attrs, compress)?;
+    write_into(tmp.path(), path, arrays, attrs, &[], &[], compress)?;
     tmp.commit()
 }
 
-fn write_into(tmp: &Path, target: &Path, arrays: &[(&str, Array)], attrs: &[(&str, &str)], compress: bool) -> Result<()> {
+/// A numeric attribute of a group (Minari's per-episode `id`, `seed`, `rewards_sum`, ...).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NumAttr {
+    /// int64.
+    I64(i64),
+    /// float64.
+    F64(f64),
+}
+
+/// As [`write_hdf5`] without root attributes, plus (possibly empty) `groups` made as they are
+/// and numeric attributes on groups (`("episode_0", "id", NumAttr::I64(0))`).
+pub fn write_hdf5_groups(path: &Path, arrays: &[(&str, Array)], groups: &[&str], group_attrs: &[(&str, &str, NumAttr)]) -> Result<()> {
+    let tmp = TempFile::for_target(path)?;
+    write_into(tmp.path(), path, arrays, &[], groups, group_attrs, false)?;
+    tmp.commit()
+}
+
+fn write_into(
+    tmp: &Path,
+    target: &Path,
+    arrays: &[(&str, Array)],
+    attrs: &[(&str, &str)],
+    groups: &[&str],
+    group_attrs: &[(&str, &str, NumAttr)],
+    compress: bool,
+) -> Result<()> {
     let file = h5::File::create(tmp).map_err(|e| h5_err(target, "cannot create", e))?;
+    for g in groups {
+        ensure_group(&file, g).map_err(|e| h5_err(target, &format!("group '{g}'"), e))?;
+    }
     for (key, array) in arrays {
         let key = key.trim_start_matches('/');
         let (group_path, name) = match key.rsplit_once('/') {
@@ -311,6 +339,14 @@ fn write_into(tmp: &Path, target: &Path, arrays: &[(&str, Array)], attrs: &[(&st
         let v: VarLenUnicode = value.parse().map_err(|e| fmt_err(target, format!("attribute '{name}' is not a valid string: {e:?}")))?;
         let attr = file.new_attr::<VarLenUnicode>().shape(()).create(*name).map_err(|e| h5_err(target, name, e))?;
         attr.write_scalar(&v).map_err(|e| h5_err(target, name, e))?;
+    }
+    for (g, name, value) in group_attrs {
+        let group = ensure_group(&file, g).map_err(|e| h5_err(target, &format!("group '{g}'"), e))?;
+        let r = match value {
+            NumAttr::I64(x) => group.new_attr::<i64>().shape(()).create(*name).and_then(|a| a.write_scalar(x)),
+            NumAttr::F64(x) => group.new_attr::<f64>().shape(()).create(*name).and_then(|a| a.write_scalar(x)),
+        };
+        r.map_err(|e| h5_err(target, &format!("attribute '{g}/{name}'"), e))?;
     }
     file.close().map_err(|e| h5_err(target, "closing", e))?;
     Ok(())

@@ -29,7 +29,7 @@ impl DatasetFormat {
     /// Guesses the format from the file: HDF5 is D4RL; an npz with `rewards` is D4RL-laid-out;
     /// any other npz is OGBench.
     pub fn guess(path: &Path) -> Result<Self> {
-        if is_hdf5(path) {
+        if is_hdf5(path) || crate::minari::data_dir(path).is_some() {
             return Ok(DatasetFormat::D4rl);
         }
         let headers = read_npz_headers(path)?;
@@ -74,7 +74,9 @@ pub fn dataset_info(path: &Path, format: Option<DatasetFormat>) -> Result<Datase
 }
 
 fn d4rl_info(path: &Path, limits: &ReadLimits) -> Result<DatasetInfo> {
-    let (arrays, attributes) = if is_hdf5(path) {
+    let (arrays, attributes) = if crate::minari::data_dir(path).is_some() {
+        (crate::minari::read_minari(path)?, crate::minari::attributes(path)?)
+    } else if is_hdf5(path) {
         let c = crate::read_hdf5_with(path, limits)?;
         (c.arrays, c.attrs)
     } else {

@@ -14,6 +14,7 @@ pub mod d4rl;
 pub mod hdf5;
 pub mod info;
 pub mod limits;
+pub mod minari;
 mod npy;
 pub mod npz;
 pub mod npz_stream;
@@ -123,7 +124,8 @@ pub enum DatasetError {
 pub type Result<T> = std::result::Result<T, DatasetError>;
 
 /// Reads every array of a dataset file, `.npz` or HDF5 (told apart by the file's signature, not
-/// its name). HDF5 keys are dataset paths (`infos/qpos`), as D4RL's `get_dataset` gives them.
+/// its name), or of a Minari dataset folder (as D4RL's flat arrays, see [`minari`]). HDF5 keys
+/// are dataset paths (`infos/qpos`), as D4RL's `get_dataset` gives them.
 /// The limits are [`ReadLimits::from_env`]'s.
 pub fn read_arrays(path: &Path) -> Result<BTreeMap<String, Array>> {
     read_arrays_with(path, &ReadLimits::from_env(path)?)
@@ -131,5 +133,9 @@ pub fn read_arrays(path: &Path) -> Result<BTreeMap<String, Array>> {
 
 /// [`read_arrays`] under explicit limits.
 pub fn read_arrays_with(path: &Path, limits: &ReadLimits) -> Result<BTreeMap<String, Array>> {
+    // A Minari dataset (its folder, `data` folder or `main_data.hdf5`) reads as D4RL's arrays.
+    if minari::data_dir(path).is_some() {
+        return minari::read_minari(path);
+    }
     if is_hdf5(path) { Ok(read_hdf5_with(path, limits)?.arrays) } else { read_npz_with(path, limits) }
 }

@@ -418,7 +418,9 @@ impl Columns {
 pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
     let mut out = String::new();
     let _ = writeln!(out, "{}", path.display());
-    let (arrays, attrs, skipped) = if nspg_datasets::is_hdf5(path) {
+    let (arrays, attrs, skipped) = if nspg_datasets::minari::data_dir(path).is_some() {
+        (nspg_datasets::minari::read_minari(path)?, nspg_datasets::minari::attributes(path)?, Vec::new())
+    } else if nspg_datasets::is_hdf5(path) {
         let c = nspg_datasets::read_hdf5(path)?;
         (c.arrays, c.attrs, c.skipped)
     } else {

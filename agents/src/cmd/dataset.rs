@@ -27,6 +27,24 @@ pub enum DatasetCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Write a D4RL-style file as a Minari dataset (`ROOT/NAMESPACE/NAME-vN/data/`), which
+    /// `minari.load_dataset` reads with `MINARI_DATASETS_PATH=ROOT`.
+    Export {
+        /// The input file (.hdf5 or .npz with observations, actions, rewards, terminals).
+        file: PathBuf,
+        /// The target format (minari).
+        #[arg(long)]
+        to: String,
+        /// The datasets root (Minari's `MINARI_DATASETS_PATH`); the dataset folder is made in it.
+        #[arg(long)]
+        root: PathBuf,
+        /// The dataset id, NAMESPACE/NAME-vN (e.g. nspg/hopper-medium-v0).
+        #[arg(long)]
+        dataset_id: String,
+        /// The env id for the metadata's env_spec (default: the file's env_id attribute).
+        #[arg(long)]
+        env: Option<String>,
+    },
     /// Write the transitions training uses (d4rl.qlearning_dataset's arrays) as .npz.
     Qlearning {
         /// The input file (.hdf5 or .npz).
@@ -64,10 +82,53 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
                 print!("{}", describe(&file, env.as_deref())?);
             }
         }
+        DatasetCommand::Export { file, to, root, dataset_id, env } => {
+            anyhow::ensure!(to == "minari", "--to {to}: the export formats are: minari");
+            let s = export_minari(&file, &root, &dataset_id, env.as_deref())?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+        }
         DatasetCommand::Qlearning { file, out } => {
             let n = convert_qlearning(&file, &out)?;
             eprintln!("wrote {n} transitions to {}", out.display());
         }
     }
     Ok(())
+}
+
+/// The file's `env_id` attribute (HDF5 root attribute or npz record), if any.
+fn file_env_id(file: &std::path::Path) -> Option<String> {
+    let attrs = if nspg_datasets::is_hdf5(file) {
+        nspg_datasets::read_hdf5(file).ok()?.attrs
+    } else {
+        nspg_datasets::info::npz_attributes(file).ok()?
+    };
+    attrs.get("env_id").cloned()
+}
+
+/// `nspg dataset export --to minari`: reads `file`, writes the Minari dataset, reports it.
+pub fn export_minari(
+    file: &std::path::Path,
+    root: &std::path::Path,
+    dataset_id: &str,
+    env: Option<&str>,
+) -> anyhow::Result<nspg_datasets::minari::MinariExport> {
+    use anyhow::Context as _;
+    let arrays = nspg_datasets::read_arrays(file)?;
+    let env_id = env.map(str::to_string).or_else(|| file_env_id(file));
+    let facts = match env_id {
+        Some(id) => {
+            let reg = nspg_envs::registration(&id)?;
+            let made = nspg_envs::make(&id, &serde_json::Value::Null)?;
+            let space = made.action_space();
+            Some(nspg_datasets::minari::EnvFacts {
+                id: id.clone(),
+                max_episode_steps: Some(reg.max_episode_steps),
+                reward_threshold: reg.reward_threshold,
+                ref_scores: reg.ref_scores,
+                action_bounds: (space.low.clone(), space.high.clone()),
+            })
+        }
+        None => None,
+    };
+    nspg_datasets::minari::write_minari(&arrays, root, dataset_id, facts.as_ref()).with_context(|| format!("exporting {}", file.display()))
 }
