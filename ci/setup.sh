@@ -44,6 +44,10 @@ PY_PACKAGES=(
   "ogbench==${OGBENCH_VERSION}"
   # The Minari reference of bindings/tests/test_minari.py (create: DataCollector, pulls jax).
   "minari[hdf5,create]==0.5.4"
+  # ci/wheel.sh: auditwheel reports which manylinux policy the wheel meets; HDF5's bundled
+  # source needs CMake >= 3.26 (Debian 12 has 3.25) for the wheel's static-hdf5 feature.
+  "auditwheel>=6"
+  "cmake>=3.26,<4"
 )
 # The stamp changes whenever the package list does, so an edit here re-installs.
 PY_STAMP_VALUE="$(printf '%s\n' "${PY_PACKAGES[@]}" | sha256sum | cut -c1-16)"

@@ -19,3 +19,5 @@ NSPG_BIN="$ROOT/target/release/nspg" .venv/bin/python -m pytest -q -W ignore::De
 # nothing changed) and installs it like a user would (not editable).
 PATH="$ROOT/.venv/bin:$PATH" .venv/bin/python -m pip install -q --no-build-isolation ./bindings
 .venv/bin/python -m pytest -q bindings/tests
+# The Rust-free wheel, installed into a fresh virtualenv outside the repository (ci/wheel.sh).
+bash ci/wheel.sh

@@ -9,13 +9,17 @@ from typing import Any
 import gymnasium as gym
 import mujoco
 import numpy as np
-from gymnasium.envs.mujoco import MujocoEnv
+
+try:
+    from gymnasium.envs.mujoco import MujocoEnv as _Base
+except ImportError:  # gymnasium's MuJoCo module also imports imageio (the gymnasium[mujoco] extra)
+    _Base = gym.Env
 
 from nspg import _core
 from nspg._util import box, kwargs_json, reset_options, with_render_mode
 
 
-class NspgEnv(MujocoEnv):
+class NspgEnv(_Base):  # type: ignore[misc, valid-type]
     """Any env of the nspg registry (``env_id``) with Gymnasium's API.
 
     Keyword arguments are the reference env's (``ctrl_cost_weight``, ``healthy_z_range``, ...).
@@ -25,7 +29,9 @@ class NspgEnv(MujocoEnv):
     are float32 Boxes (any array-like is accepted and converted to float64).
     ``set_state(qpos, qvel)`` and ``state()`` exist as on Gymnasium's ``MujocoEnv``.
 
-    It is a ``gymnasium.envs.mujoco.MujocoEnv`` with that class's surface: ``model`` and ``data``
+    It is a ``gymnasium.envs.mujoco.MujocoEnv`` (when Gymnasium's MuJoCo module imports, which
+    needs ``imageio``: ``pip install "gymnasium[mujoco]"``; else a ``gymnasium.Env``) with that
+    class's surface either way: ``model`` and ``data``
     are real ``mujoco.MjModel`` / ``mujoco.MjData`` of the same compiled model, built on first
     read and brought up to date from the Rust env's data only when read after a step
     (``mj_copyData`` within the one libmujoco both use, then ``mj_rnePostConstraint`` as
@@ -143,6 +149,14 @@ class NspgEnv(MujocoEnv):
         if self.env_id == "Ant-v5":
             out["cfrc_ext"] = (self.model.nbody - 1) * 6 * int(bool(self._kwargs.get("include_cfrc_ext_in_observation", True)))
         return out
+
+    def get_body_com(self, body_name: str) -> np.ndarray:
+        """The position of body ``body_name`` (``data.body(name).xpos``), as MujocoEnv's."""
+        return self.data.body(body_name).xpos
+
+    def state_vector(self) -> np.ndarray:
+        """``qpos`` and ``qvel`` concatenated, as MujocoEnv's."""
+        return np.concatenate([self.data.qpos.flat, self.data.qvel.flat])
 
     @property
     def frame_skip(self) -> int:

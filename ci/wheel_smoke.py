@@ -1,0 +1,47 @@
+"""Smoke test of an installed nspg wheel in a fresh virtualenv (ci/wheel.sh): import, make, step,
+render headless, the native vector env, datasets (HDF5 and npz written and read), and the
+libmujoco the extension loaded is the mujoco wheel's."""
+
+import os
+import tempfile
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import nspg
+import nspg.datasets
+
+env = gym.make("nspg/Hopper-v5", render_mode="rgb_array", width=64, height=64)
+obs, _ = env.reset(seed=0)
+for _ in range(20):
+    obs, r, term, trunc, _ = env.step(env.action_space.sample())
+assert obs.shape == (11,) and np.isfinite(obs).all()
+frame = env.render()
+assert frame.shape == (64, 64, 3) and frame.dtype == np.uint8 and frame.any()
+# MujocoEnv's surface works without gymnasium[mujoco] too (the base is then gymnasium.Env).
+u = env.unwrapped
+assert u.data.qpos.shape == (6,) and u.get_body_com("torso").shape == (3,) and u.state_vector().shape == (12,)
+envs = gym.make_vec("nspg/HalfCheetah-v5", num_envs=4, num_threads=2)
+o, _ = envs.reset(seed=1)
+for _ in range(10):
+    o, *_ = envs.step(envs.action_space.sample())
+assert o.shape == (4, 17)
+# The extension's libmujoco is the one in site-packages/mujoco (no second copy in the wheel).
+maps = open("/proc/self/maps").read()
+libs = {line.split()[-1] for line in maps.splitlines() if "libmujoco.so" in line}
+assert libs and all(os.path.dirname(p) == os.path.dirname(mujoco.__file__) for p in libs), libs
+site = os.path.dirname(os.path.dirname(nspg.__file__))
+assert not [f for f in os.listdir(os.path.join(site, "nspg")) if "mujoco" in f or "hdf5" in f]
+# Datasets: a D4RL HDF5 file made by `nspg dataset generate` (beside this script) through the
+# statically linked HDF5, and an npz written here.
+q = nspg.datasets.qlearning_dataset("hopper.hdf5")
+assert q["observations"].shape[1] == 11 and len(q["rewards"]) > 0
+assert "infos/qpos" in nspg.datasets.load("hopper.hdf5")
+with tempfile.TemporaryDirectory() as d:
+    path = os.path.join(d, "t.npz")
+    n = 5
+    np.savez(path, observations=np.zeros((n, 3), np.float32), actions=np.zeros((n, 2), np.float32),
+             rewards=np.ones(n, np.float32), terminals=np.eye(n, dtype=bool)[-1])
+    assert len(nspg.datasets.qlearning_dataset(path)["rewards"]) == n - 1
+print("wheel smoke test: ok", nspg.__version__, mujoco.__version__)
