@@ -15,6 +15,7 @@ import gymnasium
 
 from nspg import datasets
 from nspg._core import RenderUnavailableError, __version__, ids, normalized_score, registration
+from nspg._util import register
 from nspg.envs import NspgEnv
 from nspg.vector import NspgVectorEnv
 
@@ -42,15 +43,7 @@ def register_all() -> list[str]:
         out.append(gym_id)
         if gym_id in gymnasium.registry:
             continue
-        reg = registration(env_id)
-        gymnasium.register(
-            id=gym_id,
-            entry_point="nspg.envs:NspgEnv",
-            vector_entry_point="nspg.vector:NspgVectorEnv",
-            max_episode_steps=reg["max_episode_steps"],
-            reward_threshold=reg["reward_threshold"],
-            kwargs={"env_id": env_id},
-        )
+        register(gym_id, env_id, registration(env_id))
     return out
 
 

@@ -6,6 +6,7 @@ import json
 import math
 from typing import Any
 
+import gymnasium
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -75,3 +76,18 @@ def reset_options(options: dict[str, Any] | None) -> tuple[int | None, bool]:
     if isinstance(task, bool) or not isinstance(task, (int, np.integer)) or task < 1:
         raise ValueError(f"reset option 'task_id' must be an integer >= 1, got {task!r}")
     return int(task), bool(render_goal)
+
+
+def register(gym_id: str, env_id: str, registration: dict[str, Any], **extra: Any) -> None:
+    """Registers the Rust env ``env_id`` in Gymnasium as ``gym_id`` (the Python env class and the
+    native vector env as entry points, the registry's time limit and threshold; ``extra`` such
+    as ``additional_wrappers`` passed on)."""
+    gymnasium.register(
+        id=gym_id,
+        entry_point="nspg.envs:NspgEnv",
+        vector_entry_point="nspg.vector:NspgVectorEnv",
+        max_episode_steps=registration["max_episode_steps"],
+        reward_threshold=registration["reward_threshold"],
+        kwargs={"env_id": env_id},
+        **extra,
+    )

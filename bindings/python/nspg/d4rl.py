@@ -26,6 +26,7 @@ import numpy as np
 from gymnasium.envs.registration import WrapperSpec
 
 from nspg import _core
+from nspg._util import register
 from nspg.datasets import qlearning_dataset
 
 __all__ = ["D4RL_IDS", "D4RLMethods", "get_normalized_score", "qlearning_dataset", "register_d4rl_ids"]
@@ -68,15 +69,8 @@ def register_d4rl_ids() -> list[str]:
         out.append(env_id)
         if env_id in gymnasium.registry:
             continue
-        gymnasium.register(
-            id=env_id,
-            entry_point="nspg.envs:NspgEnv",
-            vector_entry_point="nspg.vector:NspgVectorEnv",
-            max_episode_steps=reg["max_episode_steps"],
-            reward_threshold=reg["reward_threshold"],
-            kwargs={"env_id": env_id},
-            additional_wrappers=(WrapperSpec(name="D4RLMethods", entry_point="nspg.d4rl:D4RLMethods", kwargs={}),),
-        )
+        wrapper = WrapperSpec(name="D4RLMethods", entry_point="nspg.d4rl:D4RLMethods", kwargs={})
+        register(env_id, env_id, reg, additional_wrappers=(wrapper,))
     return out
 
 
