@@ -354,11 +354,6 @@ impl RustEnv {
         unsafe { env.copy_data_into(model_address as *const _, data_address as *mut _) }
     }
 
-    /// `mj_getState(mjSTATE_INTEGRATION)` of the current data (float64), or None.
-    fn physics_state<'py>(&mut self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.env_mut().physics_state().map(|v| PyArray1::from_vec(py, v))
-    }
-
     /// Every array an exact replay needs (`Env::full_state`), as a dict of float64 arrays.
     fn full_state<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);

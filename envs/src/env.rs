@@ -183,11 +183,6 @@ pub trait Env: Send + std::fmt::Debug {
     fn model_mjb(&self) -> Option<Vec<u8>> {
         None
     }
-    /// `mj_getState(mjSTATE_INTEGRATION)` of the current data: everything `mj_setState` needs
-    /// to rebuild it (then `mj_forward` for the derived quantities); None without a model.
-    fn physics_state(&self) -> Option<Vec<f64>> {
-        None
-    }
     /// Copies the env's whole `mjData` (derived quantities as the last step left them) into
     /// `dest` with `mj_copyData`, after checking that `dest_model`'s sizes equal this env's
     /// model's; false when they differ or the env has no model.

@@ -334,14 +334,6 @@ impl<T: Task> Env for MujocoEnv<T> {
         m.save_to_buffer(&mut buf).ok().map(|()| buf)
     }
 
-    fn physics_state(&self) -> Option<Vec<f64>> {
-        let spec = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as u32;
-        let mut out = vec![0.0; self.physics.model().state_size(spec)];
-        let n = self.physics.data().try_read_state_into(spec, &mut out).ok()?;
-        out.truncate(n);
-        Some(out)
-    }
-
     unsafe fn copy_data_into(&self, dest_model: *const mujoco_rs::mujoco_c::mjModel, dest: *mut mujoco_rs::mujoco_c::mjData) -> bool {
         let m = self.physics.model().ffi();
         if dest_model.is_null() || dest.is_null() {
