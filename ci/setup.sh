@@ -68,7 +68,8 @@ fi
 
 # ---------------------------------------------------------------- Debian packages
 # g++: the C++ parts of torch-sys and of meshoptimizer (the fast preset's mesh simplifier).
-APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libhdf5-dev pkg-config unzip fonts-dejavu-core g++)
+# slurm-wlm, munge: the single-node cluster of ci/slurm_test.sh (`nspg sweep slurm`).
+APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libhdf5-dev pkg-config unzip fonts-dejavu-core g++ slurm-wlm munge)
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

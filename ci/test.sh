@@ -14,6 +14,8 @@ cargo fmt --all -- --check
 cargo clippy --release --workspace --all-targets -- -D warnings
 cargo build --release --workspace --bins --examples
 cargo test --release --workspace
+# `nspg sweep slurm` against a real single-node Slurm started (and stopped) by the script.
+NSPG_BIN="$ROOT/target/release/nspg" bash ci/slurm_test.sh
 NSPG_BIN="$ROOT/target/release/nspg" .venv/bin/python -m pytest -q -W ignore::DeprecationWarning tests
 # The Python package: pip builds it with the venv's maturin through cargo's cache (seconds when
 # nothing changed) and installs it like a user would (not editable).

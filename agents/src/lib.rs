@@ -16,5 +16,7 @@ pub mod eval;
 pub mod nn;
 pub mod plot;
 pub mod python;
+pub mod report;
+pub mod sweep;
 pub mod toy;
 pub mod train;

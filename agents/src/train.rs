@@ -78,7 +78,9 @@ pub fn jsonl_to_csv(jsonl: &Path, csv: &Path) -> anyhow::Result<()> {
 /// How a training call runs (not part of the run's config).
 #[derive(Debug, Clone, Copy, Default, clap::Args)]
 pub struct TrainOptions {
-    /// Continue the run in --out from its latest checkpoint.
+    /// Continue the run in --out from its latest checkpoint; a folder without a checkpoint yet (a
+    /// new folder, or a run killed before its first checkpoint) starts the run, unless its
+    /// config.toml differs from the requested config.
     #[arg(long, conflicts_with = "force")]
     pub resume: bool,
     /// Replace a run already in the run directory (it is removed once the new run's first
@@ -86,8 +88,12 @@ pub struct TrainOptions {
     #[arg(long)]
     pub force: bool,
     /// No progress bar.
-    #[arg(skip)]
+    #[arg(long)]
     pub quiet: bool,
+    /// libtorch intra-op threads for this call (overrides train.threads; not part of the run's
+    /// config, so a resumed run may use another count).
+    #[arg(long)]
+    pub threads: Option<i32>,
     /// Stop (as if killed) after this step, without the end-of-run outputs (tests of `--resume`).
     #[arg(skip)]
     pub stop_after: Option<i64>,
@@ -96,8 +102,11 @@ pub struct TrainOptions {
 /// Trains according to `cfg` in `run_dir` (created; with `opts.resume`, continued from its latest
 /// checkpoint).
 pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Result<RunSummary> {
-    let TrainOptions { resume, force, quiet, stop_after } = opts;
+    let TrainOptions { resume: resume_asked, force, quiet, threads, stop_after } = opts;
     cfg.validate()?;
+    if let Some(n) = threads {
+        anyhow::ensure!(n >= 1, "--threads {n}: must be at least 1");
+    }
     let ogbench = nspg_datasets::DatasetFormat::guess(&cfg.train.dataset)? == nspg_datasets::DatasetFormat::Ogbench;
     let (arrays, attrs) = if ogbench {
         (BTreeMap::new(), nspg_datasets::info::npz_attributes(&cfg.train.dataset)?)
@@ -108,7 +117,11 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     let cfg = &resolve_env_kwargs(cfg, &attrs)?;
     let t = &cfg.train;
     let existing = run_files(run_dir);
-    if !resume && !force && !existing.is_empty() {
+    // Resume-or-start: without a checkpoint there is nothing to resume, so the run starts (a sweep
+    // cell that was never started, or was killed before its first checkpoint), provided the folder
+    // holds no other run's config.
+    let resume = resume_asked && has_checkpoint(run_dir, cfg)?;
+    if !resume_asked && !force && !existing.is_empty() {
         anyhow::bail!(
             "{} already holds a run ({}); pass --resume to continue it or --force to replace it",
             run_dir.display(),
@@ -125,6 +138,9 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     }
     let mut run_dir: PathBuf = staging.clone().unwrap_or_else(|| final_dir.clone());
     let device = device_for(t);
+    if let Some(n) = threads {
+        tch::set_num_threads(n);
+    }
     let env_kwargs = serde_json::to_value(&t.env_kwargs)?;
     let opts = PixelOptions { frame_stack: t.frame_stack, p_aug: t.p_aug, ..PixelOptions::default() };
     let pixels = cfg.agent.encoder != EncoderKind::None;
@@ -157,6 +173,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
     if resume {
         evals = load_checkpoint(&run_dir, &mut agent, &mut sampler)?;
         truncate_jsonl(&metrics_path, agent.step)?;
+        append_jsonl(&run_dir.join("run.jsonl"), &serde_json::json!({"event": "resume", "step": agent.step}))?;
     } else {
         let _ = fs::remove_file(&metrics_path);
         append_jsonl(
@@ -170,6 +187,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
         ProgressStyle::with_template("{bar:30} {pos}/{len} {per_sec} eta {eta} {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_position(agent.step as u64);
+    let heartbeat = Heartbeat::start(&run_dir, agent.step);
     let mut last = Metrics::new();
     let mut last_eval = String::from("-");
     let mut last_good: Option<PathBuf> = None;
@@ -222,11 +240,13 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions) -> anyhow::Res
             if let Some(st) = staging.as_ref().filter(|st| **st == run_dir) {
                 swap_in(st, &final_dir)?;
                 run_dir = final_dir.clone();
+                heartbeat.move_to(&run_dir);
                 metrics_path = run_dir.join("metrics.jsonl");
                 last_good = ck.file_name().map(|n| run_dir.join("checkpoints").join(n));
             }
         }
         bar.set_position(step as u64);
+        heartbeat.step(step);
         if stop_after.is_some_and(|s| step >= s) {
             bar.finish_and_clear();
             return Ok(RunSummary { run_dir, steps: step, final_score: None, evals, last_metrics: last });
@@ -426,6 +446,109 @@ impl Batches {
         match self {
             Batches::State { dev, .. } => dev.batch(idx),
             Batches::Pixels(d) => d.batch(idx, step, device),
+        }
+    }
+}
+
+/// Whether `run_dir` holds a checkpoint to resume from. Without one, a `config.toml` that differs
+/// from `cfg` is an error: the folder belongs to another run.
+fn has_checkpoint(run_dir: &Path, cfg: &RunConfig) -> anyhow::Result<bool> {
+    if run_dir.join("checkpoints").join("latest").is_file() {
+        return Ok(true);
+    }
+    let cfg_path = run_dir.join("config.toml");
+    if cfg_path.exists() {
+        let text = fs::read_to_string(&cfg_path).with_context(|| format!("reading {}", cfg_path.display()))?;
+        let saved: RunConfig = toml::from_str(&text).with_context(|| format!("resume: {} is not a run config", cfg_path.display()))?;
+        anyhow::ensure!(
+            saved == *cfg,
+            "resume: {} has no checkpoint yet, and its config.toml differs from the requested config (another run's folder?)",
+            run_dir.display()
+        );
+    }
+    Ok(false)
+}
+
+/// Seconds between two heartbeats of a running `train` (`heartbeat.json` in its run folder).
+pub const HEARTBEAT_SECS: u64 = 10;
+
+/// What `heartbeat.json` says: a running `train` rewrites it every [`HEARTBEAT_SECS`], so an old
+/// one tells a killed run from a running one (`nspg sweep status`).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct HeartbeatRecord {
+    /// Seconds since the Unix epoch at the write.
+    pub time: f64,
+    /// The last step done.
+    pub step: i64,
+    /// The process id of the run.
+    pub pid: u32,
+    /// The host it runs on.
+    pub host: String,
+}
+
+/// The host name (for heartbeats), `unknown` where the kernel does not say.
+pub fn host_name() -> String {
+    fs::read_to_string("/proc/sys/kernel/hostname").map(|s| s.trim().to_string()).unwrap_or_else(|_| "unknown".into())
+}
+
+/// Seconds since the Unix epoch.
+pub fn unix_now() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0)
+}
+
+/// A thread that rewrites `heartbeat.json` every [`HEARTBEAT_SECS`] (also during a long
+/// evaluation) until dropped.
+/// The heartbeat thread's state: (run folder, last step, stop), and the condvar that wakes it.
+type HeartbeatShared = std::sync::Arc<(std::sync::Mutex<(PathBuf, i64, bool)>, std::sync::Condvar)>;
+
+struct Heartbeat {
+    shared: HeartbeatShared,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Heartbeat {
+    fn start(dir: &Path, step: i64) -> Self {
+        let shared: HeartbeatShared =
+            std::sync::Arc::new((std::sync::Mutex::new((dir.to_path_buf(), step, false)), std::sync::Condvar::new()));
+        let s = shared.clone();
+        let thread = std::thread::Builder::new()
+            .name("nspg-heartbeat".into())
+            .spawn(move || {
+                let (lock, cv) = &*s;
+                let host = host_name();
+                let mut g = lock.lock().unwrap_or_else(|e| e.into_inner());
+                // One last write after the stop, so the file records the last step.
+                loop {
+                    let rec = HeartbeatRecord { time: unix_now(), step: g.1, pid: std::process::id(), host: host.clone() };
+                    if let Ok(bytes) = serde_json::to_vec(&rec) {
+                        // A heartbeat that cannot be written only makes the run look stale.
+                        let _ = write_atomic(&g.0.join("heartbeat.json"), &bytes);
+                    }
+                    if g.2 {
+                        break;
+                    }
+                    g = cv.wait_timeout(g, std::time::Duration::from_secs(HEARTBEAT_SECS)).unwrap_or_else(|e| e.into_inner()).0;
+                }
+            })
+            .ok();
+        Self { shared, thread }
+    }
+
+    fn step(&self, step: i64) {
+        self.shared.0.lock().unwrap_or_else(|e| e.into_inner()).1 = step;
+    }
+
+    fn move_to(&self, dir: &Path) {
+        self.shared.0.lock().unwrap_or_else(|e| e.into_inner()).0 = dir.to_path_buf();
+    }
+}
+
+impl Drop for Heartbeat {
+    fn drop(&mut self) {
+        self.shared.0.lock().unwrap_or_else(|e| e.into_inner()).2 = true;
+        self.shared.1.notify_all();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
         }
     }
 }

@@ -8,8 +8,10 @@ pub mod list;
 pub mod model;
 pub mod quickstart;
 pub mod render;
+pub mod report;
 pub mod rollout;
 pub mod sac;
+pub mod sweep;
 pub mod toy;
 pub mod train;
 
@@ -45,6 +47,15 @@ pub enum Command {
         #[command(subcommand)]
         what: bench::BenchCommand,
     },
+    /// A grid of training runs: a local process pool, a Slurm job array, and their status.
+    Sweep {
+        /// What to do.
+        #[command(subcommand)]
+        what: sweep::SweepCommand,
+    },
+    /// Tables (Markdown, CSV, JSON) and figures of finished runs: mean ± std over seeds per task
+    /// × algorithm × varied override, beside the paper's numbers.
+    Report(crate::report::ReportArgs),
     /// The main end-to-end job: datasets, (training, evaluation) and a report.
     Quickstart(quickstart::QuickstartArgs),
 }
@@ -62,6 +73,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Sac(a) => sac::run(&a),
         Command::Dataset { what } => dataset::run(what),
         Command::Bench { what } => bench::run(what),
+        Command::Sweep { what } => sweep::run(what),
+        Command::Report(a) => report::run(&a),
         Command::Quickstart(a) => quickstart::run(&a),
     }
 }
