@@ -133,4 +133,30 @@ for i in 0 1 2 3; do
   [ -f "$SCRATCH/sw/slurm/${JOB}_${i}.out" ] || fail "no Slurm output for array task $i"
 done
 grep -q '"runner": "slurm"' "$SCRATCH"/sw/hopper-random-v2-bc-s1/exit.json || fail "exit.json not written by the array task"
-log "passed: 4 cells trained by Slurm array job $JOB"
+log "4 cells trained by Slurm array job $JOB"
+
+# ---------------------------------------------------------------- requeue: the task resumes
+sed -e 's/^"train.steps" = 20$/"train.steps" = 4000/' -e 's/^"train.eval_every" = 10$/"train.eval_every" = 4000/' \
+  -e 's/^"train.final_window" = 20$/"train.final_window" = 4000/' -e 's/^algos = .*/algos = ["nsac"]/' -e 's/^seeds = .*/seeds = [5]/' \
+  "$SCRATCH/sweep.toml" > "$SCRATCH/long.toml"
+JOB2="$("$NSPG" sweep slurm "$SCRATCH/long.toml" --out "$SCRATCH/long")"
+CELL="$SCRATCH/long/hopper-random-v2-nsac-s5"
+for _ in $(seq 600); do [ -f "$CELL/checkpoints/latest" ] && break; sleep 0.1; done
+[ -f "$CELL/checkpoints/latest" ] || fail "the long cell wrote no checkpoint within a minute"
+[ ! -f "$CELL/summary.json" ] || fail "the long cell finished before it could be requeued; make it longer"
+scontrol requeue "${JOB2}_0" || scontrol requeue "$JOB2"
+log "requeued ${JOB2}_0 at $(cat "$CELL/checkpoints/latest")"
+# A requeued job waits for a begin time Slurm sets a while ahead; let it start at once.
+for _ in $(seq 50); do
+  [ -n "$(squeue -h -j "$JOB2" -t PENDING 2>/dev/null)" ] && break
+  sleep 0.2
+done
+scontrol update JobId="$JOB2" StartTime=now >/dev/null 2>&1 || true
+for _ in $(seq 1200); do
+  [ -z "$(squeue -h -j "$JOB2" 2>/dev/null)" ] && [ -f "$CELL/summary.json" ] && break
+  sleep 0.5
+done
+[ -f "$CELL/summary.json" ] || { squeue; tail -n 20 "$CELL/train.log" >&2; fail "the requeued cell did not finish within 10 minutes"; }
+grep -q '"event":"resume"' "$CELL/run.jsonl" || { cat "$CELL/run.jsonl" >&2; fail "the requeued task did not resume from its checkpoint"; }
+[ "$(grep -c '"event":"start"' "$CELL/run.jsonl")" = 1 ] || fail "the requeued task started its run over"
+log "passed: 4 cells trained by Slurm array job $JOB; requeued task ${JOB2}_0 resumed ($(grep '"event":"resume"' "$CELL/run.jsonl"))"

@@ -137,16 +137,20 @@ pub fn submit(args: &SweepSlurmArgs, exe: &Path) -> anyhow::Result<(PathBuf, Opt
     }
     let output = std::process::Command::new(&args.sbatch).arg("--parsable").arg(&path).output().map_err(|e| {
         if e.kind() == std::io::ErrorKind::NotFound {
-            anyhow::anyhow!("{} not found: is Slurm installed here? (--dry-run writes {} without submitting)", args.sbatch, path.display())
+            anyhow::anyhow!(
+                "{} not found: is Slurm installed here? Nothing was submitted; the script is {} (--dry-run writes it without submitting)",
+                args.sbatch,
+                path.display()
+            )
         } else {
-            anyhow::anyhow!("running {}: {e}", args.sbatch)
+            anyhow::anyhow!("running {}: {e}; nothing was submitted (the script is {})", args.sbatch, path.display())
         }
     })?;
     let stdout = String::from_utf8_lossy(&output.stdout).trim().to_string();
     let stderr = String::from_utf8_lossy(&output.stderr).trim().to_string();
     anyhow::ensure!(
         output.status.success(),
-        "{} refused {} ({}): {}",
+        "{} refused {} ({}), nothing was submitted: {}",
         args.sbatch,
         path.display(),
         output.status,
