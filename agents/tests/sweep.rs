@@ -360,3 +360,34 @@ fn train_resume_starts_a_fresh_folder_and_refuses_another_runs_config() {
     assert_ne!(code, 0, "a plain run into a finished folder still refuses");
     assert!(err.contains("--resume") && err.contains("--force"), "{err}");
 }
+
+#[test]
+fn a_second_pool_leaves_cells_that_another_process_is_training() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path();
+    dataset(dir);
+    let file = sweep_file(dir, "p.toml", "algos = [\"bc\"]\nseeds = [0, 1]", 10, "");
+    let f = file.to_str().expect("utf8");
+    let (code, _, err) = nspg_in(dir, &["sweep", "slurm", f, "--out", "sw", "--dry-run"]);
+    assert_eq!(code, 0, "{err}");
+    // This test process plays the other trainer of cell s1: a fresh heartbeat with a live pid.
+    let cell = dir.join("sw/Hopper-v5-bc-s1");
+    std::fs::create_dir_all(&cell).expect("mkdir");
+    let rec = nspg_agents::train::HeartbeatRecord {
+        time: nspg_agents::train::unix_now(),
+        step: 3,
+        pid: std::process::id(),
+        host: nspg_agents::train::host_name(),
+    };
+    std::fs::write(cell.join("heartbeat.json"), serde_json::to_vec(&rec).expect("json")).expect("write");
+    let (code, out, err) = nspg_in(dir, &["sweep", "run", f, "--out", "sw"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("1 cells trained, 0 already done, 1 running elsewhere"), "{out}\n{err}");
+    assert!(!cell.join("config.toml").exists(), "the pool trained a cell another process holds");
+    // A heartbeat whose process is gone (a pid that cannot exist) is stale at once: the cell runs.
+    let dead = nspg_agents::train::HeartbeatRecord { pid: u32::MAX, ..rec };
+    std::fs::write(cell.join("heartbeat.json"), serde_json::to_vec(&dead).expect("json")).expect("write");
+    let (code, out, err) = nspg_in(dir, &["sweep", "run", f, "--out", "sw"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("1 cells trained, 1 already done, 0 running elsewhere"), "{out}\n{err}");
+}

@@ -12,6 +12,7 @@ use anyhow::Context;
 use super::status::{CellState, DEFAULT_STALE_SECS, ExitRecord, cell_status, failure_lines, last_eval};
 use super::{Cell, Plan};
 use crate::checkpoint::write_atomic;
+use crate::train::{HeartbeatRecord, host_name, unix_now};
 
 /// Arguments of `nspg sweep run`.
 #[derive(Debug, Clone, clap::Args)]
@@ -64,7 +65,7 @@ fn spawn(exe: &Path, out: &Path, cell: &Cell, threads: i32) -> anyhow::Result<Ch
     let log =
         std::fs::OpenOptions::new().create(true).append(true).open(&log_path).with_context(|| format!("opening {}", log_path.display()))?;
     let err = log.try_clone()?;
-    Command::new(exe)
+    let child = Command::new(exe)
         .args(cell.train_args(out))
         .args(["--threads", &threads.to_string()])
         .env("OMP_NUM_THREADS", threads.to_string())
@@ -72,7 +73,14 @@ fn spawn(exe: &Path, out: &Path, cell: &Cell, threads: i32) -> anyhow::Result<Ch
         .stdout(log)
         .stderr(err)
         .spawn()
-        .with_context(|| format!("starting {} for cell {}", exe.display(), cell.name))
+        .with_context(|| format!("starting {} for cell {}", exe.display(), cell.name))?;
+    // Claim the cell at once with the child's heartbeat (the child rewrites it once its data is
+    // loaded), so a second pool on the same folder does not start it too.
+    let hb = dir.join("heartbeat.json");
+    let step = std::fs::read(&hb).ok().and_then(|b| serde_json::from_slice::<HeartbeatRecord>(&b).ok()).map_or(0, |h| h.step);
+    let rec = HeartbeatRecord { time: unix_now(), step, pid: child.id(), host: host_name() };
+    write_atomic(&hb, &serde_json::to_vec(&rec)?)?;
+    Ok(child)
 }
 
 /// Runs the sweep `file` in `out` with at most `jobs` cells at once, printing a line per cell.
@@ -116,6 +124,14 @@ pub fn run_pool(args: &SweepRunArgs, exe: &Path) -> anyhow::Result<PoolSummary> 
     while !todo.is_empty() || !running.is_empty() {
         while running.len() < args.jobs {
             let Some(cell) = todo.pop_front() else { break };
+            // Another pool on the same folder may have taken the cell since the plan was read.
+            let st = cell_status(&out, &cell, DEFAULT_STALE_SECS);
+            if matches!(st.state, CellState::Done | CellState::Running) {
+                eprintln!("{}: {} elsewhere in the meantime, skipped", cell.name, st.state.label());
+                if st.state == CellState::Done { &mut summary.skipped_done } else { &mut summary.skipped_running }.push(cell.name);
+                ended += 1;
+                continue;
+            }
             let child = spawn(exe, &out, &cell, threads)?;
             running.push(Running { cell, child, started: Instant::now() });
         }
