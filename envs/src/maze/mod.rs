@@ -1,6 +1,8 @@
-//! Maze navigation: D4RL's AntMaze evaluation envs (the family's ids are [`registrations`]).
+//! Maze navigation: D4RL's AntMaze evaluation envs (the family's ids are [`registrations`]) and
+//! the navigator of maze dataset generators ([`nav`]).
 
 pub mod antmaze;
+pub mod nav;
 
 use std::sync::Arc;
 
