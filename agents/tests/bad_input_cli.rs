@@ -88,7 +88,7 @@ fn every_command_rejects_bad_input_cleanly() {
         (vec!["dataset", "info", "missing.npz"], 1, "missing.npz"),
         (vec!["dataset", "info", "corrupt.npz"], 1, "corrupt.npz"),
         (vec!["dataset", "info", "ok.npy", "--format", "nope"], 1, "--format nope"),
-        (vec!["model", "--env", "Hopper-v5", "--out", "m.mjb"], 1, "not an OGBench manipulation id"),
+        (vec!["model", "--env", "Hopper-v5", "--out", "m.mjb"], 1, "not an OGBench manipulation or AntMaze id"),
         (vec!["model", "--env", "cube-single-v0", "--out", "."], 1, "is a directory"),
         (vec!["sac", "--env", "Nope-v0", "--steps", "10", "--out", "sacrun"], 1, "Nope-v0"),
     ];

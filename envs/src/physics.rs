@@ -333,6 +333,22 @@ impl Physics {
         }
     }
 
+    /// Sets the x, y of a geom's position in the compiled model (ogbench moves the AntMaze target
+    /// marker, a geom without contacts, to each goal). Out-of-range ids are ignored.
+    pub fn set_geom_xy(&mut self, geom: usize, xy: [f64; 2]) {
+        let m = self.data.model().ffi();
+        if geom >= m.ngeom as usize {
+            return;
+        }
+        let ptr = m.geom_pos;
+        // SAFETY: `geom < ngeom`, so the three doubles lie inside the model's `geom_pos` buffer;
+        // nothing reads the model while this `&mut self` method writes it (see `set_geom_rgba`).
+        unsafe {
+            ptr.add(3 * geom).write(xy[0]);
+            ptr.add(3 * geom + 1).write(xy[1]);
+        }
+    }
+
     /// Every geom's colour in the compiled model.
     pub fn geom_rgba_all(&self) -> Vec<[f32; 4]> {
         self.model().geom_rgba().to_vec()

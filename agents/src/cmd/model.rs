@@ -1,4 +1,4 @@
-//! `nspg model`: the compiled MuJoCo model of an OGBench manipulation scene, as `.mjb`.
+//! `nspg model`: the compiled MuJoCo model of an OGBench manipulation scene or AntMaze, as `.mjb`.
 
 use std::path::PathBuf;
 
@@ -9,7 +9,7 @@ use nspg_envs::manipulation::scene;
 #[derive(Debug, Clone, clap::Args)]
 pub struct ModelArgs {
     /// The OGBench env id whose scene to compile (cube-single-v0, cube-double-v0, puzzle-3x3-v0,
-    /// puzzle-4x4-v0, their visual- ids).
+    /// puzzle-4x4-v0, their visual- ids; antmaze-medium-v0, antmaze-large-v0).
     #[arg(long)]
     pub env: String,
     /// Output .mjb file (load with mujoco.MjModel.from_binary_path).
@@ -20,16 +20,29 @@ pub struct ModelArgs {
 /// Compiles the scene and writes it.
 pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
     let env = &args.env;
-    let objects = scene::Objects::from_env_id(env).with_context(|| {
-        format!("'{env}' is not an OGBench manipulation id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, visual-...)")
-    })?;
+    let antmaze = match env.strip_prefix("antmaze-").and_then(|r| r.split('-').next()) {
+        Some("medium") => Some(nspg_envs::maze::antmaze::Maze::Medium),
+        Some("large") => Some(nspg_envs::maze::antmaze::Maze::Large),
+        _ => None,
+    };
+    let objects = scene::Objects::from_env_id(env);
+    let (model, what) = match (objects, antmaze) {
+        (Some(o), _) => (scene::compile(o, scene::SceneOptions::for_obs(env.starts_with("visual-")))?, o.family().to_string()),
+        (None, Some(m)) => {
+            let xml = nspg_envs::maze::ogbench::xml(m);
+            (nspg_envs::physics::Physics::from_xml_str(&xml, "ogbench_antmaze_ant.xml")?, format!("antmaze-{}", m.name()))
+        }
+        (None, None) => anyhow::bail!(
+            "'{env}' is not an OGBench manipulation or AntMaze id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, \
+             visual-..., antmaze-medium-v0, antmaze-large-v0)"
+        ),
+    };
     anyhow::ensure!(
         !args.out.is_dir(),
         "--out {} is a directory; name a file such as {}/{env}.mjb",
         args.out.display(),
         args.out.display()
     );
-    let model = scene::compile(objects, scene::SceneOptions::for_obs(env.starts_with("visual-")))?;
     // MuJoCo only warns when it cannot write: write beside the target, check, then rename.
     let dir = match args.out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -44,6 +57,6 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
     let written = std::fs::metadata(tmp.path()).map(|m| m.len()).unwrap_or(0);
     anyhow::ensure!(written > 0, "writing {}: MuJoCo wrote nothing", args.out.display());
     tmp.persist(&args.out).with_context(|| format!("writing {}", args.out.display()))?;
-    eprintln!("wrote the {} scene (nq {}, nbody {}) to {}", objects.family(), model.ffi().nq, model.ffi().nbody, args.out.display());
+    eprintln!("wrote the {what} scene (nq {}, nbody {}) to {}", model.ffi().nq, model.ffi().nbody, args.out.display());
     Ok(())
 }

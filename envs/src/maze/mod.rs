@@ -1,12 +1,14 @@
 //! Maze navigation: D4RL's AntMaze evaluation envs (the family's ids are [`registrations`]) and
-//! the navigator of maze dataset generators ([`nav`]).
+//! OGBench's AntMaze ([`ogbench`]), and the navigator of maze dataset generators ([`nav`]).
 
 pub mod antmaze;
 pub mod nav;
+pub mod ogbench;
 
 use std::sync::Arc;
 
 use antmaze::{AntMazeConfig, Maze};
+use ogbench::OgAntMazeConfig;
 
 use crate::env::{Env, EnvSpec};
 use crate::error::Result;
@@ -42,6 +44,30 @@ pub fn registrations() -> Vec<Registration> {
                 },
                 build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
                     let cfg = AntMazeConfig::from_kwargs(kw, maze, per_reset)?;
+                    let render = render_kwargs(kw)?;
+                    Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
+                }),
+            });
+        }
+    }
+    for maze in [Maze::Medium, Maze::Large] {
+        let name = maze.name();
+        let variants: Vec<(String, Option<usize>)> = std::iter::once((format!("antmaze-{name}-v0"), None))
+            .chain(std::iter::once((format!("antmaze-{name}-singletask-v0"), Some(1))))
+            .chain((1..=5).map(|t| (format!("antmaze-{name}-singletask-task{t}-v0"), Some(t))))
+            .collect();
+        for (id, singletask) in variants {
+            out.push(Registration {
+                id,
+                max_episode_steps: 1000,
+                reward_threshold: None,
+                ref_scores: None,
+                description: match singletask {
+                    None => "OGBench AntMaze (goal-conditioned: info['goal'], 5 evaluation tasks)".into(),
+                    Some(t) => format!("OGBench AntMaze singletask, task {t} (reward -1 until success)"),
+                },
+                build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
+                    let cfg = OgAntMazeConfig::from_kwargs(kw, maze, singletask)?;
                     let render = render_kwargs(kw)?;
                     Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
                 }),

@@ -1,0 +1,147 @@
+"""OGBench's AntMaze (antmaze-{medium,large}-v0 and singletask ids) against ogbench 1.2.2.
+
+- The compiled models are array for array ogbench's (paths aside), before any reset moves the
+  target marker.
+- Step by step by state injection (envs.md 4.2): nspg's post-reset full state (`init/*` of
+  `nspg rollout`: qpos, qvel, qacc_warmstart, goal_xy, task_id, elapsed_steps) is injected into a
+  fresh ogbench env, then both run the same float64 actions open loop for 200 steps; observations
+  agree within 1e-6 and rewards, success and termination exactly. Seeded resets cannot be
+  compared: ogbench draws its task, noise and random actions from NumPy's global generator and
+  the action space's.
+"""
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import ogbench  # noqa: F401  (registers the ids)
+import pytest
+
+sys.path.insert(0, os.path.dirname(__file__))
+from test_manip_models import arrays  # noqa: E402
+
+NSPG = os.environ.get("NSPG_BIN", "target/release/nspg")
+STEPS = 200
+CASES = [
+    ("antmaze-medium-v0", 1, 1.0),
+    ("antmaze-large-v0", 3, 1.0),
+    ("antmaze-medium-singletask-task2-v0", None, 1.0),
+    ("antmaze-large-singletask-v0", None, 0.3),
+]
+
+
+@pytest.mark.parametrize("maze", ["medium", "large"])
+def test_models_are_ogbenchs(maze, tmp_path):
+    out = tmp_path / "m.mjb"
+    subprocess.run([NSPG, "model", "--env", f"antmaze-{maze}-v0", "--out", str(out)], check=True, capture_output=True)
+    ours = arrays(mujoco.MjModel.from_binary_path(str(out)))
+    ref = arrays(gym.make(f"antmaze-{maze}-v0", disable_env_checker=True).unwrapped.model)
+    assert sorted(ours) == sorted(ref)
+    differ = [k for k in ref if np.shape(ref[k]) != np.shape(ours[k]) or not np.array_equal(ref[k], ours[k])]
+    assert differ == [], f"arrays that differ from ogbench's: {differ}"
+
+
+def time_limit(env):
+    w = env
+    while not isinstance(w, gym.wrappers.TimeLimit):
+        w = w.env
+    return w
+
+
+def inject(env, init):
+    u = env.unwrapped
+    d, m = u.data, u.model
+    d.qpos[:] = init["qpos"]
+    d.qvel[:] = init["qvel"]
+    mujoco.mj_forward(m, d)
+    d.qacc_warmstart[:] = init["qacc_warmstart"]
+    u.set_goal(goal_xy=np.array(init["goal_xy"]))
+    task = int(init["task_id"])
+    if task > 0:
+        u.cur_task_id = task
+        u.cur_task_info = u.task_infos[task - 1]
+    time_limit(env)._elapsed_steps = int(init["elapsed_steps"])
+
+
+@pytest.mark.parametrize("env_id,task,scale", CASES)
+def test_open_loop_matches_ogbench(env_id, task, scale, tmp_path):
+    rng = np.random.default_rng(11)
+    actions = rng.uniform(-1, 1, (STEPS, 8)) * scale
+    np.save(tmp_path / "a.npy", actions)
+    cmd = [NSPG, "rollout", "--env", env_id, "--seed", "4", "--actions", str(tmp_path / "a.npy"), "--out", str(tmp_path / "t.npz")]
+    if task is not None:
+        cmd += ["--reset-options", f'{{"task_id": {task}}}']
+    subprocess.run(cmd, check=True, capture_output=True)
+    t = np.load(tmp_path / "t.npz")
+    init = {k[5:]: t[k] for k in t.files if k.startswith("init/")}
+    # The issue's layout of the post-reset state.
+    for key, shape, dtype in [("qpos", (15,), np.float64), ("qvel", (14,), np.float64), ("qacc_warmstart", (14,), np.float64),
+                              ("goal_xy", (2,), np.float64), ("task_id", (), np.int64), ("elapsed_steps", (), np.int64)]:
+        assert init[key].shape == shape and init[key].dtype == dtype, (key, init[key].shape, init[key].dtype)
+    assert int(init["task_id"]) == (task if task is not None else 2 if "task2" in env_id else 1)
+    env = gym.make(env_id, disable_env_checker=True)
+    env.reset(seed=0, options={"task_id": task} if task else None)
+    inject(env, init)
+    u = env.unwrapped
+    errs = [float(np.abs(u.get_ob() - t["obs"][0]).max())]
+    n = len(t["reward"])
+    for i in range(n):
+        obs, r, term, trunc, info = env.step(actions[i])
+        errs.append(float(np.abs(obs - t["obs"][i + 1]).max()))
+        assert errs[-1] <= 1e-6, f"{env_id}: step {i}: max |Δobs| {errs[-1]:.2e}"
+        assert r == t["reward"][i], f"step {i}: reward {r} vs {t['reward'][i]}"
+        assert (term, trunc) == (bool(t["terminated"][i]), bool(t["truncated"][i])), f"step {i}"
+        assert bool(info["success"]) == bool(t["info/success"][i]), f"step {i}"
+        if term or trunc:
+            break
+    growth = ", ".join(f"{k}: {max(errs[: k + 1]):.1e}" for k in range(0, len(errs), 50))
+    print(f"{env_id} x{scale}: max |Δobs| by step {growth}; final {max(errs):.2e} over {n} steps")
+    assert n == STEPS or bool(t["terminated"][-1])
+
+
+def test_reset_follows_ogbenchs_protocol(tmp_path):
+    """The start lies within U(-1, 1)² of the task's start cell, the goal observation is the ant
+    at the goal, and singletask goals carry no noise (ogbench's add_noise_to_goal=False)."""
+    np.save(tmp_path / "a.npy", np.zeros((1, 8)))
+    for env_id, task, start, goal, noisy in [("antmaze-large-v0", 2, (5, 4), (7, 1), True),
+                                              ("antmaze-medium-singletask-task4-v0", None, (6, 5), (6, 1), False)]:
+        cmd = [NSPG, "rollout", "--env", env_id, "--seed", "9", "--actions", str(tmp_path / "a.npy"), "--out", str(tmp_path / "t.npz")]
+        if task:
+            cmd += ["--reset-options", f'{{"task_id": {task}}}']
+        subprocess.run(cmd, check=True, capture_output=True)
+        t = np.load(tmp_path / "t.npz")
+        cell = lambda ij: np.array([4.0 * ij[1] - 4, 4.0 * ij[0] - 4])  # noqa: E731
+        assert np.abs(t["qpos"][0][:2] - cell(start)).max() <= 1.0
+        g = t["init/goal_xy"]
+        if noisy:
+            assert 0 < np.abs(g - cell(goal)).max() <= 1.0
+        else:
+            assert np.array_equal(g, cell(goal))
+        assert 0.2 < t["qpos"][0][2] < 1.0
+
+
+@pytest.mark.parametrize("env_id", ["antmaze-medium-v0", "antmaze-large-singletask-task5-v0"])
+def test_success_at_the_goal_matches_ogbench(env_id, tmp_path):
+    """A start injected 0.3 m from the goal: success, reward and termination at the first step,
+    post-step (goal-conditioned) and pre-step (singletask) alike, as ogbench gives them."""
+    actions = np.zeros((5, 8))
+    np.save(tmp_path / "a.npy", actions)
+    base = [NSPG, "rollout", "--env", env_id, "--seed", "1", "--actions", str(tmp_path / "a.npy")]
+    subprocess.run(base + ["--out", str(tmp_path / "t0.npz")], check=True, capture_output=True)
+    t0 = np.load(tmp_path / "t0.npz")
+    init = {k[5:]: t0[k] for k in t0.files if k.startswith("init/")}
+    init["qpos"] = init["qpos"].copy()
+    init["qpos"][:2] = init["goal_xy"] + np.array([0.3, 0.0])
+    np.savez(tmp_path / "init.npz", **init)
+    subprocess.run(base + ["--init-state", str(tmp_path / "init.npz"), "--out", str(tmp_path / "t.npz")], check=True, capture_output=True)
+    t = np.load(tmp_path / "t.npz")
+    env = gym.make(env_id, disable_env_checker=True)
+    env.reset(seed=0)
+    inject(env, {k[5:]: t[k] for k in t.files if k.startswith("init/")})
+    obs, r, term, trunc, info = env.step(actions[0])
+    assert np.abs(obs - t["obs"][1]).max() <= 1e-12
+    assert (r, term, bool(info["success"])) == (t["reward"][0], bool(t["terminated"][0]), bool(t["info/success"][0]))
+    assert term and bool(info["success"]), "the ant 0.3 m from its goal succeeds"
+    assert r == (0.0 if "singletask" in env_id else 1.0)
