@@ -45,10 +45,18 @@ pub struct RunRecord {
     pub final_score: Option<f64>,
     /// (step, score) evaluations.
     pub evals: Vec<(i64, f64)>,
+    /// The last logged training metrics (`losses/*`, `stats/*`).
+    pub last_metrics: BTreeMap<String, f64>,
     /// The config flattened to dotted keys.
     #[serde(skip)]
     pub flat: BTreeMap<String, String>,
 }
+
+/// The training diagnostics the report shows beside the scores (mean over a row's runs of each
+/// run's last logged value): how strong the guidance is against the BC term, the critic's value
+/// of the data's actions and of the policy's, DAC's η, and the BC loss.
+pub const DIAGNOSTICS: &[&str] =
+    &["stats/guidance_to_bc", "stats/g_abs", "stats/g_abs_k1", "stats/q_data", "stats/q_policy", "stats/eta", "losses/bc", "losses/critic"];
 
 fn flatten(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
     match v {
@@ -89,16 +97,28 @@ pub fn read_run(dir: &Path) -> anyhow::Result<RunRecord> {
         ),
         None => None,
     };
-    let mut evals: Vec<(i64, f64)> = std::fs::read_to_string(dir.join("metrics.jsonl"))
+    let rows: Vec<serde_json::Value> = std::fs::read_to_string(dir.join("metrics.jsonl"))
         .unwrap_or_default()
         .lines()
         .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .filter_map(|r| Some((r["step"].as_i64()?, r.get("eval/score")?.as_f64()?)))
         .collect();
+    let mut evals: Vec<(i64, f64)> = rows.iter().filter_map(|r| Some((r["step"].as_i64()?, r.get("eval/score")?.as_f64()?))).collect();
+    let last_metrics: BTreeMap<String, f64> = rows
+        .iter()
+        .rev()
+        .find_map(|r| r.get("losses/bc").is_some().then(|| r.as_object()))
+        .flatten()
+        .map(|o| {
+            o.iter()
+                .filter(|(k, _)| k.starts_with("stats/") || k.starts_with("losses/"))
+                .filter_map(|(k, v)| Some((k.clone(), v.as_f64()?)))
+                .collect()
+        })
+        .unwrap_or_default();
     if let Some(list) = summary.as_ref().and_then(|s| s["evals"].as_array()).filter(|_| evals.is_empty()) {
         evals = list.iter().filter_map(|p| Some((p.get(0)?.as_i64()?, p.get(1)?.as_f64()?))).collect();
     }
-    Ok(RunRecord { dir: dir.to_path_buf(), task, algo, seed, final_score, evals, flat })
+    Ok(RunRecord { dir: dir.to_path_buf(), task, algo, seed, final_score, evals, last_metrics, flat })
 }
 
 /// Every folder under `root` (itself included) that holds a `config.toml`, checkpoints and
@@ -177,6 +197,8 @@ pub struct ReportRow {
     pub paper: Option<f64>,
     /// The run folders.
     pub runs: Vec<PathBuf>,
+    /// [`DIAGNOSTICS`]: the mean over the runs of each one's last logged value (where logged).
+    pub diagnostics: BTreeMap<String, f64>,
 }
 
 /// Mean and sample standard deviation.
@@ -229,10 +251,22 @@ pub fn rows(runs: &[RunRecord]) -> Vec<ReportRow> {
                 unfinished: rs.iter().filter(|r| r.final_score.is_none()).count(),
                 paper: paper_score(task, algo),
                 runs: rs.iter().map(|r| r.dir.clone()).collect(),
+                diagnostics: DIAGNOSTICS
+                    .iter()
+                    .filter_map(|k| {
+                        let vs: Vec<f64> = rs.iter().filter_map(|r| r.last_metrics.get(*k).copied()).filter(|v| v.is_finite()).collect();
+                        (!vs.is_empty()).then(|| (k.to_string(), vs.iter().sum::<f64>() / vs.len() as f64))
+                    })
+                    .collect(),
             });
         }
     }
     out
+}
+
+/// A diagnostic value in a table: three decimals in [0.01, 10⁴), else scientific.
+fn short(v: f64) -> String {
+    if v == 0.0 || (0.01..1e4).contains(&v.abs()) { format!("{v:.3}") } else { format!("{v:.2e}") }
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
@@ -402,6 +436,17 @@ fn write_tables(report: &Report, out: &Path) -> anyhow::Result<()> {
             num(r.paper)
         );
     }
+    let shown: Vec<&str> = DIAGNOSTICS.iter().copied().filter(|k| report.rows.iter().any(|r| r.diagnostics.contains_key(*k))).collect();
+    if !shown.is_empty() {
+        let _ = writeln!(md, "\nTraining diagnostics (the last logged value of each run, mean over the row's runs):\n");
+        let _ = writeln!(md, "| task | algo | variant | {} |", shown.join(" | "));
+        let _ = writeln!(md, "|---|---|---|{}", "---|".repeat(shown.len()));
+        for r in &report.rows {
+            let variant = if r.variant.is_empty() { "-".to_string() } else { r.variant.join(", ") };
+            let cells: Vec<String> = shown.iter().map(|k| r.diagnostics.get(*k).map_or("-".into(), |v| short(*v))).collect();
+            let _ = writeln!(md, "| {} | {} | {variant} | {} |", r.task, r.algo, cells.join(" | "));
+        }
+    }
     md += "\nFinal score: the mean of a run's evaluations in its final window (`train.final_window`), D4RL-normalised \
            for D4RL tasks, success ×100 for OGBench; mean and sample standard deviation over finished seeds. Paper: \
            the NSAC paper's number for this task and algorithm, where listed.\n";
@@ -446,6 +491,7 @@ mod tests {
             seed,
             final_score: score,
             evals: vec![],
+            last_metrics: BTreeMap::new(),
             flat,
         }
     }

@@ -113,6 +113,10 @@ fn the_pool_trains_every_cell_then_skips_them_and_the_report_reads_them() {
         })
         .collect();
     assert!((mean - runs.iter().sum::<f64>() / runs.len() as f64).abs() < 1e-9, "{mean} vs {runs:?}");
+    let md = std::fs::read_to_string(dir.join("rep/report.md")).expect("md");
+    assert!(md.contains("Training diagnostics") && md.contains("stats/guidance_to_bc"), "{md}");
+    let bc_loss = json["rows"][0]["diagnostics"]["losses/bc"].as_f64().expect("the rows carry the last BC loss");
+    assert!(bc_loss.is_finite() && bc_loss > 0.0, "{bc_loss}");
     for png in ["curves-Hopper-v5.png", "ablation-Hopper-v5-agent.lambda.png"] {
         let bytes = std::fs::read(dir.join("rep").join(png)).expect(png);
         assert!(bytes.starts_with(b"\x89PNG"), "{png}");
