@@ -2,6 +2,7 @@
 //! OGBench's AntMaze ([`ogbench`]), and the navigator of maze dataset generators ([`nav`]).
 
 pub mod antmaze;
+pub mod antxy;
 pub mod nav;
 pub mod ogbench;
 
@@ -50,6 +51,19 @@ pub fn registrations() -> Vec<Registration> {
             });
         }
     }
+    out.push(Registration {
+        id: "online-ant-xy-v0".into(),
+        max_episode_steps: 1000,
+        reward_threshold: None,
+        ref_scores: None,
+        description: "OGBench's directional ant (reward: displacement along a commanded direction), the AntMaze expert's training env"
+            .into(),
+        build: Arc::new(|kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
+            let cfg = antxy::AntXyConfig::from_kwargs(kw)?;
+            let render = render_kwargs(kw)?;
+            Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
+        }),
+    });
     for maze in [Maze::Medium, Maze::Large] {
         let name = maze.name();
         let variants: Vec<(String, Option<usize>)> = std::iter::once((format!("antmaze-{name}-v0"), None))
