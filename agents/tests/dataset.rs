@@ -14,7 +14,7 @@ fn args(env: &str, steps: usize, out: &Path) -> GenerateArgs {
     GenerateArgs {
         env: env.into(),
         kwargs: serde_json::Value::Null,
-        steps,
+        steps: Some(steps),
         seed: 3,
         policy: None,
         noise: None,
@@ -204,7 +204,7 @@ fn an_unwritable_output_is_refused_before_any_work() {
             policy: None,
             noise: None,
             play: Default::default(),
-            steps: 1_000_000,
+            steps: Some(1_000_000),
             seed: 0,
             out: out.clone(),
         };

@@ -15,7 +15,7 @@ fn play(dir: &Path, name: &str, episodes: usize, steps: usize) -> PathBuf {
     let args = GenerateArgs {
         env: name.into(),
         kwargs: serde_json::Value::Null,
-        steps: 0,
+        steps: None,
         seed: 5,
         policy: None,
         noise: None,

@@ -20,7 +20,7 @@ fn pixel_dataset(dir: &Path, steps: usize) -> PathBuf {
     let args = GenerateArgs {
         env: "Hopper-v5".into(),
         kwargs: pixel_kwargs(),
-        steps,
+        steps: Some(steps),
         seed: 3,
         policy: None,
         noise: None,

@@ -146,7 +146,7 @@ fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
     let args = nspg_agents::behaviour::generate::GenerateArgs {
         env: "hopper-medium-v2".into(),
         kwargs: serde_json::Value::Null,
-        steps: 300,
+        steps: Some(300),
         seed: 1,
         policy: Some(s.policies[1].clone()),
         noise: None,

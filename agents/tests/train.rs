@@ -84,7 +84,7 @@ fn a_run_writes_its_directory_and_a_final_score() {
     let gen_args = |noise: f64, out: &str| nspg_agents::behaviour::generate::GenerateArgs {
         env: "Hopper-v5".into(),
         kwargs: serde_json::Value::Null,
-        steps: 60,
+        steps: Some(60),
         seed: 2,
         policy: Some(run.clone()),
         noise: Some(noise),

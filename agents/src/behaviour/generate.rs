@@ -58,9 +58,9 @@ pub struct GenerateArgs {
     /// Keyword arguments of the env as a JSON object.
     #[arg(long, default_value = "{}", value_parser = crate::cmd::parse_json)]
     pub kwargs: serde_json::Value,
-    /// Steps (rows) to collect.
-    #[arg(long, default_value_t = 100_000)]
-    pub steps: usize,
+    /// Steps (rows) to collect (default 100,000; AntMaze datasets 1,000,000 as D4RL's).
+    #[arg(long)]
+    pub steps: Option<usize>,
     /// Seed of the first reset and of the behaviour's randomness.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -187,6 +187,9 @@ pub struct DatasetSummary {
     pub dataset: PathBuf,
     /// Its format.
     pub format: Format,
+    /// AntMaze data: (episodes whose ant came within 0.5 of its own goal, episodes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_reached: Option<(usize, usize)>,
 }
 
 /// The behaviour that picks actions.
@@ -234,13 +237,13 @@ pub fn check_output(out: &std::path::Path) -> anyhow::Result<()> {
 /// The most rows `nspg dataset generate` collects into one file (its arrays are sized up front).
 pub const MAX_STEPS: usize = 20_000_000;
 
+/// Rows of a generated dataset when `--steps` is not given (AntMaze: [`super::antmaze::DEFAULT_ANTMAZE_STEPS`]).
+pub const DEFAULT_STEPS: usize = 100_000;
+
 /// Collects `args.steps` rows in D4RL's layout and writes them (see the module docs).
 pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
-    anyhow::ensure!(
-        (1..=MAX_STEPS).contains(&args.steps),
-        "--steps {} is outside 1..={MAX_STEPS} (D4RL's largest dataset has 2M rows)",
-        args.steps
-    );
+    let n = args.steps.unwrap_or(DEFAULT_STEPS);
+    anyhow::ensure!((1..=MAX_STEPS).contains(&n), "--steps {n} is outside 1..={MAX_STEPS} (D4RL's largest dataset has 2M rows)");
     check_output(&args.out)?;
     let noise = args.noise.unwrap_or(0.0);
     anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
@@ -256,7 +259,6 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
         }
     };
     let mut rng = Rng::seed_from_u64(args.seed ^ 0x0d47_a5e7);
-    let n = args.steps;
     let mut cols = Columns::new(n, env.observation_space(), env.action_space().size());
     let (mut obs, _) = env.reset(Some(args.seed), &ResetOptions::default())?;
     let (mut ret, mut returns, mut episodes) = (0.0, Vec::new(), 1usize);
@@ -322,6 +324,7 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
         behaviour: behaviour_name,
         dataset: args.out.clone(),
         format,
+        goal_reached: None,
     })
 }
 
@@ -510,7 +513,7 @@ pub fn bench_dataset(envs: &[(&str, &str)], steps: usize, repeats: usize, with_p
             generate(&GenerateArgs {
                 env: id.into(),
                 kwargs: serde_json::Value::Null,
-                steps,
+                steps: Some(steps),
                 seed: r as u64,
                 policy: None,
                 noise: None,

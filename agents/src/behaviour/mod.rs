@@ -1,7 +1,9 @@
 //! Behaviour policies and the datasets they make: SAC trained online (`sac`) and `nspg dataset
 //! generate` (`generate`: random, SAC or trained-agent actions in D4RL's layout), and
-//! [`load_any`], which loads whichever kind of policy a path holds.
+//! [`load_any`], which loads whichever kind of policy a path holds; D4RL's AntMaze datasets through
+//! a maze navigator (`antmaze`).
 
+pub mod antmaze;
 pub mod generate;
 pub mod sac;
 

@@ -17,7 +17,7 @@ pub fn random_dataset(env: &str, steps: usize, seed: u64, path: &Path) -> anyhow
     let args = GenerateArgs {
         env: env.to_string(),
         kwargs: serde_json::Value::Null,
-        steps,
+        steps: Some(steps),
         seed,
         policy: None,
         noise: None,
@@ -131,7 +131,7 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
     let args = GenerateArgs {
         env: task.to_string(),
         kwargs: serde_json::Value::Null,
-        steps,
+        steps: Some(steps),
         seed,
         policy: Some(policy_dir.clone()),
         noise: None,

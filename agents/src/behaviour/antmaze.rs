@@ -1,0 +1,217 @@
+//! D4RL's AntMaze datasets made here (`nspg dataset generate --env antmaze-medium-play-v2
+//! --policy SNAPSHOT`): a goal-reaching ant (a SAC snapshot trained on `online-ant-xy-v0`) driven
+//! through the maze by the BFS navigator (`nspg_envs::maze::nav`), as D4RL's
+//! `generate_ant_maze_datasets.py` drove its pre-trained ant (`shared/specs/envs.md` 4.1).
+//!
+//! - The env is the id's eval env (D4RL's ant, 30·clip(a) torques); each episode is 1001 rows
+//!   (D4RL's `max_episode_steps=1000` counter), then a reset with a new start and goal.
+//! - Starts: umaze at the origin (D4RL's `non_zero_reset=False`); play and diverse from a uniformly
+//!   drawn free cell + U(0, 0.5)·0.5·4 per axis (`_get_reset_location`).
+//! - Goals: umaze the eval goal region (the G cell); **diverse** a uniformly drawn free cell (random
+//!   goals, the D4RL paper's meaning); **play** one of the maze's hand-picked goal cells, which
+//!   here are its junctions and dead ends (cells with other than two free neighbours, OGBench's
+//!   "vertex" cells; D4RL's own hand-picked list is not published with its script). The goal is the
+//!   cell's centre + U(0, 1)² (`add_random_noise`).
+//! - Actions: the snapshot's deterministic action for `obs[2:] ++` the unit direction to the
+//!   navigator's waypoint, + N(0, noise²) (`--noise`, D4RL's 0.2), clipped to [−1, 1].
+//! - Rewards and terminals relabelled as D4RL's `relabel_antmaze_rewards.py`:
+//!   `r_t = 1[‖xy_{t+1} − target‖ ≤ 0.5]` and `terminals = r_t`, with `target` the eval env's goal
+//!   (its first reset's, from `--seed`); `infos/goal` holds the collection goal of each row.
+
+use ndarray::{Array1, ArrayD, IxDyn};
+use nspg_datasets::{Array, write_hdf5, write_npz};
+use nspg_envs::maze::antmaze::Maze;
+use nspg_envs::maze::nav::{Grid, Navigator};
+use nspg_envs::{ResetOptions, Rng, State, make};
+
+use super::generate::{DatasetSummary, Format, GenerateArgs, check_output};
+use crate::eval::policy::act_one;
+
+/// Rows per episode (D4RL's step counter reaches `max_episode_steps = 1000` at the 1001st).
+pub const EPISODE_ROWS: usize = 1001;
+
+/// The default size of an AntMaze dataset (D4RL's: 1M rows).
+pub const DEFAULT_ANTMAZE_STEPS: usize = 1_000_000;
+
+/// How a dataset id picks starts and goals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GoalKind {
+    /// umaze: the origin start and the eval goal region.
+    Fixed,
+    /// play: random starts, hand-picked goal cells.
+    Play,
+    /// diverse: random starts and goals.
+    Diverse,
+}
+
+/// The maze and kind of a D4RL AntMaze dataset id (`antmaze-umaze-v0`, `antmaze-large-play-v2`, ...).
+pub fn parse_id(env: &str) -> Option<(Maze, GoalKind)> {
+    let rest = env.strip_prefix("antmaze-")?;
+    let name = rest.strip_suffix("-v0").or_else(|| rest.strip_suffix("-v2"))?;
+    Some(match name {
+        "umaze" => (Maze::Umaze, GoalKind::Fixed),
+        "umaze-diverse" => (Maze::Umaze, GoalKind::Diverse),
+        "medium-play" => (Maze::Medium, GoalKind::Play),
+        "medium-diverse" => (Maze::Medium, GoalKind::Diverse),
+        "large-play" => (Maze::Large, GoalKind::Play),
+        "large-diverse" => (Maze::Large, GoalKind::Diverse),
+        _ => return None,
+    })
+}
+
+/// The play goals of a maze: its free cells with other than two free neighbours (junctions and
+/// dead ends), row by row.
+pub fn play_cells(grid: &Grid) -> Vec<(usize, usize)> {
+    grid.free_cells()
+        .into_iter()
+        .filter(|&(i, j)| {
+            let n = [(i.wrapping_sub(1), j), (i + 1, j), (i, j.wrapping_sub(1)), (i, j + 1)]
+                .iter()
+                .filter(|&&(a, b)| grid.is_free(a, b))
+                .count();
+            n != 2
+        })
+        .collect()
+}
+
+/// Collects an AntMaze dataset (see the module docs) and writes it in D4RL's layout.
+pub fn generate_antmaze(args: &GenerateArgs, steps: usize) -> anyhow::Result<DatasetSummary> {
+    let (maze, kind) = parse_id(&args.env).ok_or_else(|| anyhow::anyhow!("{} is not a D4RL AntMaze dataset id", args.env))?;
+    anyhow::ensure!((1..=super::generate::MAX_STEPS).contains(&steps), "--steps {steps} is outside 1..={}", super::generate::MAX_STEPS);
+    let policy_path = args.policy.as_deref().ok_or_else(|| {
+        anyhow::anyhow!(
+            "{} needs a goal-reaching ant: --policy a SAC snapshot trained on online-ant-xy-v0 (29-dim observation: \
+             qpos[2:] ++ qvel ++ a unit direction; 8 actions)",
+            args.env
+        )
+    })?;
+    let noise = args.noise.unwrap_or(0.2);
+    anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
+    check_output(&args.out)?;
+    let agent = super::load_any_with(policy_path, false)?;
+    anyhow::ensure!(
+        agent.obs_dim() == 29 && agent.act_dim() == 8,
+        "{}: the policy takes {} observations and gives {} actions; a goal-reaching ant for AntMaze takes 29 (qpos[2:] ++ qvel ++ \
+         a unit direction, online-ant-xy-v0) and gives 8",
+        policy_path.display(),
+        agent.obs_dim(),
+        agent.act_dim()
+    );
+    let mut env = make(&args.env, &args.kwargs)?;
+    let (_, info) = env.reset(Some(args.seed), &ResetOptions::default())?;
+    let num = |k: &str| match info.get(k) {
+        Some(nspg_envs::InfoValue::Float(v)) => Some(*v),
+        _ => None,
+    };
+    let target = [num("goal_x").unwrap_or(f64::NAN), num("goal_y").unwrap_or(f64::NAN)];
+    anyhow::ensure!(target.iter().all(|v| v.is_finite()), "{}: the eval env gave no goal", args.env);
+    let grid = Grid::new(maze);
+    let free = grid.free_cells();
+    let play = play_cells(&grid);
+    let mut rng = Rng::seed_from_u64(args.seed ^ 0xa47_3a2e);
+    let (mut obs_col, mut act_col, mut rew, mut term, mut tout) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut qpos_col, mut qvel_col, mut goal_col) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut episodes, mut reached) = (0usize, 0usize);
+    let mut returns: Vec<f64> = Vec::new();
+    let mut row = 0;
+    while row < steps {
+        // A new episode: reset, start, goal.
+        let (obs0, _) = env.reset(None, &ResetOptions::default())?;
+        let mut state = env.state();
+        if kind != GoalKind::Fixed {
+            let (i, j) = free[(rng.next_f64() * free.len() as f64) as usize % free.len()];
+            let c = grid.cell_xy(i, j);
+            state.qpos[0] = c[0] + rng.uniform(0.0, 0.5) * 0.5 * 4.0;
+            state.qpos[1] = c[1] + rng.uniform(0.0, 0.5) * 0.5 * 4.0;
+            env.set_state(&state)?;
+        }
+        let goal = match kind {
+            GoalKind::Fixed => target,
+            GoalKind::Play | GoalKind::Diverse => {
+                let cells = if kind == GoalKind::Play { &play } else { &free };
+                let (i, j) = cells[(rng.next_f64() * cells.len() as f64) as usize % cells.len()];
+                let c = grid.cell_xy(i, j);
+                [c[0] + rng.uniform(0.0, 1.0), c[1] + rng.uniform(0.0, 1.0)]
+            }
+        };
+        let nav = Navigator::new(maze, goal, 1.0)?;
+        let mut obs = if kind == GoalKind::Fixed { obs0.to_f64() } else { env.observation().to_f64() };
+        episodes += 1;
+        let mut hit = false;
+        let mut ret = 0.0;
+        for t in 0..EPISODE_ROWS {
+            if row == steps {
+                break;
+            }
+            let State { qpos, qvel } = env.state();
+            let xy = [qpos[0], qpos[1]];
+            let w = nav.waypoint(xy, &mut rng).unwrap_or(goal);
+            let (dx, dy) = (w[0] - xy[0], w[1] - xy[1]);
+            let n = (dx * dx + dy * dy).sqrt().max(1e-9);
+            let mut input: Vec<f64> = obs[2..].to_vec();
+            input.extend([dx / n, dy / n]);
+            let a: Vec<f64> = act_one(agent.as_ref(), &input)?
+                .iter()
+                .map(|&x| f64::from(((x + noise * rng.standard_normal()).clamp(-1.0, 1.0)) as f32))
+                .collect();
+            let s = env.step(&a)?;
+            let next = s.obs.to_f64();
+            let d = ((next[0] - target[0]).powi(2) + (next[1] - target[1]).powi(2)).sqrt();
+            let r = d <= 0.5;
+            hit |= ((next[0] - goal[0]).powi(2) + (next[1] - goal[1]).powi(2)).sqrt() <= 0.5;
+            obs_col.extend(obs.iter().map(|&x| x as f32));
+            act_col.extend(a.iter().map(|&x| x as f32));
+            rew.push(f32::from(u8::from(r)));
+            ret += f64::from(u8::from(r));
+            term.push(r);
+            tout.push(t + 1 == EPISODE_ROWS || row + 1 == steps);
+            qpos_col.extend_from_slice(&qpos);
+            qvel_col.extend_from_slice(&qvel);
+            goal_col.extend_from_slice(&goal);
+            row += 1;
+            obs = next;
+        }
+        reached += usize::from(hit);
+        returns.push(ret);
+    }
+    let n = row;
+    let arrays: Vec<(&str, Array)> = vec![
+        ("observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, 29]), obs_col)?)),
+        ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, 8]), act_col)?)),
+        ("rewards", Array::F32(Array1::from(rew).into_dyn())),
+        ("terminals", Array::Bool(Array1::from(term).into_dyn())),
+        ("timeouts", Array::Bool(Array1::from(tout).into_dyn())),
+        ("infos/goal", Array::F64(ArrayD::from_shape_vec(IxDyn(&[n, 2]), goal_col)?)),
+        ("infos/qpos", Array::F64(ArrayD::from_shape_vec(IxDyn(&[n, 15]), qpos_col)?)),
+        ("infos/qvel", Array::F64(ArrayD::from_shape_vec(IxDyn(&[n, 14]), qvel_col)?)),
+    ];
+    let behaviour = format!("navigator + policy:{} (noise {noise})", policy_path.display());
+    let seed = args.seed.to_string();
+    let target_s = format!("[{}, {}]", target[0], target[1]);
+    let reach = format!("{reached}/{episodes}");
+    let attrs = [
+        ("env_id", args.env.as_str()),
+        ("env_kwargs", "{}"),
+        ("behaviour", behaviour.as_str()),
+        ("generator", concat!("nspg ", env!("CARGO_PKG_VERSION"), " dataset generate")),
+        ("seed", seed.as_str()),
+        ("eval_target", target_s.as_str()),
+        ("episodes_reaching_their_goal", reach.as_str()),
+    ];
+    let format = Format::from_path(&args.out);
+    match format {
+        Format::Hdf5 => write_hdf5(&args.out, &arrays, &attrs, true)?,
+        Format::Npz => write_npz(&args.out, &arrays, true)?,
+    }
+    Ok(DatasetSummary {
+        env: args.env.clone(),
+        transitions: n,
+        episodes,
+        mean_return: returns.iter().sum::<f64>() / returns.len().max(1) as f64,
+        normalized_score: None,
+        goal_reached: Some((reached, episodes)),
+        behaviour,
+        dataset: args.out.clone(),
+        format,
+    })
+}
