@@ -21,6 +21,7 @@ import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
 from test_manip_models import arrays  # noqa: E402
+from test_manip_parity import time_limit  # noqa: E402
 
 NSPG = os.environ.get("NSPG_BIN", "target/release/nspg")
 STEPS = 200
@@ -41,13 +42,6 @@ def test_models_are_ogbenchs(maze, tmp_path):
     assert sorted(ours) == sorted(ref)
     differ = [k for k in ref if np.shape(ref[k]) != np.shape(ours[k]) or not np.array_equal(ref[k], ours[k])]
     assert differ == [], f"arrays that differ from ogbench's: {differ}"
-
-
-def time_limit(env):
-    w = env
-    while not isinstance(w, gym.wrappers.TimeLimit):
-        w = w.env
-    return w
 
 
 def inject(env, init):

@@ -19,7 +19,7 @@
 //!   (its first reset's, from `--seed`); `infos/goal` holds the collection goal of each row.
 
 use ndarray::{Array1, ArrayD, IxDyn};
-use nspg_datasets::{Array, write_hdf5, write_npz};
+use nspg_datasets::Array;
 use nspg_envs::maze::antmaze::Maze;
 use nspg_envs::maze::nav::{Grid, Navigator};
 use nspg_envs::{ResetOptions, Rng, State, make};
@@ -199,10 +199,7 @@ pub fn generate_antmaze(args: &GenerateArgs, steps: usize) -> anyhow::Result<Dat
         ("episodes_reaching_their_goal", reach.as_str()),
     ];
     let format = Format::from_path(&args.out);
-    match format {
-        Format::Hdf5 => write_hdf5(&args.out, &arrays, &attrs, true)?,
-        Format::Npz => write_npz(&args.out, &arrays, true)?,
-    }
+    super::generate::write_dataset(&args.out, format, &arrays, &attrs)?;
     Ok(DatasetSummary {
         env: args.env.clone(),
         transitions: n,

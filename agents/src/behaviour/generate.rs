@@ -311,10 +311,7 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
         ("generator", concat!("nspg ", env!("CARGO_PKG_VERSION"), " dataset generate")),
         ("seed", seed.as_str()),
     ];
-    match format {
-        Format::Hdf5 => write_hdf5(&args.out, &arrays, &attrs, true)?,
-        Format::Npz => write_npz(&args.out, &arrays, true)?,
-    }
+    write_dataset(&args.out, format, &arrays, &attrs)?;
     Ok(DatasetSummary {
         env: args.env.clone(),
         transitions: n,
@@ -326,6 +323,15 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<DatasetSummary> {
         format,
         goal_reached: None,
     })
+}
+
+/// Writes a generated dataset: HDF5 with its attributes, or npz (deflated; npz has no attributes).
+pub fn write_dataset(out: &Path, format: Format, arrays: &[(&str, Array)], attrs: &[(&str, &str)]) -> anyhow::Result<()> {
+    match format {
+        Format::Hdf5 => write_hdf5(out, arrays, attrs, true)?,
+        Format::Npz => write_npz(out, arrays, true)?,
+    }
+    Ok(())
 }
 
 /// Observations as stored: float32 state vectors, or the exact bytes of pixel observations.
