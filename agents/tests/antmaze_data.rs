@@ -231,3 +231,60 @@ fn antmaze_datasets_have_d4rls_layout_starts_goals_and_relabelled_rewards() {
         nspg_agents::config::resolve_config(nspg_agents::algo::agent::Algo::Nsac, "antmaze-large-play-v0", None, &[]).expect("preset");
     assert!(cfg.contains(&format!("lambda = {:?}", preset.agent.lambda)), "the preset's lambda is the run's:\n{cfg}");
 }
+
+#[test]
+fn navigate_datasets_have_ogbenchs_layout_and_start_anywhere_free() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path();
+    let ant = snapshot(dir, "online-ant-xy-v0");
+    let a = ant.to_str().expect("utf8");
+    let make_data = |seed: &str, out: &str| {
+        nspg(
+            dir,
+            &[
+                "dataset",
+                "generate",
+                "--env",
+                "antmaze-large-navigate-v0",
+                "--policy",
+                a,
+                "--episodes",
+                "3",
+                "--val-episodes",
+                "1",
+                "--episode-steps",
+                "200",
+                "--seed",
+                seed,
+                "--out",
+                out,
+            ],
+        )
+    };
+    let (code, out, err) = make_data("4", "nav.npz");
+    assert_eq!(code, 0, "{err}");
+    let summary: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(summary["episodes"], serde_json::json!([3, 1]));
+    let m = nspg_datasets::read_npz(&dir.join("nav.npz")).expect("read");
+    let keys: Vec<&str> = m.keys().map(String::as_str).collect();
+    assert_eq!(keys, ["actions", "observations", "qpos", "qvel", "terminals"]);
+    assert_eq!((m["observations"].shape(), m["qpos"].shape(), m["qvel"].shape()), (&[600, 29][..], &[600, 15][..], &[600, 14][..]));
+    assert_eq!(m["qpos"].dtype_name(), "float32");
+    let term = f64s(&m["terminals"]);
+    assert_eq!((0..600).filter(|&i| term[i] == 1.0).collect::<Vec<_>>(), [199, 399, 599]);
+    let val = nspg_datasets::read_npz(&dir.join("nav-val.npz")).expect("val");
+    assert_eq!(val["observations"].shape(), &[200, 29]);
+    let qpos = f64s(&m["qpos"]);
+    let grid = nspg_envs::maze::nav::Grid::new(nspg_envs::maze::antmaze::Maze::Large);
+    for start in [0, 200, 400] {
+        let xy = [qpos[start * 15], qpos[start * 15 + 1]];
+        let c = grid.cell_of(xy, nspg_envs::maze::nav::CellRule::Nearest).expect("cell");
+        assert!(grid.is_free(c.0, c.1), "start {xy:?} in a wall");
+    }
+    let (code, _, err) = make_data("4", "again.npz");
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(m, nspg_datasets::read_npz(&dir.join("again.npz")).expect("again"), "the same seed makes the same file");
+    let (code, _, err) = make_data("4", "nav.hdf5");
+    assert_ne!(code, 0);
+    assert!(err.contains(".npz"), "{err}");
+}

@@ -139,3 +139,21 @@ def test_success_at_the_goal_matches_ogbench(env_id, tmp_path):
     assert (r, term, bool(info["success"])) == (t["reward"][0], bool(t["terminated"][0]), bool(t["info/success"][0]))
     assert term and bool(info["success"]), "the ant 0.3 m from its goal succeeds"
     assert r == (0.0 if "singletask" in env_id else 1.0)
+
+
+def test_navigate_data_loads_with_ogbenchs_loader(tmp_path):
+    """A navigate dataset made here (a 300-step SAC snapshot as the ant: the layout, not the ant,
+    is under test) loads with ogbench.utils.load_dataset, plain and compact."""
+    import ogbench.utils
+
+    sac = tmp_path / "sac"
+    subprocess.run([NSPG, "sac", "--env", "online-ant-xy-v0", "--steps", "300", "--learning-starts", "200", "--eval-every", "300",
+                    "--eval-episodes", "1", "--hidden", "16,16", "--threads", "1", "--out", str(sac)], check=True, capture_output=True)
+    out = tmp_path / "antmaze-medium-navigate-v0.npz"
+    subprocess.run([NSPG, "dataset", "generate", "--env", "antmaze-medium-navigate-v0", "--policy", str(sac / "policies/step-000000300"),
+                    "--episodes", "2", "--val-episodes", "1", "--episode-steps", "150", "--out", str(out)], check=True, capture_output=True)
+    d = ogbench.utils.load_dataset(str(out))
+    assert d["observations"].shape == (298, 29) and d["next_observations"].shape == (298, 29) and d["actions"].shape == (298, 8)
+    assert np.array_equal(np.nonzero(d["terminals"])[0], [148, 297])
+    c = ogbench.utils.load_dataset(str(tmp_path / "antmaze-medium-navigate-v0-val.npz"), compact_dataset=True)
+    assert c["observations"].shape == (150, 29) and c["valids"].sum() == 149

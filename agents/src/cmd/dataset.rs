@@ -62,6 +62,10 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
             let s = generate_play(&args)?;
             println!("{}", serde_json::to_string_pretty(&s)?);
         }
+        DatasetCommand::Generate(args) if crate::behaviour::antmaze::parse_navigate_id(&args.env).is_some() => {
+            let s = crate::behaviour::antmaze::generate_navigate(&args)?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+        }
         DatasetCommand::Generate(args) if crate::behaviour::antmaze::parse_id(&args.env).is_some() => {
             let steps = args.steps.unwrap_or(crate::behaviour::antmaze::DEFAULT_ANTMAZE_STEPS);
             let s = crate::behaviour::antmaze::generate_antmaze(&args, steps)?;
