@@ -139,7 +139,8 @@ pub fn set_override(doc: &mut toml::Value, path: &str, value: &str) -> anyhow::R
 
 /// An OGBench combined task name split as `ogbench.make_env_and_datasets` does:
 /// `visual-cube-single-play-singletask-task1-v0` → the env `visual-cube-single-singletask-task1-v0`
-/// and the dataset `visual-cube-single-play-v0` (`-play`/`-noisy` name the data, not the env).
+/// and the dataset `visual-cube-single-play-v0` (`-play`/`-noisy`, and AntMaze's
+/// `-navigate`/`-stitch`/`-explore`, name the data, not the env).
 /// Env ids and other names give `None`.
 pub fn split_ogbench_task(task: &str) -> Option<(String, String)> {
     let rest = task.strip_suffix("-v0")?;
@@ -147,7 +148,7 @@ pub fn split_ogbench_task(task: &str) -> Option<(String, String)> {
         Some(i) => (&rest[..i], &rest[i..]),
         None => (rest, ""),
     };
-    for kind in ["-play", "-noisy"] {
+    for kind in ["-play", "-noisy", "-navigate", "-stitch", "-explore"] {
         if let Some(env_base) = head.strip_suffix(kind) {
             return Some((format!("{env_base}{tail}-v0"), format!("{head}-v0")));
         }

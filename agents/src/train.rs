@@ -284,7 +284,10 @@ fn singletask_data(task: &str, path: &Path, pixels: bool, opts: PixelOptions, se
         path.display(),
         task.trim_end_matches("-v0")
     );
-    let goal = nspg_envs::manipulation::singletask_goal(task)?;
+    let goal = match nspg_envs::maze::ogbench::singletask_goal(task) {
+        Some(g) => g,
+        None => nspg_envs::manipulation::singletask_goal(task)?,
+    };
     let expect = if pixels { ObsKind::Pixels } else { ObsKind::State };
     let ds = load(path, &LoadOptions { compact: false, add_info: true, expect })?;
     let labels = relabel(&ds, &goal)?;

@@ -284,6 +284,41 @@ fn navigate_datasets_have_ogbenchs_layout_and_start_anywhere_free() {
     let (code, _, err) = make_data("4", "again.npz");
     assert_eq!(code, 0, "{err}");
     assert_eq!(m, nspg_datasets::read_npz(&dir.join("again.npz")).expect("again"), "the same seed makes the same file");
+    // OGBench's combined name trains a singletask agent on the data, relabelled at task 1's goal.
+    let (code, out, err) = nspg(
+        dir,
+        &[
+            "train",
+            "--algo",
+            "bc",
+            "--task",
+            "antmaze-large-navigate-singletask-task1-v0",
+            "--dataset",
+            "nav.npz",
+            "--steps",
+            "10",
+            "--out",
+            "run",
+            "--set",
+            "agent.hidden_dims=[16]",
+            "--set",
+            "train.batch_size=8",
+            "--set",
+            "train.eval_every=10",
+            "--set",
+            "train.eval_episodes=1",
+            "--set",
+            "train.final_window=10",
+            "--set",
+            "train.cuda_if_available=false",
+            "--quiet",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let s: serde_json::Value = serde_json::from_str(&out).expect("summary");
+    assert_eq!(s["steps"], 10);
+    let cfg = std::fs::read_to_string(dir.join("run/config.toml")).expect("config");
+    assert!(cfg.contains("task = \"antmaze-large-singletask-task1-v0\""), "{cfg}");
     let (code, _, err) = make_data("4", "nav.hdf5");
     assert_ne!(code, 0);
     assert!(err.contains(".npz"), "{err}");

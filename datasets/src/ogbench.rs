@@ -378,6 +378,13 @@ pub enum TaskGoal {
     Cubes(Vec<[f64; 3]>),
     /// Puzzle envs: the goal state of each button (row-major).
     Buttons(Vec<i64>),
+    /// Maze envs: success within `tol` of the goal's x, y (`qpos[:, :2]`).
+    MazeXy {
+        /// The goal (x, y).
+        goal: [f64; 2],
+        /// The success radius (`_goal_tol`: 0.5 for the ant).
+        tol: f64,
+    },
 }
 
 /// What `relabel_dataset` adds: one value per transition (per row when compact).
@@ -449,6 +456,27 @@ pub fn relabel(ds: &OgbenchDataset, goal: &TaskGoal) -> Result<Relabelled> {
                     })
                     .collect()
             }
+        }
+        TaskGoal::MazeXy { goal, tol } => {
+            n_obj = 1;
+            let qpos = need("qpos")?;
+            let cols = qpos.shape().get(1).copied().unwrap_or(0);
+            if cols < 2 || ds.info.contains_key("button_states") {
+                return Err(shape_err(
+                    &ds.path,
+                    "qpos",
+                    qpos.shape(),
+                    "(N, nq >= 2) of a maze env: this task is not one of this dataset's env".to_string(),
+                ));
+            }
+            let q = qpos_f64(qpos);
+            ds.rows
+                .iter()
+                .map(|&r| {
+                    let (x, y) = (q[r * cols] - goal[0], q[r * cols + 1] - goal[1]);
+                    usize::from((x * x + y * y).sqrt() <= *tol)
+                })
+                .collect()
         }
         TaskGoal::Buttons(goal_states) => {
             n_obj = goal_states.len();

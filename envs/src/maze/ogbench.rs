@@ -51,6 +51,25 @@ pub fn tasks(maze: Maze) -> Result<[MazeTask; 5]> {
     }
 }
 
+/// The singletask goal of an OGBench AntMaze id (`antmaze-large-singletask-task3-v0`; no
+/// suffix: task 1) for relabelling a dataset (`relabel_dataset`: the goal cell's centre, which
+/// singletask resets do not perturb); None for other ids.
+pub fn singletask_goal(id: &str) -> Option<nspg_datasets::ogbench::TaskGoal> {
+    let rest = id.strip_prefix("antmaze-")?;
+    let (maze, tail) = rest.split_once("-singletask")?;
+    let maze = match maze {
+        "medium" => Maze::Medium,
+        "large" => Maze::Large,
+        _ => return None,
+    };
+    let t: usize = match tail {
+        "-v0" => 1,
+        _ => tail.strip_prefix("-task")?.strip_suffix("-v0")?.parse().ok().filter(|t| (1..=5).contains(t))?,
+    };
+    let (_, goal) = tasks(maze).ok()?[t - 1];
+    Some(nspg_datasets::ogbench::TaskGoal::MazeXy { goal: Maze::cell_xy(goal.0, goal.1), tol: GOAL_TOL })
+}
+
 /// The MJCF of OGBench's ant in `maze`, with its floor, walls and target marker.
 pub fn xml(maze: Maze) -> String {
     let rows = maze.rows();
@@ -387,6 +406,15 @@ mod tests {
         let mut single = make("antmaze-medium-singletask-v0", serde_json::json!({})).expect("make");
         single.reset(Some(0), &ResetOptions::default()).expect("reset");
         assert_eq!(single.step(&[0.0; 8]).expect("step").reward, -1.0, "singletask reward is -1 until success");
+    }
+
+    #[test]
+    fn singletask_goals_are_the_goal_cells() {
+        use nspg_datasets::ogbench::TaskGoal;
+        assert_eq!(super::singletask_goal("antmaze-large-singletask-task3-v0"), Some(TaskGoal::MazeXy { goal: [36.0, 0.0], tol: 0.5 }));
+        assert_eq!(super::singletask_goal("antmaze-medium-singletask-v0"), Some(TaskGoal::MazeXy { goal: [20.0, 20.0], tol: 0.5 }));
+        assert_eq!(super::singletask_goal("antmaze-medium-singletask-task6-v0"), None);
+        assert_eq!(super::singletask_goal("antmaze-medium-v0"), None);
     }
 
     #[test]
