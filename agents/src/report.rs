@@ -197,7 +197,8 @@ pub struct ReportRow {
     pub paper: Option<f64>,
     /// The run folders.
     pub runs: Vec<PathBuf>,
-    /// [`DIAGNOSTICS`]: the mean over the runs of each one's last logged value (where logged).
+    /// [`DIAGNOSTICS`]: the mean over the finished runs (all runs while none has finished) of
+    /// each one's last logged value, where logged.
     pub diagnostics: BTreeMap<String, f64>,
 }
 
@@ -254,7 +255,14 @@ pub fn rows(runs: &[RunRecord]) -> Vec<ReportRow> {
                 diagnostics: DIAGNOSTICS
                     .iter()
                     .filter_map(|k| {
-                        let vs: Vec<f64> = rs.iter().filter_map(|r| r.last_metrics.get(*k).copied()).filter(|v| v.is_finite()).collect();
+                        // The runs the score is over (the finished ones), else all of them.
+                        let finished = rs.iter().any(|r| r.final_score.is_some());
+                        let vs: Vec<f64> = rs
+                            .iter()
+                            .filter(|r| !finished || r.final_score.is_some())
+                            .filter_map(|r| r.last_metrics.get(*k).copied())
+                            .filter(|v| v.is_finite())
+                            .collect();
                         (!vs.is_empty()).then(|| (k.to_string(), vs.iter().sum::<f64>() / vs.len() as f64))
                     })
                     .collect(),
@@ -438,7 +446,7 @@ fn write_tables(report: &Report, out: &Path) -> anyhow::Result<()> {
     }
     let shown: Vec<&str> = DIAGNOSTICS.iter().copied().filter(|k| report.rows.iter().any(|r| r.diagnostics.contains_key(*k))).collect();
     if !shown.is_empty() {
-        let _ = writeln!(md, "\nTraining diagnostics (the last logged value of each run, mean over the row's runs):\n");
+        let _ = writeln!(md, "\nTraining diagnostics (the last logged value of each run, mean over the row's finished runs):\n");
         let _ = writeln!(md, "| task | algo | variant | {} |", shown.join(" | "));
         let _ = writeln!(md, "|---|---|---|{}", "---|".repeat(shown.len()));
         for r in &report.rows {
