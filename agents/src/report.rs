@@ -295,6 +295,9 @@ pub struct Report {
     pub skipped: Vec<(PathBuf, String)>,
     /// The figures written.
     pub figures: Vec<PathBuf>,
+    /// The learning curves drawn: per task, per line (algorithm and variant), (step, mean, std)
+    /// of the evaluation score over the runs that evaluated at that step.
+    pub curves: BTreeMap<String, BTreeMap<String, Vec<(f64, f64, f64)>>>,
 }
 
 /// The per-step (mean, std) of the evaluations of `runs` (steps where at least one run has one).
@@ -344,6 +347,7 @@ pub fn report(args: &ReportArgs) -> anyhow::Result<Report> {
     let rows = rows(&runs);
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let mut figures = Vec::new();
+    let mut curves: BTreeMap<String, BTreeMap<String, Vec<(f64, f64, f64)>>> = BTreeMap::new();
     // Learning curves: one figure per task, a line per algorithm × variant.
     let tasks: BTreeSet<&str> = rows.iter().map(|r| r.task.as_str()).collect();
     let by_dir: BTreeMap<&Path, &RunRecord> = runs.iter().map(|r| (r.dir.as_path(), r)).collect();
@@ -361,6 +365,7 @@ pub fn report(args: &ReportArgs) -> anyhow::Result<Report> {
         if series.is_empty() {
             continue;
         }
+        curves.insert(task.to_string(), series.iter().map(|s| (s.label.clone(), s.points.clone())).collect());
         let png = args.out.join(format!("curves-{}.png", slug(task)));
         mean_std_chart(&png, task, "gradient step", "score (mean ± std over seeds)", &series, Spread::Band)
             .map_err(|e| anyhow::anyhow!("drawing {}: {e}", png.display()))?;
@@ -412,7 +417,7 @@ pub fn report(args: &ReportArgs) -> anyhow::Result<Report> {
             figures.push(png);
         }
     }
-    let report = Report { rows, skipped, figures };
+    let report = Report { rows, skipped, figures, curves };
     write_tables(&report, &args.out)?;
     Ok(report)
 }
