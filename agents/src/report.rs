@@ -286,6 +286,9 @@ fn slug(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '_' }).collect()
 }
 
+/// The learning curves of one task: per line (algorithm and variant), (step, mean, std).
+pub type Curves = BTreeMap<String, Vec<(f64, f64, f64)>>;
+
 /// What `nspg report` wrote.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Report {
@@ -297,7 +300,7 @@ pub struct Report {
     pub figures: Vec<PathBuf>,
     /// The learning curves drawn: per task, per line (algorithm and variant), (step, mean, std)
     /// of the evaluation score over the runs that evaluated at that step.
-    pub curves: BTreeMap<String, BTreeMap<String, Vec<(f64, f64, f64)>>>,
+    pub curves: BTreeMap<String, Curves>,
 }
 
 /// The per-step (mean, std) of the evaluations of `runs` (steps where at least one run has one).
@@ -347,7 +350,7 @@ pub fn report(args: &ReportArgs) -> anyhow::Result<Report> {
     let rows = rows(&runs);
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let mut figures = Vec::new();
-    let mut curves: BTreeMap<String, BTreeMap<String, Vec<(f64, f64, f64)>>> = BTreeMap::new();
+    let mut curves: BTreeMap<String, Curves> = BTreeMap::new();
     // Learning curves: one figure per task, a line per algorithm × variant.
     let tasks: BTreeSet<&str> = rows.iter().map(|r| r.task.as_str()).collect();
     let by_dir: BTreeMap<&Path, &RunRecord> = runs.iter().map(|r| (r.dir.as_path(), r)).collect();
