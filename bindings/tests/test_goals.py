@@ -41,6 +41,7 @@ def test_the_visual_goal_frame_shows_ogbenchs_goal_cubes(env_id: str, task: int,
     ours, ref = make_pair(env_id, permute_blocks=False)
     for seed in range(2):
         obs, info = ours.reset(seed=seed, options={"task_id": task})
+        np.random.seed(seed)  # ogbench's settling moves use NumPy's global generator
         _, ref_info = ref.reset(seed=seed, options={"task_id": task})
         goal, ref_goal = info["goal"], ref_info["goal"]
         assert goal.dtype == ref_goal.dtype == np.uint8 and goal.shape == ref_goal.shape == (64, 64, 3)
@@ -57,6 +58,9 @@ def test_the_visual_goal_frame_shows_ogbenchs_goal_buttons(env_id: str, task: in
     ours, ref = make_pair(env_id)
     for seed in range(2):
         obs, info = ours.reset(seed=seed, options={"task_id": task})
+        # ogbench's settling moves draw from NumPy's global generator: seeded, so the reference's
+        # gripper (which hides some button pixels) stands in the same place on every run.
+        np.random.seed(seed)
         _, ref_info = ref.reset(seed=seed, options={"task_id": task})
         goal, ref_goal = info["goal"], ref_info["goal"]
         counts = [int(m(goal).sum()) for m in (blue, red)]
