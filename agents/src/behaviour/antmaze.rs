@@ -74,6 +74,24 @@ pub fn play_cells(grid: &Grid) -> Vec<(usize, usize)> {
         .collect()
 }
 
+/// The goal-reaching ant's action towards `target` from `xy`: its deterministic action for
+/// `obs[2:] ++` the unit direction, + N(0, noise²), clipped to [−1, 1] and rounded to float32
+/// (the stored action is the one the env stepped with).
+fn steer(
+    agent: &dyn crate::eval::policy::Policy,
+    obs: &[f64],
+    xy: [f64; 2],
+    target: [f64; 2],
+    noise: f64,
+    rng: &mut Rng,
+) -> anyhow::Result<Vec<f64>> {
+    let (dx, dy) = (target[0] - xy[0], target[1] - xy[1]);
+    let norm = (dx * dx + dy * dy).sqrt().max(1e-9);
+    let mut input: Vec<f64> = obs[2..].to_vec();
+    input.extend([dx / norm, dy / norm]);
+    Ok(act_one(agent, &input)?.iter().map(|&x| f64::from((x + noise * rng.standard_normal()).clamp(-1.0, 1.0) as f32)).collect())
+}
+
 /// Collects an AntMaze dataset (see the module docs) and writes it in D4RL's layout.
 pub fn generate_antmaze(args: &GenerateArgs, steps: usize) -> anyhow::Result<DatasetSummary> {
     let (maze, kind) = parse_id(&args.env).ok_or_else(|| anyhow::anyhow!("{} is not a D4RL AntMaze dataset id", args.env))?;
@@ -146,14 +164,7 @@ pub fn generate_antmaze(args: &GenerateArgs, steps: usize) -> anyhow::Result<Dat
             let State { qpos, qvel } = env.state();
             let xy = [qpos[0], qpos[1]];
             let w = nav.waypoint(xy, &mut rng).unwrap_or(goal);
-            let (dx, dy) = (w[0] - xy[0], w[1] - xy[1]);
-            let n = (dx * dx + dy * dy).sqrt().max(1e-9);
-            let mut input: Vec<f64> = obs[2..].to_vec();
-            input.extend([dx / n, dy / n]);
-            let a: Vec<f64> = act_one(agent.as_ref(), &input)?
-                .iter()
-                .map(|&x| f64::from(((x + noise * rng.standard_normal()).clamp(-1.0, 1.0)) as f32))
-                .collect();
+            let a = steer(agent.as_ref(), &obs, xy, w, noise, &mut rng)?;
             let s = env.step(&a)?;
             let next = s.obs.to_f64();
             let d = ((next[0] - target[0]).powi(2) + (next[1] - target[1]).powi(2)).sqrt();
@@ -320,14 +331,7 @@ pub fn generate_navigate(args: &GenerateArgs) -> anyhow::Result<NavigateSummary>
                 let State { qpos, qvel } = env.state();
                 let xy = [qpos[0], qpos[1]];
                 let sub = grid.oracle_subgoal(xy, goal).unwrap_or(goal);
-                let (dx, dy) = (sub[0] - xy[0], sub[1] - xy[1]);
-                let norm = (dx * dx + dy * dy).sqrt().max(1e-9);
-                let mut input: Vec<f64> = obs[2..].to_vec();
-                input.extend([dx / norm, dy / norm]);
-                let a: Vec<f64> = act_one(agent.as_ref(), &input)?
-                    .iter()
-                    .map(|&x| f64::from((x + noise * rng.standard_normal()).clamp(-1.0, 1.0) as f32))
-                    .collect();
+                let a = steer(agent.as_ref(), &obs, xy, sub, noise, &mut rng)?;
                 obs_c.extend(obs.iter().map(|&x| x as f32));
                 act_c.extend(a.iter().map(|&x| x as f32));
                 term_c.push(t + 1 == rows);
