@@ -12,11 +12,15 @@ fn nspg_in(dir: &Path, args: &[&str]) -> (i32, String, String) {
     (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
-/// A 600-transition random-policy Hopper dataset in `dir`.
+/// A 600-transition random-policy Hopper dataset in `dir`, written by a child `nspg` process: a
+/// file this test process had open could leak its HDF5 lock into a child that another test
+/// thread spawns at that moment (open descriptors are inherited by fork), and the cells' own
+/// `nspg train` children could then not open it.
 fn dataset(dir: &Path) -> PathBuf {
-    let path = dir.join("hopper.hdf5");
-    nspg_agents::cmd::quickstart::random_dataset("Hopper-v5", 600, 0, &path).expect("collect");
-    path
+    let (code, _, err) =
+        nspg_in(dir, &["dataset", "generate", "--env", "Hopper-v5", "--steps", "600", "--seed", "0", "--out", "hopper.hdf5"]);
+    assert_eq!(code, 0, "{err}");
+    dir.join("hopper.hdf5")
 }
 
 /// A sweep file of tiny cells on `Hopper-v5`.
