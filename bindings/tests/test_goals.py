@@ -58,16 +58,18 @@ def test_the_visual_goal_frame_shows_ogbenchs_goal_buttons(env_id: str, task: in
     ours, ref = make_pair(env_id)
     for seed in range(2):
         obs, info = ours.reset(seed=seed, options={"task_id": task})
-        # ogbench's settling moves draw from NumPy's global generator: seeded, so the reference's
-        # gripper (which hides some button pixels) stands in the same place on every run.
         np.random.seed(seed)
         _, ref_info = ref.reset(seed=seed, options={"task_id": task})
         goal, ref_goal = info["goal"], ref_info["goal"]
+        # The two grippers stand a little apart (the settling moves), and each hides some button
+        # pixels. Where both frames show a button, its colour (the on/off state) must agree.
+        shown, ref_shown = red(goal) | blue(goal), red(ref_goal) | blue(ref_goal)
+        both = shown & ref_shown
+        assert both.sum() >= 0.6 * min(shown.sum(), ref_shown.sum()), (env_id, seed, both.sum(), shown.sum())
+        disagree = int((blue(goal) != blue(ref_goal))[both].sum())
+        assert disagree <= 2, (env_id, seed, disagree, int(both.sum()))
         counts = [int(m(goal).sum()) for m in (blue, red)]
-        ref_counts = [int(m(ref_goal).sum()) for m in (blue, red)]
         init_counts = [int(m(obs).sum()) for m in (blue, red)]
-        # The gripper hides a few pixels of a button or two.
-        assert max(abs(a - b) for a, b in zip(counts, ref_counts)) <= 8, (env_id, seed, counts, ref_counts)
         assert sum(abs(a - b) for a, b in zip(counts, init_counts)) >= 40, (env_id, seed, counts, init_counts)
 
 
