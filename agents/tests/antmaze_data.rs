@@ -323,3 +323,47 @@ fn navigate_datasets_have_ogbenchs_layout_and_start_anywhere_free() {
     assert_ne!(code, 0);
     assert!(err.contains(".npz"), "{err}");
 }
+
+#[test]
+fn reach_reports_each_mazes_share_of_reached_goals_reproducibly() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path();
+    let ant = snapshot(dir, "online-ant-xy-v0");
+    let a = ant.to_str().expect("utf8");
+    let run = |seed: &str| {
+        let (code, out, err) = nspg(dir, &["dataset", "reach", "--policy", a, "--maze", "umaze,large", "--episodes", "3", "--seed", seed]);
+        assert_eq!(code, 0, "{err}");
+        out
+    };
+    let out = run("4");
+    let rows: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).expect("json line")).collect();
+    assert_eq!(rows.len(), 2, "{out}");
+    for (r, (maze, env, limit)) in
+        rows.iter().zip([("umaze", "antmaze-umaze-diverse-v2", 700), ("large", "antmaze-large-diverse-v2", 1000)])
+    {
+        assert_eq!((r["maze"].as_str(), r["env"].as_str(), r["time_limit"].as_u64()), (Some(maze), Some(env), Some(limit)), "{r}");
+        let (n, k) = (r["episodes"].as_u64().expect("episodes"), r["reached"].as_u64().expect("reached"));
+        assert_eq!(n, 3);
+        assert!(k <= n);
+        assert!((r["rate"].as_f64().expect("rate") - k as f64 / n as f64).abs() < 1e-12, "{r}");
+        assert_eq!(r["mean_steps_to_goal"].is_null(), k == 0, "{r}");
+        assert!(r["steps_per_s"].as_f64().expect("speed") > 0.0);
+    }
+    let strip = |s: &str| s.lines().map(|l| l.split("\"steps_per_s\"").next().unwrap_or("").to_string()).collect::<Vec<_>>();
+    assert_eq!(strip(&run("4")), strip(&out), "the same seed runs the same episodes");
+    for (args, want) in [
+        (vec!["--maze", "giant"], "unknown maze 'giant'"),
+        (vec!["--episodes", "0"], "--episodes must be at least 1"),
+        (vec!["--noise", "nan"], "--noise must be a finite number"),
+    ] {
+        let mut full = vec!["dataset", "reach", "--policy", a];
+        full.extend(args);
+        let (code, _, err) = nspg(dir, &full);
+        assert_ne!(code, 0);
+        assert!(err.contains(want), "{err}");
+    }
+    let hopper = snapshot(dir, "Hopper-v5");
+    let (code, _, err) = nspg(dir, &["dataset", "reach", "--policy", hopper.to_str().expect("utf8")]);
+    assert_ne!(code, 0);
+    assert!(err.contains("takes 11 observations and gives 3 actions"), "{err}");
+}

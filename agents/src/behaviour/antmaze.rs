@@ -25,7 +25,7 @@ use nspg_envs::maze::nav::{Grid, Navigator};
 use nspg_envs::{ResetOptions, Rng, State, make};
 
 use super::generate::{DatasetSummary, Format, GenerateArgs, check_output};
-use crate::eval::policy::act_one;
+use crate::eval::policy::{Policy, act_one};
 
 /// Rows per episode (D4RL's step counter reaches `max_episode_steps = 1000` at the 1001st).
 pub const EPISODE_ROWS: usize = 1001;
@@ -77,14 +77,7 @@ pub fn play_cells(grid: &Grid) -> Vec<(usize, usize)> {
 /// The goal-reaching ant's action towards `target` from `xy`: its deterministic action for
 /// `obs[2:] ++` the unit direction, + N(0, noise²), clipped to [−1, 1] and rounded to float32
 /// (the stored action is the one the env stepped with).
-fn steer(
-    agent: &dyn crate::eval::policy::Policy,
-    obs: &[f64],
-    xy: [f64; 2],
-    target: [f64; 2],
-    noise: f64,
-    rng: &mut Rng,
-) -> anyhow::Result<Vec<f64>> {
+fn steer(agent: &dyn Policy, obs: &[f64], xy: [f64; 2], target: [f64; 2], noise: f64, rng: &mut Rng) -> anyhow::Result<Vec<f64>> {
     let (dx, dy) = (target[0] - xy[0], target[1] - xy[1]);
     let norm = (dx * dx + dy * dy).sqrt().max(1e-9);
     let mut input: Vec<f64> = obs[2..].to_vec();
@@ -92,29 +85,125 @@ fn steer(
     Ok(act_one(agent, &input)?.iter().map(|&x| f64::from((x + noise * rng.standard_normal()).clamp(-1.0, 1.0) as f32)).collect())
 }
 
+/// `--policy`, which AntMaze data needs.
+fn ant_policy_path(args: &GenerateArgs) -> anyhow::Result<&std::path::Path> {
+    args.policy.as_deref().ok_or_else(|| {
+        anyhow::anyhow!(
+            "{} needs a goal-reaching ant: --policy a SAC snapshot trained on online-ant-xy-v0 (29-dim observation: \
+             qpos[2:] ++ qvel ++ a unit direction; 8 actions), such as agents/behaviour/ant-xy",
+            args.env
+        )
+    })
+}
+
+/// Loads a goal-reaching ant (deterministic) and checks its sizes.
+pub fn load_ant(path: &std::path::Path) -> anyhow::Result<Box<dyn Policy>> {
+    let agent = super::load_any_with(path, false)?;
+    anyhow::ensure!(
+        agent.obs_dim() == 29 && agent.act_dim() == 8,
+        "{}: the policy takes {} observations and gives {} actions; a goal-reaching ant takes 29 (qpos[2:] ++ qvel ++ a unit \
+         direction, online-ant-xy-v0) and gives 8",
+        path.display(),
+        agent.obs_dim(),
+        agent.act_dim()
+    );
+    Ok(agent)
+}
+
+/// How often the navigated ant reached random goals in one maze (`nspg dataset reach`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ReachReport {
+    /// The maze.
+    pub maze: Maze,
+    /// The D4RL env the episodes ran in.
+    pub env: String,
+    /// Episodes run.
+    pub episodes: usize,
+    /// Episodes whose goal was reached within the time limit.
+    pub reached: usize,
+    /// `reached / episodes`.
+    pub rate: f64,
+    /// The maze's time limit (D4RL's `max_episode_steps`).
+    pub time_limit: usize,
+    /// Mean steps to the goal over the reached episodes.
+    pub mean_steps_to_goal: Option<f64>,
+    /// Gaussian action noise σ.
+    pub noise: f64,
+    /// Env steps per second of the whole loop (navigator, policy, physics).
+    pub steps_per_s: f64,
+}
+
+/// The share of episodes in which the navigator drives `agent` from a random start to a random
+/// goal of `maze` within D4RL's time limit, in the maze's D4RL env: start a uniformly drawn free
+/// cell + U(0, 1)² (diverse's reset), goal another free cell's centre + U(0, 1)²
+/// (`add_random_noise`), D4RL's waypoints (the next cell's centre + U(0, 1)²), reached within
+/// 0.5 (D4RL's success radius). The episodes are fixed by `seed`.
+pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, noise: f64) -> anyhow::Result<ReachReport> {
+    anyhow::ensure!(episodes >= 1, "--episodes must be at least 1");
+    anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
+    let env_id = format!("antmaze-{}-diverse-v2", maze.name());
+    let mut env = make(&env_id, &serde_json::Value::Null)?;
+    let grid = Grid::new(maze);
+    let free = grid.free_cells();
+    let limit = maze.max_episode_steps();
+    let mut rng = Rng::seed_from_u64(seed ^ 0x7265_6163);
+    let (mut reached, mut steps_to_goal, mut total) = (0usize, Vec::new(), 0usize);
+    let t0 = std::time::Instant::now();
+    for _ in 0..episodes {
+        env.reset(Some(rng.next_u64()), &ResetOptions::default())?;
+        let pick = |rng: &mut Rng| free[(rng.next_f64() * free.len() as f64) as usize % free.len()];
+        let start = pick(&mut rng);
+        let goal_cell = loop {
+            let c = pick(&mut rng);
+            if c != start {
+                break c;
+            }
+        };
+        let mut state = env.state();
+        let c = grid.cell_xy(start.0, start.1);
+        state.qpos[0] = c[0] + rng.uniform(0.0, 1.0);
+        state.qpos[1] = c[1] + rng.uniform(0.0, 1.0);
+        env.set_state(&state)?;
+        let g = grid.cell_xy(goal_cell.0, goal_cell.1);
+        let goal = [g[0] + rng.uniform(0.0, 1.0), g[1] + rng.uniform(0.0, 1.0)];
+        let nav = Navigator::new(maze, goal, 1.0)?;
+        let mut obs = env.observation().to_f64();
+        for t in 0..limit {
+            let xy = [obs[0], obs[1]];
+            let w = nav.waypoint(xy, &mut rng).unwrap_or(goal);
+            let a = steer(agent, &obs, xy, w, noise, &mut rng)?;
+            obs = env.step(&a)?.obs.to_f64();
+            total += 1;
+            if ((obs[0] - goal[0]).powi(2) + (obs[1] - goal[1]).powi(2)).sqrt() <= 0.5 {
+                reached += 1;
+                steps_to_goal.push((t + 1) as f64);
+                break;
+            }
+        }
+    }
+    let secs = t0.elapsed().as_secs_f64().max(1e-9);
+    Ok(ReachReport {
+        maze,
+        env: env_id,
+        episodes,
+        reached,
+        rate: reached as f64 / episodes as f64,
+        time_limit: limit,
+        mean_steps_to_goal: (!steps_to_goal.is_empty()).then(|| steps_to_goal.iter().sum::<f64>() / steps_to_goal.len() as f64),
+        noise,
+        steps_per_s: total as f64 / secs,
+    })
+}
+
 /// Collects an AntMaze dataset (see the module docs) and writes it in D4RL's layout.
 pub fn generate_antmaze(args: &GenerateArgs, steps: usize) -> anyhow::Result<DatasetSummary> {
     let (maze, kind) = parse_id(&args.env).ok_or_else(|| anyhow::anyhow!("{} is not a D4RL AntMaze dataset id", args.env))?;
     anyhow::ensure!((1..=super::generate::MAX_STEPS).contains(&steps), "--steps {steps} is outside 1..={}", super::generate::MAX_STEPS);
-    let policy_path = args.policy.as_deref().ok_or_else(|| {
-        anyhow::anyhow!(
-            "{} needs a goal-reaching ant: --policy a SAC snapshot trained on online-ant-xy-v0 (29-dim observation: \
-             qpos[2:] ++ qvel ++ a unit direction; 8 actions)",
-            args.env
-        )
-    })?;
+    let policy_path = ant_policy_path(args)?;
     let noise = args.noise.unwrap_or(0.2);
     anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
     check_output(&args.out)?;
-    let agent = super::load_any_with(policy_path, false)?;
-    anyhow::ensure!(
-        agent.obs_dim() == 29 && agent.act_dim() == 8,
-        "{}: the policy takes {} observations and gives {} actions; a goal-reaching ant for AntMaze takes 29 (qpos[2:] ++ qvel ++ \
-         a unit direction, online-ant-xy-v0) and gives 8",
-        policy_path.display(),
-        agent.obs_dim(),
-        agent.act_dim()
-    );
+    let agent = load_ant(policy_path)?;
     let mut env = make(&args.env, &args.kwargs)?;
     let (_, info) = env.reset(Some(args.seed), &ResetOptions::default())?;
     let num = |k: &str| match info.get(k) {
@@ -281,23 +370,13 @@ pub fn generate_navigate(args: &GenerateArgs) -> anyhow::Result<NavigateSummary>
         "more than {} rows",
         super::generate::MAX_STEPS
     );
-    let policy_path = args
-        .policy
-        .as_deref()
-        .ok_or_else(|| anyhow::anyhow!("{} needs a goal-reaching ant: --policy a SAC snapshot trained on online-ant-xy-v0", args.env))?;
+    let policy_path = ant_policy_path(args)?;
     let noise = args.noise.unwrap_or(0.2);
     anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
     let out = &args.out;
     anyhow::ensure!(out.extension().is_some_and(|e| e == "npz"), "--out {}: OGBench datasets are .npz files", out.display());
     check_output(out)?;
-    let agent = super::load_any_with(policy_path, false)?;
-    anyhow::ensure!(
-        agent.obs_dim() == 29 && agent.act_dim() == 8,
-        "{}: the policy takes {} observations and gives {} actions; a goal-reaching ant takes 29 (online-ant-xy-v0) and gives 8",
-        policy_path.display(),
-        agent.obs_dim(),
-        agent.act_dim()
-    );
+    let agent = load_ant(policy_path)?;
     let env_id = format!("antmaze-{}-v0", maze.name());
     let mut env = make(&env_id, &serde_json::json!({"terminate_at_goal": false}))?;
     let grid = Grid::new(maze);

@@ -69,6 +69,10 @@ pub struct SacConfig {
     /// The nonlinearity of both networks (CleanRL: ReLU).
     #[arg(skip = SacConfig::default().activation)]
     pub activation: Activation,
+    /// Rewards are multiplied by this in the TD target (the replay keeps the env's rewards):
+    /// `online-ant-xy-v0` pays the displacement of a 0.1 s step, so 10 makes it a velocity.
+    #[arg(long, default_value_t = SacConfig::default().reward_scale)]
+    pub reward_scale: f64,
 }
 
 impl Default for SacConfig {
@@ -88,6 +92,7 @@ impl Default for SacConfig {
             autotune: true,
             log_std_range: (-5.0, 2.0),
             activation: Activation::Relu,
+            reward_scale: 1.0,
         }
     }
 }
@@ -197,6 +202,11 @@ impl SacAgent {
         check_sizes(&cfg, obs_dim, act_dim)?;
         anyhow::ensure!(cfg.batch_size > 0, "SAC needs batch_size > 0");
         anyhow::ensure!(cfg.policy_frequency > 0, "policy_frequency must be at least 1");
+        anyhow::ensure!(
+            cfg.reward_scale.is_finite() && cfg.reward_scale > 0.0,
+            "reward_scale = {}: must be a finite number > 0",
+            cfg.reward_scale
+        );
         tch::manual_seed(i64::try_from(seed % (1 << 62)).unwrap_or(0));
         let actor_vs = VarStore::new(device);
         let actor = Actor::new(&(actor_vs.root() / "actor"), obs_dim, act_dim, &cfg);
@@ -251,7 +261,7 @@ impl SacAgent {
         let target_q = tch::no_grad(|| {
             let (na, nlp) = self.actor.sample(&b.next_obs);
             let q = self.target.forward(&b.next_obs, &na).min_dim(0, false).0;
-            &b.rewards + self.cfg.gamma * &b.masks * (q - &alpha * nlp)
+            &b.rewards * self.cfg.reward_scale + self.cfg.gamma * &b.masks * (q - &alpha * nlp)
         });
         let q = self.critic.forward(&b.obs, &b.actions);
         let critic_loss = (&q - target_q.unsqueeze(0)).square().mean(Kind::Float) * 2.0;

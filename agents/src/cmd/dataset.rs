@@ -45,6 +45,25 @@ pub enum DatasetCommand {
         #[arg(long)]
         env: Option<String>,
     },
+    /// How often the BFS navigator drives a goal-reaching ant (--policy) to a random goal of each
+    /// maze within D4RL's time limit (the check of an AntMaze data policy; fixed by --seed).
+    Reach {
+        /// The goal-reaching ant: a SAC snapshot trained on online-ant-xy-v0.
+        #[arg(long)]
+        policy: PathBuf,
+        /// Mazes (umaze, medium, large; default all three).
+        #[arg(long, value_delimiter = ',')]
+        maze: Vec<String>,
+        /// Episodes per maze.
+        #[arg(long, default_value_t = 50)]
+        episodes: usize,
+        /// Seed of the starts, goals, waypoints and noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Gaussian action noise σ (the datasets use 0.2).
+        #[arg(long, default_value_t = 0.0)]
+        noise: f64,
+    },
     /// Write the transitions training uses (d4rl.qlearning_dataset's arrays) as .npz.
     Qlearning {
         /// The input file (.hdf5 or .npz).
@@ -95,6 +114,15 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
             anyhow::ensure!(to == "minari", "--to {to}: the export formats are: minari");
             let s = export_minari(&file, &root, &dataset_id, env.as_deref())?;
             println!("{}", serde_json::to_string_pretty(&s)?);
+        }
+        DatasetCommand::Reach { policy, maze, episodes, seed, noise } => {
+            let names = if maze.is_empty() { vec!["umaze".into(), "medium".into(), "large".into()] } else { maze };
+            let mazes = names.iter().map(|m| nspg_envs::maze::antmaze::Maze::from_name(m)).collect::<Result<Vec<_>, _>>()?;
+            let agent = crate::behaviour::antmaze::load_ant(&policy)?;
+            for m in mazes {
+                let r = crate::behaviour::antmaze::reach_rate(agent.as_ref(), m, episodes, seed, noise)?;
+                println!("{}", serde_json::to_string(&r)?);
+            }
         }
         DatasetCommand::Qlearning { file, out } => {
             let n = convert_qlearning(&file, &out)?;
