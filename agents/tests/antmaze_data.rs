@@ -366,4 +366,25 @@ fn reach_reports_each_mazes_share_of_reached_goals_reproducibly() {
     let (code, _, err) = nspg(dir, &["dataset", "reach", "--policy", hopper.to_str().expect("utf8")]);
     assert_ne!(code, 0);
     assert!(err.contains("takes 11 observations and gives 3 actions"), "{err}");
+    // The generation benchmark: both generators beside their env, one episode each.
+    let (code, out, err) = nspg(dir, &["bench", "antmaze", "--policy", a, "--steps", "1001", "--repeats", "1"]);
+    assert_eq!(code, 0, "{err}");
+    let rows: Vec<Vec<&str>> = out.lines().skip(2).map(|l| l.split('|').map(str::trim).collect()).collect();
+    assert_eq!(rows.iter().map(|r| r[1]).collect::<Vec<_>>(), ["antmaze-medium-diverse-v2", "antmaze-medium-navigate-v0"], "{out}");
+    for r in &rows {
+        let (env, generate, ratio): (f64, f64, f64) =
+            (r[3].parse().expect("env"), r[4].parse().expect("gen"), r[5].parse().expect("ratio"));
+        assert!(env > 0.0 && generate > 0.0 && (ratio - generate / env).abs() < 0.02, "{out}");
+    }
+    assert_eq!(
+        std::fs::read_dir(dir)
+            .expect("dir")
+            .filter(|e| e.as_ref().is_ok_and(|e| e.path().extension().is_some_and(|x| x == "npz" || x == "hdf5")))
+            .count(),
+        0,
+        "the benchmark leaves no files here"
+    );
+    let (code, _, err) = nspg(dir, &["bench", "antmaze", "--policy", a, "--steps", "10"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("at least one episode"), "{err}");
 }

@@ -604,6 +604,19 @@ pub enum BenchCommand {
         #[arg(long)]
         no_reference: bool,
     },
+    /// AntMaze dataset generation rows/s (D4RL diverse and OGBench navigate, with a goal-reaching
+    /// ant) beside the same env's raw steps/s, and the time for 1M rows.
+    Antmaze {
+        /// The goal-reaching ant (a SAC snapshot trained on online-ant-xy-v0).
+        #[arg(long, default_value = "agents/behaviour/ant-xy")]
+        policy: std::path::PathBuf,
+        /// Rows per measurement (whole 1001-row episodes).
+        #[arg(long, default_value_t = 10_010)]
+        steps: usize,
+        /// Measurements (the best is reported).
+        #[arg(long, default_value_t = 2)]
+        repeats: usize,
+    },
     /// Peak memory of loading a pixel dataset for training (a synthetic uint8 file of --frames
     /// 64×64×3 frames, written to --dir and removed after), against the frame array's size.
     Load {
@@ -693,6 +706,10 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
             let envs = [("Hopper-v5", "Hopper-v5"), ("HalfCheetah-v5", "HalfCheetah-v5"), ("Ant-v5", "Ant-v5")];
             let rows = crate::behaviour::generate::bench_dataset(&envs, steps, repeats, !no_reference)?;
             print!("{}", crate::behaviour::generate::dataset_table(&rows));
+        }
+        BenchCommand::Antmaze { policy, steps, repeats } => {
+            let rows = crate::behaviour::antmaze::bench_antmaze(&policy, steps, repeats)?;
+            print!("{}", crate::behaviour::antmaze::antmaze_bench_table(&rows));
         }
         BenchCommand::Play { env, episodes, episode_steps, no_reference } => {
             print!("{}", play_table(&bench_play(&env, episodes, episode_steps, !no_reference)?));
