@@ -154,10 +154,12 @@ fn antmaze_datasets_have_d4rls_layout_starts_goals_and_relabelled_rewards() {
     assert_eq!(code, 0, "{err}");
     assert_ne!(arrays(&dir.join("ld.hdf5"))["infos/goal"], arrays(&dir.join("other.hdf5"))["infos/goal"]);
 
-    // Bad input: no policy, a policy of another size, a maze that does not exist.
-    let (code, _, err) = nspg(dir, &["dataset", "generate", "--env", "antmaze-medium-play-v2", "--steps", "10", "--out", "x.hdf5"]);
-    assert_ne!(code, 0);
-    assert!(err.contains("needs a goal-reaching ant") && err.contains("online-ant-xy-v0"), "{err}");
+    // Without --policy: the committed ant, compiled in, named in the file.
+    let (code, _, err) = nspg(dir, &["dataset", "generate", "--env", "antmaze-medium-play-v2", "--steps", "10", "--out", "b.hdf5"]);
+    assert_eq!(code, 0, "{err}");
+    let attrs = nspg_datasets::read_hdf5(&dir.join("b.hdf5")).expect("read").attrs;
+    assert!(attrs["behaviour"].contains("policy:builtin ant-xy"), "{attrs:?}");
+    // Bad input: a policy of another size, a maze that does not exist.
     let hopper = snapshot(dir, "Hopper-v5");
     let (code, _, err) = nspg(
         dir,

@@ -85,29 +85,25 @@ fn steer(agent: &dyn Policy, obs: &[f64], xy: [f64; 2], target: [f64; 2], noise:
     Ok(act_one(agent, &input)?.iter().map(|&x| f64::from((x + noise * rng.standard_normal()).clamp(-1.0, 1.0) as f32)).collect())
 }
 
-/// `--policy`, which AntMaze data needs.
-fn ant_policy_path(args: &GenerateArgs) -> anyhow::Result<&std::path::Path> {
-    args.policy.as_deref().ok_or_else(|| {
-        anyhow::anyhow!(
-            "{} needs a goal-reaching ant: --policy a SAC snapshot trained on online-ant-xy-v0 (29-dim observation: \
-             qpos[2:] ++ qvel ++ a unit direction; 8 actions), such as agents/behaviour/ant-xy",
-            args.env
-        )
-    })
-}
-
-/// Loads a goal-reaching ant (deterministic) and checks its sizes.
-pub fn load_ant(path: &std::path::Path) -> anyhow::Result<Box<dyn Policy>> {
-    let agent = super::load_any_with(path, false)?;
+/// The goal-reaching ant: the snapshot at `path` (a SAC snapshot trained on `online-ant-xy-v0`),
+/// or the committed one (`agents/behaviour/ant-xy`, compiled in) when none is given; with a
+/// label for the dataset's `behaviour` attribute. Deterministic; its sizes are checked.
+pub fn load_ant(path: Option<&std::path::Path>) -> anyhow::Result<(Box<dyn Policy>, String)> {
+    let (agent, label) = match path {
+        Some(p) => (super::load_any_with(p, false)?, p.display().to_string()),
+        None => {
+            let builtin = super::builtin::ANT_XY;
+            (builtin.load(false)?, format!("builtin {}", builtin.name))
+        }
+    };
     anyhow::ensure!(
         agent.obs_dim() == 29 && agent.act_dim() == 8,
-        "{}: the policy takes {} observations and gives {} actions; a goal-reaching ant takes 29 (qpos[2:] ++ qvel ++ a unit \
+        "{label}: the policy takes {} observations and gives {} actions; a goal-reaching ant takes 29 (qpos[2:] ++ qvel ++ a unit \
          direction, online-ant-xy-v0) and gives 8",
-        path.display(),
         agent.obs_dim(),
         agent.act_dim()
     );
-    Ok(agent)
+    Ok((agent, label))
 }
 
 /// How often the navigated ant reached random goals in one maze (`nspg dataset reach`).
@@ -199,11 +195,10 @@ pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, no
 pub fn generate_antmaze(args: &GenerateArgs, steps: usize) -> anyhow::Result<DatasetSummary> {
     let (maze, kind) = parse_id(&args.env).ok_or_else(|| anyhow::anyhow!("{} is not a D4RL AntMaze dataset id", args.env))?;
     anyhow::ensure!((1..=super::generate::MAX_STEPS).contains(&steps), "--steps {steps} is outside 1..={}", super::generate::MAX_STEPS);
-    let policy_path = ant_policy_path(args)?;
     let noise = args.noise.unwrap_or(0.2);
     anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
     check_output(&args.out)?;
-    let agent = load_ant(policy_path)?;
+    let (agent, policy_label) = load_ant(args.policy.as_deref())?;
     let mut env = make(&args.env, &args.kwargs)?;
     let (_, info) = env.reset(Some(args.seed), &ResetOptions::default())?;
     let num = |k: &str| match info.get(k) {
@@ -285,7 +280,7 @@ pub fn generate_antmaze(args: &GenerateArgs, steps: usize) -> anyhow::Result<Dat
         ("infos/qpos", Array::F64(ArrayD::from_shape_vec(IxDyn(&[n, 15]), qpos_col)?)),
         ("infos/qvel", Array::F64(ArrayD::from_shape_vec(IxDyn(&[n, 14]), qvel_col)?)),
     ];
-    let behaviour = format!("navigator + policy:{} (noise {noise})", policy_path.display());
+    let behaviour = format!("navigator + policy:{policy_label} (noise {noise})");
     let seed = args.seed.to_string();
     let target_s = format!("[{}, {}]", target[0], target[1]);
     let reach = format!("{reached}/{episodes}");
@@ -370,13 +365,12 @@ pub fn generate_navigate(args: &GenerateArgs) -> anyhow::Result<NavigateSummary>
         "more than {} rows",
         super::generate::MAX_STEPS
     );
-    let policy_path = ant_policy_path(args)?;
     let noise = args.noise.unwrap_or(0.2);
     anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
     let out = &args.out;
     anyhow::ensure!(out.extension().is_some_and(|e| e == "npz"), "--out {}: OGBench datasets are .npz files", out.display());
     check_output(out)?;
-    let agent = load_ant(policy_path)?;
+    let (agent, _) = load_ant(args.policy.as_deref())?;
     let env_id = format!("antmaze-{}-v0", maze.name());
     let mut env = make(&env_id, &serde_json::json!({"terminate_at_goal": false}))?;
     let grid = Grid::new(maze);
@@ -468,9 +462,9 @@ impl AntmazeBenchRow {
 }
 
 /// Times the D4RL (`antmaze-medium-diverse-v2`) and OGBench (`antmaze-medium-navigate-v0`)
-/// generators with `policy` over about `steps` rows each, in a temporary folder, beside random
+/// generators with `policy` (default: the committed ant) over about `steps` rows each, in a temporary folder, beside random
 /// actions through the same env.
-pub fn bench_antmaze(policy: &std::path::Path, steps: usize, repeats: usize) -> anyhow::Result<Vec<AntmazeBenchRow>> {
+pub fn bench_antmaze(policy: Option<&std::path::Path>, steps: usize, repeats: usize) -> anyhow::Result<Vec<AntmazeBenchRow>> {
     anyhow::ensure!(steps >= EPISODE_ROWS, "--steps {steps}: at least one episode ({EPISODE_ROWS} rows)");
     load_ant(policy)?;
     let tmp = tempfile::tempdir()?;
@@ -502,7 +496,7 @@ pub fn bench_antmaze(policy: &std::path::Path, steps: usize, repeats: usize) -> 
                 kwargs: serde_json::Value::Null,
                 steps: Some(episodes * EPISODE_ROWS),
                 seed: rep as u64,
-                policy: Some(policy.to_path_buf()),
+                policy: policy.map(std::path::Path::to_path_buf),
                 noise: None,
                 out: out.clone(),
                 play: super::generate::PlayArgs { episodes: Some(episodes), val_episodes: Some(0), ..Default::default() },

@@ -66,6 +66,7 @@ pub struct GenerateArgs {
     pub seed: u64,
     /// A trained agent: a SAC snapshot (OUT/policies/step-N of `nspg sac`, sampled from its
     /// Gaussian) or a `nspg train` run/checkpoint directory; uniform random actions without it.
+    /// AntMaze ids: the goal-reaching ant, by default the committed agents/behaviour/ant-xy.
     #[arg(long)]
     pub policy: Option<PathBuf>,
     /// Standard deviation of Gaussian noise added to the policy's actions (then clipped to the

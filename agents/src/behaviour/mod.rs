@@ -1,9 +1,10 @@
 //! Behaviour policies and the datasets they make: SAC trained online (`sac`) and `nspg dataset
 //! generate` (`generate`: random, SAC or trained-agent actions in D4RL's layout), and
 //! [`load_any`], which loads whichever kind of policy a path holds; D4RL's AntMaze datasets through
-//! a maze navigator (`antmaze`).
+//! a maze navigator (`antmaze`); the committed snapshots compiled in (`builtin`).
 
 pub mod antmaze;
+pub mod builtin;
 pub mod generate;
 pub mod sac;
 

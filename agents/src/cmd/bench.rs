@@ -607,9 +607,9 @@ pub enum BenchCommand {
     /// AntMaze dataset generation rows/s (D4RL diverse and OGBench navigate, with a goal-reaching
     /// ant) beside the same env's raw steps/s, and the time for 1M rows.
     Antmaze {
-        /// The goal-reaching ant (a SAC snapshot trained on online-ant-xy-v0).
-        #[arg(long, default_value = "agents/behaviour/ant-xy")]
-        policy: std::path::PathBuf,
+        /// The goal-reaching ant (default: the committed agents/behaviour/ant-xy, compiled in).
+        #[arg(long)]
+        policy: Option<std::path::PathBuf>,
         /// Rows per measurement (whole 1001-row episodes).
         #[arg(long, default_value_t = 10_010)]
         steps: usize,
@@ -708,7 +708,7 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
             print!("{}", crate::behaviour::generate::dataset_table(&rows));
         }
         BenchCommand::Antmaze { policy, steps, repeats } => {
-            let rows = crate::behaviour::antmaze::bench_antmaze(&policy, steps, repeats)?;
+            let rows = crate::behaviour::antmaze::bench_antmaze(policy.as_deref(), steps, repeats)?;
             print!("{}", crate::behaviour::antmaze::antmaze_bench_table(&rows));
         }
         BenchCommand::Play { env, episodes, episode_steps, no_reference } => {

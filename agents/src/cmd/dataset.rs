@@ -48,9 +48,10 @@ pub enum DatasetCommand {
     /// How often the BFS navigator drives a goal-reaching ant (--policy) to a random goal of each
     /// maze within D4RL's time limit (the check of an AntMaze data policy; fixed by --seed).
     Reach {
-        /// The goal-reaching ant: a SAC snapshot trained on online-ant-xy-v0.
+        /// The goal-reaching ant: a SAC snapshot trained on online-ant-xy-v0 (default: the
+        /// committed agents/behaviour/ant-xy, compiled in).
         #[arg(long)]
-        policy: PathBuf,
+        policy: Option<PathBuf>,
         /// Mazes (umaze, medium, large; default all three).
         #[arg(long, value_delimiter = ',')]
         maze: Vec<String>,
@@ -118,7 +119,7 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
         DatasetCommand::Reach { policy, maze, episodes, seed, noise } => {
             let names = if maze.is_empty() { vec!["umaze".into(), "medium".into(), "large".into()] } else { maze };
             let mazes = names.iter().map(|m| nspg_envs::maze::antmaze::Maze::from_name(m)).collect::<Result<Vec<_>, _>>()?;
-            let agent = crate::behaviour::antmaze::load_ant(&policy)?;
+            let (agent, _) = crate::behaviour::antmaze::load_ant(policy.as_deref())?;
             for m in mazes {
                 let r = crate::behaviour::antmaze::reach_rate(agent.as_ref(), m, episodes, seed, noise)?;
                 println!("{}", serde_json::to_string(&r)?);

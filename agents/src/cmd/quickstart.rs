@@ -27,22 +27,6 @@ pub fn random_dataset(env: &str, steps: usize, seed: u64, path: &Path) -> anyhow
     generate(&args)
 }
 
-/// The committed Hopper SAC snapshot behind the quickstart's medium dataset
-/// (`agents/behaviour/hopper-sac-medium/`, made as its README says).
-const HOPPER_MEDIUM_ACTOR: &[u8] = include_bytes!("../../behaviour/hopper-sac-medium/actor.ot");
-/// Its `sac.json` (config, dimensions, training step and evaluation return).
-const HOPPER_MEDIUM_META: &str = include_str!("../../behaviour/hopper-sac-medium/sac.json");
-
-/// Writes the committed Hopper SAC behaviour policy into `dir`, a `--policy` directory, and
-/// returns its recorded (training step, evaluation return).
-pub fn write_hopper_medium_policy(dir: &Path) -> anyhow::Result<(u64, f64)> {
-    std::fs::create_dir_all(dir)?;
-    std::fs::write(dir.join("actor.ot"), HOPPER_MEDIUM_ACTOR)?;
-    std::fs::write(dir.join("sac.json"), HOPPER_MEDIUM_META)?;
-    let meta: serde_json::Value = serde_json::from_str(HOPPER_MEDIUM_META)?;
-    Ok((meta["note"]["env_step"].as_u64().unwrap_or(0), meta["note"]["eval_return"].as_f64().unwrap_or(f64::NAN)))
-}
-
 /// Quickstart sizes.
 #[derive(Debug, Clone, Copy, clap::Args)]
 pub struct QuickstartConfig {
@@ -126,7 +110,7 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
     // Medium-level data: the committed SAC behaviour policy, sampled from its Gaussian (D4RL's way).
     let task = "hopper-medium-v2";
     let policy_dir = out_dir.join("behaviour").join("hopper-sac-medium");
-    let (policy_step, policy_return) = write_hopper_medium_policy(&policy_dir)?;
+    let (policy_step, policy_return) = crate::behaviour::builtin::HOPPER_MEDIUM.write(&policy_dir)?;
     let data = out_dir.join(format!("{task}_sac.hdf5"));
     let args = GenerateArgs {
         env: task.to_string(),
