@@ -123,6 +123,9 @@ pub struct ReachReport {
     pub time_limit: usize,
     /// Mean steps to the goal over the reached episodes.
     pub mean_steps_to_goal: Option<f64>,
+    /// Episodes that missed their goal with the ant on its back at the end (torso z-axis
+    /// pointing down); the rest of the misses ran out of time upright.
+    pub missed_flipped: usize,
     /// Gaussian action noise σ.
     pub noise: f64,
     /// Env steps per second of the whole loop (navigator, policy, physics).
@@ -143,7 +146,7 @@ pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, no
     let free = grid.free_cells();
     let limit = maze.max_episode_steps();
     let mut rng = Rng::seed_from_u64(seed ^ 0x7265_6163);
-    let (mut reached, mut steps_to_goal, mut total) = (0usize, Vec::new(), 0usize);
+    let (mut reached, mut steps_to_goal, mut total, mut flipped) = (0usize, Vec::new(), 0usize, 0usize);
     let t0 = std::time::Instant::now();
     for _ in 0..episodes {
         env.reset(Some(rng.next_u64()), &ResetOptions::default())?;
@@ -164,6 +167,7 @@ pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, no
         let goal = [g[0] + rng.uniform(0.0, 1.0), g[1] + rng.uniform(0.0, 1.0)];
         let nav = Navigator::new(maze, goal, 1.0)?;
         let mut obs = env.observation().to_f64();
+        let mut hit = false;
         for t in 0..limit {
             let xy = [obs[0], obs[1]];
             let w = nav.waypoint(xy, &mut rng).unwrap_or(goal);
@@ -173,8 +177,13 @@ pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, no
             if ((obs[0] - goal[0]).powi(2) + (obs[1] - goal[1]).powi(2)).sqrt() <= 0.5 {
                 reached += 1;
                 steps_to_goal.push((t + 1) as f64);
+                hit = true;
                 break;
             }
+        }
+        // The torso's z-axis in the world: 1 − 2(x² + y²) of its quaternion (w, x, y, z).
+        if !hit && 1.0 - 2.0 * (obs[4] * obs[4] + obs[5] * obs[5]) < 0.0 {
+            flipped += 1;
         }
     }
     let secs = t0.elapsed().as_secs_f64().max(1e-9);
@@ -186,6 +195,7 @@ pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, no
         rate: reached as f64 / episodes as f64,
         time_limit: limit,
         mean_steps_to_goal: (!steps_to_goal.is_empty()).then(|| steps_to_goal.iter().sum::<f64>() / steps_to_goal.len() as f64),
+        missed_flipped: flipped,
         noise,
         steps_per_s: total as f64 / secs,
     })
