@@ -351,12 +351,21 @@ fn reach_reports_each_mazes_share_of_reached_goals_reproducibly() {
         assert_eq!(r["mean_steps_to_goal"].is_null(), k == 0, "{r}");
         assert!(r["steps_per_s"].as_f64().expect("speed") > 0.0);
     }
+    for r in &rows {
+        assert_eq!(r["navigation"], "d4rl", "{r}");
+    }
+    let (code, out_og, err) =
+        nspg(dir, &["dataset", "reach", "--policy", a, "--maze", "umaze", "--episodes", "3", "--seed", "4", "--navigator", "ogbench"]);
+    assert_eq!(code, 0, "{err}");
+    let og: serde_json::Value = serde_json::from_str(out_og.trim()).expect("json");
+    assert_eq!((og["navigation"].as_str(), og["episodes"].as_u64()), (Some("ogbench"), Some(3)), "{og}");
     let strip = |s: &str| s.lines().map(|l| l.split("\"steps_per_s\"").next().unwrap_or("").to_string()).collect::<Vec<_>>();
     assert_eq!(strip(&run("4")), strip(&out), "the same seed runs the same episodes");
     for (args, want) in [
         (vec!["--maze", "giant"], "unknown maze 'giant'"),
         (vec!["--episodes", "0"], "--episodes must be at least 1"),
         (vec!["--noise", "nan"], "--noise must be a finite number"),
+        (vec!["--navigator", "bfs"], "invalid value 'bfs'"),
     ] {
         let mut full = vec!["dataset", "reach", "--policy", a];
         full.extend(args);

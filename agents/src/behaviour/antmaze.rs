@@ -21,7 +21,7 @@
 use ndarray::{Array1, ArrayD, IxDyn};
 use nspg_datasets::Array;
 use nspg_envs::maze::antmaze::Maze;
-use nspg_envs::maze::nav::{Grid, Navigator};
+use nspg_envs::maze::nav::{CellRule, Grid, Navigator};
 use nspg_envs::{ResetOptions, Rng, State, make};
 
 use super::generate::{DatasetSummary, Format, GenerateArgs, check_output};
@@ -106,6 +106,18 @@ pub fn load_ant(path: Option<&std::path::Path>) -> anyhow::Result<(Box<dyn Polic
     Ok((agent, label))
 }
 
+/// How the navigator picks the ant's waypoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Navigation {
+    /// D4RL's (the D4RL datasets'): the next cell's centre + U(0, 1)², cells by D4RL's
+    /// truncating `_xy_to_rowcol` (half a cell off), the goal itself in the goal's cell.
+    D4rl,
+    /// OGBench's oracle subgoal (the navigate datasets'): the next cell's centre by the nearest
+    /// cell, the goal itself in the goal's cell.
+    Ogbench,
+}
+
 /// How often the navigated ant reached random goals in one maze (`nspg dataset reach`).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ReachReport {
@@ -128,6 +140,8 @@ pub struct ReachReport {
     pub missed_flipped: usize,
     /// Gaussian action noise σ.
     pub noise: f64,
+    /// The waypoint rule.
+    pub navigation: Navigation,
     /// Env steps per second of the whole loop (navigator, policy, physics).
     pub steps_per_s: f64,
 }
@@ -137,7 +151,14 @@ pub struct ReachReport {
 /// cell + U(0, 1)² (diverse's reset), goal another free cell's centre + U(0, 1)²
 /// (`add_random_noise`), D4RL's waypoints (the next cell's centre + U(0, 1)²), reached within
 /// 0.5 (D4RL's success radius). The episodes are fixed by `seed`.
-pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, noise: f64) -> anyhow::Result<ReachReport> {
+pub fn reach_rate(
+    agent: &dyn Policy,
+    maze: Maze,
+    episodes: usize,
+    seed: u64,
+    noise: f64,
+    navigation: Navigation,
+) -> anyhow::Result<ReachReport> {
     anyhow::ensure!(episodes >= 1, "--episodes must be at least 1");
     anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
     let env_id = format!("antmaze-{}-diverse-v2", maze.name());
@@ -170,7 +191,13 @@ pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, no
         let mut hit = false;
         for t in 0..limit {
             let xy = [obs[0], obs[1]];
-            let w = nav.waypoint(xy, &mut rng).unwrap_or(goal);
+            let w = match navigation {
+                Navigation::D4rl => nav.waypoint(xy, &mut rng).unwrap_or(goal),
+                Navigation::Ogbench => {
+                    let in_goal_cell = grid.cell_of(xy, CellRule::Nearest).ok() == grid.cell_of(goal, CellRule::Nearest).ok();
+                    if in_goal_cell { goal } else { grid.oracle_subgoal(xy, goal).unwrap_or(goal) }
+                }
+            };
             let a = steer(agent, &obs, xy, w, noise, &mut rng)?;
             obs = env.step(&a)?.obs.to_f64();
             total += 1;
@@ -197,6 +224,7 @@ pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, no
         mean_steps_to_goal: (!steps_to_goal.is_empty()).then(|| steps_to_goal.iter().sum::<f64>() / steps_to_goal.len() as f64),
         missed_flipped: flipped,
         noise,
+        navigation,
         steps_per_s: total as f64 / secs,
     })
 }

@@ -64,6 +64,9 @@ pub enum DatasetCommand {
         /// Gaussian action noise σ (the datasets use 0.2).
         #[arg(long, default_value_t = 0.0)]
         noise: f64,
+        /// The waypoint rule: d4rl (the D4RL datasets') or ogbench (the navigate datasets').
+        #[arg(long, value_enum, default_value = "d4rl")]
+        navigator: crate::behaviour::antmaze::Navigation,
     },
     /// Write the transitions training uses (d4rl.qlearning_dataset's arrays) as .npz.
     Qlearning {
@@ -116,12 +119,12 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
             let s = export_minari(&file, &root, &dataset_id, env.as_deref())?;
             println!("{}", serde_json::to_string_pretty(&s)?);
         }
-        DatasetCommand::Reach { policy, maze, episodes, seed, noise } => {
+        DatasetCommand::Reach { policy, maze, episodes, seed, noise, navigator } => {
             let names = if maze.is_empty() { vec!["umaze".into(), "medium".into(), "large".into()] } else { maze };
             let mazes = names.iter().map(|m| nspg_envs::maze::antmaze::Maze::from_name(m)).collect::<Result<Vec<_>, _>>()?;
             let (agent, _) = crate::behaviour::antmaze::load_ant(policy.as_deref())?;
             for m in mazes {
-                let r = crate::behaviour::antmaze::reach_rate(agent.as_ref(), m, episodes, seed, noise)?;
+                let r = crate::behaviour::antmaze::reach_rate(agent.as_ref(), m, episodes, seed, noise, navigator)?;
                 println!("{}", serde_json::to_string(&r)?);
             }
         }
