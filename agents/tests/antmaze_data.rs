@@ -399,3 +399,17 @@ fn reach_reports_each_mazes_share_of_reached_goals_reproducibly() {
     assert_ne!(code, 0);
     assert!(err.contains("at least one episode"), "{err}");
 }
+
+/// The committed ant (compiled in, no --policy) reaches most random goals: the figures of its
+/// README on fewer episodes, with a margin below the measured shares for other CPUs' rounding.
+#[test]
+fn the_committed_ant_reaches_most_random_goals() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    for (navigator, maze, at_least) in [("ogbench", "umaze", 0.85), ("ogbench", "medium", 0.75), ("d4rl", "umaze", 0.7)] {
+        let (code, out, err) =
+            nspg(tmp.path(), &["dataset", "reach", "--maze", maze, "--episodes", "20", "--seed", "0", "--navigator", navigator]);
+        assert_eq!(code, 0, "{err}");
+        let r: serde_json::Value = serde_json::from_str(out.trim()).expect("json");
+        assert!(r["rate"].as_f64().expect("rate") >= at_least, "{navigator} {maze}: {r}");
+    }
+}
