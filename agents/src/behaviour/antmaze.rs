@@ -150,7 +150,8 @@ pub struct ReachReport {
 /// goal of `maze` within D4RL's time limit, in the maze's D4RL env: start a uniformly drawn free
 /// cell + U(0, 1)² (diverse's reset), goal another free cell's centre + U(0, 1)²
 /// (`add_random_noise`), D4RL's waypoints (the next cell's centre + U(0, 1)²), reached within
-/// 0.5 (D4RL's success radius). The episodes are fixed by `seed`.
+/// 0.5 (D4RL's success radius). The episodes (starts and goals) are fixed by `seed`, the same
+/// for every navigator and noise level.
 pub fn reach_rate(
     agent: &dyn Policy,
     maze: Maze,
@@ -166,7 +167,9 @@ pub fn reach_rate(
     let grid = Grid::new(maze);
     let free = grid.free_cells();
     let limit = maze.max_episode_steps();
+    // Starts and goals from their own stream, so every navigator and noise level runs the same episodes.
     let mut rng = Rng::seed_from_u64(seed ^ 0x7265_6163);
+    let mut act_rng = Rng::seed_from_u64(seed ^ 0x6e6f_6973);
     let (mut reached, mut steps_to_goal, mut total, mut flipped) = (0usize, Vec::new(), 0usize, 0usize);
     let t0 = std::time::Instant::now();
     for _ in 0..episodes {
@@ -192,13 +195,13 @@ pub fn reach_rate(
         for t in 0..limit {
             let xy = [obs[0], obs[1]];
             let w = match navigation {
-                Navigation::D4rl => nav.waypoint(xy, &mut rng).unwrap_or(goal),
+                Navigation::D4rl => nav.waypoint(xy, &mut act_rng).unwrap_or(goal),
                 Navigation::Ogbench => {
                     let in_goal_cell = grid.cell_of(xy, CellRule::Nearest).ok() == grid.cell_of(goal, CellRule::Nearest).ok();
                     if in_goal_cell { goal } else { grid.oracle_subgoal(xy, goal).unwrap_or(goal) }
                 }
             };
-            let a = steer(agent, &obs, xy, w, noise, &mut rng)?;
+            let a = steer(agent, &obs, xy, w, noise, &mut act_rng)?;
             obs = env.step(&a)?.obs.to_f64();
             total += 1;
             if ((obs[0] - goal[0]).powi(2) + (obs[1] - goal[1]).powi(2)).sqrt() <= 0.5 {
