@@ -166,7 +166,7 @@ impl Toy {
         let xf: Vec<f32> = xs.iter().flat_map(|x| [x[0] as f32, x[1] as f32]).collect();
         let kt = Tensor::full([b, 1], k as i64, (Kind::Int64, Device::Cpu));
         let sqrt_ah = self.sched.sqrt_alpha_hat(&kt);
-        let oma = self.sched.gather(&kt, |t| 1.0 - self.sched.alpha_hats[t]);
+        let oma = self.sched.one_minus_alpha_hat(&kt);
         let g = nspg_estimate(
             &Tensor::from_slice(&q).view([b, n]),
             &a.to_kind(Kind::Float),

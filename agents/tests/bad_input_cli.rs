@@ -57,6 +57,7 @@ fn every_command_rejects_bad_input_cleanly() {
         ),
         (vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "nan.npy", "--out", "t.npz"], 1, "action entry 1 is not finite"),
         (vec!["bench", "envs", "--steps", "100", "--no-reference"], 1, "too short to mean anything"),
+        (vec!["bench", "update", "--rounds", "0"], 1, "--rounds must be at least 1"),
         (
             vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "wide.npy", "--out", "t.npz"],
             1,

@@ -437,8 +437,10 @@ impl DiffusionAgent {
     /// made by `embed` (each target encoder once).
     fn bellman_target_with(&self, b: &Batch, embed: impl Fn(&Encoder, &Tensor) -> Tensor) -> Tensor {
         tch::no_grad(|| {
-            // Only non-terminal rows need the bootstrap term; a batch of terminals (a bandit) needs none.
-            if b.masks.sum(Kind::Float).double_value(&[]) == 0.0 {
+            // Only non-terminal rows need the bootstrap term; a batch of terminals (a bandit) needs
+            // none. Checked on the CPU only: elsewhere the check would be a read back from the
+            // device, and the bootstrap term of a terminal row is multiplied by 0 anyway.
+            if b.masks.device() == Device::Cpu && b.masks.sum(Kind::Float).double_value(&[]) == 0.0 {
                 return b.rewards.shallow_clone();
             }
             let n = self.cfg.num_target_samples;
@@ -542,8 +544,9 @@ impl DiffusionAgent {
                 tch::no_grad(|| (self.actor.forward(&s_actor_const, &x_k, &t_in) - &eps).square().mean(Kind::Float).double_value(&[]));
             self.eta = dual_ascent(self.eta, new_bc, &self.cfg.dac);
         }
-        if let Some(sc) = &s_critic {
-            // The target critic on the data's actions and on one fresh sample of the updated policy.
+        if let (Some(sc), true) = (&s_critic, m.read) {
+            // The target critic on the data's actions and on one fresh sample of the updated policy
+            // (logging steps only: the sample costs a reverse pass over the batch).
             let (q_data, q_policy) = tch::no_grad(|| {
                 let a_pi = sample_from_noise(&self.actor, &self.sched, &s_actor_const, self.act_dim, self.reverse_opts());
                 let q = |a: &Tensor| self.critic_target.forward(sc, a).mean(Kind::Float);

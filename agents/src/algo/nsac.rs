@@ -144,7 +144,7 @@ pub fn nspg_guidance(
         let s_rep = s_critic.repeat_interleave_self_int(n, 0, None);
         let q = critic_target.forward(&s_rep, &a.view([b * n, d])).mean_dim(0, false, tch::Kind::Float).view([b, n]);
         let sqrt_ah = sched.sqrt_alpha_hat(k);
-        let one_minus_ah = sched.gather(k, |t| 1.0 - sched.alpha_hats[t]);
+        let one_minus_ah = sched.one_minus_alpha_hat(k);
         let g = nspg_estimate(&q, &a, x_k, &sqrt_ah, &one_minus_ah, cfg.gradient_form);
         let adv = &q - q.mean_dim(1, true, tch::Kind::Float);
         let stats = NspgStats { adv_abs: adv.abs().mean(tch::Kind::Float), q_mc: q.mean(tch::Kind::Float) };

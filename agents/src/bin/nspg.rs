@@ -24,5 +24,6 @@ fn default_sigpipe() {
 fn main() -> anyhow::Result<()> {
     #[cfg(unix)]
     default_sigpipe();
+    nspg_agents::tune_allocator();
     nspg_agents::cmd::run(Cli::parse().command)
 }

@@ -240,65 +240,76 @@ pub struct UpdateBenchRow {
     pub ratio_to_dac: Option<f64>,
 }
 
-fn time_updates(cfg: crate::algo::agent::AgentConfig, device: tch::Device, warmup: usize, iters: usize) -> anyhow::Result<f64> {
-    use crate::data::{DeviceData, EpochSampler, bandit};
-    let (obs_dim, act_dim, n) = (17usize, 6usize, 4096usize);
-    let mut rng = Rng::seed_from_u64(1);
-    let acts: Vec<f32> = (0..n * act_dim).map(|_| rng.uniform(-0.99, 0.99) as f32).collect();
-    let rewards: Vec<f32> = (0..n).map(|_| rng.uniform(0.0, 1.0) as f32).collect();
-    let mut data = bandit(obs_dim, act_dim, acts, rewards);
-    data.observations.iter_mut().chain(data.next_observations.iter_mut()).for_each(|x| *x = rng.standard_normal() as f32);
-    data.terminals.iter_mut().for_each(|t| *t = false);
-    let dev = DeviceData::new(&data, device);
-    let mut sampler = EpochSampler::new(n, 0);
-    let mut agent = crate::algo::agent::DiffusionAgent::new(cfg, obs_dim as i64, act_dim as i64, device, 0)?;
-    let mut times = Vec::with_capacity(iters);
-    for i in 0..warmup + iters {
-        let batch = dev.batch(&sampler.next_batch(256));
-        // Warm-up updates report their metrics (checked finite); timed ones run as training runs
-        // between logging steps, then one scalar read synchronises the device for the clock.
-        let t0 = Instant::now();
-        let m = agent.update_reporting(&batch, i < warmup)?;
-        let _ = agent.q_value(&batch.obs.narrow(0, 0, 1), &batch.actions.narrow(0, 0, 1)).double_value(&[0]);
-        let dt = t0.elapsed().as_secs_f64() * 1e3;
-        anyhow::ensure!(m.values().all(|v| v.is_finite()), "non-finite metrics in the benchmark");
-        if i >= warmup {
-            times.push(dt);
-        }
-    }
-    times.sort_by(f64::total_cmp);
-    Ok(times[times.len() / 2])
+/// A warm agent and its batches, timed over and over (so that rounds interleaved with the
+/// PyTorch reference time the same agent).
+struct UpdateTimer {
+    agent: crate::algo::agent::DiffusionAgent,
+    batch: Box<dyn FnMut() -> crate::algo::agent::Batch>,
+    warm: bool,
 }
 
-/// ms per update of a pixel agent (`impala_small` per network, 64×64×9 uint8 frames: a 3-frame
-/// stack), batch `batch`, on random frames.
-fn time_visual_updates(cfg: crate::algo::agent::AgentConfig, device: tch::Device, batch: i64, iters: usize) -> anyhow::Result<f64> {
-    use crate::nn::encoder::EncoderKind;
-    let cfg = crate::algo::agent::AgentConfig { encoder: EncoderKind::ImpalaSmall, ..cfg };
-    let mut agent = crate::algo::agent::DiffusionAgent::with_obs_shape(cfg, &[64, 64, 9], 5, device, 0)?;
-    tch::manual_seed(1);
-    let frames = |n: i64| tch::Tensor::randint(256, [n, 64, 64, 9], (tch::Kind::Uint8, device));
-    let f = (tch::Kind::Float, device);
-    let mut times = Vec::with_capacity(iters);
-    for i in 0..1 + iters {
-        let b = crate::algo::agent::Batch {
+impl UpdateTimer {
+    /// The state agent (obs 17, action 6) on 4096 random non-terminal transitions, batch 256.
+    fn state(cfg: crate::algo::agent::AgentConfig, device: tch::Device) -> anyhow::Result<Self> {
+        use crate::data::{DeviceData, EpochSampler, bandit};
+        let (obs_dim, act_dim, n) = (17usize, 6usize, 4096usize);
+        let mut rng = Rng::seed_from_u64(1);
+        let acts: Vec<f32> = (0..n * act_dim).map(|_| rng.uniform(-0.99, 0.99) as f32).collect();
+        let rewards: Vec<f32> = (0..n).map(|_| rng.uniform(0.0, 1.0) as f32).collect();
+        let mut data = bandit(obs_dim, act_dim, acts, rewards);
+        data.observations.iter_mut().chain(data.next_observations.iter_mut()).for_each(|x| *x = rng.standard_normal() as f32);
+        data.terminals.iter_mut().for_each(|t| *t = false);
+        let dev = DeviceData::new(&data, device);
+        let mut sampler = EpochSampler::new(n, 0);
+        let agent = crate::algo::agent::DiffusionAgent::new(cfg, obs_dim as i64, act_dim as i64, device, 0)?;
+        Ok(Self { agent, batch: Box::new(move || dev.batch(&sampler.next_batch(256))), warm: false })
+    }
+
+    /// The pixel agent (`impala_small` per network, 64×64×9 uint8 frames: a 3-frame stack),
+    /// batch `batch`, on random frames.
+    fn visual(cfg: crate::algo::agent::AgentConfig, device: tch::Device, batch: i64) -> anyhow::Result<Self> {
+        use crate::nn::encoder::EncoderKind;
+        let cfg = crate::algo::agent::AgentConfig { encoder: EncoderKind::ImpalaSmall, ..cfg };
+        let agent = crate::algo::agent::DiffusionAgent::with_obs_shape(cfg, &[64, 64, 9], 5, device, 0)?;
+        tch::manual_seed(1);
+        let f = (tch::Kind::Float, device);
+        let frames = move |n: i64| tch::Tensor::randint(256, [n, 64, 64, 9], (tch::Kind::Uint8, device));
+        let make = move || crate::algo::agent::Batch {
             obs: frames(batch),
             actions: tch::Tensor::rand([batch, 5], f) * 1.98 - 0.99,
             rewards: tch::Tensor::rand([batch], f) - 1.0,
             next_obs: frames(batch),
             masks: tch::Tensor::ones([batch], f),
         };
-        let t0 = Instant::now();
-        let m = agent.update_reporting(&b, i < 1)?;
-        let _ = agent.q_value(&b.obs.narrow(0, 0, 1), &b.actions.narrow(0, 0, 1)).double_value(&[0]);
-        let dt = t0.elapsed().as_secs_f64() * 1e3;
-        anyhow::ensure!(m.values().all(|v| v.is_finite()), "non-finite metrics in the benchmark");
-        if i >= 1 {
-            times.push(dt);
-        }
+        Ok(Self { agent, batch: Box::new(make), warm: false })
     }
-    times.sort_by(f64::total_cmp);
-    Ok(times[times.len() / 2])
+
+    /// Median ms of `iters` updates, after `warmup` updates the first time. Warm-up updates report
+    /// their metrics (checked finite); timed ones run as training runs them between logging steps,
+    /// then one scalar read synchronises the device for the clock.
+    fn time(&mut self, warmup: usize, iters: usize) -> anyhow::Result<f64> {
+        let warmup = if self.warm { 0 } else { warmup };
+        self.warm = true;
+        let mut times = Vec::with_capacity(iters);
+        for i in 0..warmup + iters {
+            let b = (self.batch)();
+            let t0 = Instant::now();
+            let m = self.agent.update_reporting(&b, i < warmup)?;
+            let _ = self.agent.q_value(&b.obs.narrow(0, 0, 1), &b.actions.narrow(0, 0, 1)).double_value(&[0]);
+            let dt = t0.elapsed().as_secs_f64() * 1e3;
+            anyhow::ensure!(m.values().all(|v| v.is_finite()), "non-finite metrics in the benchmark");
+            if i >= warmup {
+                times.push(dt);
+            }
+        }
+        Ok(median(&mut times))
+    }
+}
+
+/// The median of `v` (sorted in place; NaN for an empty slice).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 /// Sets libtorch's CPU threads (when `threads > 0`) and lists the devices to time: the CPU, and
@@ -314,16 +325,69 @@ fn bench_devices(threads: i32) -> Vec<tch::Device> {
     devices
 }
 
+/// DAC's CPU update beside the same update in PyTorch, timed in interleaved rounds (ours, then
+/// PyTorch's subprocess, each round), so that this shared machine's swings hit both alike.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReferenceComparison {
+    /// Median over the rounds of nspg's median ms per update.
+    pub ours_ms: f64,
+    /// Median over the rounds of PyTorch's median ms per update.
+    pub torch_ms: f64,
+    /// PyTorch ms / nspg ms in each round.
+    pub round_speedups: Vec<f64>,
+    /// The median of `round_speedups` (> 1: nspg is faster).
+    pub speedup: f64,
+}
+
+/// The rows of `nspg bench update` and, when asked, the PyTorch comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct UpdateBench {
+    /// ms per update of each variant (each timed once, after the rounds).
+    pub rows: Vec<UpdateBenchRow>,
+    /// DAC against PyTorch on the CPU (`None` when skipped; `Err` text when the reference could not run).
+    pub reference: Option<Result<ReferenceComparison, String>>,
+}
+
+/// Times DAC's CPU update against `reference` (one PyTorch run of `iters` updates per round) in
+/// `rounds` interleaved rounds.
+fn compare_with_reference(
+    timer: &mut UpdateTimer,
+    iters: usize,
+    rounds: usize,
+    reference: impl Fn() -> anyhow::Result<f64>,
+) -> anyhow::Result<Result<ReferenceComparison, String>> {
+    let (mut ours, mut theirs, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..rounds.max(1) {
+        let o = timer.time(3, iters)?;
+        let t = match reference() {
+            Ok(t) => t,
+            Err(e) => return Ok(Err(format!("{e:#}"))),
+        };
+        ours.push(o);
+        theirs.push(t);
+        ratios.push(t / o);
+    }
+    let round_speedups = ratios.clone();
+    Ok(Ok(ReferenceComparison { ours_ms: median(&mut ours), torch_ms: median(&mut theirs), speedup: median(&mut ratios), round_speedups }))
+}
+
 /// ms per update of the pixel agents (NSAC N = 4 and DAC, `impala_small`, the paper's MLPs) at
-/// batch `batch`, on the CPU (and CUDA when libtorch sees a GPU).
-pub fn bench_update_visual(batch: i64, iters: usize, threads: i32) -> anyhow::Result<Vec<UpdateBenchRow>> {
+/// batch `batch`, on the CPU (and CUDA when libtorch sees a GPU); with `rounds > 0`, DAC's CPU
+/// update against PyTorch's in that many interleaved rounds first.
+pub fn bench_update_visual(batch: i64, iters: usize, threads: i32, rounds: usize) -> anyhow::Result<UpdateBench> {
     use crate::algo::agent::{AgentConfig, Algo};
     let devices = bench_devices(threads);
     let mut rows = Vec::new();
+    let mut reference = None;
     for device in devices {
-        let dac = time_visual_updates(AgentConfig { algo: Algo::Dac, ..AgentConfig::default() }, device, batch, iters)?;
+        let mut dac_timer = UpdateTimer::visual(AgentConfig { algo: Algo::Dac, ..AgentConfig::default() }, device, batch)?;
+        if device == tch::Device::Cpu && rounds > 0 {
+            let r = compare_with_reference(&mut dac_timer, iters, rounds, || torch_dac_visual_reference(iters, threads, batch))?;
+            reference = Some(r);
+        }
+        let dac = dac_timer.time(1, iters)?;
         rows.push(UpdateBenchRow { name: "visual dac".into(), device: format!("{device:?}"), ms_per_update: dac, ratio_to_dac: Some(1.0) });
-        let ms = time_visual_updates(AgentConfig { algo: Algo::Nsac, ..AgentConfig::default() }, device, batch, iters)?;
+        let ms = UpdateTimer::visual(AgentConfig { algo: Algo::Nsac, ..AgentConfig::default() }, device, batch)?.time(1, iters)?;
         rows.push(UpdateBenchRow {
             name: "visual nsac N=4".into(),
             device: format!("{device:?}"),
@@ -331,22 +395,28 @@ pub fn bench_update_visual(batch: i64, iters: usize, threads: i32) -> anyhow::Re
             ratio_to_dac: Some(ms / dac),
         });
     }
-    Ok(rows)
+    Ok(UpdateBench { rows, reference })
 }
 
 /// ms per update for NSAC with N ∈ `ns` and for DAC, with the paper's networks and batch 256, on
-/// the CPU (and CUDA when libtorch sees a GPU).
-pub fn bench_update(ns: &[i64], iters: usize, threads: i32) -> anyhow::Result<Vec<UpdateBenchRow>> {
+/// the CPU (and CUDA when libtorch sees a GPU); with `rounds > 0`, DAC's CPU update against
+/// PyTorch's in that many interleaved rounds first.
+pub fn bench_update(ns: &[i64], iters: usize, threads: i32, rounds: usize) -> anyhow::Result<UpdateBench> {
     use crate::algo::agent::{AgentConfig, Algo};
     let devices = bench_devices(threads);
     let mut rows = Vec::new();
+    let mut reference = None;
     for device in devices {
-        let dac = time_updates(AgentConfig { algo: Algo::Dac, ..AgentConfig::default() }, device, 3, iters)?;
+        let mut dac_timer = UpdateTimer::state(AgentConfig { algo: Algo::Dac, ..AgentConfig::default() }, device)?;
+        if device == tch::Device::Cpu && rounds > 0 {
+            reference = Some(compare_with_reference(&mut dac_timer, iters, rounds, || torch_dac_reference(iters, threads))?);
+        }
+        let dac = dac_timer.time(3, iters)?;
         rows.push(UpdateBenchRow { name: "dac".into(), device: format!("{device:?}"), ms_per_update: dac, ratio_to_dac: Some(1.0) });
         for &n in ns {
             let mut cfg = AgentConfig { algo: Algo::Nsac, ..AgentConfig::default() };
             cfg.nsac.mc_samples = n;
-            let ms = time_updates(cfg, device, 3, iters)?;
+            let ms = UpdateTimer::state(cfg, device)?.time(3, iters)?;
             rows.push(UpdateBenchRow {
                 name: format!("nsac N={n}"),
                 device: format!("{device:?}"),
@@ -355,7 +425,7 @@ pub fn bench_update(ns: &[i64], iters: usize, threads: i32) -> anyhow::Result<Ve
             });
         }
     }
-    Ok(rows)
+    Ok(UpdateBench { rows, reference })
 }
 
 /// Formats the update rows as a Markdown table.
@@ -591,6 +661,13 @@ pub enum BenchCommand {
         /// Skip the PyTorch reference.
         #[arg(long)]
         no_reference: bool,
+        /// Rounds of DAC's CPU update against PyTorch's, interleaved (the speed-up is the median
+        /// of the rounds' ratios).
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
+        /// Also write the rows and the comparison as JSON here.
+        #[arg(long)]
+        json: Option<std::path::PathBuf>,
     },
     /// Dataset generation steps/s (random actions, collect + HDF5 write) beside Gymnasium + h5py.
     Dataset {
@@ -680,25 +757,34 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
                 crate::cmd::write_json(&path, &rows)?;
             }
         }
-        BenchCommand::Update { iters, visual, batch, threads, no_reference } => {
+        BenchCommand::Update { iters, visual, batch, threads, no_reference, rounds, json } => {
             let iters = iters.unwrap_or(if visual { 3 } else { 20 }).max(1);
             anyhow::ensure!(batch >= 1, "--batch must be at least 1");
-            let rows = if visual { bench_update_visual(batch, iters, threads)? } else { bench_update(&[2, 4, 8, 16], iters, threads)? };
-            print!("{}", update_table(&rows));
-            if !no_reference {
-                let reference =
-                    if visual { torch_dac_visual_reference(iters, threads, batch) } else { torch_dac_reference(iters, threads) };
-                let dac_name = if visual { "visual dac" } else { "dac" };
-                match reference {
-                    Ok(ms) => {
-                        let ours = rows.iter().find(|r| r.name == dac_name && r.device == "Cpu").map(|r| r.ms_per_update);
-                        println!("PyTorch {dac_name} update (CPU, {threads} thread(s)): {ms:.2} ms");
-                        if let Some(o) = ours {
-                            println!("tch / PyTorch speed-up: {:.2}x", ms / o);
-                        }
-                    }
-                    Err(e) => eprintln!("PyTorch reference not run: {e}"),
+            anyhow::ensure!(rounds >= 1, "--rounds must be at least 1");
+            let rounds = if no_reference { 0 } else { rounds };
+            let bench = if visual {
+                bench_update_visual(batch, iters, threads, rounds)?
+            } else {
+                bench_update(&[2, 4, 8, 16], iters, threads, rounds)?
+            };
+            print!("{}", update_table(&bench.rows));
+            let dac_name = if visual { "visual dac" } else { "dac" };
+            match &bench.reference {
+                Some(Ok(r)) => {
+                    println!(
+                        "{dac_name} update, CPU, {threads} thread(s), {} interleaved rounds of {iters}: nspg {:.2} ms, PyTorch {:.2} ms",
+                        r.round_speedups.len(),
+                        r.ours_ms,
+                        r.torch_ms
+                    );
+                    let each: Vec<String> = r.round_speedups.iter().map(|x| format!("{x:.2}")).collect();
+                    println!("tch / PyTorch speed-up: {:.2}x (median of the rounds: {})", r.speedup, each.join(", "));
                 }
+                Some(Err(e)) => eprintln!("PyTorch reference not run: {e}"),
+                None => {}
+            }
+            if let Some(path) = json {
+                crate::cmd::write_json(&path, &bench)?;
             }
         }
         BenchCommand::Dataset { steps, repeats, no_reference } => {
@@ -740,4 +826,35 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algo::agent::{AgentConfig, Algo};
+
+    #[test]
+    fn reference_rounds_interleave_and_take_the_median_ratio() {
+        let cfg = AgentConfig { algo: Algo::Dac, hidden_dims: vec![16], num_critics: 2, num_target_samples: 2, ..AgentConfig::default() };
+        let mut timer = UpdateTimer::state(cfg, tch::Device::Cpu).expect("timer");
+        let calls = std::cell::Cell::new(0);
+        let r = compare_with_reference(&mut timer, 2, 3, || {
+            calls.set(calls.get() + 1);
+            Ok(1000.0)
+        })
+        .expect("rounds")
+        .expect("reference ran");
+        // One reference run per round; 3 warm-up updates once, then 2 timed updates per round.
+        assert_eq!(calls.get(), 3);
+        assert_eq!(timer.agent.step, 3 + 3 * 2);
+        assert_eq!(r.round_speedups.len(), 3);
+        let mut sorted = r.round_speedups.clone();
+        assert_eq!(r.speedup, median(&mut sorted));
+        assert!(r.speedup > 1.0 && r.ours_ms < 1000.0 && r.torch_ms == 1000.0, "{r:?}");
+        // A reference that cannot run is reported, not an error of the benchmark.
+        let e = compare_with_reference(&mut timer, 1, 2, || anyhow::bail!("no module named torch")).expect("rounds");
+        assert!(e.expect_err("reference failed").contains("no module named torch"));
+        assert!(median(&mut []).is_nan());
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+    }
 }

@@ -7,7 +7,7 @@ use crate::nn::nets::EpsNet;
 
 /// DAC's VP schedule: `beta_t = 1 - exp(-b_min/T - (b_max - b_min)(2t - 1)/(2T^2))`, t = 1..T,
 /// with index 0 prepended (β_0 = 0, ᾱ_0 = 1), so arrays are indexed by the integer step.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct VpSchedule {
     /// Number of diffusion steps T.
     pub steps: usize,
@@ -17,7 +17,21 @@ pub struct VpSchedule {
     pub alphas: Vec<f64>,
     /// ᾱ_t = Π α, with ᾱ_0 = 1.
     pub alpha_hats: Vec<f64>,
+    /// The per-step coefficient tables (rows: sqrt(ᾱ), sqrt(1 − ᾱ), 1 − ᾱ), made once per
+    /// device, so a lookup copies nothing to the device (a host-to-device copy waits for it).
+    tables: std::sync::Mutex<Vec<(Device, Tensor)>>,
 }
+
+impl Clone for VpSchedule {
+    fn clone(&self) -> Self {
+        Self::new(self.steps)
+    }
+}
+
+/// Rows of the cached coefficient table.
+const SQRT_AH: i64 = 0;
+const SQRT_ONE_MINUS_AH: i64 = 1;
+const ONE_MINUS_AH: i64 = 2;
 
 impl VpSchedule {
     /// The schedule for `steps` steps with DAC's b_min = 0.1, b_max = 10.
@@ -35,20 +49,45 @@ impl VpSchedule {
             acc *= a;
             alpha_hats.push(acc);
         }
-        Self { steps, betas, alphas, alpha_hats }
+        Self { steps, betas, alphas, alpha_hats, tables: std::sync::Mutex::new(Vec::new()) }
+    }
+
+    /// Row `row` of the coefficient table looked up per row of `k` (B, 1) int64 → (B, 1).
+    fn lookup(&self, k: &Tensor, row: i64) -> Tensor {
+        let device = k.device();
+        let mut tables = self.tables.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let table = match tables.iter().find(|(d, _)| *d == device) {
+            Some((_, t)) => t.shallow_clone(),
+            None => {
+                let ah = &self.alpha_hats;
+                let mut flat: Vec<f32> = ah.iter().map(|a| a.sqrt() as f32).collect();
+                flat.extend(ah.iter().map(|a| (1.0 - a).sqrt() as f32));
+                flat.extend(ah.iter().map(|a| (1.0 - a) as f32));
+                let t = Tensor::from_slice(&flat).view([3, self.steps as i64 + 1]).to_device(device);
+                tables.push((device, t.shallow_clone()));
+                t
+            }
+        };
+        table.get(row).index_select(0, &k.view([-1])).view([-1, 1])
     }
 
     /// sqrt(ᾱ_t) per row for integer steps `k` (B, 1) → (B, 1).
     pub fn sqrt_alpha_hat(&self, k: &Tensor) -> Tensor {
-        self.gather(k, |t| self.alpha_hats[t].sqrt())
+        self.lookup(k, SQRT_AH)
     }
 
     /// sqrt(1 − ᾱ_t) per row.
     pub fn sqrt_one_minus_alpha_hat(&self, k: &Tensor) -> Tensor {
-        self.gather(k, |t| (1.0 - self.alpha_hats[t]).sqrt())
+        self.lookup(k, SQRT_ONE_MINUS_AH)
     }
 
-    /// Any per-step coefficient, looked up per row of `k` (B, 1) int64.
+    /// 1 − ᾱ_t per row.
+    pub fn one_minus_alpha_hat(&self, k: &Tensor) -> Tensor {
+        self.lookup(k, ONE_MINUS_AH)
+    }
+
+    /// Any per-step coefficient, looked up per row of `k` (B, 1) int64 (its table is made and
+    /// copied to `k`'s device at each call; the common ones above are cached).
     pub fn gather(&self, k: &Tensor, f: impl Fn(usize) -> f64) -> Tensor {
         let table: Vec<f32> = (0..=self.steps).map(|t| f(t) as f32).collect();
         Tensor::from_slice(&table).to_device(k.device()).index_select(0, &k.view([-1])).view([-1, 1])
@@ -231,6 +270,19 @@ mod tests {
             assert!((s.alpha_hats[t] - ah[t - 1]).abs() < 1e-6, "alpha_hat {t}: {}", s.alpha_hats[t]);
         }
         assert_eq!(s.alpha_hats[0], 1.0);
+    }
+
+    #[test]
+    fn cached_coefficients_equal_the_computed_ones() {
+        let s = VpSchedule::new(5);
+        let k = Tensor::from_slice(&[5i64, 3, 1, 0, 2]).view([-1, 1]);
+        for _ in 0..2 {
+            assert!(s.sqrt_alpha_hat(&k).equal(&s.gather(&k, |t| s.alpha_hats[t].sqrt())));
+            assert!(s.sqrt_one_minus_alpha_hat(&k).equal(&s.gather(&k, |t| (1.0 - s.alpha_hats[t]).sqrt())));
+            assert!(s.one_minus_alpha_hat(&k).equal(&s.gather(&k, |t| 1.0 - s.alpha_hats[t])));
+        }
+        assert_eq!(s.sqrt_alpha_hat(&k).size(), vec![5, 1]);
+        assert_eq!(s.clone().one_minus_alpha_hat(&k).double_value(&[4, 0]) as f32, (1.0 - s.alpha_hats[2]) as f32);
     }
 
     #[test]

@@ -6,12 +6,26 @@ use tch::nn::{Init, Path};
 use tch::{Kind, Tensor};
 
 /// Mish, x·tanh(softplus(x)), written as x·n/(n + 2) with n = eˣ(eˣ + 2): the same function
-/// (|Δ| < 2e-6 in f32) in four vectorised passes; libtorch's CPU `mish` kernel is not vectorised
-/// and cost as much as the matmul before it. eˣ is capped at x = 20, where mish(x) = x in f32.
+/// (|Δ| < 2e-6 in f32) in vectorised elementwise passes; libtorch's CPU `mish` kernel costs
+/// twice as much (about 52 ms against 27 ms on a 10×2560×256 tensor, one thread), in PyTorch as
+/// in tch. eˣ is capped at x = 20, where mish(x) = x in f32. Where no gradient flows through `x`
+/// (targets, sampling, Monte-Carlo passes) the same operations run in place on one buffer: the
+/// same numbers, bit for bit, with three allocations instead of six.
 pub fn mish(x: &Tensor) -> Tensor {
-    let e = x.clamp_max(20.0).exp();
-    let n = &e * (&e + 2.0);
-    x * &n / (n + 2.0)
+    if x.requires_grad() {
+        let e = x.clamp_max(20.0).exp();
+        let n = &e * (&e + 2.0);
+        return x * &n / (n + 2.0);
+    }
+    // e ← exp(min(x, 20)); e ← e·(e + 2) = n; e ← n·x / (n + 2): the graph path's operations.
+    let mut e = x.clamp_max(20.0);
+    let _ = e.exp_();
+    let d = &e + 2.0;
+    let _ = e.g_mul_(&d);
+    let d = &e + 2.0;
+    let _ = e.g_mul_(x);
+    let _ = e.g_div_(&d);
+    e
 }
 
 /// The nonlinearity between the layers of an MLP.
@@ -263,6 +277,20 @@ mod tests {
         assert!(diff < 1e-5, "{diff}");
         // Heads differ (independent initialisation).
         assert!((y.get(0) - y.get(1)).abs().max().double_value(&[]) > 1e-4);
+    }
+
+    #[test]
+    fn in_place_mish_equals_the_graph_mish_bit_for_bit() {
+        let x = Tensor::linspace(-40.0, 40.0, 4001, (Kind::Float, Device::Cpu));
+        let xg = x.detach().set_requires_grad(true);
+        let (plain, graph) = (mish(&x), mish(&xg));
+        assert!(graph.requires_grad() && !plain.requires_grad());
+        assert!(plain.equal(&graph.detach()), "the no-grad path must compute the same numbers");
+        // Inside no_grad too, and the input is left as it was.
+        let mut copy = x.empty_like();
+        copy.copy_(&x);
+        assert!(tch::no_grad(|| mish(&x)).equal(&plain));
+        assert!(x.equal(&copy));
     }
 
     #[test]
