@@ -146,7 +146,7 @@ impl DeviceData {
 
     /// Gathers the rows `idx` into a batch.
     pub fn batch(&self, idx: &[i64]) -> Batch {
-        let i = Tensor::from_slice(idx).to_device(self.obs.device());
+        let i = crate::nn::to_device_async(&Tensor::from_slice(idx), self.obs.device());
         Batch {
             obs: self.obs.index_select(0, &i),
             actions: self.actions.index_select(0, &i),

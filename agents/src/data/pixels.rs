@@ -281,12 +281,13 @@ impl PixelData {
         }
         let d = self.act_dim;
         let actions: Vec<f32> = rows.iter().flat_map(|&t| self.actions[t as usize * d..(t as usize + 1) * d].iter().copied()).collect();
-        let pick = |v: &[f32]| Tensor::from_slice(&rows.iter().map(|&t| v[t as usize]).collect::<Vec<f32>>()).to_device(device);
+        let to = |t: &Tensor| crate::nn::to_device_async(t, device);
+        let pick = |v: &[f32]| to(&Tensor::from_slice(&rows.iter().map(|&t| v[t as usize]).collect::<Vec<f32>>()));
         Batch {
-            obs: obs.to_device(device),
-            actions: Tensor::from_slice(&actions).view([rows.len() as i64, d as i64]).to_device(device),
+            obs: to(&obs),
+            actions: to(&Tensor::from_slice(&actions).view([rows.len() as i64, d as i64])),
             rewards: pick(&self.rewards),
-            next_obs: next_obs.to_device(device),
+            next_obs: to(&next_obs),
             masks: pick(&self.masks),
         }
     }

@@ -236,11 +236,13 @@ pub fn sample_from_noise(net: &EpsNet, sched: &VpSchedule, s: &Tensor, act_dim: 
 }
 
 /// Draws k ~ U{1..T} for `rows` rows, sorted descending, with `counts[t]` = #rows with k ≥ t.
+/// The steps are drawn and counted on the host (the CPU generator) and then moved to `device`
+/// without a wait, so the counts that the sorted reverse pass needs never read the device.
 pub fn sorted_steps(rows: i64, steps: usize, device: Device) -> Result<(Tensor, Vec<i64>), DiffusionError> {
-    let k = Tensor::randint_low(1, steps as i64 + 1, [rows], (Kind::Int64, device));
+    let k = Tensor::randint_low(1, steps as i64 + 1, [rows], (Kind::Int64, Device::Cpu));
     let (k_sorted, _) = k.sort(0, true);
     let counts = counts_of_sorted(&k_sorted, steps)?;
-    Ok((k_sorted.view([-1, 1]), counts))
+    Ok((crate::nn::to_device_async(&k_sorted.view([-1, 1]), device), counts))
 }
 
 /// `counts[t]` = #rows with k ≥ t for steps `k` (any shape, int64) sorted descending; checked

@@ -5,3 +5,39 @@ pub mod diffusion;
 pub mod encoder;
 pub mod nets;
 pub mod optim;
+
+use tch::{Device, Tensor};
+
+/// Moves a host tensor to `device` without making the host wait for the device: on CUDA through
+/// pinned memory and a non-blocking copy (a blocking host-to-device copy waits for every kernel
+/// already queued, which would serialise the host's next update with the device's current one);
+/// on the CPU it is `t` itself. Falls back to the blocking copy if pinning fails.
+pub fn to_device_async(t: &Tensor, device: Device) -> Tensor {
+    if t.device() == device {
+        return t.shallow_clone();
+    }
+    if device.is_cuda()
+        && t.device() == Device::Cpu
+        && let Ok(moved) = t.f_pin_memory(device).and_then(|pinned| pinned.f_to_device_(device, t.kind(), true, false))
+    {
+        return moved;
+    }
+    t.to_device(device)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn async_moves_keep_the_values() {
+        let t = Tensor::from_slice(&[3i64, 1, 2]);
+        assert!(to_device_async(&t, Device::Cpu).equal(&t));
+        // On a machine whose libtorch sees a GPU, the pinned non-blocking copy is checked too.
+        if tch::Cuda::is_available() {
+            let moved = to_device_async(&t, Device::Cuda(0));
+            assert_eq!(moved.device(), Device::Cuda(0));
+            assert!(moved.to_device(Device::Cpu).equal(&t));
+        }
+    }
+}

@@ -10,8 +10,13 @@ use tch::{Kind, Tensor};
 /// twice as much (about 52 ms against 27 ms on a 10×2560×256 tensor, one thread), in PyTorch as
 /// in tch. eˣ is capped at x = 20, where mish(x) = x in f32. Where no gradient flows through `x`
 /// (targets, sampling, Monte-Carlo passes) the same operations run in place on one buffer: the
-/// same numbers, bit for bit, with three allocations instead of six.
+/// same numbers, bit for bit, with three allocations instead of six. On CUDA it is libtorch's
+/// native `mish`, one fused kernel.
 pub fn mish(x: &Tensor) -> Tensor {
+    if x.device().is_cuda() {
+        // One fused kernel forward and backward (the composite would launch six or more).
+        return x.mish();
+    }
     if x.requires_grad() {
         let e = x.clamp_max(20.0).exp();
         let n = &e * (&e + 2.0);
