@@ -7,7 +7,8 @@ SyncVectorEnv and AsyncVectorEnv of the reference, for N = 1, 2, 8, 32 (env step
 steps/s × N; the async workers' start-up is outside the clock), and EnvPool (``--envpool``:
 ``pip install envpool`` into its own venv, ``.bench-envpool/``, run there in a subprocess with
 the same N, batch = N, 2 threads; skipped with a note when it cannot be installed). The single
-env: best of ``--repeats`` runs. The vector cells: ``--rounds`` interleaved rounds, each
+env: ``--repeats`` interleaved rounds (nspg's env, then Gymnasium's, each round), medians, and
+the median of the per-round ratios. The vector cells: ``--rounds`` interleaved rounds, each
 variant (EnvPool's subprocess included) stepping ``--vec-steps`` env steps in turn, so that the
 machine's swings hit all of them alike; medians, and medians of the per-round ratios. Random
 float32 actions drawn before the clock.
@@ -36,21 +37,30 @@ import nspg  # noqa: E402, F401
 ENVS = ["HalfCheetah-v5", "Ant-v5"]
 
 
-def single_rate(env_id: str, steps: int, repeats: int) -> float:
-    env = gym.make(env_id)
-    env.action_space.seed(0)
-    actions = [env.action_space.sample() for _ in range(steps)]
-    best = 0.0
+def single_round(env, actions, seed: int) -> float:
+    """Steps/s of one run of ``actions`` from a reset with ``seed`` (resets included)."""
+    env.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return len(actions) / (time.perf_counter() - t0)
+
+
+def single_rates(env_id: str, steps: int, repeats: int) -> tuple[float, float, float]:
+    """nspg's and Gymnasium's single env in interleaved rounds: (median nspg steps/s, median
+    Gymnasium steps/s, median of the per-round ratios)."""
+    ours, ref = gym.make(f"nspg/{env_id}"), gym.make(env_id)
+    ref.action_space.seed(0)
+    actions = [ref.action_space.sample() for _ in range(steps)]
+    a, b = [], []
     for r in range(repeats):
-        env.reset(seed=r)
-        t0 = time.perf_counter()
-        for a in actions:
-            _, _, term, trunc, _ = env.step(a)
-            if term or trunc:
-                env.reset()
-        best = max(best, steps / (time.perf_counter() - t0))
-    env.close()
-    return best
+        a.append(single_round(ours, actions, r))
+        b.append(single_round(ref, actions, r))
+    ours.close()
+    ref.close()
+    return float(np.median(a)), float(np.median(b)), float(np.median(np.array(a) / np.array(b)))
 
 
 def make_vector(env_id: str, n: int, mode: str, **kwargs):
@@ -103,9 +113,8 @@ def main() -> None:
     print("\n| env | nspg steps/s | Gymnasium steps/s | nspg / Gymnasium |\n|---|---|---|---|")
     for env_id in ENVS if not args.vector_only else []:
         steps = args.steps if env_id != "Ant-v5" else args.steps // 2
-        ours = single_rate(f"nspg/{env_id}", steps, args.repeats)
-        ref = single_rate(env_id, steps, args.repeats)
-        print(f"| {env_id} | {ours:.0f} | {ref:.0f} | {ours / ref:.2f}× |", flush=True)
+        ours, ref, ratio = single_rates(env_id, steps, args.repeats)
+        print(f"| {env_id} | {ours:.0f} | {ref:.0f} | {ratio:.2f}× |", flush=True)
 
     envpool = EnvPool.start() if args.envpool else None
     if args.envpool and envpool is None:
