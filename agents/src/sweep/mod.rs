@@ -385,5 +385,18 @@ dataset = "/data/h.hdf5"
         let (_, plan) = load(&dir.join("cpu-hopper.toml")).expect("cpu");
         let cfg = resolve_config(Algo::Nsac, "hopper-medium-v2", None, &plan.cells[0].overrides).expect("config");
         assert_eq!((cfg.train.steps, cfg.agent.num_critics, cfg.agent.lambda), (15000, 5, 30.0), "the preset's lambda is kept");
+        // The ablations: one change per cell over the study's settings ([set.dac] over [set]).
+        assert_eq!(count("cpu-hopper-ablation-1.toml"), 2 * 2);
+        let (_, plan) = load(&dir.join("cpu-hopper-ablation-2.toml")).expect("ablation 2");
+        assert_eq!(plan.cells.len(), 2);
+        let dac = plan.cells.iter().find(|c| c.algo == "dac").expect("a dac cell");
+        let cfg = resolve_config(Algo::Dac, "hopper-medium-v2", None, &dac.overrides).expect("config");
+        assert_eq!((cfg.agent.num_critics, cfg.agent.num_target_samples, cfg.train.steps), (10, 10, 15000));
+        let nsac = plan.cells.iter().find(|c| c.algo == "nsac").expect("an nsac cell");
+        let cfg = resolve_config(Algo::Nsac, "hopper-medium-v2", None, &nsac.overrides).expect("config");
+        assert_eq!(
+            (cfg.agent.guidance_norm, cfg.agent.num_target_samples, cfg.agent.lambda),
+            (crate::algo::agent::GuidanceNorm::None, 4, 30.0)
+        );
     }
 }
