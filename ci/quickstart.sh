@@ -4,5 +4,5 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 bash ci/setup.sh
-cargo build --release -p nspg-agents --bin nspg
+cargo build --release -p nspg-cli --bin nspg
 exec "$ROOT/target/release/nspg" quickstart "$@"

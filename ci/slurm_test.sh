@@ -12,7 +12,7 @@ NSPG="${NSPG_BIN:-$ROOT/target/release/nspg}"
 log() { printf '[slurm-test] %s\n' "$*"; }
 fail() { printf '[slurm-test] FAILED: %s\n' "$*" >&2; exit 1; }
 
-[ -x "$NSPG" ] || fail "$NSPG is not built (cargo build --release -p nspg-agents --bins)"
+[ -x "$NSPG" ] || fail "$NSPG is not built (cargo build --release -p nspg-cli --bins)"
 for cmd in munged munge unmunge slurmctld slurmd sbatch squeue sinfo scontrol; do
   command -v "$cmd" >/dev/null 2>&1 || fail "$cmd not found: install slurm-wlm and munge (bash ci/setup.sh)"
 done

@@ -16,7 +16,7 @@ def nspg_bin() -> pathlib.Path:
     """The nspg binary: $NSPG_BIN, else target/release/nspg (built by ci/test.sh)."""
     path = pathlib.Path(os.environ.get("NSPG_BIN", ROOT / "target" / "release" / "nspg"))
     if not path.is_file():
-        pytest.fail(f"nspg binary not found at {path}; build it with `cargo build --release -p nspg-agents`")
+        pytest.fail(f"nspg binary not found at {path}; build it with `cargo build --release -p nspg-cli`")
     return path
 
 

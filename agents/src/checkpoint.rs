@@ -1,11 +1,11 @@
 //! Checkpoints: a run's whole training state written atomically (`checkpoints/step-N`, pointed at
 //! by `checkpoints/latest`), read back for `--resume`, and loaded as an agent for acting
-//! ([`load_policy`]).
+//! ([`load_policy`]); [`load_any`] loads whichever kind of policy a path holds (a SAC snapshot or a run).
 
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use crate::Context as _;
 use tch::{Device, Tensor};
 
 use crate::algo::agent::{AgentConfig, DiffusionAgent};
@@ -14,12 +14,12 @@ use crate::data::EpochSampler;
 
 /// Writes a run file atomically (temporary file removed on every error path, fsync of the file
 /// and its folder), naming the path in the error.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> crate::Result<()> {
     nspg_datasets::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Writes a checkpoint directory atomically (temporary directory + rename) and points `latest` at it.
-pub fn save_checkpoint(run_dir: &Path, agent: &DiffusionAgent, sampler: &EpochSampler, evals: &[(i64, f64)]) -> anyhow::Result<PathBuf> {
+pub fn save_checkpoint(run_dir: &Path, agent: &DiffusionAgent, sampler: &EpochSampler, evals: &[(i64, f64)]) -> crate::Result<PathBuf> {
     let ck_root = run_dir.join("checkpoints");
     fs::create_dir_all(&ck_root)?;
     let name = format!("step-{:09}", agent.step);
@@ -52,21 +52,21 @@ pub fn save_checkpoint(run_dir: &Path, agent: &DiffusionAgent, sampler: &EpochSa
 
 /// The checkpoint folder that `checkpoints/latest` names: it must be a `step-N` folder inside
 /// `ck_root` (never a path elsewhere on the machine).
-pub fn latest_checkpoint(ck_root: &Path) -> anyhow::Result<PathBuf> {
+pub fn latest_checkpoint(ck_root: &Path) -> crate::Result<PathBuf> {
     let latest = ck_root.join("latest");
     let name = fs::read_to_string(&latest).with_context(|| format!("reading {}", latest.display()))?;
     let name = name.trim();
     let ok = name.strip_prefix("step-").is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
-    anyhow::ensure!(ok, "{}: '{name}' is not a checkpoint name (step-N)", latest.display());
+    crate::ensure!(ok, "{}: '{name}' is not a checkpoint name (step-N)", latest.display());
     let dir = ck_root.join(name);
-    anyhow::ensure!(dir.is_dir(), "{} names {name}, which is not a folder in {}", latest.display(), ck_root.display());
+    crate::ensure!(dir.is_dir(), "{} names {name}, which is not a folder in {}", latest.display(), ck_root.display());
     Ok(dir)
 }
 
 /// Loads the latest checkpoint of `run_dir` into `agent` and `sampler`; returns the evaluations so far.
-pub fn load_checkpoint(run_dir: &Path, agent: &mut DiffusionAgent, sampler: &mut EpochSampler) -> anyhow::Result<Vec<(i64, f64)>> {
+pub fn load_checkpoint(run_dir: &Path, agent: &mut DiffusionAgent, sampler: &mut EpochSampler) -> crate::Result<Vec<(i64, f64)>> {
     let ck_root = run_dir.join("checkpoints");
-    anyhow::ensure!(ck_root.join("latest").is_file(), "{} has no checkpoint to resume from", run_dir.display());
+    crate::ensure!(ck_root.join("latest").is_file(), "{} has no checkpoint to resume from", run_dir.display());
     let dir = latest_checkpoint(&ck_root)?;
     let tensors = Tensor::load_multi(dir.join("tensors.ot")).with_context(|| format!("reading {}", dir.display()))?;
     let state: serde_json::Value = serde_json::from_slice(&fs::read(dir.join("state.json"))?)?;
@@ -82,12 +82,12 @@ pub const MAX_OBS_SIZE: i64 = 1 << 20;
 
 /// Loads a trained agent for acting: `path` is a run directory (its latest checkpoint) or a
 /// `checkpoints/step-*` directory. The agent lives on the CPU.
-pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
+pub fn load_policy(path: &Path) -> crate::Result<DiffusionAgent> {
     let dir = if path.join("tensors.ot").is_file() {
         path.to_path_buf()
     } else {
         let ck_root = path.join("checkpoints");
-        anyhow::ensure!(
+        crate::ensure!(
             ck_root.join("latest").is_file(),
             "{}: not a checkpoint (no tensors.ot) nor a run directory (no checkpoints/latest)",
             path.display()
@@ -100,9 +100,9 @@ pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
     let cfg: AgentConfig = serde_json::from_value(state["config"].clone()).context("checkpoint config is invalid")?;
     validate_agent(&cfg).with_context(|| format!("{}: checkpoint config", dir.display()))?;
     // Bounds before any network is built from them: a corrupt file must not allocate gigabytes.
-    let dim = |k: &str| -> anyhow::Result<i64> {
+    let dim = |k: &str| -> crate::Result<i64> {
         let v = state["agent"][k].as_i64().with_context(|| format!("checkpoint lacks agent.{k}"))?;
-        anyhow::ensure!((1..=MAX_OBS_SIZE).contains(&v), "{}: agent.{k} = {v} is not a dimension (1..={MAX_OBS_SIZE})", dir.display());
+        crate::ensure!((1..=MAX_OBS_SIZE).contains(&v), "{}: agent.{k} = {v} is not a dimension (1..={MAX_OBS_SIZE})", dir.display());
         Ok(v)
     };
     let seed = state["agent"]["seed"].as_u64().unwrap_or(0);
@@ -119,4 +119,28 @@ pub fn load_policy(path: &Path) -> anyhow::Result<DiffusionAgent> {
     let tensors = Tensor::load_multi(dir.join("tensors.ot")).with_context(|| format!("reading {}", dir.display()))?;
     agent.load(&tensors.into_iter().collect(), &state["agent"])?;
     Ok(agent)
+}
+
+/// Loads a policy from `path`: a SAC snapshot (`sac.json` + `actor.ot`), or a `nspg train` run
+/// or checkpoint directory.
+pub fn load_any(path: &Path) -> crate::Result<Box<dyn crate::eval::policy::Policy>> {
+    load_any_with(path, true)
+}
+
+/// As [`load_any`]; a SAC snapshot acts with tanh(mean) unless `stochastic` (evaluation's
+/// convention; a behaviour policy samples).
+pub fn load_any_with(path: &Path, stochastic: bool) -> crate::Result<Box<dyn crate::eval::policy::Policy>> {
+    if crate::algo::sac::SacPolicy::is_sac_policy(path) || path.join("sac.json").is_file() {
+        let mut p = crate::algo::sac::SacPolicy::load(path)?;
+        p.stochastic = stochastic;
+        Ok(Box::new(p))
+    } else if path.join("tensors.ot").is_file() || path.join("checkpoints").is_dir() {
+        Ok(Box::new(load_policy(path)?))
+    } else {
+        crate::bail!(
+            "{}: {}not a policy: not a SAC snapshot (sac.json + actor.ot), not a checkpoint (tensors.ot) nor a run directory (checkpoints/)",
+            path.display(),
+            if path.exists() { "" } else { "does not exist, so " }
+        )
+    }
 }

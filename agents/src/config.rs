@@ -4,7 +4,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use crate::Context as _;
 use tch::Device;
 
 use crate::algo::agent::{AgentConfig, Algo};
@@ -118,7 +118,7 @@ presets! {
 
 /// Sets `path` (dotted, e.g. `agent.lambda`) in a TOML document to `value` (a TOML literal, or a
 /// bare string).
-pub fn set_override(doc: &mut toml::Value, path: &str, value: &str) -> anyhow::Result<()> {
+pub fn set_override(doc: &mut toml::Value, path: &str, value: &str) -> crate::Result<()> {
     let parsed: toml::Value = format!("v = {value}")
         .parse::<toml::Table>()
         .ok()
@@ -134,7 +134,7 @@ pub fn set_override(doc: &mut toml::Value, path: &str, value: &str) -> anyhow::R
         }
         cur = table.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
     }
-    anyhow::bail!("--set needs KEY=VALUE with a non-empty key")
+    crate::bail!("--set needs KEY=VALUE with a non-empty key")
 }
 
 /// An OGBench combined task name split as `ogbench.make_env_and_datasets` does:
@@ -165,7 +165,7 @@ pub fn task_env_id(task: &str) -> String {
 /// Resolves a run config: defaults ← preset of (algo, task) ← `--config` file ← `--set` overrides.
 /// Presets are keyed by the env id, so an OGBench combined name finds its env's preset; the
 /// run's `train.task` is the env id.
-pub fn resolve_config(algo: Algo, task: &str, file: Option<&Path>, overrides: &[String]) -> anyhow::Result<RunConfig> {
+pub fn resolve_config(algo: Algo, task: &str, file: Option<&Path>, overrides: &[String]) -> crate::Result<RunConfig> {
     let task = task_env_id(task);
     let task = task.as_str();
     let mut doc = toml::Value::try_from(RunConfig::default())?;
@@ -194,7 +194,7 @@ pub fn resolve_config(algo: Algo, task: &str, file: Option<&Path>, overrides: &[
 impl RunConfig {
     /// Checks every count, size and rate against its allowed range, naming the field, so a bad
     /// value is an error before any run folder is touched (not a panic inside libtorch).
-    pub fn validate(&self) -> anyhow::Result<()> {
+    pub fn validate(&self) -> crate::Result<()> {
         let (t, a) = (&self.train, &self.agent);
         at_least("train.steps", t.steps, 1)?;
         at_least("train.batch_size", t.batch_size as i64, 1)?;
@@ -203,10 +203,10 @@ impl RunConfig {
         at_least("train.checkpoint_every", t.checkpoint_every, 0)?;
         at_least("train.final_window", t.final_window, 0)?;
         at_least("train.threads", i64::from(t.threads), 0)?;
-        anyhow::ensure!((1..=16).contains(&t.frame_stack), "train.frame_stack = {}: must be in 1..=16", t.frame_stack);
+        crate::ensure!((1..=16).contains(&t.frame_stack), "train.frame_stack = {}: must be in 1..=16", t.frame_stack);
         in_unit("train.p_aug", t.p_aug, false)?;
         if t.frame_stack > 1 || t.p_aug > 0.0 {
-            anyhow::ensure!(
+            crate::ensure!(
                 a.encoder != crate::nn::encoder::EncoderKind::None,
                 "train.frame_stack and train.p_aug apply to pixel agents: set agent.encoder = \"impala_small\""
             );
@@ -215,35 +215,35 @@ impl RunConfig {
     }
 }
 
-fn at_least(field: &str, v: i64, min: i64) -> anyhow::Result<()> {
-    anyhow::ensure!(v >= min, "{field} = {v}: must be at least {min}");
+fn at_least(field: &str, v: i64, min: i64) -> crate::Result<()> {
+    crate::ensure!(v >= min, "{field} = {v}: must be at least {min}");
     Ok(())
 }
 
-fn in_unit(field: &str, v: f64, open_low: bool) -> anyhow::Result<()> {
+fn in_unit(field: &str, v: f64, open_low: bool) -> crate::Result<()> {
     let ok = v.is_finite() && v <= 1.0 && if open_low { v > 0.0 } else { v >= 0.0 };
-    anyhow::ensure!(ok, "{field} = {v}: must be in {}0, 1]", if open_low { "(" } else { "[" });
+    crate::ensure!(ok, "{field} = {v}: must be in {}0, 1]", if open_low { "(" } else { "[" });
     Ok(())
 }
 
-fn non_negative(field: &str, v: f64) -> anyhow::Result<()> {
-    anyhow::ensure!(v.is_finite() && v >= 0.0, "{field} = {v}: must be a finite number >= 0");
+fn non_negative(field: &str, v: f64) -> crate::Result<()> {
+    crate::ensure!(v.is_finite() && v >= 0.0, "{field} = {v}: must be a finite number >= 0");
     Ok(())
 }
 
 /// Checks the agent's sizes, counts and rates (see [`RunConfig::validate`]).
-pub fn validate_agent(a: &AgentConfig) -> anyhow::Result<()> {
-    anyhow::ensure!(!a.hidden_dims.is_empty(), "agent.hidden_dims is empty: give at least one layer width");
+pub fn validate_agent(a: &AgentConfig) -> crate::Result<()> {
+    crate::ensure!(!a.hidden_dims.is_empty(), "agent.hidden_dims is empty: give at least one layer width");
     for (i, &w) in a.hidden_dims.iter().enumerate() {
-        anyhow::ensure!((1..=1 << 16).contains(&w), "agent.hidden_dims[{i}] = {w}: must be in 1..=65536");
+        crate::ensure!((1..=1 << 16).contains(&w), "agent.hidden_dims[{i}] = {w}: must be in 1..=65536");
     }
-    anyhow::ensure!(
+    crate::ensure!(
         a.time_dim >= 2 && a.time_dim % 2 == 0,
         "agent.time_dim = {}: must be an even number >= 2 (sin and cos halves)",
         a.time_dim
     );
     at_least("agent.time_hidden", a.time_hidden, 1)?;
-    anyhow::ensure!((1..=1000).contains(&a.diffusion_steps), "agent.diffusion_steps = {}: must be in 1..=1000", a.diffusion_steps);
+    crate::ensure!((1..=1000).contains(&a.diffusion_steps), "agent.diffusion_steps = {}: must be in 1..=1000", a.diffusion_steps);
     at_least("agent.num_critics", a.num_critics, 1)?;
     at_least("agent.num_target_samples", a.num_target_samples, 1)?;
     at_least("agent.eval_candidates", a.eval_candidates, 1)?;
@@ -263,7 +263,7 @@ pub fn validate_agent(a: &AgentConfig) -> anyhow::Result<()> {
         non_negative(field, v)?;
     }
     for (field, v) in [("agent.actor_lr", a.actor_lr), ("agent.critic_lr", a.critic_lr)] {
-        anyhow::ensure!(v.is_finite() && v > 0.0, "{field} = {v}: must be a finite number > 0");
+        crate::ensure!(v.is_finite() && v > 0.0, "{field} = {v}: must be a finite number > 0");
     }
     Ok(())
 }

@@ -1,25 +1,24 @@
-//! nspg-agents: the NSAC diffusion-policy agent with DAC and BC baselines (tch), its training and
-//! evaluation, SAC behaviour policies and dataset generation, and the `nspg` commands.
+//! nspg-agents: the learning library of nspg. The NSAC diffusion-policy agent with the DAC and BC
+//! guidance terms over one diffusion agent, and SAC for behaviour policies (`algo`); networks,
+//! the VP schedule, encoders and the optimiser (`nn`); offline transitions and batches (`data`);
+//! the evaluation protocol and the [`eval::policy::Policy`] trait (`eval`); run configs and
+//! presets (`config`); checkpoints and policy loading (`checkpoint`); the offline training loop,
+//! which reports its progress through a callback (`train`); SAC's online loop (`online`).
 //!
-//! Layout: `algo` (the agent, NSAC, DAC), `nn` (networks, diffusion, optimiser), `data` (offline
-//! transitions and batches), `eval` (the protocol and the [`eval::policy::Policy`] trait), `config`
-//! and `train` (a run), `checkpoint` (save/load, policies for acting), `behaviour` (SAC, dataset
-//! generation), `toy` (the paper's toy), `cmd` (one file per command; the binary only parses).
+//! It depends on no command-line, plotting or progress-bar crate: the `nspg` binary (`nspg-cli`)
+//! draws the bars and the figures. Errors are [`Error`].
 
 pub mod algo;
-pub mod behaviour;
 pub mod checkpoint;
-pub mod cmd;
 pub mod config;
 pub mod data;
+mod error;
 pub mod eval;
 pub mod nn;
-pub mod plot;
-pub mod python;
-pub mod report;
-pub mod sweep;
-pub mod toy;
+pub mod online;
 pub mod train;
+
+pub use error::{Context, ContextError, Error, Result};
 
 /// Keeps freed tensor memory in the process for reuse (glibc's malloc): allocations up to 32 MiB
 /// come from the heap rather than fresh `mmap`s, and the heap is trimmed only above 1 GiB free.

@@ -38,6 +38,14 @@ fn env_err(e: EnvError) -> PyErr {
         EnvError::Render(nspg_envs::RenderError::BadSetting { .. }) => PyValueError::new_err(msg),
         EnvError::RenderUnavailable(_) | EnvError::Render(_) => RenderUnavailableError::new_err(msg),
         EnvError::StepBeforeReset | EnvError::Diverged(_) | EnvError::Mujoco(_) => PyRuntimeError::new_err(msg),
+        // A replayed episode's step: the class of the step's own error.
+        EnvError::AtStep { source, .. } => {
+            let inner = env_err(*source);
+            Python::attach(
+                |py| if inner.is_instance_of::<PyValueError>(py) { PyValueError::new_err(msg) } else { PyRuntimeError::new_err(msg) },
+            )
+        }
+        EnvError::LateInfoKey { .. } => PyRuntimeError::new_err(msg),
     }
 }
 

@@ -110,6 +110,22 @@ pub enum EnvError {
     /// Rendering failed (no EGL, bad camera, GL error); never a process exit.
     #[error(transparent)]
     Render(#[from] crate::render::RenderError),
+    /// A step of a replayed episode failed ([`crate::rollout::run_episode`]).
+    #[error("step {step}: {source}")]
+    AtStep {
+        /// The step's index (0 = the first action).
+        step: usize,
+        /// What went wrong.
+        source: Box<EnvError>,
+    },
+    /// A step's info dict gained a numeric key the first step did not have.
+    #[error("step {step}: info key '{key}' appeared after the first step")]
+    LateInfoKey {
+        /// The step's index.
+        step: usize,
+        /// The key.
+        key: String,
+    },
 }
 
 /// Shorthand for results of this crate.

@@ -22,6 +22,7 @@ pub mod physics;
 pub mod registry;
 pub mod render;
 pub mod rng;
+pub mod rollout;
 pub mod space;
 pub mod vector;
 
@@ -32,5 +33,6 @@ pub use physics::Physics;
 pub use registry::{Registration, ids, make, make_with_limit, normalized_score, registration};
 pub use render::{FrameStack, Quality, RenderError};
 pub use rng::Rng;
+pub use rollout::{InitState, Trajectory, run_episode};
 pub use space::{BoxSpace, DType};
 pub use vector::{EnvRef, Schedule, VectorEnv, VectorError, VectorStep};

@@ -10,7 +10,7 @@
 Files are generated and described by the `nspg` binary users run (`nspg dataset generate`,
 `nspg dataset info --json`; $NSPG_BIN overrides). Loading and relabelling, which `nspg train` does
 in memory, are dumped to npz by the `ogbench_dataset` example binary (built by
-`cargo build --release -p nspg-envs --example ogbench_dataset`; $NSPG_OGBENCH_EXAMPLE overrides).
+`cargo build --release -p nspg-behaviour --example ogbench_dataset`; $NSPG_OGBENCH_EXAMPLE overrides).
 """
 import json
 import os
@@ -48,7 +48,7 @@ def run_binary(binary, build, *args):
 
 
 def run(*args):
-    return run_binary(EXAMPLE, "cargo build --release -p nspg-envs --example ogbench_dataset", *args)
+    return run_binary(EXAMPLE, "cargo build --release -p nspg-behaviour --example ogbench_dataset", *args)
 
 
 def nspg(*args):

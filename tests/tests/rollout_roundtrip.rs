@@ -1,9 +1,8 @@
-//! envs → agents::rollout → datasets: a recorded trajectory reads back exactly as the env ran.
+//! envs::run_episode → datasets: a recorded trajectory reads back exactly as the env ran.
 
-use ndarray::Array2;
-use nspg_agents::cmd::rollout::{run_episode, write_trajectory};
+use nspg_cli::cmd::rollout::write_trajectory;
 use nspg_datasets::{Array, read_npz};
-use nspg_envs::make;
+use nspg_envs::{make, run_episode};
 use nspg_tests::{direct_observations, random_actions};
 
 #[test]
@@ -12,9 +11,7 @@ fn trajectory_file_matches_a_direct_run() {
     for id in ["HalfCheetah-v5", "Ant-v5", "walker2d-expert-v2"] {
         let mut env = make(id, &serde_json::Value::Null).expect("make");
         let rows = random_actions(env.as_ref(), 120, 4);
-        let dim = rows[0].len();
-        let actions = Array2::from_shape_vec((rows.len(), dim), rows.concat()).expect("shape");
-        let t = run_episode(env.as_mut(), 9, &nspg_envs::ResetOptions::default(), None, &actions).expect("episode");
+        let t = run_episode(env.as_mut(), 9, &nspg_envs::ResetOptions::default(), None, &rows).expect("episode");
         let path = dir.path().join(format!("{id}.npz"));
         write_trajectory(&path, &t).expect("write");
         let back = read_npz(&path).expect("read");
@@ -35,8 +32,8 @@ fn trajectory_file_matches_a_direct_run() {
 #[test]
 fn quickstart_writes_datasets_and_a_report() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let q = nspg_agents::cmd::quickstart::QuickstartConfig { transitions: 300, train_steps: 30, eval_episodes: 1, seed: 1 };
-    let md = nspg_agents::cmd::quickstart::quickstart(dir.path(), &q).expect("quickstart");
+    let q = nspg_cli::cmd::quickstart::QuickstartConfig { transitions: 300, train_steps: 30, eval_episodes: 1, seed: 1 };
+    let md = nspg_cli::cmd::quickstart::quickstart(dir.path(), &q).expect("quickstart");
     assert!(
         md.contains("hopper-random-v2") && md.contains("hopper-medium-v2") && md.contains("steps/s") && md.contains("final score"),
         "{md}"

@@ -45,7 +45,7 @@ pub fn evaluate(
     episodes: usize,
     seed: u64,
     device: Device,
-) -> anyhow::Result<EvalResult> {
+) -> crate::Result<EvalResult> {
     let envs: Vec<Box<dyn Env>> = (0..episodes).map(|_| make(task, kwargs)).collect::<Result<_, _>>()?;
     let mut r = evaluate_envs(agent, envs, seed, device)?;
     r.normalized_score = normalized_score(task, r.mean_return)?;
@@ -94,7 +94,7 @@ fn flag(v: &InfoValue) -> Option<bool> {
 /// One episode in each of `envs` (reset seeds `seed, seed + 1, …`) in lockstep with any
 /// [`Policy`], stepped by the native vector env (finished episodes stay finished); observations
 /// go to `device`. The score is the mean return, or the success rate where the env reports one.
-pub fn evaluate_envs(agent: &dyn Policy, envs: Vec<Box<dyn Env>>, seed: u64, device: Device) -> anyhow::Result<EvalResult> {
+pub fn evaluate_envs(agent: &dyn Policy, envs: Vec<Box<dyn Env>>, seed: u64, device: Device) -> crate::Result<EvalResult> {
     Ok(run_episodes(agent, envs, seed, &ResetOptions::default(), device, &mut || ())?.summary())
 }
 
@@ -133,9 +133,9 @@ pub fn run_episodes(
     options: &ResetOptions,
     device: Device,
     on_done: &mut dyn FnMut(),
-) -> anyhow::Result<Episodes> {
+) -> crate::Result<Episodes> {
     let episodes = envs.len();
-    anyhow::ensure!(episodes > 0, "no evaluation episodes");
+    crate::ensure!(episodes > 0, "no evaluation episodes");
     let threads = std::thread::available_parallelism().map_or(1, usize::from);
     let space = envs[0].observation_space().clone();
     let pixels = space.dtype == DType::Uint8;
@@ -149,14 +149,14 @@ pub fn run_episodes(
     };
     if pixels {
         let want = vec![frame_shape[0], frame_shape[1], frame_shape[2] * stack as i64];
-        anyhow::ensure!(
+        crate::ensure!(
             agent.obs_shape() == want,
             "the policy takes observations of shape {:?} ({stack} stacked frames), but the env gives frames of shape {:?}",
             agent.obs_shape(),
             space.shape
         );
     } else {
-        anyhow::ensure!(
+        crate::ensure!(
             agent.obs_shape() == vec![d as i64],
             "the policy takes observations of shape {:?}, but the env gives state vectors of size {d}",
             agent.obs_shape()

@@ -50,10 +50,10 @@ impl Policy for DiffusionAgent {
 }
 
 /// Checks that `policy` fits an env with `obs_dim`/`act_dim`, naming both in the error.
-pub fn check_dims(policy: &dyn Policy, path: &Path, env: &str, obs_dim: usize, act_dim: usize) -> anyhow::Result<()> {
+pub fn check_dims(policy: &dyn Policy, path: &Path, env: &str, obs_dim: usize, act_dim: usize) -> crate::Result<()> {
     // A pixel policy stacks its frames: the env gives one of them.
     let per_frame = policy.obs_dim() as usize / policy.frame_stack().max(1);
-    anyhow::ensure!(
+    crate::ensure!(
         per_frame == obs_dim && policy.act_dim() as usize == act_dim,
         "--policy {} was trained with obs dim {per_frame} / action dim {}, but {env} has {obs_dim} / {act_dim}",
         path.display(),
@@ -63,14 +63,14 @@ pub fn check_dims(policy: &dyn Policy, path: &Path, env: &str, obs_dim: usize, a
 }
 
 /// The state vector of an observation: these policies act on state observations.
-pub fn state_obs(obs: Observation) -> anyhow::Result<Vec<f64>> {
+pub fn state_obs(obs: Observation) -> crate::Result<Vec<f64>> {
     obs.into_state().ok_or_else(|| {
-        anyhow::anyhow!("this policy acts on state observations, but the env gives pixel observations (obs_type=\"pixels\")")
+        crate::Error::msg("this policy acts on state observations, but the env gives pixel observations (obs_type=\"pixels\")")
     })
 }
 
 /// The action of one observation as float64.
-pub fn act_one(policy: &dyn Policy, obs: &[f64]) -> anyhow::Result<Vec<f64>> {
+pub fn act_one(policy: &dyn Policy, obs: &[f64]) -> crate::Result<Vec<f64>> {
     let t = policy.act(&crate::data::obs_tensor(&[obs.to_vec()], tch::Device::Cpu));
     Ok(Vec::<f32>::try_from(t.to_device(tch::Device::Cpu).view([-1]))?.into_iter().map(f64::from).collect())
 }
@@ -90,7 +90,7 @@ impl PolicyInput {
     }
 
     /// The policy's action for `obs`, the next observation of the current episode.
-    pub fn act(&mut self, policy: &dyn Policy, obs: &Observation) -> anyhow::Result<Vec<f64>> {
+    pub fn act(&mut self, policy: &dyn Policy, obs: &Observation) -> crate::Result<Vec<f64>> {
         let img = match obs {
             Observation::State(s) => return act_one(policy, s),
             Observation::Pixels(img) => img,
@@ -105,7 +105,7 @@ impl PolicyInput {
         }
         let (h, w, s) = (img.height as i64, img.width as i64, stack as i64);
         let c = frame as i64 / (h * w).max(1);
-        anyhow::ensure!(
+        crate::ensure!(
             policy.obs_shape() == vec![h, w, c * s],
             "the policy takes observations of shape {:?}, but the env gives {h}×{w}×{c} frames ({stack} stacked)",
             policy.obs_shape()

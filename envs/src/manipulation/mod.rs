@@ -8,9 +8,6 @@ pub mod cube;
 pub mod episode;
 pub mod ik;
 pub mod lie;
-pub mod offline;
-pub mod oracle;
-pub mod play;
 pub mod puzzle;
 pub mod scene;
 

@@ -43,6 +43,15 @@ pub enum Maze {
 }
 
 impl Maze {
+    /// The maze's name (`umaze`, `medium`, `large`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Maze::Umaze => "umaze",
+            Maze::Medium => "medium",
+            Maze::Large => "large",
+        }
+    }
+
     /// The map rows: `1` wall, `0` free, `R` the robot's cell, `G` the goal cell.
     pub fn rows(self) -> &'static [&'static str] {
         match self {

@@ -1,9 +1,8 @@
 //! Maze navigation: D4RL's AntMaze evaluation envs (the family's ids are [`registrations`]) and
-//! OGBench's AntMaze ([`ogbench`]), and the navigator of maze dataset generators ([`nav`]).
+//! OGBench's AntMaze ([`ogbench`]); the navigators of the maze datasets are `nspg-behaviour`'s.
 
 pub mod antmaze;
 pub mod antxy;
-pub mod nav;
 pub mod ogbench;
 
 use std::sync::Arc;

@@ -1,0 +1,380 @@
+//! SAC (Haarnoja et al. 2018, CleanRL's `sac_continuous_action.py` layout) for the behaviour
+//! policies that make D4RL-style `medium`/`expert` datasets here: a tanh-squashed Gaussian
+//! actor, twin Q critics with Polyak targets, and a learned temperature α towards the target
+//! entropy −|A|. Online training lives in [`crate::online::train_sac`]; a saved snapshot (actor only) is a
+//! policy for `nspg dataset generate --policy` and `nspg render --policy`.
+//!
+//! Differences from CleanRL, all deliberate: Flax-style initialisation (the nets module; ReLU as
+//! CleanRL, Mish selectable), the two critics as one 2-head ensemble (one batched matmul), and a
+//! seeded replay sampler of our own so a run is reproducible.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use crate::Context as _;
+use serde::{Deserialize, Serialize};
+use tch::nn::VarStore;
+use tch::{Device, Kind, Tensor};
+
+use crate::eval::policy::Policy;
+use crate::nn::nets::{Activation, Critic, Mlp};
+use crate::nn::optim::{AdamW, AdamWConfig, ema_update};
+
+/// SAC hyperparameters (CleanRL's defaults where it has them; `nspg sac` sets `hidden_dims`,
+/// `learning_starts` and `reward_scale` from its flags).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SacConfig {
+    /// Hidden widths of the actor and of each critic, comma separated.
+    pub hidden_dims: Vec<i64>,
+    /// Actor learning rate.
+    pub actor_lr: f64,
+    /// Critic learning rate.
+    pub critic_lr: f64,
+    /// Temperature learning rate.
+    pub alpha_lr: f64,
+    /// Discount γ.
+    pub gamma: f64,
+    /// Polyak rate τ of the target critics.
+    pub tau: f64,
+    /// Minibatch size.
+    pub batch_size: i64,
+    /// Replay capacity (transitions).
+    pub buffer_size: usize,
+    /// Uniform random actions before the first update.
+    pub learning_starts: usize,
+    /// Actor (and α) updates every this many critic updates, each time this many of them (CleanRL's delayed update).
+    pub policy_frequency: usize,
+    /// Initial temperature α.
+    pub init_alpha: f64,
+    /// Learn α towards the target entropy −|A| (false keeps `init_alpha`).
+    pub autotune: bool,
+    /// log σ bounds of the actor's Gaussian.
+    pub log_std_range: (f64, f64),
+    /// The nonlinearity of both networks (CleanRL: ReLU).
+    pub activation: Activation,
+    /// Rewards are multiplied by this in the TD target (the replay keeps the env's rewards):
+    /// `online-ant-xy-v0` pays the displacement of a 0.1 s step, so 10 makes it a velocity.
+    pub reward_scale: f64,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        Self {
+            hidden_dims: vec![256, 256],
+            actor_lr: 3e-4,
+            critic_lr: 1e-3,
+            alpha_lr: 1e-3,
+            gamma: 0.99,
+            tau: 0.005,
+            batch_size: 256,
+            buffer_size: 1_000_000,
+            learning_starts: 5000,
+            policy_frequency: 2,
+            init_alpha: 0.2,
+            autotune: true,
+            log_std_range: (-5.0, 2.0),
+            activation: Activation::Relu,
+            reward_scale: 1.0,
+        }
+    }
+}
+
+/// The tanh-Gaussian actor: mean and log σ heads of one MLP.
+#[derive(Debug)]
+struct Actor {
+    net: Mlp,
+    act_dim: i64,
+    log_std_range: (f64, f64),
+}
+
+impl Actor {
+    fn new(p: &tch::nn::Path, obs_dim: i64, act_dim: i64, cfg: &SacConfig) -> Self {
+        let net = Mlp::with_activation(p, obs_dim, &cfg.hidden_dims, 2 * act_dim, cfg.activation);
+        Self { net, act_dim, log_std_range: cfg.log_std_range }
+    }
+
+    /// Mean and log σ (squashed into the configured range as CleanRL does).
+    fn dist(&self, obs: &Tensor) -> (Tensor, Tensor) {
+        let out = self.net.forward(obs);
+        let parts = out.split(self.act_dim, -1);
+        let (lo, hi) = self.log_std_range;
+        let log_std = lo + 0.5 * (hi - lo) * (parts[1].tanh() + 1.0);
+        (parts[0].shallow_clone(), log_std)
+    }
+
+    /// A reparameterised sample in (−1, 1) and its log-probability (B,).
+    fn sample(&self, obs: &Tensor) -> (Tensor, Tensor) {
+        let (mean, log_std) = self.dist(obs);
+        let std = log_std.exp();
+        let eps = mean.randn_like();
+        let x = &mean + &std * &eps;
+        let y = x.tanh();
+        let normal_lp: Tensor = eps.square() * -0.5 - &log_std - 0.5 * (2.0 * std::f64::consts::PI).ln();
+        let squash: Tensor = (y.square().neg() + (1.0 + 1e-6)).log();
+        let lp = (normal_lp - squash).sum_dim_intlist(&[-1i64][..], false, Kind::Float);
+        (y, lp)
+    }
+
+    /// The deterministic action tanh(mean).
+    fn mode(&self, obs: &Tensor) -> Tensor {
+        self.dist(obs).0.tanh()
+    }
+}
+
+/// A SAC learner: actor, twin critics and their targets, temperature, optimisers.
+#[derive(Debug)]
+pub struct SacAgent {
+    /// The hyperparameters.
+    pub cfg: SacConfig,
+    /// State dimension.
+    pub obs_dim: i64,
+    /// Action dimension.
+    pub act_dim: i64,
+    /// Updates done.
+    pub step: i64,
+    device: Device,
+    actor_vs: VarStore,
+    actor: Actor,
+    critic_vs: VarStore,
+    critic: Critic,
+    target_vs: VarStore,
+    target: Critic,
+    _alpha_vs: VarStore,
+    log_alpha: Tensor,
+    actor_opt: AdamW,
+    critic_opt: AdamW,
+    alpha_opt: AdamW,
+}
+
+/// One SAC minibatch (float32 tensors on the agent's device).
+#[derive(Debug)]
+pub struct SacBatch {
+    /// States (B, obs).
+    pub obs: Tensor,
+    /// Actions (B, act) in [-1, 1].
+    pub actions: Tensor,
+    /// Rewards (B,).
+    pub rewards: Tensor,
+    /// Next states (B, obs).
+    pub next_obs: Tensor,
+    /// 1 − terminated (B,): time-limit truncations keep bootstrapping.
+    pub masks: Tensor,
+}
+
+fn adam(lr: f64) -> AdamWConfig {
+    AdamWConfig { lr, weight_decay: 0.0, max_grad_norm: 0.0, ..AdamWConfig::default() }
+}
+
+/// Checks the sizes networks are built from (a corrupt `sac.json` or a bad `--hidden` must be an
+/// error naming the field, not a panic inside libtorch or a gigabyte allocation).
+fn check_sizes(cfg: &SacConfig, obs_dim: i64, act_dim: i64) -> crate::Result<()> {
+    let max = crate::checkpoint::MAX_OBS_SIZE;
+    crate::ensure!((1..=max).contains(&obs_dim), "obs_dim = {obs_dim}: must be in 1..={max}");
+    crate::ensure!((1..=max).contains(&act_dim), "act_dim = {act_dim}: must be in 1..={max}");
+    crate::ensure!(!cfg.hidden_dims.is_empty(), "hidden_dims is empty: SAC needs at least one hidden layer");
+    for (i, &h) in cfg.hidden_dims.iter().enumerate() {
+        crate::ensure!((1..=65_536).contains(&h), "hidden_dims[{i}] = {h}: must be in 1..=65536");
+    }
+    Ok(())
+}
+
+impl SacAgent {
+    /// Fresh networks for (obs_dim, act_dim) on `device`; the target critics start equal to the online ones.
+    pub fn new(cfg: SacConfig, obs_dim: i64, act_dim: i64, device: Device, seed: u64) -> crate::Result<Self> {
+        check_sizes(&cfg, obs_dim, act_dim)?;
+        crate::ensure!(cfg.batch_size > 0, "SAC needs batch_size > 0");
+        crate::ensure!(cfg.policy_frequency > 0, "policy_frequency must be at least 1");
+        crate::ensure!(
+            cfg.reward_scale.is_finite() && cfg.reward_scale > 0.0,
+            "reward_scale = {}: must be a finite number > 0",
+            cfg.reward_scale
+        );
+        tch::manual_seed(i64::try_from(seed % (1 << 62)).unwrap_or(0));
+        let actor_vs = VarStore::new(device);
+        let actor = Actor::new(&(actor_vs.root() / "actor"), obs_dim, act_dim, &cfg);
+        let critic_vs = VarStore::new(device);
+        let critic = Critic::with_activation(&(critic_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation);
+        let mut target_vs = VarStore::new(device);
+        let target = Critic::with_activation(&(target_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation);
+        crate::nn::optim::hard_copy(&mut target_vs, &critic_vs)?;
+        target_vs.freeze();
+        let alpha_vs = VarStore::new(device);
+        let log_alpha = alpha_vs.root().var("log_alpha", &[1], tch::nn::Init::Const(cfg.init_alpha.ln()));
+        let (actor_opt, critic_opt, alpha_opt) = (
+            AdamW::new(&actor_vs, adam(cfg.actor_lr)),
+            AdamW::new(&critic_vs, adam(cfg.critic_lr)),
+            AdamW::new(&alpha_vs, adam(cfg.alpha_lr)),
+        );
+        Ok(Self {
+            cfg,
+            obs_dim,
+            act_dim,
+            step: 0,
+            device,
+            actor_vs,
+            actor,
+            critic_vs,
+            critic,
+            target_vs,
+            target,
+            _alpha_vs: alpha_vs,
+            log_alpha,
+            actor_opt,
+            critic_opt,
+            alpha_opt,
+        })
+    }
+
+    /// The current temperature α.
+    pub fn alpha(&self) -> f64 {
+        self.log_alpha.exp().double_value(&[0])
+    }
+
+    /// A stochastic action for each row of `obs` (exploration while collecting).
+    pub fn sample_action(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.actor.sample(&obs.to_device(self.device)).0)
+    }
+
+    /// One critic update, and (every `policy_frequency` steps) that many actor/α updates and
+    /// a target update; returns the losses.
+    pub fn update(&mut self, b: &SacBatch) -> BTreeMap<String, f64> {
+        let mut m = BTreeMap::new();
+        let alpha = self.log_alpha.exp().detach();
+        let target_q = tch::no_grad(|| {
+            let (na, nlp) = self.actor.sample(&b.next_obs);
+            let q = self.target.forward(&b.next_obs, &na).min_dim(0, false).0;
+            &b.rewards * self.cfg.reward_scale + self.cfg.gamma * &b.masks * (q - &alpha * nlp)
+        });
+        let q = self.critic.forward(&b.obs, &b.actions);
+        let critic_loss = (&q - target_q.unsqueeze(0)).square().mean(Kind::Float) * 2.0;
+        let _ = self.critic_opt.backward_step(&critic_loss);
+        m.insert("losses/critic".into(), critic_loss.double_value(&[]));
+        m.insert("stats/q_data".into(), q.mean(Kind::Float).double_value(&[]));
+        if self.step % self.cfg.policy_frequency as i64 == 0 {
+            for _ in 0..self.cfg.policy_frequency {
+                let (a, lp) = self.actor.sample(&b.obs);
+                let qpi = self.critic.forward(&b.obs, &a).min_dim(0, false).0;
+                let alpha = self.log_alpha.exp().detach();
+                let actor_loss = (&alpha * &lp - qpi).mean(Kind::Float);
+                let _ = self.actor_opt.backward_step(&actor_loss);
+                // The critic's gradients from this pass are discarded by its next zero_grad.
+                m.insert("losses/actor".into(), actor_loss.double_value(&[]));
+                m.insert("stats/entropy".into(), -lp.mean(Kind::Float).double_value(&[]));
+                if self.cfg.autotune {
+                    let target_entropy = -(self.act_dim as f64);
+                    let alpha_loss = (-self.log_alpha.exp() * (lp.detach() + target_entropy)).mean(Kind::Float);
+                    let _ = self.alpha_opt.backward_step(&alpha_loss);
+                    m.insert("losses/alpha".into(), alpha_loss.double_value(&[]));
+                }
+            }
+        }
+        ema_update(&self.target_vs, &self.critic_vs, self.cfg.tau);
+        m.insert("stats/alpha".into(), self.alpha());
+        self.step += 1;
+        m
+    }
+
+    /// Writes the actor (the policy) to `dir`: `actor.ot` and `sac.json` (config, dims, step).
+    /// The snapshot is written into a temporary folder (removed on any error) and swapped in;
+    /// an older snapshot in `dir` is moved aside first and removed only once the new one is in
+    /// place, so a failed save never leaves `dir` without a policy.
+    pub fn save_policy(&self, dir: &Path, note: &serde_json::Value) -> crate::Result<PathBuf> {
+        let tmp = dir.with_extension("tmp");
+        let _ = fs::remove_dir_all(&tmp);
+        let written = (|| -> crate::Result<()> {
+            fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+            self.actor_vs.save(tmp.join("actor.ot")).context("saving the actor")?;
+            let meta = serde_json::json!({
+                "kind": "sac-policy", "obs_dim": self.obs_dim, "act_dim": self.act_dim, "step": self.step,
+                "config": self.cfg, "note": note,
+            });
+            crate::checkpoint::write_atomic(&tmp.join("sac.json"), &serde_json::to_vec_pretty(&meta)?)
+        })();
+        if let Err(e) = written {
+            let _ = fs::remove_dir_all(&tmp);
+            return Err(e);
+        }
+        let old = dir.with_extension("old");
+        let had_old = dir.exists();
+        if had_old {
+            let _ = fs::remove_dir_all(&old);
+            fs::rename(dir, &old).with_context(|| format!("moving the old snapshot {} aside", dir.display()))?;
+        }
+        if let Err(e) = fs::rename(&tmp, dir) {
+            if had_old {
+                let _ = fs::rename(&old, dir);
+            }
+            let _ = fs::remove_dir_all(&tmp);
+            return Err(e).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()));
+        }
+        if had_old {
+            let _ = fs::remove_dir_all(&old);
+        }
+        Ok(dir.to_path_buf())
+    }
+}
+
+/// A saved SAC actor, for acting only (CPU).
+#[derive(Debug)]
+pub struct SacPolicy {
+    obs_dim: i64,
+    act_dim: i64,
+    _vs: VarStore,
+    actor: Actor,
+    /// Sample from the Gaussian (true) or act with tanh(mean) (false).
+    pub stochastic: bool,
+}
+
+impl SacPolicy {
+    /// Whether `dir` holds a saved SAC actor.
+    pub fn is_sac_policy(dir: &Path) -> bool {
+        dir.join("sac.json").is_file() && dir.join("actor.ot").is_file()
+    }
+
+    /// Loads a policy written by [`SacAgent::save_policy`].
+    pub fn load(dir: &Path) -> crate::Result<Self> {
+        let meta: serde_json::Value =
+            serde_json::from_slice(&fs::read(dir.join("sac.json")).with_context(|| format!("reading {}", dir.join("sac.json").display()))?)
+                .with_context(|| format!("{}: sac.json is not valid JSON", dir.display()))?;
+        crate::ensure!(meta["kind"] == "sac-policy", "{}: sac.json is not a SAC policy", dir.display());
+        let cfg: SacConfig = serde_json::from_value(meta["config"].clone()).context("sac.json config is invalid")?;
+        let dim = |k: &str| meta[k].as_i64().with_context(|| format!("sac.json lacks {k}"));
+        let (obs_dim, act_dim) = (dim("obs_dim")?, dim("act_dim")?);
+        check_sizes(&cfg, obs_dim, act_dim).with_context(|| format!("{}: sac.json", dir.display()))?;
+        let mut vs = VarStore::new(Device::Cpu);
+        let actor = Actor::new(&(vs.root() / "actor"), obs_dim, act_dim, &cfg);
+        vs.load(dir.join("actor.ot")).with_context(|| format!("loading {}", dir.join("actor.ot").display()))?;
+        Ok(Self { obs_dim, act_dim, _vs: vs, actor, stochastic: true })
+    }
+}
+
+impl Policy for SacPolicy {
+    fn obs_dim(&self) -> i64 {
+        self.obs_dim
+    }
+
+    fn act_dim(&self) -> i64 {
+        self.act_dim
+    }
+
+    fn act(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| if self.stochastic { self.actor.sample(obs).0 } else { self.actor.mode(obs) })
+    }
+}
+
+impl Policy for SacAgent {
+    fn obs_dim(&self) -> i64 {
+        self.obs_dim
+    }
+
+    fn act_dim(&self) -> i64 {
+        self.act_dim
+    }
+
+    /// The deterministic action (evaluation).
+    fn act(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.actor.mode(&obs.to_device(self.device))).to_device(Device::Cpu)
+    }
+}

@@ -1,0 +1,442 @@
+//! The offline training loop (`nspg train`): updates, evaluation, metrics (JSONL, CSV), atomic
+//! checkpoints of the whole training state, and a NaN/inf guard that stops with the step and the
+//! last metrics while keeping the last good checkpoint. Progress goes to a callback
+//! ([`Progress`]); the run folder's lifecycle (start, resume, replace, heartbeat) is [`RunDir`].
+
+mod run_dir;
+
+pub use run_dir::{HEARTBEAT_SECS, Heartbeat, HeartbeatRecord, RunDir, host_name, unix_now};
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::Context as _;
+use tch::Device;
+
+use crate::algo::agent::{DiffusionAgent, Metrics};
+use crate::checkpoint::{load_checkpoint, save_checkpoint, write_atomic};
+use crate::config::{RunConfig, device_for};
+use crate::data::pixels::{PixelData, PixelOptions};
+use crate::data::{DeviceData, EpochSampler, check_dims, from_arrays, tune_rewards};
+use crate::eval::evaluate;
+use crate::nn::encoder::EncoderKind;
+
+/// What a finished run reports.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    /// The run directory.
+    pub run_dir: PathBuf,
+    /// Steps done.
+    pub steps: i64,
+    /// Mean of the evaluation scores in the final window (None without evaluation).
+    pub final_score: Option<f64>,
+    /// All (step, score) evaluations.
+    pub evals: Vec<(i64, f64)>,
+    /// Metrics of the last update.
+    pub last_metrics: Metrics,
+}
+
+fn append_jsonl(path: &Path, row: &serde_json::Value) -> crate::Result<()> {
+    let mut f = fs::OpenOptions::new().create(true).append(true).open(path)?;
+    writeln!(f, "{row}")?;
+    Ok(())
+}
+
+/// Keeps only the JSONL rows with `step <= max_step` (after a resume).
+fn truncate_jsonl(path: &Path, max_step: i64) -> crate::Result<()> {
+    if !path.exists() {
+        return Ok(());
+    }
+    let text = fs::read_to_string(path)?;
+    let kept: Vec<&str> = text
+        .lines()
+        .filter(|l| serde_json::from_str::<serde_json::Value>(l).ok().and_then(|v| v["step"].as_i64()).is_some_and(|s| s <= max_step))
+        .collect();
+    write_atomic(path, (kept.join("\n") + if kept.is_empty() { "" } else { "\n" }).as_bytes())
+}
+
+/// Rewrites metrics.jsonl as metrics.csv (union of keys, sorted).
+pub fn jsonl_to_csv(jsonl: &Path, csv: &Path) -> crate::Result<()> {
+    let rows: Vec<serde_json::Map<String, serde_json::Value>> = fs::read_to_string(jsonl)?
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok()?.as_object().cloned())
+        .collect();
+    let mut keys: Vec<String> = rows.iter().flat_map(|r| r.keys().cloned()).collect();
+    keys.sort();
+    keys.dedup();
+    if let Some(pos) = keys.iter().position(|k| k == "step") {
+        let k = keys.remove(pos);
+        keys.insert(0, k);
+    }
+    let mut out = keys.join(",") + "\n";
+    for r in &rows {
+        let line: Vec<String> = keys.iter().map(|k| r.get(k).map(|v| v.to_string()).unwrap_or_default()).collect();
+        out += &(line.join(",") + "\n");
+    }
+    write_atomic(csv, out.as_bytes())
+}
+
+/// How a training call runs (not part of the run's config).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TrainOptions {
+    /// Continue the run in the run folder from its latest checkpoint; a folder without a
+    /// checkpoint yet (a new folder, or a run killed before its first checkpoint) starts the run,
+    /// unless its config.toml differs from the requested config.
+    pub resume: bool,
+    /// Replace a run already in the run folder (it is removed once the new run's first
+    /// checkpoint is safely written). Without it (or `resume`), an existing run is an error.
+    pub force: bool,
+    /// libtorch intra-op threads for this call (overrides train.threads; not part of the run's
+    /// config, so a resumed run may use another count).
+    pub threads: Option<i32>,
+    /// Stop (as if killed) after this step, without the end-of-run outputs (tests of `--resume`).
+    pub stop_after: Option<i64>,
+}
+
+/// What [`train`] tells its caller as it goes (a progress bar, a log).
+#[derive(Debug)]
+pub enum Progress<'a> {
+    /// The loop starts at `step` of `steps` (0 for a new run).
+    Start {
+        /// The first step to do, minus one.
+        step: i64,
+        /// Steps in all.
+        steps: i64,
+    },
+    /// A logging step: the last update's metrics and the last evaluation score.
+    Log {
+        /// Steps done.
+        step: i64,
+        /// The metrics of the last reporting update.
+        metrics: &'a Metrics,
+        /// The last evaluation score, if any yet.
+        last_eval: Option<f64>,
+    },
+    /// A step is done.
+    Step(i64),
+    /// The loop is done (all steps or `stop_after`); the end-of-run files come next.
+    Done,
+    /// The run finished all its steps and `metrics.jsonl` is complete: figures of it can be
+    /// drawn now (before `summary.json` marks the run finished).
+    Finished {
+        /// The run folder.
+        run_dir: &'a Path,
+    },
+}
+
+/// Trains according to `cfg` in `run_dir` (created; with `opts.resume`, continued from its latest
+/// checkpoint), telling `progress` how it goes.
+pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut dyn FnMut(Progress)) -> crate::Result<RunSummary> {
+    let TrainOptions { resume: resume_asked, force, threads, stop_after } = opts;
+    cfg.validate()?;
+    if let Some(n) = threads {
+        crate::ensure!(n >= 1, "--threads {n}: must be at least 1");
+    }
+    let ogbench = nspg_datasets::DatasetFormat::guess(&cfg.train.dataset)? == nspg_datasets::DatasetFormat::Ogbench;
+    let (arrays, attrs) = if ogbench {
+        (BTreeMap::new(), nspg_datasets::info::npz_attributes(&cfg.train.dataset)?)
+    } else {
+        read_dataset(&cfg.train.dataset)?
+    };
+    // The evaluation env's kwargs are part of the run: the requested ones, else the dataset's.
+    let cfg = &resolve_env_kwargs(cfg, &attrs)?;
+    let t = &cfg.train;
+    let mut dir = RunDir::prepare(run_dir, cfg, resume_asked, force)?;
+    let resume = dir.resuming();
+    let device = device_for(t);
+    if let Some(n) = threads {
+        tch::set_num_threads(n);
+    }
+    let env_kwargs = serde_json::to_value(&t.env_kwargs)?;
+    let opts = PixelOptions { frame_stack: t.frame_stack, p_aug: t.p_aug, ..PixelOptions::default() };
+    let pixels = cfg.agent.encoder != EncoderKind::None;
+    let mut data = if ogbench {
+        singletask_data(&t.task, &t.dataset, pixels, opts, t.seed)?
+    } else if pixels {
+        TrainData::Pixels(PixelData::from_arrays(&t.dataset, arrays, opts, t.seed)?)
+    } else {
+        TrainData::State(from_arrays(&t.dataset, &arrays)?)
+    };
+    if t.eval_episodes > 0 {
+        let env = nspg_envs::make(&t.task, &env_kwargs)?;
+        data.check_env(&t.dataset, env.as_ref(), &t.task)?;
+    }
+    let reward_factor = data.tune_rewards(t.reward_tune);
+    let batches = data.into_batches(device);
+    dir.create(cfg)?;
+    let mut agent = DiffusionAgent::with_obs_shape(cfg.agent.clone(), &batches.obs_shape(), batches.act_dim(), device, t.seed)?;
+    agent.frame_stack = t.frame_stack;
+    let mut sampler = EpochSampler::new(batches.len(), t.seed);
+    let mut evals: Vec<(i64, f64)> = Vec::new();
+    if resume {
+        evals = load_checkpoint(dir.path(), &mut agent, &mut sampler)?;
+        truncate_jsonl(&dir.path().join("metrics.jsonl"), agent.step)?;
+        append_jsonl(&dir.path().join("run.jsonl"), &serde_json::json!({"event": "resume", "step": agent.step}))?;
+    } else {
+        let _ = fs::remove_file(dir.path().join("metrics.jsonl"));
+        append_jsonl(
+            &dir.path().join("run.jsonl"),
+            &serde_json::json!({"event": "start", "reward_factor": reward_factor,
+            "device": format!("{device:?}"), "transitions": batches.len()}),
+        )?;
+    }
+    progress(Progress::Start { step: agent.step, steps: t.steps });
+    let heartbeat = Heartbeat::start(dir.path(), agent.step);
+    let mut last = Metrics::new();
+    let mut last_eval = None;
+    let mut last_good: Option<PathBuf> = None;
+    while agent.step < t.steps {
+        let batch = batches.batch(&sampler.next_batch(t.batch_size), agent.step, device);
+        // Metrics are read from the device only where they are used: logging, evaluation and
+        // checkpoint steps (the NaN guard checks them there, before a checkpoint is written).
+        let next = agent.step + 1;
+        let every = |n: i64| n > 0 && next % n == 0;
+        let report = next == t.steps || every(t.log_every) || every(t.checkpoint_every) || (t.eval_episodes > 0 && every(t.eval_every));
+        let m = agent.update_reporting(&batch, report)?;
+        if let Some((k, v)) = m.iter().find(|(_, v)| !v.is_finite()) {
+            let ck = last_good.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "none yet".into());
+            crate::bail!(
+                "non-finite {k} = {v} at step {}; training stopped. Last metrics: {}. Last good checkpoint: {ck}",
+                agent.step,
+                serde_json::to_string(&last)?
+            );
+        }
+        if report {
+            last = m;
+        }
+        let step = agent.step;
+        let metrics_path = dir.path().join("metrics.jsonl");
+        if step % t.log_every.max(1) == 0 || step == t.steps {
+            let mut row = serde_json::to_value(&last)?;
+            row["step"] = step.into();
+            append_jsonl(&metrics_path, &row)?;
+            progress(Progress::Log { step, metrics: &last, last_eval });
+        }
+        let eval_now = t.eval_episodes > 0 && ((t.eval_every > 0 && step % t.eval_every == 0) || step == t.steps);
+        if eval_now {
+            let r =
+                evaluate(&agent, &t.task, &env_kwargs, t.eval_episodes, t.seed.wrapping_mul(1_000_003).wrapping_add(step as u64), device)?;
+            evals.push((step, r.score()));
+            last_eval = Some(r.score());
+            let mut row = serde_json::json!({"step": step, "eval/score": r.score(),
+                "eval/return": r.mean_return, "eval/length": r.mean_length});
+            if let Some(s) = r.success_rate {
+                row["eval/success"] = s.into();
+            }
+            append_jsonl(&metrics_path, &row)?;
+        }
+        if (t.checkpoint_every > 0 && step % t.checkpoint_every == 0) || step == t.steps {
+            let ck = save_checkpoint(dir.path(), &agent, &sampler, &evals)?;
+            last_good = Some(dir.checkpointed(ck, &heartbeat)?);
+        }
+        progress(Progress::Step(step));
+        heartbeat.step(step);
+        if stop_after.is_some_and(|s| step >= s) {
+            progress(Progress::Done);
+            return Ok(RunSummary { run_dir: dir.path().to_path_buf(), steps: step, final_score: None, evals, last_metrics: last });
+        }
+    }
+    progress(Progress::Done);
+    let run_dir = dir.path().to_path_buf();
+    let metrics_path = run_dir.join("metrics.jsonl");
+    jsonl_to_csv(&metrics_path, &run_dir.join("metrics.csv"))?;
+    progress(Progress::Finished { run_dir: &run_dir });
+    let window_start = t.steps - t.final_window;
+    let in_window: Vec<f64> = evals.iter().filter(|(s, _)| *s > window_start).map(|(_, v)| *v).collect();
+    let final_score = (!in_window.is_empty()).then(|| in_window.iter().sum::<f64>() / in_window.len() as f64);
+    let summary = RunSummary { run_dir: run_dir.clone(), steps: agent.step, final_score, evals, last_metrics: last };
+    write_atomic(&run_dir.join("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
+    Ok(summary)
+}
+
+/// A dataset file's arrays and (HDF5) root attributes, read once.
+fn read_dataset(path: &Path) -> crate::Result<(BTreeMap<String, nspg_datasets::Array>, BTreeMap<String, String>)> {
+    if nspg_datasets::is_hdf5(path) {
+        let c = nspg_datasets::read_hdf5(path)?;
+        Ok((c.arrays, c.attrs))
+    } else {
+        Ok((nspg_datasets::read_arrays(path)?, BTreeMap::new()))
+    }
+}
+
+/// An OGBench file (no rewards) for the singletask id `task`: `load_dataset`'s transitions with
+/// `relabel_dataset`'s rewards and masks (`ogbench.make_env_and_datasets`), frames kept once.
+fn singletask_data(task: &str, path: &Path, pixels: bool, opts: PixelOptions, seed: u64) -> crate::Result<TrainData> {
+    use nspg_datasets::ogbench::{LoadOptions, ObsKind, Observations, load, relabel};
+    crate::ensure!(
+        task.contains("-singletask"),
+        "{} is an OGBench dataset (no rewards): train on a singletask id such as {}-singletask-task1-v0, or OGBench's name \
+         …-play-singletask-task1-v0 (got --task {task})",
+        path.display(),
+        task.trim_end_matches("-v0")
+    );
+    let goal = match nspg_envs::maze::ogbench::singletask_goal(task) {
+        Some(g) => g,
+        None => nspg_envs::manipulation::singletask_goal(task)?,
+    };
+    let expect = if pixels { ObsKind::Pixels } else { ObsKind::State };
+    let ds = load(path, &LoadOptions { compact: false, add_info: true, expect })?;
+    let labels = relabel(&ds, &goal)?;
+    let n = ds.file_rows;
+    crate::ensure!(!ds.rows.is_empty(), "{}: no transitions", path.display());
+    let mut rewards = vec![0.0f32; n];
+    let mut masks = vec![1.0f32; n];
+    let mut valid = vec![false; n];
+    let mut ends = vec![false; n];
+    for (i, &r) in ds.rows.iter().enumerate() {
+        rewards[r] = labels.rewards[i];
+        masks[r] = labels.masks[i];
+        valid[r] = true;
+        if ds.terminals[i] != 0.0 {
+            // The trajectory's last transition: the row after it is its last stored observation.
+            ends[r + 1] = true;
+        }
+    }
+    match ds.observations {
+        Observations::U8(frames) => {
+            let s = &ds.obs_shape;
+            crate::ensure!(s.len() == 3, "{}: frames of shape {s:?}, expected (H, W, C)", path.display());
+            let data =
+                PixelData::from_parts(frames, [n, s[0], s[1], s[2]], ds.act_dim, ds.actions, rewards, masks, &valid, &ends, opts, seed)?;
+            Ok(TrainData::Pixels(data))
+        }
+        Observations::F32(obs) => {
+            let d = ds.obs_shape.iter().product::<usize>();
+            let row = |r: usize| &obs[r * d..(r + 1) * d];
+            let mut t = crate::data::Transitions {
+                obs_dim: d,
+                act_dim: ds.act_dim,
+                observations: ds.rows.iter().flat_map(|&r| row(r).iter().copied()).collect(),
+                actions: ds.rows.iter().flat_map(|&r| ds.actions[r * ds.act_dim..(r + 1) * ds.act_dim].iter().copied()).collect(),
+                rewards: labels.rewards.clone(),
+                next_observations: ds.rows.iter().flat_map(|&r| row(r + 1).iter().copied()).collect(),
+                terminals: labels.masks.iter().map(|&m| m == 0.0).collect(),
+                episode_ends: ds.terminals.iter().map(|&x| x != 0.0).collect(),
+            };
+            t.clip_actions(1e-5);
+            Ok(TrainData::State(t))
+        }
+    }
+}
+
+/// The render preset of env kwargs (`reference` when not given, the envs' default).
+fn preset_of(kwargs: &toml::Table) -> String {
+    kwargs.get("render_quality").and_then(|v| v.as_str()).unwrap_or("reference").to_string()
+}
+
+/// `cfg` with `train.env_kwargs` filled from the dataset's `env_kwargs` record when the run asks
+/// for none; a run asking for another render preset than the data's is an error unless
+/// `train.allow_preset_mismatch`.
+pub fn resolve_env_kwargs(cfg: &RunConfig, attrs: &BTreeMap<String, String>) -> crate::Result<RunConfig> {
+    let mut out = cfg.clone();
+    let path = cfg.train.dataset.display();
+    let recorded: Option<toml::Table> = match attrs.get("env_kwargs") {
+        // OGBench data made here records its render preset (visual files; "none" for states).
+        None => attrs.get("render_preset").filter(|p| *p == "fast" || *p == "reference").map(|p| {
+            let mut t = toml::Table::new();
+            t.insert("render_quality".into(), toml::Value::String(p.clone()));
+            t
+        }),
+        Some(s) => {
+            let v: serde_json::Value = serde_json::from_str(s).with_context(|| format!("{path}: attribute env_kwargs is not JSON: {s}"))?;
+            Some(toml::Table::try_from(v).with_context(|| format!("{path}: attribute env_kwargs is not a JSON object: {s}"))?)
+        }
+    };
+    match recorded {
+        Some(rec) if cfg.train.env_kwargs.is_empty() => out.train.env_kwargs = rec,
+        Some(rec) => {
+            let (want, have) = (preset_of(&cfg.train.env_kwargs), preset_of(&rec));
+            crate::ensure!(
+                want == have || cfg.train.allow_preset_mismatch,
+                "train.env_kwargs asks for render preset '{want}', but {path} was made with '{have}' (env_kwargs {}); \
+                 pass --allow-preset-mismatch to train anyway",
+                attrs.get("env_kwargs").map_or("", String::as_str)
+            );
+        }
+        None => {}
+    }
+    Ok(out)
+}
+
+/// The training data: state transitions or uint8 frames.
+enum TrainData {
+    State(crate::data::Transitions),
+    Pixels(PixelData),
+}
+
+impl TrainData {
+    fn check_env(&self, path: &Path, env: &dyn nspg_envs::Env, task: &str) -> crate::Result<()> {
+        let space = env.observation_space();
+        match self {
+            TrainData::State(d) => Ok(check_dims(d, path, space.size(), env.action_space().size(), task)?),
+            TrainData::Pixels(d) => {
+                let env_shape: Vec<i64> = space.shape.iter().map(|&s| s as i64).collect();
+                crate::ensure!(
+                    env_shape == d.frame_shape && d.act_dim == env.action_space().size(),
+                    "{}: frames {:?} and action dim {}, but {task} with these env_kwargs gives frames {:?} and action dim {} \
+                     (set train.env_kwargs / --env-kwargs to the kwargs the data was made with)",
+                    path.display(),
+                    d.frame_shape,
+                    d.act_dim,
+                    space.shape,
+                    env.action_space().size()
+                );
+                Ok(())
+            }
+        }
+    }
+
+    fn tune_rewards(&mut self, mode: crate::data::RewardTune) -> f64 {
+        match self {
+            TrainData::State(d) => tune_rewards(d, mode),
+            TrainData::Pixels(d) => d.tune_rewards(mode),
+        }
+    }
+
+    fn into_batches(self, device: Device) -> Batches {
+        match self {
+            TrainData::State(d) => {
+                Batches::State { dev: DeviceData::new(&d, device), obs_dim: d.obs_dim, act_dim: d.act_dim, len: d.len() }
+            }
+            TrainData::Pixels(d) => Batches::Pixels(d),
+        }
+    }
+}
+
+/// Where training batches come from.
+enum Batches {
+    State { dev: DeviceData, obs_dim: usize, act_dim: usize, len: usize },
+    Pixels(PixelData),
+}
+
+impl Batches {
+    fn len(&self) -> usize {
+        match self {
+            Batches::State { len, .. } => *len,
+            Batches::Pixels(d) => d.len(),
+        }
+    }
+
+    fn obs_shape(&self) -> Vec<i64> {
+        match self {
+            Batches::State { obs_dim, .. } => vec![*obs_dim as i64],
+            Batches::Pixels(d) => d.obs_shape().to_vec(),
+        }
+    }
+
+    fn act_dim(&self) -> i64 {
+        match self {
+            Batches::State { act_dim, .. } => *act_dim as i64,
+            Batches::Pixels(d) => d.act_dim as i64,
+        }
+    }
+
+    fn batch(&self, idx: &[i64], step: i64, device: Device) -> crate::algo::agent::Batch {
+        match self {
+            Batches::State { dev, .. } => dev.batch(idx),
+            Batches::Pixels(d) => d.batch(idx, step, device),
+        }
+    }
+}

@@ -1,0 +1,107 @@
+//! `nspg bench antmaze`: AntMaze dataset generation rows/s (D4RL diverse and OGBench navigate)
+//! beside the same env's raw steps/s, and the time for 1M rows.
+
+use nspg_behaviour::antmaze::{EPISODE_ROWS, generate_antmaze, generate_navigate, load_ant};
+use nspg_behaviour::generate::{GenerateConfig, PlayOptions};
+use nspg_envs::{ResetOptions, Rng, make};
+
+/// One row of `nspg bench antmaze`: an AntMaze generator's rows/s beside its env's raw steps/s.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct AntmazeBenchRow {
+    /// The dataset id generated.
+    pub dataset: String,
+    /// The env it steps.
+    pub env: String,
+    /// `env.step` alone with uniform random actions (best of the repeats).
+    pub env_steps_per_s: f64,
+    /// The whole generator: navigator, the policy's forward pass, noise, physics, the file write.
+    pub generate_steps_per_s: f64,
+}
+
+impl AntmazeBenchRow {
+    /// generation / env: the share of the env's speed the generator keeps.
+    pub fn ratio(&self) -> f64 {
+        self.generate_steps_per_s / self.env_steps_per_s
+    }
+
+    /// Minutes for a 1M-row dataset at the measured generation speed.
+    pub fn minutes_per_million(&self) -> f64 {
+        1e6 / self.generate_steps_per_s / 60.0
+    }
+}
+
+/// Times the D4RL (`antmaze-medium-diverse-v2`) and OGBench (`antmaze-medium-navigate-v0`)
+/// generators with `policy` (default: the committed ant) over about `steps` rows each, in a temporary folder, beside random
+/// actions through the same env.
+pub fn bench_antmaze(policy: Option<&std::path::Path>, steps: usize, repeats: usize) -> anyhow::Result<Vec<AntmazeBenchRow>> {
+    anyhow::ensure!(steps >= EPISODE_ROWS, "--steps {steps}: at least one episode ({EPISODE_ROWS} rows)");
+    load_ant(policy)?;
+    let tmp = tempfile::tempdir()?;
+    let episodes = steps.div_ceil(EPISODE_ROWS);
+    let mut rows = Vec::new();
+    for (dataset, env_id, kwargs) in [
+        ("antmaze-medium-diverse-v2", "antmaze-medium-diverse-v2", serde_json::Value::Null),
+        ("antmaze-medium-navigate-v0", "antmaze-medium-v0", serde_json::json!({"terminate_at_goal": false})),
+    ] {
+        let (mut best_env, mut best_gen) = (0.0f64, 0.0f64);
+        for rep in 0..repeats.max(1) {
+            let mut env = make(env_id, &kwargs)?;
+            let space = env.action_space().clone();
+            let mut rng = Rng::seed_from_u64(rep as u64);
+            env.reset(Some(0), &ResetOptions::default())?;
+            let actions: Vec<Vec<f64>> = (0..steps).map(|_| space.sample(&mut rng)).collect();
+            let t0 = std::time::Instant::now();
+            for (t, a) in actions.iter().enumerate() {
+                env.step(a)?;
+                if (t + 1) % EPISODE_ROWS == 0 {
+                    env.reset(None, &ResetOptions::default())?;
+                }
+            }
+            best_env = best_env.max(steps as f64 / t0.elapsed().as_secs_f64().max(1e-9));
+            let ext = if dataset.contains("navigate") { "npz" } else { "hdf5" };
+            let out = tmp.path().join(format!("{dataset}-{rep}.{ext}"));
+            let args = GenerateConfig {
+                env: dataset.into(),
+                kwargs: serde_json::Value::Null,
+                steps: Some(episodes * EPISODE_ROWS),
+                seed: rep as u64,
+                policy: policy.map(std::path::Path::to_path_buf),
+                noise: None,
+                out: out.clone(),
+                play: PlayOptions { episodes: Some(episodes), val_episodes: Some(0), ..Default::default() },
+            };
+            let t0 = std::time::Instant::now();
+            if dataset.contains("navigate") {
+                generate_navigate(&args)?;
+            } else {
+                generate_antmaze(&args, episodes * EPISODE_ROWS)?;
+            }
+            best_gen = best_gen.max((episodes * EPISODE_ROWS) as f64 / t0.elapsed().as_secs_f64().max(1e-9));
+        }
+        rows.push(AntmazeBenchRow {
+            dataset: dataset.into(),
+            env: env_id.into(),
+            env_steps_per_s: best_env,
+            generate_steps_per_s: best_gen,
+        });
+    }
+    Ok(rows)
+}
+
+/// The markdown table of `nspg bench antmaze`.
+pub fn antmaze_bench_table(rows: &[AntmazeBenchRow]) -> String {
+    let mut s =
+        String::from("| dataset | env | env steps/s | generation rows/s | generation / env | 1M rows |\n|---|---|---|---|---|---|\n");
+    for r in rows {
+        s.push_str(&format!(
+            "| {} | {} | {:.0} | {:.0} | {:.2} | {:.1} min |\n",
+            r.dataset,
+            r.env,
+            r.env_steps_per_s,
+            r.generate_steps_per_s,
+            r.ratio(),
+            r.minutes_per_million()
+        ));
+    }
+    s
+}

@@ -1,0 +1,229 @@
+//! `nspg bench`: each benchmark measures nspg beside its reference in the same run and prints
+//! ratios; one module per benchmark, with the Python reference scripts beside the modules that
+//! run them, and the shared pieces here.
+
+pub mod antmaze;
+pub mod dataset;
+pub mod envs;
+pub mod load;
+pub mod play;
+pub mod render;
+pub mod update;
+
+use envs::{MIN_BENCH_STEPS, bench_envs, env_table};
+use load::{bench_load, measure_load};
+use play::{bench_play, play_table};
+use update::{bench_update, bench_update_visual, update_table};
+
+/// The median of `v` (sorted in place; NaN for an empty slice).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// The `nspg bench` subcommands.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum BenchCommand {
+    /// Single-env steps/s beside the raw mj_step bound and Gymnasium (same run).
+    Envs {
+        /// Env ids to run (default: the four v5 locomotion envs; OGBench state ids such as
+        /// cube-single-v0 are measured against ogbench 1.2.2).
+        #[arg(long)]
+        env: Vec<String>,
+        /// Steps per measurement.
+        #[arg(long, default_value_t = 10000)]
+        steps: usize,
+        /// Measurements per env (the best is reported).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Skip the Gymnasium reference.
+        #[arg(long)]
+        no_reference: bool,
+        /// Also write the rows as JSON here.
+        #[arg(long)]
+        json: Option<std::path::PathBuf>,
+    },
+    /// ms per update of NSAC (N = 2, 4, 8, 16) and DAC with the paper's networks, batch 256;
+    /// with --visual, of the pixel agents (impala_small encoders, 64×64×9 frames).
+    Update {
+        /// Timed updates per row (--visual: default 3).
+        #[arg(long)]
+        iters: Option<usize>,
+        /// The pixel agents instead of the state agents.
+        #[arg(long)]
+        visual: bool,
+        /// Batch size of the --visual rows.
+        #[arg(long, default_value_t = 256)]
+        batch: i64,
+        /// libtorch threads (1 = the single-thread comparison).
+        #[arg(long, default_value_t = 1)]
+        threads: i32,
+        /// Skip the PyTorch reference.
+        #[arg(long)]
+        no_reference: bool,
+        /// Rounds of DAC's CPU update against PyTorch's, interleaved (the speed-up is the median
+        /// of the rounds' ratios).
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
+        /// Also write the rows and the comparison as JSON here.
+        #[arg(long)]
+        json: Option<std::path::PathBuf>,
+    },
+    /// Dataset generation steps/s (random actions, collect + HDF5 write) beside Gymnasium + h5py.
+    Dataset {
+        /// Steps per dataset.
+        #[arg(long, default_value_t = 20_000)]
+        steps: usize,
+        /// Measurements per env (the best is reported).
+        #[arg(long, default_value_t = 2)]
+        repeats: usize,
+        /// Skip the Python reference.
+        #[arg(long)]
+        no_reference: bool,
+    },
+    /// AntMaze dataset generation rows/s (D4RL diverse and OGBench navigate, with a goal-reaching
+    /// ant) beside the same env's raw steps/s, and the time for 1M rows.
+    Antmaze {
+        /// The goal-reaching ant (default: the committed behaviour/policies/ant-xy, compiled in).
+        #[arg(long)]
+        policy: Option<std::path::PathBuf>,
+        /// Rows per measurement (whole 1001-row episodes).
+        #[arg(long, default_value_t = 10_010)]
+        steps: usize,
+        /// Measurements (the best is reported).
+        #[arg(long, default_value_t = 2)]
+        repeats: usize,
+    },
+    /// Peak memory of loading a pixel dataset for training (a synthetic uint8 file of --frames
+    /// 64×64×3 frames, written to --dir and removed after), against the frame array's size.
+    Load {
+        /// Frames in the synthetic file (1,000,000 = 12.3 GB).
+        #[arg(long, default_value_t = 100_000)]
+        frames: usize,
+        /// Folder for the temporary file.
+        #[arg(long, default_value = ".")]
+        dir: std::path::PathBuf,
+        /// Measure loading this file in this process and print one JSON line (the child's job).
+        #[arg(long, hide = true)]
+        read: Option<std::path::PathBuf>,
+    },
+    /// State play-data generation (OGBench's datasets made here) with 1 and 2 threads, beside the
+    /// env alone on the generated states and OGBench's generator loop (ogbench 1.2.2's env and
+    /// oracles) in the same run.
+    Play {
+        /// The OGBench dataset name (state ids: cube-single-play-v0, puzzle-3x3-play-v0, ...).
+        #[arg(long, default_value = "cube-single-play-v0")]
+        env: String,
+        /// Episodes per measurement.
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// Rows per episode.
+        #[arg(long, default_value_t = 101)]
+        episode_steps: usize,
+        /// Skip the ogbench reference.
+        #[arg(long)]
+        no_reference: bool,
+    },
+    /// Render frames/s (64×64, 256×256; reference and fast presets) beside Python's mujoco.Renderer.
+    Render {
+        /// The env for the single-env rows.
+        #[arg(long, default_value = "Hopper-v5")]
+        env: String,
+        /// Seconds per measurement.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+        /// Skip the Python reference.
+        #[arg(long)]
+        no_reference: bool,
+        /// Also write the rows as JSON here.
+        #[arg(long)]
+        json: Option<std::path::PathBuf>,
+    },
+}
+
+/// Runs one benchmark and prints its table.
+pub fn run(what: BenchCommand) -> anyhow::Result<()> {
+    match what {
+        BenchCommand::Envs { env, steps, repeats, no_reference, json } => {
+            // Shorter runs give figures that mean nothing on a shared machine (an env faster
+            // than its own raw bound); refuse them rather than print them.
+            anyhow::ensure!(
+                steps >= MIN_BENCH_STEPS && repeats >= 3,
+                "--steps {steps} --repeats {repeats}: too short to mean anything; use at least --steps {MIN_BENCH_STEPS} --repeats 3"
+            );
+            let rows = bench_envs(&env, steps, repeats, !no_reference)?;
+            print!("{}", env_table(&rows));
+            if let Some(path) = json {
+                crate::cmd::write_json(&path, &rows)?;
+            }
+        }
+        BenchCommand::Update { iters, visual, batch, threads, no_reference, rounds, json } => {
+            let iters = iters.unwrap_or(if visual { 3 } else { 20 }).max(1);
+            anyhow::ensure!(batch >= 1, "--batch must be at least 1");
+            anyhow::ensure!(rounds >= 1, "--rounds must be at least 1");
+            let rounds = if no_reference { 0 } else { rounds };
+            let bench = if visual {
+                bench_update_visual(batch, iters, threads, rounds)?
+            } else {
+                bench_update(&[2, 4, 8, 16], iters, threads, rounds)?
+            };
+            print!("{}", update_table(&bench.rows));
+            let dac_name = if visual { "visual dac" } else { "dac" };
+            match &bench.reference {
+                Some(Ok(r)) => {
+                    println!(
+                        "{dac_name} update, CPU, {threads} thread(s), {} interleaved rounds of {iters}: nspg {:.2} ms, PyTorch {:.2} ms",
+                        r.round_speedups.len(),
+                        r.ours_ms,
+                        r.torch_ms
+                    );
+                    let each: Vec<String> = r.round_speedups.iter().map(|x| format!("{x:.2}")).collect();
+                    println!("tch / PyTorch speed-up: {:.2}x (median of the rounds: {})", r.speedup, each.join(", "));
+                }
+                Some(Err(e)) => eprintln!("PyTorch reference not run: {e}"),
+                None => {}
+            }
+            if let Some(path) = json {
+                crate::cmd::write_json(&path, &bench)?;
+            }
+        }
+        BenchCommand::Dataset { steps, repeats, no_reference } => {
+            // The same env on both sides, so only the collection and the write differ.
+            let envs = [("Hopper-v5", "Hopper-v5"), ("HalfCheetah-v5", "HalfCheetah-v5"), ("Ant-v5", "Ant-v5")];
+            let rows = dataset::bench_dataset(&envs, steps, repeats, !no_reference)?;
+            print!("{}", dataset::dataset_table(&rows));
+        }
+        BenchCommand::Antmaze { policy, steps, repeats } => {
+            let rows = antmaze::bench_antmaze(policy.as_deref(), steps, repeats)?;
+            print!("{}", antmaze::antmaze_bench_table(&rows));
+        }
+        BenchCommand::Play { env, episodes, episode_steps, no_reference } => {
+            print!("{}", play_table(&bench_play(&env, episodes, episode_steps, !no_reference)?));
+        }
+        BenchCommand::Load { frames, dir, read } => match read {
+            Some(path) => println!("{}", serde_json::to_string(&measure_load(&path)?)?),
+            None => {
+                let r = bench_load(frames, &dir)?;
+                let gb = |b: u64| b as f64 / 1e9;
+                println!("| frames | uint8 array | RSS before | peak RSS | (peak − before) / array | load s |\n|---|---|---|---|---|---|");
+                println!(
+                    "| {} | {:.2} GB | {:.2} GB | {:.2} GB | {:.3} | {:.1} |",
+                    r.frames,
+                    gb(r.frame_bytes),
+                    gb(r.base_rss),
+                    gb(r.peak_rss),
+                    r.ratio(),
+                    r.load_s
+                );
+            }
+        },
+        BenchCommand::Render { env, seconds, no_reference, json } => {
+            let rows = render::bench_render(&env, seconds, !no_reference)?;
+            print!("{}", render::render_table(&rows));
+            if let Some(path) = json {
+                crate::cmd::write_json(&path, &rows)?;
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,344 @@
+//! `nspg dataset`: generate D4RL-style files, describe a file, export its transitions.
+
+use std::path::PathBuf;
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::Context as _;
+use ndarray::{Array1, ArrayD, IxDyn};
+use nspg_behaviour::generate::{GenerateConfig, PlayOptions, generate, generate_play, is_play_dataset};
+use nspg_datasets::{Array, read_arrays, write_npz};
+
+use crate::progress::Bar;
+
+/// The `nspg dataset` subcommands.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum DatasetCommand {
+    /// Collect steps of a behaviour (uniform random, or a trained agent plus noise) in D4RL's
+    /// layout; for an OGBench dataset name (cube-single-play-v0, visual-puzzle-3x3-noisy-v0, ...)
+    /// the scripted oracles' play data in OGBench's layout, with its -val file.
+    Generate(GenerateArgs),
+    /// Print a dataset file's arrays, attributes, transitions and returns.
+    Info {
+        /// The file (.hdf5 or .npz).
+        file: PathBuf,
+        /// Env id for the D4RL-normalised score (default: the file's env_id attribute).
+        #[arg(long)]
+        env: Option<String>,
+        /// The loader semantics: d4rl (qlearning_dataset) or ogbench (load_dataset); guessed
+        /// from the file when not given.
+        #[arg(long)]
+        format: Option<String>,
+        /// Print one JSON object (format, episodes, transitions, obs_shape, obs_dtype,
+        /// action_dim, reward_sum, attributes).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write a D4RL-style file as a Minari dataset (`ROOT/NAMESPACE/NAME-vN/data/`), which
+    /// `minari.load_dataset` reads with `MINARI_DATASETS_PATH=ROOT`.
+    Export {
+        /// The input file (.hdf5 or .npz with observations, actions, rewards, terminals).
+        file: PathBuf,
+        /// The target format (minari).
+        #[arg(long)]
+        to: String,
+        /// The datasets root (Minari's `MINARI_DATASETS_PATH`); the dataset folder is made in it.
+        #[arg(long)]
+        root: PathBuf,
+        /// The dataset id, NAMESPACE/NAME-vN (e.g. nspg/hopper-medium-v0).
+        #[arg(long)]
+        dataset_id: String,
+        /// The env id for the metadata's env_spec (default: the file's env_id attribute).
+        #[arg(long)]
+        env: Option<String>,
+    },
+    /// How often the BFS navigator drives a goal-reaching ant (--policy) to a random goal of each
+    /// maze within D4RL's time limit (the check of an AntMaze data policy; fixed by --seed).
+    Reach {
+        /// The goal-reaching ant: a SAC snapshot trained on online-ant-xy-v0 (default: the
+        /// committed behaviour/policies/ant-xy, compiled in).
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        /// Mazes (umaze, medium, large; default all three).
+        #[arg(long, value_delimiter = ',')]
+        maze: Vec<String>,
+        /// Episodes per maze.
+        #[arg(long, default_value_t = 50)]
+        episodes: usize,
+        /// Seed of the starts, goals, waypoints and noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Gaussian action noise σ (the datasets use 0.2).
+        #[arg(long, default_value_t = 0.0)]
+        noise: f64,
+        /// The waypoint rule: d4rl (the D4RL datasets') or ogbench (the navigate datasets').
+        #[arg(long, value_enum, default_value = "d4rl")]
+        navigator: Navigator,
+    },
+    /// Write the transitions training uses (d4rl.qlearning_dataset's arrays) as .npz.
+    Qlearning {
+        /// The input file (.hdf5 or .npz).
+        file: PathBuf,
+        /// The output .npz.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// The waypoint rule of `nspg dataset reach` ([`nspg_behaviour::antmaze::Navigation`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Navigator {
+    /// D4RL's (the D4RL datasets').
+    D4rl,
+    /// OGBench's oracle subgoal (the navigate datasets').
+    Ogbench,
+}
+
+impl From<Navigator> for nspg_behaviour::antmaze::Navigation {
+    fn from(n: Navigator) -> Self {
+        match n {
+            Navigator::D4rl => Self::D4rl,
+            Navigator::Ogbench => Self::Ogbench,
+        }
+    }
+}
+
+/// What `nspg dataset generate` collects ([`GenerateConfig`]'s flags).
+#[derive(Debug, Clone, clap::Args)]
+pub struct GenerateArgs {
+    /// The registered env id, e.g. hopper-random-v2 (D4RL ids apply their v2 variant) or Hopper-v5.
+    #[arg(long)]
+    pub env: String,
+    /// Keyword arguments of the env as a JSON object.
+    #[arg(long, default_value = "{}", value_parser = crate::cmd::parse_json)]
+    pub kwargs: serde_json::Value,
+    /// Steps (rows) to collect (default 100,000; AntMaze datasets 1,000,000 as D4RL's).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Seed of the first reset and of the behaviour's randomness.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// A trained agent: a SAC snapshot (OUT/policies/step-N of `nspg sac`, sampled from its
+    /// Gaussian) or a `nspg train` run/checkpoint directory; uniform random actions without it.
+    /// AntMaze ids: the goal-reaching ant, by default the committed behaviour/policies/ant-xy.
+    #[arg(long)]
+    pub policy: Option<PathBuf>,
+    /// Standard deviation of Gaussian noise added to the policy's actions (then clipped to the
+    /// action box); default 0. For OGBench oracle data, the plan oracle's noise (default 0.1).
+    #[arg(long)]
+    pub noise: Option<f64>,
+    /// Output file: .hdf5 (D4RL layout) or .npz (same keys); for an OGBench dataset name the
+    /// `.npz` training file, with `…-val.npz` written beside it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Training episodes (default 1000).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Validation episodes, written to `…-val.npz` (default episodes / 10).
+    #[arg(long)]
+    pub val_episodes: Option<usize>,
+    /// Rows per episode (default 1001).
+    #[arg(long)]
+    pub episode_steps: Option<usize>,
+    /// The plan oracle's noise smoothing (default 0.5).
+    #[arg(long)]
+    pub noise_smoothing: Option<f64>,
+    /// Worker threads (default: all cores; the files do not depend on it).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Render preset of visual datasets: fast (default) or reference.
+    #[arg(long)]
+    pub render_quality: Option<String>,
+    /// Store the arrays uncompressed (np.savez instead of np.savez_compressed).
+    #[arg(long)]
+    pub uncompressed: bool,
+}
+
+impl GenerateArgs {
+    /// The generator's config.
+    pub fn config(&self) -> GenerateConfig {
+        GenerateConfig {
+            env: self.env.clone(),
+            kwargs: self.kwargs.clone(),
+            steps: self.steps,
+            seed: self.seed,
+            policy: self.policy.clone(),
+            noise: self.noise,
+            out: self.out.clone(),
+            play: PlayOptions {
+                episodes: self.episodes,
+                val_episodes: self.val_episodes,
+                episode_steps: self.episode_steps,
+                noise_smoothing: self.noise_smoothing,
+                threads: self.threads,
+                render_quality: self.render_quality.clone(),
+                uncompressed: self.uncompressed,
+            },
+        }
+    }
+}
+
+/// Runs one subcommand.
+pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
+    match what {
+        DatasetCommand::Generate(args) if is_play_dataset(&args.env) => {
+            let bar = Bar::new();
+            let s = generate_play(&args.config(), &mut |p| bar.update(p))?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+        }
+        DatasetCommand::Generate(args) if nspg_behaviour::antmaze::parse_navigate_id(&args.env).is_some() => {
+            let s = nspg_behaviour::antmaze::generate_navigate(&args.config())?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+        }
+        DatasetCommand::Generate(args) if nspg_behaviour::antmaze::parse_id(&args.env).is_some() => {
+            let steps = args.steps.unwrap_or(nspg_behaviour::antmaze::DEFAULT_ANTMAZE_STEPS);
+            let s = nspg_behaviour::antmaze::generate_antmaze(&args.config(), steps)?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+        }
+        DatasetCommand::Generate(args) => {
+            let bar = Bar::new();
+            let s = generate(&args.config(), &mut |p| bar.update(p))?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+        }
+        DatasetCommand::Info { file, env, format, json } => {
+            let format = match format.as_deref() {
+                None => None,
+                Some(f) => {
+                    Some(nspg_datasets::DatasetFormat::parse(f).ok_or_else(|| anyhow::anyhow!("--format {f}: expected d4rl or ogbench"))?)
+                }
+            };
+            let info = nspg_datasets::dataset_info(&file, format)?;
+            if json {
+                println!("{}", serde_json::to_string(&info)?);
+            } else if info.format == nspg_datasets::DatasetFormat::Ogbench {
+                println!("{}", serde_json::to_string_pretty(&info)?);
+            } else {
+                print!("{}", describe(&file, env.as_deref())?);
+            }
+        }
+        DatasetCommand::Export { file, to, root, dataset_id, env } => {
+            anyhow::ensure!(to == "minari", "--to {to}: the export formats are: minari");
+            let s = export_minari(&file, &root, &dataset_id, env.as_deref())?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+        }
+        DatasetCommand::Reach { policy, maze, episodes, seed, noise, navigator } => {
+            let names = if maze.is_empty() { vec!["umaze".into(), "medium".into(), "large".into()] } else { maze };
+            let mazes = names.iter().map(|m| nspg_behaviour::nav::maze_from_name(m)).collect::<Result<Vec<_>, _>>()?;
+            let (agent, _) = nspg_behaviour::antmaze::load_ant(policy.as_deref())?;
+            for m in mazes {
+                let r = nspg_behaviour::antmaze::reach_rate(agent.as_ref(), m, episodes, seed, noise, navigator.into())?;
+                println!("{}", serde_json::to_string(&r)?);
+            }
+        }
+        DatasetCommand::Qlearning { file, out } => {
+            let n = convert_qlearning(&file, &out)?;
+            eprintln!("wrote {n} transitions to {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+/// The file's `env_id` attribute (HDF5 root attribute or npz record), if any.
+fn file_env_id(file: &std::path::Path) -> Option<String> {
+    let attrs = if nspg_datasets::is_hdf5(file) {
+        nspg_datasets::read_hdf5(file).ok()?.attrs
+    } else {
+        nspg_datasets::info::npz_attributes(file).ok()?
+    };
+    attrs.get("env_id").cloned()
+}
+
+/// `nspg dataset export --to minari`: reads `file`, writes the Minari dataset, reports it.
+pub fn export_minari(
+    file: &std::path::Path,
+    root: &std::path::Path,
+    dataset_id: &str,
+    env: Option<&str>,
+) -> anyhow::Result<nspg_datasets::minari::MinariExport> {
+    use anyhow::Context as _;
+    let arrays = nspg_datasets::read_arrays(file)?;
+    let env_id = env.map(str::to_string).or_else(|| file_env_id(file));
+    let facts = match env_id {
+        Some(id) => {
+            let reg = nspg_envs::registration(&id)?;
+            let made = nspg_envs::make(&id, &serde_json::Value::Null)?;
+            let space = made.action_space();
+            Some(nspg_datasets::minari::EnvFacts {
+                id: id.clone(),
+                max_episode_steps: Some(reg.max_episode_steps),
+                reward_threshold: reg.reward_threshold,
+                ref_scores: reg.ref_scores,
+                action_bounds: (space.low.clone(), space.high.clone()),
+            })
+        }
+        None => None,
+    };
+    nspg_datasets::minari::write_minari(&arrays, root, dataset_id, facts.as_ref()).with_context(|| format!("exporting {}", file.display()))
+}
+
+/// A text description of a dataset file: every array's shape and dtype, the root attributes,
+/// and what training would see (transitions, episodes, returns, normalised score with `env`).
+pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
+    let mut out = String::new();
+    let _ = writeln!(out, "{}", path.display());
+    let (arrays, attrs, skipped) = if nspg_datasets::minari::data_dir(path).is_some() {
+        (nspg_datasets::minari::read_minari(path)?, nspg_datasets::minari::attributes(path)?, Vec::new())
+    } else if nspg_datasets::is_hdf5(path) {
+        let c = nspg_datasets::read_hdf5(path)?;
+        (c.arrays, c.attrs, c.skipped)
+    } else {
+        (nspg_datasets::read_npz(path)?, Default::default(), Vec::new())
+    };
+    for (k, a) in &arrays {
+        let _ = writeln!(out, "  {k:<24} {:<14} {}", format!("{:?}", a.shape()), a.dtype_name());
+    }
+    for s in &skipped {
+        let _ = writeln!(out, "  {s} (not read)");
+    }
+    for (k, v) in &attrs {
+        let _ = writeln!(out, "  @{k} = {v}");
+    }
+    let frames = matches!(arrays.get("observations"), Some(Array::U8(o)) if o.ndim() >= 3);
+    let (len, returns, terminals) = if frames {
+        // Pixel files: the frames stay uint8 (no float copy for a summary).
+        let data = nspg_agents::data::pixels::PixelData::from_arrays(path, arrays, Default::default(), 0)?;
+        (data.len(), data.trajectory_returns(), data.terminal_transitions())
+    } else {
+        let data = nspg_agents::data::from_arrays(path, &arrays)?;
+        (data.len(), data.trajectory_returns(), data.terminals.iter().filter(|&&t| t).count())
+    };
+    let mean = returns.iter().sum::<f64>() / returns.len().max(1) as f64;
+    let (lo, hi) = returns.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| (a.min(r), b.max(r)));
+    let _ = writeln!(
+        out,
+        "transitions (qlearning_dataset): {len}, terminals: {terminals}, trajectories: {}, return mean {mean:.2} min {lo:.2} max {hi:.2}",
+        returns.len()
+    );
+    let env = env.or_else(|| attrs.get("env_id").map(String::as_str));
+    if let Some(id) = env
+        && let Some(score) = nspg_envs::normalized_score(id, mean)?
+    {
+        let _ = writeln!(out, "D4RL-normalised mean return ({id}): {score:.1}");
+    }
+    Ok(out)
+}
+
+/// Writes the transitions training uses (`d4rl.qlearning_dataset`'s five arrays plus
+/// `episode_ends`) of any dataset file as a compressed `.npz`.
+pub fn convert_qlearning(input: &Path, out: &Path) -> anyhow::Result<usize> {
+    // The file's own action values: no training-time clipping in an export.
+    let d = nspg_datasets::d4rl::qlearning(input, &read_arrays(input)?)?;
+    let n = d.len();
+    let f32_2d = |v: Vec<f32>, dim: usize| -> anyhow::Result<Array> { Ok(Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, dim]), v)?)) };
+    let list = vec![
+        ("observations", f32_2d(d.observations, d.obs_dim)?),
+        ("actions", f32_2d(d.actions, d.act_dim)?),
+        ("next_observations", f32_2d(d.next_observations, d.obs_dim)?),
+        ("rewards", Array::F32(Array1::from(d.rewards).into_dyn())),
+        ("terminals", Array::Bool(Array1::from(d.terminals).into_dyn())),
+        ("episode_ends", Array::Bool(Array1::from(d.episode_ends).into_dyn())),
+    ];
+    write_npz(out, &list, true).with_context(|| format!("writing {}", out.display()))?;
+    Ok(n)
+}

@@ -1,0 +1,79 @@
+//! `nspg sac`: a SAC behaviour policy trained online, with a snapshot per evaluation.
+
+use std::path::PathBuf;
+
+use nspg_agents::algo::sac::SacConfig;
+use nspg_agents::online::{SacRunConfig, train_sac};
+
+/// Arguments of `nspg sac`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SacArgs {
+    /// The env id, e.g. Hopper-v5 (actions must be in [-1, 1]).
+    #[arg(long)]
+    pub env: String,
+    /// Keyword arguments as a JSON object.
+    #[arg(long, default_value = "{}", value_parser = crate::cmd::parse_json)]
+    pub kwargs: serde_json::Value,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Env steps in all.
+    #[arg(long, default_value_t = SacRunConfig::default().steps)]
+    pub steps: usize,
+    /// Seed of the env, the replay sampler and libtorch.
+    #[arg(long, default_value_t = SacRunConfig::default().seed)]
+    pub seed: u64,
+    /// Evaluate (deterministic actor) and save a policy snapshot every this many steps.
+    #[arg(long, default_value_t = SacRunConfig::default().eval_every)]
+    pub eval_every: usize,
+    /// Episodes per evaluation.
+    #[arg(long, default_value_t = SacRunConfig::default().eval_episodes)]
+    pub eval_episodes: usize,
+    /// libtorch CPU threads.
+    #[arg(long, default_value_t = SacRunConfig::default().threads)]
+    pub threads: i32,
+    /// Also write the whole replay buffer as `replay.hdf5` (D4RL keys plus `next_observations`):
+    /// the material of D4RL's `medium-replay`/`full-replay` datasets.
+    #[arg(long)]
+    pub save_replay: bool,
+    /// Hidden widths of the actor and of each critic, comma separated.
+    #[arg(long = "hidden", value_delimiter = ',', default_values_t = SacConfig::default().hidden_dims)]
+    pub hidden_dims: Vec<i64>,
+    /// Uniform random actions before the first update.
+    #[arg(long, default_value_t = SacConfig::default().learning_starts)]
+    pub learning_starts: usize,
+    /// Rewards are multiplied by this in the TD target (the replay keeps the env's rewards):
+    /// `online-ant-xy-v0` pays the displacement of a 0.1 s step, so 10 makes it a velocity.
+    #[arg(long, default_value_t = SacConfig::default().reward_scale)]
+    pub reward_scale: f64,
+}
+
+impl SacArgs {
+    /// The run's settings: the flags over SAC's defaults.
+    pub fn config(&self) -> SacRunConfig {
+        SacRunConfig {
+            steps: self.steps,
+            seed: self.seed,
+            eval_every: self.eval_every,
+            eval_episodes: self.eval_episodes,
+            threads: self.threads,
+            save_replay: self.save_replay,
+            agent: SacConfig {
+                hidden_dims: self.hidden_dims.clone(),
+                learning_starts: self.learning_starts,
+                reward_scale: self.reward_scale,
+                ..SacConfig::default()
+            },
+        }
+    }
+}
+
+/// Trains and prints the summary.
+pub fn run(args: &SacArgs) -> anyhow::Result<()> {
+    let make_env = || -> nspg_agents::Result<Box<dyn nspg_envs::Env>> { Ok(nspg_envs::make(&args.env, &args.kwargs)?) };
+    let s = train_sac(&make_env, &args.config(), &args.out, &mut |e| {
+        eprintln!("sac step {}: eval return {:.1} (alpha {:.3})", e.step, e.eval_return, e.alpha);
+    })?;
+    println!("{}", serde_json::to_string_pretty(&s)?);
+    Ok(())
+}

@@ -1,0 +1,231 @@
+//! SAC for behaviour policies: it learns a small control task, its snapshots reload to the same
+//! actions, and a snapshot drives `nspg dataset generate`.
+
+use nspg_agents::algo::sac::{SacConfig, SacPolicy};
+use nspg_agents::checkpoint::load_any;
+use nspg_agents::eval::policy::Policy;
+use nspg_agents::online::{SacRunConfig, train_sac};
+use nspg_envs::{BoxSpace, DType, Env, EnvSpec, Info, ResetOptions, Rng, State, Step};
+
+/// A point on a line driven towards a goal: obs (x, goal), x ← clip(x + 0.1·a), reward −|x − goal|,
+/// 20 steps per episode. Random actions score about −8; moving straight to the goal about −2.
+#[derive(Debug)]
+struct Reach {
+    spec: EnvSpec,
+    obs_space: BoxSpace,
+    act_space: BoxSpace,
+    rng: Rng,
+    x: f64,
+    goal: f64,
+    t: usize,
+}
+
+impl Reach {
+    fn new() -> Self {
+        Self {
+            spec: EnvSpec { id: "Reach-test".into(), max_episode_steps: Some(20), reward_threshold: None, ref_scores: None },
+            obs_space: BoxSpace::unbounded(2, DType::Float64),
+            act_space: BoxSpace::bounded(vec![-1.0], vec![1.0], DType::Float32),
+            rng: Rng::seed_from_u64(0),
+            x: 0.0,
+            goal: 0.0,
+            t: 0,
+        }
+    }
+}
+
+impl Env for Reach {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+    fn observation_space(&self) -> &BoxSpace {
+        &self.obs_space
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.act_space
+    }
+    fn dt(&self) -> f64 {
+        0.1
+    }
+    fn reset(&mut self, seed: Option<u64>, _: &ResetOptions) -> nspg_envs::Result<(nspg_envs::Observation, Info)> {
+        if let Some(s) = seed {
+            self.rng = Rng::seed_from_u64(s);
+        }
+        (self.x, self.goal, self.t) = (0.0, self.rng.uniform(-0.8, 0.8), 0);
+        Ok((self.observation(), Info::default()))
+    }
+    fn step(&mut self, action: &[f64]) -> nspg_envs::Result<Step> {
+        self.x = (self.x + 0.1 * action[0].clamp(-1.0, 1.0)).clamp(-1.0, 1.0);
+        self.t += 1;
+        let reward = -(self.x - self.goal).abs();
+        Ok(Step { obs: self.observation(), reward, terminated: false, truncated: self.t >= 20, info: Info::default() })
+    }
+    fn state(&self) -> State {
+        State { qpos: vec![self.x], qvel: vec![] }
+    }
+    fn set_state(&mut self, s: &State) -> nspg_envs::Result<()> {
+        self.x = s.qpos[0];
+        Ok(())
+    }
+    fn observation(&self) -> nspg_envs::Observation {
+        nspg_envs::Observation::State(vec![self.x, self.goal])
+    }
+}
+
+/// libtorch's generator is process-global: tests that draw from it take this lock.
+static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn small_run(steps: usize) -> SacRunConfig {
+    SacRunConfig {
+        steps,
+        seed: 4,
+        eval_every: steps / 2,
+        eval_episodes: 10,
+        threads: 1,
+        save_replay: true,
+        agent: SacConfig { hidden_dims: vec![32, 32], learning_starts: 400, batch_size: 64, ..SacConfig::default() },
+    }
+}
+
+#[test]
+fn sac_learns_to_reach_and_its_snapshots_reload() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
+    let s = train_sac(&make, &small_run(3000), dir.path(), &mut |_| {}).expect("train");
+    assert_eq!(s.evals.len(), 2);
+    let last = s.evals[1].1;
+    assert!(last > -4.0, "SAC should beat random actions (about -8) clearly: eval returns {:?}", s.evals);
+    for f in ["config.json", "metrics.jsonl", "summary.json", "replay.hdf5"] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    // The replay buffer is a D4RL-style dataset of every transition, in order: 3000 rows,
+    // 150 episodes of 20 steps each cut by the time limit, and training reads it.
+    let replay = nspg_datasets::read_arrays(&dir.path().join("replay.hdf5")).expect("replay");
+    assert_eq!(replay["observations"].shape(), &[3000, 2]);
+    let timeouts = match &replay["timeouts"] {
+        nspg_datasets::Array::Bool(t) => t.iter().filter(|&&t| t).count(),
+        _ => panic!("timeouts are bool"),
+    };
+    assert_eq!(timeouts, 150);
+    let t = nspg_datasets::d4rl::qlearning(&dir.path().join("replay.hdf5"), &replay).expect("transitions");
+    assert_eq!((t.len(), t.episode_ends.iter().filter(|&&e| e).count()), (3000, 150));
+    // The final snapshot acts like the trained agent: deterministic actions point at the goal.
+    let snap = &s.policies[1];
+    assert!(SacPolicy::is_sac_policy(snap));
+    let mut p = SacPolicy::load(snap).expect("load");
+    p.stochastic = false;
+    let obs = tch::Tensor::from_slice(&[0.0f32, 0.6, 0.0, -0.6]).view([2, 2]);
+    let a: Vec<f32> = Vec::try_from(p.act(&obs).view([-1])).expect("vec");
+    assert!(a[0] > 0.3 && a[1] < -0.3, "actions towards the goal, got {a:?}");
+    assert!(a.iter().all(|x| (-1.0..=1.0).contains(x)));
+    let mut again = SacPolicy::load(snap).expect("load");
+    again.stochastic = false;
+    let b: Vec<f32> = Vec::try_from(again.act(&obs).view([-1])).expect("vec");
+    assert_eq!(a, b, "a reloaded snapshot gives the same actions");
+    // load_any recognises SAC snapshots; a folder that is neither kind is a clear error.
+    let any = load_any(snap).expect("any");
+    assert_eq!((any.obs_dim(), any.act_dim()), (2, 1));
+    let err = load_any(dir.path()).expect_err("not a policy").to_string();
+    assert!(err.contains("not a policy") && err.contains("sac.json"), "{err}");
+}
+
+#[test]
+fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    // A short Hopper run: the snapshot only has to load and act in the right shapes.
+    let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(nspg_envs::make("Hopper-v5", &serde_json::Value::Null)?) };
+    let mut cfg = small_run(600);
+    cfg.eval_episodes = 1;
+    let s = train_sac(&make, &cfg, dir.path(), &mut |_| {}).expect("train");
+    let out = dir.path().join("hopper-sac.hdf5");
+    let args = nspg_behaviour::generate::GenerateConfig {
+        env: "hopper-medium-v2".into(),
+        kwargs: serde_json::Value::Null,
+        steps: Some(300),
+        seed: 1,
+        policy: Some(s.policies[1].clone()),
+        noise: None,
+        play: Default::default(),
+        out: out.clone(),
+    };
+    let g = nspg_behaviour::generate::generate(&args, &mut |_| {}).expect("generate");
+    assert!(g.behaviour.contains("step-000000600"), "{}", g.behaviour);
+    let f = nspg_datasets::read_arrays(&out).expect("read");
+    assert_eq!(f["actions"].shape(), &[300, 3]);
+    // Same seed, same file: the Gaussian's samples are seeded.
+    let again = dir.path().join("again.hdf5");
+    nspg_behaviour::generate::generate(&nspg_behaviour::generate::GenerateConfig { out: again.clone(), ..args.clone() }, &mut |_| {})
+        .expect("again");
+    assert_eq!(nspg_datasets::read_arrays(&again).expect("read")["actions"], f["actions"]);
+    // A snapshot with a broken sac.json names the file.
+    let broken = dir.path().join("broken");
+    std::fs::create_dir_all(&broken).expect("mkdir");
+    std::fs::copy(s.policies[1].join("actor.ot"), broken.join("actor.ot")).expect("copy");
+    std::fs::write(broken.join("sac.json"), "{not json").expect("write");
+    let err = load_any(&broken).expect_err("broken").to_string();
+    assert!(err.contains("sac.json"), "{err}");
+    // Negative or huge sizes in a snapshot's sac.json are errors naming the field, not a
+    // panic inside libtorch.
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(s.policies[1].join("sac.json")).expect("read")).expect("json");
+    for (key, value) in [("obs_dim", serde_json::json!(-3)), ("act_dim", serde_json::json!(1i64 << 40))] {
+        let mut bad = meta.clone();
+        bad[key] = value;
+        std::fs::write(broken.join("sac.json"), serde_json::to_vec(&bad).expect("json")).expect("write");
+        let err = format!("{:#}", load_any(&broken).expect_err("bad size"));
+        assert!(err.contains(key) && err.contains("sac.json"), "{err}");
+    }
+    let mut bad = meta.clone();
+    bad["config"]["hidden_dims"] = serde_json::json!([64, -1]);
+    std::fs::write(broken.join("sac.json"), serde_json::to_vec(&bad).expect("json")).expect("write");
+    let err = format!("{:#}", load_any(&broken).expect_err("bad hidden"));
+    assert!(err.contains("hidden_dims[1] = -1"), "{err}");
+    let wrong = nspg_behaviour::generate::GenerateConfig { env: "Ant-v5".into(), ..args };
+    let err = nspg_behaviour::generate::generate(&wrong, &mut |_| {}).expect_err("dims").to_string();
+    assert!(err.contains("Ant-v5") && err.contains("obs dim 11"), "{err}");
+}
+
+#[test]
+fn a_snapshot_replaces_the_old_one_whole_and_a_failed_save_keeps_it() {
+    use nspg_agents::algo::sac::SacAgent;
+    let dir = tempfile::tempdir().expect("tmp");
+    let snap = dir.path().join("step-1");
+    let agent = SacAgent::new(SacConfig { hidden_dims: vec![8], ..SacConfig::default() }, 3, 2, tch::Device::Cpu, 0).expect("agent");
+    agent.save_policy(&snap, &serde_json::json!({"n": 1})).expect("first save");
+    agent.save_policy(&snap, &serde_json::json!({"n": 2})).expect("second save");
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(snap.join("sac.json")).expect("meta")).expect("json");
+    assert_eq!(meta["note"]["n"], 2);
+    let names: Vec<String> =
+        std::fs::read_dir(dir.path()).expect("ls").map(|e| e.expect("entry").file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names, vec!["step-1".to_string()], "no .tmp or .old folder is left behind");
+    // A save whose temporary folder cannot be made (a file is in its way) fails and leaves the
+    // snapshot in place.
+    std::fs::write(snap.with_extension("tmp"), b"a file where the folder would go").expect("blocker");
+    let e = agent.save_policy(&snap, &serde_json::json!({"n": 3})).expect_err("blocked save").to_string();
+    assert!(e.contains("step-1.tmp"), "{e}");
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(snap.join("sac.json")).expect("meta")).expect("json");
+    assert_eq!(meta["note"]["n"], 2, "the old snapshot must survive a failed save");
+    assert!(SacPolicy::load(&snap).is_ok() && !snap.with_extension("old").exists());
+}
+
+#[test]
+fn a_bad_env_writes_nothing_and_an_existing_run_is_never_overwritten() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let bad = || -> nspg_agents::Result<Box<dyn Env>> { Ok(nspg_envs::make("Nope-v0", &serde_json::Value::Null)?) };
+    let err = train_sac(&bad, &small_run(100), &out, &mut |_| {}).expect_err("unknown id");
+    assert!(err.to_string().contains("Nope-v0"), "{err}");
+    assert!(!out.exists(), "a failed start leaves no run folder");
+    std::fs::create_dir_all(&out).expect("mkdir");
+    std::fs::write(out.join("metrics.jsonl"), "{\"step\": 1}\n").expect("write");
+    let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
+    let err = train_sac(&make, &small_run(100), &out, &mut |_| {}).expect_err("existing run");
+    assert!(err.to_string().contains("already holds a SAC run"), "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("metrics.jsonl")).expect("read"), "{\"step\": 1}\n");
+}

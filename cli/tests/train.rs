@@ -1,0 +1,234 @@
+//! The training loop end to end on small data made here: run directory contents, resume
+//! reproducing the uninterrupted run, the NaN guard, and clear errors for bad input.
+
+use std::path::Path;
+
+use nspg_agents::algo::agent::Algo;
+use nspg_agents::config::{RunConfig, resolve_config};
+use nspg_agents::train::TrainOptions;
+
+/// Training as `nspg train --quiet` runs it (the library's loop, then the learning curves).
+fn train(
+    cfg: &nspg_agents::config::RunConfig,
+    dir: &std::path::Path,
+    opts: TrainOptions,
+) -> anyhow::Result<nspg_agents::train::RunSummary> {
+    nspg_cli::cmd::train::train_with_bar(cfg, dir, opts, true)
+}
+
+/// libtorch's generator is process-global: tests that train take this lock so that runs in
+/// parallel test threads do not draw from each other's stream.
+static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A small random-policy Hopper dataset (the quickstart's generator, D4RL HDF5 layout).
+fn hopper_dataset(dir: &Path, n: usize) -> std::path::PathBuf {
+    let path = dir.join("hopper.hdf5");
+    nspg_cli::cmd::quickstart::random_dataset("Hopper-v5", n, 0, &path).expect("collect");
+    path
+}
+
+fn small(algo: Algo, dataset: &Path, steps: i64) -> RunConfig {
+    let sets = [
+        "agent.hidden_dims=[32, 32]".to_string(),
+        "agent.num_critics=3".into(),
+        "agent.num_target_samples=2".into(),
+        "agent.eval_candidates=2".into(),
+        "agent.actor_ema_start=5".into(),
+        format!("train.dataset=\"{}\"", dataset.display()),
+        format!("train.steps={steps}"),
+        "train.batch_size=32".into(),
+        "train.eval_every=20".into(),
+        "train.eval_episodes=2".into(),
+        "train.final_window=20".into(),
+        "train.log_every=1".into(),
+        "train.checkpoint_every=20".into(),
+        "train.cuda_if_available=false".into(),
+        "train.threads=1".into(),
+    ];
+    resolve_config(algo, "Hopper-v5", None, &sets).expect("config")
+}
+
+#[test]
+fn a_run_writes_its_directory_and_a_final_score() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let data = hopper_dataset(dir.path(), 600);
+    let run = dir.path().join("run");
+    let s = train(&small(Algo::Nsac, &data, 40), &run, TrainOptions::default()).expect("train");
+    assert_eq!(s.steps, 40);
+    assert_eq!(s.evals.iter().map(|e| e.0).collect::<Vec<_>>(), vec![20, 40]);
+    assert!(s.final_score.is_some_and(f64::is_finite));
+    for f in ["config.toml", "metrics.jsonl", "metrics.csv", "curves.png", "summary.json", "checkpoints/latest"] {
+        assert!(run.join(f).exists(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(run.join("metrics.csv")).expect("csv");
+    assert!(csv.starts_with("step,") && csv.contains("losses/critic") && csv.contains("eval/score"));
+    // Only the two newest checkpoints are kept.
+    let n = std::fs::read_dir(run.join("checkpoints")).expect("ls").filter(|e| e.as_ref().is_ok_and(|e| e.path().is_dir())).count();
+    assert_eq!(n, 2);
+    // The run directory is a policy: it acts like the trained agent and drives `nspg render`.
+    let agent = nspg_agents::checkpoint::load_policy(&run).expect("policy");
+    assert_eq!((agent.obs_dim, agent.act_dim, agent.step), (11, 3, 40));
+    let args = nspg_cli::cmd::render::RenderArgs {
+        env: "Hopper-v5".into(),
+        kwargs: serde_json::json!({"width": 32, "height": 32, "render_quality": "fast"}),
+        seed: 0,
+        steps: 4,
+        policy: Some(run.clone()),
+        init_state: None,
+        out: None,
+        png_dir: None,
+        fps: None,
+    };
+    let (frames, _) = nspg_cli::cmd::render::record_episode(&args).expect("render with policy");
+    assert!(!frames.is_empty() && frames[0].width == 32);
+    let bad = nspg_cli::cmd::render::RenderArgs { env: "Ant-v5".into(), ..args };
+    let err = nspg_cli::cmd::render::record_episode(&bad).expect_err("dims").to_string();
+    assert!(err.contains("obs dim 11") && err.contains("Ant-v5"), "{err}");
+    // ... and a behaviour policy for `nspg dataset generate`, with and without noise.
+    let gen_args = |noise: f64, out: &str| nspg_behaviour::generate::GenerateConfig {
+        env: "Hopper-v5".into(),
+        kwargs: serde_json::Value::Null,
+        steps: Some(60),
+        seed: 2,
+        policy: Some(run.clone()),
+        noise: Some(noise),
+        out: dir.path().join(out),
+        play: Default::default(),
+    };
+    let s = nspg_behaviour::generate::generate(&gen_args(0.0, "p.hdf5"), &mut |_| {}).expect("policy data");
+    assert!(s.behaviour.starts_with("policy:"), "{}", s.behaviour);
+    nspg_behaviour::generate::generate(&gen_args(0.3, "pn.hdf5"), &mut |_| {}).expect("noisy policy data");
+    let actions = |f: &str| match &nspg_datasets::read_arrays(&dir.path().join(f)).expect("read")["actions"] {
+        nspg_datasets::Array::F32(a) => a.iter().copied().collect::<Vec<f32>>(),
+        _ => panic!("actions are float32"),
+    };
+    let (clean, noisy) = (actions("p.hdf5"), actions("pn.hdf5"));
+    assert!(noisy.iter().chain(&clean).all(|a| (-1.0..=1.0).contains(a)), "actions stay in the box");
+    // The first observation is the same (same seed): the policy's action and its noisy version differ.
+    assert_ne!(clean[..3], noisy[..3]);
+    let wrong = nspg_behaviour::generate::GenerateConfig { env: "Ant-v5".into(), ..gen_args(0.0, "w.hdf5") };
+    let err = nspg_behaviour::generate::generate(&wrong, &mut |_| {}).expect_err("dims").to_string();
+    assert!(err.contains("obs dim 11") && err.contains("Ant-v5"), "{err}");
+}
+
+#[test]
+fn resume_reproduces_the_uninterrupted_run() {
+    let _guard = lock();
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().expect("tmp");
+    let data = hopper_dataset(dir.path(), 600);
+    for algo in [Algo::Nsac, Algo::Dac] {
+        let cfg = small(algo, &data, 40);
+        let full = dir.path().join(format!("full-{algo:?}"));
+        train(&cfg, &full, TrainOptions::default()).expect("full");
+        let cut = dir.path().join(format!("cut-{algo:?}"));
+        train(&cfg, &cut, TrainOptions { stop_after: Some(27), ..Default::default() }).expect("killed");
+        train(&cfg, &cut, TrainOptions { resume: true, ..Default::default() }).expect("resumed");
+        let a = std::fs::read_to_string(full.join("metrics.jsonl")).expect("a");
+        let b = std::fs::read_to_string(cut.join("metrics.jsonl")).expect("b");
+        assert_eq!(a.lines().count(), b.lines().count(), "{algo:?}");
+        for (la, lb) in a.lines().zip(b.lines()) {
+            assert_eq!(la, lb, "{algo:?}: metrics differ after resume");
+        }
+    }
+}
+
+#[test]
+fn non_finite_loss_stops_with_step_and_metrics() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let path = dir.path().join("huge.npz");
+    let n = 64;
+    use ndarray::{Array1, Array2};
+    use nspg_datasets::{Array, write_npz};
+    let arrays = vec![
+        ("observations", Array::F32(Array2::<f32>::zeros((n, 11)).into_dyn())),
+        ("actions", Array::F32(Array2::<f32>::zeros((n, 3)).into_dyn())),
+        ("rewards", Array::F32(Array1::from_elem(n, 3e38f32).into_dyn())),
+        ("terminals", Array::Bool(Array1::from_elem(n, false).into_dyn())),
+        ("next_observations", Array::F32(Array2::<f32>::zeros((n, 11)).into_dyn())),
+    ];
+    write_npz(&path, &arrays, false).expect("write");
+    // A critic is needed to see the rewards: BC trains none.
+    let mut cfg = small(Algo::Dac, &path, 10);
+    cfg.train.reward_tune = nspg_agents::data::RewardTune::None;
+    let run = dir.path().join("run");
+    let err = train(&cfg, &run, TrainOptions::default()).expect_err("diverges").to_string();
+    assert!(err.contains("non-finite") && err.contains("at step") && err.contains("Last metrics"), "{err}");
+    assert!(!run.join("checkpoints").join("latest").exists(), "no checkpoint of a diverged state");
+}
+
+#[test]
+fn bad_inputs_are_clear_errors() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let data = hopper_dataset(dir.path(), 100);
+    // Dataset dims that do not fit the task.
+    let mut cfg = small(Algo::Nsac, &data, 5);
+    cfg.train.task = "HalfCheetah-v5".into();
+    let err = train(&cfg, &dir.path().join("r1"), TrainOptions::default()).expect_err("dims").to_string();
+    assert!(err.contains("obs dim 11") && err.contains("HalfCheetah-v5"), "{err}");
+    // Unknown task.
+    cfg.train.task = "Hopper-v9".into();
+    let err = train(&cfg, &dir.path().join("r2"), TrainOptions::default()).expect_err("task").to_string();
+    assert!(err.contains("unknown environment id") && err.contains("Hopper-v5"), "{err}");
+    // Unknown config keys and bad values.
+    let err = resolve_config(Algo::Nsac, "Hopper-v5", None, &["agent.lamda=3".into()]).expect_err("typo");
+    assert!(format!("{err:#}").contains("lamda"), "{err:#}");
+    let err = resolve_config(Algo::Nsac, "Hopper-v5", None, &["agent.rho".into()]).expect_err("no value");
+    assert!(format!("{err:#}").contains("KEY=VALUE"), "{err:#}");
+    // A corrupt dataset file.
+    let bad = dir.path().join("bad.npz");
+    std::fs::write(&bad, b"oops").expect("write");
+    let cfg = small(Algo::Nsac, &bad, 5);
+    let err = train(&cfg, &dir.path().join("r3"), TrainOptions::default()).expect_err("corrupt").to_string();
+    assert!(err.contains("bad.npz"), "{err}");
+}
+
+#[test]
+fn presets_follow_the_paper_and_overrides_win() {
+    let cfg = resolve_config(Algo::Nsac, "hopper-medium-v2", None, &[]).expect("preset");
+    assert_eq!((cfg.agent.lambda, cfg.agent.eta, cfg.agent.rho), (30.0, 1.0, 1.0));
+    assert_eq!(cfg.agent.hidden_dims, vec![256, 256, 256, 256]);
+    assert_eq!(cfg.agent.nsac.mc_samples, 4);
+    let cfg =
+        resolve_config(Algo::Nsac, "hopper-medium-v2", None, &["agent.lambda=3".into(), "agent.nsac.mc_samples=8".into()]).expect("set");
+    assert_eq!(cfg.agent.lambda, 3.0);
+    assert_eq!(cfg.agent.nsac.mc_samples, 8);
+    let dac = resolve_config(Algo::Dac, "hopper-medium-expert-v2", None, &[]).expect("dac");
+    assert_eq!(dac.agent.algo, Algo::Dac);
+    assert_eq!((dac.agent.dac.eta_lr, dac.agent.dac.bc_threshold, dac.agent.rho), (0.001, 0.05, 1.5));
+    for (algo, task) in nspg_agents::config::preset_names() {
+        let a: Algo = algo.parse().expect("algo");
+        resolve_config(a, task, None, &[]).unwrap_or_else(|e| panic!("{algo}/{task}: {e:#}"));
+    }
+}
+
+#[test]
+fn visual_presets_are_found_by_env_id_and_by_ogbenchs_combined_name() {
+    use nspg_agents::config::split_ogbench_task;
+    use nspg_agents::nn::encoder::EncoderKind;
+    assert_eq!(
+        split_ogbench_task("visual-cube-single-play-singletask-task1-v0"),
+        Some(("visual-cube-single-singletask-task1-v0".into(), "visual-cube-single-play-v0".into()))
+    );
+    assert_eq!(split_ogbench_task("puzzle-4x4-noisy-v0"), Some(("puzzle-4x4-v0".into(), "puzzle-4x4-noisy-v0".into())));
+    assert_eq!(split_ogbench_task("cube-single-singletask-task1-v0"), None);
+    assert_eq!(split_ogbench_task("hopper-medium-v2"), None);
+    for (task, lambda) in [
+        ("visual-cube-single-singletask-task1-v0", 0.3),
+        ("visual-cube-double-play-singletask-task1-v0", 0.3),
+        ("visual-puzzle-3x3-play-singletask-task1-v0", 5.0),
+        ("visual-puzzle-4x4-singletask-task1-v0", 3.0),
+    ] {
+        let cfg = resolve_config(Algo::Nsac, task, None, &[]).expect("visual preset");
+        assert!(cfg.train.task.starts_with("visual-") && !cfg.train.task.contains("-play"), "{}", cfg.train.task);
+        assert_eq!((cfg.agent.lambda, cfg.agent.eta, cfg.agent.rho), (lambda, 0.3, 0.0), "{task}");
+        assert_eq!((cfg.agent.encoder, cfg.train.frame_stack, cfg.train.p_aug), (EncoderKind::ImpalaSmall, 3, 0.5), "{task}");
+    }
+}
