@@ -735,13 +735,14 @@ fn dataset_err(e: nspg_datasets::DatasetError) -> PyErr {
     }
 }
 
-/// Reads every array of a dataset file (`.npz`, or HDF5 in D4RL's layout with keys such as
-/// `infos/qpos`) into a dict of NumPy arrays (keys sorted).
+/// Reads every array of a dataset file (`.npz`, HDF5 in D4RL's layout with keys such as
+/// `infos/qpos`, or a Minari folder) into a dict of NumPy arrays (keys sorted); a file without
+/// the arrays of a dataset is an error naming what it lacks.
 #[pyfunction]
 fn read_arrays<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
     use nspg_datasets::Array;
     use numpy::ToPyArray;
-    let arrays = py.detach(|| nspg_datasets::read_arrays(&path)).map_err(dataset_err)?;
+    let arrays = py.detach(|| nspg_datasets::Dataset::open_all(&path)).map_err(dataset_err)?.arrays;
     let d = PyDict::new(py);
     for (k, a) in arrays {
         let obj = match a {
@@ -760,7 +761,7 @@ fn read_arrays<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound
 /// next_observations, rewards (float32) and terminals, plus nspg's `episode_ends` (bool).
 #[pyfunction]
 fn qlearning_dataset<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let t = py.detach(|| nspg_datasets::read_arrays(&path).and_then(|f| nspg_datasets::d4rl::qlearning(&path, &f))).map_err(dataset_err)?;
+    let t = py.detach(|| nspg_datasets::Dataset::open(&path).and_then(|d| d.qlearning())).map_err(dataset_err)?;
     transitions_dict(py, t)
 }
 

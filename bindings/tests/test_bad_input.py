@@ -31,6 +31,23 @@ def cube():
     return env
 
 
+def empty_hdf5(tmp: pathlib.Path) -> str:
+    """An HDF5 file with a root attribute and no datasets."""
+    import h5py
+
+    path = tmp / "empty.hdf5"
+    with h5py.File(path, "w") as f:
+        f.attrs["env_id"] = "Hopper-v5"
+    return str(path)
+
+
+def npz(tmp: pathlib.Path, name: str, **arrays: np.ndarray) -> str:
+    """An npz of `arrays`."""
+    path = tmp / name
+    np.savez(path, **arrays)
+    return str(path)
+
+
 def write(tmp: pathlib.Path, name: str, data: bytes) -> str:
     p = tmp / name
     p.write_bytes(data)
@@ -57,6 +74,8 @@ CASES = [
     ("missing dataset", lambda t: nspg.datasets.load(t / "none.hdf5"), FileNotFoundError, "none.hdf5"),
     ("corrupt npz", lambda t: nspg.datasets.load(write(t, "bad.npz", b"PK\x03\x04garbage")), ValueError, "bad.npz"),
     ("corrupt HDF5", lambda t: nspg.datasets.load(write(t, "bad.hdf5", b"\x89HDF\r\n\x1a\nbroken")), ValueError, "bad.hdf5"),
+    ("HDF5 file without datasets", lambda t: nspg.datasets.load(empty_hdf5(t)), ValueError, r"empty\.hdf5: not a dataset in D4RL's layout: missing observations, actions, rewards, terminals \(file has: no arrays\)"),
+    ("npz of other arrays", lambda t: nspg.datasets.qlearning_dataset(npz(t, "other.npz", x=np.zeros(3))), ValueError, "other.npz: not a dataset in OGBench's layout: missing observations, actions, terminals"),
     ("unknown dataset format", lambda t: nspg.datasets.info(write(t, "x.npz", b""), format="csv"), ValueError, "csv"),
     ("missing OGBench file", lambda t: nspg.ogbench.make_env_and_datasets("cube-single-play-v0", dataset_dir=str(t)), FileNotFoundError, "cube-single-play-v0"),
 ]

@@ -34,6 +34,10 @@ fn inputs(dir: &Path) {
     npy("nan.npy", nan);
     std::fs::write(dir.join("bad.npy"), b"garbage").expect("write");
     std::fs::write(dir.join("corrupt.npz"), b"PK\x03\x04garbage").expect("write");
+    // An HDF5 file with an attribute and no datasets, and an npz of other arrays.
+    nspg_datasets::write_hdf5(&dir.join("empty.hdf5"), &[], &[("env_id", "Hopper-v5")], false).expect("write");
+    let x = nspg_datasets::Array::F32(ndarray::ArrayD::zeros(ndarray::IxDyn(&[3])));
+    nspg_datasets::write_npz(&dir.join("other.npz"), &[("x", x)], false).expect("write");
 }
 
 #[test]
@@ -89,6 +93,13 @@ fn every_command_rejects_bad_input_cleanly() {
         (vec!["dataset", "info", "missing.npz"], 1, "missing.npz"),
         (vec!["dataset", "info", "corrupt.npz"], 1, "corrupt.npz"),
         (vec!["dataset", "info", "ok.npy", "--format", "nope"], 1, "--format nope"),
+        (vec!["dataset", "info", "empty.hdf5"], 1, "empty.hdf5: not a dataset in D4RL's layout: missing observations, actions, rewards"),
+        (vec!["dataset", "qlearning", "other.npz", "--out", "q.npz"], 1, "other.npz: not a dataset in OGBench's layout"),
+        (
+            vec!["train", "--algo", "bc", "--task", "hopper-medium-v2", "--dataset", "empty.hdf5"],
+            1,
+            "empty.hdf5: not a dataset in D4RL's layout: missing observations, actions, rewards, terminals (file has: no arrays)",
+        ),
         (vec!["model", "--env", "Hopper-v5", "--out", "m.mjb"], 1, "not an OGBench manipulation or AntMaze id"),
         (vec!["model", "--env", "cube-single-v0", "--out", "."], 1, "is a directory"),
         (vec!["sac", "--env", "Nope-v0", "--steps", "10", "--out", "sacrun"], 1, "Nope-v0"),

@@ -154,7 +154,7 @@ fn bad_files_are_errors_that_name_the_problem() {
     let arrays: Vec<_> = fixture().into_iter().filter(|(k, _)| *k != "rewards").collect();
     write_hdf5(&path, &arrays, &[], false).expect("write");
     let err = load(&path).expect_err("missing rewards").to_string();
-    assert!(err.contains("no_rewards.hdf5") && err.contains("'rewards'") && err.contains("observations"), "{err}");
+    assert!(err.contains("no_rewards.hdf5") && err.contains("missing rewards") && err.contains("observations"), "{err}");
     let short = dir.path().join("short.hdf5");
     let mut arrays = fixture();
     arrays[3] = ("terminals", Array::Bool(ArrayD::from_elem(IxDyn(&[5]), false)));

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use crate::npz::{read_npz_comment, read_npz_headers, read_npz_keys_with};
-use crate::{Array, DatasetError, ReadLimits, Result, d4rl, is_hdf5, ogbench, read_arrays_with};
+use crate::{Array, DatasetError, ReadLimits, Result, is_hdf5, ogbench};
 
 /// A dataset file's layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -26,10 +26,18 @@ impl DatasetFormat {
         }
     }
 
+    /// The layout's name (`d4rl`, `ogbench`).
+    pub fn name(self) -> &'static str {
+        match self {
+            DatasetFormat::D4rl => "d4rl",
+            DatasetFormat::Ogbench => "ogbench",
+        }
+    }
+
     /// Guesses the format from the file: HDF5 is D4RL; an npz with `rewards` is D4RL-laid-out;
     /// any other npz is OGBench.
     pub fn guess(path: &Path) -> Result<Self> {
-        if is_hdf5(path) || crate::minari::data_dir(path).is_some() {
+        if crate::Dataset::container_of(path) != crate::Container::Npz {
             return Ok(DatasetFormat::D4rl);
         }
         let headers = read_npz_headers(path)?;
@@ -74,16 +82,9 @@ pub fn dataset_info(path: &Path, format: Option<DatasetFormat>) -> Result<Datase
 }
 
 fn d4rl_info(path: &Path, limits: &ReadLimits) -> Result<DatasetInfo> {
-    let (arrays, attributes) = if crate::minari::data_dir(path).is_some() {
-        (crate::minari::read_minari(path)?, crate::minari::attributes(path)?)
-    } else if is_hdf5(path) {
-        let c = crate::read_hdf5_with(path, limits)?;
-        (c.arrays, c.attrs)
-    } else {
-        (read_arrays_with(path, limits)?, npz_attributes(path)?)
-    };
-    let t = d4rl::qlearning(path, &arrays)?;
-    let obs = arrays.get("observations").map(|a| (a.shape()[1..].to_vec(), a.dtype_name()));
+    let ds = crate::Dataset::open_with(path, Some(DatasetFormat::D4rl), limits)?;
+    let t = ds.qlearning()?;
+    let obs = ds.arrays.get("observations").map(|a| (a.shape()[1..].to_vec(), a.dtype_name()));
     let (obs_shape, obs_dtype) = obs.unwrap_or_default();
     Ok(DatasetInfo {
         path: path.display().to_string(),
@@ -94,12 +95,10 @@ fn d4rl_info(path: &Path, limits: &ReadLimits) -> Result<DatasetInfo> {
         obs_dtype: obs_dtype.to_string(),
         action_dim: t.act_dim,
         reward_sum: Some(t.rewards.iter().map(|&r| f64::from(r)).sum()),
-        attributes,
+        attributes: ds.attrs,
     })
 }
 
-/// The `key: value` pairs of an nspg-written npz's JSON comment (strings as they are, other
-/// values as JSON); empty for other files.
 /// The attributes an nspg-written npz records in its JSON zip comment (none for other files).
 pub fn npz_attributes(path: &Path) -> Result<std::collections::BTreeMap<String, String>> {
     let comment = read_npz_comment(path)?;

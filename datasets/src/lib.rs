@@ -1,8 +1,9 @@
 //! nspg-datasets: reading and writing the array files of offline RL.
 //!
 //! NumPy `.npy`/`.npz` I/O with typed arrays (the container of OGBench's datasets and of
-//! `nspg rollout` trajectories) and HDF5 in D4RL's flat layout. [`read_arrays`] reads either by
-//! the file's signature. Files are written atomically (temporary file + rename), so an
+//! `nspg rollout` trajectories) and HDF5 in D4RL's flat layout. [`Dataset::open`] is the one way
+//! into a dataset (container and layout detected once, the loader's arrays checked);
+//! [`read_arrays`] reads any array file by its signature. Files are written atomically (temporary file + rename), so an
 //! interrupted write never leaves a truncated file under the final name.
 //!
 //! Every size a file declares is checked against the file (and against [`ReadLimits`]) before
@@ -11,6 +12,7 @@
 
 mod atomic;
 pub mod d4rl;
+pub mod dataset;
 pub mod hdf5;
 pub mod info;
 pub mod limits;
@@ -21,6 +23,7 @@ pub mod npz_stream;
 pub mod ogbench;
 
 pub use atomic::write_atomic;
+pub use dataset::{Container, Dataset};
 pub use hdf5::{Hdf5Contents, is_hdf5, read_hdf5, read_hdf5_with, write_hdf5};
 pub use info::{DatasetFormat, DatasetInfo, dataset_info};
 pub use limits::ReadLimits;
@@ -105,6 +108,19 @@ pub enum DatasetError {
         key: String,
         /// What it is: "an external link", "a virtual dataset (mapping ...)", ...
         what: String,
+    },
+    /// A file or folder that lacks arrays its layout's loader needs (an HDF5 file without
+    /// datasets, an npz of other arrays).
+    #[error("{path}: not a dataset in {layout}'s layout: missing {missing} (file has: {available})")]
+    NotADataset {
+        /// The file.
+        path: PathBuf,
+        /// The layout asked for or guessed (`D4RL`, `OGBench`).
+        layout: &'static str,
+        /// The arrays it lacks, comma separated.
+        missing: String,
+        /// The arrays it has, comma separated ("no arrays" when none).
+        available: String,
     },
     /// A setting that governs reading (an environment variable) is malformed.
     #[error("{path}: {name}={value:?} is not valid: {message}")]

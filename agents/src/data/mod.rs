@@ -7,7 +7,7 @@ use std::path::Path;
 
 use std::collections::BTreeMap;
 
-use nspg_datasets::{Array, read_arrays};
+use nspg_datasets::Array;
 use nspg_envs::Rng;
 use tch::{Device, Kind, Tensor};
 
@@ -50,7 +50,7 @@ fn invalid(path: &Path, message: impl Into<String>) -> DataError {
 /// Loads a dataset file (D4RL HDF5 or `.npz`, told apart by signature) with `observations`,
 /// `actions`, `rewards`, `terminals` and either `next_observations` or consecutive rows.
 pub fn load(path: &Path) -> Result<Transitions, DataError> {
-    from_arrays(path, &read_arrays(path)?)
+    from_arrays(path, &nspg_datasets::Dataset::open(path)?.arrays)
 }
 
 /// The transitions of D4RL-named arrays (`path` names them in errors). With

@@ -99,7 +99,7 @@ impl PixelData {
     /// Loads a pixel dataset file (`observations` uint8 (N, H, W, C)), D4RL-style: `actions`,
     /// `rewards`, `terminals`, optional `timeouts`.
     pub fn from_file(path: &Path, options: PixelOptions, seed: u64) -> Result<Self, DataError> {
-        Self::from_arrays(path, nspg_datasets::read_arrays(path)?, options, seed)
+        Self::from_arrays(path, nspg_datasets::Dataset::open(path)?.arrays, options, seed)
     }
 
     /// [`PixelData::from_file`] over arrays already read (`path` names them in errors). The

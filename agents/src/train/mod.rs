@@ -134,14 +134,11 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     if let Some(n) = threads {
         crate::ensure!(n >= 1, "--threads {n}: must be at least 1");
     }
-    let ogbench = nspg_datasets::DatasetFormat::guess(&cfg.train.dataset)? == nspg_datasets::DatasetFormat::Ogbench;
-    let (arrays, attrs) = if ogbench {
-        (BTreeMap::new(), nspg_datasets::info::npz_attributes(&cfg.train.dataset)?)
-    } else {
-        read_dataset(&cfg.train.dataset)?
-    };
+    // The dataset is opened once: its layout, arrays and attributes.
+    let dataset = nspg_datasets::Dataset::open(&cfg.train.dataset)?;
+    let ogbench = dataset.format == nspg_datasets::DatasetFormat::Ogbench;
     // The evaluation env's kwargs are part of the run: the requested ones, else the dataset's.
-    let cfg = &resolve_env_kwargs(cfg, &attrs)?;
+    let cfg = &resolve_env_kwargs(cfg, &dataset.attrs)?;
     let t = &cfg.train;
     let mut dir = RunDir::prepare(run_dir, cfg, resume_asked, force)?;
     let resume = dir.resuming();
@@ -153,11 +150,11 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     let opts = PixelOptions { frame_stack: t.frame_stack, p_aug: t.p_aug, ..PixelOptions::default() };
     let pixels = cfg.agent.encoder != EncoderKind::None;
     let mut data = if ogbench {
-        singletask_data(&t.task, &t.dataset, pixels, opts, t.seed)?
+        singletask_data(&t.task, dataset, pixels, opts, t.seed)?
     } else if pixels {
-        TrainData::Pixels(PixelData::from_arrays(&t.dataset, arrays, opts, t.seed)?)
+        TrainData::Pixels(PixelData::from_arrays(&t.dataset, dataset.arrays, opts, t.seed)?)
     } else {
-        TrainData::State(from_arrays(&t.dataset, &arrays)?)
+        TrainData::State(from_arrays(&t.dataset, &dataset.arrays)?)
     };
     if t.eval_episodes > 0 {
         let env = nspg_envs::make(&t.task, &env_kwargs)?;
@@ -251,20 +248,11 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     Ok(summary)
 }
 
-/// A dataset file's arrays and (HDF5) root attributes, read once.
-fn read_dataset(path: &Path) -> crate::Result<(BTreeMap<String, nspg_datasets::Array>, BTreeMap<String, String>)> {
-    if nspg_datasets::is_hdf5(path) {
-        let c = nspg_datasets::read_hdf5(path)?;
-        Ok((c.arrays, c.attrs))
-    } else {
-        Ok((nspg_datasets::read_arrays(path)?, BTreeMap::new()))
-    }
-}
-
 /// An OGBench file (no rewards) for the singletask id `task`: `load_dataset`'s transitions with
 /// `relabel_dataset`'s rewards and masks (`ogbench.make_env_and_datasets`), frames kept once.
-fn singletask_data(task: &str, path: &Path, pixels: bool, opts: PixelOptions, seed: u64) -> crate::Result<TrainData> {
-    use nspg_datasets::ogbench::{LoadOptions, ObsKind, Observations, load, relabel};
+fn singletask_data(task: &str, dataset: nspg_datasets::Dataset, pixels: bool, opts: PixelOptions, seed: u64) -> crate::Result<TrainData> {
+    use nspg_datasets::ogbench::{LoadOptions, ObsKind, Observations, relabel};
+    let path = &dataset.path.clone();
     crate::ensure!(
         task.contains("-singletask"),
         "{} is an OGBench dataset (no rewards): train on a singletask id such as {}-singletask-task1-v0, or OGBench's name \
@@ -277,7 +265,7 @@ fn singletask_data(task: &str, path: &Path, pixels: bool, opts: PixelOptions, se
         None => nspg_envs::manipulation::singletask_goal(task)?,
     };
     let expect = if pixels { ObsKind::Pixels } else { ObsKind::State };
-    let ds = load(path, &LoadOptions { compact: false, add_info: true, expect })?;
+    let ds = dataset.into_ogbench(&LoadOptions { compact: false, add_info: true, expect })?;
     let labels = relabel(&ds, &goal)?;
     let n = ds.file_rows;
     crate::ensure!(!ds.rows.is_empty(), "{}: no transitions", path.display());

@@ -21,7 +21,9 @@ __all__ = ["info", "load", "qlearning_dataset"]
 
 
 def load(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """Reads every array of the ``.npz`` or HDF5 file at ``path`` (dtypes kept: f8, f4, bool, i8, u1)."""
+    """Reads every array of the ``.npz`` or HDF5 file (or Minari folder) at ``path`` (dtypes kept:
+    f8, f4, bool, i8, u1). A file without a dataset's arrays (``observations``, ``actions``,
+    ``terminals``, and ``rewards`` for D4RL's layout) is a ``ValueError`` naming what it lacks."""
     return _core.read_arrays(os.fspath(path))
 
 

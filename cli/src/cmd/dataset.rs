@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::Context as _;
 use ndarray::{Array1, ArrayD, IxDyn};
 use nspg_behaviour::generate::{GenerateConfig, PlayOptions, generate, generate_play, is_play_dataset};
-use nspg_datasets::{Array, read_arrays, write_npz};
+use nspg_datasets::{Array, Dataset, DatasetFormat, write_npz};
 
 use crate::progress::Bar;
 
@@ -239,16 +239,6 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The file's `env_id` attribute (HDF5 root attribute or npz record), if any.
-fn file_env_id(file: &std::path::Path) -> Option<String> {
-    let attrs = if nspg_datasets::is_hdf5(file) {
-        nspg_datasets::read_hdf5(file).ok()?.attrs
-    } else {
-        nspg_datasets::info::npz_attributes(file).ok()?
-    };
-    attrs.get("env_id").cloned()
-}
-
 /// `nspg dataset export --to minari`: reads `file`, writes the Minari dataset, reports it.
 pub fn export_minari(
     file: &std::path::Path,
@@ -257,8 +247,8 @@ pub fn export_minari(
     env: Option<&str>,
 ) -> anyhow::Result<nspg_datasets::minari::MinariExport> {
     use anyhow::Context as _;
-    let arrays = nspg_datasets::read_arrays(file)?;
-    let env_id = env.map(str::to_string).or_else(|| file_env_id(file));
+    let dataset = nspg_datasets::Dataset::open_all(file)?;
+    let env_id = env.map(str::to_string).or_else(|| dataset.attrs.get("env_id").cloned());
     let facts = match env_id {
         Some(id) => {
             let reg = nspg_envs::registration(&id)?;
@@ -274,7 +264,8 @@ pub fn export_minari(
         }
         None => None,
     };
-    nspg_datasets::minari::write_minari(&arrays, root, dataset_id, facts.as_ref()).with_context(|| format!("exporting {}", file.display()))
+    nspg_datasets::minari::write_minari(&dataset.arrays, root, dataset_id, facts.as_ref())
+        .with_context(|| format!("exporting {}", file.display()))
 }
 
 /// A text description of a dataset file: every array's shape and dtype, the root attributes,
@@ -282,14 +273,8 @@ pub fn export_minari(
 pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
     let mut out = String::new();
     let _ = writeln!(out, "{}", path.display());
-    let (arrays, attrs, skipped) = if nspg_datasets::minari::data_dir(path).is_some() {
-        (nspg_datasets::minari::read_minari(path)?, nspg_datasets::minari::attributes(path)?, Vec::new())
-    } else if nspg_datasets::is_hdf5(path) {
-        let c = nspg_datasets::read_hdf5(path)?;
-        (c.arrays, c.attrs, c.skipped)
-    } else {
-        (nspg_datasets::read_npz(path)?, Default::default(), Vec::new())
-    };
+    let limits = nspg_datasets::ReadLimits::from_env(path)?;
+    let Dataset { arrays, attrs, skipped, .. } = Dataset::open_with(path, Some(DatasetFormat::D4rl), &limits)?;
     for (k, a) in &arrays {
         let _ = writeln!(out, "  {k:<24} {:<14} {}", format!("{:?}", a.shape()), a.dtype_name());
     }
@@ -328,7 +313,7 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
 /// `episode_ends`) of any dataset file as a compressed `.npz`.
 pub fn convert_qlearning(input: &Path, out: &Path) -> anyhow::Result<usize> {
     // The file's own action values: no training-time clipping in an export.
-    let d = nspg_datasets::d4rl::qlearning(input, &read_arrays(input)?)?;
+    let d = Dataset::open(input)?.qlearning()?;
     let n = d.len();
     let f32_2d = |v: Vec<f32>, dim: usize| -> anyhow::Result<Array> { Ok(Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, dim]), v)?)) };
     let list = vec![
