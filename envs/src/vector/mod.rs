@@ -11,24 +11,25 @@
 //! thread that renders an env holds a render context for it). Results depend only on the envs,
 //! never on which thread stepped them.
 //!
-//! The hand-off is sized for steps of a few tens of µs: a worker that finished a job spins on
-//! its mailbox for up to [`SPIN`] before it parks (a futex wait), so a vector env stepped in a
-//! loop hands work over without a wake-up, and an idle one parks its workers within [`SPIN`]
-//! and uses no CPU. The caller, having run out of envs to claim, spins for the workers' results
-//! for up to [`SPIN`], then parks until they wake it. A panic in a sub-env is caught on the
-//! thread that stepped it and reported as [`VectorError::Panicked`]. Pure Rust, so it is tested
+//! The threads are a pool (`pool.rs`, which knows nothing of envs): its workers spin for up to
+//! [`SPIN`] after a job before they park, so a vector env stepped in a loop hands work over
+//! without a wake-up, and an idle one uses no CPU. A panic in a sub-env is caught on the thread
+//! that stepped it and reported as [`VectorError::Panicked`]. Pure Rust, so it is tested
 //! without Python.
 
+mod pool;
+
 use std::ops::Range;
-use std::sync::atomic::{AtomicBool, AtomicU8, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
-use std::thread::{JoinHandle, Thread};
-use std::time::{Duration, Instant};
 
 use crate::env::{Env, Info, ResetOptions, State, Step, check_action};
 use crate::error::EnvError;
 use crate::image::{Image, Observation};
 use crate::space::DType;
+use pool::{Pool, lock};
+
+pub use pool::SPIN;
 
 /// What can go wrong in a vector-env operation.
 #[derive(Debug, thiserror::Error)]
@@ -145,150 +146,6 @@ pub enum Schedule {
     Dynamic,
 }
 
-/// How long a worker (or the waiting caller) spins before it parks: a few env steps' worth, so
-/// a vector env stepped in a loop never sleeps between steps, and an idle one sleeps soon.
-pub const SPIN: Duration = Duration::from_micros(200);
-
-/// A posted operation: run with the index of the thread that runs it (0 is the caller).
-type Job = Arc<dyn Fn(usize) + Send + Sync>;
-
-/// One wait iteration: a CPU spin hint for the first few (a hand-off on free cores takes well
-/// under a µs), then `sched_yield`, so a waiting thread gives its core to the one it waits for
-/// when the machine has fewer free cores than threads (other processes, more threads than cores).
-#[inline]
-fn relax(spins: u32) {
-    if spins < 256 {
-        std::hint::spin_loop();
-    } else {
-        std::thread::yield_now();
-    }
-}
-
-/// Mailbox states.
-const IDLE: u8 = 0;
-const POSTED: u8 = 1;
-const DONE: u8 = 2;
-/// The job itself (not an env: those are caught per env) panicked; the worker is gone.
-const LOST: u8 = 3;
-
-/// One worker's mailbox: the posted job, the state of the hand-off, and who to wake.
-struct Mailbox {
-    state: AtomicU8,
-    job: Mutex<Option<Job>>,
-    /// Set by the caller before it parks waiting for this worker's result.
-    caller_waiting: AtomicBool,
-    caller: Mutex<Option<Thread>>,
-    shutdown: AtomicBool,
-}
-
-impl Mailbox {
-    fn new() -> Self {
-        Self {
-            state: AtomicU8::new(IDLE),
-            job: Mutex::new(None),
-            caller_waiting: AtomicBool::new(false),
-            caller: Mutex::new(None),
-            shutdown: AtomicBool::new(false),
-        }
-    }
-
-    /// The worker's loop: wait for a job (spin, then park), run it as thread `tid`, report.
-    fn serve(&self, tid: usize) {
-        loop {
-            let t0 = Instant::now();
-            let mut spins = 0u32;
-            while self.state.load(Ordering::Acquire) != POSTED {
-                if self.shutdown.load(Ordering::Acquire) {
-                    return;
-                }
-                spins += 1;
-                if spins.is_multiple_of(64) && t0.elapsed() > SPIN {
-                    // The poster always unparks after posting, so a job posted after the check
-                    // above leaves a token and this returns at once.
-                    std::thread::park();
-                } else {
-                    relax(spins);
-                }
-            }
-            let job = lock(&self.job).take();
-            // The job (and the env slots it holds) is dropped before DONE is published.
-            let ok = match job {
-                Some(job) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || job(tid))).is_ok(),
-                None => true,
-            };
-            self.state.store(if ok { DONE } else { LOST }, Ordering::SeqCst);
-            if self.caller_waiting.load(Ordering::SeqCst)
-                && let Some(t) = lock(&self.caller).as_ref()
-            {
-                t.unpark();
-            }
-            if !ok {
-                return;
-            }
-        }
-    }
-
-    /// The caller's wait for the posted job: spin, then park until the worker wakes it.
-    /// Returns false if the worker is gone.
-    fn wait_done(&self) -> bool {
-        let t0 = Instant::now();
-        let mut spins = 0u32;
-        loop {
-            match self.state.load(Ordering::Acquire) {
-                DONE => break,
-                LOST => return false,
-                _ => {}
-            }
-            spins += 1;
-            if spins.is_multiple_of(64) && t0.elapsed() > SPIN {
-                *lock(&self.caller) = Some(std::thread::current());
-                self.caller_waiting.store(true, Ordering::SeqCst);
-                while !matches!(self.state.load(Ordering::SeqCst), DONE | LOST) {
-                    // The timeout only guards against a lost wake-up; the worker unparks us.
-                    std::thread::park_timeout(Duration::from_millis(5));
-                }
-                self.caller_waiting.store(false, Ordering::SeqCst);
-            } else {
-                relax(spins);
-            }
-        }
-        self.state.store(IDLE, Ordering::Release);
-        true
-    }
-}
-
-/// Locks a mutex, ignoring poisoning (every panic under these locks is caught and reported).
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
-}
-
-struct Worker {
-    mailbox: Arc<Mailbox>,
-    handle: Option<JoinHandle<()>>,
-}
-
-impl std::fmt::Debug for Worker {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Worker").finish_non_exhaustive()
-    }
-}
-
-impl Worker {
-    /// Posts a job; the worker must be idle (the caller waits for every job it posts).
-    fn post(&self, job: Job) -> Result<()> {
-        if self.mailbox.state.load(Ordering::Acquire) == LOST {
-            return Err(VectorError::WorkerLost);
-        }
-        *lock(&self.mailbox.job) = Some(job);
-        self.mailbox.state.store(POSTED, Ordering::SeqCst);
-        if let Some(h) = &self.handle {
-            // Cheap when the worker is spinning (no syscall unless it is parked).
-            h.thread().unpark();
-        }
-        Ok(())
-    }
-}
-
 /// A borrowed sub-env (see [`VectorEnv::first`]).
 pub struct EnvRef<'a>(std::sync::MutexGuard<'a, Slot>);
 
@@ -321,11 +178,13 @@ pub struct VectorStep {
 /// N environments of one id, stepped in parallel.
 #[derive(Debug)]
 pub struct VectorEnv {
+    /// The threads (the caller's and the workers), first so that they are joined before the
+    /// sub-envs drop, as a worker's render context goes with its thread.
+    pool: Pool,
     /// Every sub-env; each operation locks a slot on the one thread that claimed it.
     slots: Arc<[Mutex<Slot>]>,
     /// The fixed chunk of each thread (0 is the caller's), for static operations.
     ranges: Arc<[Range<usize>]>,
-    workers: Vec<Worker>,
     schedule: Schedule,
     /// Whether steps are claimed from a shared counter (from `schedule` and the obs type).
     dynamic_steps: bool,
@@ -376,17 +235,9 @@ impl VectorEnv {
         };
         let ranges: Arc<[Range<usize>]> = split(num_envs, threads.clamp(1, num_envs)).into();
         let slots: Arc<[Mutex<Slot>]> = envs.into_iter().map(|env| Mutex::new(Slot { env, autoreset: false, panicked: None })).collect();
-        let mut workers = Vec::with_capacity(ranges.len() - 1);
-        for (tid, range) in ranges.iter().enumerate().skip(1) {
-            let mailbox = Arc::new(Mailbox::new());
-            let mb = Arc::clone(&mailbox);
-            let handle = std::thread::Builder::new()
-                .name(format!("nspg-vec-{}", range.start))
-                .spawn(move || mb.serve(tid))
-                .map_err(|_| VectorError::WorkerLost)?;
-            workers.push(Worker { mailbox, handle: Some(handle) });
-        }
-        Ok(Self { slots, ranges, workers, schedule, dynamic_steps, panicked: None, num_envs, obs_dim, act_dim })
+        let pool = Pool::new(ranges.len(), |tid| format!("nspg-vec-{}", ranges.get(tid).map_or(tid, |r| r.start)))
+            .map_err(|_| VectorError::WorkerLost)?;
+        Ok(Self { pool, slots, ranges, schedule, dynamic_steps, panicked: None, num_envs, obs_dim, act_dim })
     }
 
     /// The number of sub-envs.
@@ -396,7 +247,7 @@ impl VectorEnv {
 
     /// The number of threads stepping (the caller's included).
     pub fn num_threads(&self) -> usize {
-        self.workers.len() + 1
+        self.pool.threads()
     }
 
     /// The schedule this vector env was made with.
@@ -432,10 +283,10 @@ impl VectorEnv {
         }
         let n = self.num_envs;
         let results: Arc<[Mutex<Option<std::thread::Result<R>>>]> = (0..n).map(|_| Mutex::new(None)).collect();
-        let job: Job = {
+        let job = {
             let (slots, ranges, results) = (Arc::clone(&self.slots), Arc::clone(&self.ranges), Arc::clone(&results));
             let next = AtomicUsize::new(0);
-            Arc::new(move |tid: usize| {
+            move |tid: usize| {
                 let run = |i: usize| {
                     let mut slot = lock(&slots[i]);
                     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(i, &mut slot)));
@@ -455,28 +306,9 @@ impl VectorEnv {
                 } else if let Some(range) = ranges.get(tid) {
                     range.clone().for_each(run);
                 }
-            })
-        };
-        let mut posted = 0;
-        let mut lost = false;
-        for w in &self.workers {
-            if w.post(Arc::clone(&job)).is_err() {
-                lost = true;
-                break;
             }
-            posted += 1;
-        }
-        if !lost {
-            job(0);
-        }
-        drop(job);
-        // Every posted job is waited for, even after a loss, so no worker is left busy.
-        for w in &self.workers[..posted] {
-            lost |= !w.mailbox.wait_done();
-        }
-        if lost {
-            return Err(VectorError::WorkerLost);
-        }
+        };
+        self.pool.run(job).map_err(|pool::WorkerLost| VectorError::WorkerLost)?;
         let mut out = Vec::with_capacity(n);
         for (index, r) in results.iter().enumerate() {
             match lock(r).take() {
@@ -633,18 +465,6 @@ impl VectorEnv {
             Ok(())
         } else {
             Err(VectorError::Shape(format!("observation buffer has {} entries, expected {} × {}", obs.len(), self.num_envs, self.obs_dim)))
-        }
-    }
-}
-
-impl Drop for VectorEnv {
-    fn drop(&mut self) {
-        for w in &mut self.workers {
-            w.mailbox.shutdown.store(true, Ordering::SeqCst);
-            if let Some(h) = w.handle.take() {
-                h.thread().unpark();
-                let _ = h.join();
-            }
         }
     }
 }
