@@ -1,7 +1,8 @@
 //! nspg-cli: the `nspg` application over the libraries. One file per command (`cmd`), sweeps over
 //! a local process pool or Slurm (`sweep`), reports and figures (`report`, `plot`), the paper's toy
-//! (`toy`), benchmarks against their references (`bench`), progress bars (`progress`) and the
-//! project's Python interpreter for the references (`python`). The binary (`main.rs`) only parses.
+//! (`toy`), benchmarks against their references (`bench`), progress bars (`progress`), the one
+//! Markdown/CSV table writer (`table`) and the project's Python interpreter for the references
+//! (`python`). The binary (`main.rs`) only parses.
 
 pub mod bench;
 pub mod cmd;
@@ -10,4 +11,5 @@ pub mod progress;
 pub mod python;
 pub mod report;
 pub mod sweep;
+pub mod table;
 pub mod toy;

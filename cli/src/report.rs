@@ -14,6 +14,8 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 
 use crate::plot::{MeanStdSeries, Spread, mean_std_chart};
+use crate::table::Table;
+use nspg_envs::stats::Divisor;
 
 /// Arguments of `nspg report`.
 #[derive(Debug, Clone, clap::Args)]
@@ -202,12 +204,9 @@ pub struct ReportRow {
     pub diagnostics: BTreeMap<String, f64>,
 }
 
-/// Mean and sample standard deviation.
+/// Mean and sample standard deviation over seeds (`n − 1`).
 pub fn mean_std(xs: &[f64]) -> (f64, f64) {
-    let n = xs.len() as f64;
-    let m = xs.iter().sum::<f64>() / n;
-    let v = if xs.len() > 1 { xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
-    (m, v.sqrt())
+    nspg_envs::stats::mean_std(xs, Divisor::Sample)
 }
 
 /// The keys whose values differ among `runs` (seeds and bookkeeping left out).
@@ -427,8 +426,8 @@ pub fn report(args: &ReportArgs) -> anyhow::Result<Report> {
 
 /// report.md, report.csv and report.json.
 fn write_tables(report: &Report, out: &Path) -> anyhow::Result<()> {
-    let mut md = String::from("| task | algo | variant | final score (mean ± std) | seeds | paper |\n|---|---|---|---|---|---|\n");
-    let mut csv = String::from("task,algo,variant,mean,std,seeds,unfinished,paper\n");
+    let mut scores = Table::new(["task", "algo", "variant", "final score (mean ± std)", "seeds", "paper"]);
+    let mut csv = Table::new(["task", "algo", "variant", "mean", "std", "seeds", "unfinished", "paper"]);
     for r in &report.rows {
         let variant = if r.variant.is_empty() { "-".to_string() } else { r.variant.join(", ") };
         let score = match (r.mean, r.std) {
@@ -436,32 +435,30 @@ fn write_tables(report: &Report, out: &Path) -> anyhow::Result<()> {
             _ => "-".into(),
         };
         let seeds = if r.unfinished > 0 { format!("{} (+{} unfinished)", r.seeds, r.unfinished) } else { r.seeds.to_string() };
-        let _ = writeln!(md, "| {} | {} | {variant} | {score} | {seeds} | {} |", r.task, r.algo, fmt_opt(r.paper));
-        let q = |s: &str| format!("\"{}\"", s.replace('"', "\"\""));
+        scores.row([r.task.clone(), r.algo.clone(), variant, score, seeds, fmt_opt(r.paper)]);
         let num = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{}",
-            q(&r.task),
-            q(&r.algo),
-            q(&r.variant.join("; ")),
+        csv.row([
+            r.task.clone(),
+            r.algo.clone(),
+            r.variant.join("; "),
             num(r.mean),
             num(r.std),
-            r.seeds,
-            r.unfinished,
-            num(r.paper)
-        );
+            r.seeds.to_string(),
+            r.unfinished.to_string(),
+            num(r.paper),
+        ]);
     }
+    let mut md = scores.markdown();
     let shown: Vec<&str> = DIAGNOSTICS.iter().copied().filter(|k| report.rows.iter().any(|r| r.diagnostics.contains_key(*k))).collect();
     if !shown.is_empty() {
         let _ = writeln!(md, "\nTraining diagnostics (the last logged value of each run, mean over the row's finished runs):\n");
-        let _ = writeln!(md, "| task | algo | variant | {} |", shown.join(" | "));
-        let _ = writeln!(md, "|---|---|---|{}", "---|".repeat(shown.len()));
+        let mut diag = Table::new(["task", "algo", "variant"].into_iter().chain(shown.iter().copied()));
         for r in &report.rows {
             let variant = if r.variant.is_empty() { "-".to_string() } else { r.variant.join(", ") };
-            let cells: Vec<String> = shown.iter().map(|k| r.diagnostics.get(*k).map_or("-".into(), |v| short(*v))).collect();
-            let _ = writeln!(md, "| {} | {} | {variant} | {} |", r.task, r.algo, cells.join(" | "));
+            let cells = shown.iter().map(|k| r.diagnostics.get(*k).map_or("-".into(), |v| short(*v)));
+            diag.row([r.task.clone(), r.algo.clone(), variant].into_iter().chain(cells));
         }
+        md += &diag.markdown();
     }
     md += "\nFinal score: the mean of a run's evaluations in its final window (`train.final_window`), D4RL-normalised \
            for D4RL tasks, success ×100 for OGBench; mean and sample standard deviation over finished seeds. Paper: \
@@ -480,7 +477,7 @@ fn write_tables(report: &Report, out: &Path) -> anyhow::Result<()> {
         }
     }
     nspg_agents::checkpoint::write_atomic(&out.join("report.md"), md.as_bytes())?;
-    nspg_agents::checkpoint::write_atomic(&out.join("report.csv"), csv.as_bytes())?;
+    nspg_agents::checkpoint::write_atomic(&out.join("report.csv"), csv.csv().as_bytes())?;
     Ok(nspg_agents::checkpoint::write_atomic(&out.join("report.json"), &serde_json::to_vec_pretty(report)?)?)
 }
 

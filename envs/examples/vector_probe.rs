@@ -3,6 +3,7 @@
 //! at all (the ceiling), interleaved over `REPS` rounds so that the machine's swings hit every
 //! variant alike; medians, and the median of each round's ratio to one thread:
 //! `cargo run --release -p nspg-envs --example vector_probe -- HalfCheetah-v5 [steps]`.
+use nspg_envs::stats::median;
 use nspg_envs::{Env, Schedule, VectorEnv};
 
 const REPS: usize = 7;
@@ -50,11 +51,6 @@ fn free_pass(halves: &mut [Vec<Box<dyn Env>>; 2], acts: &[Vec<f64>], act_dim: us
     (acts.len() * n) as f64 / t0.elapsed().as_secs_f64()
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let id = std::env::args().nth(1).unwrap_or_else(|| "HalfCheetah-v5".into());
     let steps: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(8_000);
@@ -84,8 +80,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             rates[3].push(free_pass(&mut halves, &acts, act_dim));
         }
-        let ratio = |k: usize| median(rates[k].iter().zip(&rates[0]).map(|(a, b)| a / b).collect());
-        let med: Vec<f64> = rates.iter().map(|r| median(r.clone())).collect();
+        let ratio = |k: usize| median(&rates[k].iter().zip(&rates[0]).map(|(a, b)| a / b).collect::<Vec<_>>());
+        let med: Vec<f64> = rates.iter().map(|r| median(r)).collect();
         println!(
             "| {id} | {n} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2}× | {:.2}× | {:.2}× |",
             med[0],

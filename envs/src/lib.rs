@@ -24,6 +24,7 @@ pub mod render;
 pub mod rng;
 pub mod rollout;
 pub mod space;
+pub mod stats;
 pub mod vector;
 
 pub use env::{Env, EnvSpec, Info, InfoValue, ResetOptions, State, Step, check_action};

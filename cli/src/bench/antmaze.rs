@@ -5,6 +5,8 @@ use nspg_behaviour::antmaze::{EPISODE_ROWS, generate_antmaze, generate_navigate,
 use nspg_behaviour::generate::{GenerateConfig, PlayOptions};
 use nspg_envs::{ResetOptions, Rng, make};
 
+use crate::table::Table;
+
 /// One row of `nspg bench antmaze`: an AntMaze generator's rows/s beside its env's raw steps/s.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct AntmazeBenchRow {
@@ -90,18 +92,16 @@ pub fn bench_antmaze(policy: Option<&std::path::Path>, steps: usize, repeats: us
 
 /// The markdown table of `nspg bench antmaze`.
 pub fn antmaze_bench_table(rows: &[AntmazeBenchRow]) -> String {
-    let mut s =
-        String::from("| dataset | env | env steps/s | generation rows/s | generation / env | 1M rows |\n|---|---|---|---|---|---|\n");
+    let mut t = Table::new(["dataset", "env", "env steps/s", "generation rows/s", "generation / env", "1M rows"]);
     for r in rows {
-        s.push_str(&format!(
-            "| {} | {} | {:.0} | {:.0} | {:.2} | {:.1} min |\n",
-            r.dataset,
-            r.env,
-            r.env_steps_per_s,
-            r.generate_steps_per_s,
-            r.ratio(),
-            r.minutes_per_million()
-        ));
+        t.row([
+            r.dataset.clone(),
+            r.env.clone(),
+            format!("{:.0}", r.env_steps_per_s),
+            format!("{:.0}", r.generate_steps_per_s),
+            format!("{:.2}", r.ratio()),
+            format!("{:.1} min", r.minutes_per_million()),
+        ]);
     }
-    s
+    t.markdown()
 }

@@ -1,10 +1,10 @@
 //! `nspg bench dataset`: dataset generation steps/s (random actions, collect + HDF5 write) beside
 //! Gymnasium + h5py doing the same collection and write, in the same run.
 
-use std::fmt::Write as _;
-
 use nspg_behaviour::generate::{GenerateConfig, generate};
 use serde::Serialize;
+
+use crate::table::Table;
 
 /// The Python reference of `nspg bench dataset` (Gymnasium + h5py doing the same collection).
 const PY_DATASET_SCRIPT: &str = include_str!("dataset_python.py");
@@ -79,14 +79,13 @@ pub fn bench_dataset(envs: &[(&str, &str)], steps: usize, repeats: usize, with_p
 
 /// The rows of `nspg bench dataset` as a Markdown table.
 pub fn dataset_table(rows: &[DatasetBenchRow]) -> String {
-    let mut s =
-        String::from("| env (reference) | steps | nspg steps/s | Gymnasium + h5py steps/s | nspg / Python |\n|---|---|---|---|---|\n");
+    let mut t = Table::new(["env (reference)", "steps", "nspg steps/s", "Gymnasium + h5py steps/s", "nspg / Python"]);
     for r in rows {
         let (py, ratio) = match r.python_steps_per_s {
             Some(p) => (format!("{p:.0}"), format!("{:.2}×", r.nspg_steps_per_s / p)),
             None => ("n/a".into(), "n/a".into()),
         };
-        let _ = writeln!(s, "| {} ({}) | {} | {:.0} | {py} | {ratio} |", r.env, r.reference_env, r.steps, r.nspg_steps_per_s);
+        t.row([format!("{} ({})", r.env, r.reference_env), r.steps.to_string(), format!("{:.0}", r.nspg_steps_per_s), py, ratio]);
     }
-    s
+    t.markdown()
 }

@@ -9,6 +9,8 @@ use nspg_envs::mujoco_env::{MujocoEnv, Task};
 use nspg_envs::{Env, EnvSpec, ResetOptions, Rng, State, registration};
 use serde::Serialize;
 
+use crate::table::Table;
+
 /// The Gymnasium reference measurement script (run with the project's Python).
 const GYM_SCRIPT: &str = include_str!("gym_envs.py");
 
@@ -205,23 +207,27 @@ pub fn bench_envs(ids: &[String], steps: usize, repeats: usize, with_gymnasium: 
 
 /// Formats the rows as a Markdown table.
 pub fn env_table(rows: &[EnvBenchRow]) -> String {
-    let mut s = String::from(
-        "| env | nspg steps/s | raw mj_step bound | overhead vs raw | reference steps/s (Gymnasium 1.4.0 / ogbench 1.2.2) | nspg / reference |\n|---|---|---|---|---|---|\n",
-    );
+    let mut t = Table::new([
+        "env",
+        "nspg steps/s",
+        "raw mj_step bound",
+        "overhead vs raw",
+        "reference steps/s (Gymnasium 1.4.0 / ogbench 1.2.2)",
+        "nspg / reference",
+    ]);
     for r in rows {
         let (g, ratio) = match (r.gymnasium_steps_per_s, r.speedup_vs_gymnasium()) {
             (Some(g), Some(x)) => (format!("{g:.0}"), format!("{x:.2}×")),
             _ => ("n/a".into(), "n/a".into()),
         };
-        s += &format!(
-            "| {} | {:.0} | {:.0} | {:+.1} % | {} | {} |\n",
-            r.env,
-            r.nspg_steps_per_s,
-            r.raw_steps_per_s,
-            r.overhead_percent(),
+        t.row([
+            r.env.clone(),
+            format!("{:.0}", r.nspg_steps_per_s),
+            format!("{:.0}", r.raw_steps_per_s),
+            format!("{:+.1} %", r.overhead_percent()),
             g,
-            ratio
-        );
+            ratio,
+        ]);
     }
-    s
+    t.markdown()
 }

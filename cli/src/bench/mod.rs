@@ -15,11 +15,7 @@ use load::{bench_load, measure_load};
 use play::{bench_play, play_table};
 use update::{bench_update, bench_update_visual, update_table};
 
-/// The median of `v` (sorted in place; NaN for an empty slice).
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-}
+use crate::table::Table;
 
 /// The `nspg bench` subcommands.
 #[derive(Debug, Clone, clap::Subcommand)]
@@ -204,17 +200,17 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
             Some(path) => println!("{}", serde_json::to_string(&measure_load(&path)?)?),
             None => {
                 let r = bench_load(frames, &dir)?;
-                let gb = |b: u64| b as f64 / 1e9;
-                println!("| frames | uint8 array | RSS before | peak RSS | (peak − before) / array | load s |\n|---|---|---|---|---|---|");
-                println!(
-                    "| {} | {:.2} GB | {:.2} GB | {:.2} GB | {:.3} | {:.1} |",
-                    r.frames,
+                let gb = |b: u64| format!("{:.2} GB", b as f64 / 1e9);
+                let mut t = Table::new(["frames", "uint8 array", "RSS before", "peak RSS", "(peak − before) / array", "load s"]);
+                t.row([
+                    r.frames.to_string(),
                     gb(r.frame_bytes),
                     gb(r.base_rss),
                     gb(r.peak_rss),
-                    r.ratio(),
-                    r.load_s
-                );
+                    format!("{:.3}", r.ratio()),
+                    format!("{:.1}", r.load_s),
+                ]);
+                print!("{}", t.markdown());
             }
         },
         BenchCommand::Render { env, seconds, no_reference, json } => {

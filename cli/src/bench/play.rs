@@ -3,6 +3,8 @@
 
 use serde::Serialize;
 
+use crate::table::Table;
+
 /// One row of `nspg bench play`.
 #[derive(Debug, Clone, Serialize)]
 pub struct PlayBenchRow {
@@ -67,14 +69,12 @@ pub fn bench_play(dataset: &str, episodes: usize, episode_steps: usize, with_ref
 pub fn play_table(rows: &[PlayBenchRow]) -> String {
     let env = rows.first().map_or(f64::NAN, |r| r.steps_per_s);
     let reference = rows.iter().find(|r| r.name.starts_with("ogbench")).map(|r| r.steps_per_s);
-    let mut s = String::from(
-        "| generator | threads | steps/s | env share / 0.9 (same run) | / (0.9 × replay × threads) | / ogbench |\n|---|---|---|---|---|---|\n",
-    );
+    let mut t = Table::new(["generator", "threads", "steps/s", "env share / 0.9 (same run)", "/ (0.9 × replay × threads)", "/ ogbench"]);
     for r in rows {
         let share = r.target.map_or("-".into(), |t| format!("{t:.2}"));
         let replay = if r.name.starts_with("nspg") { format!("{:.2}", r.steps_per_s / (0.9 * env * r.threads as f64)) } else { "-".into() };
         let vs = reference.filter(|_| !r.name.starts_with("ogbench")).map_or("-".into(), |x| format!("{:.2}×", r.steps_per_s / x));
-        s += &format!("| {} | {} | {:.0} | {share} | {replay} | {vs} |\n", r.name, r.threads, r.steps_per_s);
+        t.row([r.name.clone(), r.threads.to_string(), format!("{:.0}", r.steps_per_s), share, replay, vs]);
     }
-    s
+    t.markdown()
 }

@@ -6,6 +6,8 @@ use std::time::Instant;
 use nspg_envs::{Env, ResetOptions, make};
 use serde::Serialize;
 
+use crate::table::Table;
+
 const PY_RENDER_SCRIPT: &str = include_str!("render_python.py");
 
 /// One row of `nspg bench render`.
@@ -77,15 +79,13 @@ pub fn bench_render(env: &str, seconds: f64, with_python: bool) -> anyhow::Resul
 
 /// Formats the rows as a Markdown table.
 pub fn render_table(rows: &[RenderBenchRow]) -> String {
-    let mut s = String::from(
-        "| case | preset | size | nspg frames/s | Python mujoco.Renderer frames/s | nspg / Python |\n|---|---|---|---|---|---|\n",
-    );
+    let mut t = Table::new(["case", "preset", "size", "nspg frames/s", "Python mujoco.Renderer frames/s", "nspg / Python"]);
     for r in rows {
         let (p, ratio) = match r.python_fps {
             Some(p) => (format!("{p:.1}"), format!("{:.2}×", r.nspg_fps / p)),
             None => ("n/a".into(), "n/a".into()),
         };
-        s += &format!("| {} | {} | {}×{} | {:.1} | {} | {} |\n", r.case, r.preset, r.size, r.size, r.nspg_fps, p, ratio);
+        t.row([r.case.clone(), r.preset.clone(), format!("{}×{}", r.size, r.size), format!("{:.1}", r.nspg_fps), p, ratio]);
     }
-    s
+    t.markdown()
 }

@@ -7,7 +7,9 @@ use std::time::Instant;
 use nspg_envs::Rng;
 use serde::Serialize;
 
-use super::median;
+use crate::table::Table;
+
+use nspg_envs::stats::median;
 
 /// One row of the update benchmark.
 #[derive(Debug, Clone, Serialize)]
@@ -84,7 +86,7 @@ impl UpdateTimer {
                 times.push(dt);
             }
         }
-        Ok(median(&mut times))
+        Ok(median(&times))
     }
 }
 
@@ -144,7 +146,7 @@ fn compare_with_reference(
         ratios.push(t / o);
     }
     let round_speedups = ratios.clone();
-    Ok(Ok(ReferenceComparison { ours_ms: median(&mut ours), torch_ms: median(&mut theirs), speedup: median(&mut ratios), round_speedups }))
+    Ok(Ok(ReferenceComparison { ours_ms: median(&ours), torch_ms: median(&theirs), speedup: median(&ratios), round_speedups }))
 }
 
 /// ms per update of the pixel agents (NSAC N = 4 and DAC, `impala_small`, the paper's MLPs) at
@@ -206,17 +208,12 @@ pub fn bench_update(ns: &[i64], iters: usize, threads: i32, rounds: usize) -> an
 
 /// Formats the update rows as a Markdown table.
 pub fn update_table(rows: &[UpdateBenchRow]) -> String {
-    let mut s = String::from("| update | device | ms/update | / DAC |\n|---|---|---|---|\n");
+    let mut t = Table::new(["update", "device", "ms/update", "/ DAC"]);
     for r in rows {
-        s += &format!(
-            "| {} | {} | {:.2} | {} |\n",
-            r.name,
-            r.device,
-            r.ms_per_update,
-            r.ratio_to_dac.map(|x| format!("{x:.2}")).unwrap_or_else(|| "n/a".into())
-        );
+        let ratio = r.ratio_to_dac.map(|x| format!("{x:.2}")).unwrap_or_else(|| "n/a".into());
+        t.row([r.name.clone(), r.device.clone(), format!("{:.2}", r.ms_per_update), ratio]);
     }
-    s
+    t.markdown()
 }
 
 /// The same DAC update written in PyTorch (`cli/src/bench/torch_dac.py`), timed in a Python
@@ -258,13 +255,13 @@ mod tests {
         assert_eq!(calls.get(), 3);
         assert_eq!(timer.agent.step, 3 + 3 * 2);
         assert_eq!(r.round_speedups.len(), 3);
-        let mut sorted = r.round_speedups.clone();
-        assert_eq!(r.speedup, median(&mut sorted));
+        let sorted = r.round_speedups.clone();
+        assert_eq!(r.speedup, median(&sorted));
         assert!(r.speedup > 1.0 && r.ours_ms < 1000.0 && r.torch_ms == 1000.0, "{r:?}");
         // A reference that cannot run is reported, not an error of the benchmark.
         let e = compare_with_reference(&mut timer, 1, 2, || anyhow::bail!("no module named torch")).expect("rounds");
         assert!(e.expect_err("reference failed").contains("no module named torch"));
-        assert!(median(&mut []).is_nan());
-        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert!(median(&[]).is_nan());
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
     }
 }

@@ -11,6 +11,7 @@ use tch::Device;
 
 use nspg_agents::config::RunConfig;
 use nspg_agents::eval::{Episodes, run_episodes};
+use nspg_envs::stats::Divisor;
 
 /// Arguments of `nspg eval`.
 #[derive(Debug, Clone, clap::Args)]
@@ -137,11 +138,10 @@ fn has_eval_tasks(env: &mut dyn Env, id: &str) -> anyhow::Result<bool> {
     }
 }
 
-/// Population mean and standard deviation.
+/// Mean and population standard deviation over episodes (NumPy's `np.std`, as OGBench and D4RL
+/// report an evaluation).
 fn mean_std(xs: &[f64]) -> (f64, f64) {
-    let n = xs.len().max(1) as f64;
-    let mean = xs.iter().sum::<f64>() / n;
-    (mean, (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt())
+    nspg_envs::stats::mean_std(xs, Divisor::Population)
 }
 
 /// The whole `nspg eval`: loads the policy, runs the episodes on the native vector env, and

@@ -126,16 +126,6 @@ pub enum CameraSpec {
     Named(String),
 }
 
-/// numpy's median of a column (mean of the two middle values for an even count).
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
-}
-
 impl CameraSpec {
     /// Checks ids and names against `model`.
     pub fn validate(&self, model: &MjModel) -> Result<(), RenderError> {
@@ -168,7 +158,8 @@ impl CameraSpec {
         let mut cam = MjvCamera { type_: MjtCamera::mjCAMERA_FREE as i32, fixedcamid: -1, ..MjvCamera::default() };
         let xpos = data.geom_xpos();
         for i in 0..3 {
-            cam.lookat[i] = median(xpos.iter().map(|p| p[i]).collect());
+            // numpy's median of a column (the tracked bodies: never none).
+            cam.lookat[i] = crate::stats::median(&xpos.iter().map(|p| p[i]).collect::<Vec<_>>());
         }
         cam.distance = data.model().stat().extent;
         match self {
