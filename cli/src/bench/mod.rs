@@ -1,6 +1,7 @@
 //! `nspg bench`: each benchmark measures nspg beside its reference in the same run and prints
 //! ratios; one module per benchmark, with the Python reference scripts beside the modules that
-//! run them, and the shared pieces here.
+//! run them. The shared harness: [`interleaved`] rounds with medians and the per-round ratio,
+//! `nspg_envs::stats` for the statistics and [`crate::table::Table`] for the tables.
 
 pub mod antmaze;
 pub mod dataset;
@@ -16,6 +17,41 @@ use play::{bench_play, play_table};
 use update::{bench_update, bench_update_visual, update_table};
 
 use crate::table::Table;
+
+/// What [`interleaved`] rounds measured: medians over the rounds and each round's ratio.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Rounds {
+    /// The median of nspg's measurements.
+    pub ours: f64,
+    /// The median of the reference's measurements.
+    pub reference: f64,
+    /// reference / ours in each round.
+    pub ratios: Vec<f64>,
+    /// The median of `ratios`.
+    pub ratio: f64,
+}
+
+/// Measures nspg (`ours`) and then its reference in each of `rounds` rounds (at least one), so
+/// that a shared machine's swings hit both alike; the ratio of a round is reference / ours (for
+/// times, the speed-up). A reference that cannot run is reported as `Err(why)`, not as an error of
+/// the benchmark; an error of `ours` is one.
+pub fn interleaved(
+    rounds: usize,
+    mut ours: impl FnMut() -> anyhow::Result<f64>,
+    mut reference: impl FnMut() -> anyhow::Result<f64>,
+) -> anyhow::Result<Result<Rounds, String>> {
+    let (mut o, mut r) = (Vec::new(), Vec::new());
+    for _ in 0..rounds.max(1) {
+        o.push(ours()?);
+        match reference() {
+            Ok(x) => r.push(x),
+            Err(e) => return Ok(Err(format!("{e:#}"))),
+        }
+    }
+    let ratios: Vec<f64> = o.iter().zip(&r).map(|(a, b)| b / a).collect();
+    let ratio = nspg_envs::stats::median(&ratios);
+    Ok(Ok(Rounds { ours: nspg_envs::stats::median(&o), reference: nspg_envs::stats::median(&r), ratios, ratio }))
+}
 
 /// The `nspg bench` subcommands.
 #[derive(Debug, Clone, clap::Subcommand)]

@@ -11,6 +11,8 @@ use crate::table::Table;
 
 use nspg_envs::stats::median;
 
+use super::interleaved;
+
 /// One row of the update benchmark.
 #[derive(Debug, Clone, Serialize)]
 pub struct UpdateBenchRow {
@@ -134,19 +136,13 @@ fn compare_with_reference(
     rounds: usize,
     reference: impl Fn() -> anyhow::Result<f64>,
 ) -> anyhow::Result<Result<ReferenceComparison, String>> {
-    let (mut ours, mut theirs, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
-    for _ in 0..rounds.max(1) {
-        let o = timer.time(3, iters)?;
-        let t = match reference() {
-            Ok(t) => t,
-            Err(e) => return Ok(Err(format!("{e:#}"))),
-        };
-        ours.push(o);
-        theirs.push(t);
-        ratios.push(t / o);
-    }
-    let round_speedups = ratios.clone();
-    Ok(Ok(ReferenceComparison { ours_ms: median(&ours), torch_ms: median(&theirs), speedup: median(&ratios), round_speedups }))
+    // Times: the reference's ms over ours is the speed-up.
+    Ok(interleaved(rounds, || timer.time(3, iters), reference)?.map(|r| ReferenceComparison {
+        ours_ms: r.ours,
+        torch_ms: r.reference,
+        speedup: r.ratio,
+        round_speedups: r.ratios,
+    }))
 }
 
 /// ms per update of the pixel agents (NSAC N = 4 and DAC, `impala_small`, the paper's MLPs) at
