@@ -28,7 +28,9 @@ pub struct TrainConfig {
     pub eval_every: i64,
     /// Episodes per evaluation (0 = no evaluation).
     pub eval_episodes: usize,
-    /// The final score is the mean of the evaluations in the last this-many steps.
+    /// The final score is the mean of the evaluations at steps in (steps − final_window, steps]
+    /// (the paper: the last 50k of 2M steps with an evaluation every 10k, so five of them); a
+    /// window that holds fewer than three is a warning ([`RunConfig::warnings`]).
     pub final_window: i64,
     /// Log metrics every this many steps.
     pub log_every: i64,
@@ -213,6 +215,37 @@ impl RunConfig {
         }
         validate_agent(a)
     }
+
+    /// How many evaluations the final score averages: those at multiples of `train.eval_every`
+    /// and at the last step inside the final window (0 without evaluation).
+    pub fn final_evaluations(&self) -> i64 {
+        let t = &self.train;
+        if t.eval_episodes == 0 || t.final_window <= 0 {
+            return 0;
+        }
+        let start = t.steps - t.final_window;
+        let every = if t.eval_every > 0 { t.steps / t.eval_every - start.max(0) / t.eval_every } else { 0 };
+        let last = i64::from(t.eval_every <= 0 || t.steps % t.eval_every != 0);
+        every + last
+    }
+
+    /// What is legal but likely a mistake, one line each: a final window that averages fewer than
+    /// three evaluations (the final score then rests on one or two).
+    pub fn warnings(&self) -> Vec<String> {
+        let (t, n) = (&self.train, self.final_evaluations());
+        let mut out = Vec::new();
+        if t.eval_episodes > 0 && n < 3 {
+            out.push(format!(
+                "the final score averages {n} evaluation{} only: train.final_window = {} with train.eval_every = {} over {} steps \
+                 (the paper averages five: the last 50k steps, an evaluation every 10k)",
+                if n == 1 { "" } else { "s" },
+                t.final_window,
+                t.eval_every,
+                t.steps
+            ));
+        }
+        out
+    }
 }
 
 fn at_least(field: &str, v: i64, min: i64) -> crate::Result<()> {
@@ -250,7 +283,17 @@ pub fn validate_agent(a: &AgentConfig) -> crate::Result<()> {
     at_least("agent.actor_ema_every", a.actor_ema_every, 1)?;
     at_least("agent.actor_ema_start", a.actor_ema_start, 0)?;
     at_least("agent.lr_decay_steps", a.lr_decay_steps, 0)?;
-    at_least("agent.nsac.mc_samples", a.nsac.mc_samples, 1)?;
+    if a.algo == crate::algo::agent::Algo::Nsac {
+        // One draw has advantage 0 against its own mean: NSAC would silently train as BC.
+        crate::ensure!(
+            a.nsac.mc_samples >= 2,
+            "agent.nsac.mc_samples = {}: NSAC needs at least 2 draws (with one, every advantage Q(s,a_i) − mean_j Q(s,a_j) is 0 and the \
+             guidance vanishes)",
+            a.nsac.mc_samples
+        );
+    } else {
+        at_least("agent.nsac.mc_samples", a.nsac.mc_samples, 1)?;
+    }
     in_unit("agent.gamma", a.gamma, false)?;
     in_unit("agent.tau", a.tau, true)?;
     for (field, v) in [

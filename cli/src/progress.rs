@@ -61,6 +61,7 @@ impl TrainBar {
     pub fn update(&self, p: nspg_agents::train::Progress) {
         use nspg_agents::train::Progress;
         match p {
+            Progress::Warning(w) => self.bar.suspend(|| eprintln!("warning: {w}")),
             Progress::Start { step, steps } => {
                 if !self.quiet {
                     self.bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());

@@ -11,9 +11,9 @@
 //! implemented and tested to agree). The actor loss is then η‖ε̂ − ε‖² + λ·sqrt(1 − ᾱ_k)·ĝᵀε̂
 //! (per-element means), see `agent.rs`.
 //!
-//! The paper's reverse chain adds no noise at its last step (the DDPM posterior variance is 0 at
-//! t = 1), so from k = 1 all N draws coincide, every A_i = 0 and ĝ = 0, although p̃_1(a | x_1) is
-//! no point mass. [`McLastStep::Beta`] adds σ² = β_1 noise at t = 1 in these Monte-Carlo passes
+//! The reverse chain is DDPM's sampler with σ_t² = β_t and no noise at its last step (t = 1), so
+//! from k = 1 all N draws coincide, every A_i = 0 and ĝ = 0, although p̃_1(a | x_1) is no point
+//! mass. [`McLastStep::Beta`] adds σ² = β_1 noise at t = 1 in these Monte-Carlo passes
 //! only (targets and evaluation keep the plain chain); the default stays the paper's.
 
 use tch::Tensor;

@@ -118,9 +118,9 @@ pub struct ReverseOptions {
     pub clip: bool,
     /// Scale of the injected noise (1 = DDPM, 0 = its mean path).
     pub temperature: f64,
-    /// DDPM only: also add noise at t = 1, with σ² = β_1 (DDPM's other variance choice; the plain
-    /// chain uses the posterior variance, which is 0 there, so x_0 = x̂0). With `clip` the result
-    /// is clipped to [-1, 1]. Meant for NSAC's Monte-Carlo passes only.
+    /// DDPM only: also add noise at t = 1, with σ² = β_1. The plain chain is DDPM's sampler with
+    /// σ_t² = β_t for t > 1 and no noise at t = 1, so its last step returns the posterior mean.
+    /// With `clip` the result is clipped to [-1, 1]. Meant for NSAC's Monte-Carlo passes only.
     pub last_step_noise: bool,
 }
 

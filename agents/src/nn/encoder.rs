@@ -1,10 +1,10 @@
 //! Observation encoders: `none` (state vectors pass through) and FQL's `impala_small` for
 //! 64×64 pixel observations (agents.md §2.4): uint8 NHWC in, a 512-feature embedding out.
 //!
-//! `impala_small`: x/255 → three stacks of [conv 3×3 (C), max-pool 3/2 SAME, one residual
-//! block y = conv(relu(conv(relu(x)))), x + y] with C = 16, 32, 32 → relu → flatten (in NHWC
-//! order, as Flax) → Dense 512 → GELU (tanh). Xavier-uniform kernels, zero biases, no norm or
-//! dropout.
+//! `impala_small`: x/255 → three stacks of [conv 3×3 (C), max-pool 3/2 with Flax's `'SAME'`
+//! padding ([`same_max_pool`]), one residual block y = conv(relu(conv(relu(x)))), x + y] with
+//! C = 16, 32, 32 → relu → flatten (in NHWC order, as Flax) → Dense 512 → GELU (tanh).
+//! Xavier-uniform kernels, zero biases, no norm or dropout.
 
 use std::cell::Cell;
 
@@ -49,9 +49,33 @@ struct Stack {
     blocks: Vec<(Conv3, Conv3)>,
 }
 
+/// The low and high padding of Flax's `'SAME'` on an axis of `n` for window 3, stride 2: the
+/// output has ⌈n / 2⌉ entries, the total padding is max((out − 1)·2 + 3 − n, 0), the low side
+/// gets total / 2 (so a 64-wide map's windows start at 0, 2, …, 62).
+fn same_padding(n: i64) -> (i64, i64) {
+    let out = (n + 1) / 2;
+    let total = ((out - 1) * 2 + 3 - n).max(0);
+    (total / 2, total - total / 2)
+}
+
+/// Flax's `max_pool(window_shape=(3, 3), strides=(2, 2), padding='SAME')` on NCHW maps (FQL's
+/// encoder), with −∞ padding, without a padded copy where libtorch's pooling can express it.
+pub fn same_max_pool(x: &Tensor) -> Tensor {
+    let size = x.size();
+    let (h, w) = (size[size.len() - 2], size[size.len() - 1]);
+    let ((h0, h1), (w0, w1)) = (same_padding(h), same_padding(w));
+    match ((h0, h1), (w0, w1)) {
+        // Even sizes: one on the high side, a window libtorch's ceil mode keeps.
+        ((0, 1), (0, 1)) => x.max_pool2d([3, 3], [2, 2], [0, 0], [1, 1], true),
+        // Odd sizes: one on each side, libtorch's own (−∞) padding.
+        ((1, 1), (1, 1)) => x.max_pool2d([3, 3], [2, 2], [1, 1], [1, 1], false),
+        _ => x.pad([w0, w1, h0, h1], "constant", f64::NEG_INFINITY).max_pool2d([3, 3], [2, 2], [0, 0], [1, 1], false),
+    }
+}
+
 impl Stack {
     fn forward(&self, x: &Tensor) -> Tensor {
-        let mut h = self.conv.forward(x).max_pool2d([3, 3], [2, 2], [1, 1], [1, 1], false);
+        let mut h = same_max_pool(&self.conv.forward(x));
         for (c0, c1) in &self.blocks {
             let y = c1.forward(&c0.forward(&h.relu()).relu());
             h += y;
@@ -71,7 +95,7 @@ pub struct ImpalaEncoder {
     calls: Cell<usize>,
 }
 
-/// Spatial size after a SAME max-pool of stride 2.
+/// Spatial size after Flax's SAME max-pool of stride 2 (⌈n / 2⌉).
 fn halve(n: i64) -> i64 {
     (n + 1) / 2
 }
@@ -170,6 +194,47 @@ impl Encoder {
 
 #[cfg(test)]
 mod tests {
+    /// Flax's SAME max-pool, written out: window 3, stride 2, the padding of [`same_padding`]
+    /// filled with −∞, on one (H, W) map.
+    fn reference_pool(x: &[f32], h: usize, w: usize) -> Vec<f32> {
+        let (ph, pw) = (same_padding(h as i64).0 as isize, same_padding(w as i64).0 as isize);
+        let (oh, ow) = (h.div_ceil(2), w.div_ceil(2));
+        let mut out = vec![f32::NEG_INFINITY; oh * ow];
+        for i in 0..oh {
+            for j in 0..ow {
+                for di in 0..3isize {
+                    for dj in 0..3isize {
+                        let (r, c) = (2 * i as isize + di - ph, 2 * j as isize + dj - pw);
+                        if r >= 0 && c >= 0 && (r as usize) < h && (c as usize) < w {
+                            out[i * ow + j] = out[i * ow + j].max(x[r as usize * w + c as usize]);
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn max_pool_pads_as_flaxs_same() {
+        assert_eq!(same_padding(64), (0, 1));
+        assert_eq!(same_padding(63), (1, 1));
+        assert_eq!(same_padding(1), (1, 1));
+        for (h, w) in [(6, 6), (5, 5), (6, 5), (7, 4), (64, 64), (1, 2)] {
+            let v: Vec<f32> = (0..h * w).map(|k| ((k * 7919) % 97) as f32 - 40.0).collect();
+            let x = Tensor::from_slice(&v).view([1, 1, h as i64, w as i64]);
+            let got = Vec::<f32>::try_from(same_max_pool(&x).view([-1])).expect("f32");
+            assert_eq!(got, reference_pool(&v, h, w), "{h}×{w}");
+        }
+        // On a 64-wide map the windows start at 0, 2, …: a maximum at column 2 reaches outputs 0
+        // and 1 (libtorch's symmetric padding 1 started them at −1 and missed it in output 0).
+        let mut v = vec![0.0f32; 64 * 64];
+        v[2] = 9.0;
+        let x = Tensor::from_slice(&v).view([1, 1, 64, 64]);
+        let out = Vec::<f32>::try_from(same_max_pool(&x).view([-1])).expect("f32");
+        assert_eq!((out[0], out[1], out[2]), (9.0, 9.0, 0.0));
+    }
+
     use super::*;
     use tch::Device;
     use tch::nn::VarStore;

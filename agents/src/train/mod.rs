@@ -98,6 +98,8 @@ pub struct TrainOptions {
 /// What [`train`] tells its caller as it goes (a progress bar, a log).
 #[derive(Debug)]
 pub enum Progress<'a> {
+    /// A legal setting that is likely a mistake ([`RunConfig::warnings`]), before the loop.
+    Warning(String),
     /// The loop starts at `step` of `steps` (0 for a new run).
     Start {
         /// The first step to do, minus one.
@@ -178,6 +180,9 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
             &serde_json::json!({"event": "start", "reward_factor": reward_factor,
             "device": format!("{device:?}"), "transitions": batches.len()}),
         )?;
+    }
+    for w in cfg.warnings() {
+        progress(Progress::Warning(w));
     }
     progress(Progress::Start { step: agent.step, steps: t.steps });
     let heartbeat = Heartbeat::start(dir.path(), agent.step);

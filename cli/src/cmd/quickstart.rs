@@ -84,7 +84,8 @@ pub fn quick_nsac_config(dataset: &Path, task: &str, q: &QuickstartConfig) -> an
         "train.batch_size=256".into(),
         format!("train.eval_every={}", (q.train_steps / 3).max(1)),
         format!("train.eval_episodes={}", q.eval_episodes),
-        format!("train.final_window={}", (q.train_steps / 3).max(1)),
+        // The final score averages all three evaluations.
+        format!("train.final_window={}", q.train_steps.max(1)),
         "train.log_every=100".into(),
         format!("train.checkpoint_every={}", q.train_steps.max(1)),
         "train.reward_tune=\"iql_locomotion\"".into(),
