@@ -1,6 +1,7 @@
 """Smoke test of an installed nspg wheel in a fresh virtualenv (ci/wheel.sh): import, make, step,
-render headless, the native vector env, datasets (HDF5 and npz written and read), and the
-libmujoco the extension loaded is the mujoco wheel's."""
+render headless, OGBench's manipulation envs (state and visual) from the assets the wheel
+carries, the native vector env, datasets (HDF5 and npz written and read), and the libmujoco the
+extension loaded is the mujoco wheel's."""
 
 import os
 import tempfile
@@ -22,6 +23,18 @@ assert frame.shape == (64, 64, 3) and frame.dtype == np.uint8 and frame.any()
 # MujocoEnv's surface works without gymnasium[mujoco] too (the base is then gymnasium.Env).
 u = env.unwrapped
 assert u.data.qpos.shape == (6,) and u.get_body_com("torso").shape == (3,) and u.state_vector().shape == (12,)
+# OGBench manipulation from the wheel's own assets: no source tree, no $NSPG_OGBENCH_ASSETS.
+assert "NSPG_OGBENCH_ASSETS" not in os.environ
+assert os.path.isfile(os.path.join(os.path.dirname(nspg.__file__), "ogbench_assets", "universal_robots_ur5e", "LICENSE"))
+cube = gym.make("nspg/cube-single-singletask-task2-v0")
+o, _ = cube.reset(seed=0)
+for _ in range(5):
+    o, r, *_ = cube.step(cube.action_space.sample())
+assert o.shape == (28,) and np.isfinite(o).all() and r <= 0
+visual = gym.make("nspg/visual-puzzle-3x3-v0", render_quality="fast")
+o, _ = visual.reset(seed=0)
+o, *_ = visual.step(visual.action_space.sample())
+assert o.shape == (64, 64, 3) and o.dtype == np.uint8 and o.any()
 envs = gym.make_vec("nspg/HalfCheetah-v5", num_envs=4, num_threads=2)
 o, _ = envs.reset(seed=1)
 for _ in range(10):

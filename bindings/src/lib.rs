@@ -49,6 +49,20 @@ fn normalized_score(env_id: &str, episode_return: f64) -> PyResult<Option<f64>> 
     nspg_envs::normalized_score(env_id, episode_return).map_err(env_err)
 }
 
+/// Tells the envs where the package ships OGBench's robot and button assets (`nspg/__init__.py`
+/// calls it at import with `nspg/ogbench_assets` when the wheel carries them);
+/// `$NSPG_OGBENCH_ASSETS` still wins.
+#[pyfunction]
+fn set_ogbench_assets(path: std::path::PathBuf) -> PyResult<()> {
+    if !path.is_dir() {
+        return Err(PyValueError::new_err(format!("{}: not a folder", path.display())));
+    }
+    nspg_envs::manipulation::scene::set_packaged_assets(path);
+    Ok(())
+}
+
+/// Panics with `message` (with the GIL released when `released`): the test that a Rust panic
+/// anywhere under a call surfaces as Python's `PanicException` and leaves the interpreter running.
 #[pyfunction]
 #[pyo3(signature = (message, released=false))]
 fn _panic_for_tests(py: Python<'_>, message: &str, released: bool) {
@@ -68,6 +82,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ids, m)?)?;
     m.add_function(wrap_pyfunction!(registration, m)?)?;
     m.add_function(wrap_pyfunction!(normalized_score, m)?)?;
+    m.add_function(wrap_pyfunction!(set_ogbench_assets, m)?)?;
     m.add_function(wrap_pyfunction!(read_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(qlearning_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(qlearning_arrays, m)?)?;

@@ -76,6 +76,7 @@ CASES = [
     ("corrupt HDF5", lambda t: nspg.datasets.load(write(t, "bad.hdf5", b"\x89HDF\r\n\x1a\nbroken")), ValueError, "bad.hdf5"),
     ("HDF5 file without datasets", lambda t: nspg.datasets.load(empty_hdf5(t)), ValueError, r"empty\.hdf5: not a dataset in D4RL's layout: missing observations, actions, rewards, terminals \(file has: no arrays\)"),
     ("npz of other arrays", lambda t: nspg.datasets.qlearning_dataset(npz(t, "other.npz", x=np.zeros(3))), ValueError, "other.npz: not a dataset in OGBench's layout: missing observations, actions, terminals"),
+    ("asset folder that is not one", lambda t: nspg._core.set_ogbench_assets(str(t / "none")), ValueError, "none: not a folder"),
     ("unknown dataset format", lambda t: nspg.datasets.info(write(t, "x.npz", b""), format="csv"), ValueError, "csv"),
     ("missing OGBench file", lambda t: nspg.ogbench.make_env_and_datasets("cube-single-play-v0", dataset_dir=str(t)), FileNotFoundError, "cube-single-play-v0"),
 ]

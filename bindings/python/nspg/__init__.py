@@ -11,15 +11,23 @@ Importing the package registers every env of the Rust registry under the namespa
 
 from __future__ import annotations
 
+import os
+
 import gymnasium
 
-from nspg import datasets
+from nspg import _core, datasets
 from nspg._core import RenderUnavailableError, __version__, ids, normalized_score, registration
 from nspg._util import register
 from nspg.envs import NspgEnv
 from nspg.vector import NspgVectorEnv
 
 NAMESPACE = "nspg"
+
+# The wheel carries OGBench's robot and button assets (with their licenses) here; a build from the
+# source tree finds them in its .deps folder instead. $NSPG_OGBENCH_ASSETS overrides both.
+_ASSETS = os.path.join(os.path.dirname(__file__), "ogbench_assets")
+if os.path.isdir(_ASSETS):
+    _core.set_ogbench_assets(_ASSETS)
 
 __all__ = [
     "NAMESPACE",

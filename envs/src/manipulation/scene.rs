@@ -29,6 +29,25 @@ pub const ASSETS_RELATIVE: &str = ".deps/ogbench-assets";
 /// `metaworld/button/`).
 pub const ASSETS_ENV: &str = "NSPG_OGBENCH_ASSETS";
 
+/// The asset folder a package ships (the Python wheel's `nspg/ogbench_assets/`), set once by
+/// [`set_packaged_assets`].
+static PACKAGED_ASSETS: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+
+/// Tells the envs where a package ships the assets (the Python package calls it at import with
+/// its own folder); the first call wins. [`ASSETS_ENV`] still overrides it.
+pub fn set_packaged_assets(dir: PathBuf) {
+    let _ = PACKAGED_ASSETS.set(dir);
+}
+
+/// The workspace's `.deps/ogbench-assets` for builds from this source tree; none in a build for
+/// other machines (`NSPG_WHEEL` set at build time), which bakes no path of the build machine in.
+fn build_tree_assets() -> Option<PathBuf> {
+    #[cfg(not(nspg_wheel))]
+    return Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(ASSETS_RELATIVE));
+    #[cfg(nspg_wheel)]
+    return None;
+}
+
 /// The object layout of a scene.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum Objects {
@@ -65,12 +84,23 @@ impl Objects {
     }
 }
 
-/// The asset folder: `$NSPG_OGBENCH_ASSETS`, else `.deps/ogbench-assets` of this workspace;
-/// an error that says to run `ci/setup.sh` when the arm or gripper model is missing.
+/// The asset folder: `$NSPG_OGBENCH_ASSETS`, else the one a package ships
+/// ([`set_packaged_assets`]), else `.deps/ogbench-assets` of this source tree; an error that
+/// says where to find them when the arm, gripper or button model is missing.
 pub fn assets_dir() -> Result<PathBuf> {
-    let dir = match std::env::var_os(ASSETS_ENV) {
-        Some(d) => PathBuf::from(d),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(ASSETS_RELATIVE),
+    let dir = match (std::env::var_os(ASSETS_ENV), PACKAGED_ASSETS.get(), build_tree_assets()) {
+        (Some(d), _, _) => PathBuf::from(d),
+        (None, Some(p), _) => p.clone(),
+        (None, None, Some(b)) => b,
+        (None, None, None) => {
+            return Err(EnvError::ModelLoad {
+                source_name: "the OGBench assets".into(),
+                message: format!(
+                    "this build ships none (the Python wheel carries them in nspg/ogbench_assets); point {ASSETS_ENV} at a folder \
+                     with universal_robots_ur5e/, robotiq_2f85/ and metaworld/button/ (ci/setup.sh extracts them from the ogbench==1.2.2 wheel)"
+                ),
+            });
+        }
     };
     check_assets(&dir)?;
     Ok(dir)
