@@ -10,6 +10,7 @@ pub mod load;
 pub mod play;
 pub mod render;
 pub mod update;
+pub mod vector;
 
 use envs::{MIN_BENCH_STEPS, bench_envs, env_table};
 use load::{bench_load, measure_load};
@@ -156,6 +157,23 @@ pub enum BenchCommand {
         #[arg(long)]
         no_reference: bool,
     },
+    /// The native vector env's steps/s from Rust at N = 2, 8, 32: one thread, two threads with
+    /// each schedule, and two free threads stepping half the envs each (the machine's ceiling),
+    /// in interleaved rounds.
+    Vector {
+        /// The env id.
+        #[arg(long, default_value = "HalfCheetah-v5")]
+        env: String,
+        /// Env steps per measurement.
+        #[arg(long, default_value_t = 8000)]
+        steps: usize,
+        /// Interleaved rounds (medians over them).
+        #[arg(long, default_value_t = 7)]
+        rounds: usize,
+        /// Also write the rows as JSON here.
+        #[arg(long)]
+        json: Option<std::path::PathBuf>,
+    },
     /// Render frames/s (64×64, 256×256; reference and fast presets) beside Python's mujoco.Renderer.
     Render {
         /// The env for the single-env rows.
@@ -249,6 +267,13 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
                 print!("{}", t.markdown());
             }
         },
+        BenchCommand::Vector { env, steps, rounds, json } => {
+            let rows = vector::bench_vector(&env, steps, rounds)?;
+            print!("{}", vector::vector_table(&rows));
+            if let Some(path) = json {
+                crate::cmd::write_json(&path, &rows)?;
+            }
+        }
         BenchCommand::Render { env, seconds, no_reference, json } => {
             let rows = render::bench_render(&env, seconds, !no_reference)?;
             print!("{}", render::render_table(&rows));
