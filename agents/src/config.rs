@@ -113,9 +113,33 @@ presets! {
     "nsac" / "antmaze-large-play-v0", "nsac" / "antmaze-large-diverse-v0",
     "nsac" / "visual-cube-single-singletask-task1-v0", "nsac" / "visual-cube-double-singletask-task1-v0",
     "nsac" / "visual-puzzle-3x3-singletask-task1-v0", "nsac" / "visual-puzzle-4x4-singletask-task1-v0",
+    "nsac" / "cube-single-singletask", "nsac" / "cube-double-singletask",
+    "nsac" / "puzzle-3x3-singletask", "nsac" / "puzzle-4x4-singletask",
+    "nsac" / "antmaze-medium-singletask", "nsac" / "antmaze-large-singletask",
     "dac" / "halfcheetah-medium-v2", "dac" / "hopper-medium-v2", "dac" / "walker2d-medium-v2",
     "dac" / "halfcheetah-medium-replay-v2", "dac" / "hopper-medium-replay-v2", "dac" / "walker2d-medium-replay-v2",
     "dac" / "halfcheetah-medium-expert-v2", "dac" / "hopper-medium-expert-v2", "dac" / "walker2d-medium-expert-v2",
+    "dac" / "cube-single-singletask", "dac" / "cube-double-singletask",
+    "dac" / "puzzle-3x3-singletask", "dac" / "puzzle-4x4-singletask",
+    "dac" / "antmaze-medium-singletask", "dac" / "antmaze-large-singletask",
+}
+
+/// The preset a task reads, with its name: the task's own file, else its family's. Every task of
+/// an OGBench family shares the paper's one row: `visual-cube-single-singletask-task3-v0` reads
+/// `visual-cube-single-singletask-task1-v0`, the state `cube-single-singletask{,-taskN}-v0` ids
+/// read `cube-single-singletask` (the visual row carried over), OGBench's
+/// `antmaze-large-singletask{,-taskN}-v0` read `antmaze-large-singletask` (D4RL's `-play` row).
+pub fn preset_for(algo: Algo, task: &str) -> Option<(String, &'static str)> {
+    if let Some(p) = preset(algo, task) {
+        return Some((task.to_string(), p));
+    }
+    let (head, tail) = task.split_once("-singletask")?;
+    let task_part = tail.strip_suffix("-v0")?;
+    if !(task_part.is_empty() || task_part.strip_prefix("-task").is_some_and(|t| t.parse::<u8>().is_ok())) {
+        return None;
+    }
+    let family = if head.starts_with("visual-") { format!("{head}-singletask-task1-v0") } else { format!("{head}-singletask") };
+    preset(algo, &family).map(|p| (family, p))
 }
 
 /// Sets `path` (dotted, e.g. `agent.lambda`) in a TOML document to `value` (a TOML literal, or a
@@ -172,8 +196,8 @@ pub fn resolve_config(algo: Algo, task: &str, file: Option<&Path>, overrides: &[
     let task = task.as_str();
     let mut doc = toml::Value::try_from(RunConfig::default())?;
     let mut layers: Vec<(String, String)> = Vec::new();
-    if let Some(p) = preset(algo, task) {
-        layers.push((format!("preset {algo:?}/{task}"), p.to_string()));
+    if let Some((name, p)) = preset_for(algo, task) {
+        layers.push((format!("preset {}/{name}", algo.name()), p.to_string()));
     }
     if let Some(f) = file {
         layers.push((f.display().to_string(), fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?));

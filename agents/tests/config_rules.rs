@@ -64,3 +64,42 @@ fn the_visual_presets_follow_the_papers_protocol() {
         assert!(cfg.warnings().is_empty(), "{task}: {:?}", cfg.warnings());
     }
 }
+
+#[test]
+fn every_task_of_an_ogbench_family_reads_the_familys_preset() {
+    use nspg_agents::config::preset_for;
+    let name = |task: &str| preset_for(Algo::Nsac, task).map(|(n, _)| n);
+    assert_eq!(name("visual-cube-single-singletask-task3-v0").as_deref(), Some("visual-cube-single-singletask-task1-v0"));
+    assert_eq!(name("cube-single-singletask-v0").as_deref(), Some("cube-single-singletask"));
+    assert_eq!(name("puzzle-3x3-singletask-task4-v0").as_deref(), Some("puzzle-3x3-singletask"));
+    assert_eq!(name("antmaze-large-singletask-task2-v0").as_deref(), Some("antmaze-large-singletask"));
+    assert_eq!(name("hopper-medium-v2").as_deref(), Some("hopper-medium-v2"));
+    assert_eq!(name("cube-single-v0"), None, "goal-conditioned ids have no preset");
+    assert_eq!(name("cube-single-singletask-bogus-v0"), None);
+    assert_eq!(preset_for(Algo::Dac, "cube-single-singletask-task1-v0").map(|(n, _)| n).as_deref(), Some("cube-single-singletask"));
+    assert_eq!(preset_for(Algo::Dac, "visual-cube-single-singletask-task1-v0"), None, "no DAC row for pixels");
+    let dac = with(Algo::Dac, "antmaze-large-singletask-task1-v0", &[]).expect("dac antmaze");
+    assert_eq!((dac.agent.eta, dac.agent.dac.eta_lr, dac.agent.rho, dac.agent.critic_lr), (0.1, 0.0, 1.1, 1e-3));
+    // The state rows carry the visual rows' lambda, eta, rho over, without the pixel settings.
+    for (state, visual) in [
+        ("cube-single-singletask-task2-v0", "visual-cube-single-singletask-task2-v0"),
+        ("cube-double-singletask-task2-v0", "visual-cube-double-singletask-task2-v0"),
+        ("puzzle-3x3-singletask-task4-v0", "visual-puzzle-3x3-singletask-task4-v0"),
+        ("puzzle-4x4-singletask-task4-v0", "visual-puzzle-4x4-singletask-task4-v0"),
+    ] {
+        let (s, v) = (with(Algo::Nsac, state, &[]).expect(state), with(Algo::Nsac, visual, &[]).expect(visual));
+        assert_eq!((s.agent.lambda, s.agent.eta, s.agent.rho), (v.agent.lambda, v.agent.eta, v.agent.rho), "{state}");
+        assert_eq!(s.agent.encoder, nspg_agents::nn::encoder::EncoderKind::None, "{state}");
+        assert_eq!((s.train.frame_stack, s.train.reward_tune), (1, nspg_agents::data::RewardTune::None), "{state}");
+        assert!(s.warnings().is_empty(), "{state}");
+    }
+    // OGBench AntMaze carries D4RL's -play rows, without D4RL's reward rescaling.
+    let og = with(Algo::Nsac, "antmaze-medium-singletask-task1-v0", &[]).expect("og antmaze");
+    let d4rl = with(Algo::Nsac, "antmaze-medium-play-v0", &[]).expect("d4rl antmaze");
+    assert_eq!((og.agent.lambda, og.agent.eta, og.agent.rho), (d4rl.agent.lambda, d4rl.agent.eta, d4rl.agent.rho));
+    assert_eq!(og.agent.target_reduction, d4rl.agent.target_reduction);
+    assert_eq!(og.train.reward_tune, nspg_agents::data::RewardTune::None);
+    // OGBench's combined dataset names resolve to the env and its family's preset.
+    let named = with(Algo::Nsac, "cube-single-play-singletask-task2-v0", &[]).expect("combined");
+    assert_eq!((named.train.task.as_str(), named.agent.lambda), ("cube-single-singletask-task2-v0", 0.3));
+}
