@@ -37,7 +37,8 @@ class Impala(torch.nn.Module):
     def forward(self, x):
         h = (x.float() / 255.0).permute(0, 3, 1, 2)
         for conv, r0, r1 in self.stacks:
-            h = torch.nn.functional.max_pool2d(conv(h), 3, 2, 1)
+            # Flax's 'SAME' on even sizes (64, 32, 16): one -inf on the high side, as nspg pools.
+            h = torch.nn.functional.max_pool2d(conv(h), 3, 2, 0, ceil_mode=True)
             h = h + r1(torch.relu(r0(torch.relu(h))))
         h = torch.relu(h).permute(0, 2, 3, 1).flatten(1)
         return torch.nn.functional.gelu(self.dense(h), approximate="tanh")
