@@ -7,7 +7,8 @@
 #   - .deps/mujoco/lib: libmujoco 3.17.0 taken from the mujoco==3.17.0 wheel, plus the
 #     libmujoco.so symlink that mujoco-rs links against;
 #   - .deps/libtorch: libtorch 2.13.0 from the PyPI torch wheel (light CPU recipe, see
-#     docs in ../shared/specs/toolchain.md), or with --cuda the full torch wheels in .venv.
+#     docs in ../shared/specs/toolchain.md), or with --cuda the full torch wheels in .venv;
+#   - .deps/mdbook/bin/mdbook: mdBook (from crates.io), which builds the book in docs/.
 # A second run only checks stamps and finishes in seconds.
 #
 # Usage: ci/setup.sh [--cuda] [--no-torch]
@@ -173,4 +174,12 @@ if [ "$TORCH" -eq 1 ]; then
   fi
 fi
 
-log "ready: .venv, $MJ_DIR$( [ "$TORCH" -eq 1 ] && echo ", $TORCH_DIR")"
+# ---------------------------------------------------------------- mdBook (the book in docs/)
+MDBOOK_VERSION=0.5.4
+MDBOOK_DIR=.deps/mdbook
+if [ "$("$MDBOOK_DIR/bin/mdbook" --version 2>/dev/null)" != "mdbook v${MDBOOK_VERSION}" ]; then
+  log "installing mdbook ${MDBOOK_VERSION} into $MDBOOK_DIR (cargo install, a few minutes once)"
+  cargo install -q --locked --root "$MDBOOK_DIR" --version "=${MDBOOK_VERSION}" mdbook
+fi
+
+log "ready: .venv, $MJ_DIR$( [ "$TORCH" -eq 1 ] && echo ", $TORCH_DIR"), $MDBOOK_DIR"

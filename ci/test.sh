@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: setup (idempotent), the Rust workspace tests, then the Python tests
 # (parity with the Gymnasium reference, driven through the nspg binary), then the Python package
-# (built and installed into .venv) and its tests.
+# (built and installed into .venv) and its tests, the wheel, and the book with its examples.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -12,6 +12,10 @@ export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 # Style gates: the project's rustfmt.toml, and clippy with every warning an error.
 cargo fmt --all -- --check
 cargo clippy --release --workspace --all-targets -- -D warnings
+# The learning library depends on no command-line, plotting or progress-bar crate.
+if cargo tree -p nspg-agents -e normal --prefix none | grep -E '^(clap|plotters|indicatif) '; then
+  echo "test.sh: nspg-agents depends on a CLI, plotting or progress-bar crate (above); they belong to nspg-cli" >&2; exit 1
+fi
 cargo build --release --workspace --bins --examples
 cargo test --release --workspace
 # `nspg sweep slurm` against a real single-node Slurm started (and stopped) by the script.
@@ -23,3 +27,8 @@ PATH="$ROOT/.venv/bin:$PATH" .venv/bin/python -m pip install -q --no-build-isola
 .venv/bin/python -m pytest -q bindings/tests
 # The Rust-free wheel, installed into a fresh virtualenv outside the repository (ci/wheel.sh).
 bash ci/wheel.sh
+# The book (docs/): it builds, and its marked examples (```sh,check / ```python,check) run
+# against the release binary and the installed package; the API docs build without warnings.
+.deps/mdbook/bin/mdbook build docs
+.venv/bin/python ci/doc_snippets.py --bin target/release --python .venv/bin/python
+RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --workspace

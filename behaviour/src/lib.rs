@@ -23,6 +23,11 @@ pub mod play;
 
 pub use nspg_agents::{Error, Result};
 
+/// The book's page on the crates' Rust API (`docs/src/rust.md`): its examples run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../../docs/src/rust.md")]
+struct BookRustApi;
+
 /// What a generator tells its caller as it goes (a progress bar).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Progress {

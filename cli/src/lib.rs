@@ -4,6 +4,10 @@
 //! Markdown/CSV table writer (`table`) and the project's Python interpreter for the references
 //! (`python`). The binary (`main.rs`) only parses.
 
+// The commands' doc comments are their `--help` text (clap), plain text read in a terminal:
+// `<task>` and `[agent]` there are not HTML or links.
+#![allow(rustdoc::invalid_html_tags, rustdoc::broken_intra_doc_links)]
+
 pub mod bench;
 pub mod cmd;
 pub mod plot;

@@ -222,7 +222,7 @@ fn parse_header(text: &[u8]) -> std::result::Result<Header, String> {
     Ok(Header { dtype, fortran_order, shape })
 }
 
-/// What an `.npy` header declares, as [`read_npy_header`] reports it.
+/// What an `.npy` header declares, as `read_npy_header` reports it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct NpyHeader {
     /// NumPy's dtype name (`float32`, `uint8`, `bool`, `int64`, ...).

@@ -246,7 +246,7 @@ pub struct DiffusionAgent {
     pub cfg: AgentConfig,
     /// Observation size (the product of `obs_shape`).
     pub obs_dim: i64,
-    /// Observation shape: [ds] for states, [H, W, C] for frames.
+    /// Observation shape: `[ds]` for states, `[H, W, C]` for frames.
     pub obs_shape: Vec<i64>,
     /// Frames stacked on the channel axis of a pixel observation (1 for states): acting in an
     /// env stacks this many of its frames (see [`crate::eval`]).
@@ -299,7 +299,7 @@ impl DiffusionAgent {
         Self::with_obs_shape(cfg, &[obs_dim], act_dim, device, seed)
     }
 
-    /// Builds the networks for observations of `obs_shape` ([ds] states or [H, W, C] frames,
+    /// Builds the networks for observations of `obs_shape` (`[ds]` states or `[H, W, C]` frames,
     /// which need `cfg.encoder`); targets start equal to the online nets.
     pub fn with_obs_shape(cfg: AgentConfig, obs_shape: &[i64], act_dim: i64, device: Device, seed: u64) -> Result<Self, AgentError> {
         if cfg.diffusion_steps == 0 || cfg.num_critics < 1 || cfg.hidden_dims.is_empty() {

@@ -14,7 +14,7 @@ pub trait Policy: std::fmt::Debug {
     fn obs_dim(&self) -> i64;
     /// The action size it produces.
     fn act_dim(&self) -> i64;
-    /// The observation shape it takes: [obs_dim] for states, [H, W, C·S] for S stacked frames.
+    /// The observation shape it takes: `[obs_dim]` for states, `[H, W, C·S]` for S stacked frames.
     fn obs_shape(&self) -> Vec<i64> {
         vec![self.obs_dim()]
     }

@@ -155,7 +155,7 @@ pub enum Encoder {
 }
 
 impl Encoder {
-    /// Builds `kind` for observations of `obs_shape` ([d] for states, [H, W, C] for pixels).
+    /// Builds `kind` for observations of `obs_shape` (`[d]` for states, `[H, W, C]` for pixels).
     pub fn new(p: &Path, kind: EncoderKind, obs_shape: &[i64]) -> Result<Self, String> {
         match (kind, obs_shape) {
             (EncoderKind::None, [_]) => Ok(Encoder::Identity),

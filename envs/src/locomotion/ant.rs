@@ -30,7 +30,7 @@ pub struct AntConfig {
     pub main_body: NameOrIndex,
     /// End the episode when unhealthy.
     pub terminate_when_unhealthy: bool,
-    /// Closed interval for the torso height qpos[2].
+    /// Closed interval for the torso height `qpos[2]`.
     pub healthy_z_range: (f64, f64),
     /// Clip range of the contact forces (observation and cost).
     pub contact_force_range: (f64, f64),

@@ -26,9 +26,9 @@ pub struct Walker2dConfig {
     pub healthy_reward: f64,
     /// End the episode when unhealthy.
     pub terminate_when_unhealthy: bool,
-    /// Open interval for the torso height qpos[1].
+    /// Open interval for the torso height `qpos[1]`.
     pub healthy_z_range: (f64, f64),
-    /// Open interval for the torso angle qpos[2].
+    /// Open interval for the torso angle `qpos[2]`.
     pub healthy_angle_range: (f64, f64),
     /// Half-width of the uniform reset noise on qpos and qvel.
     pub reset_noise_scale: f64,

@@ -2,7 +2,7 @@
 //!
 //! One EGL display per process (created once and never terminated: Mesa shares one display per
 //! process, and `eglTerminate` on env drop breaks the other envs), one GL context per render
-//! thread. [`GlContext`] is `!Send`: it is made, used and destroyed on one thread, which is how
+//! thread. `GlContext` is `!Send`: it is made, used and destroyed on one thread, which is how
 //! EGL's thread binding (`EGL_BAD_ACCESS` otherwise) is enforced by the types.
 //!
 //! Platform choice: with `MUJOCO_EGL_DEVICE_ID` set, the EGL device platform on that device (as

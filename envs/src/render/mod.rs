@@ -355,8 +355,8 @@ const FAST_MESH_RATIO: f64 = 0.02;
 
 /// The fast preset draws simplified meshes: in the rendering copy of the model (the physics
 /// model is untouched, so collisions, inertias and every simulated number stay exact), each mesh
-/// of at least [`FAST_MESH_MIN_FACES`] faces is decimated with meshoptimizer's simplifier within
-/// [`FAST_MESH_ERROR`]; the kept triangles reuse the mesh's own vertices, and each corner takes
+/// of at least `FAST_MESH_MIN_FACES` faces is decimated with meshoptimizer's simplifier within
+/// `FAST_MESH_ERROR`; the kept triangles reuse the mesh's own vertices, and each corner takes
 /// the normal and texture coordinate its vertex had in the original faces. Only `mesh_face*` and
 /// `mesh_facenum` change, which is what MuJoCo uploads to the GL context. Returns the faces
 /// (before, after).
