@@ -70,6 +70,8 @@ def main() -> int:
     args = ap.parse_args()
     root = pathlib.Path(args.docs)
     bin_dir = pathlib.Path(args.bin).resolve()
+    # The blocks run in a temporary folder: a relative interpreter path is the caller's.
+    python = str(pathlib.Path(args.python).absolute()) if os.sep in args.python else args.python
     if not (bin_dir / "nspg").is_file():
         print(f"doc_snippets: no nspg binary in {bin_dir}; build it first (cargo build --release -p nspg-cli)", file=sys.stderr)
         return 2
@@ -87,7 +89,7 @@ def main() -> int:
     failed = 0
     for md, line, lang, code in found:
         with tempfile.TemporaryDirectory(prefix="nspg-doc-") as tmp:
-            cmd = ["bash", "-euo", "pipefail", "-c", code] if lang == "sh" else [args.python, "-c", code]
+            cmd = ["bash", "-euo", "pipefail", "-c", code] if lang == "sh" else [python, "-c", code]
             t0 = time.monotonic()
             try:
                 r = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=args.timeout)
