@@ -167,8 +167,12 @@ pub fn set_override(doc: &mut toml::Value, path: &str, value: &str) -> crate::Re
 /// `visual-cube-single-play-singletask-task1-v0` → the env `visual-cube-single-singletask-task1-v0`
 /// and the dataset `visual-cube-single-play-v0` (`-play`/`-noisy`, and AntMaze's
 /// `-navigate`/`-stitch`/`-explore`, name the data, not the env).
-/// Env ids and other names give `None`.
+/// Registered env ids (D4RL's `antmaze-medium-play-v0` among them, which names an env, not OGBench
+/// data) and other names give `None`.
 pub fn split_ogbench_task(task: &str) -> Option<(String, String)> {
+    if nspg_envs::registration(task).is_ok() {
+        return None;
+    }
     let rest = task.strip_suffix("-v0")?;
     let (head, tail) = match rest.find("-singletask") {
         Some(i) => (&rest[..i], &rest[i..]),

@@ -7,16 +7,10 @@ use std::path::{Path, PathBuf};
 use nspg_agents::algo::agent::Algo;
 use nspg_agents::config::resolve_config;
 use nspg_agents::train::TrainOptions;
-use nspg_behaviour::generate::{GenerateConfig, PlayOptions, generate_play, is_play_dataset};
 
-/// The library's training loop without progress reports, its error as the binary shows it.
-fn train(
-    cfg: &nspg_agents::config::RunConfig,
-    dir: &std::path::Path,
-    opts: TrainOptions,
-) -> anyhow::Result<nspg_agents::train::RunSummary> {
-    Ok(nspg_agents::train::train(cfg, dir, opts, &mut |_| {})?)
-}
+mod common;
+use common::train;
+use nspg_behaviour::generate::{GenerateConfig, PlayOptions, generate_play, is_play_dataset};
 
 fn play(dir: &Path, name: &str, episodes: usize, steps: usize) -> PathBuf {
     let out = dir.join(format!("{name}.npz"));

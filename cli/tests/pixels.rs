@@ -9,16 +9,10 @@ use nspg_agents::algo::agent::Algo;
 use nspg_agents::config::{RunConfig, resolve_config};
 use nspg_agents::eval::policy::Policy;
 use nspg_agents::train::TrainOptions;
-use nspg_behaviour::generate::{GenerateConfig, generate};
 
-/// The library's training loop without progress reports, its error as the binary shows it.
-fn train(
-    cfg: &nspg_agents::config::RunConfig,
-    dir: &std::path::Path,
-    opts: TrainOptions,
-) -> anyhow::Result<nspg_agents::train::RunSummary> {
-    Ok(nspg_agents::train::train(cfg, dir, opts, &mut |_| {})?)
-}
+mod common;
+use common::train;
+use nspg_behaviour::generate::{GenerateConfig, generate};
 
 fn pixel_kwargs() -> serde_json::Value {
     serde_json::json!({"obs_type": "pixels", "width": 64, "height": 64, "render_quality": "fast"})

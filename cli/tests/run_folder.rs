@@ -10,14 +10,8 @@ use nspg_agents::checkpoint::load_policy;
 use nspg_agents::config::{RunConfig, resolve_config};
 use nspg_agents::train::TrainOptions;
 
-/// The library's training loop without progress reports, its error as the binary shows it.
-fn train(
-    cfg: &nspg_agents::config::RunConfig,
-    dir: &std::path::Path,
-    opts: TrainOptions,
-) -> anyhow::Result<nspg_agents::train::RunSummary> {
-    Ok(nspg_agents::train::train(cfg, dir, opts, &mut |_| {})?)
-}
+mod common;
+use common::train;
 
 static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
 

@@ -220,6 +220,11 @@ fn visual_presets_are_found_by_env_id_and_by_ogbenchs_combined_name() {
     assert_eq!(split_ogbench_task("puzzle-4x4-noisy-v0"), Some(("puzzle-4x4-v0".into(), "puzzle-4x4-noisy-v0".into())));
     assert_eq!(split_ogbench_task("cube-single-singletask-task1-v0"), None);
     assert_eq!(split_ogbench_task("hopper-medium-v2"), None);
+    // D4RL's AntMaze -play ids are envs of their own, not OGBench data of antmaze-medium-v0.
+    assert_eq!(split_ogbench_task("antmaze-medium-play-v0"), None);
+    assert_eq!(split_ogbench_task("antmaze-large-play-v2"), None);
+    let d4rl = resolve_config(Algo::Nsac, "antmaze-medium-play-v0", None, &[]).expect("d4rl antmaze");
+    assert_eq!((d4rl.train.task.as_str(), d4rl.agent.lambda, d4rl.agent.rho), ("antmaze-medium-play-v0", 1.0, 1.3));
     for (task, lambda) in [
         ("visual-cube-single-singletask-task1-v0", 0.3),
         ("visual-cube-double-play-singletask-task1-v0", 0.3),

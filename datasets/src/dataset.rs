@@ -155,15 +155,8 @@ impl Dataset {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ndarray::{ArrayD, IxDyn};
 
-    fn f32a(shape: &[usize], v: Vec<f32>) -> Array {
-        Array::F32(ArrayD::from_shape_vec(IxDyn(shape), v).expect("shape"))
-    }
-
-    fn boola(v: Vec<bool>) -> Array {
-        Array::Bool(ArrayD::from_shape_vec(IxDyn(&[v.len()]), v).expect("shape"))
-    }
+    use crate::test_arrays::{boola, f32a};
 
     #[test]
     fn layouts_and_containers_are_told_apart_once() {

@@ -165,13 +165,7 @@ mod tests {
     use super::*;
     use ndarray::{ArrayD, IxDyn};
 
-    fn f32a(shape: &[usize], v: Vec<f32>) -> Array {
-        Array::F32(ArrayD::from_shape_vec(IxDyn(shape), v).expect("shape"))
-    }
-
-    fn boola(v: Vec<bool>) -> Array {
-        Array::Bool(ArrayD::from_shape_vec(IxDyn(&[v.len()]), v).expect("shape"))
-    }
+    use crate::test_arrays::{boola, f32a};
 
     #[test]
     fn d4rl_files_report_qlearning_transitions_and_rewards() {

@@ -21,6 +21,8 @@ mod npy;
 pub mod npz;
 pub mod npz_stream;
 pub mod ogbench;
+#[cfg(test)]
+mod test_arrays;
 
 pub use atomic::write_atomic;
 pub use dataset::{Container, Dataset};
