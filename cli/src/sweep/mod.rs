@@ -382,6 +382,13 @@ dataset = "/data/h.hdf5"
         let count = |name: &str| load(&dir.join(name)).expect(name).1.cells.len();
         assert_eq!(count("cpu-hopper.toml"), 2 * 3 * 3);
         assert_eq!(count("paper-locomotion.toml"), 9 * 3 * 4);
+        // The OGBench state study: 3 tasks × NSAC, BC, DAC × 3 seeds, each at its family's preset.
+        let (_, plan) = load(&dir.join("cpu-ogbench.toml")).expect("ogbench study");
+        assert_eq!(plan.cells.len(), 3 * 3 * 3);
+        let cube = plan.cells.iter().find(|c| c.algo == "nsac" && c.task.starts_with("cube-single")).expect("an nsac cube cell");
+        let cfg = resolve_config(Algo::Nsac, &cube.task, None, &cube.overrides).expect("config");
+        assert_eq!((cfg.train.task.as_str(), cfg.agent.lambda, cfg.train.steps), ("cube-single-singletask-task2-v0", 0.3, 30_000));
+        assert_eq!(cfg.final_evaluations(), 3);
         let (_, plan) = load(&dir.join("cpu-hopper.toml")).expect("cpu");
         let cfg = resolve_config(Algo::Nsac, "hopper-medium-v2", None, &plan.cells[0].overrides).expect("config");
         assert_eq!((cfg.train.steps, cfg.agent.num_critics, cfg.agent.lambda), (15000, 5, 30.0), "the preset's lambda is kept");
