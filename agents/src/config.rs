@@ -122,6 +122,8 @@ presets! {
     "dac" / "cube-single-singletask", "dac" / "cube-double-singletask",
     "dac" / "puzzle-3x3-singletask", "dac" / "puzzle-4x4-singletask",
     "dac" / "antmaze-medium-singletask", "dac" / "antmaze-large-singletask",
+    "dac" / "antmaze-medium-play-v0", "dac" / "antmaze-medium-diverse-v0",
+    "dac" / "antmaze-large-play-v0", "dac" / "antmaze-large-diverse-v0",
 }
 
 /// The preset a task reads, with its name: the task's own file, else its family's. Every task of

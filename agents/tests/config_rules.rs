@@ -103,3 +103,20 @@ fn every_task_of_an_ogbench_family_reads_the_familys_preset() {
     let named = with(Algo::Nsac, "cube-single-play-singletask-task2-v0", &[]).expect("combined");
     assert_eq!((named.train.task.as_str(), named.agent.lambda), ("cube-single-singletask-task2-v0", 0.3));
 }
+
+#[test]
+fn dac_reads_its_runs_sh_rows_on_d4rl_antmaze() {
+    // DAC's runs.sh: eta fixed at 0.1, maxQ, rho and the critic's learning rate per maze.
+    for (task, rho, critic_lr) in [
+        ("antmaze-medium-play-v0", 1.0, 3e-4),
+        ("antmaze-medium-diverse-v0", 1.0, 3e-4),
+        ("antmaze-large-play-v0", 1.1, 1e-3),
+        ("antmaze-large-diverse-v0", 1.0, 1e-3),
+    ] {
+        assert_eq!(nspg_agents::config::preset_for(Algo::Dac, task).map(|(n, _)| n).as_deref(), Some(task));
+        let dac = with(Algo::Dac, task, &[]).expect(task);
+        assert_eq!((dac.agent.eta, dac.agent.dac.eta_lr, dac.agent.rho, dac.agent.critic_lr), (0.1, 0.0, rho, critic_lr), "{task}");
+        assert_eq!(dac.agent.target_reduction, with(Algo::Nsac, task, &[]).expect(task).agent.target_reduction, "{task}");
+        assert_eq!(dac.train.reward_tune, nspg_agents::data::RewardTune::IqlLocomotion, "{task}");
+    }
+}

@@ -23,10 +23,11 @@ fn dataset(dir: &Path) -> PathBuf {
     dir.join("hopper.hdf5")
 }
 
-/// A sweep file of tiny cells on `Hopper-v5`.
+/// A sweep file of tiny cells on `Hopper-v5` (no preset: the cells take the library's defaults).
 fn sweep_file(dir: &Path, name: &str, head: &str, steps: i64, extra: &str) -> PathBuf {
     let text = format!(
         r#"{head}
+allow_defaults = true
 [[tasks]]
 task = "Hopper-v5"
 dataset = "hopper.hdf5"

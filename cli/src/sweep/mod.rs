@@ -16,6 +16,11 @@
 //! [set]                          # the same for every cell ([set.ALGO] adds per algorithm)
 //! "train.steps" = 200000
 //! ```
+//!
+//! Planning checks every cell before anything runs and reports all the bad ones at once: an
+//! unknown or invalid override, and an NSAC or DAC cell on a task without a preset (unless the
+//! file sets `allow_defaults = true`). `nspg sweep run` and `slurm` also name every missing
+//! dataset.
 
 pub mod pool;
 pub mod slurm;
@@ -27,7 +32,12 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 
 use nspg_agents::algo::agent::Algo;
-use nspg_agents::config::resolve_config;
+use nspg_agents::config::{preset_for, resolve_config, task_env_id};
+
+/// Whether an algorithm's cells need a tuned preset (BC has no task settings to tune).
+fn needs_preset(algo: Algo) -> bool {
+    matches!(algo, Algo::Nsac | Algo::Dac)
+}
 
 /// One task of a sweep (`[[tasks]]`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -61,6 +71,11 @@ pub struct SweepFile {
     /// Overrides for every cell: `"KEY" = value`; `[set.ALGO]` adds (and wins) for that algorithm.
     #[serde(default)]
     pub set: toml::Table,
+    /// Lets NSAC and DAC cells train with the library's defaults on tasks that have no preset
+    /// (`agents/configs/ALGO/`). Default false: such a cell is a planning error, since the
+    /// defaults are nobody's tuned settings for that task.
+    #[serde(default)]
+    pub allow_defaults: bool,
 }
 
 /// The default checkpoint interval of sweep cells.
@@ -213,6 +228,7 @@ pub fn plan(file: &SweepFile) -> anyhow::Result<Plan> {
         );
     }
     let mut cells = Vec::new();
+    let mut problems: Vec<String> = Vec::new();
     for t in &file.tasks {
         let dataset = t.dataset.as_ref().with_context(|| format!("task {}: no dataset (add dataset = \"PATH\")", t.task))?;
         let dataset = std::path::absolute(dataset).with_context(|| format!("task {}: dataset path {}", t.task, dataset.display()))?;
@@ -249,7 +265,15 @@ pub fn plan(file: &SweepFile) -> anyhow::Result<Plan> {
                     let mut all = overrides.clone();
                     all.push(format!("train.seed={seed}"));
                     all.push(format!("train.dataset={}", toml::Value::String(dataset.display().to_string())));
-                    resolve_config(algo, &t.task, None, &all).with_context(|| format!("cell {name}"))?;
+                    if let Err(e) = resolve_config(algo, &t.task, None, &all) {
+                        problems.push(format!("cell {name}: {e:#}"));
+                    } else if needs_preset(algo) && !file.allow_defaults && preset_for(algo, &task_env_id(&t.task)).is_none() {
+                        problems.push(format!(
+                            "cell {name}: {a} has no preset for {} (agents/configs/{a}/); add one, or set allow_defaults = true \
+                             to train it with the library's defaults",
+                            t.task
+                        ));
+                    }
                     cells.push(Cell {
                         name,
                         algo: a.into(),
@@ -262,6 +286,9 @@ pub fn plan(file: &SweepFile) -> anyhow::Result<Plan> {
                 }
             }
         }
+    }
+    if !problems.is_empty() {
+        anyhow::bail!("{} of {} cells cannot run:\n  {}", problems.len(), cells.len(), problems.join("\n  "));
     }
     let mut by_name: BTreeMap<&str, &Cell> = BTreeMap::new();
     for c in &cells {
@@ -374,6 +401,20 @@ dataset = "/data/h.hdf5"
         let unknown: Result<SweepFile, _> = toml::from_str(&format!("{BASE}seed = 3\n"));
         assert!(unknown.expect_err("unknown").to_string().contains("seed"));
         assert!(err(&format!("{BASE}[grid.sac]\n\"agent.eta\" = [1.0]\n")).contains("not an algorithm"));
+        // Every bad cell at once: two tasks without NSAC/DAC presets, and a bad value on another.
+        let no_preset = "algos = [\"nsac\", \"dac\", \"bc\"]\nseeds = [0]\n[[tasks]]\ntask = \"Hopper-v5\"\ndataset = \"d\"\n\
+                         [[tasks]]\ntask = \"hopper-random-v2\"\ndataset = \"e\"\n";
+        let e = err(no_preset);
+        assert!(e.starts_with("4 of 6 cells cannot run"), "{e}");
+        for cell in ["Hopper-v5-nsac-s0", "Hopper-v5-dac-s0", "hopper-random-v2-nsac-s0", "hopper-random-v2-dac-s0"] {
+            assert!(e.contains(&format!("cell {cell}: ")), "{cell}: {e}");
+        }
+        assert!(e.contains("no preset for Hopper-v5") && e.contains("allow_defaults = true") && !e.contains("-bc-"), "{e}");
+        let allowed = plan(&file(&format!("allow_defaults = true\n{no_preset}"))).expect("defaults allowed");
+        assert_eq!(allowed.cells.len(), 6);
+        let bad_values = format!("{BASE}[set.nsac]\n\"agent.mc_samples\" = 1\n[set.dac]\n\"agent.rho\" = \"x\"\n");
+        let e = err(&bad_values);
+        assert!(e.starts_with("4 of 6 cells cannot run") && e.contains("mc_samples") && e.contains("hopper-medium-v2-dac-s1"), "{e}");
     }
 
     #[test]

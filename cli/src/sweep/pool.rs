@@ -28,14 +28,44 @@ pub struct SweepRunArgs {
     /// libtorch threads of each cell (default: the cores divided by --jobs, at least 1).
     #[arg(long)]
     pub threads_per_job: Option<i32>,
+    /// Train only the cells of this task (repeatable; the task id or its `name`): a sweep run
+    /// in parts, e.g. while another task's dataset is still being made. The plan in the folder
+    /// stays the whole sweep, so `status` and `report` see every cell.
+    #[arg(long = "task")]
+    pub tasks: Vec<String>,
 }
 
-/// Checks that every cell's dataset exists (before anything starts).
+/// Checks that every cell's dataset exists (before anything starts), naming every missing one.
 pub fn check_datasets(plan: &Plan) -> anyhow::Result<()> {
+    let mut missing: Vec<String> = Vec::new();
     for c in &plan.cells {
-        anyhow::ensure!(c.dataset.exists(), "task {}: dataset {} does not exist", c.task, c.dataset.display());
+        let line = format!("task {}: dataset {} does not exist", c.task, c.dataset.display());
+        if !c.dataset.exists() && !missing.contains(&line) {
+            missing.push(line);
+        }
     }
-    Ok(())
+    match missing.as_slice() {
+        [] => Ok(()),
+        [one] => anyhow::bail!("{one}"),
+        many => anyhow::bail!("{} datasets are missing:\n  {}", many.len(), many.join("\n  ")),
+    }
+}
+
+/// The cells of `tasks` (task ids or task names), all cells when `tasks` is empty; a name that
+/// matches no task is an error listing the sweep's tasks.
+pub fn select_tasks(plan: &Plan, tasks: &[String]) -> anyhow::Result<Plan> {
+    if tasks.is_empty() {
+        return Ok(plan.clone());
+    }
+    let matches = |c: &Cell, t: &str| c.task == t || c.name.strip_prefix(t).is_some_and(|rest| rest.starts_with(&format!("-{}", c.algo)));
+    for t in tasks {
+        if !plan.cells.iter().any(|c| matches(c, t)) {
+            let mut known: Vec<&str> = plan.cells.iter().map(|c| c.task.as_str()).collect();
+            known.dedup();
+            anyhow::bail!("--task {t}: the sweep has no such task (its tasks: {})", known.join(", "));
+        }
+    }
+    Ok(Plan { cells: plan.cells.iter().filter(|c| tasks.iter().any(|t| matches(c, t))).cloned().collect() })
 }
 
 /// What a pool run did.
@@ -94,12 +124,13 @@ pub fn run_pool(args: &SweepRunArgs, exe: &Path) -> anyhow::Result<PoolSummary> 
         None => (std::thread::available_parallelism().map_or(1, |n| n.get()) / args.jobs).max(1) as i32,
     };
     let (_, plan) = super::load(&args.file)?;
-    check_datasets(&plan)?;
+    let part = select_tasks(&plan, &args.tasks)?;
+    check_datasets(&part)?;
     let out = std::path::absolute(&args.out).with_context(|| format!("--out {}", args.out.display()))?;
     super::write_plan(&out, &args.file, &plan)?;
     let mut summary = PoolSummary::default();
     let mut todo: std::collections::VecDeque<Cell> = std::collections::VecDeque::new();
-    for c in &plan.cells {
+    for c in &part.cells {
         let st = cell_status(&out, c, DEFAULT_STALE_SECS);
         match st.state {
             CellState::Done => summary.skipped_done.push(c.name.clone()),
@@ -112,9 +143,10 @@ pub fn run_pool(args: &SweepRunArgs, exe: &Path) -> anyhow::Result<PoolSummary> 
     }
     let total = todo.len();
     eprintln!(
-        "sweep {}: {} cells, {} done, {} running elsewhere, {total} to run ({} at a time, {threads} thread(s) each)",
+        "sweep {}: {} cells{}, {} done, {} running elsewhere, {total} to run ({} at a time, {threads} thread(s) each)",
         out.display(),
-        plan.cells.len(),
+        part.cells.len(),
+        if part.cells.len() < plan.cells.len() { format!(" of {} (--task)", plan.cells.len()) } else { String::new() },
         summary.skipped_done.len(),
         summary.skipped_running.len(),
         args.jobs
@@ -175,4 +207,34 @@ pub fn run_pool(args: &SweepRunArgs, exe: &Path) -> anyhow::Result<PoolSummary> 
         );
     }
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_missing_dataset_is_named_once() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let have = tmp.path().join("have.hdf5");
+        std::fs::write(&have, b"x").expect("write");
+        let text = format!(
+            "algos = [\"bc\"]\nseeds = [0, 1]\n[[tasks]]\ntask = \"hopper-medium-v2\"\ndataset = \"{}\"\n[[tasks]]\ntask = \
+             \"walker2d-medium-v2\"\ndataset = \"{}\"\n[[tasks]]\ntask = \"halfcheetah-medium-v2\"\ndataset = \"{}\"\n",
+            tmp.path().join("a.hdf5").display(),
+            have.display(),
+            tmp.path().join("c.hdf5").display()
+        );
+        let plan = super::super::plan(&toml::from_str(&text).expect("toml")).expect("plan");
+        let err = check_datasets(&plan).expect_err("two are missing").to_string();
+        assert!(err.starts_with("2 datasets are missing"), "{err}");
+        assert_eq!(err.matches("a.hdf5").count() + err.matches("c.hdf5").count(), 2, "{err}");
+        assert!(err.contains("task hopper-medium-v2") && err.contains("task halfcheetah-medium-v2") && !err.contains("have.hdf5"), "{err}");
+        // Run in parts: only the task whose data exists.
+        let part = select_tasks(&plan, &["walker2d-medium-v2".into()]).expect("a task of the sweep");
+        assert_eq!(part.cells.len(), 2);
+        check_datasets(&part).expect("its dataset exists");
+        let e = select_tasks(&plan, &["hopper-random-v2".into()]).expect_err("not in the sweep").to_string();
+        assert!(e.contains("no such task") && e.contains("walker2d-medium-v2"), "{e}");
+    }
 }
