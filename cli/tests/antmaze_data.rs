@@ -115,43 +115,16 @@ fn antmaze_datasets_have_d4rls_layout_starts_goals_and_relabelled_rewards() {
         }
     }
     // The same seed makes the same file; another seed another.
-    let (code, _, err) = nspg(
-        dir,
-        &[
-            "dataset",
-            "generate",
-            "--env",
-            "antmaze-large-diverse-v0",
-            "--policy",
-            a,
-            "--steps",
-            "2100",
-            "--seed",
-            "5",
-            "--out",
-            "again.hdf5",
-        ],
-    );
-    assert_eq!(code, 0, "{err}");
+    let large_diverse = |seed: &str, out: &str| {
+        let (code, _, err) = nspg(
+            dir,
+            &["dataset", "generate", "--env", "antmaze-large-diverse-v0", "--policy", a, "--steps", "2100", "--seed", seed, "--out", out],
+        );
+        assert_eq!(code, 0, "seed {seed}: {err}");
+    };
+    large_diverse("5", "again.hdf5");
     assert_eq!(arrays(&dir.join("ld.hdf5")), arrays(&dir.join("again.hdf5")));
-    let (code, _, err) = nspg(
-        dir,
-        &[
-            "dataset",
-            "generate",
-            "--env",
-            "antmaze-large-diverse-v0",
-            "--policy",
-            a,
-            "--steps",
-            "2100",
-            "--seed",
-            "6",
-            "--out",
-            "other.hdf5",
-        ],
-    );
-    assert_eq!(code, 0, "{err}");
+    large_diverse("6", "other.hdf5");
     assert_ne!(arrays(&dir.join("ld.hdf5"))["infos/goal"], arrays(&dir.join("other.hdf5"))["infos/goal"]);
 
     // Without --policy: the committed ant, compiled in, named in the file.

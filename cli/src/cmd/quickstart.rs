@@ -150,7 +150,12 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
         let evals: Vec<String> = summary.evals.iter().map(|(s, v)| format!("{s}: {v:.1}")).collect();
         let _ = writeln!(train_md, "- evaluations (step: D4RL-normalised score, {} episodes each): {}", q.eval_episodes, evals.join(", "));
         if let Some(f) = summary.final_score {
-            let _ = writeln!(train_md, "- final score (mean over the last window): **{f:.1}**");
+            let n = cfg.final_evaluations();
+            let _ = writeln!(
+                train_md,
+                "- final score (the mean of the {n} evaluation(s) in the last {} steps, `train.final_window`): **{f:.1}**",
+                cfg.train.final_window
+            );
         }
         let _ = writeln!(train_md, "- learning curves: `{}`", run_dir.join("curves.png").display());
         train_json = serde_json::to_value(&summary)?;
@@ -166,7 +171,7 @@ pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String
     md += &train_md;
     // No env speed table here: a run short enough for a quickstart gives figures that mean
     // nothing on a shared machine (seen: faster than the raw bound). The benchmarks measure it.
-    md += "\n## Env speed\n\nNot measured here: `nspg bench envs` times the envs against the raw `mj_step` bound and Gymnasium, interleaved over repeated runs (README, Benchmarks).\n";
+    md += "\n## Env speed\n\nNot measured here: `nspg bench envs` times the envs against the raw `mj_step` bound and Gymnasium, interleaved over repeated runs (the book's results page \"Env step speed\", `docs/src/results/env-speed.md`).\n";
     std::fs::write(out_dir.join("report.md"), &md)?;
     let json = serde_json::json!({"datasets": summaries, "training": train_json});
     std::fs::write(out_dir.join("report.json"), serde_json::to_string_pretty(&json)?)?;
