@@ -97,6 +97,7 @@ sinfo -h -o '%T' | grep -q '^idle' || { tail -5 "$SCRATCH/slurmctld.log" "$SCRAT
 "$NSPG" dataset generate --env hopper-random-v2 --steps 600 --seed 0 --out "$SCRATCH/h.hdf5" >/dev/null
 cat > "$SCRATCH/sweep.toml" <<EOF
 algos = ["nsac", "bc"]
+allow_defaults = true
 seeds = [0, 1]
 checkpoint_every = 10
 [[tasks]]
