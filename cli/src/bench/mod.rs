@@ -159,11 +159,12 @@ pub enum BenchCommand {
     },
     /// The native vector env's steps/s from Rust at N = 2, 8, 32: one thread, two threads with
     /// each schedule, and two free threads stepping half the envs each (the machine's ceiling),
-    /// in interleaved rounds.
+    /// in interleaved rounds, with the machine as it is and beside a `nice -n 19` busy process
+    /// that the benchmark starts and stops itself.
     Vector {
-        /// The env id.
-        #[arg(long, default_value = "HalfCheetah-v5")]
-        env: String,
+        /// The env id (repeatable).
+        #[arg(long = "env", default_value = "HalfCheetah-v5")]
+        envs: Vec<String>,
         /// Env steps per measurement.
         #[arg(long, default_value_t = 8000)]
         steps: usize,
@@ -173,6 +174,9 @@ pub enum BenchCommand {
         /// Also write the rows as JSON here.
         #[arg(long)]
         json: Option<std::path::PathBuf>,
+        /// Only the machine as it is: no rounds beside the busy process.
+        #[arg(long)]
+        no_busy: bool,
     },
     /// Render frames/s (64×64, 256×256; reference and fast presets) beside Python's mujoco.Renderer.
     Render {
@@ -267,8 +271,11 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
                 print!("{}", t.markdown());
             }
         },
-        BenchCommand::Vector { env, steps, rounds, json } => {
-            let rows = vector::bench_vector(&env, steps, rounds)?;
+        BenchCommand::Vector { envs, steps, rounds, json, no_busy } => {
+            let mut rows = Vec::new();
+            for env in &envs {
+                rows.extend(vector::bench_vector(env, steps, rounds, !no_busy)?);
+            }
             print!("{}", vector::vector_table(&rows));
             if let Some(path) = json {
                 crate::cmd::write_json(&path, &rows)?;

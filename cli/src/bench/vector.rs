@@ -2,7 +2,9 @@
 //! 32: one thread, two threads with each schedule, and two free threads that step half the envs
 //! each with no hand-off at all (the ceiling two threads of this machine give), interleaved over
 //! rounds so that the machine's swings hit every variant alike; medians, and the median of each
-//! round's ratio to one thread.
+//! round's ratio to one thread. Each round measures the machine as it is, then the same beside a
+//! `nice -n 19` busy loop that the benchmark starts for the measurement and stops after it (a
+//! training run never has the machine to itself: the learner, a loader, a build share it).
 
 use nspg_envs::stats::median;
 use nspg_envs::{Env, ResetOptions, Schedule, VectorEnv};
@@ -17,10 +19,37 @@ pub struct VectorBenchRow {
     pub env: String,
     /// Sub-envs.
     pub num_envs: usize,
+    /// `as is` (the machine as it is) or `busy` (beside the benchmark's own busy process).
+    pub load: String,
     /// Median env steps/s: 1 thread, 2 threads static, 2 threads dynamic, 2 free threads.
     pub steps_per_s: [f64; 4],
     /// The median over the rounds of each variant's ratio to one thread (the first is 1).
     pub ratio_to_one: [f64; 4],
+    /// The median over the rounds of the dynamic schedule's ratio to the two free threads.
+    pub dynamic_to_free: f64,
+}
+
+/// A `nice -n 19` busy loop, stopped (killed and reaped) when dropped.
+struct Busy(std::process::Child);
+
+impl Busy {
+    fn start() -> anyhow::Result<Self> {
+        let child = std::process::Command::new("nice")
+            .args(["-n", "19", "sh", "-c", "while :; do :; done"])
+            .stdin(std::process::Stdio::null())
+            .spawn()
+            .map_err(|e| anyhow::anyhow!("starting the busy process (nice -n 19 sh): {e}"))?;
+        // Let it reach its loop before the clock starts.
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        Ok(Self(child))
+    }
+}
+
+impl Drop for Busy {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
 
 fn make(id: &str, n: usize) -> anyhow::Result<Vec<Box<dyn Env>>> {
@@ -67,8 +96,9 @@ fn free_pass(halves: &mut [Vec<Box<dyn Env>>; 2], acts: &[Vec<f64>], act_dim: us
     Ok((acts.len() * n) as f64 / t0.elapsed().as_secs_f64())
 }
 
-/// Runs the benchmark on `id` with about `steps` env steps per measurement and `rounds` rounds.
-pub fn bench_vector(id: &str, steps: usize, rounds: usize) -> anyhow::Result<Vec<VectorBenchRow>> {
+/// Runs the benchmark on `id` with about `steps` env steps per measurement and `rounds` rounds,
+/// beside the busy process too when `busy` (its rows follow the machine-as-is rows of each N).
+pub fn bench_vector(id: &str, steps: usize, rounds: usize, busy: bool) -> anyhow::Result<Vec<VectorBenchRow>> {
     anyhow::ensure!(steps >= 64 && rounds >= 1, "--steps {steps} --rounds {rounds}: use at least 64 steps and 1 round");
     let mut rows = Vec::new();
     for n in [2usize, 8, 32] {
@@ -89,20 +119,29 @@ pub fn bench_vector(id: &str, steps: usize, rounds: usize) -> anyhow::Result<Vec
         }
         let second = all.split_off(n / 2);
         let mut halves = [all, second];
-        let mut rates = vec![Vec::new(); 4];
+        let loads: &[&str] = if busy { &["as is", "busy"] } else { &["as is"] };
+        // rates[load][variant][round]
+        let mut rates = vec![vec![Vec::new(); 4]; loads.len()];
         for _ in 0..rounds {
-            for (k, (v, obs)) in vs.iter_mut().enumerate() {
-                rates[k].push(vector_pass(v, obs, &acts)?);
+            for (l, load) in loads.iter().enumerate() {
+                let _busy = if *load == "busy" { Some(Busy::start()?) } else { None };
+                for (k, (v, obs)) in vs.iter_mut().enumerate() {
+                    rates[l][k].push(vector_pass(v, obs, &acts)?);
+                }
+                rates[l][3].push(free_pass(&mut halves, &acts, act_dim)?);
             }
-            rates[3].push(free_pass(&mut halves, &acts, act_dim)?);
         }
-        let ratio = |k: usize| median(&rates[k].iter().zip(&rates[0]).map(|(a, b)| a / b).collect::<Vec<_>>());
-        rows.push(VectorBenchRow {
-            env: id.to_string(),
-            num_envs: n,
-            steps_per_s: [median(&rates[0]), median(&rates[1]), median(&rates[2]), median(&rates[3])],
-            ratio_to_one: [1.0, ratio(1), ratio(2), ratio(3)],
-        });
+        for (load, r) in loads.iter().zip(&rates) {
+            let ratio = |k: usize, to: usize| median(&r[k].iter().zip(&r[to]).map(|(a, b)| a / b).collect::<Vec<_>>());
+            rows.push(VectorBenchRow {
+                env: id.to_string(),
+                num_envs: n,
+                load: (*load).to_string(),
+                steps_per_s: [median(&r[0]), median(&r[1]), median(&r[2]), median(&r[3])],
+                ratio_to_one: [1.0, ratio(1, 0), ratio(2, 0), ratio(3, 0)],
+                dynamic_to_free: ratio(2, 3),
+            });
+        }
     }
     Ok(rows)
 }
@@ -112,6 +151,7 @@ pub fn vector_table(rows: &[VectorBenchRow]) -> String {
     let mut t = Table::new([
         "env",
         "N",
+        "load",
         "1 thread",
         "2 threads, static",
         "2 threads, dynamic",
@@ -119,6 +159,7 @@ pub fn vector_table(rows: &[VectorBenchRow]) -> String {
         "static / 1",
         "dynamic / 1",
         "free / 1",
+        "dynamic / free",
     ]);
     for r in rows {
         let s = r.steps_per_s.map(|x| format!("{x:.0}"));
@@ -126,6 +167,7 @@ pub fn vector_table(rows: &[VectorBenchRow]) -> String {
         t.row([
             r.env.clone(),
             r.num_envs.to_string(),
+            r.load.clone(),
             s[0].clone(),
             s[1].clone(),
             s[2].clone(),
@@ -133,6 +175,7 @@ pub fn vector_table(rows: &[VectorBenchRow]) -> String {
             q[1].clone(),
             q[2].clone(),
             q[3].clone(),
+            format!("{:.2}", r.dynamic_to_free),
         ]);
     }
     t.markdown()

@@ -308,7 +308,11 @@ impl VectorEnv {
                 }
             }
         };
-        self.pool.run(job).map_err(|pool::WorkerLost| VectorError::WorkerLost)?;
+        // Claimed steps may run on any thread: a worker that has not started when the caller's
+        // share ends is not waited for. Static chunks stay on their threads (pixel envs hold
+        // their render context there).
+        let ran = if dynamic { self.pool.run_any_thread(job) } else { self.pool.run(job) };
+        ran.map_err(|pool::WorkerLost| VectorError::WorkerLost)?;
         let mut out = Vec::with_capacity(n);
         for (index, r) in results.iter().enumerate() {
             match lock(r).take() {

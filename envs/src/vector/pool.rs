@@ -6,7 +6,13 @@
 //! its mailbox for up to [`SPIN`] before it parks (a futex wait), so a vector env stepped in a
 //! loop hands work over without a wake-up, and an idle one parks its workers within [`SPIN`]
 //! and uses no CPU. The caller, having run its own share of the job, spins for the workers'
-//! results for up to [`SPIN`], then parks until they wake it. A panic that escapes a job on a
+//! results for up to [`SPIN`], then parks until they wake it. A job that may run on any thread
+//! ([`Pool::run_any_thread`]: the vector env's steps claimed from a shared counter) is taken back
+//! from every worker that has not started it when the caller's share ends, and run on the
+//! caller: a worker the OS has descheduled (another busy process on its core) then costs nothing,
+//! where waiting for it cost a scheduler slice per batch. Waits spin with a CPU hint only, never
+//! `sched_yield`, unless the pool has more threads than the machine has cores: a yield hands the
+//! core to any runnable process, niced ones included, for a whole slice. A panic that escapes a job on a
 //! worker is caught there: that worker is gone, and the pool reports [`WorkerLost`] for this and
 //! every later job.
 
@@ -26,12 +32,13 @@ type Job = Arc<dyn Fn(usize) + Send + Sync>;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct WorkerLost;
 
-/// One wait iteration: a CPU spin hint for the first few (a hand-off on free cores takes well
-/// under a µs), then `sched_yield`, so a waiting thread gives its core to the one it waits for
-/// when the machine has fewer free cores than threads (other processes, more threads than cores).
+/// One wait iteration: a CPU spin hint (a hand-off on free cores takes well under a µs). Only a
+/// pool with more threads than cores (`may_yield`) then yields, so that a waiting thread gives
+/// its core to a thread of its own pool; on a busy machine with enough cores a yield hands the
+/// core to another process for a scheduler slice, and the batch waits that long.
 #[inline]
-fn relax(spins: u32) {
-    if spins < 256 {
+fn relax(spins: u32, may_yield: bool) {
+    if spins < 256 || !may_yield {
         std::hint::spin_loop();
     } else {
         std::thread::yield_now();
@@ -42,6 +49,8 @@ fn relax(spins: u32) {
 const IDLE: u8 = 0;
 const POSTED: u8 = 1;
 const DONE: u8 = 2;
+/// A worker took the posted job and is running it.
+const RUNNING: u8 = 4;
 /// The job itself panicked (a panic the job catches never gets here); the worker is gone.
 const LOST: u8 = 3;
 
@@ -53,17 +62,26 @@ struct Mailbox {
     caller_waiting: AtomicBool,
     caller: Mutex<Option<Thread>>,
     shutdown: AtomicBool,
+    /// Whether waits may yield the core (the pool has more threads than the machine has cores).
+    may_yield: bool,
 }
 
 impl Mailbox {
-    fn new() -> Self {
+    fn new(may_yield: bool) -> Self {
         Self {
             state: AtomicU8::new(IDLE),
             job: Mutex::new(None),
             caller_waiting: AtomicBool::new(false),
             caller: Mutex::new(None),
             shutdown: AtomicBool::new(false),
+            may_yield,
         }
+    }
+
+    /// Takes the posted job back if the worker has not started it (the caller then runs it).
+    fn revoke(&self) -> Option<Job> {
+        self.state.compare_exchange(POSTED, IDLE, Ordering::SeqCst, Ordering::SeqCst).ok()?;
+        lock(&self.job).take()
     }
 
     /// The worker's loop: wait for a job (spin, then park), run it as thread `tid`, report.
@@ -81,8 +99,12 @@ impl Mailbox {
                     // above leaves a token and this returns at once.
                     std::thread::park();
                 } else {
-                    relax(spins);
+                    relax(spins, self.may_yield);
                 }
+            }
+            // Claim the job; the caller may have taken it back in the meantime (`revoke`).
+            if self.state.compare_exchange(POSTED, RUNNING, Ordering::SeqCst, Ordering::SeqCst).is_err() {
+                continue;
             }
             let job = lock(&self.job).take();
             // The job (and what it holds) is dropped before DONE is published.
@@ -123,7 +145,7 @@ impl Mailbox {
                 }
                 self.caller_waiting.store(false, Ordering::SeqCst);
             } else {
-                relax(spins);
+                relax(spins, self.may_yield);
             }
         }
         self.state.store(IDLE, Ordering::Release);
@@ -177,8 +199,9 @@ impl Pool {
     /// already started are stopped and joined, and the error is returned.
     pub(crate) fn new(threads: usize, mut name: impl FnMut(usize) -> String) -> std::io::Result<Self> {
         let mut pool = Self { workers: Vec::with_capacity(threads.saturating_sub(1)) };
+        let may_yield = threads > std::thread::available_parallelism().map_or(1, |n| n.get());
         for tid in 1..threads {
-            let mailbox = Arc::new(Mailbox::new());
+            let mailbox = Arc::new(Mailbox::new(may_yield));
             let mb = Arc::clone(&mailbox);
             let handle = std::thread::Builder::new().name(name(tid)).spawn(move || mb.serve(tid))?;
             pool.workers.push(Worker { mailbox, handle: Some(handle) });
@@ -198,7 +221,19 @@ impl Pool {
     /// job posted is still waited for. A panic in the caller's share is resumed once the workers
     /// have finished.
     pub(crate) fn run(&self, job: impl Fn(usize) + Send + Sync + 'static) -> Result<(), WorkerLost> {
-        let job: Job = Arc::new(job);
+        self.run_inner(Arc::new(job), false)
+    }
+
+    /// As [`run`](Self::run), for a job whose share may run on any thread (`job(tid)` on the
+    /// caller's thread does what it would on worker `tid`, e.g. it claims work from a shared
+    /// counter): once the caller's share is done, every worker that has not started its share
+    /// gives it back and the caller runs it, instead of waiting for a worker that the OS has not
+    /// scheduled yet.
+    pub(crate) fn run_any_thread(&self, job: impl Fn(usize) + Send + Sync + 'static) -> Result<(), WorkerLost> {
+        self.run_inner(Arc::new(job), true)
+    }
+
+    fn run_inner(&self, job: Job, any_thread: bool) -> Result<(), WorkerLost> {
         let mut posted = 0;
         let mut lost = false;
         for w in &self.workers {
@@ -208,11 +243,21 @@ impl Pool {
             }
             posted += 1;
         }
-        let caller = if lost { Ok(()) } else { std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(0))) };
+        let mut caller = if lost { Ok(()) } else { std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(0))) };
         drop(job);
-        // Every posted job is waited for, even after a loss, so no worker is left busy.
-        for w in &self.workers[..posted] {
-            lost |= !w.mailbox.wait_done();
+        // Every posted job is waited for (or taken back and run here), even after a loss, so no
+        // worker is left busy.
+        for (i, w) in self.workers[..posted].iter().enumerate() {
+            match any_thread.then(|| w.mailbox.revoke()).flatten() {
+                Some(share) => {
+                    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| share(i + 1)));
+                    drop(share);
+                    if caller.is_ok() {
+                        caller = r;
+                    }
+                }
+                None => lost |= !w.mailbox.wait_done(),
+            }
         }
         if let Err(p) = caller {
             std::panic::resume_unwind(p);
@@ -268,6 +313,35 @@ mod tests {
         let firsts: std::collections::HashSet<_> = ids.iter().map(|v| v[0]).collect();
         assert_eq!(firsts.len(), 4);
         assert!(ids.iter().all(|v| v.iter().all(|id| *id == v[0])));
+    }
+
+    #[test]
+    fn a_share_that_may_run_anywhere_runs_once_and_the_caller_takes_back_unstarted_ones() {
+        let pool = Pool::new(3, |tid| format!("pool-any-{tid}")).expect("pool");
+        let runs = counters(3);
+        let on_caller = Arc::new(AtomicUsize::new(0));
+        let caller = std::thread::current().id();
+        for round in 1..=40 {
+            // Parked workers take tens of µs to wake: the caller's empty share ends first, so it
+            // takes their shares back (and runs them) in most rounds.
+            std::thread::sleep(SPIN * 3);
+            let (r, c) = (Arc::clone(&runs), Arc::clone(&on_caller));
+            pool.run_any_thread(move |tid| {
+                r[tid].fetch_add(1, Ordering::Relaxed);
+                if tid > 0 && std::thread::current().id() == caller {
+                    c.fetch_add(1, Ordering::Relaxed);
+                }
+            })
+            .expect("run");
+            assert_eq!(counts(&runs), vec![round; 3], "every share exactly once");
+        }
+        assert!(on_caller.load(Ordering::Relaxed) > 0, "no share was ever taken back");
+        // A worker that was passed over still serves the next job, on its own thread.
+        let ids: Arc<[Mutex<Option<std::thread::ThreadId>>]> = (0..3).map(|_| Mutex::new(None)).collect();
+        let i = Arc::clone(&ids);
+        pool.run(move |tid| *lock(&i[tid]) = Some(std::thread::current().id())).expect("run");
+        let ids: Vec<_> = ids.iter().map(|m| lock(m).expect("ran")).collect();
+        assert!(ids[0] == caller && ids[1] != caller && ids[2] != caller && ids[1] != ids[2]);
     }
 
     #[test]
