@@ -188,6 +188,21 @@ fn bad_inputs_are_clear_errors() {
     let cfg = small(Algo::Nsac, &bad, 5);
     let err = train(&cfg, &dir.path().join("r3"), TrainOptions::default()).expect_err("corrupt").to_string();
     assert!(err.contains("bad.npz"), "{err}");
+    // A visual preset asked of a state dataset (OGBench's layout, state rows): a clear error, and
+    // no run file written.
+    let f32s = |shape: &[usize]| {
+        let n = shape.iter().product();
+        nspg_datasets::Array::F32(ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(shape), vec![0.0f32; n]).expect("shape"))
+    };
+    let state = dir.path().join("cube-state.npz");
+    nspg_datasets::write_npz(&state, &[("observations", f32s(&[4, 28])), ("actions", f32s(&[4, 5])), ("terminals", f32s(&[4]))], false)
+        .expect("write");
+    let sets = [format!("train.dataset={}", toml::Value::String(state.display().to_string()))];
+    let cfg = resolve_config(Algo::Nsac, "visual-cube-single-play-singletask-task1-v0", None, &sets).expect("visual preset");
+    let run = dir.path().join("r4");
+    let err = train(&cfg, &run, TrainOptions::default()).expect_err("state data for a pixel agent").to_string();
+    assert!(err.contains("cube-state.npz") && err.contains("not state vectors"), "{err}");
+    assert!(!run.exists(), "a run folder was written for a run that cannot start");
 }
 
 #[test]
