@@ -359,8 +359,27 @@ fn merge(base: &mut toml::Value, layer: toml::Value) {
 
 /// Picks the device and thread count of a run.
 pub fn device_for(cfg: &TrainConfig) -> Device {
+    device_choice(cfg).0
+}
+
+/// Picks the device and thread count of a run, with a line saying which device and why: a run
+/// that asked for CUDA (`train.cuda_if_available`, the default) on a machine where libtorch sees
+/// no CUDA device says that it falls back to the CPU.
+pub fn device_choice(cfg: &TrainConfig) -> (Device, String) {
     if cfg.threads > 0 {
         tch::set_num_threads(cfg.threads);
     }
-    if cfg.cuda_if_available { Device::cuda_if_available() } else { Device::Cpu }
+    if !cfg.cuda_if_available {
+        return (Device::Cpu, "training on the CPU (train.cuda_if_available = false)".into());
+    }
+    if tch::Cuda::is_available() {
+        (Device::Cuda(0), format!("training on CUDA device 0 of {}", tch::Cuda::device_count()))
+    } else {
+        (
+            Device::Cpu,
+            "training on the CPU: libtorch sees no CUDA device (a CPU-only libtorch, no GPU, or CUDA_VISIBLE_DEVICES \
+             hides them); train.cuda_if_available = false says so without this line"
+                .into(),
+        )
+    }
 }

@@ -62,6 +62,7 @@ impl TrainBar {
         use nspg_agents::train::Progress;
         match p {
             Progress::Warning(w) => self.bar.suspend(|| eprintln!("warning: {w}")),
+            Progress::Info(line) => self.bar.suspend(|| eprintln!("{line}")),
             Progress::Start { step, steps } => {
                 if !self.quiet {
                     self.bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());

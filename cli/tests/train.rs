@@ -252,3 +252,30 @@ fn visual_presets_are_found_by_env_id_and_by_ogbenchs_combined_name() {
         assert_eq!((cfg.agent.encoder, cfg.train.frame_stack, cfg.train.p_aug), (EncoderKind::ImpalaSmall, 3, 0.5), "{task}");
     }
 }
+
+#[test]
+fn a_run_says_which_device_it_trains_on_and_falls_back_to_the_cpu_with_a_line() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let data = hopper_dataset(dir.path(), 100);
+    let mut cfg = small(Algo::Bc, &data, 2);
+    cfg.train.eval_episodes = 0;
+    for (cuda, want) in [
+        (true, if tch::Cuda::is_available() { "training on CUDA device 0" } else { "training on the CPU: libtorch sees no CUDA device" }),
+        (false, "training on the CPU (train.cuda_if_available = false)"),
+    ] {
+        cfg.train.cuda_if_available = cuda;
+        let mut lines = Vec::new();
+        let run = dir.path().join(format!("cuda-{cuda}"));
+        nspg_agents::train::train(&cfg, &run, TrainOptions::default(), &mut |p| {
+            if let nspg_agents::train::Progress::Info(l) = p {
+                lines.push(l);
+            }
+        })
+        .expect("train");
+        assert!(lines.iter().any(|l| l.starts_with(want)), "cuda_if_available = {cuda}: {lines:?}");
+        let start = std::fs::read_to_string(run.join("run.jsonl")).expect("run.jsonl");
+        let on_gpu = cuda && tch::Cuda::is_available();
+        assert!(start.contains(if on_gpu { "\"device\":\"Cuda(0)\"" } else { "\"device\":\"Cpu\"" }), "{start}");
+    }
+}

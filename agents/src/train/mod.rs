@@ -17,7 +17,7 @@ use tch::Device;
 
 use crate::algo::agent::{DiffusionAgent, Metrics};
 use crate::checkpoint::{load_checkpoint, save_checkpoint, write_atomic};
-use crate::config::{RunConfig, device_for};
+use crate::config::{RunConfig, device_choice};
 use crate::data::pixels::{PixelData, PixelOptions};
 use crate::data::{DeviceData, EpochSampler, check_dims, from_arrays, tune_rewards};
 use crate::eval::evaluate;
@@ -100,6 +100,8 @@ pub struct TrainOptions {
 pub enum Progress<'a> {
     /// A legal setting that is likely a mistake ([`RunConfig::warnings`]), before the loop.
     Warning(String),
+    /// A line worth a user's eye before the loop: which device the run trains on, and why.
+    Info(String),
     /// The loop starts at `step` of `steps` (0 for a new run).
     Start {
         /// The first step to do, minus one.
@@ -144,7 +146,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     let t = &cfg.train;
     let mut dir = RunDir::prepare(run_dir, cfg, resume_asked, force)?;
     let resume = dir.resuming();
-    let device = device_for(t);
+    let (device, device_line) = device_choice(t);
     if let Some(n) = threads {
         tch::set_num_threads(n);
     }
@@ -181,6 +183,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
             "device": format!("{device:?}"), "transitions": batches.len()}),
         )?;
     }
+    progress(Progress::Info(device_line));
     for w in cfg.warnings() {
         progress(Progress::Warning(w));
     }
