@@ -357,11 +357,6 @@ fn merge(base: &mut toml::Value, layer: toml::Value) {
     }
 }
 
-/// Picks the device and thread count of a run.
-pub fn device_for(cfg: &TrainConfig) -> Device {
-    device_choice(cfg).0
-}
-
 /// Picks the device and thread count of a run, with a line saying which device and why: a run
 /// that asked for CUDA (`train.cuda_if_available`, the default) on a machine where libtorch sees
 /// no CUDA device says that it falls back to the CPU.

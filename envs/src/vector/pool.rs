@@ -246,9 +246,11 @@ impl Pool {
         let mut caller = if lost { Ok(()) } else { std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(0))) };
         drop(job);
         // Every posted job is waited for (or taken back and run here), even after a loss, so no
-        // worker is left busy.
+        // worker is left busy. After a failed post no share runs on the caller, its own included.
+        let post_failed = lost;
         for (i, w) in self.workers[..posted].iter().enumerate() {
             match any_thread.then(|| w.mailbox.revoke()).flatten() {
+                Some(share) if post_failed => drop(share),
                 Some(share) => {
                     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| share(i + 1)));
                     drop(share);
