@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use crate::Context as _;
 use tch::{Device, Tensor};
 
-use crate::algo::agent::{AgentConfig, DiffusionAgent};
+use crate::algo::Agent;
+use crate::algo::agent::AgentConfig;
 use crate::config::validate_agent;
 use crate::data::EpochSampler;
 
@@ -19,10 +20,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> crate::Result<()> {
 }
 
 /// Writes a checkpoint directory atomically (temporary directory + rename) and points `latest` at it.
-pub fn save_checkpoint(run_dir: &Path, agent: &DiffusionAgent, sampler: &EpochSampler, evals: &[(i64, f64)]) -> crate::Result<PathBuf> {
+pub fn save_checkpoint(run_dir: &Path, agent: &dyn Agent, sampler: &EpochSampler, evals: &[(i64, f64)]) -> crate::Result<PathBuf> {
     let ck_root = run_dir.join("checkpoints");
     fs::create_dir_all(&ck_root)?;
-    let name = format!("step-{:09}", agent.step);
+    let name = format!("step-{:09}", agent.steps_done());
     let tmp = ck_root.join(format!(".{name}.tmp"));
     let _ = fs::remove_dir_all(&tmp);
     fs::create_dir_all(&tmp)?;
@@ -30,7 +31,7 @@ pub fn save_checkpoint(run_dir: &Path, agent: &DiffusionAgent, sampler: &EpochSa
     let refs: Vec<(&str, &Tensor)> = named.iter().map(|(n, t)| (n.as_str(), t)).collect();
     Tensor::save_multi(&refs, tmp.join("tensors.ot")).context("saving tensors")?;
     let state = serde_json::json!({
-        "agent": agent.scalars(), "sampler": sampler.state(), "evals": evals, "config": agent.cfg,
+        "agent": agent.scalars(), "sampler": sampler.state(), "evals": evals, "config": agent.config(),
     });
     fs::write(tmp.join("state.json"), serde_json::to_vec_pretty(&state)?)?;
     let dst = ck_root.join(&name);
@@ -64,7 +65,7 @@ pub fn latest_checkpoint(ck_root: &Path) -> crate::Result<PathBuf> {
 }
 
 /// Loads the latest checkpoint of `run_dir` into `agent` and `sampler`; returns the evaluations so far.
-pub fn load_checkpoint(run_dir: &Path, agent: &mut DiffusionAgent, sampler: &mut EpochSampler) -> crate::Result<Vec<(i64, f64)>> {
+pub fn load_checkpoint(run_dir: &Path, agent: &mut dyn Agent, sampler: &mut EpochSampler) -> crate::Result<Vec<(i64, f64)>> {
     let ck_root = run_dir.join("checkpoints");
     crate::ensure!(ck_root.join("latest").is_file(), "{} has no checkpoint to resume from", run_dir.display());
     let dir = latest_checkpoint(&ck_root)?;
@@ -82,7 +83,7 @@ pub const MAX_OBS_SIZE: i64 = 1 << 20;
 
 /// Loads a trained agent for acting: `path` is a run directory (its latest checkpoint) or a
 /// `checkpoints/step-*` directory. The agent lives on the CPU.
-pub fn load_policy(path: &Path) -> crate::Result<DiffusionAgent> {
+pub fn load_policy(path: &Path) -> crate::Result<Box<dyn Agent>> {
     let dir = if path.join("tensors.ot").is_file() {
         path.to_path_buf()
     } else {
@@ -115,7 +116,7 @@ pub fn load_policy(path: &Path) -> crate::Result<DiffusionAgent> {
         }
         None => vec![dim("obs_dim")?],
     };
-    let mut agent = DiffusionAgent::with_obs_shape(cfg, &obs_shape, dim("act_dim")?, Device::Cpu, seed)?;
+    let mut agent = crate::algo::build(cfg, &obs_shape, dim("act_dim")?, Device::Cpu, seed)?;
     let tensors = Tensor::load_multi(dir.join("tensors.ot")).with_context(|| format!("reading {}", dir.display()))?;
     agent.load(&tensors.into_iter().collect(), &state["agent"])?;
     Ok(agent)
@@ -135,7 +136,7 @@ pub fn load_any_with(path: &Path, stochastic: bool) -> crate::Result<Box<dyn cra
         p.stochastic = stochastic;
         Ok(Box::new(p))
     } else if path.join("tensors.ot").is_file() || path.join("checkpoints").is_dir() {
-        Ok(Box::new(load_policy(path)?))
+        Ok(load_policy(path)?)
     } else {
         crate::bail!(
             "{}: {}not a policy: not a SAC snapshot (sac.json + actor.ot), not a checkpoint (tensors.ot) nor a run directory (checkpoints/)",

@@ -124,6 +124,14 @@ presets! {
     "dac" / "antmaze-medium-singletask", "dac" / "antmaze-large-singletask",
     "dac" / "antmaze-medium-play-v0", "dac" / "antmaze-medium-diverse-v0",
     "dac" / "antmaze-large-play-v0", "dac" / "antmaze-large-diverse-v0",
+    "fql" / "cube-single-singletask", "fql" / "cube-double-singletask",
+    "fql" / "puzzle-3x3-singletask", "fql" / "puzzle-4x4-singletask",
+    "fql" / "visual-cube-single-singletask-task1-v0", "fql" / "visual-cube-double-singletask-task1-v0",
+    "fql" / "visual-puzzle-3x3-singletask-task1-v0", "fql" / "visual-puzzle-4x4-singletask-task1-v0",
+    "fql" / "antmaze-medium-play-v0", "fql" / "antmaze-medium-diverse-v0",
+    "fql" / "antmaze-large-play-v0", "fql" / "antmaze-large-diverse-v0",
+    "iql" / "visual-cube-single-singletask-task1-v0",
+    "rebrac" / "visual-cube-single-singletask-task1-v0",
 }
 
 /// The preset a task reads, with its name: the task's own file, else its family's. Every task of
@@ -326,6 +334,7 @@ pub fn validate_agent(a: &AgentConfig) -> crate::Result<()> {
     }
     in_unit("agent.gamma", a.gamma, false)?;
     in_unit("agent.tau", a.tau, true)?;
+    validate_baseline(a)?;
     for (field, v) in [
         ("agent.rho", a.rho),
         ("agent.eta", a.eta),
@@ -339,6 +348,88 @@ pub fn validate_agent(a: &AgentConfig) -> crate::Result<()> {
         crate::ensure!(v.is_finite() && v > 0.0, "{field} = {v}: must be a finite number > 0");
     }
     Ok(())
+}
+
+/// Checks the section of the baseline `a.algo` names (ReBRAC, IQL, FQL): each weight, count and
+/// rate against its range, naming the field.
+fn validate_baseline(a: &AgentConfig) -> crate::Result<()> {
+    let nets = |section: &str, hidden: &[i64], lr: f64| -> crate::Result<()> {
+        crate::ensure!(!hidden.is_empty(), "agent.{section}.hidden_dims is empty: give at least one layer width");
+        for (i, &w) in hidden.iter().enumerate() {
+            crate::ensure!((1..=1 << 16).contains(&w), "agent.{section}.hidden_dims[{i}] = {w}: must be in 1..=65536");
+        }
+        crate::ensure!(lr.is_finite() && lr > 0.0, "agent.{section}.lr = {lr}: must be a finite number > 0");
+        Ok(())
+    };
+    match a.algo {
+        Algo::Rebrac => {
+            let c = &a.rebrac;
+            nets("rebrac", &c.hidden_dims, c.lr)?;
+            for (field, v) in [
+                ("agent.rebrac.alpha_actor", c.alpha_actor),
+                ("agent.rebrac.alpha_critic", c.alpha_critic),
+                ("agent.rebrac.actor_noise", c.actor_noise),
+                ("agent.rebrac.actor_noise_clip", c.actor_noise_clip),
+            ] {
+                non_negative(field, v)?;
+            }
+            at_least("agent.rebrac.actor_freq", c.actor_freq, 1)?;
+        }
+        Algo::Iql => {
+            let c = &a.iql;
+            nets("iql", &c.hidden_dims, c.lr)?;
+            crate::ensure!(
+                c.expectile.is_finite() && c.expectile > 0.0 && c.expectile < 1.0,
+                "agent.iql.expectile = {}: must be in (0, 1)",
+                c.expectile
+            );
+            non_negative("agent.iql.alpha", c.alpha)?;
+        }
+        Algo::Fql => {
+            let c = &a.fql;
+            nets("fql", &c.hidden_dims, c.lr)?;
+            non_negative("agent.fql.alpha", c.alpha)?;
+            crate::ensure!((1..=1000).contains(&c.flow_steps), "agent.fql.flow_steps = {}: must be in 1..=1000", c.flow_steps);
+        }
+        Algo::Nsac | Algo::Dac | Algo::Bc => {}
+    }
+    Ok(())
+}
+
+/// Whether `algo` never reads the config field `key` (dotted, e.g. `agent.lambda`): a sweep grid
+/// over it would only repeat cells, and `nspg train --set` of it is a warning. The baselines read
+/// `agent.gamma`, `agent.tau`, `agent.encoder` and their own section; BC trains no critic and has
+/// no guidance; each diffusion algorithm ignores the others' sections.
+pub fn ignored_by(algo: Algo, key: &str) -> bool {
+    let under = |p: &str| key == p || key.strip_prefix(p).is_some_and(|r| r.starts_with('.'));
+    if !under("agent") {
+        return false;
+    }
+    let baselines = ["agent.rebrac", "agent.iql", "agent.fql"];
+    match algo {
+        Algo::Rebrac | Algo::Iql | Algo::Fql => {
+            let own = format!("agent.{}", algo.name());
+            !(["agent.gamma", "agent.tau", "agent.encoder", "agent.algo"].iter().any(|p| under(p)) || under(&own))
+        }
+        Algo::Bc => [
+            "agent.lambda",
+            "agent.rho",
+            "agent.num_critics",
+            "agent.num_target_samples",
+            "agent.target_reduction",
+            "agent.guidance_norm",
+            "agent.critic_lr",
+            "agent.gamma",
+            "agent.eval_candidates",
+            "agent.nsac",
+            "agent.dac",
+        ]
+        .iter()
+        .chain(&baselines)
+        .any(|p| under(p)),
+        Algo::Dac => ["agent.nsac"].iter().chain(&baselines).any(|p| under(p)),
+        Algo::Nsac => ["agent.dac"].iter().chain(&baselines).any(|p| under(p)),
+    }
 }
 
 fn merge(base: &mut toml::Value, layer: toml::Value) {

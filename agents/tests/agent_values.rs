@@ -35,6 +35,7 @@ fn bellman_lcb_target_on_a_non_terminal_batch() {
             rewards: Tensor::randn([5], f),
             next_obs: Tensor::randn([5, 3], f),
             masks: Tensor::from_slice(&[1.0f32, 1.0, 0.0, 1.0, 1.0]),
+            next_actions: None,
         };
         tch::manual_seed(21);
         let y = to_vec(&agent.bellman_target(&b));
@@ -117,6 +118,7 @@ fn update_statistics_have_their_defined_values() {
         rewards: Tensor::randn([32], f),
         next_obs: Tensor::randn([32, 3], f),
         masks: Tensor::ones([32], f),
+        next_actions: None,
     };
     for algo in [Algo::Nsac, Algo::Dac] {
         let run = |lambda: f64, eta: f64| {

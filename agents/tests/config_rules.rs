@@ -120,3 +120,34 @@ fn dac_reads_its_runs_sh_rows_on_d4rl_antmaze() {
         assert_eq!(dac.train.reward_tune, nspg_agents::data::RewardTune::IqlLocomotion, "{task}");
     }
 }
+
+#[test]
+fn baselines_read_their_own_section_and_the_shared_discount_rate_and_encoder() {
+    use nspg_agents::config::ignored_by;
+    for algo in [Algo::Rebrac, Algo::Iql, Algo::Fql] {
+        let own = format!("agent.{}.hidden_dims", algo.name());
+        for key in ["agent.gamma", "agent.tau", "agent.encoder", own.as_str(), "train.steps"] {
+            assert!(!ignored_by(algo, key), "{algo:?} reads {key}");
+        }
+        for key in ["agent.lambda", "agent.eta", "agent.hidden_dims", "agent.nsac.mc_samples", "agent.num_critics"] {
+            assert!(ignored_by(algo, key), "{algo:?} never reads {key}");
+        }
+    }
+    assert!(ignored_by(Algo::Iql, "agent.fql.alpha") && ignored_by(Algo::Fql, "agent.iql.alpha"));
+    assert!(ignored_by(Algo::Nsac, "agent.fql.alpha") && ignored_by(Algo::Bc, "agent.rebrac") && !ignored_by(Algo::Nsac, "agent.lambda"));
+    // FQL's README presets: every cube-single task reads alpha = 300, puzzle 1000, the visual tasks theirs.
+    for (task, alpha) in [
+        ("cube-single-play-singletask-task2-v0", 300.0),
+        ("cube-single-singletask-task5-v0", 300.0),
+        ("puzzle-3x3-play-singletask-task4-v0", 1000.0),
+        ("visual-cube-double-singletask-task1-v0", 100.0),
+    ] {
+        let cfg = with(Algo::Fql, task, &[]).expect("preset");
+        assert_eq!(cfg.agent.fql.alpha, alpha, "{task}");
+    }
+    let cfg = with(Algo::Rebrac, "visual-cube-single-singletask-task1-v0", &[]).expect("preset");
+    assert_eq!((cfg.agent.rebrac.alpha_actor, cfg.train.frame_stack, cfg.train.steps), (1.0, 3, 500_000));
+    // Without a preset a baseline keeps the reference's defaults; α = 0 is valid.
+    let cfg = with(Algo::Iql, "hopper-medium-v2", &["agent.iql.alpha=0"]).expect("alpha 0");
+    assert_eq!((cfg.agent.iql.alpha, cfg.agent.iql.expectile, cfg.agent.iql.hidden_dims.len()), (0.0, 0.9, 4));
+}

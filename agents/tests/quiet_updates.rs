@@ -13,6 +13,7 @@ fn batch(rows: i64) -> Batch {
         rewards: Tensor::randn([rows], f),
         next_obs: Tensor::randn([rows, 3], f),
         masks: Tensor::ones([rows], f),
+        next_actions: None,
     }
 }
 

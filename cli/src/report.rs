@@ -57,8 +57,18 @@ pub struct RunRecord {
 /// The training diagnostics the report shows beside the scores (mean over a row's runs of each
 /// run's last logged value): how strong the guidance is against the BC term, the critic's value
 /// of the data's actions and of the policy's, DAC's η, and the BC loss.
-pub const DIAGNOSTICS: &[&str] =
-    &["stats/guidance_to_bc", "stats/g_abs", "stats/g_abs_k1", "stats/q_data", "stats/q_policy", "stats/eta", "losses/bc", "losses/critic"];
+pub const DIAGNOSTICS: &[&str] = &[
+    "stats/guidance_to_bc",
+    "stats/g_abs",
+    "stats/g_abs_k1",
+    "stats/q_data",
+    "stats/q_policy",
+    "stats/eta",
+    "losses/bc",
+    "losses/critic",
+    "losses/distill",
+    "losses/actor",
+];
 
 fn flatten(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
     match v {
@@ -178,6 +188,54 @@ pub fn paper_score(task: &str, algo: &str) -> Option<f64> {
     }
 }
 
+/// A published number for (task, algo) and where it comes from: the NSAC paper's tables for NSAC
+/// and DAC ([`paper_score`]) and for the baselines where it lists them (its visual table credits
+/// FQL's evaluations; its AntMaze FQL column is FQL's D4RL v2 number), and FQL's paper (Table 2)
+/// for the state cube-single tasks (the mean of cube-single's five tasks, so a single task is
+/// compared with an average; FQL's BC is a Gaussian policy, the suite's `bc` diffusion BC).
+pub fn published_score(task: &str, algo: &str) -> Option<(f64, &'static str)> {
+    if let Some(v) = paper_score(task, algo) {
+        return Some((v, "NSAC paper"));
+    }
+    let cube_single = task.strip_prefix("cube-single-singletask").is_some_and(|t| t == "-v0" || t.starts_with("-task"));
+    if cube_single {
+        let v = match algo {
+            "bc" => 5.0,
+            "iql" => 83.0,
+            "rebrac" => 91.0,
+            "fql" => 96.0,
+            _ => return None,
+        };
+        return Some((v, "FQL paper Table 2 (mean of 5 tasks; its BC is Gaussian)"));
+    }
+    let visual = match (task, algo) {
+        ("visual-cube-single-singletask-task1-v0", "iql") => 70.0,
+        ("visual-cube-single-singletask-task1-v0", "rebrac") => 83.0,
+        ("visual-cube-single-singletask-task1-v0", "fql") => 81.0,
+        ("visual-cube-double-singletask-task1-v0", "iql") => 34.0,
+        ("visual-cube-double-singletask-task1-v0", "rebrac") => 4.0,
+        ("visual-cube-double-singletask-task1-v0", "fql") => 21.0,
+        ("visual-puzzle-3x3-singletask-task1-v0", "iql") => 7.0,
+        ("visual-puzzle-3x3-singletask-task1-v0", "rebrac") => 88.0,
+        ("visual-puzzle-3x3-singletask-task1-v0", "fql") => 94.0,
+        ("visual-puzzle-4x4-singletask-task1-v0", "iql") => 0.0,
+        ("visual-puzzle-4x4-singletask-task1-v0", "rebrac") => 26.0,
+        ("visual-puzzle-4x4-singletask-task1-v0", "fql") => 33.0,
+        _ => f64::NAN,
+    };
+    if !visual.is_nan() {
+        return Some((visual, "NSAC paper Table 2 (FQL's evaluations)"));
+    }
+    let antmaze = match (task, algo) {
+        ("antmaze-medium-play-v0", "fql") => 72.0,
+        ("antmaze-medium-diverse-v0", "fql") => 68.0,
+        ("antmaze-large-play-v0", "fql") => 42.0,
+        ("antmaze-large-diverse-v0", "fql") => 48.0,
+        _ => return None,
+    };
+    Some((antmaze, "NSAC paper Table 1 (FQL's D4RL v2 number)"))
+}
+
 /// One row of the report: a task × algorithm × variant over its seeds.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ReportRow {
@@ -195,8 +253,10 @@ pub struct ReportRow {
     pub seeds: usize,
     /// Runs not finished yet (left out of mean and std).
     pub unfinished: usize,
-    /// The paper's number, where listed.
+    /// The published number, where listed ([`published_score`]).
     pub paper: Option<f64>,
+    /// Where that number comes from.
+    pub paper_source: Option<String>,
     /// The run folders.
     pub runs: Vec<PathBuf>,
     /// [`DIAGNOSTICS`]: the mean over the finished runs (all runs while none has finished) of
@@ -249,7 +309,8 @@ pub fn rows(runs: &[RunRecord]) -> Vec<ReportRow> {
                 std,
                 seeds: scores.len(),
                 unfinished: rs.iter().filter(|r| r.final_score.is_none()).count(),
-                paper: paper_score(task, algo),
+                paper: published_score(task, algo).map(|p| p.0),
+                paper_source: published_score(task, algo).map(|p| p.1.to_string()),
                 runs: rs.iter().map(|r| r.dir.clone()).collect(),
                 diagnostics: DIAGNOSTICS
                     .iter()
@@ -426,8 +487,8 @@ pub fn report(args: &ReportArgs) -> anyhow::Result<Report> {
 
 /// report.md, report.csv and report.json.
 fn write_tables(report: &Report, out: &Path) -> anyhow::Result<()> {
-    let mut scores = Table::new(["task", "algo", "variant", "final score (mean ± std)", "seeds", "paper"]);
-    let mut csv = Table::new(["task", "algo", "variant", "mean", "std", "seeds", "unfinished", "paper"]);
+    let mut scores = Table::new(["task", "algo", "variant", "final score (mean ± std)", "seeds", "published", "source"]);
+    let mut csv = Table::new(["task", "algo", "variant", "mean", "std", "seeds", "unfinished", "published", "source"]);
     for r in &report.rows {
         let variant = if r.variant.is_empty() { "-".to_string() } else { r.variant.join(", ") };
         let score = match (r.mean, r.std) {
@@ -435,7 +496,8 @@ fn write_tables(report: &Report, out: &Path) -> anyhow::Result<()> {
             _ => "-".into(),
         };
         let seeds = if r.unfinished > 0 { format!("{} (+{} unfinished)", r.seeds, r.unfinished) } else { r.seeds.to_string() };
-        scores.row([r.task.clone(), r.algo.clone(), variant, score, seeds, fmt_opt(r.paper)]);
+        let source = r.paper_source.clone().unwrap_or_else(|| "-".into());
+        scores.row([r.task.clone(), r.algo.clone(), variant, score, seeds, fmt_opt(r.paper), source.clone()]);
         let num = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
         csv.row([
             r.task.clone(),
@@ -446,6 +508,7 @@ fn write_tables(report: &Report, out: &Path) -> anyhow::Result<()> {
             r.seeds.to_string(),
             r.unfinished.to_string(),
             num(r.paper),
+            r.paper_source.clone().unwrap_or_default(),
         ]);
     }
     let mut md = scores.markdown();
@@ -461,8 +524,9 @@ fn write_tables(report: &Report, out: &Path) -> anyhow::Result<()> {
         md += &diag.markdown();
     }
     md += "\nFinal score: the mean of a run's evaluations in its final window (`train.final_window`), D4RL-normalised \
-           for D4RL tasks, success ×100 for OGBench; mean and sample standard deviation over finished seeds. Paper: \
-           the NSAC paper's number for this task and algorithm, where listed.\n";
+           for D4RL tasks, success ×100 for OGBench; mean and sample standard deviation over finished seeds. Published: \
+           the number for this task and algorithm where one is listed, with its source; it was measured at the \
+           source's budget (the NSAC paper: 2M steps; FQL: 1M, or 500k on pixels and D4RL), not this sweep's.\n";
     if !report.figures.is_empty() {
         md += "\n";
         for f in &report.figures {
@@ -529,5 +593,18 @@ mod tests {
         assert!((n1.std.expect("std") - 50f64.sqrt()).abs() < 1e-9);
         let n3 = rows.iter().find(|r| r.variant == ["agent.lambda=3.0"]).expect("lambda 3");
         assert_eq!((n3.mean, n3.seeds, n3.unfinished), (Some(30.0), 1, 1));
+    }
+
+    #[test]
+    fn published_numbers_name_their_source() {
+        let (v, src) = published_score("cube-single-singletask-task2-v0", "fql").expect("fql cube");
+        assert_eq!(v, 96.0);
+        assert!(src.contains("FQL paper") && src.contains("mean of 5 tasks"), "{src}");
+        assert_eq!(published_score("cube-single-singletask-v0", "iql").map(|p| p.0), Some(83.0));
+        assert_eq!(published_score("hopper-medium-v2", "nsac"), Some((103.7, "NSAC paper")));
+        assert_eq!(published_score("visual-puzzle-3x3-singletask-task1-v0", "rebrac").map(|p| p.0), Some(88.0));
+        assert!(published_score("antmaze-medium-play-v0", "fql").is_some_and(|p| p.1.contains("v2")));
+        assert_eq!(published_score("cube-single-singletask-task2-v0", "nsac"), None);
+        assert_eq!(published_score("cube-double-singletask-task2-v0", "fql"), None);
     }
 }

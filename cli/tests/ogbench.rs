@@ -128,5 +128,5 @@ fn visual_play_data_trains_the_pixel_agent_with_the_files_render_preset() {
     let written = std::fs::read_to_string(run.join("config.toml")).expect("config");
     assert!(written.contains("render_quality = \"fast\""), "{written}");
     let policy = nspg_agents::checkpoint::load_policy(&run).expect("policy");
-    assert_eq!(nspg_agents::eval::policy::Policy::obs_shape(&policy), vec![64, 64, 9]);
+    assert_eq!(policy.obs_shape(), vec![64, 64, 9]);
 }

@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 
 use nspg_agents::algo::agent::Algo;
 use nspg_agents::config::{RunConfig, resolve_config};
-use nspg_agents::eval::policy::Policy;
 use nspg_agents::train::TrainOptions;
 
 mod common;

@@ -72,7 +72,7 @@ fn a_run_writes_its_directory_and_a_final_score() {
     assert_eq!(n, 2);
     // The run directory is a policy: it acts like the trained agent and drives `nspg render`.
     let agent = nspg_agents::checkpoint::load_policy(&run).expect("policy");
-    assert_eq!((agent.obs_dim, agent.act_dim, agent.step), (11, 3, 40));
+    assert_eq!((agent.obs_dim(), agent.act_dim(), agent.steps_done()), (11, 3, 40));
     let args = nspg_cli::cmd::render::RenderArgs {
         env: "Hopper-v5".into(),
         kwargs: serde_json::json!({"width": 32, "height": 32, "render_quality": "fast"}),

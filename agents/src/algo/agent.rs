@@ -15,7 +15,10 @@ use std::collections::BTreeMap;
 use tch::{Device, Kind, Tensor, nn::VarStore};
 
 use crate::algo::dac::{DacConfig, DacError, critic_gradient_at_latent, dual_ascent};
+use crate::algo::fql::FqlConfig;
+use crate::algo::iql::IqlConfig;
 use crate::algo::nsac::{McActor, NsacConfig, nspg_guidance};
+use crate::algo::rebrac::RebracConfig;
 use crate::nn::diffusion::{DiffusionError, ReverseOptions, Sampler, VpSchedule, reverse_sorted, sample_from_noise, sorted_steps};
 use crate::nn::encoder::{Encoder, EncoderKind};
 use crate::nn::nets::{Critic, EpsNet};
@@ -31,6 +34,12 @@ pub enum Algo {
     Dac,
     /// Diffusion behaviour cloning: no critic, no guidance, one policy sample per action.
     Bc,
+    /// ReBRAC: TD3 + BC with LayerNorm critics ([`crate::algo::rebrac`]).
+    Rebrac,
+    /// IQL: expectile value, advantage-weighted actor ([`crate::algo::iql`]).
+    Iql,
+    /// FQL: flow BC policy distilled into a one-step policy ([`crate::algo::fql`]).
+    Fql,
 }
 
 impl Algo {
@@ -40,7 +49,18 @@ impl Algo {
             Algo::Nsac => "nsac",
             Algo::Dac => "dac",
             Algo::Bc => "bc",
+            Algo::Rebrac => "rebrac",
+            Algo::Iql => "iql",
+            Algo::Fql => "fql",
         }
+    }
+
+    /// Every algorithm, in the order of `--algo`'s help.
+    pub const ALL: [Algo; 6] = [Algo::Nsac, Algo::Dac, Algo::Bc, Algo::Rebrac, Algo::Iql, Algo::Fql];
+
+    /// Whether it is one of the diffusion agent's guidance terms (nsac, dac, bc).
+    pub fn is_diffusion(self) -> bool {
+        matches!(self, Algo::Nsac | Algo::Dac | Algo::Bc)
     }
 }
 
@@ -51,7 +71,10 @@ impl std::str::FromStr for Algo {
             "nsac" => Ok(Algo::Nsac),
             "dac" => Ok(Algo::Dac),
             "bc" => Ok(Algo::Bc),
-            other => Err(format!("unknown algorithm '{other}' (valid: nsac, dac, bc)")),
+            "rebrac" => Ok(Algo::Rebrac),
+            "iql" => Ok(Algo::Iql),
+            "fql" => Ok(Algo::Fql),
+            other => Err(format!("unknown algorithm '{other}' (valid: nsac, dac, bc, rebrac, iql, fql)")),
         }
     }
 }
@@ -136,6 +159,13 @@ pub struct AgentConfig {
     pub nsac: NsacConfig,
     /// DAC settings.
     pub dac: DacConfig,
+    /// ReBRAC settings (its networks, α's and delays; it reads `gamma`, `tau` and `encoder` of
+    /// this table and nothing else outside its section).
+    pub rebrac: RebracConfig,
+    /// IQL settings (it reads `gamma`, `tau` and `encoder` besides).
+    pub iql: IqlConfig,
+    /// FQL settings (it reads `gamma`, `tau` and `encoder` besides).
+    pub fql: FqlConfig,
 }
 
 impl Default for AgentConfig {
@@ -168,6 +198,9 @@ impl Default for AgentConfig {
             encoder: EncoderKind::None,
             nsac: NsacConfig::default(),
             dac: DacConfig::default(),
+            rebrac: RebracConfig::default(),
+            iql: IqlConfig::default(),
+            fql: FqlConfig::default(),
         }
     }
 }
@@ -185,6 +218,10 @@ pub struct Batch {
     pub next_obs: Tensor,
     /// 1 − terminal (B).
     pub masks: Tensor,
+    /// The dataset's action at the next index (FQL's `actions[min(i + 1, N − 1)]`, which crosses
+    /// trajectory ends as the reference does), when the source provides it: ReBRAC's critic
+    /// penalty reads it.
+    pub next_actions: Option<Tensor>,
 }
 
 /// Metrics of one update, by name. One vocabulary for NSAC, DAC, BC and SAC: `losses/<term>`
@@ -197,25 +234,25 @@ pub type Metrics = BTreeMap<String, f64>;
 /// Metrics being collected by one update: each value is computed and read from the device only
 /// when the update was asked to report (a logging step), so other updates never wait on the
 /// device for a number nobody reads.
-struct Meter {
-    read: bool,
-    m: Metrics,
+pub(crate) struct Meter {
+    pub(crate) read: bool,
+    pub(crate) m: Metrics,
 }
 
 impl Meter {
-    fn new(read: bool) -> Self {
+    pub(crate) fn new(read: bool) -> Self {
         Self { read, m: Metrics::new() }
     }
 
     /// Records `name` = `value()` when reporting.
-    fn put(&mut self, name: impl Into<String>, value: impl FnOnce() -> f64) {
+    pub(crate) fn put(&mut self, name: impl Into<String>, value: impl FnOnce() -> f64) {
         if self.read {
             self.m.insert(name.into(), value());
         }
     }
 
     /// Records a 0-d tensor when reporting.
-    fn put_t(&mut self, name: &str, t: &Tensor) {
+    pub(crate) fn put_t(&mut self, name: &str, t: &Tensor) {
         self.put(name, || t.double_value(&[]));
     }
 }
@@ -286,7 +323,7 @@ impl std::fmt::Debug for DiffusionAgent {
 
 /// A seed for the libtorch generator at `step`, so a resumed run draws the same noise. The
 /// generator is process-global: runs are reproducible when one agent trains at a time per process.
-fn step_seed(seed: u64, step: i64) -> i64 {
+pub(crate) fn step_seed(seed: u64, step: i64) -> i64 {
     let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (step as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z ^= z >> 31;
     (z >> 1) as i64
@@ -302,6 +339,9 @@ impl DiffusionAgent {
     /// Builds the networks for observations of `obs_shape` (`[ds]` states or `[H, W, C]` frames,
     /// which need `cfg.encoder`); targets start equal to the online nets.
     pub fn with_obs_shape(cfg: AgentConfig, obs_shape: &[i64], act_dim: i64, device: Device, seed: u64) -> Result<Self, AgentError> {
+        if !cfg.algo.is_diffusion() {
+            return Err(AgentError::Config(format!("{} is not a diffusion agent: build it with algo::build", cfg.algo.name())));
+        }
         if cfg.diffusion_steps == 0 || cfg.num_critics < 1 || cfg.hidden_dims.is_empty() {
             return Err(AgentError::Config("diffusion_steps, num_critics and hidden_dims must be positive".into()));
         }
@@ -478,7 +518,7 @@ impl DiffusionAgent {
         // The target critic's embedding of obs (no encoder gradient): guidance and statistics.
         let s_critic = (self.cfg.algo != Algo::Bc).then(|| tch::no_grad(|| self.critic_target_enc.forward(&b.obs)));
         let guidance = match (self.cfg.algo, &s_critic) {
-            (Algo::Bc, _) | (_, None) => None,
+            (Algo::Bc | Algo::Rebrac | Algo::Iql | Algo::Fql, _) | (_, None) => None,
             (Algo::Dac, Some(sc)) => Some(critic_gradient_at_latent(&self.critic_target, sc, &x_k)?),
             (Algo::Nsac, Some(sc)) => {
                 let (actor, s_mc) = match self.cfg.nsac.mc_actor {
@@ -726,6 +766,7 @@ mod tests {
             rewards: Tensor::randn([rows], f),
             next_obs: Tensor::randn([rows, obs_dim], f),
             masks: Tensor::from_slice(masks),
+            next_actions: None,
         }
     }
 
@@ -782,6 +823,7 @@ mod tests {
                 rewards: Tensor::randn([8], f),
                 next_obs: u8s(8),
                 masks: Tensor::ones([8], f),
+                next_actions: None,
             };
             let before = agent.encoder_calls();
             let m = agent.update(&b).expect("update");

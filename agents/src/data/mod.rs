@@ -127,6 +127,7 @@ pub struct DeviceData {
     rewards: Tensor,
     next_obs: Tensor,
     masks: Tensor,
+    next_actions: Tensor,
 }
 
 impl DeviceData {
@@ -141,6 +142,17 @@ impl DeviceData {
             rewards: Tensor::from_slice(&data.rewards).to_device(device),
             next_obs: t2(&data.next_observations, data.obs_dim),
             masks: Tensor::from_slice(&masks).to_device(device),
+            next_actions: {
+                // actions[min(i + 1, N − 1)]: FQL's `Dataset` next action, trajectory ends included.
+                let d = data.act_dim;
+                let next: Vec<f32> = (0..data.len())
+                    .flat_map(|i| {
+                        let j = (i + 1).min(data.len().saturating_sub(1));
+                        data.actions[j * d..(j + 1) * d].iter().copied()
+                    })
+                    .collect();
+                t2(&next, d)
+            },
         }
     }
 
@@ -153,6 +165,7 @@ impl DeviceData {
             rewards: self.rewards.index_select(0, &i),
             next_obs: self.next_obs.index_select(0, &i),
             masks: self.masks.index_select(0, &i),
+            next_actions: Some(self.next_actions.index_select(0, &i)),
         }
     }
 }

@@ -281,6 +281,15 @@ impl PixelData {
         }
         let d = self.act_dim;
         let actions: Vec<f32> = rows.iter().flat_map(|&t| self.actions[t as usize * d..(t as usize + 1) * d].iter().copied()).collect();
+        // The next transition's action (FQL's actions[min(i + 1, N − 1)], across trajectory ends).
+        let last = self.rows.len().saturating_sub(1);
+        let next_actions: Vec<f32> = idx
+            .iter()
+            .flat_map(|&i| {
+                let t = self.rows[(i as usize + 1).min(last)] as usize;
+                self.actions[t * d..(t + 1) * d].iter().copied()
+            })
+            .collect();
         let to = |t: &Tensor| crate::nn::to_device_async(t, device);
         let pick = |v: &[f32]| to(&Tensor::from_slice(&rows.iter().map(|&t| v[t as usize]).collect::<Vec<f32>>()));
         Batch {
@@ -289,6 +298,7 @@ impl PixelData {
             rewards: pick(&self.rewards),
             next_obs: to(&next_obs),
             masks: pick(&self.masks),
+            next_actions: Some(to(&Tensor::from_slice(&next_actions).view([rows.len() as i64, d as i64]))),
         }
     }
 

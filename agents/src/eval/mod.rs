@@ -1,6 +1,6 @@
-//! The evaluation protocol of the paper: E episodes of the task env, actions from
-//! `DiffusionAgent::act` (N_a candidates, argmax of the ensemble-mean target Q, clipped to
-//! [-1, 1]), D4RL-normalised score where the task has reference scores, else the mean return.
+//! The evaluation protocol of the paper: E episodes of the task env, actions from the policy's own
+//! rule (`DiffusionAgent::act`: N_a candidates, argmax of the ensemble-mean target Q, clipped to
+//! [-1, 1]; FQL: its one-step policy with fresh noise; ReBRAC: tanh(μ); IQL: clip(μ)), D4RL-normalised score where the task has reference scores, else the mean return.
 //! OGBench's protocol for envs with a `success` flag (agents.md §2.8): the success rate is the
 //! mean of `info["success"]` at each episode's final step, reported ×100 as the score.
 //! Pixel policies see the env's frames stacked on the channel axis, the deque filled with the
@@ -11,7 +11,6 @@ pub mod policy;
 use nspg_envs::{DType, Env, InfoValue, ResetOptions, VectorEnv, make, normalized_score};
 use tch::{Device, Kind, Tensor};
 
-use crate::algo::agent::DiffusionAgent;
 use crate::data::obs_tensor;
 use policy::Policy;
 
@@ -39,7 +38,7 @@ impl EvalResult {
 /// Runs `episodes` episodes of `task` made with `kwargs` in lockstep (one batched action
 /// selection per step), with reset seeds `seed, seed + 1, …`.
 pub fn evaluate(
-    agent: &DiffusionAgent,
+    agent: &dyn Policy,
     task: &str,
     kwargs: &serde_json::Value,
     episodes: usize,

@@ -79,6 +79,82 @@ impl Dense {
     }
 }
 
+impl Dense {
+    /// A layer whose kernel bound is `sqrt(scale)` times Xavier's (Flax's
+    /// `variance_scaling(scale, "fan_avg", "uniform")`; the Gaussian actors' mean head uses 0.01).
+    pub fn scaled(p: &Path, inp: i64, out: i64, scale: f64) -> Self {
+        let b = (6.0 * scale / (inp + out) as f64).sqrt();
+        Self { w: p.var("kernel", &[inp, out], Init::Uniform { lo: -b, up: b }), b: p.var("bias", &[out], Init::Const(0.0)) }
+    }
+}
+
+/// The baselines' MLP (FQL's `MLP`): Dense → GELU (tanh form) → LayerNorm (ε 1e-6, learnable
+/// scale and bias) on every layer but the last, which is linear unless `activate_final`.
+#[derive(Debug)]
+pub struct LnMlp {
+    layers: Vec<Dense>,
+    norms: Vec<Option<(Tensor, Tensor)>>,
+    activate_final: bool,
+}
+
+impl LnMlp {
+    /// Widths `inp → widths…`; LayerNorm after each activation when `layer_norm`.
+    pub fn new(p: &Path, inp: i64, widths: &[i64], activate_final: bool, layer_norm: bool) -> Self {
+        let mut dims = vec![inp];
+        dims.extend_from_slice(widths);
+        let n = widths.len();
+        let layers: Vec<Dense> = dims.windows(2).enumerate().map(|(i, w)| Dense::new(&(p / format!("l{i}")), w[0], w[1])).collect();
+        let norms = (0..n)
+            .map(|i| {
+                let activated = i + 1 < n || activate_final;
+                (activated && layer_norm).then(|| {
+                    let q = p / format!("ln{i}");
+                    (q.var("scale", &[widths[i]], Init::Const(1.0)), q.var("bias", &[widths[i]], Init::Const(0.0)))
+                })
+            })
+            .collect();
+        Self { layers, norms, activate_final }
+    }
+
+    /// Applies the MLP to (…, inp).
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        let n = self.layers.len();
+        let mut h = x.shallow_clone();
+        for (i, (layer, norm)) in self.layers.iter().zip(&self.norms).enumerate() {
+            h = layer.forward(&h);
+            if i + 1 < n || self.activate_final {
+                h = h.gelu("tanh");
+                if let Some((w, b)) = norm {
+                    let d = w.size()[0];
+                    h = h.layer_norm([d], Some(w), Some(b), 1e-6, false);
+                }
+            }
+        }
+        h
+    }
+}
+
+/// Independent value heads (FQL's `Value` with `num_ensembles`): each an [`LnMlp`] of widths
+/// `hidden… → 1` on the same input, giving (H, B).
+#[derive(Debug)]
+pub struct LnHeads {
+    heads: Vec<LnMlp>,
+}
+
+impl LnHeads {
+    /// `heads` heads over inputs of `inp` features.
+    pub fn new(p: &Path, heads: i64, inp: i64, hidden: &[i64], layer_norm: bool) -> Self {
+        let mut widths = hidden.to_vec();
+        widths.push(1);
+        Self { heads: (0..heads).map(|h| LnMlp::new(&(p / format!("head{h}")), inp, &widths, false, layer_norm)).collect() }
+    }
+
+    /// Values of every head, (H, B).
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        Tensor::stack(&self.heads.iter().map(|h| h.forward(x).squeeze_dim(-1)).collect::<Vec<_>>(), 0)
+    }
+}
+
 /// An MLP with Mish (or another [`Activation`]) between layers and no final activation.
 #[derive(Debug)]
 pub struct Mlp {

@@ -67,15 +67,31 @@ impl AdamW {
 
     /// Applies the gradients currently stored in the parameters; returns the global norm (0-d).
     pub fn apply_gradients(&mut self) -> Tensor {
+        let grads: Vec<Tensor> = self
+            .params
+            .iter()
+            .map(|p| {
+                let g = p.grad();
+                if g.defined() { g } else { p.zeros_like() }
+            })
+            .collect();
+        self.apply_given(grads)
+    }
+
+    /// The parameters' names, sorted (the order of [`AdamW::params`] and of `apply_given`).
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The parameters, in the order of [`AdamW::names`].
+    pub fn params(&self) -> &[Tensor] {
+        &self.params
+    }
+
+    /// Applies `grads` (one per parameter, in the order of [`AdamW::names`]); returns the global
+    /// norm (0-d).
+    pub fn apply_given(&mut self, grads: Vec<Tensor>) -> Tensor {
         tch::no_grad(|| {
-            let grads: Vec<Tensor> = self
-                .params
-                .iter()
-                .map(|p| {
-                    let g = p.grad();
-                    if g.defined() { g } else { p.zeros_like() }
-                })
-                .collect();
             let sq: Vec<Tensor> = grads.iter().map(|g| g.square().sum(tch::Kind::Float)).collect();
             let norm = Tensor::stack(&sq, 0).sum(tch::Kind::Float).sqrt();
             // min(1, max / norm) on the device: clipping needs no host read.

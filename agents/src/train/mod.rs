@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use crate::Context as _;
 use tch::Device;
 
-use crate::algo::agent::{DiffusionAgent, Metrics};
+use crate::algo::agent::Metrics;
 use crate::checkpoint::{load_checkpoint, save_checkpoint, write_atomic};
 use crate::config::{RunConfig, device_choice};
 use crate::data::pixels::{PixelData, PixelOptions};
@@ -167,14 +167,14 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     let reward_factor = data.tune_rewards(t.reward_tune);
     let batches = data.into_batches(device);
     dir.create(cfg)?;
-    let mut agent = DiffusionAgent::with_obs_shape(cfg.agent.clone(), &batches.obs_shape(), batches.act_dim(), device, t.seed)?;
-    agent.frame_stack = t.frame_stack;
+    let mut agent = crate::algo::build(cfg.agent.clone(), &batches.obs_shape(), batches.act_dim(), device, t.seed)?;
+    agent.set_frame_stack(t.frame_stack);
     let mut sampler = EpochSampler::new(batches.len(), t.seed);
     let mut evals: Vec<(i64, f64)> = Vec::new();
     if resume {
-        evals = load_checkpoint(dir.path(), &mut agent, &mut sampler)?;
-        truncate_jsonl(&dir.path().join("metrics.jsonl"), agent.step)?;
-        append_jsonl(&dir.path().join("run.jsonl"), &serde_json::json!({"event": "resume", "step": agent.step}))?;
+        evals = load_checkpoint(dir.path(), agent.as_mut(), &mut sampler)?;
+        truncate_jsonl(&dir.path().join("metrics.jsonl"), agent.steps_done())?;
+        append_jsonl(&dir.path().join("run.jsonl"), &serde_json::json!({"event": "resume", "step": agent.steps_done()}))?;
     } else {
         let _ = fs::remove_file(dir.path().join("metrics.jsonl"));
         append_jsonl(
@@ -187,16 +187,16 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     for w in cfg.warnings() {
         progress(Progress::Warning(w));
     }
-    progress(Progress::Start { step: agent.step, steps: t.steps });
-    let heartbeat = Heartbeat::start(dir.path(), agent.step);
+    progress(Progress::Start { step: agent.steps_done(), steps: t.steps });
+    let heartbeat = Heartbeat::start(dir.path(), agent.steps_done());
     let mut last = Metrics::new();
     let mut last_eval = None;
     let mut last_good: Option<PathBuf> = None;
-    while agent.step < t.steps {
-        let batch = batches.batch(&sampler.next_batch(t.batch_size), agent.step, device);
+    while agent.steps_done() < t.steps {
+        let batch = batches.batch(&sampler.next_batch(t.batch_size), agent.steps_done(), device);
         // Metrics are read from the device only where they are used: logging, evaluation and
         // checkpoint steps (the NaN guard checks them there, before a checkpoint is written).
-        let next = agent.step + 1;
+        let next = agent.steps_done() + 1;
         let every = |n: i64| n > 0 && next % n == 0;
         let report = next == t.steps || every(t.log_every) || every(t.checkpoint_every) || (t.eval_episodes > 0 && every(t.eval_every));
         let m = agent.update_reporting(&batch, report)?;
@@ -204,14 +204,14 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
             let ck = last_good.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "none yet".into());
             crate::bail!(
                 "non-finite {k} = {v} at step {}; training stopped. Last metrics: {}. Last good checkpoint: {ck}",
-                agent.step,
+                agent.steps_done(),
                 serde_json::to_string(&last)?
             );
         }
         if report {
             last = m;
         }
-        let step = agent.step;
+        let step = agent.steps_done();
         let metrics_path = dir.path().join("metrics.jsonl");
         if step % t.log_every.max(1) == 0 || step == t.steps {
             let mut row = serde_json::to_value(&last)?;
@@ -221,8 +221,14 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
         }
         let eval_now = t.eval_episodes > 0 && ((t.eval_every > 0 && step % t.eval_every == 0) || step == t.steps);
         if eval_now {
-            let r =
-                evaluate(&agent, &t.task, &env_kwargs, t.eval_episodes, t.seed.wrapping_mul(1_000_003).wrapping_add(step as u64), device)?;
+            let r = evaluate(
+                agent.as_ref(),
+                &t.task,
+                &env_kwargs,
+                t.eval_episodes,
+                t.seed.wrapping_mul(1_000_003).wrapping_add(step as u64),
+                device,
+            )?;
             evals.push((step, r.score()));
             last_eval = Some(r.score());
             let mut row = serde_json::json!({"step": step, "eval/score": r.score(),
@@ -233,7 +239,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
             append_jsonl(&metrics_path, &row)?;
         }
         if (t.checkpoint_every > 0 && step % t.checkpoint_every == 0) || step == t.steps {
-            let ck = save_checkpoint(dir.path(), &agent, &sampler, &evals)?;
+            let ck = save_checkpoint(dir.path(), agent.as_ref(), &sampler, &evals)?;
             last_good = Some(dir.checkpointed(ck, &heartbeat)?);
         }
         progress(Progress::Step(step));
@@ -251,7 +257,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     let window_start = t.steps - t.final_window;
     let in_window: Vec<f64> = evals.iter().filter(|(s, _)| *s > window_start).map(|(_, v)| *v).collect();
     let final_score = (!in_window.is_empty()).then(|| in_window.iter().sum::<f64>() / in_window.len() as f64);
-    let summary = RunSummary { run_dir: run_dir.clone(), steps: agent.step, final_score, evals, last_metrics: last };
+    let summary = RunSummary { run_dir: run_dir.clone(), steps: agent.steps_done(), final_score, evals, last_metrics: last };
     write_atomic(&run_dir.join("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
     Ok(summary)
 }

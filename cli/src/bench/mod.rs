@@ -98,6 +98,10 @@ pub enum BenchCommand {
         /// of the rounds' ratios).
         #[arg(long, default_value_t = 3)]
         rounds: usize,
+        /// Also time these baselines (rebrac, iql, fql; repeatable) on the same batches and
+        /// threads, each as a ratio to DAC.
+        #[arg(long = "algo")]
+        algos: Vec<nspg_agents::algo::agent::Algo>,
         /// Also write the rows and the comparison as JSON here.
         #[arg(long)]
         json: Option<std::path::PathBuf>,
@@ -211,15 +215,18 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
                 crate::cmd::write_json(&path, &rows)?;
             }
         }
-        BenchCommand::Update { iters, visual, batch, threads, no_reference, rounds, json } => {
+        BenchCommand::Update { iters, visual, batch, threads, no_reference, rounds, algos, json } => {
+            if let Some(a) = algos.iter().find(|a| a.is_diffusion()) {
+                anyhow::bail!("--algo {}: NSAC and DAC are always timed; --algo adds the baselines rebrac, iql, fql", a.name());
+            }
             let iters = iters.unwrap_or(if visual { 3 } else { 20 }).max(1);
             anyhow::ensure!(batch >= 1, "--batch must be at least 1");
             anyhow::ensure!(rounds >= 1, "--rounds must be at least 1");
             let rounds = if no_reference { 0 } else { rounds };
             let bench = if visual {
-                bench_update_visual(batch, iters, threads, rounds)?
+                bench_update_visual(batch, iters, threads, rounds, &algos)?
             } else {
-                bench_update(&[2, 4, 8, 16], iters, threads, rounds)?
+                bench_update(&[2, 4, 8, 16], iters, threads, rounds, &algos)?
             };
             print!("{}", update_table(&bench.rows));
             let dac_name = if visual { "visual dac" } else { "dac" };

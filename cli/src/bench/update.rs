@@ -1,4 +1,5 @@
-//! `nspg bench update`: ms per update of NSAC and DAC (state and pixel agents) on the CPU (and
+//! `nspg bench update`: ms per update of NSAC and DAC (state and pixel agents), and of ReBRAC, IQL
+//! and FQL with `--algo`, on the CPU (and
 //! CUDA when libtorch sees a GPU), and DAC's CPU update beside the same update in PyTorch, timed
 //! in interleaved rounds.
 
@@ -8,6 +9,7 @@ use nspg_envs::Rng;
 use serde::Serialize;
 
 use crate::table::Table;
+use nspg_agents::algo::agent::Algo;
 
 use nspg_envs::stats::median;
 
@@ -29,7 +31,7 @@ pub struct UpdateBenchRow {
 /// A warm agent and its batches, timed over and over (so that rounds interleaved with the
 /// PyTorch reference time the same agent).
 struct UpdateTimer {
-    agent: nspg_agents::algo::agent::DiffusionAgent,
+    agent: Box<dyn nspg_agents::algo::Agent>,
     batch: Box<dyn FnMut() -> nspg_agents::algo::agent::Batch>,
     warm: bool,
 }
@@ -47,7 +49,7 @@ impl UpdateTimer {
         data.terminals.iter_mut().for_each(|t| *t = false);
         let dev = DeviceData::new(&data, device);
         let mut sampler = EpochSampler::new(n, 0);
-        let agent = nspg_agents::algo::agent::DiffusionAgent::new(cfg, obs_dim as i64, act_dim as i64, device, 0)?;
+        let agent = nspg_agents::algo::build(cfg, &[obs_dim as i64], act_dim as i64, device, 0)?;
         Ok(Self { agent, batch: Box::new(move || dev.batch(&sampler.next_batch(256))), warm: false })
     }
 
@@ -56,7 +58,7 @@ impl UpdateTimer {
     fn visual(cfg: nspg_agents::algo::agent::AgentConfig, device: tch::Device, batch: i64) -> anyhow::Result<Self> {
         use nspg_agents::nn::encoder::EncoderKind;
         let cfg = nspg_agents::algo::agent::AgentConfig { encoder: EncoderKind::ImpalaSmall, ..cfg };
-        let agent = nspg_agents::algo::agent::DiffusionAgent::with_obs_shape(cfg, &[64, 64, 9], 5, device, 0)?;
+        let agent = nspg_agents::algo::build(cfg, &[64, 64, 9], 5, device, 0)?;
         tch::manual_seed(1);
         let f = (tch::Kind::Float, device);
         let frames = move |n: i64| tch::Tensor::randint(256, [n, 64, 64, 9], (tch::Kind::Uint8, device));
@@ -66,6 +68,7 @@ impl UpdateTimer {
             rewards: tch::Tensor::rand([batch], f) - 1.0,
             next_obs: frames(batch),
             masks: tch::Tensor::ones([batch], f),
+            next_actions: None,
         };
         Ok(Self { agent, batch: Box::new(make), warm: false })
     }
@@ -81,7 +84,9 @@ impl UpdateTimer {
             let b = (self.batch)();
             let t0 = Instant::now();
             let m = self.agent.update_reporting(&b, i < warmup)?;
-            let _ = self.agent.q_value(&b.obs.narrow(0, 0, 1), &b.actions.narrow(0, 0, 1)).double_value(&[0]);
+            if let tch::Device::Cuda(i) = b.actions.device() {
+                tch::Cuda::synchronize(i as i64);
+            }
             let dt = t0.elapsed().as_secs_f64() * 1e3;
             anyhow::ensure!(m.values().all(|v| v.is_finite()), "non-finite metrics in the benchmark");
             if i >= warmup {
@@ -145,11 +150,11 @@ fn compare_with_reference(
     }))
 }
 
-/// ms per update of the pixel agents (NSAC N = 4 and DAC, `impala_small`, the paper's MLPs) at
-/// batch `batch`, on the CPU (and CUDA when libtorch sees a GPU); with `rounds > 0`, DAC's CPU
+/// ms per update of the pixel agents (NSAC N = 4 and DAC, `impala_small`, the paper's MLPs, and
+/// the baselines `algos` with their reference networks) at batch `batch`, on the CPU (and CUDA when libtorch sees a GPU); with `rounds > 0`, DAC's CPU
 /// update against PyTorch's in that many interleaved rounds first.
-pub fn bench_update_visual(batch: i64, iters: usize, threads: i32, rounds: usize) -> anyhow::Result<UpdateBench> {
-    use nspg_agents::algo::agent::{AgentConfig, Algo};
+pub fn bench_update_visual(batch: i64, iters: usize, threads: i32, rounds: usize, algos: &[Algo]) -> anyhow::Result<UpdateBench> {
+    use nspg_agents::algo::agent::AgentConfig;
     let devices = bench_devices(threads);
     let mut rows = Vec::new();
     let mut reference = None;
@@ -168,15 +173,25 @@ pub fn bench_update_visual(batch: i64, iters: usize, threads: i32, rounds: usize
             ms_per_update: ms,
             ratio_to_dac: Some(ms / dac),
         });
+        for &algo in algos {
+            let ms = UpdateTimer::visual(AgentConfig { algo, ..AgentConfig::default() }, device, batch)?.time(1, iters)?;
+            rows.push(UpdateBenchRow {
+                name: format!("visual {}", algo.name()),
+                device: format!("{device:?}"),
+                ms_per_update: ms,
+                ratio_to_dac: Some(ms / dac),
+            });
+        }
     }
     Ok(UpdateBench { rows, reference })
 }
 
-/// ms per update for NSAC with N ∈ `ns` and for DAC, with the paper's networks and batch 256, on
+/// ms per update for NSAC with N ∈ `ns` and for DAC, with the paper's networks and batch 256, and
+/// for the baselines `algos` (their reference networks, 4×512), on
 /// the CPU (and CUDA when libtorch sees a GPU); with `rounds > 0`, DAC's CPU update against
 /// PyTorch's in that many interleaved rounds first.
-pub fn bench_update(ns: &[i64], iters: usize, threads: i32, rounds: usize) -> anyhow::Result<UpdateBench> {
-    use nspg_agents::algo::agent::{AgentConfig, Algo};
+pub fn bench_update(ns: &[i64], iters: usize, threads: i32, rounds: usize, algos: &[Algo]) -> anyhow::Result<UpdateBench> {
+    use nspg_agents::algo::agent::AgentConfig;
     let devices = bench_devices(threads);
     let mut rows = Vec::new();
     let mut reference = None;
@@ -193,6 +208,15 @@ pub fn bench_update(ns: &[i64], iters: usize, threads: i32, rounds: usize) -> an
             let ms = UpdateTimer::state(cfg, device)?.time(3, iters)?;
             rows.push(UpdateBenchRow {
                 name: format!("nsac N={n}"),
+                device: format!("{device:?}"),
+                ms_per_update: ms,
+                ratio_to_dac: Some(ms / dac),
+            });
+        }
+        for &algo in algos {
+            let ms = UpdateTimer::state(AgentConfig { algo, ..AgentConfig::default() }, device)?.time(3, iters)?;
+            rows.push(UpdateBenchRow {
+                name: algo.name().to_string(),
                 device: format!("{device:?}"),
                 ms_per_update: ms,
                 ratio_to_dac: Some(ms / dac),
@@ -249,7 +273,7 @@ mod tests {
         .expect("reference ran");
         // One reference run per round; 3 warm-up updates once, then 2 timed updates per round.
         assert_eq!(calls.get(), 3);
-        assert_eq!(timer.agent.step, 3 + 3 * 2);
+        assert_eq!(timer.agent.steps_done(), 3 + 3 * 2);
         assert_eq!(r.round_speedups.len(), 3);
         let sorted = r.round_speedups.clone();
         assert_eq!(r.speedup, median(&sorted));

@@ -10,7 +10,7 @@ use nspg_agents::train::{RunSummary, TrainOptions, train};
 /// Arguments of `nspg train`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct TrainArgs {
-    /// nsac, dac or bc.
+    /// nsac, dac, bc, or a baseline: rebrac, iql, fql.
     #[arg(long)]
     pub algo: Algo,
     /// Task id (a registered env, e.g. hopper-medium-v2); selects the preset.
@@ -115,6 +115,19 @@ impl TrainArgs {
         Ok(cfg)
     }
 
+    /// One warning per `--set` field the chosen algorithm never reads (`--set agent.lambda=3`
+    /// with `--algo iql`): it changes nothing in the run.
+    pub fn unread_overrides(&self) -> Vec<String> {
+        self.overrides
+            .iter()
+            .filter_map(|o| {
+                let key = o.split_once('=').map_or(o.as_str(), |(k, _)| k).trim();
+                nspg_agents::config::ignored_by(self.algo, key)
+                    .then(|| format!("--set {key}: --algo {} never reads this field, so it changes nothing in the run", self.algo.name()))
+            })
+            .collect()
+    }
+
     /// `--out`, or `runs/<task>-<algo>-s<seed>`.
     pub fn run_dir(&self, cfg: &RunConfig) -> PathBuf {
         self.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}-s{}", self.task, self.algo.name(), cfg.train.seed)))
@@ -124,6 +137,9 @@ impl TrainArgs {
 /// Trains and prints the run's summary.
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     let cfg = args.resolve()?;
+    for w in args.unread_overrides() {
+        eprintln!("warning: {w}");
+    }
     let summary = train_with_bar(&cfg, &args.run_dir(&cfg), args.options.options(), args.options.quiet)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     Ok(())

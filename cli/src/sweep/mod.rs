@@ -34,9 +34,10 @@ use anyhow::Context;
 use nspg_agents::algo::agent::Algo;
 use nspg_agents::config::{preset_for, resolve_config, task_env_id};
 
-/// Whether an algorithm's cells need a tuned preset (BC has no task settings to tune).
+/// Whether an algorithm's cells need a tuned preset (BC has no task settings to tune; ReBRAC's
+/// defaults α = 0 are plain TD3, and IQL's and FQL's α are per task).
 fn needs_preset(algo: Algo) -> bool {
-    matches!(algo, Algo::Nsac | Algo::Dac)
+    algo != Algo::Bc
 }
 
 /// One task of a sweep (`[[tasks]]`).
@@ -55,7 +56,7 @@ pub struct SweepTask {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepFile {
-    /// Algorithms: nsac, dac, bc.
+    /// Algorithms: nsac, dac, bc, rebrac, iql, fql.
     pub algos: Vec<String>,
     /// Seeds of every cell.
     pub seeds: Vec<u64>,
@@ -130,28 +131,7 @@ pub struct Plan {
     pub cells: Vec<Cell>,
 }
 
-/// Config fields an algorithm never reads: a grid over one of them would only repeat its cells
-/// (BC trains no critic and has no guidance).
-pub fn ignored_by(algo: Algo, key: &str) -> bool {
-    let prefixes: &[&str] = match algo {
-        Algo::Bc => &[
-            "agent.lambda",
-            "agent.rho",
-            "agent.num_critics",
-            "agent.num_target_samples",
-            "agent.target_reduction",
-            "agent.guidance_norm",
-            "agent.critic_lr",
-            "agent.gamma",
-            "agent.eval_candidates",
-            "agent.nsac",
-            "agent.dac",
-        ],
-        Algo::Dac => &["agent.nsac"],
-        Algo::Nsac => &["agent.dac"],
-    };
-    prefixes.iter().any(|p| key == *p || key.strip_prefix(p).is_some_and(|r| r.starts_with('.')))
-}
+pub use nspg_agents::config::ignored_by;
 
 /// Reads and expands a sweep file.
 pub fn load(path: &Path) -> anyhow::Result<(SweepFile, Plan)> {
@@ -184,7 +164,9 @@ fn split_table(what: &str, t: &toml::Table, algos: &[Algo]) -> anyhow::Result<(t
         match v {
             toml::Value::Table(sub) => {
                 let algo: Algo = k.parse().map_err(|_| {
-                    anyhow::anyhow!("[{what}.{k}]: '{k}' is not an algorithm (nsac, dac, bc); quote dotted keys: \"{k}.FIELD\" = …")
+                    anyhow::anyhow!(
+                        "[{what}.{k}]: '{k}' is not an algorithm (nsac, dac, bc, rebrac, iql, fql); quote dotted keys: \"{k}.FIELD\" = …"
+                    )
                 })?;
                 anyhow::ensure!(algos.contains(&algo), "[{what}.{k}]: {k} is not in algos");
                 per.insert(algo.name().to_string(), sub.clone());
