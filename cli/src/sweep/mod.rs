@@ -18,8 +18,8 @@
 //! ```
 //!
 //! Planning checks every cell before anything runs and reports all the bad ones at once: an
-//! unknown or invalid override, and an NSAC or DAC cell on a task without a preset (unless the
-//! file sets `allow_defaults = true`). `nspg sweep run` and `slurm` also name every missing
+//! unknown or invalid override, and a cell of any algorithm but BC on a task without a preset
+//! (unless the file sets `allow_defaults = true`). `nspg sweep run` and `slurm` also name every missing
 //! dataset.
 
 pub mod pool;
@@ -72,7 +72,7 @@ pub struct SweepFile {
     /// Overrides for every cell: `"KEY" = value`; `[set.ALGO]` adds (and wins) for that algorithm.
     #[serde(default)]
     pub set: toml::Table,
-    /// Lets NSAC and DAC cells train with the library's defaults on tasks that have no preset
+    /// Lets cells of every algorithm but BC train with the library's defaults on tasks that have no preset
     /// (`agents/configs/ALGO/`). Default false: such a cell is a planning error, since the
     /// defaults are nobody's tuned settings for that task.
     #[serde(default)]
