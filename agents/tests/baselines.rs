@@ -76,7 +76,7 @@ fn a_term_trains_its_own_network_and_targets_mix_the_pre_step_weights() {
     let x = Tensor::from_slice(&[1.5f32]);
     let through = (&wb * &wa * &x).sum(Kind::Float);
     let own = (&wb - 1.0).square().sum(Kind::Float);
-    let g = nets.gradients(&[(&through, "a"), (&own, "b")]);
+    let g = nets.gradients(&[(&through, "a"), (&own, "b")]).expect("gradients");
     let names = nets.opt.names().to_vec();
     let grad = |n: &str| g[names.iter().position(|k| k == n).expect("name")].double_value(&[0]);
     assert_eq!((grad("a.w"), grad("b.w")), (3.0 * 1.5, 2.0 * 2.0));
@@ -85,8 +85,10 @@ fn a_term_trains_its_own_network_and_targets_mix_the_pre_step_weights() {
     assert_eq!(target(&nets), 3.0);
     assert!(wb.double_value(&[0]) < 3.0 && wa.double_value(&[0]) < 2.0, "both stepped");
     let wb1 = wb.double_value(&[0]);
-    let g = nets.gradients(&[(&(&wb - 1.0).square().sum(Kind::Float), "b")]);
+    let g = nets.gradients(&[(&(&wb - 1.0).square().sum(Kind::Float), "b")]).expect("gradients");
     nets.step(g, &["b"], 0.5);
+    // A loss with no graph is an error, not a panic inside libtorch.
+    assert!(nets.gradients(&[(&Tensor::from_slice(&[1.0f32]).sum(Kind::Float), "a")]).is_err());
     assert!((target(&nets) - (0.5 * wb1 + 0.5 * 3.0)).abs() < 1e-6, "{} vs {}", target(&nets), 0.5 * wb1 + 1.5);
 }
 

@@ -205,7 +205,7 @@ impl OnlineNets {
     /// term's gradient is taken with respect to its own network's parameters only, so a term
     /// that runs through another network (the critic inside an actor loss) trains its owner
     /// alone, and the other network is frozen there (its inputs still carry gradient).
-    pub fn gradients(&self, terms: &[(&Tensor, &str)]) -> Vec<Tensor> {
+    pub fn gradients(&self, terms: &[(&Tensor, &str)]) -> Result<Vec<Tensor>, AgentError> {
         let (names, params) = (self.opt.names(), self.opt.params());
         let mut grads: Vec<Option<Tensor>> = (0..params.len()).map(|_| None).collect();
         for (loss, owner) in terms {
@@ -215,7 +215,11 @@ impl OnlineNets {
                 continue;
             }
             let inputs: Vec<&Tensor> = idx.iter().map(|&i| &params[i]).collect();
-            let got = Tensor::run_backward(&[*loss], &inputs, true, false);
+            // A loss outside autograd's graph would crash libtorch's engine: refuse it instead.
+            if !loss.requires_grad() {
+                return Err(AgentError::Config(format!("the loss of {owner} has no gradient graph")));
+            }
+            let got = Tensor::f_run_backward(&[*loss], &inputs, true, false)?;
             for (&i, g) in idx.iter().zip(got) {
                 if g.defined() {
                     grads[i] = Some(match grads[i].take() {
@@ -225,7 +229,7 @@ impl OnlineNets {
                 }
             }
         }
-        grads.into_iter().zip(params).map(|(g, p)| g.unwrap_or_else(|| p.zeros_like())).collect()
+        Ok(grads.into_iter().zip(params).map(|(g, p)| g.unwrap_or_else(|| p.zeros_like())).collect())
     }
 
     /// Target ← τ·(pre-step online) + (1 − τ)·target for the targets under `ema_owners`, then

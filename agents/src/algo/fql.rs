@@ -200,7 +200,7 @@ impl Fql {
         m.put("stats/q_data", || q.mean(Kind::Float).double_value(&[]));
         m.put("stats/q_policy", || q_pi.mean(Kind::Float).double_value(&[]));
         m.put("stats/target_mean", || y.mean(Kind::Float).double_value(&[]));
-        let grads = self.nets.gradients(&[(&critic_loss, "critic"), (&flow_loss, "flow"), (&onestep_loss, "onestep")]);
+        let grads = self.nets.gradients(&[(&critic_loss, "critic"), (&flow_loss, "flow"), (&onestep_loss, "onestep")])?;
         self.nets.step(grads, &["critic"], self.base.cfg.tau);
         self.base.step += 1;
         Ok(m.m)

@@ -108,7 +108,7 @@ impl Iql {
         m.put("stats/adv_mean", || adv.mean(Kind::Float).double_value(&[]));
         m.put("stats/awr_weight_mean", || w.mean(Kind::Float).double_value(&[]));
         m.put("losses/bc", || (&mu - &b.actions).square().mean(Kind::Float).double_value(&[]));
-        let grads = self.nets.gradients(&[(&value_loss, "value"), (&critic_loss, "critic"), (&actor_loss, "actor")]);
+        let grads = self.nets.gradients(&[(&value_loss, "value"), (&critic_loss, "critic"), (&actor_loss, "actor")])?;
         self.nets.step(grads, &["critic"], self.base.cfg.tau);
         self.base.step += 1;
         Ok(m.m)

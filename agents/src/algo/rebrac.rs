@@ -160,7 +160,7 @@ impl Rebrac {
         if let Some(l) = &actor_loss {
             terms.push((l, "actor"));
         }
-        let grads = self.nets.gradients(&terms);
+        let grads = self.nets.gradients(&terms)?;
         let owners: &[&str] = if actor_step { &["actor", "critic"] } else { &[] };
         self.nets.step(grads, owners, self.base.cfg.tau);
         self.base.step += 1;
