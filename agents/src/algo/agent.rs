@@ -644,19 +644,19 @@ impl DiffusionAgent {
         tch::no_grad(|| self.critic_target.forward(&s, actions))
     }
 
-    /// Every tensor of the training state, by name (networks, targets, optimiser moments).
-    pub fn named_tensors(&self) -> Vec<(String, Tensor)> {
-        let mut out = Vec::new();
-        for (prefix, vs) in [
+    /// The networks' stores by checkpoint prefix.
+    fn stores(&self) -> [(&'static str, &VarStore); 4] {
+        [
             ("actor", &self.actor_vs),
             ("actor_target", &self.actor_target_vs),
             ("critic", &self.critic_vs),
             ("critic_target", &self.critic_target_vs),
-        ] {
-            let mut vars: Vec<(String, Tensor)> = vs.variables().into_iter().collect();
-            vars.sort_by(|a, b| a.0.cmp(&b.0));
-            out.extend(vars.into_iter().map(|(n, t)| (format!("{prefix}/{n}"), t)));
-        }
+        ]
+    }
+
+    /// Every tensor of the training state, by name (networks, targets, optimiser moments).
+    pub fn named_tensors(&self) -> Vec<(String, Tensor)> {
+        let mut out = crate::nn::named_vars(&self.stores());
         out.extend(self.actor_opt.state_tensors("opt_actor"));
         out.extend(self.critic_opt.state_tensors("opt_critic"));
         out
@@ -674,24 +674,7 @@ impl DiffusionAgent {
     /// Restores tensors written by [`DiffusionAgent::named_tensors`] and the scalars.
     pub fn load(&mut self, tensors: &BTreeMap<String, Tensor>, scalars: &serde_json::Value) -> Result<(), AgentError> {
         let get = |k: &str| tensors.get(k).map(|t| t.to_device(self.device));
-        let mut missing = Vec::new();
-        tch::no_grad(|| {
-            for (prefix, vs) in [
-                ("actor", &self.actor_vs),
-                ("actor_target", &self.actor_target_vs),
-                ("critic", &self.critic_vs),
-                ("critic_target", &self.critic_target_vs),
-            ] {
-                for (n, mut t) in vs.variables() {
-                    let key = format!("{prefix}/{n}");
-                    match get(&key) {
-                        Some(src) if src.size() == t.size() => t.copy_(&src),
-                        Some(src) => missing.push(format!("{key} (shape {:?} vs {:?})", src.size(), t.size())),
-                        None => missing.push(key),
-                    }
-                }
-            }
-        });
+        let mut missing = crate::nn::load_vars(&self.stores(), &get);
         missing.extend(self.actor_opt.load_state("opt_actor", &get));
         missing.extend(self.critic_opt.load_state("opt_critic", &get));
         if !missing.is_empty() {

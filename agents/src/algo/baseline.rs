@@ -16,6 +16,7 @@ use crate::algo::agent::{AgentConfig, AgentError, Batch, step_seed};
 use crate::nn::encoder::Encoder;
 use crate::nn::nets::{Dense, LnHeads, LnMlp};
 use crate::nn::optim::{AdamW, AdamWConfig};
+use crate::nn::{load_vars, named_vars};
 
 /// Critic heads of every baseline (FQL's `num_ensembles = 2`).
 pub const CRITIC_HEADS: i64 = 2;
@@ -251,12 +252,7 @@ impl OnlineNets {
 
     /// Every tensor: `online/…`, `target/…`, `opt/m|v/…`.
     pub fn named_tensors(&self) -> Vec<(String, Tensor)> {
-        let mut out = Vec::new();
-        for (prefix, vs) in [("online", &self.vs), ("target", &self.target)] {
-            let mut vars: Vec<(String, Tensor)> = vs.variables().into_iter().collect();
-            vars.sort_by(|a, b| a.0.cmp(&b.0));
-            out.extend(vars.into_iter().map(|(n, t)| (format!("{prefix}/{n}"), t)));
-        }
+        let mut out = named_vars(&[("online", &self.vs), ("target", &self.target)]);
         out.extend(self.opt.state_tensors("opt"));
         out
     }
@@ -265,19 +261,7 @@ impl OnlineNets {
     pub fn load(&mut self, tensors: &BTreeMap<String, Tensor>, opt_step: i64) -> Result<(), AgentError> {
         let device = self.vs.device();
         let get = |k: &str| tensors.get(k).map(|t| t.to_device(device));
-        let mut missing = Vec::new();
-        tch::no_grad(|| {
-            for (prefix, vs) in [("online", &self.vs), ("target", &self.target)] {
-                for (n, mut t) in vs.variables() {
-                    let key = format!("{prefix}/{n}");
-                    match get(&key) {
-                        Some(src) if src.size() == t.size() => t.copy_(&src),
-                        Some(src) => missing.push(format!("{key} (shape {:?} vs {:?})", src.size(), t.size())),
-                        None => missing.push(key),
-                    }
-                }
-            }
-        });
+        let mut missing = load_vars(&[("online", &self.vs), ("target", &self.target)], &get);
         missing.extend(self.opt.load_state("opt", &get));
         if !missing.is_empty() {
             return Err(AgentError::Shape(format!("checkpoint lacks or mismatches: {}", missing.join(", "))));

@@ -25,6 +25,37 @@ pub fn to_device_async(t: &Tensor, device: Device) -> Tensor {
     t.to_device(device)
 }
 
+/// The variables of each `(prefix, store)` by name, `prefix/name`, sorted within each store (the
+/// layout of a checkpoint's tensors).
+pub fn named_vars(stores: &[(&str, &tch::nn::VarStore)]) -> Vec<(String, Tensor)> {
+    let mut out = Vec::new();
+    for (prefix, vs) in stores {
+        let mut vars: Vec<(String, Tensor)> = vs.variables().into_iter().collect();
+        vars.sort_by(|a, b| a.0.cmp(&b.0));
+        out.extend(vars.into_iter().map(|(n, t)| (format!("{prefix}/{n}"), t)));
+    }
+    out
+}
+
+/// Copies the tensors [`named_vars`] wrote (looked up by `get`) into the stores; returns the keys
+/// that are missing or have another shape.
+pub fn load_vars(stores: &[(&str, &tch::nn::VarStore)], get: &dyn Fn(&str) -> Option<Tensor>) -> Vec<String> {
+    let mut missing = Vec::new();
+    tch::no_grad(|| {
+        for (prefix, vs) in stores {
+            for (n, mut t) in vs.variables() {
+                let key = format!("{prefix}/{n}");
+                match get(&key) {
+                    Some(src) if src.size() == t.size() => t.copy_(&src),
+                    Some(src) => missing.push(format!("{key} (shape {:?} vs {:?})", src.size(), t.size())),
+                    None => missing.push(key),
+                }
+            }
+        }
+    });
+    missing
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
