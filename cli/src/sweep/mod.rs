@@ -412,6 +412,11 @@ dataset = "/data/h.hdf5"
         let cfg = resolve_config(Algo::Nsac, &cube.task, None, &cube.overrides).expect("config");
         assert_eq!((cfg.train.task.as_str(), cfg.agent.lambda, cfg.train.steps), ("cube-single-singletask-task2-v0", 0.3, 30_000));
         assert_eq!(cfg.final_evaluations(), 3);
+        // FQL's published configuration on the suite's cube data: the preset unchanged.
+        let (_, plan) = load(&dir.join("cpu-fql-cube.toml")).expect("fql cube");
+        assert_eq!(plan.cells.len(), 1);
+        let cfg = resolve_config(Algo::Fql, &plan.cells[0].task, None, &plan.cells[0].overrides).expect("config");
+        assert_eq!((cfg.agent.fql.alpha, cfg.agent.fql.hidden_dims.len(), cfg.train.steps), (300.0, 4, 1_000_000));
         let (_, plan) = load(&dir.join("cpu-hopper.toml")).expect("cpu");
         let cfg = resolve_config(Algo::Nsac, "hopper-medium-v2", None, &plan.cells[0].overrides).expect("config");
         assert_eq!((cfg.train.steps, cfg.agent.num_critics, cfg.agent.lambda), (15000, 5, 30.0), "the preset's lambda is kept");
