@@ -127,7 +127,7 @@ pub struct DeviceData {
     rewards: Tensor,
     next_obs: Tensor,
     masks: Tensor,
-    next_actions: Tensor,
+    next_actions: Option<Tensor>,
 }
 
 impl DeviceData {
@@ -142,18 +142,23 @@ impl DeviceData {
             rewards: Tensor::from_slice(&data.rewards).to_device(device),
             next_obs: t2(&data.next_observations, data.obs_dim),
             masks: Tensor::from_slice(&masks).to_device(device),
-            next_actions: {
-                // actions[min(i + 1, N − 1)]: FQL's `Dataset` next action, trajectory ends included.
-                let d = data.act_dim;
-                let next: Vec<f32> = (0..data.len())
-                    .flat_map(|i| {
-                        let j = (i + 1).min(data.len().saturating_sub(1));
-                        data.actions[j * d..(j + 1) * d].iter().copied()
-                    })
-                    .collect();
-                t2(&next, d)
-            },
+            next_actions: None,
         }
+    }
+
+    /// The same arrays, and batches that carry the dataset's next actions
+    /// (`actions[min(i + 1, N − 1)]`, FQL's `Dataset` next action, trajectory ends included; for
+    /// ReBRAC's critic penalty): a shifted copy of the actions, made only when asked.
+    pub fn with_next_actions(mut self, data: &Transitions) -> Self {
+        let (n, d) = (data.len(), data.act_dim);
+        let next: Vec<f32> = (0..n)
+            .flat_map(|i| {
+                let j = (i + 1).min(n.saturating_sub(1));
+                data.actions[j * d..(j + 1) * d].iter().copied()
+            })
+            .collect();
+        self.next_actions = Some(Tensor::from_slice(&next).view([n as i64, d as i64]).to_device(self.actions.device()));
+        self
     }
 
     /// Gathers the rows `idx` into a batch.
@@ -165,7 +170,7 @@ impl DeviceData {
             rewards: self.rewards.index_select(0, &i),
             next_obs: self.next_obs.index_select(0, &i),
             masks: self.masks.index_select(0, &i),
-            next_actions: Some(self.next_actions.index_select(0, &i)),
+            next_actions: self.next_actions.as_ref().map(|a| a.index_select(0, &i)),
         }
     }
 }

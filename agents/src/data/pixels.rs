@@ -28,11 +28,14 @@ pub struct PixelOptions {
     pub p_aug: f64,
     /// Edge padding of the random crop (FQL: 3, so offsets 0..=6).
     pub crop_pad: i64,
+    /// Batches carry the dataset's next actions ([`Batch::next_actions`]; ReBRAC's critic
+    /// penalty), gathered only when asked.
+    pub next_actions: bool,
 }
 
 impl Default for PixelOptions {
     fn default() -> Self {
-        Self { frame_stack: 1, p_aug: 0.0, crop_pad: 3 }
+        Self { frame_stack: 1, p_aug: 0.0, crop_pad: 3, next_actions: false }
     }
 }
 
@@ -282,14 +285,17 @@ impl PixelData {
         let d = self.act_dim;
         let actions: Vec<f32> = rows.iter().flat_map(|&t| self.actions[t as usize * d..(t as usize + 1) * d].iter().copied()).collect();
         // The next transition's action (FQL's actions[min(i + 1, N − 1)], across trajectory ends).
-        let last = self.rows.len().saturating_sub(1);
-        let next_actions: Vec<f32> = idx
-            .iter()
-            .flat_map(|&i| {
-                let t = self.rows[(i as usize + 1).min(last)] as usize;
-                self.actions[t * d..(t + 1) * d].iter().copied()
-            })
-            .collect();
+        let next_actions = self.options.next_actions.then(|| {
+            let last = self.rows.len().saturating_sub(1);
+            let v: Vec<f32> = idx
+                .iter()
+                .flat_map(|&i| {
+                    let t = self.rows[(i as usize + 1).min(last)] as usize;
+                    self.actions[t * d..(t + 1) * d].iter().copied()
+                })
+                .collect();
+            Tensor::from_slice(&v).view([idx.len() as i64, d as i64])
+        });
         let to = |t: &Tensor| crate::nn::to_device_async(t, device);
         let pick = |v: &[f32]| to(&Tensor::from_slice(&rows.iter().map(|&t| v[t as usize]).collect::<Vec<f32>>()));
         Batch {
@@ -298,7 +304,7 @@ impl PixelData {
             rewards: pick(&self.rewards),
             next_obs: to(&next_obs),
             masks: pick(&self.masks),
-            next_actions: Some(to(&Tensor::from_slice(&next_actions).view([rows.len() as i64, d as i64]))),
+            next_actions: next_actions.map(|t| to(&t)),
         }
     }
 
@@ -335,8 +341,10 @@ mod tests {
         let mut e = vec![false; n];
         ends.iter().for_each(|&i| e[i] = true);
         let valid: Vec<bool> = (0..n).map(|t| t + 1 < n && !e[t]).collect();
-        let opts = PixelOptions { frame_stack: stack, p_aug: 0.0, crop_pad: 3 };
-        PixelData::from_parts(frames, [n, h, w, c], 2, vec![0.5; 2 * n], vec![1.0; n], vec![1.0; n], &valid, &e, opts, 0).expect("data")
+        let opts = PixelOptions { frame_stack: stack, p_aug: 0.0, crop_pad: 3, next_actions: true };
+        // Row t's action is (t, −t).
+        let actions: Vec<f32> = (0..n).flat_map(|t| [t as f32, -(t as f32)]).collect();
+        PixelData::from_parts(frames, [n, h, w, c], 2, actions, vec![1.0; n], vec![1.0; n], &valid, &e, opts, 0).expect("data")
     }
 
     /// The row each stacked frame slot of sample `b` came from.
@@ -363,6 +371,13 @@ mod tests {
         assert_eq!(slots(&b.obs, 3, 3), vec![4, 5, 6]);
         assert_eq!(slots(&b.next_obs, 3, 3), vec![5, 6, 7]);
         assert_eq!(b.obs.kind(), Kind::Uint8);
+        // The next transition's action, across the episode end (transition 2 is row 2, the next
+        // transition row 4) and clamped at the last transition (5 → row 6 itself).
+        let next = b.next_actions.as_ref().expect("asked for");
+        let firsts: Vec<f64> = (0..4).map(|r| next.double_value(&[r, 0])).collect();
+        assert_eq!(firsts, vec![1.0, 4.0, 5.0, 6.0]);
+        let b = d.batch(&[5], 0, Device::Cpu);
+        assert_eq!(b.next_actions.expect("asked for").double_value(&[0, 0]), 6.0);
     }
 
     #[test]

@@ -151,7 +151,9 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
         tch::set_num_threads(n);
     }
     let env_kwargs = serde_json::to_value(&t.env_kwargs)?;
-    let opts = PixelOptions { frame_stack: t.frame_stack, p_aug: t.p_aug, ..PixelOptions::default() };
+    // Only ReBRAC's critic penalty reads the dataset's next actions: other runs never gather them.
+    let next_actions = cfg.agent.algo == crate::algo::Algo::Rebrac && cfg.agent.rebrac.alpha_critic > 0.0;
+    let opts = PixelOptions { frame_stack: t.frame_stack, p_aug: t.p_aug, next_actions, ..PixelOptions::default() };
     let pixels = cfg.agent.encoder != EncoderKind::None;
     let mut data = if ogbench {
         singletask_data(&t.task, dataset, pixels, opts, t.seed)?
@@ -165,7 +167,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
         data.check_env(&t.dataset, env.as_ref(), &t.task)?;
     }
     let reward_factor = data.tune_rewards(t.reward_tune);
-    let batches = data.into_batches(device);
+    let batches = data.into_batches(device, next_actions);
     dir.create(cfg)?;
     let mut agent = crate::algo::build(cfg.agent.clone(), &batches.obs_shape(), batches.act_dim(), device, t.seed)?;
     agent.set_frame_stack(t.frame_stack);
@@ -397,10 +399,12 @@ impl TrainData {
         }
     }
 
-    fn into_batches(self, device: Device) -> Batches {
+    fn into_batches(self, device: Device, next_actions: bool) -> Batches {
         match self {
             TrainData::State(d) => {
-                Batches::State { dev: DeviceData::new(&d, device), obs_dim: d.obs_dim, act_dim: d.act_dim, len: d.len() }
+                let dev = DeviceData::new(&d, device);
+                let dev = if next_actions { dev.with_next_actions(&d) } else { dev };
+                Batches::State { dev, obs_dim: d.obs_dim, act_dim: d.act_dim, len: d.len() }
             }
             TrainData::Pixels(d) => Batches::Pixels(d),
         }

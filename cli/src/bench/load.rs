@@ -42,7 +42,7 @@ pub fn measure_load(path: &std::path::Path) -> anyhow::Result<LoadBenchRow> {
     use nspg_agents::data::pixels::{PixelData, PixelOptions};
     let (_, base_rss) = memory_status()?;
     let t0 = Instant::now();
-    let data = PixelData::from_file(path, PixelOptions { frame_stack: 3, p_aug: 1.0, crop_pad: 3 }, 0)?;
+    let data = PixelData::from_file(path, PixelOptions { frame_stack: 3, p_aug: 1.0, ..PixelOptions::default() }, 0)?;
     let load_s = t0.elapsed().as_secs_f64();
     let idx: Vec<i64> = (0..256.min(data.len() as i64)).collect();
     let b = data.batch(&idx, 0, tch::Device::Cpu);
