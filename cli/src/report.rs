@@ -288,6 +288,7 @@ pub fn rows(runs: &[RunRecord]) -> Vec<ReportRow> {
     let mut out = Vec::new();
     for ((task, algo), group) in by_ta {
         let keys = varied_keys(&group);
+        let published = published_score(task, algo);
         let mut variants: BTreeMap<Vec<String>, Vec<&RunRecord>> = BTreeMap::new();
         for r in group {
             let v: Vec<String> = keys.iter().map(|k| format!("{k}={}", r.flat.get(k).map_or("(unset)", String::as_str))).collect();
@@ -309,8 +310,8 @@ pub fn rows(runs: &[RunRecord]) -> Vec<ReportRow> {
                 std,
                 seeds: scores.len(),
                 unfinished: rs.iter().filter(|r| r.final_score.is_none()).count(),
-                paper: published_score(task, algo).map(|p| p.0),
-                paper_source: published_score(task, algo).map(|p| p.1.to_string()),
+                paper: published.map(|p| p.0),
+                paper_source: published.map(|p| p.1.to_string()),
                 runs: rs.iter().map(|r| r.dir.clone()).collect(),
                 diagnostics: DIAGNOSTICS
                     .iter()

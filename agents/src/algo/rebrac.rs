@@ -139,7 +139,9 @@ impl Rebrac {
         let mut m = Meter::new(report);
         let i = self.base.step + 1;
         let y = self.target(b)?;
-        let q = self.critic.q(&self.critic.embed(&b.obs), &b.actions);
+        // The critic encodes obs once per update: its loss and the actor's Q term share it.
+        let s_critic = self.critic.embed(&b.obs);
+        let q = self.critic.q(&s_critic, &b.actions);
         let critic_loss = (&q - y.unsqueeze(0)).square().mean(Kind::Float);
         m.put_t("losses/critic", &critic_loss);
         m.put("stats/q_data", || q.mean(Kind::Float).double_value(&[]));
@@ -147,7 +149,7 @@ impl Rebrac {
         let actor_step = self.is_actor_step(i);
         let actor_loss = if actor_step {
             let a_pi = self.actor.mean(&b.obs).tanh();
-            let q_pi = self.critic.q(&self.critic.embed(&b.obs), &a_pi).amin(0, false);
+            let q_pi = self.critic.q(&s_critic, &a_pi).amin(0, false);
             let (loss, bc) = actor_loss(&q_pi, &a_pi, &b.actions, self.base.cfg.rebrac.alpha_actor);
             m.put_t("losses/actor", &loss);
             m.put_t("losses/bc", &bc);
