@@ -154,6 +154,12 @@ pub struct ReachReport {
 /// 0.5 (D4RL's success radius). The episodes (starts and goals) are fixed by `seed`, the same
 /// for every navigator and noise level.
 pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, noise: f64, navigation: Navigation) -> Result<ReachReport> {
+    ensure!(
+        matches!(maze, Maze::Umaze | Maze::Medium | Maze::Large),
+        "maze '{}' has no D4RL env: reach runs D4RL's umaze, medium and large (OGBench's giant and teleport mazes are antmaze-{}-v0)",
+        maze.name(),
+        maze.name()
+    );
     ensure!(episodes >= 1, "--episodes must be at least 1");
     ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
     let env_id = format!("antmaze-{}-diverse-v2", maze.name());
@@ -341,130 +347,5 @@ pub fn generate_antmaze(args: &GenerateConfig, steps: usize) -> Result<DatasetSu
         behaviour,
         dataset: args.out.clone(),
         format,
-    })
-}
-
-/// OGBench's navigate dataset ids: `antmaze-medium-navigate-v0`, `antmaze-large-navigate-v0`.
-pub fn parse_navigate_id(name: &str) -> Option<Maze> {
-    match name {
-        "antmaze-medium-navigate-v0" => Some(Maze::Medium),
-        "antmaze-large-navigate-v0" => Some(Maze::Large),
-        _ => None,
-    }
-}
-
-/// OGBench's goal cells of navigate data, read as its "vertex" (non-hallway) cells: free cells
-/// that are not a straight corridor (not exactly two free neighbours facing each other).
-pub fn vertex_cells(grid: &Grid) -> Vec<(usize, usize)> {
-    grid.free_cells()
-        .into_iter()
-        .filter(|&(i, j)| {
-            let f = |a: usize, b: usize| grid.is_free(a, b);
-            let (up, down, left, right) = (f(i.wrapping_sub(1), j), f(i + 1, j), f(i, j.wrapping_sub(1)), f(i, j + 1));
-            let n = [up, down, left, right].iter().filter(|&&x| x).count();
-            !(n == 2 && ((up && down) || (left && right)))
-        })
-        .collect()
-}
-
-/// What a navigate generation did.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct NavigateSummary {
-    /// The dataset name.
-    pub dataset: String,
-    /// The training file and its validation file.
-    pub files: Vec<std::path::PathBuf>,
-    /// Episodes (train, val) and rows per episode.
-    pub episodes: (usize, usize),
-    /// Rows per episode.
-    pub episode_steps: usize,
-    /// Goals reached over all episodes (each reached goal is replaced by a new one).
-    pub goals_reached: usize,
-}
-
-/// Makes OGBench's `antmaze-{medium,large}-navigate-v0` (`data_gen_scripts/generate_locomaze.py`,
-/// envs.md 4.2): per episode a start in a uniformly drawn free cell and a goal in a vertex cell
-/// (each + U(−1, 1)²); the expert (`--policy`, deterministic) gets `ob[2:] ++` the unit direction
-/// to OGBench's oracle subgoal, its action N(0, noise²) (`--noise`, 0.2) and a clip; a reached
-/// goal (within 0.5) is replaced by a new vertex goal. 1000 episodes of 1001 rows and 100
-/// validation episodes (`-val.npz`) by default; keys `observations`, `actions`, `terminals` (the
-/// last row of each episode), `qpos`, `qvel`, float32 as OGBench writes them.
-pub fn generate_navigate(args: &GenerateConfig) -> Result<NavigateSummary> {
-    let maze = parse_navigate_id(&args.env)
-        .ok_or_else(|| nspg_agents::Error::msg(format!("{} is not an OGBench navigate dataset name", args.env)))?;
-    let p = &args.play;
-    let episodes = p.episodes.unwrap_or(1000);
-    let val_episodes = p.val_episodes.unwrap_or(episodes / 10);
-    let rows = p.episode_steps.unwrap_or(EPISODE_ROWS);
-    ensure!(episodes >= 1 && rows >= 2, "--episodes must be at least 1 and --episode-steps at least 2");
-    ensure!((episodes + val_episodes).saturating_mul(rows) <= super::generate::MAX_STEPS, "more than {} rows", super::generate::MAX_STEPS);
-    let noise = args.noise.unwrap_or(0.2);
-    ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
-    let out = &args.out;
-    ensure!(out.extension().is_some_and(|e| e == "npz"), "--out {}: OGBench datasets are .npz files", out.display());
-    check_output(out)?;
-    let (agent, _) = load_ant(args.policy.as_deref())?;
-    let env_id = format!("antmaze-{}-v0", maze.name());
-    let mut env = make(&env_id, &serde_json::json!({"terminate_at_goal": false}))?;
-    let grid = Grid::new(maze);
-    let (free, vertices) = (grid.free_cells(), vertex_cells(&grid));
-    let val_path = out.with_file_name(format!("{}-val.npz", out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()));
-    let mut goals_reached = 0;
-    for (path, n_eps, stream) in [(out.clone(), episodes, 0u64), (val_path.clone(), val_episodes, 1)] {
-        let mut rng = Rng::seed_from_u64(args.seed.wrapping_mul(0x9e37_79b9).wrapping_add(stream) ^ 0x4e41_5649);
-        let n = n_eps * rows;
-        let (mut obs_c, mut act_c, mut term_c, mut qpos_c, mut qvel_c) = (
-            Vec::with_capacity(n * 29),
-            Vec::with_capacity(n * 8),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n * 15),
-            Vec::with_capacity(n * 14),
-        );
-        let noisy = |c: (usize, usize), rng: &mut Rng| {
-            let xy = grid.cell_xy(c.0, c.1);
-            [xy[0] + rng.uniform(-1.0, 1.0), xy[1] + rng.uniform(-1.0, 1.0)]
-        };
-        for _ in 0..n_eps {
-            env.reset(Some(rng.next_u64()), &ResetOptions::default())?;
-            let mut state = env.state();
-            let start = noisy(free[(rng.next_f64() * free.len() as f64) as usize % free.len()], &mut rng);
-            state.qpos[0] = start[0];
-            state.qpos[1] = start[1];
-            env.set_state(&state)?;
-            let mut goal = noisy(vertices[(rng.next_f64() * vertices.len() as f64) as usize % vertices.len()], &mut rng);
-            let mut obs = env.observation().to_f64();
-            for t in 0..rows {
-                let State { qpos, qvel } = env.state();
-                let xy = [qpos[0], qpos[1]];
-                let sub = grid.oracle_subgoal(xy, goal).unwrap_or(goal);
-                let a = steer(agent.as_ref(), &obs, xy, sub, noise, &mut rng)?;
-                obs_c.extend(obs.iter().map(|&x| x as f32));
-                act_c.extend(a.iter().map(|&x| x as f32));
-                term_c.push(t + 1 == rows);
-                qpos_c.extend(qpos.iter().map(|&x| x as f32));
-                qvel_c.extend(qvel.iter().map(|&x| x as f32));
-                let s = env.step(&a)?;
-                obs = s.obs.to_f64();
-                if ((obs[0] - goal[0]).powi(2) + (obs[1] - goal[1]).powi(2)).sqrt() <= 0.5 {
-                    goals_reached += 1;
-                    goal = noisy(vertices[(rng.next_f64() * vertices.len() as f64) as usize % vertices.len()], &mut rng);
-                }
-            }
-        }
-        let arrays: Vec<(&str, Array)> = vec![
-            ("observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, 29]), obs_c)?)),
-            ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, 8]), act_c)?)),
-            ("terminals", Array::Bool(Array1::from(term_c).into_dyn())),
-            ("qpos", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, 15]), qpos_c)?)),
-            ("qvel", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, 14]), qvel_c)?)),
-        ];
-        nspg_datasets::write_npz(&path, &arrays, !p.uncompressed)?;
-    }
-    Ok(NavigateSummary {
-        dataset: args.env.clone(),
-        files: vec![out.clone(), val_path],
-        episodes: (episodes, val_episodes),
-        episode_steps: rows,
-        goals_reached,
     })
 }

@@ -5,7 +5,8 @@
 //!   `behaviour/policies/`, each with how it was made);
 //! - D4RL-style datasets from random actions or a trained policy ([`generate`]);
 //! - OGBench's scripted oracles ([`oracle`]) and its play/noisy datasets ([`play`]);
-//! - the maze navigators ([`nav`]) and the D4RL and OGBench AntMaze datasets ([`antmaze`]);
+//! - the maze navigators ([`nav`]), D4RL's AntMaze datasets ([`antmaze`]) and OGBench's ant and
+//!   point maze datasets ([`locomaze`]);
 //! - loading an OGBench singletask dataset pair relabelled for its task ([`offline`]).
 //!
 //! It sits above `nspg-agents` because its policies are the agents' (SAC snapshots, trained
@@ -16,6 +17,7 @@
 pub mod antmaze;
 pub mod builtin;
 pub mod generate;
+pub mod locomaze;
 pub mod nav;
 pub mod offline;
 pub mod oracle;

@@ -12,7 +12,7 @@ use nspg_envs::maze::antmaze::{CELL, Maze};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum NavError {
     /// No maze of that name.
-    #[error("unknown maze '{0}' (valid: umaze, medium, large)")]
+    #[error("unknown maze '{0}' (valid: umaze, medium, large, giant, teleport)")]
     UnknownMaze(String),
     /// A position outside the maze's grid.
     #[error("({x}, {y}) is outside the {maze} maze (x in [{xmin}, {xmax}), y in [{ymin}, {ymax}))")]
@@ -46,14 +46,14 @@ pub enum NavError {
     },
 }
 
-/// The maze of a name: `umaze`, `medium` or `large` (OGBench's medium and large are D4RL's
-/// BIG_MAZE and HARDEST_MAZE grids).
+/// The maze of a name: `umaze`, `medium`, `large`, `giant` or `teleport` (OGBench's medium and
+/// large are D4RL's BIG_MAZE and HARDEST_MAZE grids; giant and teleport are OGBench's own).
 pub fn maze_from_name(name: &str) -> Result<Maze, NavError> {
     match name {
-        "umaze" | "u-maze" => Ok(Maze::Umaze),
-        "medium" | "big-maze" => Ok(Maze::Medium),
-        "large" | "hardest-maze" => Ok(Maze::Large),
-        other => Err(NavError::UnknownMaze(other.to_string())),
+        "u-maze" => Ok(Maze::Umaze),
+        "big-maze" => Ok(Maze::Medium),
+        "hardest-maze" => Ok(Maze::Large),
+        other => Maze::from_name(other).ok_or_else(|| NavError::UnknownMaze(other.to_string())),
     }
 }
 
@@ -161,8 +161,9 @@ impl Grid {
         let at = |c: (usize, usize)| dist.get(c.0).and_then(|r| r.get(c.1)).copied().unwrap_or(-1);
         let mut best = start;
         for (ni, nj) in neighbours(start.0, start.1) {
-            // Unreachable free cells (-1) never occur in these connected mazes; OGBench would
-            // take them (−1 is below every distance), a navigator must not.
+            // A free neighbour of a reachable cell is reachable; from an unreachable start (a goal
+            // across the teleport maze's portals) every neighbour is −1 too, and the start is
+            // kept, as OGBench keeps it.
             if self.is_free(ni, nj) && at((ni, nj)) >= 0 && (at(best) < 0 || at((ni, nj)) < at(best)) {
                 best = (ni, nj);
             }
@@ -261,7 +262,11 @@ mod tests {
     #[test]
     fn names_and_bad_input_are_clear() {
         assert_eq!(maze_from_name("large"), Ok(Maze::Large));
-        assert_eq!(maze_from_name("giant").expect_err("giant").to_string(), "unknown maze 'giant' (valid: umaze, medium, large)");
+        assert_eq!(maze_from_name("giant"), Ok(Maze::Giant));
+        assert_eq!(
+            maze_from_name("huge").expect_err("huge").to_string(),
+            "unknown maze 'huge' (valid: umaze, medium, large, giant, teleport)"
+        );
         let e = Navigator::new(Maze::Medium, [0.0, 4.0 * 2.0 + 1.0], 1.0).expect_err("wall");
         assert!(e.to_string().contains("cell (row 3, column 1) of the medium maze is a wall, the goal's cell"), "{e}");
         let e = Navigator::new(Maze::Umaze, [100.0, 0.0], 1.0).expect_err("outside");
@@ -275,7 +280,7 @@ mod tests {
         // A point that jumps to each waypoint: from every free cell to every free goal cell it
         // arrives in exactly the BFS distance, for each maze and both rules.
         let mut rng = Rng::seed_from_u64(7);
-        for maze in [Maze::Umaze, Maze::Medium, Maze::Large] {
+        for maze in [Maze::Umaze, Maze::Medium, Maze::Large, Maze::Giant, Maze::Teleport] {
             let grid = Grid::new(maze);
             let cells = grid.free_cells();
             for &g in &cells {
@@ -286,6 +291,9 @@ mod tests {
                     let mut xy = grid.cell_xy(s.0, s.1);
                     xy = [xy[0] + 0.1, xy[1] + 0.1];
                     let want = nav.cells_to_goal(xy).expect("dist");
+                    if want < 0 && maze == Maze::Teleport {
+                        continue; // its parts are joined by the portals only
+                    }
                     assert!(want >= 0, "{maze:?}: {s:?} cannot reach {g:?}");
                     let mut steps = 0;
                     while grid.cell_of(xy, CellRule::D4rl).expect("cell") != g {

@@ -7,7 +7,6 @@ use std::path::Path;
 use nspg_datasets::ogbench::{LoadOptions, ObsKind, OgbenchDataset, Relabelled, load_pair, relabel};
 
 use crate::play::PlayError;
-use nspg_envs::manipulation::{ManipId, singletask_goal};
 
 /// The relabelled train and val datasets of a singletask id.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,9 +27,9 @@ pub struct SingletaskData {
 /// after relabelling (as `make_env_and_datasets(add_info=False)`). A visual id needs uint8 image
 /// observations, a state id float ones; a task of another env is an error naming the file.
 pub fn load_singletask(task: &str, path: &Path, compact: bool, keep_info: bool) -> Result<SingletaskData, PlayError> {
-    let id = ManipId::parse(task)?;
-    let goal = singletask_goal(task)?;
-    let opts = LoadOptions { compact, add_info: true, expect: if id.visual { ObsKind::Pixels } else { ObsKind::State } };
+    let goal = nspg_envs::singletask_goal(task)?;
+    let visual = task.starts_with("visual-");
+    let opts = LoadOptions { compact, add_info: true, expect: if visual { ObsKind::Pixels } else { ObsKind::State } };
     let (mut train, mut val) = load_pair(path, &opts)?;
     let train_labels = relabel(&train, &goal)?;
     let val_labels = relabel(&val, &goal)?;

@@ -137,7 +137,7 @@ pub(crate) fn ogbench_load<'py>(
         "states" => ObsKind::State,
         other => return Err(PyValueError::new_err(format!("ob_kind '{other}': expected 'pixels' or 'states'"))),
     };
-    let goal = task.as_deref().map(nspg_envs::manipulation::singletask_goal).transpose().map_err(env_err)?;
+    let goal = task.as_deref().map(nspg_envs::singletask_goal).transpose().map_err(env_err)?;
     let arrays = py
         .detach(|| -> Result<_, nspg_datasets::DatasetError> {
             let ds = load(&path, &LoadOptions { compact: compact_dataset, add_info: add_info || goal.is_some(), expect })?;

@@ -335,7 +335,8 @@ fn reach_reports_each_mazes_share_of_reached_goals_reproducibly() {
     let strip = |s: &str| s.lines().map(|l| l.split("\"steps_per_s\"").next().unwrap_or("").to_string()).collect::<Vec<_>>();
     assert_eq!(strip(&run("4")), strip(&out), "the same seed runs the same episodes");
     for (args, want) in [
-        (vec!["--maze", "giant"], "unknown maze 'giant'"),
+        (vec!["--maze", "huge"], "unknown maze 'huge'"),
+        (vec!["--maze", "giant"], "maze 'giant' has no D4RL env"),
         (vec!["--episodes", "0"], "--episodes must be at least 1"),
         (vec!["--noise", "nan"], "--noise must be a finite number"),
         (vec!["--navigator", "bfs"], "invalid value 'bfs'"),
@@ -385,4 +386,68 @@ fn the_committed_ant_reaches_most_random_goals() {
         let r: serde_json::Value = serde_json::from_str(out.trim()).expect("json");
         assert!(r["rate"].as_f64().expect("rate") >= at_least, "{navigator} {maze}: {r}");
     }
+}
+
+#[test]
+fn point_maze_data_follows_ogbenchs_recipes_and_trains_a_singletask_agent() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path();
+    let generate = |env: &str, extra: &[&str], out: &str| {
+        let mut args = vec!["dataset", "generate", "--env", env, "--episodes", "2", "--val-episodes", "1", "--episode-steps", "400"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--out", out]);
+        nspg(dir, &args)
+    };
+    let (code, out, err) = generate("pointmaze-teleport-navigate-v0", &["--seed", "3"], "tp.npz");
+    assert_eq!(code, 0, "{err}");
+    let summary: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!((summary["episodes"].clone(), summary["noise"].clone()), (serde_json::json!([2, 1]), serde_json::json!(0.5)));
+    let m = nspg_datasets::read_npz(&dir.join("tp.npz")).expect("read");
+    assert_eq!((m["observations"].shape(), m["qpos"].shape(), m["actions"].shape()), (&[800, 2][..], &[800, 2][..], &[800, 2][..]));
+    // The stitch recipe: short episodes whose goal lies four cells from the start.
+    let (code, out, err) = generate("pointmaze-medium-stitch-v0", &[], "st.npz");
+    assert_eq!(code, 0, "{err}");
+    let s: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert!(s["goals_reached"].as_u64().expect("reached") >= 1, "the point reaches a goal four cells away in 400 steps: {s}");
+    // Bad input: a policy for the point, a dataset OGBench does not publish.
+    let (code, _, err) = generate("pointmaze-large-navigate-v0", &["--policy", "nowhere"], "x.npz");
+    assert!(code != 0 && err.contains("takes no --policy"), "{err}");
+    let (code, _, err) = generate("pointmaze-large-explore-v0", &[], "x.npz");
+    assert!(code != 0 && err.contains("not an OGBench maze dataset") && err.contains("antmaze-teleport-explore-v0"), "{err}");
+    assert!(!dir.join("x.npz").exists(), "a refused generation writes nothing");
+    // OGBench's combined name trains on the teleport data, relabelled at task 1's goal (7, 1).
+    let (code, out, err) = nspg(
+        dir,
+        &[
+            "train",
+            "--algo",
+            "bc",
+            "--task",
+            "pointmaze-teleport-navigate-singletask-task1-v0",
+            "--dataset",
+            "tp.npz",
+            "--steps",
+            "10",
+            "--out",
+            "run",
+            "--set",
+            "agent.hidden_dims=[16]",
+            "--set",
+            "train.batch_size=8",
+            "--set",
+            "train.eval_every=10",
+            "--set",
+            "train.eval_episodes=1",
+            "--set",
+            "train.final_window=10",
+            "--set",
+            "train.cuda_if_available=false",
+            "--quiet",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let s: serde_json::Value = serde_json::from_str(&out).expect("summary");
+    assert_eq!(s["steps"], 10);
+    let cfg = std::fs::read_to_string(dir.join("run/config.toml")).expect("config");
+    assert!(cfg.contains("task = \"pointmaze-teleport-singletask-task1-v0\""), "{cfg}");
 }

@@ -100,7 +100,7 @@ fn every_command_rejects_bad_input_cleanly() {
             1,
             "empty.hdf5: not a dataset in D4RL's layout: missing observations, actions, rewards, terminals (file has: no arrays)",
         ),
-        (vec!["model", "--env", "Hopper-v5", "--out", "m.mjb"], 1, "not an OGBench manipulation or AntMaze id"),
+        (vec!["model", "--env", "Hopper-v5", "--out", "m.mjb"], 1, "not an OGBench manipulation or maze id"),
         (vec!["model", "--env", "cube-single-v0", "--out", "."], 1, "is a directory"),
         (vec!["sac", "--env", "Nope-v0", "--steps", "10", "--out", "sacrun"], 1, "Nope-v0"),
     ];

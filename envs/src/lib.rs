@@ -37,3 +37,13 @@ pub use rng::Rng;
 pub use rollout::{InitState, Trajectory, run_episode};
 pub use space::{BoxSpace, DType};
 pub use vector::{EnvRef, Schedule, VectorEnv, VectorError, VectorStep};
+
+/// The fixed goal an OGBench singletask id relabels its dataset with (`relabel_dataset`): a
+/// maze's goal position (`antmaze-giant-singletask-task2-v0`) or a manipulation task's cube or
+/// button goal (`cube-double-singletask-v0`); an error naming the id otherwise.
+pub fn singletask_goal(id: &str) -> Result<nspg_datasets::ogbench::TaskGoal> {
+    match maze::ogbench::singletask_goal(id) {
+        Some(goal) => Ok(goal),
+        None => manipulation::singletask_goal(id),
+    }
+}

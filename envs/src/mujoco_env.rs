@@ -83,8 +83,18 @@ pub trait Task: Send + 'static {
     /// Before the physics advances: reads what the reward needs from the current state and writes
     /// the actuator controls for `action` (already checked for shape and finiteness) into `ctrl`.
     fn before_step(&mut self, physics: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()>;
+    /// Just before the substeps: changes the state itself where the reference's step does
+    /// (OGBench's point mass moves its `qpos` by the action). The default changes nothing.
+    fn before_substeps(&mut self, _physics: &mut Physics, _action: &[f64]) -> Result<()> {
+        Ok(())
+    }
     /// After the substeps: reward, termination and info; `ctrl` is what reached the actuators.
     fn after_step(&mut self, physics: &mut Physics, ctrl: &[f64], dt: f64) -> Result<Outcome>;
+    /// After the step's observation was taken: changes the state the next step starts from
+    /// (OGBench's teleport maze moves the agent to a portal's exit). The default changes nothing.
+    fn after_observation(&mut self, _physics: &mut Physics) -> Result<()> {
+        Ok(())
+    }
     /// The info dict of `reset`.
     fn reset_info(&self, physics: &Physics) -> Info;
     /// The goal scene the last reset kept, if any, for the env to render into the reset info.
@@ -94,6 +104,11 @@ pub trait Task: Send + 'static {
     /// Task state beyond the physics that an exact replay needs (`task_id`, `success`, ...).
     fn task_state(&self) -> Vec<(String, Vec<f64>)> {
         Vec::new()
+    }
+    /// Checks one key of a [`Task::task_state`] to be restored, before anything moves; the
+    /// default accepts every value.
+    fn check_task_state(&self, _key: &str, _value: &[f64]) -> Result<()> {
+        Ok(())
     }
     /// Restores one key of [`Task::task_state`]; `Ok(false)` for a key the task does not have.
     /// Called after the physics keys are restored.
@@ -301,6 +316,7 @@ impl<T: Task> Env for MujocoEnv<T> {
         }
         check_action(action, self.action_space.size())?;
         self.task.before_step(&self.physics, action, &mut self.ctrl)?;
+        self.task.before_substeps(&mut self.physics, action)?;
         let warning = self.physics.step(&self.ctrl, self.task.n_substeps(), self.task.rne_post_constraint());
         if let Err(e) = self.physics.check_fatal() {
             self.needs_reset = true;
@@ -316,6 +332,7 @@ impl<T: Task> Env for MujocoEnv<T> {
                 warning.map(|w| format!(" (MuJoCo: {w})")).unwrap_or_default()
             )));
         }
+        self.task.after_observation(&mut self.physics)?;
         if let Some(w) = warning {
             info.insert("warning", InfoValue::Text(w));
         }
@@ -393,7 +410,10 @@ impl<T: Task> Env for MujocoEnv<T> {
                 "mocap_quat" => Some(4 * nmocap),
                 "cfrc_ext" => Some(6 * nbody),
                 "elapsed_steps" => Some(1),
-                other if known.iter().any(|n| n == other) => None,
+                other if known.iter().any(|n| n == other) => {
+                    self.task.check_task_state(other, v)?;
+                    None
+                }
                 other => {
                     return Err(EnvError::BadState(format!(
                         "{}: the state has no key '{other}' (keys: {})",

@@ -1,7 +1,11 @@
-"""OGBench's AntMaze (antmaze-{medium,large}-v0 and singletask ids) against ogbench 1.2.2.
+"""OGBench's ant and point mazes ({antmaze,pointmaze}-{medium,large,giant,teleport}-v0 and
+singletask ids) against ogbench 1.2.2.
 
 - The compiled models are array for array ogbench's (paths aside), before any reset moves the
   target marker.
+- The teleport maze's portal exits are random in both (ogbench draws them from NumPy's global
+  generator): the replay makes ogbench's draw the exit nspg took, and checks the state after each
+  step, so a jump at a different step or to a different portal fails.
 - Step by step by state injection (envs.md 4.2): nspg's post-reset full state (`init/*` of
   `nspg rollout`: qpos, qvel, qacc_warmstart, goal_xy, task_id, elapsed_steps) is injected into a
   fresh ogbench env, then both run the same float64 actions open loop for 200 steps; observations
@@ -10,6 +14,7 @@
   the action space's.
 """
 import os
+import re
 import subprocess
 import sys
 
@@ -30,15 +35,27 @@ CASES = [
     ("antmaze-large-v0", 3, 1.0),
     ("antmaze-medium-singletask-task2-v0", None, 1.0),
     ("antmaze-large-singletask-v0", None, 0.3),
+    ("antmaze-giant-v0", 2, 1.0),
+    ("antmaze-teleport-singletask-task3-v0", None, 1.0),
+    ("pointmaze-medium-v0", 1, 1.0),
+    ("pointmaze-large-singletask-task2-v0", None, 1.0),
+    ("pointmaze-giant-v0", 4, 1.0),
+    ("pointmaze-teleport-singletask-v0", None, 1.0),
 ]
+MAZES = [f"{a}-{m}" for a in ["antmaze", "pointmaze"] for m in ["medium", "large", "giant", "teleport"]]
 
 
-@pytest.mark.parametrize("maze", ["medium", "large"])
+def dims(env_id):
+    """(nq, nv, action size) of an id's agent."""
+    return (2, 2, 2) if env_id.startswith("pointmaze") else (15, 14, 8)
+
+
+@pytest.mark.parametrize("maze", MAZES)
 def test_models_are_ogbenchs(maze, tmp_path):
     out = tmp_path / "m.mjb"
-    subprocess.run([NSPG, "model", "--env", f"antmaze-{maze}-v0", "--out", str(out)], check=True, capture_output=True)
+    subprocess.run([NSPG, "model", "--env", f"{maze}-v0", "--out", str(out)], check=True, capture_output=True)
     ours = arrays(mujoco.MjModel.from_binary_path(str(out)))
-    ref = arrays(gym.make(f"antmaze-{maze}-v0", disable_env_checker=True).unwrapped.model)
+    ref = arrays(gym.make(f"{maze}-v0", disable_env_checker=True).unwrapped.model)
     assert sorted(ours) == sorted(ref)
     differ = [k for k in ref if np.shape(ref[k]) != np.shape(ours[k]) or not np.array_equal(ref[k], ours[k])]
     assert differ == [], f"arrays that differ from ogbench's: {differ}"
@@ -59,10 +76,51 @@ def inject(env, init):
     time_limit(env)._elapsed_steps = int(init["elapsed_steps"])
 
 
+class PortalExits:
+    """Stands in for NumPy's global randint while ogbench steps: the exit nspg's next state is at."""
+
+    def __init__(self, env):
+        self.outs = [np.array(xy) for xy in env.unwrapped._teleport_info["teleport_out_xys"]] if env.unwrapped._teleport_info else []
+        self.next_xy = None
+        self.calls = 0
+
+    def __call__(self, n, *args, **kwargs):
+        self.calls += 1
+        hits = [k for k, xy in enumerate(self.outs) if np.array_equal(xy, self.next_xy)]
+        assert len(self.outs) == n and hits, f"ogbench jumps where nspg does not (nspg is at {self.next_xy})"
+        return hits[0]
+
+
+def replay(env, t, actions, env_id, tol):
+    """Steps ogbench with nspg's actions; checks each step against nspg's trajectory `t`."""
+    u = env.unwrapped
+    exits = PortalExits(env)
+    errs = [float(np.abs(u.get_ob() - t["obs"][0]).max())]
+    n = len(t["reward"])
+    real = np.random.randint
+    np.random.randint = exits
+    try:
+        for i in range(n):
+            exits.next_xy = t["qpos"][i + 1][:2]
+            obs, r, term, trunc, info = env.step(actions[i])
+            errs.append(float(np.abs(obs - t["obs"][i + 1]).max()))
+            assert errs[-1] <= tol, f"{env_id}: step {i}: max |Δobs| {errs[-1]:.2e}"
+            assert np.abs(u.data.qpos - t["qpos"][i + 1]).max() <= tol, f"{env_id}: step {i}: the states after the step differ"
+            assert r == t["reward"][i], f"step {i}: reward {r} vs {t['reward'][i]}"
+            assert (term, trunc) == (bool(t["terminated"][i]), bool(t["truncated"][i])), f"step {i}"
+            assert bool(info["success"]) == bool(t["info/success"][i]), f"step {i}"
+            if term or trunc:
+                break
+    finally:
+        np.random.randint = real
+    return errs, exits.calls
+
+
 @pytest.mark.parametrize("env_id,task,scale", CASES)
 def test_open_loop_matches_ogbench(env_id, task, scale, tmp_path):
+    nq, nv, na = dims(env_id)
     rng = np.random.default_rng(11)
-    actions = rng.uniform(-1, 1, (STEPS, 8)) * scale
+    actions = rng.uniform(-1, 1, (STEPS, na)) * scale
     np.save(tmp_path / "a.npy", actions)
     cmd = [NSPG, "rollout", "--env", env_id, "--seed", "4", "--actions", str(tmp_path / "a.npy"), "--out", str(tmp_path / "t.npz")]
     if task is not None:
@@ -71,36 +129,32 @@ def test_open_loop_matches_ogbench(env_id, task, scale, tmp_path):
     t = np.load(tmp_path / "t.npz")
     init = {k[5:]: t[k] for k in t.files if k.startswith("init/")}
     # The issue's layout of the post-reset state.
-    for key, shape, dtype in [("qpos", (15,), np.float64), ("qvel", (14,), np.float64), ("qacc_warmstart", (14,), np.float64),
-                              ("goal_xy", (2,), np.float64), ("task_id", (), np.int64), ("elapsed_steps", (), np.int64)]:
+    layout = [("qpos", (nq,), np.float64), ("qvel", (nv,), np.float64), ("qacc_warmstart", (nv,), np.float64),
+              ("goal_xy", (2,), np.float64), ("task_id", (), np.int64), ("elapsed_steps", (), np.int64)]
+    if "teleport" in env_id:
+        layout += [("teleport_key", (), np.int64), ("teleports", (), np.int64)]
+    for key, shape, dtype in layout:
         assert init[key].shape == shape and init[key].dtype == dtype, (key, init[key].shape, init[key].dtype)
-    assert int(init["task_id"]) == (task if task is not None else 2 if "task2" in env_id else 1)
+    in_id = re.search(r"-task(\d)-", env_id)
+    assert int(init["task_id"]) == (task if task is not None else int(in_id.group(1)) if in_id else 1)
     env = gym.make(env_id, disable_env_checker=True)
     env.reset(seed=0, options={"task_id": task} if task else None)
     inject(env, init)
-    u = env.unwrapped
-    errs = [float(np.abs(u.get_ob() - t["obs"][0]).max())]
+    errs, _ = replay(env, t, actions, env_id, 1e-6)
     n = len(t["reward"])
-    for i in range(n):
-        obs, r, term, trunc, info = env.step(actions[i])
-        errs.append(float(np.abs(obs - t["obs"][i + 1]).max()))
-        assert errs[-1] <= 1e-6, f"{env_id}: step {i}: max |Δobs| {errs[-1]:.2e}"
-        assert r == t["reward"][i], f"step {i}: reward {r} vs {t['reward'][i]}"
-        assert (term, trunc) == (bool(t["terminated"][i]), bool(t["truncated"][i])), f"step {i}"
-        assert bool(info["success"]) == bool(t["info/success"][i]), f"step {i}"
-        if term or trunc:
-            break
     growth = ", ".join(f"{k}: {max(errs[: k + 1]):.1e}" for k in range(0, len(errs), 50))
     print(f"{env_id} x{scale}: max |Δobs| by step {growth}; final {max(errs):.2e} over {n} steps")
     assert n == STEPS or bool(t["terminated"][-1])
 
 
 def test_reset_follows_ogbenchs_protocol(tmp_path):
-    """The start lies within U(-1, 1)² of the task's start cell, the goal observation is the ant
+    """The start lies within U(-1, 1)² of the task's start cell, the goal observation is the agent
     at the goal, and singletask goals carry no noise (ogbench's add_noise_to_goal=False)."""
-    np.save(tmp_path / "a.npy", np.zeros((1, 8)))
     for env_id, task, start, goal, noisy in [("antmaze-large-v0", 2, (5, 4), (7, 1), True),
-                                              ("antmaze-medium-singletask-task4-v0", None, (6, 5), (6, 1), False)]:
+                                              ("antmaze-medium-singletask-task4-v0", None, (6, 5), (6, 1), False),
+                                              ("pointmaze-giant-v0", 3, (8, 14), (1, 1), True),
+                                              ("pointmaze-teleport-singletask-task5-v0", None, (5, 6), (7, 1), False)]:
+        np.save(tmp_path / "a.npy", np.zeros((1, dims(env_id)[2])))
         cmd = [NSPG, "rollout", "--env", env_id, "--seed", "9", "--actions", str(tmp_path / "a.npy"), "--out", str(tmp_path / "t.npz")]
         if task:
             cmd += ["--reset-options", f'{{"task_id": {task}}}']
@@ -113,14 +167,16 @@ def test_reset_follows_ogbenchs_protocol(tmp_path):
             assert 0 < np.abs(g - cell(goal)).max() <= 1.0
         else:
             assert np.array_equal(g, cell(goal))
-        assert 0.2 < t["qpos"][0][2] < 1.0
+        if env_id.startswith("antmaze"):
+            assert 0.2 < t["qpos"][0][2] < 1.0
 
 
-@pytest.mark.parametrize("env_id", ["antmaze-medium-v0", "antmaze-large-singletask-task5-v0"])
+@pytest.mark.parametrize("env_id", ["antmaze-medium-v0", "antmaze-large-singletask-task5-v0", "pointmaze-large-v0",
+                                    "pointmaze-teleport-singletask-task2-v0"])
 def test_success_at_the_goal_matches_ogbench(env_id, tmp_path):
     """A start injected 0.3 m from the goal: success, reward and termination at the first step,
     post-step (goal-conditioned) and pre-step (singletask) alike, as ogbench gives them."""
-    actions = np.zeros((5, 8))
+    actions = np.zeros((5, dims(env_id)[2]))
     np.save(tmp_path / "a.npy", actions)
     base = [NSPG, "rollout", "--env", env_id, "--seed", "1", "--actions", str(tmp_path / "a.npy")]
     subprocess.run(base + ["--out", str(tmp_path / "t0.npz")], check=True, capture_output=True)
@@ -137,8 +193,40 @@ def test_success_at_the_goal_matches_ogbench(env_id, tmp_path):
     obs, r, term, trunc, info = env.step(actions[0])
     assert np.abs(obs - t["obs"][1]).max() <= 1e-12
     assert (r, term, bool(info["success"])) == (t["reward"][0], bool(t["terminated"][0]), bool(t["info/success"][0]))
-    assert term and bool(info["success"]), "the ant 0.3 m from its goal succeeds"
+    assert term and bool(info["success"]), "the agent 0.3 m from its goal succeeds"
     assert r == (0.0 if "singletask" in env_id else 1.0)
+
+
+@pytest.mark.parametrize("env_id", ["pointmaze-teleport-v0", "antmaze-teleport-v0"])
+def test_portals_match_ogbench(env_id, tmp_path):
+    """A start injected beside an inbound portal: the first step jumps to an outbound portal, its
+    observation is the one before the jump (ogbench's), the next steps start after it; then 60
+    random steps, with the exits nspg draws made ogbench's."""
+    na = dims(env_id)[2]
+    actions = np.random.default_rng(5).uniform(-1, 1, (61, na))
+    actions[0] = 0.0
+    if na == 2:
+        actions[0] = [-1.0, 0.0]  # the point moves 0.2 m towards the portal
+    np.save(tmp_path / "a.npy", actions)
+    base = [NSPG, "rollout", "--env", env_id, "--seed", "2", "--actions", str(tmp_path / "a.npy")]
+    subprocess.run(base + ["--out", str(tmp_path / "t0.npz")], check=True, capture_output=True)
+    t0 = np.load(tmp_path / "t0.npz")
+    init = {k[5:]: t0[k] for k in t0.files if k.startswith("init/")}
+    init["qpos"] = init["qpos"].copy()
+    portal = np.array([4.0 * 6 - 4, 4.0 * 4 - 4])  # inbound portal (4, 6)
+    init["qpos"][:2] = portal + np.array([1.6 if na == 2 else 1.4, 0.0])
+    np.savez(tmp_path / "init.npz", **init)
+    subprocess.run(base + ["--init-state", str(tmp_path / "init.npz"), "--out", str(tmp_path / "t.npz")], check=True, capture_output=True)
+    t = np.load(tmp_path / "t.npz")
+    outs = [np.array([4.0 * j - 4, 4.0 * i - 4]) for i, j in [(1, 7), (6, 1), (6, 10)]]
+    assert np.linalg.norm(t["obs"][1][:2] - portal) <= 1.5, "the step's observation is before the jump"
+    assert any(np.array_equal(t["qpos"][1][:2], o) for o in outs), f"no jump: {t['qpos'][1][:2]}"
+    assert int(t["init/teleports"]) == 0
+    env = gym.make(env_id, disable_env_checker=True)
+    env.reset(seed=0)
+    inject(env, {k[5:]: t[k] for k in t.files if k.startswith("init/")})
+    errs, jumps = replay(env, t, actions, env_id, 1e-6)
+    assert jumps >= 1 and max(errs) <= 1e-6
 
 
 def test_navigate_data_loads_with_ogbenchs_loader(tmp_path):
@@ -157,3 +245,26 @@ def test_navigate_data_loads_with_ogbenchs_loader(tmp_path):
     assert np.array_equal(np.nonzero(d["terminals"])[0], [148, 297])
     c = ogbench.utils.load_dataset(str(tmp_path / "antmaze-medium-navigate-v0-val.npz"), compact_dataset=True)
     assert c["observations"].shape == (150, 29) and c["valids"].sum() == 149
+
+
+@pytest.mark.parametrize("name", ["pointmaze-teleport-navigate-v0", "pointmaze-giant-stitch-v0"])
+def test_point_data_loads_with_ogbenchs_loader(name, tmp_path):
+    """Point mass data (the expert is the subgoal direction: no policy) loads with ogbench's
+    loader; its states are the maze's free cells, and navigate data reaches goals."""
+    import json
+
+    import ogbench.utils
+
+    out = tmp_path / f"{name}.npz"
+    r = subprocess.run([NSPG, "dataset", "generate", "--env", name, "--episodes", "3", "--val-episodes", "1", "--episode-steps", "300",
+                        "--out", str(out)], check=True, capture_output=True, text=True)
+    summary = json.loads(r.stdout)
+    d = ogbench.utils.load_dataset(str(out))
+    assert d["observations"].shape == (897, 2) and d["actions"].shape == (897, 2)
+    assert np.array_equal(np.nonzero(d["terminals"])[0], [298, 597, 896])
+    assert np.abs(d["actions"]).max() <= 1.0
+    env = gym.make(name.replace("-navigate", "").replace("-stitch", ""), disable_env_checker=True).unwrapped
+    cells = {env.xy_to_ij(xy) for xy in d["observations"]}
+    assert all(env.maze_map[i, j] == 0 for i, j in cells), "a point inside a wall"
+    if "navigate" in name:
+        assert summary["goals_reached"] >= 2, summary

@@ -276,10 +276,7 @@ fn singletask_data(task: &str, dataset: nspg_datasets::Dataset, pixels: bool, op
         path.display(),
         task.trim_end_matches("-v0")
     );
-    let goal = match nspg_envs::maze::ogbench::singletask_goal(task) {
-        Some(g) => g,
-        None => nspg_envs::manipulation::singletask_goal(task)?,
-    };
+    let goal = nspg_envs::singletask_goal(task)?;
     let expect = if pixels { ObsKind::Pixels } else { ObsKind::State };
     let ds = dataset.into_ogbench(&LoadOptions { compact: false, add_info: true, expect })?;
     let labels = relabel(&ds, &goal)?;

@@ -1,8 +1,9 @@
 //! `nspg bench antmaze`: AntMaze dataset generation rows/s (D4RL diverse and OGBench navigate)
 //! beside the same env's raw steps/s, and the time for 1M rows.
 
-use nspg_behaviour::antmaze::{EPISODE_ROWS, generate_antmaze, generate_navigate, load_ant};
+use nspg_behaviour::antmaze::{EPISODE_ROWS, generate_antmaze, load_ant};
 use nspg_behaviour::generate::{GenerateConfig, PlayOptions};
+use nspg_behaviour::locomaze::generate_locomaze;
 use nspg_envs::{ResetOptions, Rng, make};
 
 use crate::table::Table;
@@ -74,7 +75,7 @@ pub fn bench_antmaze(policy: Option<&std::path::Path>, steps: usize, repeats: us
             };
             let t0 = std::time::Instant::now();
             if dataset.contains("navigate") {
-                generate_navigate(&args)?;
+                generate_locomaze(&args)?;
             } else {
                 generate_antmaze(&args, episodes * EPISODE_ROWS)?;
             }

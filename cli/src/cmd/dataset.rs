@@ -16,8 +16,9 @@ use crate::progress::Bar;
 #[derive(Debug, Clone, clap::Subcommand)]
 pub enum DatasetCommand {
     /// Collect steps of a behaviour (uniform random, or a trained agent plus noise) in D4RL's
-    /// layout; for an OGBench dataset name (cube-single-play-v0, visual-puzzle-3x3-noisy-v0, ...)
-    /// the scripted oracles' play data in OGBench's layout, with its -val file.
+    /// layout; for an OGBench dataset name (cube-single-play-v0, visual-puzzle-3x3-noisy-v0,
+    /// pointmaze-giant-navigate-v0, antmaze-large-stitch-v0, ...) OGBench's recipe in its layout,
+    /// with its -val file.
     Generate(GenerateArgs),
     /// Print a dataset file's arrays, attributes, transitions and returns.
     Info {
@@ -121,24 +122,26 @@ pub struct GenerateArgs {
     pub seed: u64,
     /// A trained agent: a SAC snapshot (OUT/policies/step-N of `nspg sac`, sampled from its
     /// Gaussian) or a `nspg train` run/checkpoint directory; uniform random actions without it.
-    /// AntMaze ids: the goal-reaching ant, by default the committed behaviour/policies/ant-xy.
+    /// AntMaze ids: the goal-reaching ant, by default the committed behaviour/policies/ant-xy
+    /// (pointmaze datasets take none: the point follows the subgoal direction).
     #[arg(long)]
     pub policy: Option<PathBuf>,
     /// Standard deviation of Gaussian noise added to the policy's actions (then clipped to the
-    /// action box); default 0. For OGBench oracle data, the plan oracle's noise (default 0.1).
+    /// action box); default 0. For OGBench oracle data, the plan oracle's noise (default 0.1);
+    /// for OGBench maze data OGBench's (0.2 ant, 0.5 point, 1.0 explore).
     #[arg(long)]
     pub noise: Option<f64>,
     /// Output file: .hdf5 (D4RL layout) or .npz (same keys); for an OGBench dataset name the
     /// `.npz` training file, with `…-val.npz` written beside it.
     #[arg(long)]
     pub out: PathBuf,
-    /// Training episodes (default 1000).
+    /// Training episodes (default: OGBench's, 1000 for play and navigate data).
     #[arg(long)]
     pub episodes: Option<usize>,
     /// Validation episodes, written to `…-val.npz` (default episodes / 10).
     #[arg(long)]
     pub val_episodes: Option<usize>,
-    /// Rows per episode (default 1001).
+    /// Rows per episode (default: OGBench's, 1001 for play and navigate data).
     #[arg(long)]
     pub episode_steps: Option<usize>,
     /// The plan oracle's noise smoothing (default 0.5).
@@ -187,8 +190,8 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
             let s = generate_play(&args.config(), &mut |p| bar.update(p))?;
             println!("{}", serde_json::to_string_pretty(&s)?);
         }
-        DatasetCommand::Generate(args) if nspg_behaviour::antmaze::parse_navigate_id(&args.env).is_some() => {
-            let s = nspg_behaviour::antmaze::generate_navigate(&args.config())?;
+        DatasetCommand::Generate(args) if nspg_behaviour::locomaze::parse_id(&args.env).is_some() => {
+            let s = nspg_behaviour::locomaze::generate_locomaze(&args.config())?;
             println!("{}", serde_json::to_string_pretty(&s)?);
         }
         DatasetCommand::Generate(args) if nspg_behaviour::antmaze::parse_id(&args.env).is_some() => {

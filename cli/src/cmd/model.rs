@@ -1,4 +1,4 @@
-//! `nspg model`: the compiled MuJoCo model of an OGBench manipulation scene or AntMaze, as `.mjb`.
+//! `nspg model`: the compiled MuJoCo model of an OGBench manipulation scene or maze, as `.mjb`.
 
 use std::path::PathBuf;
 
@@ -9,7 +9,7 @@ use nspg_envs::manipulation::scene;
 #[derive(Debug, Clone, clap::Args)]
 pub struct ModelArgs {
     /// The OGBench env id whose scene to compile (cube-single-v0, cube-double-v0, puzzle-3x3-v0,
-    /// puzzle-4x4-v0, their visual- ids; antmaze-medium-v0, antmaze-large-v0).
+    /// puzzle-4x4-v0, their visual- ids; {antmaze,pointmaze}-{medium,large,giant,teleport}-v0).
     #[arg(long)]
     pub env: String,
     /// Output .mjb file (load with mujoco.MjModel.from_binary_path).
@@ -20,21 +20,22 @@ pub struct ModelArgs {
 /// Compiles the scene and writes it.
 pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
     let env = &args.env;
-    let antmaze = match env.strip_prefix("antmaze-").and_then(|r| r.split('-').next()) {
-        Some("medium") => Some(nspg_envs::maze::antmaze::Maze::Medium),
-        Some("large") => Some(nspg_envs::maze::antmaze::Maze::Large),
-        _ => None,
-    };
+    use nspg_envs::maze::{antmaze::Maze, ogbench::Loco};
+    let maze = env.split_once('-').and_then(|(prefix, rest)| {
+        let loco = Loco::from_prefix(prefix)?;
+        let maze = Maze::from_name(rest.split('-').next()?).filter(|m| *m != Maze::Umaze)?;
+        Some((loco, maze))
+    });
     let objects = scene::Objects::from_env_id(env);
-    let (model, what) = match (objects, antmaze) {
+    let (model, what) = match (objects, maze) {
         (Some(o), _) => (scene::compile(o, scene::SceneOptions::for_obs(env.starts_with("visual-")))?, o.family().to_string()),
-        (None, Some(m)) => {
-            let xml = nspg_envs::maze::ogbench::xml(m);
-            (nspg_envs::physics::Physics::from_xml_str(&xml, "ogbench_antmaze_ant.xml")?, format!("antmaze-{}", m.name()))
+        (None, Some((loco, m))) => {
+            let xml = nspg_envs::maze::ogbench::xml(loco, m);
+            (nspg_envs::physics::Physics::from_xml_str(&xml, loco.model_name())?, format!("{}-{}", loco.prefix(), m.name()))
         }
         (None, None) => anyhow::bail!(
-            "'{env}' is not an OGBench manipulation or AntMaze id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, \
-             visual-..., antmaze-medium-v0, antmaze-large-v0)"
+            "'{env}' is not an OGBench manipulation or maze id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, \
+             visual-..., {{antmaze,pointmaze}}-{{medium,large,giant,teleport}}-v0)"
         ),
     };
     anyhow::ensure!(

@@ -78,7 +78,7 @@ pub fn write_trajectory(path: &Path, t: &Trajectory) -> anyhow::Result<()> {
     }
     for (k, v) in &t.init {
         let a = match k.as_str() {
-            "task_id" | "elapsed_steps" | "target_block" | "target_button" => {
+            "task_id" | "elapsed_steps" | "target_block" | "target_button" | "teleport_key" | "teleports" => {
                 Array::I64(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] as i64])?)
             }
             "success" => Array::Bool(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] != 0.0])?),

@@ -30,7 +30,8 @@ pub const XML: &str = include_str!("../../assets/antmaze_ant.xml");
 /// Side of one maze cell in metres (`maze_size_scaling`).
 pub const CELL: f64 = 4.0;
 
-/// A D4RL maze layout (`maze_env.py`'s `*_TEST` maps).
+/// A maze layout: D4RL's (`maze_env.py`'s `*_TEST` maps) and OGBench's (`locomaze/maze.py`;
+/// its medium and large grids are D4RL's, giant and teleport are OGBench's own).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Maze {
@@ -40,6 +41,10 @@ pub enum Maze {
     Medium,
     /// `HARDEST_MAZE_TEST` (9×12).
     Large,
+    /// OGBench's giant maze (12×16).
+    Giant,
+    /// OGBench's teleport maze (9×12), with two inbound and three outbound portals.
+    Teleport,
 }
 
 impl Maze {
@@ -49,7 +54,14 @@ impl Maze {
             Maze::Umaze => "umaze",
             Maze::Medium => "medium",
             Maze::Large => "large",
+            Maze::Giant => "giant",
+            Maze::Teleport => "teleport",
         }
+    }
+
+    /// The maze of a name (`umaze`, `medium`, `large`, `giant`, `teleport`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Maze::Umaze, Maze::Medium, Maze::Large, Maze::Giant, Maze::Teleport].into_iter().find(|m| m.name() == name)
     }
 
     /// The map rows: `1` wall, `0` free, `R` the robot's cell, `G` the goal cell.
@@ -66,6 +78,31 @@ impl Maze {
                 "100101000001",
                 "110101010111",
                 "100100010G01",
+                "111111111111",
+            ],
+            Maze::Giant => &[
+                "1111111111111111",
+                "1010000001100001",
+                "1010110101001101",
+                "1000100100010001",
+                "1011101111110101",
+                "1000100010000101",
+                "1110101001010111",
+                "1000100100010001",
+                "1010101111110101",
+                "1011100010001101",
+                "1000001000100001",
+                "1111111111111111",
+            ],
+            Maze::Teleport => &[
+                "111111111111",
+                "100000101001",
+                "110100010011",
+                "110111000001",
+                "100001010101",
+                "101101010101",
+                "101101010101",
+                "100001000101",
                 "111111111111",
             ],
         }
@@ -90,7 +127,7 @@ impl Maze {
     pub fn max_episode_steps(self) -> usize {
         match self {
             Maze::Umaze => 700,
-            Maze::Medium | Maze::Large => 1000,
+            Maze::Medium | Maze::Large | Maze::Giant | Maze::Teleport => 1000,
         }
     }
 

@@ -1,5 +1,5 @@
 //! Maze navigation: D4RL's AntMaze evaluation envs (the family's ids are [`registrations`]) and
-//! OGBench's AntMaze ([`ogbench`]); the navigators of the maze datasets are `nspg-behaviour`'s.
+//! OGBench's AntMaze and PointMaze ([`ogbench`]); the navigators of the maze datasets are `nspg-behaviour`'s.
 
 pub mod antmaze;
 pub mod antxy;
@@ -8,7 +8,7 @@ pub mod ogbench;
 use std::sync::Arc;
 
 use antmaze::{AntMazeConfig, Maze};
-use ogbench::OgAntMazeConfig;
+use ogbench::{Loco, OgMazeConfig};
 
 use crate::env::{Env, EnvSpec};
 use crate::error::Result;
@@ -63,28 +63,34 @@ pub fn registrations() -> Vec<Registration> {
             Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
         }),
     });
-    for maze in [Maze::Medium, Maze::Large] {
-        let name = maze.name();
-        let variants: Vec<(String, Option<usize>)> = std::iter::once((format!("antmaze-{name}-v0"), None))
-            .chain(std::iter::once((format!("antmaze-{name}-singletask-v0"), Some(1))))
-            .chain((1..=5).map(|t| (format!("antmaze-{name}-singletask-task{t}-v0"), Some(t))))
-            .collect();
-        for (id, singletask) in variants {
-            out.push(Registration {
-                id,
-                max_episode_steps: 1000,
-                reward_threshold: None,
-                ref_scores: None,
-                description: match singletask {
-                    None => "OGBench AntMaze (goal-conditioned: info['goal'], 5 evaluation tasks)".into(),
-                    Some(t) => format!("OGBench AntMaze singletask, task {t} (reward -1 until success)"),
-                },
-                build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
-                    let cfg = OgAntMazeConfig::from_kwargs(kw, maze, singletask)?;
-                    let render = render_kwargs(kw)?;
-                    Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
-                }),
-            });
+    for loco in [Loco::Ant, Loco::Point] {
+        for maze in [Maze::Medium, Maze::Large, Maze::Giant, Maze::Teleport] {
+            let (prefix, name) = (loco.prefix(), maze.name());
+            let variants: Vec<(String, Option<usize>)> = std::iter::once((format!("{prefix}-{name}-v0"), None))
+                .chain(std::iter::once((format!("{prefix}-{name}-singletask-v0"), Some(1))))
+                .chain((1..=5).map(|t| (format!("{prefix}-{name}-singletask-task{t}-v0"), Some(t))))
+                .collect();
+            let what = match loco {
+                Loco::Ant => "AntMaze",
+                Loco::Point => "PointMaze",
+            };
+            for (id, singletask) in variants {
+                out.push(Registration {
+                    id,
+                    max_episode_steps: 1000,
+                    reward_threshold: None,
+                    ref_scores: None,
+                    description: match singletask {
+                        None => format!("OGBench {what} {name} (goal-conditioned: info['goal'], 5 evaluation tasks)"),
+                        Some(t) => format!("OGBench {what} {name} singletask, task {t} (reward -1 until success)"),
+                    },
+                    build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
+                        let cfg = OgMazeConfig::from_kwargs(kw, loco, maze, singletask)?;
+                        let render = render_kwargs(kw)?;
+                        Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
+                    }),
+                });
+            }
         }
     }
     out

@@ -1,23 +1,34 @@
-//! OGBench's AntMaze (`antmaze-{medium,large}-v0` and `-singletask[-taskN]-v0`), from
-//! `shared/specs/envs.md` 4.2 and ogbench 1.2.2's `locomaze/maze.py`, checked step by step
-//! against ogbench by state injection (`tests/parity/test_antmaze_parity.py`).
+//! OGBench's locomotion mazes with the ant and the point mass: `antmaze-{medium,large,giant,
+//! teleport}-v0`, `pointmaze-{medium,large,giant,teleport}-v0` and their
+//! `-singletask[-taskN]-v0` ids, from `shared/specs/envs.md` 4.2 and ogbench 1.2.2's
+//! `locomaze/maze.py`, `ant.py` and `point.py`, checked step by step against ogbench by state
+//! injection (`tests/parity/test_antmaze_parity.py`).
 //!
-//! - Model: OGBench's ant (`envs/assets/ogbench_antmaze_ant.xml`: timestep 0.02, RK4, 5
-//!   substeps, so 10 Hz; gear-30 motors with ctrlrange [−1, 1]), the floor sized to the maze, one
-//!   4×4×2 m box per wall cell at `(4j − 4, 4i − 4, 1)`, and the target marker (no contacts).
-//! - Observation (29): `qpos ++ qvel`, x and y included; the goal is `info["goal"]`, the full
-//!   observation of the ant placed at the goal.
+//! - Models: OGBench's ant (`envs/assets/ogbench_antmaze_ant.xml`: timestep 0.02, RK4, 5
+//!   substeps, so 10 Hz; gear-30 motors with ctrlrange [−1, 1]) or point mass
+//!   (`ogbench_pointmaze_point.xml`: a 0.7 m sphere on x/y slides), the floor sized to the maze,
+//!   one 4×4×2 m box per wall cell at `(4j − 4, 4i − 4, 1)`, the teleport maze's portals and the
+//!   target marker (no contacts).
+//! - Observation: the ant's `qpos ++ qvel` (29) or the point's `qpos` (2), x and y included; the
+//!   goal is `info["goal"]`, the observation of the agent placed at the goal.
+//! - Step: the ant's action is its control; the point's moves `qpos` by `0.2·action` and zeroes
+//!   `qvel` before the substeps (its motors stay at 0). Success = ‖xy − goal‖ ≤ 0.5 (ant) or 1.0
+//!   (point), after the step (goal-conditioned ids) or before it (singletask); reward 1 on
+//!   success, else 0, minus 1 for singletask; the episode terminates at the goal. Time limit 1000.
+//! - Teleport maze: after a step whose end lies within 1.5 m of an inbound portal, the agent is
+//!   moved to one of the three outbound portals, drawn at random; the step's observation, reward
+//!   and success are those before the jump (ogbench computes them first), the next step starts
+//!   after it.
 //! - Reset: the task (`reward_task_id`, else `options["task_id"]`, else a random one of 5);
 //!   `init_xy` = the task's start cell + U(−1, 1)², `goal_xy` = its goal cell (+ U(−1, 1)² unless
-//!   singletask); the ant's reset noise, 5 uniform random actions, the ant moved to the goal for
-//!   the goal observation, then a second reset noise and the ant moved to `init_xy`.
-//! - Step: success = ‖xy − goal‖ ≤ 0.5, after the step (goal-conditioned ids) or before it
-//!   (singletask); reward 1 on success, else 0, minus 1 for singletask; the episode terminates at
-//!   the goal. Time limit 1000.
+//!   singletask); the reset noise, 5 uniform random actions, the agent moved to the goal for the
+//!   goal observation, then a second reset noise and the agent moved to `init_xy`.
 //!
-//! Randomness comes from the env's own generator (ogbench draws the task and the noise from
-//! NumPy's global generator and the random actions from the action space's), so seeded resets
-//! differ from ogbench's; replays start from an injected state.
+//! Randomness comes from the env's own generator (ogbench draws the task, the noise and the
+//! portal exits from NumPy's global generator and the random actions from the action space's),
+//! so seeded resets differ from ogbench's; replays start from an injected state. The portal exit
+//! is a function of the episode's `teleport_key` (drawn at reset) and the jump count
+//! (`teleports`), both in the full state, so an injected state replays exactly.
 
 use super::antmaze::{CELL, Maze};
 use crate::env::{EnvSpec, Info, InfoValue, ResetOptions};
@@ -33,11 +44,99 @@ use crate::space::{BoxSpace, DType};
 /// nspg's OGBench ant, with the MAZE marker where the walls and the target go.
 pub const XML: &str = include_str!("../../assets/ogbench_antmaze_ant.xml");
 
+/// nspg's OGBench point mass, with the same marker.
+pub const POINT_XML: &str = include_str!("../../assets/ogbench_pointmaze_point.xml");
+
 /// Distance to the goal that counts as success for the ant (`_goal_tol`).
 pub const GOAL_TOL: f64 = 0.5;
 
-/// Random actions before the goal observation is taken (`num_random_actions` for the ant).
+/// Random actions before the goal observation is taken (`num_random_actions` for the ant and
+/// the point).
 const RANDOM_STEPS: usize = 5;
+
+/// The teleport maze's inbound portals, as (row, column) cells.
+pub const TELEPORT_IN: [(usize, usize); 2] = [(4, 6), (5, 1)];
+/// The teleport maze's outbound portals.
+pub const TELEPORT_OUT: [(usize, usize); 3] = [(1, 7), (6, 1), (6, 10)];
+/// The portals' radius; an agent within 1.5 radii of an inbound portal's centre jumps.
+pub const TELEPORT_RADIUS: f64 = 1.0;
+
+/// The agent that walks the maze (ogbench's `loco_env_type`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Loco {
+    /// OGBench's ant (8 actuators, 29-float observation).
+    Ant,
+    /// OGBench's point mass (2-D position control, 2-float observation).
+    Point,
+}
+
+impl Loco {
+    /// The id prefix: `antmaze` or `pointmaze`.
+    pub fn prefix(self) -> &'static str {
+        match self {
+            Loco::Ant => "antmaze",
+            Loco::Point => "pointmaze",
+        }
+    }
+
+    /// The agent of an id prefix (`antmaze`, `pointmaze`).
+    pub fn from_prefix(prefix: &str) -> Option<Self> {
+        [Loco::Ant, Loco::Point].into_iter().find(|l| l.prefix() == prefix)
+    }
+
+    /// Distance to the goal that counts as success (`_goal_tol`: 1 for the point, else 0.5).
+    pub fn goal_tol(self) -> f64 {
+        match self {
+            Loco::Ant => GOAL_TOL,
+            Loco::Point => 1.0,
+        }
+    }
+
+    /// The state observation's length.
+    pub fn obs_dim(self) -> usize {
+        match self {
+            Loco::Ant => 29,
+            Loco::Point => 2,
+        }
+    }
+
+    /// The action's length.
+    pub fn act_dim(self) -> usize {
+        match self {
+            Loco::Ant => 8,
+            Loco::Point => 2,
+        }
+    }
+
+    /// The model file's name (for MuJoCo's messages and `nspg model`).
+    pub fn model_name(self) -> &'static str {
+        match self {
+            Loco::Ant => "ogbench_antmaze_ant.xml",
+            Loco::Point => "ogbench_pointmaze_point.xml",
+        }
+    }
+
+    /// One env step of the agent's own dynamics, as its `step` runs it: the ant's controls and
+    /// five substeps with `mj_rnePostConstraint`; the point's position move, zero velocity and five
+    /// substeps with its motors at 0. Returns MuJoCo's warning, if any.
+    fn drive(self, p: &mut Physics, action: &[f64]) -> Option<String> {
+        match self {
+            Loco::Ant => p.step(action, 5, true),
+            Loco::Point => {
+                Self::move_point(p, action);
+                p.step(&[0.0; 2], 5, false)
+            }
+        }
+    }
+
+    /// The point's `step` before `mj_step`: `qpos += 0.2·action`, `qvel = 0`.
+    fn move_point(p: &mut Physics, action: &[f64]) {
+        let d = p.data_mut();
+        d.qpos_mut().iter_mut().zip(action).for_each(|(q, a)| *q += 0.2 * a);
+        d.qvel_mut().iter_mut().for_each(|v| *v = 0.0);
+    }
+}
 
 /// An evaluation task: (start cell, goal cell), each as (row, column).
 pub type MazeTask = ((usize, usize), (usize, usize));
@@ -47,31 +146,31 @@ pub fn tasks(maze: Maze) -> Result<[MazeTask; 5]> {
     match maze {
         Maze::Medium => Ok([((1, 1), (6, 6)), ((6, 1), (1, 6)), ((5, 3), (4, 2)), ((6, 5), (6, 1)), ((2, 6), (1, 1))]),
         Maze::Large => Ok([((1, 1), (7, 10)), ((5, 4), (7, 1)), ((7, 4), (1, 10)), ((3, 8), (5, 4)), ((1, 1), (5, 4))]),
+        Maze::Giant => Ok([((1, 1), (10, 14)), ((1, 14), (10, 1)), ((8, 14), (1, 1)), ((8, 3), (5, 12)), ((5, 9), (3, 8))]),
+        Maze::Teleport => Ok([((1, 10), (7, 1)), ((1, 1), (7, 10)), ((5, 6), (7, 10)), ((7, 1), (7, 10)), ((5, 6), (7, 1))]),
         Maze::Umaze => Err(EnvError::BadKwarg { env: "antmaze".into(), key: "maze_type".into(), reason: "OGBench has no umaze".into() }),
     }
 }
 
-/// The singletask goal of an OGBench AntMaze id (`antmaze-large-singletask-task3-v0`; no
-/// suffix: task 1) for relabelling a dataset (`relabel_dataset`: the goal cell's centre, which
-/// singletask resets do not perturb); None for other ids.
+/// The singletask goal of an OGBench maze id (`antmaze-large-singletask-task3-v0`,
+/// `pointmaze-giant-singletask-v0`; no suffix: task 1) for relabelling a dataset
+/// (`relabel_dataset`: the goal cell's centre, which singletask resets do not perturb); None
+/// for other ids.
 pub fn singletask_goal(id: &str) -> Option<nspg_datasets::ogbench::TaskGoal> {
-    let rest = id.strip_prefix("antmaze-")?;
+    let (prefix, rest) = id.split_once('-')?;
+    let loco = Loco::from_prefix(prefix)?;
     let (maze, tail) = rest.split_once("-singletask")?;
-    let maze = match maze {
-        "medium" => Maze::Medium,
-        "large" => Maze::Large,
-        _ => return None,
-    };
+    let maze = Maze::from_name(maze).filter(|m| *m != Maze::Umaze)?;
     let t: usize = match tail {
         "-v0" => 1,
         _ => tail.strip_prefix("-task")?.strip_suffix("-v0")?.parse().ok().filter(|t| (1..=5).contains(t))?,
     };
     let (_, goal) = tasks(maze).ok()?[t - 1];
-    Some(nspg_datasets::ogbench::TaskGoal::MazeXy { goal: Maze::cell_xy(goal.0, goal.1), tol: GOAL_TOL })
+    Some(nspg_datasets::ogbench::TaskGoal::MazeXy { goal: Maze::cell_xy(goal.0, goal.1), tol: loco.goal_tol() })
 }
 
-/// The MJCF of OGBench's ant in `maze`, with its floor, walls and target marker.
-pub fn xml(maze: Maze) -> String {
+/// The MJCF of OGBench's `loco` in `maze`, with its floor, walls, portals and target marker.
+pub fn xml(loco: Loco, maze: Maze) -> String {
     let rows = maze.rows();
     let (h, w) = (rows.len() as f64, rows[0].len() as f64);
     let mut extra = String::new();
@@ -85,16 +184,39 @@ pub fn xml(maze: Maze) -> String {
             }
         }
     }
+    if maze == Maze::Teleport {
+        for (kind, cells) in [("in", &TELEPORT_IN[..]), ("out", &TELEPORT_OUT[..])] {
+            for (k, &(i, j)) in cells.iter().enumerate() {
+                let [x, y] = Maze::cell_xy(i, j);
+                extra.push_str(&format!(
+                    "    <geom name=\"teleport_{kind}_{k}\" type=\"cylinder\" size=\"{TELEPORT_RADIUS} .05\" pos=\"{x} {y} .05\" material=\"teleport_{kind}\" contype=\"0\" conaffinity=\"0\"/>\n"
+                ));
+            }
+        }
+    }
     extra.push_str("    <geom name=\"target\" type=\"cylinder\" size=\".5 .05\" pos=\"0 0 .05\" material=\"target\" contype=\"0\" conaffinity=\"0\"/>\n");
-    XML.replace("FLOOR_POS", &format!("{} {} 0", 2.0 * (w - 3.0), 2.0 * (h - 3.0)))
+    let base = match loco {
+        Loco::Ant => XML,
+        Loco::Point => POINT_XML,
+    };
+    base.replace("FLOOR_POS", &format!("{} {} 0", 2.0 * (w - 3.0), 2.0 * (h - 3.0)))
         .replace("FLOOR_SIZE", &format!("{} {} 0.2", 2.0 * w, 2.0 * h))
         .replace("    <!--MAZE-->\n", &extra)
 }
 
-/// OGBench AntMaze's keyword arguments (ogbench's names and defaults).
+/// The maze cell of a position (ogbench's `xy_to_ij`: the nearest cell centre), if inside the grid.
+fn cell_of(maze: Maze, xy: [f64; 2]) -> Option<(usize, usize)> {
+    let (fi, fj) = ((xy[1] + CELL + 0.5 * CELL) / CELL, (xy[0] + CELL + 0.5 * CELL) / CELL);
+    let rows = maze.rows();
+    (fi >= 0.0 && fj >= 0.0 && (fi as usize) < rows.len() && (fj as usize) < rows[0].len()).then_some((fi as usize, fj as usize))
+}
+
+/// OGBench maze keyword arguments (ogbench's names and defaults).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct OgAntMazeConfig {
-    /// The maze (`maze_type`: medium or large).
+pub struct OgMazeConfig {
+    /// The agent (`loco_env_type`: ant or point).
+    pub loco: Loco,
+    /// The maze (`maze_type`: medium, large, giant or teleport).
     pub maze: Maze,
     /// `terminate_at_goal`.
     pub terminate_at_goal: bool,
@@ -104,16 +226,17 @@ pub struct OgAntMazeConfig {
     pub add_noise_to_goal: bool,
     /// `reward_task_id` (1..=5; 0 means task 1): singletask mode.
     pub reward_task_id: Option<usize>,
-    /// `reset_noise_scale` of the ant.
+    /// `reset_noise_scale` of the ant (the point's is a fixed 0.1 and not a keyword).
     pub reset_noise_scale: f64,
     /// `use_oracle_rep`: `info["goal"]` is the goal's x, y instead of its observation.
     pub use_oracle_rep: bool,
 }
 
-impl OgAntMazeConfig {
+impl OgMazeConfig {
     /// The defaults of a registered id (`singletask`: its task, 1..=5).
-    pub fn new(maze: Maze, singletask: Option<usize>) -> Self {
+    pub fn new(loco: Loco, maze: Maze, singletask: Option<usize>) -> Self {
         Self {
+            loco,
             maze,
             terminate_at_goal: true,
             success_timing: if singletask.is_some() { SuccessTiming::Pre } else { SuccessTiming::Post },
@@ -125,14 +248,12 @@ impl OgAntMazeConfig {
     }
 
     /// Reads the keyword arguments over the defaults of a registered id.
-    pub fn from_kwargs(kw: &mut Kwargs, maze: Maze, singletask: Option<usize>) -> Result<Self> {
-        let d = Self::new(maze, singletask);
-        let bad = |key: &str, reason: String| EnvError::BadKwarg { env: "antmaze".into(), key: key.into(), reason };
+    pub fn from_kwargs(kw: &mut Kwargs, loco: Loco, maze: Maze, singletask: Option<usize>) -> Result<Self> {
+        let d = Self::new(loco, maze, singletask);
+        let env = loco.prefix();
+        let bad = |key: &str, reason: String| EnvError::BadKwarg { env: env.into(), key: key.into(), reason };
         if let Some(o) = kw.opt_string("ob_type")?.filter(|o| o != "states") {
-            return Err(bad(
-                "ob_type",
-                format!("'{o}': nspg's OGBench AntMaze has state observations only (visual-antmaze is not built yet)"),
-            ));
+            return Err(bad("ob_type", format!("'{o}': nspg's OGBench {env} has state observations only (visual-{env} is not built yet)")));
         }
         let success_timing = match kw.opt_string("success_timing")?.as_deref() {
             None => d.success_timing,
@@ -149,11 +270,17 @@ impl OgAntMazeConfig {
                 _ => return Err(bad("reward_task_id", format!("{v} is not a task id (0 for the default, or 1..=5)"))),
             },
         };
-        let reset_noise_scale = kw.finite_f64("reset_noise_scale", d.reset_noise_scale)?;
+        // The point has no `reset_noise_scale` (ogbench's PointEnv passes it on to MujocoEnv,
+        // which rejects it); left unread, the keyword is reported as unknown.
+        let reset_noise_scale = match loco {
+            Loco::Ant => kw.finite_f64("reset_noise_scale", d.reset_noise_scale)?,
+            Loco::Point => d.reset_noise_scale,
+        };
         if reset_noise_scale < 0.0 {
             return Err(bad("reset_noise_scale", format!("must be >= 0, got {reset_noise_scale}")));
         }
         Ok(Self {
+            loco,
             maze,
             terminate_at_goal: kw.bool("terminate_at_goal", d.terminate_at_goal)?,
             success_timing,
@@ -165,10 +292,10 @@ impl OgAntMazeConfig {
     }
 
     /// Builds the environment.
-    pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<OgAntMazeTask>> {
-        let physics = Physics::new(Physics::from_xml_str(&xml(self.maze), "ogbench_antmaze_ant.xml")?)?;
+    pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<OgMazeTask>> {
+        let physics = Physics::new(Physics::from_xml_str(&xml(self.loco, self.maze), self.loco.model_name())?)?;
         let target = physics.geom_id("target")?;
-        let task = OgAntMazeTask {
+        let task = OgMazeTask {
             cfg: self.clone(),
             tasks: tasks(self.maze)?,
             cur_task: None,
@@ -176,15 +303,17 @@ impl OgAntMazeConfig {
             goal_ob: None,
             pre: None,
             target,
+            teleport_key: 0,
+            teleports: 0,
         };
         MujocoEnv::new(physics, task, spec)
     }
 }
 
-/// OGBench AntMaze's tasks, goal, sparse reward and success.
+/// An OGBench maze's tasks, goal, sparse reward, success and portals.
 #[derive(Debug, Clone)]
-pub struct OgAntMazeTask {
-    cfg: OgAntMazeConfig,
+pub struct OgMazeTask {
+    cfg: OgMazeConfig,
     tasks: [MazeTask; 5],
     /// The current task (0-based; None for a goal given by state injection without one).
     cur_task: Option<usize>,
@@ -193,17 +322,26 @@ pub struct OgAntMazeTask {
     /// `success_timing = pre`: the success of the state before the action.
     pre: Option<bool>,
     target: usize,
+    /// The episode's portal key (teleport maze; drawn at reset, 32 bits so a float holds it).
+    teleport_key: u32,
+    /// Jumps so far this episode (teleport maze).
+    teleports: u32,
 }
 
-impl OgAntMazeTask {
+impl OgMazeTask {
     /// The current goal (x, y).
     pub fn goal_xy(&self) -> [f64; 2] {
         self.goal_xy
     }
 
+    /// The config the env was built with.
+    pub fn config(&self) -> &OgMazeConfig {
+        &self.cfg
+    }
+
     fn success(&self, p: &Physics) -> bool {
         let q = p.data().qpos();
-        ((q[0] - self.goal_xy[0]).powi(2) + (q[1] - self.goal_xy[1]).powi(2)).sqrt() <= GOAL_TOL
+        ((q[0] - self.goal_xy[0]).powi(2) + (q[1] - self.goal_xy[1]).powi(2)).sqrt() <= self.cfg.loco.goal_tol()
     }
 
     /// ogbench's `add_noise`: U(−1, 1)·maze_unit/4 on each axis.
@@ -224,15 +362,36 @@ impl OgAntMazeTask {
         p.set_qpos_qvel(&qpos, &qvel)
     }
 
-    fn observe_vec(p: &Physics) -> Vec<f64> {
-        let mut out = Vec::with_capacity(29);
-        out.extend_from_slice(p.data().qpos());
-        out.extend_from_slice(p.data().qvel());
+    fn observe_vec(&self, p: &Physics) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.cfg.loco.obs_dim());
+        self.observe(p, &mut out);
         out
+    }
+
+    /// The outbound portal of the `n`-th jump of an episode with portal key `key`.
+    fn exit(key: u32, n: u32) -> usize {
+        (Rng::seed_from_u64((u64::from(key) << 32) | u64::from(n)).next_u64() % TELEPORT_OUT.len() as u64) as usize
+    }
+
+    /// Checks a goal position: finite, inside the grid and not in a wall cell.
+    fn check_goal(&self, xy: &[f64]) -> Result<[f64; 2]> {
+        let xy: [f64; 2] = xy.try_into().map_err(|_| EnvError::BadState(format!("goal_xy has {} entries, expected 2", xy.len())))?;
+        if !xy.iter().all(|v| v.is_finite()) {
+            return Err(EnvError::BadState(format!("goal_xy {xy:?} is not finite")));
+        }
+        let maze = self.cfg.maze;
+        match cell_of(maze, xy) {
+            None => Err(EnvError::BadState(format!("goal_xy {xy:?} is outside the {} maze", maze.name()))),
+            Some((i, j)) if maze.rows()[i].as_bytes()[j] == b'1' => Err(EnvError::BadState(format!(
+                "goal_xy {xy:?} lies in cell (row {i}, column {j}) of the {} maze, which is a wall",
+                maze.name()
+            ))),
+            Some(_) => Ok(xy),
+        }
     }
 }
 
-impl Task for OgAntMazeTask {
+impl Task for OgMazeTask {
     fn default_camera_config(&self) -> crate::render::CameraConfig {
         use crate::render::CameraConfig;
         // ogbench's custom view: above the maze, looking down.
@@ -247,24 +406,39 @@ impl Task for OgAntMazeTask {
     }
 
     fn obs_dim(&self) -> usize {
-        29
+        self.cfg.loco.obs_dim()
     }
 
     fn observe(&self, p: &Physics, out: &mut Vec<f64>) {
         out.extend_from_slice(p.data().qpos());
-        out.extend_from_slice(p.data().qvel());
+        if self.cfg.loco == Loco::Ant {
+            out.extend_from_slice(p.data().qvel());
+        }
     }
 
     fn action_space(&self, _p: &Physics) -> BoxSpace {
-        BoxSpace::bounded(vec![-1.0; 8], vec![1.0; 8], DType::Float32)
+        let n = self.cfg.loco.act_dim();
+        BoxSpace::bounded(vec![-1.0; n], vec![1.0; n], DType::Float32)
     }
 
-    /// Gymnasium's `do_simulation`: the action is the control (MuJoCo clamps it to ±1).
+    /// The ant: Gymnasium's `do_simulation`, the action is the control (MuJoCo clamps it to ±1).
+    /// The point: its motors stay at 0 ([`Task::before_substeps`] moves it).
     fn before_step(&mut self, p: &Physics, action: &[f64], ctrl: &mut [f64]) -> Result<()> {
         if self.cfg.success_timing == SuccessTiming::Pre {
             self.pre = Some(self.success(p));
         }
-        ctrl.copy_from_slice(action);
+        match self.cfg.loco {
+            Loco::Ant => ctrl.copy_from_slice(action),
+            Loco::Point => ctrl.iter_mut().for_each(|c| *c = 0.0),
+        }
+        Ok(())
+    }
+
+    /// The point's position step (`qpos += 0.2·action`, `qvel = 0`; the action is not clipped).
+    fn before_substeps(&mut self, p: &mut Physics, action: &[f64]) -> Result<()> {
+        if self.cfg.loco == Loco::Point {
+            Loco::move_point(p, action);
+        }
         Ok(())
     }
 
@@ -272,9 +446,10 @@ impl Task for OgAntMazeTask {
         5
     }
 
-    /// The ant's `do_simulation` runs `mj_rnePostConstraint` (Gymnasium v1 `MujocoEnv`).
+    /// The ant's `do_simulation` runs `mj_rnePostConstraint` (Gymnasium v1 `MujocoEnv`); the
+    /// point calls `mj_step` itself.
     fn rne_post_constraint(&self) -> bool {
-        true
+        self.cfg.loco == Loco::Ant
     }
 
     fn check_options(&self, options: &ResetOptions) -> Result<()> {
@@ -297,24 +472,27 @@ impl Task for OgAntMazeTask {
         let goal_c = Maze::cell_xy(goal.0, goal.1);
         let goal_xy = if self.cfg.add_noise_to_goal { Self::noisy(goal_c, rng) } else { goal_c };
         let noise = ResetNoise::UniformNormal(self.cfg.reset_noise_scale);
-        // The goal observation: a reset, a few random steps, the ant moved to the goal.
+        let loco = self.cfg.loco;
+        // The goal observation: a reset, a few random steps, the agent moved to the goal.
         reset_with_noise(p, rng, noise, |_| {})?;
-        let mut ctrl = [0.0; 8];
+        let mut action = vec![0.0; loco.act_dim()];
         for _ in 0..RANDOM_STEPS {
-            ctrl.iter_mut().for_each(|c| *c = rng.uniform(-1.0, 1.0));
+            action.iter_mut().for_each(|c| *c = rng.uniform(-1.0, 1.0));
             // A warning here is ogbench's too (it does not look); errors end the reset.
-            let _ = p.step(&ctrl, 5, true);
+            let _ = loco.drive(p, &action);
             p.check_fatal()?;
         }
         self.goal_xy = goal_xy;
         self.place_target(p);
         Self::set_xy(p, goal_xy)?;
-        self.goal_ob = Some(if self.cfg.use_oracle_rep { goal_xy.to_vec() } else { Self::observe_vec(p) });
+        self.goal_ob = Some(if self.cfg.use_oracle_rep { goal_xy.to_vec() } else { self.observe_vec(p) });
         // The episode's start.
         p.reset();
         reset_with_noise(p, rng, noise, |_| {})?;
         Self::set_xy(p, init_xy)?;
         self.pre = None;
+        self.teleports = 0;
+        self.teleport_key = if self.cfg.maze == Maze::Teleport { (rng.next_u64() >> 32) as u32 } else { 0 };
         Ok(())
     }
 
@@ -334,6 +512,26 @@ impl Task for OgAntMazeTask {
         Ok(Outcome { reward, terminated: success && self.cfg.terminate_at_goal, info })
     }
 
+    /// The teleport maze's jump, after the step's observation was taken (ogbench returns the
+    /// observation from before it).
+    fn after_observation(&mut self, p: &mut Physics) -> Result<()> {
+        if self.cfg.maze != Maze::Teleport {
+            return Ok(());
+        }
+        let q = p.data().qpos();
+        let xy = [q[0], q[1]];
+        let near = TELEPORT_IN.iter().any(|&(i, j)| {
+            let c = Maze::cell_xy(i, j);
+            ((xy[0] - c[0]).powi(2) + (xy[1] - c[1]).powi(2)).sqrt() <= TELEPORT_RADIUS * 1.5
+        });
+        if near {
+            let (i, j) = TELEPORT_OUT[Self::exit(self.teleport_key, self.teleports)];
+            self.teleports += 1;
+            Self::set_xy(p, Maze::cell_xy(i, j))?;
+        }
+        Ok(())
+    }
+
     fn reset_info(&self, p: &Physics) -> Info {
         let mut info = Info::with_capacity(3);
         if let Some(g) = &self.goal_ob {
@@ -348,29 +546,51 @@ impl Task for OgAntMazeTask {
     }
 
     fn task_state(&self) -> Vec<(String, Vec<f64>)> {
-        vec![("goal_xy".into(), self.goal_xy.to_vec()), ("task_id".into(), vec![self.cur_task.map_or(-1.0, |t| (t + 1) as f64)])]
+        let mut out =
+            vec![("goal_xy".into(), self.goal_xy.to_vec()), ("task_id".into(), vec![self.cur_task.map_or(-1.0, |t| (t + 1) as f64)])];
+        if self.cfg.maze == Maze::Teleport {
+            out.push(("teleport_key".into(), vec![f64::from(self.teleport_key)]));
+            out.push(("teleports".into(), vec![f64::from(self.teleports)]));
+        }
+        out
+    }
+
+    fn check_task_state(&self, key: &str, value: &[f64]) -> Result<()> {
+        match key {
+            "goal_xy" => self.check_goal(value).map(|_| ()),
+            "task_id" => {
+                let t = crate::manipulation::episode::one(key, value)?;
+                match t as i64 {
+                    -1 => Ok(()),
+                    i if (1..=5).contains(&i) && t.fract() == 0.0 => Ok(()),
+                    _ => Err(EnvError::BadState(format!("task_id {t} is not -1 or 1..=5"))),
+                }
+            }
+            "teleport_key" | "teleports" => {
+                let v = crate::manipulation::episode::one(key, value)?;
+                if v < 0.0 || v > f64::from(u32::MAX) || v.fract() != 0.0 {
+                    return Err(EnvError::BadState(format!("{key} {v} is not a whole number in [0, 2^32)")));
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
     }
 
     fn set_task_state(&mut self, p: &mut Physics, key: &str, value: &[f64]) -> Result<bool> {
+        self.check_task_state(key, value)?;
         match key {
             "goal_xy" => {
-                let xy: [f64; 2] =
-                    value.try_into().map_err(|_| EnvError::BadState(format!("goal_xy has {} entries, expected 2", value.len())))?;
-                if !xy.iter().all(|v| v.is_finite()) {
-                    return Err(EnvError::BadState(format!("goal_xy {xy:?} is not finite")));
-                }
-                self.goal_xy = xy;
+                self.goal_xy = self.check_goal(value)?;
                 self.place_target(p);
                 p.forward();
             }
             "task_id" => {
-                let t = crate::manipulation::episode::one(key, value)?;
-                self.cur_task = match t as i64 {
-                    -1 => None,
-                    i if (1..=5).contains(&i) && t.fract() == 0.0 => Some(i as usize - 1),
-                    _ => return Err(EnvError::BadState(format!("task_id {t} is not -1 or 1..=5"))),
-                };
+                let t = value[0] as i64;
+                self.cur_task = (t >= 1).then(|| t as usize - 1);
             }
+            "teleport_key" if self.cfg.maze == Maze::Teleport => self.teleport_key = value[0] as u32,
+            "teleports" if self.cfg.maze == Maze::Teleport => self.teleports = value[0] as u32,
             _ => return Ok(false),
         }
         self.pre = None;
@@ -414,6 +634,9 @@ mod tests {
         assert_eq!(super::singletask_goal("antmaze-large-singletask-task3-v0"), Some(TaskGoal::MazeXy { goal: [36.0, 0.0], tol: 0.5 }));
         assert_eq!(super::singletask_goal("antmaze-medium-singletask-v0"), Some(TaskGoal::MazeXy { goal: [20.0, 20.0], tol: 0.5 }));
         assert_eq!(super::singletask_goal("antmaze-medium-singletask-task6-v0"), None);
+        // Giant task 5's goal cell is (3, 8); the point's tolerance is 1 m.
+        assert_eq!(super::singletask_goal("pointmaze-giant-singletask-task5-v0"), Some(TaskGoal::MazeXy { goal: [28.0, 8.0], tol: 1.0 }));
+        assert_eq!(super::singletask_goal("antmaze-umaze-singletask-v0"), None);
         assert_eq!(super::singletask_goal("antmaze-medium-v0"), None);
     }
 
@@ -433,5 +656,66 @@ mod tests {
         }
         let e = env.set_full_state(&[("qpos".into(), vec![0.0; 15]), ("qvel".into(), vec![0.0; 14]), ("goal_xy".into(), vec![1.0])]);
         assert!(e.expect_err("short goal").to_string().contains("goal_xy has 1 entries"));
+    }
+
+    #[test]
+    fn point_mazes_observe_the_position_and_move_by_a_fifth_of_the_action() {
+        let mut env = make("pointmaze-giant-v0", serde_json::json!({})).expect("make");
+        let (obs, info) = env.reset(Some(1), &ResetOptions { task_id: Some(2), ..Default::default() }).expect("reset");
+        assert_eq!((obs.to_f64().len(), env.action_space().size()), (2, 2));
+        let Some(InfoValue::Vector(goal)) = info.get("goal") else { panic!("no goal in {info:?}") };
+        assert_eq!(goal.len(), 2, "the point's goal observation is its position");
+        // Task 2 of the giant maze starts in cell (1, 14): x = 52, y = 0, within U(-1, 1)².
+        let xy = obs.to_f64();
+        assert!((xy[0] - 52.0).abs() <= 1.0 && xy[1].abs() <= 1.0, "{xy:?}");
+        let s = env.step(&[0.5, -0.5]).expect("step");
+        let after = s.obs.to_f64();
+        assert!((after[0] - xy[0] - 0.1).abs() < 1e-9 && (after[1] - xy[1] + 0.1).abs() < 1e-9, "{xy:?} -> {after:?}");
+        assert_eq!(env.state().qvel, vec![0.0, 0.0], "the point's step zeroes its velocity");
+        let e = make("pointmaze-medium-v0", serde_json::json!({"reset_noise_scale": 0.2}))
+            .err()
+            .unwrap_or_else(|| panic!("the point has no reset noise kwarg"));
+        assert!(e.to_string().contains("reset_noise_scale"), "{e}");
+    }
+
+    #[test]
+    fn teleport_state_replays_exactly_and_bad_states_are_refused_before_anything_moves() {
+        let mut env = make("pointmaze-teleport-v0", serde_json::json!({})).expect("make");
+        env.reset(Some(3), &ResetOptions::default()).expect("reset");
+        let keys: Vec<String> = env.full_state().into_iter().map(|(k, _)| k).collect();
+        assert!(keys.iter().any(|k| k == "teleport_key") && keys.iter().any(|k| k == "teleports"), "{keys:?}");
+        // Beside the inbound portal (4, 6) at (20, 12): the first step jumps.
+        let mut state = env.full_state();
+        state.iter_mut().find(|(k, _)| k == "qpos").expect("qpos").1 = vec![21.6, 12.0];
+        env.set_full_state(&state).expect("inject");
+        let start = env.full_state();
+        let run = |env: &mut Box<dyn Env>| -> Vec<Vec<f64>> {
+            let mut out = Vec::new();
+            for t in 0..40 {
+                let a = if t == 0 { [-1.0, 0.0] } else { [((t * 7) % 5) as f64 / 2.0 - 1.0, ((t * 3) % 5) as f64 / 2.0 - 1.0] };
+                out.push(env.step(&a).expect("step").obs.to_f64());
+                out.push(env.state().qpos);
+            }
+            out
+        };
+        let a = run(&mut env);
+        assert!((a[0][0] - 20.0).hypot(a[0][1] - 12.0) <= 1.5, "the step's observation is before the jump: {:?}", a[0]);
+        let exits: Vec<[f64; 2]> = super::TELEPORT_OUT.iter().map(|&(i, j)| super::Maze::cell_xy(i, j)).collect();
+        assert!(exits.iter().any(|e| e[..] == a[1][..]), "no jump to an exit: {:?}", a[1]);
+        env.set_full_state(&start).expect("reinject");
+        assert_eq!(run(&mut env), a, "a replay from the injected state jumps to the same exits");
+        // A goal in a wall, and a portal key in a maze without portals, change nothing.
+        let before = env.full_state();
+        let mut bad = before.clone();
+        bad.iter_mut().find(|(k, _)| k == "goal_xy").expect("goal").1 = vec![0.0, 4.0];
+        let e = env.set_full_state(&bad).expect_err("goal in a wall");
+        assert!(e.to_string().contains("cell (row 2, column 1) of the teleport maze, which is a wall"), "{e}");
+        assert_eq!(env.full_state(), before, "a refused state moved the env");
+        let mut plain = make("pointmaze-medium-v0", serde_json::json!({})).expect("make");
+        plain.reset(Some(0), &ResetOptions::default()).expect("reset");
+        let mut s = plain.full_state();
+        s.push(("teleport_key".into(), vec![7.0]));
+        let e = plain.set_full_state(&s).expect_err("teleport key in a plain maze");
+        assert!(e.to_string().contains("no key 'teleport_key'"), "{e}");
     }
 }

@@ -1,0 +1,375 @@
+//! OGBench's locomotion-maze datasets made here (`nspg dataset generate --env
+//! pointmaze-giant-navigate-v0`): `navigate`, `stitch` and `explore` data in the ant and point
+//! mazes, as ogbench's `data_gen_scripts/generate_locomaze.py` makes them (`shared/specs/envs.md`
+//! 4.2), with the sizes of its `commands.sh`.
+//!
+//! - Per episode a start in a uniformly drawn free cell; the goal a uniformly drawn "vertex" cell
+//!   (navigate, explore) or a cell exactly 4 BFS steps from the start (stitch; the start itself
+//!   when none is), each cell centre + U(−1, 1)².
+//! - Each step the expert gets `ob[2:] ++` a unit direction: towards OGBench's oracle subgoal
+//!   (navigate, stitch) or a random direction redrawn every 10 steps (explore). The ant's expert
+//!   is a goal-reaching SAC snapshot (`--policy`, deterministic; the committed `ant-xy` by
+//!   default); the point's is the direction itself. Its action gets N(0, noise²) and a clip to
+//!   [−1, 1]. Navigate replaces a reached goal (the env's success: 0.5 m for the ant, 1 m for the
+//!   point) by a new vertex goal.
+//! - Rows: `observations` (what the env returned), `actions`, `terminals` (the last row of each
+//!   episode), `qpos`, `qvel` (the state the action was taken in: in the teleport maze, after a
+//!   jump that the previous observation does not show, as ogbench records it), float32.
+//!
+//! The randomness is the generator's own (seeded by `--seed`), not NumPy's.
+
+use ndarray::{Array1, ArrayD, IxDyn};
+use nspg_datasets::Array;
+use nspg_envs::maze::antmaze::Maze;
+use nspg_envs::maze::ogbench::Loco;
+use nspg_envs::{ResetOptions, Rng, State, make};
+
+use crate::generate::{GenerateConfig, check_output};
+use crate::nav::Grid;
+use nspg_agents::eval::policy::{Policy, act_one};
+use nspg_agents::{Result, ensure};
+
+/// The kind of an OGBench maze dataset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DataKind {
+    /// Repeatedly reach random vertex goals in one long episode.
+    Navigate,
+    /// Reach a goal 4 cells away in a short episode, and stay there.
+    Stitch,
+    /// Follow a random direction redrawn every 10 steps, with heavy action noise.
+    Explore,
+}
+
+impl DataKind {
+    /// The name in dataset ids.
+    pub fn name(self) -> &'static str {
+        match self {
+            DataKind::Navigate => "navigate",
+            DataKind::Stitch => "stitch",
+            DataKind::Explore => "explore",
+        }
+    }
+}
+
+/// An OGBench maze dataset id: its agent, maze and kind, with OGBench's sizes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct LocomazeId {
+    /// The agent.
+    pub loco: Loco,
+    /// The maze.
+    pub maze: Maze,
+    /// The kind of data.
+    pub kind: DataKind,
+}
+
+impl LocomazeId {
+    /// The env the data is collected in (`pointmaze-giant-v0`).
+    pub fn env_id(&self) -> String {
+        format!("{}-{}-v0", self.loco.prefix(), self.maze.name())
+    }
+
+    /// OGBench's training episodes (`--num_episodes` of `commands.sh`).
+    pub fn episodes(&self) -> usize {
+        match (self.kind, self.maze) {
+            (DataKind::Navigate, Maze::Giant) => 500,
+            (DataKind::Navigate, _) => 1000,
+            (DataKind::Stitch, _) => 5000,
+            (DataKind::Explore, _) => 10000,
+        }
+    }
+
+    /// Rows per episode (`--max_episode_steps`).
+    pub fn episode_rows(&self) -> usize {
+        match (self.kind, self.maze) {
+            (DataKind::Navigate, Maze::Giant) => 2001,
+            (DataKind::Navigate, _) => 1001,
+            (DataKind::Stitch, _) => 201,
+            (DataKind::Explore, _) => 501,
+        }
+    }
+
+    /// The expert's action noise (`--noise`: 0.5 for the point, 1.0 for explore, else 0.2).
+    pub fn noise(&self) -> f64 {
+        match (self.kind, self.loco) {
+            (DataKind::Explore, _) => 1.0,
+            (_, Loco::Point) => 0.5,
+            (_, Loco::Ant) => 0.2,
+        }
+    }
+}
+
+/// The datasets OGBench publishes for its ant and point mazes.
+pub fn published() -> Vec<LocomazeId> {
+    let mut out = Vec::new();
+    for loco in [Loco::Point, Loco::Ant] {
+        for maze in [Maze::Medium, Maze::Large, Maze::Giant, Maze::Teleport] {
+            for kind in [DataKind::Navigate, DataKind::Stitch, DataKind::Explore] {
+                if kind == DataKind::Explore && (loco == Loco::Point || maze == Maze::Giant) {
+                    continue;
+                }
+                out.push(LocomazeId { loco, maze, kind });
+            }
+        }
+    }
+    out
+}
+
+/// The names of [`published`], for messages.
+pub fn published_names() -> Vec<String> {
+    published().iter().map(|d| format!("{}-{}-{}-v0", d.loco.prefix(), d.maze.name(), d.kind.name())).collect()
+}
+
+/// Parses an OGBench maze dataset id (`antmaze-teleport-explore-v0`); None for a name of
+/// another family; an error for a maze dataset OGBench does not publish.
+pub fn parse_id(name: &str) -> Option<std::result::Result<LocomazeId, String>> {
+    let (prefix, rest) = name.split_once('-')?;
+    let loco = Loco::from_prefix(prefix)?;
+    let mut parts = rest.split('-');
+    let (maze, kind, version) = (parts.next()?, parts.next()?, parts.next()?);
+    let kind = match kind {
+        "navigate" => DataKind::Navigate,
+        "stitch" => DataKind::Stitch,
+        "explore" => DataKind::Explore,
+        _ => return None,
+    };
+    let found = Maze::from_name(maze)
+        .filter(|_| version == "v0" && parts.next().is_none())
+        .map(|maze| LocomazeId { loco, maze, kind })
+        .filter(|id| published().contains(id));
+    Some(found.ok_or_else(|| format!("'{name}' is not an OGBench maze dataset (valid: {})", published_names().join(", "))))
+}
+
+/// OGBench's goal cells of navigate data, read as its "vertex" (non-hallway) cells: free cells
+/// that are not a straight corridor (not exactly two free neighbours facing each other).
+pub fn vertex_cells(grid: &Grid) -> Vec<(usize, usize)> {
+    grid.free_cells()
+        .into_iter()
+        .filter(|&(i, j)| {
+            let f = |a: usize, b: usize| grid.is_free(a, b);
+            let (up, down, left, right) = (f(i.wrapping_sub(1), j), f(i + 1, j), f(i, j.wrapping_sub(1)), f(i, j + 1));
+            let n = [up, down, left, right].iter().filter(|&&x| x).count();
+            !(n == 2 && ((up && down) || (left && right)))
+        })
+        .collect()
+}
+
+/// The cells exactly `steps` BFS steps from `start`, in BFS order (stitch's goals).
+pub fn cells_at_distance(grid: &Grid, start: (usize, usize), steps: i64) -> Vec<(usize, usize)> {
+    let d = grid.distances(start);
+    grid.free_cells().into_iter().filter(|&(i, j)| d[i][j] == steps).collect()
+}
+
+/// What a maze dataset generation did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LocomazeSummary {
+    /// The dataset name.
+    pub dataset: String,
+    /// The training file and its validation file.
+    pub files: Vec<std::path::PathBuf>,
+    /// Episodes (train, val).
+    pub episodes: (usize, usize),
+    /// Rows per episode.
+    pub episode_steps: usize,
+    /// The expert's action noise.
+    pub noise: f64,
+    /// Goals reached: navigate counts each (a reached goal is replaced by a new one), stitch and
+    /// explore count the episodes that reached theirs.
+    pub goals_reached: usize,
+    /// Portal jumps over all episodes (teleport maze).
+    pub teleports: usize,
+    /// The expert (`point: subgoal direction` or the ant policy's label).
+    pub behaviour: String,
+}
+
+/// The expert of a maze dataset: the ant's policy, or the point's direction-following rule.
+enum Expert {
+    Ant(Box<dyn Policy>),
+    Point,
+}
+
+impl Expert {
+    fn act(&self, ob: &[f64], dir: [f64; 2]) -> Result<Vec<f64>> {
+        match self {
+            Expert::Ant(agent) => {
+                let mut input: Vec<f64> = ob[2..].to_vec();
+                input.extend(dir);
+                act_one(agent.as_ref(), &input)
+            }
+            Expert::Point => Ok(dir.to_vec()),
+        }
+    }
+}
+
+/// Makes one of OGBench's maze datasets (see the module docs): `--episodes` (OGBench's count by
+/// default) of `--episode-steps` rows and a tenth as many validation episodes (`-val.npz`).
+pub fn generate_locomaze(args: &GenerateConfig) -> Result<LocomazeSummary> {
+    let id = match parse_id(&args.env) {
+        Some(Ok(id)) => id,
+        Some(Err(e)) => return Err(nspg_agents::Error::msg(e)),
+        None => return Err(nspg_agents::Error::msg(format!("{} is not an OGBench maze dataset name", args.env))),
+    };
+    let p = &args.play;
+    let episodes = p.episodes.unwrap_or(id.episodes());
+    let val_episodes = p.val_episodes.unwrap_or(episodes / 10);
+    let rows = p.episode_steps.unwrap_or(id.episode_rows());
+    ensure!(episodes >= 1 && rows >= 2, "--episodes must be at least 1 and --episode-steps at least 2");
+    ensure!((episodes + val_episodes).saturating_mul(rows) <= crate::generate::MAX_STEPS, "more than {} rows", crate::generate::MAX_STEPS);
+    let noise = args.noise.unwrap_or(id.noise());
+    ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
+    let out = &args.out;
+    ensure!(out.extension().is_some_and(|e| e == "npz"), "--out {}: OGBench datasets are .npz files", out.display());
+    check_output(out)?;
+    let (expert, behaviour) = match id.loco {
+        Loco::Ant => {
+            let (agent, label) = crate::antmaze::load_ant(args.policy.as_deref())?;
+            (Expert::Ant(agent), format!("policy:{label} (noise {noise})"))
+        }
+        Loco::Point => {
+            ensure!(
+                args.policy.is_none(),
+                "{}: the point's expert is the unit direction to the oracle subgoal (OGBench's); it takes no --policy",
+                args.env
+            );
+            (Expert::Point, format!("point: subgoal direction (noise {noise})"))
+        }
+    };
+    let (ob_dim, act_dim) = (id.loco.obs_dim(), id.loco.act_dim());
+    let mut env = make(&id.env_id(), &serde_json::json!({"terminate_at_goal": false}))?;
+    let (nq, nv) = {
+        let s = env.state();
+        (s.qpos.len(), s.qvel.len())
+    };
+    let tol = id.loco.goal_tol();
+    let grid = Grid::new(id.maze);
+    let (free, vertices) = (grid.free_cells(), vertex_cells(&grid));
+    let val_path = out.with_file_name(format!("{}-val.npz", out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()));
+    let (mut goals_reached, mut teleports) = (0, 0);
+    let pick = |cells: &[(usize, usize)], rng: &mut Rng| cells[(rng.next_f64() * cells.len() as f64) as usize % cells.len()];
+    let noisy = |c: (usize, usize), rng: &mut Rng| {
+        let xy = grid.cell_xy(c.0, c.1);
+        [xy[0] + rng.uniform(-1.0, 1.0), xy[1] + rng.uniform(-1.0, 1.0)]
+    };
+    for (path, n_eps, stream) in [(out.clone(), episodes, 0u64), (val_path.clone(), val_episodes, 1)] {
+        let mut rng = Rng::seed_from_u64(args.seed.wrapping_mul(0x9e37_79b9).wrapping_add(stream) ^ 0x4e41_5649);
+        let n = n_eps * rows;
+        let (mut obs_c, mut act_c, mut term_c, mut qpos_c, mut qvel_c) = (
+            Vec::with_capacity(n * ob_dim),
+            Vec::with_capacity(n * act_dim),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n * nq),
+            Vec::with_capacity(n * nv),
+        );
+        for _ in 0..n_eps {
+            env.reset(Some(rng.next_u64()), &ResetOptions::default())?;
+            let start_cell = pick(&free, &mut rng);
+            let mut state = env.state();
+            let start = noisy(start_cell, &mut rng);
+            state.qpos[0] = start[0];
+            state.qpos[1] = start[1];
+            env.set_state(&state)?;
+            let goal_cell = match id.kind {
+                DataKind::Stitch => {
+                    let near = cells_at_distance(&grid, start_cell, 4);
+                    if near.is_empty() { start_cell } else { pick(&near, &mut rng) }
+                }
+                DataKind::Navigate | DataKind::Explore => pick(&vertices, &mut rng),
+            };
+            let mut goal = noisy(goal_cell, &mut rng);
+            let mut obs = env.observation().to_f64();
+            let mut dir = [0.0; 2];
+            let mut hit = false;
+            for t in 0..rows {
+                let State { qpos, qvel } = env.state();
+                let xy = [qpos[0], qpos[1]];
+                if id.kind == DataKind::Explore {
+                    if t % 10 == 0 {
+                        let (x, y) = (rng.standard_normal(), rng.standard_normal());
+                        let norm = (x * x + y * y).sqrt() + 1e-6;
+                        dir = [x / norm, y / norm];
+                    }
+                } else {
+                    let sub = grid.oracle_subgoal(xy, goal).unwrap_or(goal);
+                    let (dx, dy) = (sub[0] - xy[0], sub[1] - xy[1]);
+                    let norm = (dx * dx + dy * dy).sqrt() + 1e-6;
+                    dir = [dx / norm, dy / norm];
+                }
+                // The expert sees the state it acts in (after a jump), as ogbench's get_ob does.
+                let now = env.observation().to_f64();
+                let a: Vec<f64> = expert
+                    .act(&now, dir)?
+                    .iter()
+                    .map(|&x| f64::from((x + noise * rng.standard_normal()).clamp(-1.0, 1.0) as f32))
+                    .collect();
+                obs_c.extend(obs.iter().map(|&x| x as f32));
+                act_c.extend(a.iter().map(|&x| x as f32));
+                term_c.push(t + 1 == rows);
+                qpos_c.extend(qpos.iter().map(|&x| x as f32));
+                qvel_c.extend(qvel.iter().map(|&x| x as f32));
+                let s = env.step(&a)?;
+                obs = s.obs.to_f64();
+                let after = env.state();
+                if (after.qpos[0] - obs[0]).abs() + (after.qpos[1] - obs[1]).abs() > 0.0 {
+                    teleports += 1;
+                }
+                if ((obs[0] - goal[0]).powi(2) + (obs[1] - goal[1]).powi(2)).sqrt() <= tol {
+                    if id.kind == DataKind::Navigate {
+                        goals_reached += 1;
+                        goal = noisy(pick(&vertices, &mut rng), &mut rng);
+                    } else {
+                        hit = true;
+                    }
+                }
+            }
+            goals_reached += usize::from(hit);
+        }
+        let arrays: Vec<(&str, Array)> = vec![
+            ("observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, ob_dim]), obs_c)?)),
+            ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, act_dim]), act_c)?)),
+            ("terminals", Array::Bool(Array1::from(term_c).into_dyn())),
+            ("qpos", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, nq]), qpos_c)?)),
+            ("qvel", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, nv]), qvel_c)?)),
+        ];
+        nspg_datasets::write_npz(&path, &arrays, !p.uncompressed)?;
+    }
+    Ok(LocomazeSummary {
+        dataset: args.env.clone(),
+        files: vec![out.clone(), val_path],
+        episodes: (episodes, val_episodes),
+        episode_steps: rows,
+        noise,
+        goals_reached,
+        teleports,
+        behaviour,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_name_the_published_datasets_only() {
+        let id = parse_id("pointmaze-giant-navigate-v0").expect("maze family").expect("published");
+        assert_eq!((id.loco, id.maze, id.kind), (Loco::Point, Maze::Giant, DataKind::Navigate));
+        assert_eq!((id.episodes(), id.episode_rows(), id.noise()), (500, 2001, 0.5));
+        let id = parse_id("antmaze-teleport-explore-v0").expect("maze family").expect("published");
+        assert_eq!((id.episodes(), id.episode_rows(), id.noise(), id.env_id().as_str()), (10000, 501, 1.0, "antmaze-teleport-v0"));
+        let e = parse_id("pointmaze-medium-explore-v0").expect("maze family").expect_err("not published");
+        assert!(e.contains("not an OGBench maze dataset") && e.contains("antmaze-large-explore-v0"), "{e}");
+        assert!(parse_id("antmaze-huge-navigate-v0").expect("maze family").is_err());
+        assert!(parse_id("antmaze-medium-play-v2").is_none(), "D4RL ids are another family");
+        assert!(parse_id("cube-single-play-v0").is_none());
+        // OGBench's table: 8 navigate, 8 stitch, 3 explore for the point and the ant.
+        assert_eq!(published().len(), 19);
+    }
+
+    #[test]
+    fn stitch_goals_lie_four_cells_away() {
+        let grid = Grid::new(Maze::Medium);
+        let near = cells_at_distance(&grid, (1, 1), 4);
+        assert!(!near.is_empty());
+        let d = grid.distances((1, 1));
+        assert!(near.iter().all(|&(i, j)| d[i][j] == 4));
+    }
+}
