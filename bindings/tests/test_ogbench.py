@@ -22,7 +22,7 @@ NSPG = os.environ.get("NSPG_BIN", str(ROOT / "target" / "release" / "nspg"))
 @pytest.fixture(scope="module")
 def play_dir(tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
     d = tmp_path_factory.mktemp("ogbench")
-    for name in ("cube-single-play-v0", "puzzle-3x3-play-v0"):
+    for name in ("cube-single-play-v0", "puzzle-3x3-play-v0", "pointmaze-teleport-navigate-v0"):
         out = d / f"{name}.npz"
         cmd = [NSPG, "dataset", "generate", "--env", name, "--episodes", "3", "--val-episodes", "1", "--episode-steps", "41"]
         subprocess.run([*cmd, "--seed", "4", "--out", str(out)], check=True, capture_output=True)
@@ -31,7 +31,8 @@ def play_dir(tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
 
 @pytest.mark.parametrize(
     "name",
-    ["cube-single-play-singletask-task1-v0", "cube-single-play-singletask-v0", "puzzle-3x3-play-singletask-task4-v0", "cube-single-play-v0"],
+    ["cube-single-play-singletask-task1-v0", "cube-single-play-singletask-v0", "puzzle-3x3-play-singletask-task4-v0", "cube-single-play-v0",
+     "pointmaze-teleport-navigate-singletask-task2-v0"],
 )
 @pytest.mark.parametrize("compact", [False, True])
 def test_make_env_and_datasets_matches_ogbench(play_dir: pathlib.Path, name: str, compact: bool) -> None:

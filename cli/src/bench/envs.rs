@@ -126,20 +126,65 @@ fn bench_manipulation(id: &str, steps: usize, repeats: usize, with_reference: bo
     let objects = nspg_envs::manipulation::scene::Objects::from_env_id(id).ok_or_else(|| anyhow::anyhow!("{id} is not an OGBench id"))?;
     let model = nspg_envs::manipulation::scene::compile(objects, nspg_envs::manipulation::scene::SceneOptions::for_obs(false))?;
     let mut raw = nspg_envs::Physics::new(model)?;
+    let work = |p: &mut nspg_envs::Physics, _: &[f64]| {
+        p.raw_steps(25);
+        p.data_mut().rne_post_constraint();
+        if puzzle {
+            p.forward();
+        }
+    };
     let (ours, bound) = match nspg_envs::manipulation::make_manip(id, &serde_json::Value::Null)? {
-        nspg_envs::manipulation::ManipEnv::Cube(mut e) => interleaved(&mut e, &mut raw, puzzle, steps, repeats)?,
-        nspg_envs::manipulation::ManipEnv::Puzzle(mut e) => interleaved(&mut e, &mut raw, puzzle, steps, repeats)?,
+        nspg_envs::manipulation::ManipEnv::Cube(mut e) => interleaved(&mut e, &mut raw, work, steps, repeats)?,
+        nspg_envs::manipulation::ManipEnv::Puzzle(mut e) => interleaved(&mut e, &mut raw, work, steps, repeats)?,
     };
     let reference = if with_reference { gymnasium_rate(id, steps, repeats) } else { None };
     Ok(EnvBenchRow { env: id.to_string(), nspg_steps_per_s: ours, raw_steps_per_s: bound, gymnasium_steps_per_s: reference })
 }
 
+/// An OGBench maze (`antmaze-giant-v0`, `pointmaze-teleport-v0`, ...): nspg steps/s beside the
+/// MuJoCo work ogbench's step does on the same states (the ant: its controls, 5 × `mj_step` and
+/// `mj_rnePostConstraint`; the point: the `qpos` move and 5 × `mj_step`), interleaved as
+/// [`bench_manipulation`] does, and ogbench's rate.
+fn bench_maze(id: &str, steps: usize, repeats: usize, with_reference: bool) -> anyhow::Result<EnvBenchRow> {
+    use nspg_envs::maze::{antmaze::Maze, ogbench};
+    let (loco, maze) = id
+        .split_once('-')
+        .and_then(|(prefix, rest)| Some((ogbench::Loco::from_prefix(prefix)?, Maze::from_name(rest.strip_suffix("-v0")?)?)))
+        .filter(|(_, m)| *m != Maze::Umaze)
+        .ok_or_else(|| anyhow::anyhow!("{id} is not an OGBench maze id"))?;
+    let reg = registration(id)?;
+    let spec = EnvSpec { id: id.to_string(), max_episode_steps: Some(reg.max_episode_steps), reward_threshold: None, ref_scores: None };
+    let mut env = ogbench::OgMazeConfig::new(loco, maze, None).build(spec)?;
+    let mut raw = nspg_envs::Physics::new(env.physics().model().clone())?;
+    let work = move |p: &mut nspg_envs::Physics, a: &[f64]| match loco {
+        ogbench::Loco::Ant => {
+            p.raw_steps(5);
+            p.data_mut().rne_post_constraint();
+        }
+        ogbench::Loco::Point => {
+            let d = p.data_mut();
+            d.qpos_mut().iter_mut().zip(a).for_each(|(q, x)| *q += 0.2 * x);
+            d.qvel_mut().iter_mut().for_each(|v| *v = 0.0);
+            p.raw_steps(5);
+        }
+    };
+    let (ours, bound) = interleaved(&mut env, &mut raw, work, steps, repeats)?;
+    let reference = if with_reference { gymnasium_rate(id, steps, repeats) } else { None };
+    Ok(EnvBenchRow { env: id.to_string(), nspg_steps_per_s: ours, raw_steps_per_s: bound, gymnasium_steps_per_s: reference })
+}
+
+/// Whether `id` is one of the OGBench maze ids [`bench_maze`] measures.
+fn is_maze(id: &str) -> bool {
+    ["antmaze-", "pointmaze-"].iter().any(|p| id.starts_with(p)) && !id.contains("singletask") && id.matches('-').count() == 2
+}
+
 /// Steps/s of `env` and of the raw bound on the same states (see [`bench_manipulation`]), over
-/// `repeats` runs of `steps` random actions.
+/// `repeats` runs of `steps` random actions; `work` is the reference's MuJoCo work for one step
+/// (given the action), applied to the copy after the env's controls.
 fn interleaved<T: Task>(
     env: &mut MujocoEnv<T>,
     raw: &mut nspg_envs::Physics,
-    puzzle: bool,
+    work: impl Fn(&mut nspg_envs::Physics, &[f64]),
     steps: usize,
     repeats: usize,
 ) -> anyhow::Result<(f64, f64)> {
@@ -155,11 +200,7 @@ fn interleaved<T: Task>(
             t_ours += t0.elapsed().as_secs_f64();
             raw.data_mut().ctrl_mut().copy_from_slice(env.physics().data().ctrl());
             let t0 = Instant::now();
-            raw.raw_steps(25);
-            raw.data_mut().rne_post_constraint();
-            if puzzle {
-                raw.forward();
-            }
+            work(raw, a);
             t_raw += t0.elapsed().as_secs_f64();
             if s.terminated || s.truncated {
                 env.reset(None, &ResetOptions::default())?;
@@ -174,12 +215,25 @@ fn interleaved<T: Task>(
 pub const MIN_BENCH_STEPS: usize = 2000;
 
 /// Benchmarks the v5 locomotion envs and the named OGBench ids (`ids` filters the locomotion
-/// ones; empty = all four; OGBench ids run only when named).
+/// ones; empty = all four; OGBench manipulation and maze ids run only when named).
 pub fn bench_envs(ids: &[String], steps: usize, repeats: usize, with_gymnasium: bool) -> anyhow::Result<Vec<EnvBenchRow>> {
     let all = ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5"];
+    if let Some(other) = ids
+        .iter()
+        .find(|id| !all.contains(&id.as_str()) && !is_maze(id) && nspg_envs::manipulation::scene::Objects::from_env_id(id).is_none())
+    {
+        anyhow::bail!(
+            "--env {other}: bench envs measures {}, the OGBench manipulation ids (cube-single-v0, ...) and the OGBench mazes \
+             ({{antmaze,pointmaze}}-{{medium,large,giant,teleport}}-v0)",
+            all.join(", ")
+        );
+    }
     let mut rows = Vec::new();
     for id in ids.iter().filter(|id| nspg_envs::manipulation::scene::Objects::from_env_id(id).is_some()) {
         rows.push(bench_manipulation(id, steps, repeats, with_gymnasium)?);
+    }
+    for id in ids.iter().filter(|id| is_maze(id)) {
+        rows.push(bench_maze(id, steps, repeats, with_gymnasium)?);
     }
     let wanted = |id: &str| ids.is_empty() || ids.iter().any(|x| x == id);
     if !ids.is_empty() && !ids.iter().any(|x| all.contains(&x.as_str())) {
@@ -230,4 +284,21 @@ pub fn env_table(rows: &[EnvBenchRow]) -> String {
         ]);
     }
     t.markdown()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn maze_rows_time_the_env_beside_its_raw_work_and_unknown_ids_are_refused() {
+        let ids = vec!["pointmaze-teleport-v0".to_string(), "antmaze-giant-v0".to_string()];
+        let rows = bench_envs(&ids, 300, 1, false).expect("bench");
+        assert_eq!(rows.iter().map(|r| r.env.as_str()).collect::<Vec<_>>(), ["pointmaze-teleport-v0", "antmaze-giant-v0"]);
+        for r in &rows {
+            assert!(r.nspg_steps_per_s > 0.0 && r.raw_steps_per_s > 0.0 && r.gymnasium_steps_per_s.is_none(), "{r:?}");
+        }
+        let e = bench_envs(&["antmaze-giant-singletask-v0".to_string()], 300, 1, false).expect_err("singletask ids are not rows");
+        assert!(e.to_string().contains("the OGBench mazes"), "{e}");
+    }
 }
