@@ -33,8 +33,8 @@ impl AntmazeBenchRow {
     }
 }
 
-/// Times the D4RL (`antmaze-medium-diverse-v2`) and OGBench (`antmaze-medium-navigate-v0`)
-/// generators with `policy` (default: the committed ant) over about `steps` rows each, in a temporary folder, beside random
+/// Times the D4RL (`antmaze-medium-diverse-v2`) and OGBench (`antmaze-medium-navigate-v0`,
+/// `pointmaze-medium-navigate-v0`) generators with `policy` (default: the committed ant) over about `steps` rows each, in a temporary folder, beside random
 /// actions through the same env.
 pub fn bench_antmaze(policy: Option<&std::path::Path>, steps: usize, repeats: usize) -> anyhow::Result<Vec<AntmazeBenchRow>> {
     anyhow::ensure!(steps >= EPISODE_ROWS, "--steps {steps}: at least one episode ({EPISODE_ROWS} rows)");
@@ -45,6 +45,7 @@ pub fn bench_antmaze(policy: Option<&std::path::Path>, steps: usize, repeats: us
     for (dataset, env_id, kwargs) in [
         ("antmaze-medium-diverse-v2", "antmaze-medium-diverse-v2", serde_json::Value::Null),
         ("antmaze-medium-navigate-v0", "antmaze-medium-v0", serde_json::json!({"terminate_at_goal": false})),
+        ("pointmaze-medium-navigate-v0", "pointmaze-medium-v0", serde_json::json!({"terminate_at_goal": false})),
     ] {
         let (mut best_env, mut best_gen) = (0.0f64, 0.0f64);
         for rep in 0..repeats.max(1) {
@@ -68,7 +69,8 @@ pub fn bench_antmaze(policy: Option<&std::path::Path>, steps: usize, repeats: us
                 kwargs: serde_json::Value::Null,
                 steps: Some(episodes * EPISODE_ROWS),
                 seed: rep as u64,
-                policy: policy.map(std::path::Path::to_path_buf),
+                // The point's expert is the subgoal direction: no policy.
+                policy: policy.filter(|_| !dataset.starts_with("pointmaze")).map(std::path::Path::to_path_buf),
                 noise: None,
                 out: out.clone(),
                 play: PlayOptions { episodes: Some(episodes), val_episodes: Some(0), ..Default::default() },

@@ -118,8 +118,8 @@ pub enum BenchCommand {
         #[arg(long)]
         no_reference: bool,
     },
-    /// AntMaze dataset generation rows/s (D4RL diverse and OGBench navigate, with a goal-reaching
-    /// ant) beside the same env's raw steps/s, and the time for 1M rows.
+    /// Maze dataset generation rows/s (D4RL diverse and OGBench navigate with a goal-reaching ant,
+    /// OGBench's point navigate) beside the same env's raw steps/s, and the time for 1M rows.
     Antmaze {
         /// The goal-reaching ant (default: the committed behaviour/policies/ant-xy, compiled in).
         #[arg(long)]
