@@ -12,6 +12,9 @@
 //!   default); the point's is the direction itself. Its action gets N(0, noise²) and a clip to
 //!   [−1, 1]. Navigate replaces a reached goal (the env's success: 0.5 m for the ant, 1 m for the
 //!   point) by a new vertex goal.
+//! - `visual-antmaze-...` datasets are the same collection in the visual env: `observations` are
+//!   its 64×64 frames (uint8), the expert still sees the state. `--kwargs` reach the env
+//!   (`{"render_quality": "fast"}` renders faster than the byte-exact default).
 //! - Rows: `observations` (what the env returned), `actions`, `terminals` (the last row of each
 //!   episode), `qpos`, `qvel` (the state the action was taken in: in the teleport maze, after a
 //!   jump that the previous observation does not show, as ogbench records it), float32.
@@ -55,6 +58,8 @@ impl DataKind {
 /// An OGBench maze dataset id: its agent, maze and kind, with OGBench's sizes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct LocomazeId {
+    /// A `visual-` dataset (64×64 frames as observations).
+    pub visual: bool,
     /// The agent.
     pub loco: Loco,
     /// The maze.
@@ -66,7 +71,12 @@ pub struct LocomazeId {
 impl LocomazeId {
     /// The env the data is collected in (`pointmaze-giant-v0`).
     pub fn env_id(&self) -> String {
-        format!("{}-{}-v0", self.loco.prefix(), self.maze.name())
+        format!("{}{}-{}-v0", if self.visual { "visual-" } else { "" }, self.loco.prefix(), self.maze.name())
+    }
+
+    /// The dataset name (`visual-antmaze-large-stitch-v0`).
+    pub fn name(&self) -> String {
+        format!("{}{}-{}-{}-v0", if self.visual { "visual-" } else { "" }, self.loco.prefix(), self.maze.name(), self.kind.name())
     }
 
     /// OGBench's training episodes (`--num_episodes` of `commands.sh`).
@@ -99,16 +109,16 @@ impl LocomazeId {
     }
 }
 
-/// The datasets OGBench publishes for its ant and point mazes.
+/// The datasets OGBench publishes for its ant and point mazes (the ant's also as `visual-`).
 pub fn published() -> Vec<LocomazeId> {
     let mut out = Vec::new();
-    for loco in [Loco::Point, Loco::Ant] {
+    for (loco, visual) in [(Loco::Point, false), (Loco::Ant, false), (Loco::Ant, true)] {
         for maze in [Maze::Medium, Maze::Large, Maze::Giant, Maze::Teleport] {
             for kind in [DataKind::Navigate, DataKind::Stitch, DataKind::Explore] {
                 if kind == DataKind::Explore && (loco == Loco::Point || maze == Maze::Giant) {
                     continue;
                 }
-                out.push(LocomazeId { loco, maze, kind });
+                out.push(LocomazeId { visual, loco, maze, kind });
             }
         }
     }
@@ -117,13 +127,14 @@ pub fn published() -> Vec<LocomazeId> {
 
 /// The names of [`published`], for messages.
 pub fn published_names() -> Vec<String> {
-    published().iter().map(|d| format!("{}-{}-{}-v0", d.loco.prefix(), d.maze.name(), d.kind.name())).collect()
+    published().iter().map(LocomazeId::name).collect()
 }
 
 /// Parses an OGBench maze dataset id (`antmaze-teleport-explore-v0`); None for a name of
 /// another family; an error for a maze dataset OGBench does not publish.
 pub fn parse_id(name: &str) -> Option<std::result::Result<LocomazeId, String>> {
-    let (prefix, rest) = name.split_once('-')?;
+    let visual = name.starts_with("visual-");
+    let (prefix, rest) = name.strip_prefix("visual-").unwrap_or(name).split_once('-')?;
     let loco = Loco::from_prefix(prefix)?;
     let mut parts = rest.split('-');
     let (maze, kind, version) = (parts.next()?, parts.next()?, parts.next()?);
@@ -135,7 +146,7 @@ pub fn parse_id(name: &str) -> Option<std::result::Result<LocomazeId, String>> {
     };
     let found = Maze::from_name(maze)
         .filter(|_| version == "v0" && parts.next().is_none())
-        .map(|maze| LocomazeId { loco, maze, kind })
+        .map(|maze| LocomazeId { visual, loco, maze, kind })
         .filter(|id| published().contains(id));
     Some(found.ok_or_else(|| format!("'{name}' is not an OGBench maze dataset (valid: {})", published_names().join(", "))))
 }
@@ -234,8 +245,17 @@ pub fn generate_locomaze(args: &GenerateConfig) -> Result<LocomazeSummary> {
             (Expert::Point, format!("point: subgoal direction (noise {noise})"))
         }
     };
-    let (ob_dim, act_dim) = (id.loco.obs_dim(), id.loco.act_dim());
-    let mut env = make(&id.env_id(), &serde_json::json!({"terminate_at_goal": false}))?;
+    let act_dim = id.loco.act_dim();
+    let mut kwargs = match &args.kwargs {
+        serde_json::Value::Object(m) => m.clone(),
+        serde_json::Value::Null => serde_json::Map::new(),
+        other => return Err(nspg_agents::Error::msg(format!("--kwargs must be a JSON object, got {other}"))),
+    };
+    kwargs.insert("terminate_at_goal".into(), serde_json::Value::Bool(false));
+    let mut env = make(&id.env_id(), &serde_json::Value::Object(kwargs))?;
+    // Pixel ids record frames; the expert always sees the state (ogbench's get_ob(ob_type='states')).
+    let ob_shape: Vec<usize> = env.observation_space().shape.clone();
+    let ob_len: usize = ob_shape.iter().product();
     let (nq, nv) = {
         let s = env.state();
         (s.qpos.len(), s.qvel.len())
@@ -253,8 +273,9 @@ pub fn generate_locomaze(args: &GenerateConfig) -> Result<LocomazeSummary> {
     for (path, n_eps, stream) in [(out.clone(), episodes, 0u64), (val_path.clone(), val_episodes, 1)] {
         let mut rng = Rng::seed_from_u64(args.seed.wrapping_mul(0x9e37_79b9).wrapping_add(stream) ^ 0x4e41_5649);
         let n = n_eps * rows;
+        let mut frames: Vec<u8> = Vec::with_capacity(if id.visual { n * ob_len } else { 0 });
         let (mut obs_c, mut act_c, mut term_c, mut qpos_c, mut qvel_c) = (
-            Vec::with_capacity(n * ob_dim),
+            Vec::with_capacity(if id.visual { 0 } else { n * ob_len }),
             Vec::with_capacity(n * act_dim),
             Vec::with_capacity(n),
             Vec::with_capacity(n * nq),
@@ -276,7 +297,7 @@ pub fn generate_locomaze(args: &GenerateConfig) -> Result<LocomazeSummary> {
                 DataKind::Navigate | DataKind::Explore => pick(&vertices, &mut rng),
             };
             let mut goal = noisy(goal_cell, &mut rng);
-            let mut obs = env.observation().to_f64();
+            let mut obs = env.observation();
             let mut dir = [0.0; 2];
             let mut hit = false;
             for t in 0..rows {
@@ -295,24 +316,35 @@ pub fn generate_locomaze(args: &GenerateConfig) -> Result<LocomazeSummary> {
                     dir = [dx / norm, dy / norm];
                 }
                 // The expert sees the state it acts in (after a jump), as ogbench's get_ob does.
-                let now = env.observation().to_f64();
+                let mut now = qpos.clone();
+                if id.loco == Loco::Ant {
+                    now.extend_from_slice(&qvel);
+                }
                 let a: Vec<f64> = expert
                     .act(&now, dir)?
                     .iter()
                     .map(|&x| f64::from((x + noise * rng.standard_normal()).clamp(-1.0, 1.0) as f32))
                     .collect();
-                obs_c.extend(obs.iter().map(|&x| x as f32));
+                match obs.as_pixels() {
+                    Some(f) => frames.extend_from_slice(&f.rgb),
+                    None => obs_c.extend(obs.to_f64().iter().map(|&x| x as f32)),
+                }
                 act_c.extend(a.iter().map(|&x| x as f32));
                 term_c.push(t + 1 == rows);
                 qpos_c.extend(qpos.iter().map(|&x| x as f32));
                 qvel_c.extend(qvel.iter().map(|&x| x as f32));
                 let s = env.step(&a)?;
-                obs = s.obs.to_f64();
+                obs = s.obs;
+                // Where the step ended (before a jump): the step's info `xy`.
+                let end = match s.info.get("xy") {
+                    Some(nspg_envs::InfoValue::Vector(v)) if v.len() == 2 => [v[0], v[1]],
+                    _ => return Err(nspg_agents::Error::msg(format!("{}: the step gave no xy", id.env_id()))),
+                };
                 let after = env.state();
-                if (after.qpos[0] - obs[0]).abs() + (after.qpos[1] - obs[1]).abs() > 0.0 {
+                if (after.qpos[0] - end[0]).abs() + (after.qpos[1] - end[1]).abs() > 0.0 {
                     teleports += 1;
                 }
-                if ((obs[0] - goal[0]).powi(2) + (obs[1] - goal[1]).powi(2)).sqrt() <= tol {
+                if ((end[0] - goal[0]).powi(2) + (end[1] - goal[1]).powi(2)).sqrt() <= tol {
                     if id.kind == DataKind::Navigate {
                         goals_reached += 1;
                         goal = noisy(pick(&vertices, &mut rng), &mut rng);
@@ -323,8 +355,15 @@ pub fn generate_locomaze(args: &GenerateConfig) -> Result<LocomazeSummary> {
             }
             goals_reached += usize::from(hit);
         }
+        let mut shape = vec![n];
+        shape.extend_from_slice(&ob_shape);
+        let observations = if id.visual {
+            Array::U8(ArrayD::from_shape_vec(IxDyn(&shape), frames)?)
+        } else {
+            Array::F32(ArrayD::from_shape_vec(IxDyn(&shape), obs_c)?)
+        };
         let arrays: Vec<(&str, Array)> = vec![
-            ("observations", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, ob_dim]), obs_c)?)),
+            ("observations", observations),
             ("actions", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, act_dim]), act_c)?)),
             ("terminals", Array::Bool(Array1::from(term_c).into_dyn())),
             ("qpos", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, nq]), qpos_c)?)),
@@ -361,7 +400,10 @@ mod tests {
         assert!(parse_id("antmaze-medium-play-v2").is_none(), "D4RL ids are another family");
         assert!(parse_id("cube-single-play-v0").is_none());
         // OGBench's table: 8 navigate, 8 stitch, 3 explore for the point and the ant.
-        assert_eq!(published().len(), 19);
+        assert_eq!(published().len(), 19 + 11, "and the ant's 11 again as visual-");
+        let v = parse_id("visual-antmaze-giant-stitch-v0").expect("maze family").expect("published");
+        assert!(v.visual && v.env_id() == "visual-antmaze-giant-v0" && v.name() == "visual-antmaze-giant-stitch-v0");
+        assert!(parse_id("visual-pointmaze-medium-navigate-v0").expect("maze family").is_err(), "ogbench has no visual pointmaze");
     }
 
     #[test]

@@ -355,7 +355,11 @@ fn reach_reports_each_mazes_share_of_reached_goals_reproducibly() {
     let (code, out, err) = nspg(dir, &["bench", "antmaze", "--policy", a, "--steps", "1001", "--repeats", "1"]);
     assert_eq!(code, 0, "{err}");
     let rows: Vec<Vec<&str>> = out.lines().skip(2).map(|l| l.split('|').map(str::trim).collect()).collect();
-    assert_eq!(rows.iter().map(|r| r[1]).collect::<Vec<_>>(), ["antmaze-medium-diverse-v2", "antmaze-medium-navigate-v0", "pointmaze-medium-navigate-v0"], "{out}");
+    assert_eq!(
+        rows.iter().map(|r| r[1]).collect::<Vec<_>>(),
+        ["antmaze-medium-diverse-v2", "antmaze-medium-navigate-v0", "pointmaze-medium-navigate-v0"],
+        "{out}"
+    );
     for r in &rows {
         let (env, generate, ratio): (f64, f64, f64) =
             (r[3].parse().expect("env"), r[4].parse().expect("gen"), r[5].parse().expect("ratio"));

@@ -268,3 +268,45 @@ def test_point_data_loads_with_ogbenchs_loader(name, tmp_path):
     assert all(env.maze_map[i, j] == 0 for i, j in cells), "a point inside a wall"
     if "navigate" in name:
         assert summary["goals_reached"] >= 2, summary
+
+
+@pytest.mark.parametrize("env_id,task", [("visual-antmaze-medium-v0", 2), ("visual-antmaze-teleport-singletask-task4-v0", None)])
+def test_visual_frames_are_byte_identical(env_id, task, tmp_path, monkeypatch):
+    """64×64 frames of the `back` camera (grey walls, the painted floor, the white leg, no target)
+    equal ogbench's byte for byte in the `reference` preset on the same GL, for the reset frame and
+    10 steps, by state injection; the reset's goal frame is the ant at its goal."""
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    steps = 10
+    actions = np.random.default_rng(3).uniform(-1, 1, (steps, 8))
+    np.save(tmp_path / "a.npy", actions)
+    cmd = [NSPG, "rollout", "--env", env_id, "--seed", "2", "--actions", str(tmp_path / "a.npy"), "--out", str(tmp_path / "t.npz")]
+    if task is not None:
+        cmd += ["--reset-options", f'{{"task_id": {task}}}']
+    subprocess.run(cmd, check=True, capture_output=True)
+    t = np.load(tmp_path / "t.npz")
+    assert t["obs"].dtype == np.uint8 and t["obs"].shape == (steps + 1, 64, 64, 3)
+    env = gym.make(env_id, disable_env_checker=True)
+    env.reset(seed=0, options={"task_id": task} if task else None)
+    inject(env, {k[5:]: t[k] for k in t.files if k.startswith("init/")})
+    frames = [env.unwrapped.get_ob()]
+    for a in actions[: len(t["reward"])]:
+        frames.append(env.step(a)[0])
+    for i, f in enumerate(frames):
+        diff = np.abs(f.astype(int) - t["obs"][i].astype(int))
+        assert diff.max() == 0, f"{env_id}: frame {i} differs in {int((diff > 0).sum())} values (max {diff.max()})"
+    assert t["obs"][0].std() > 5  # not a blank frame
+
+
+def test_visual_navigate_data_loads_with_ogbenchs_loader(tmp_path):
+    """visual-antmaze navigate data: the committed ant (it sees the state), 64×64 frames as
+    observations, in ogbench's layout (uint8 through ogbench's loader)."""
+    import ogbench.utils
+
+    out = tmp_path / "visual-antmaze-medium-navigate-v0.npz"
+    subprocess.run([NSPG, "dataset", "generate", "--env", "visual-antmaze-medium-navigate-v0", "--episodes", "2", "--val-episodes", "1",
+                    "--episode-steps", "60", "--kwargs", '{"render_quality": "fast"}', "--out", str(out)], check=True, capture_output=True)
+    d = ogbench.utils.load_dataset(str(out), ob_dtype=np.uint8)  # as make_env_and_datasets loads visual- files
+    assert d["observations"].shape == (118, 64, 64, 3) and d["observations"].dtype == np.uint8
+    assert d["actions"].shape == (118, 8) and d["observations"].std() > 5
+    raw = np.load(out)
+    assert raw["qpos"].shape == (120, 15) and raw["observations"].dtype == np.uint8

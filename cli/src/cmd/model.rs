@@ -9,7 +9,8 @@ use nspg_envs::manipulation::scene;
 #[derive(Debug, Clone, clap::Args)]
 pub struct ModelArgs {
     /// The OGBench env id whose scene to compile (cube-single-v0, cube-double-v0, puzzle-3x3-v0,
-    /// puzzle-4x4-v0, their visual- ids; {antmaze,pointmaze}-{medium,large,giant,teleport}-v0).
+    /// puzzle-4x4-v0, their visual- ids; {antmaze,pointmaze}-{medium,large,giant,teleport}-v0,
+    /// visual-antmaze-...).
     #[arg(long)]
     pub env: String,
     /// Output .mjb file (load with mujoco.MjModel.from_binary_path).
@@ -21,7 +22,8 @@ pub struct ModelArgs {
 pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
     let env = &args.env;
     use nspg_envs::maze::{antmaze::Maze, ogbench::Loco};
-    let maze = env.split_once('-').and_then(|(prefix, rest)| {
+    let visual = env.starts_with("visual-");
+    let maze = env.strip_prefix("visual-").unwrap_or(env).split_once('-').and_then(|(prefix, rest)| {
         let loco = Loco::from_prefix(prefix)?;
         let maze = Maze::from_name(rest.split('-').next()?).filter(|m| *m != Maze::Umaze)?;
         Some((loco, maze))
@@ -30,8 +32,8 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
     let (model, what) = match (objects, maze) {
         (Some(o), _) => (scene::compile(o, scene::SceneOptions::for_obs(env.starts_with("visual-")))?, o.family().to_string()),
         (None, Some((loco, m))) => {
-            let xml = nspg_envs::maze::ogbench::xml(loco, m);
-            (nspg_envs::physics::Physics::from_xml_str(&xml, loco.model_name())?, format!("{}-{}", loco.prefix(), m.name()))
+            let model = nspg_envs::maze::ogbench::OgMazeConfig::new_visual(loco, m, None, visual).model()?;
+            (model, format!("{}{}-{}", if visual { "visual-" } else { "" }, loco.prefix(), m.name()))
         }
         (None, None) => anyhow::bail!(
             "'{env}' is not an OGBench manipulation or maze id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, \

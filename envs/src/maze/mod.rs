@@ -13,7 +13,7 @@ use ogbench::{Loco, OgMazeConfig};
 use crate::env::{Env, EnvSpec};
 use crate::error::Result;
 use crate::kwargs::Kwargs;
-use crate::mujoco_env::render_kwargs;
+use crate::mujoco_env::{ObsType, render_kwargs, render_kwargs_sized};
 use crate::registry::Registration;
 
 /// D4RL's AntMaze ids (without the version) and their mazes; play/diverse name the datasets,
@@ -63,16 +63,18 @@ pub fn registrations() -> Vec<Registration> {
             Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
         }),
     });
-    for loco in [Loco::Ant, Loco::Point] {
+    for (loco, visual) in [(Loco::Ant, false), (Loco::Point, false), (Loco::Ant, true)] {
         for maze in [Maze::Medium, Maze::Large, Maze::Giant, Maze::Teleport] {
             let (prefix, name) = (loco.prefix(), maze.name());
-            let variants: Vec<(String, Option<usize>)> = std::iter::once((format!("{prefix}-{name}-v0"), None))
-                .chain(std::iter::once((format!("{prefix}-{name}-singletask-v0"), Some(1))))
-                .chain((1..=5).map(|t| (format!("{prefix}-{name}-singletask-task{t}-v0"), Some(t))))
+            let pre = if visual { "visual-" } else { "" };
+            let variants: Vec<(String, Option<usize>)> = std::iter::once((format!("{pre}{prefix}-{name}-v0"), None))
+                .chain(std::iter::once((format!("{pre}{prefix}-{name}-singletask-v0"), Some(1))))
+                .chain((1..=5).map(|t| (format!("{pre}{prefix}-{name}-singletask-task{t}-v0"), Some(t))))
                 .collect();
-            let what = match loco {
-                Loco::Ant => "AntMaze",
-                Loco::Point => "PointMaze",
+            let what = match (loco, visual) {
+                (Loco::Ant, false) => "AntMaze",
+                (Loco::Ant, true) => "visual AntMaze (64×64 pixels)",
+                (Loco::Point, _) => "PointMaze",
             };
             for (id, singletask) in variants {
                 out.push(Registration {
@@ -85,8 +87,15 @@ pub fn registrations() -> Vec<Registration> {
                         Some(t) => format!("OGBench {what} {name} singletask, task {t} (reward -1 until success)"),
                     },
                     build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| -> Result<Box<dyn Env>> {
-                        let cfg = OgMazeConfig::from_kwargs(kw, loco, maze, singletask)?;
-                        let render = render_kwargs(kw)?;
+                        let cfg = OgMazeConfig::from_kwargs(kw, loco, maze, singletask, visual)?;
+                        let mut render = render_kwargs_sized(kw, if cfg.pixels { (64, 64) } else { (200, 200) })?;
+                        if cfg.pixels {
+                            render.obs_type = ObsType::Pixels;
+                            // ogbench's visual ids use the ant's tracking camera.
+                            if visual && render.camera_id.is_none() && render.camera_name.is_none() {
+                                render.camera_name = Some("back".into());
+                            }
+                        }
                         Ok(Box::new(cfg.build(spec)?.with_render(&render)?))
                     }),
                 });

@@ -169,8 +169,11 @@ pub fn singletask_goal(id: &str) -> Option<nspg_datasets::ogbench::TaskGoal> {
     Some(nspg_datasets::ogbench::TaskGoal::MazeXy { goal: Maze::cell_xy(goal.0, goal.1), tol: loco.goal_tol() })
 }
 
-/// The MJCF of OGBench's `loco` in `maze`, with its floor, walls, portals and target marker.
-pub fn xml(loco: Loco, maze: Maze) -> String {
+/// The MJCF of OGBench's `loco` in `maze`, with its floor, walls, portals and target marker;
+/// with `pixels`, ogbench's `ob_type="pixels"` edits instead of the target: grey walls, no
+/// ambient or torso light, the floor texture stretched once over the floor (`texuniform`
+/// false; [`colour_floor`] then paints it), and the ant's front-left leg white.
+pub fn xml(loco: Loco, maze: Maze, pixels: bool) -> String {
     let rows = maze.rows();
     let (h, w) = (rows.len() as f64, rows[0].len() as f64);
     let mut extra = String::new();
@@ -194,14 +197,66 @@ pub fn xml(loco: Loco, maze: Maze) -> String {
             }
         }
     }
-    extra.push_str("    <geom name=\"target\" type=\"cylinder\" size=\".5 .05\" pos=\"0 0 .05\" material=\"target\" contype=\"0\" conaffinity=\"0\"/>\n");
+    if !pixels {
+        extra.push_str("    <geom name=\"target\" type=\"cylinder\" size=\".5 .05\" pos=\"0 0 .05\" material=\"target\" contype=\"0\" conaffinity=\"0\"/>\n");
+    }
     let base = match loco {
         Loco::Ant => XML,
         Loco::Point => POINT_XML,
     };
-    base.replace("FLOOR_POS", &format!("{} {} 0", 2.0 * (w - 3.0), 2.0 * (h - 3.0)))
+    let mut out = base
+        .replace("FLOOR_POS", &format!("{} {} 0", 2.0 * (w - 3.0), 2.0 * (h - 3.0)))
         .replace("FLOOR_SIZE", &format!("{} {} 0.2", 2.0 * w, 2.0 * h))
-        .replace("    <!--MAZE-->\n", &extra)
+        .replace("    <!--MAZE-->\n", &extra);
+    if pixels {
+        out = out
+            .replace(r#"<material name="wall" rgba="1 1 1 1"/>"#, r#"<material name="wall" rgba=".6 .6 .6 1"/>"#)
+            .replace(r#" ambient=".2 .2 .2""#, "")
+            .replace(r#"<light name="torso_light" pos="0 0 8" mode="trackcom"/>"#, "")
+            .replace(
+                r#"<material name="grid" texture="grid" texrepeat="1 1" texuniform="true"/>"#,
+                r#"<material name="grid" texture="grid" texrepeat="1 1" texuniform="false"/>"#,
+            );
+        if loco == Loco::Ant {
+            for geom in ["aux_1_geom", "left_leg_geom", "left_ankle_geom"] {
+                out = out.replace(&format!(r#"<geom name="{geom}" "#), &format!(r#"<geom name="{geom}" material="self_white" "#));
+            }
+        }
+    }
+    out
+}
+
+/// ogbench's floor colouring for pixel observations: texel (x, y) of the 2-D `grid` texture
+/// becomes `[int(x / height · 192), int(y / width · 192), 128]`, so a frame shows where the
+/// agent is.
+pub fn colour_floor(model: &mut mujoco_rs::prelude::MjModel) -> Result<()> {
+    let tex = model
+        .name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_TEXTURE, "grid")
+        .ok_or_else(|| EnvError::MissingElement { kind: "texture", name: "grid".into() })?;
+    // SAFETY: `tex < ntex`, and the texel writes stay inside texture `tex`'s
+    // `height · width · nchannel` bytes of `tex_data`; the model is not shared yet (it is
+    // painted before `Physics::new` wraps it).
+    unsafe {
+        let m = model.ffi_mut();
+        let (h, w) = (*m.tex_height.add(tex) as usize, *m.tex_width.add(tex) as usize);
+        let (adr, nc) = (*m.tex_adr.add(tex) as usize, *m.tex_nchannel.add(tex) as usize);
+        if nc < 3 {
+            return Err(EnvError::BadKwarg {
+                env: "maze".into(),
+                key: "ob_type".into(),
+                reason: format!("the floor texture has {nc} channels"),
+            });
+        }
+        for x in 0..h {
+            for y in 0..w {
+                let texel = m.tex_data.add(adr + (x * w + y) * nc);
+                texel.write((x as f64 / h as f64 * 192.0) as u8);
+                texel.add(1).write((y as f64 / w as f64 * 192.0) as u8);
+                texel.add(2).write(128);
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The maze cell of a position (ogbench's `xy_to_ij`: the nearest cell centre), if inside the grid.
@@ -230,11 +285,19 @@ pub struct OgMazeConfig {
     pub reset_noise_scale: f64,
     /// `use_oracle_rep`: `info["goal"]` is the goal's x, y instead of its observation.
     pub use_oracle_rep: bool,
+    /// `ob_type="pixels"` (the `visual-` ids): 64×64 frames of the `back` camera, the model with
+    /// ogbench's pixel edits ([`xml`]).
+    pub pixels: bool,
 }
 
 impl OgMazeConfig {
-    /// The defaults of a registered id (`singletask`: its task, 1..=5).
+    /// The defaults of a registered id (`singletask`: its task, 1..=5; `visual`: a `visual-` id).
     pub fn new(loco: Loco, maze: Maze, singletask: Option<usize>) -> Self {
+        Self::new_visual(loco, maze, singletask, false)
+    }
+
+    /// [`OgMazeConfig::new`], for a `visual-` id when `visual`.
+    pub fn new_visual(loco: Loco, maze: Maze, singletask: Option<usize>, visual: bool) -> Self {
         Self {
             loco,
             maze,
@@ -244,17 +307,32 @@ impl OgMazeConfig {
             reward_task_id: singletask,
             reset_noise_scale: 0.1,
             use_oracle_rep: false,
+            pixels: visual,
         }
     }
 
     /// Reads the keyword arguments over the defaults of a registered id.
-    pub fn from_kwargs(kw: &mut Kwargs, loco: Loco, maze: Maze, singletask: Option<usize>) -> Result<Self> {
-        let d = Self::new(loco, maze, singletask);
+    pub fn from_kwargs(kw: &mut Kwargs, loco: Loco, maze: Maze, singletask: Option<usize>, visual: bool) -> Result<Self> {
+        let d = Self::new_visual(loco, maze, singletask, visual);
         let env = loco.prefix();
         let bad = |key: &str, reason: String| EnvError::BadKwarg { env: env.into(), key: key.into(), reason };
-        if let Some(o) = kw.opt_string("ob_type")?.filter(|o| o != "states") {
-            return Err(bad("ob_type", format!("'{o}': nspg's OGBench {env} has state observations only (visual-{env} is not built yet)")));
-        }
+        let ob_pixels = match kw.opt_string("ob_type")?.as_deref() {
+            None => None,
+            Some("states") => Some(false),
+            Some("pixels") => Some(true),
+            Some(o) => return Err(bad("ob_type", format!("unknown observation type '{o}' (valid: states, pixels)"))),
+        };
+        // nspg's own spelling, as for every env; it must agree with ob_type when both are given.
+        let obs_pixels = match kw.peek_string("obs_type").as_deref() {
+            Some("state") => Some(false),
+            Some("pixels") => Some(true),
+            _ => None,
+        };
+        let pixels = match (ob_pixels, obs_pixels) {
+            (Some(a), Some(b)) if a != b => return Err(bad("obs_type", "obs_type and ob_type disagree".into())),
+            (Some(a), _) | (None, Some(a)) => a,
+            (None, None) => d.pixels,
+        };
         let success_timing = match kw.opt_string("success_timing")?.as_deref() {
             None => d.success_timing,
             Some("pre") => SuccessTiming::Pre,
@@ -288,13 +366,14 @@ impl OgMazeConfig {
             reward_task_id,
             reset_noise_scale,
             use_oracle_rep: kw.bool("use_oracle_rep", d.use_oracle_rep)?,
+            pixels,
         })
     }
 
     /// Builds the environment.
     pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<OgMazeTask>> {
-        let physics = Physics::new(Physics::from_xml_str(&xml(self.loco, self.maze), self.loco.model_name())?)?;
-        let target = physics.geom_id("target")?;
+        let physics = Physics::new(self.model()?)?;
+        let target = if self.pixels { None } else { Some(physics.geom_id("target")?) };
         let task = OgMazeTask {
             cfg: self.clone(),
             tasks: tasks(self.maze)?,
@@ -305,13 +384,23 @@ impl OgMazeConfig {
             target,
             teleport_key: 0,
             teleports: 0,
+            goal_scene: None,
         };
         MujocoEnv::new(physics, task, spec)
+    }
+
+    /// The compiled model (with the pixel edits and the painted floor for pixel observations).
+    pub fn model(&self) -> Result<mujoco_rs::prelude::MjModel> {
+        let mut model = Physics::from_xml_str(&xml(self.loco, self.maze, self.pixels), self.loco.model_name())?;
+        if self.pixels {
+            colour_floor(&mut model)?;
+        }
+        Ok(model)
     }
 }
 
 /// An OGBench maze's tasks, goal, sparse reward, success and portals.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct OgMazeTask {
     cfg: OgMazeConfig,
     tasks: [MazeTask; 5],
@@ -321,7 +410,10 @@ pub struct OgMazeTask {
     goal_ob: Option<Vec<f64>>,
     /// `success_timing = pre`: the success of the state before the action.
     pre: Option<bool>,
-    target: usize,
+    /// The target marker (state observations only; pixel scenes have none).
+    target: Option<usize>,
+    /// The goal state kept by the last reset for a goal frame (pixels) or `render_goal`.
+    goal_scene: Option<crate::mujoco_env::GoalScene>,
     /// The episode's portal key (teleport maze; drawn at reset, 32 bits so a float holds it).
     teleport_key: u32,
     /// Jumps so far this episode (teleport maze).
@@ -351,7 +443,9 @@ impl OgMazeTask {
 
     /// The target marker follows the goal (ogbench's `set_goal` in state mode).
     fn place_target(&self, p: &mut Physics) {
-        p.set_geom_xy(self.target, self.goal_xy);
+        if let Some(t) = self.target {
+            p.set_geom_xy(t, self.goal_xy);
+        }
     }
 
     fn set_xy(p: &mut Physics, xy: [f64; 2]) -> Result<()> {
@@ -486,6 +580,7 @@ impl Task for OgMazeTask {
         self.place_target(p);
         Self::set_xy(p, goal_xy)?;
         self.goal_ob = Some(if self.cfg.use_oracle_rep { goal_xy.to_vec() } else { self.observe_vec(p) });
+        self.goal_scene = crate::mujoco_env::GoalScene::capture(p, self.cfg.pixels && !self.cfg.use_oracle_rep, options.render_goal);
         // The episode's start.
         p.reset();
         reset_with_noise(p, rng, noise, |_| {})?;
@@ -532,9 +627,14 @@ impl Task for OgMazeTask {
         Ok(())
     }
 
+    fn take_goal_scene(&mut self) -> Option<crate::mujoco_env::GoalScene> {
+        self.goal_scene.take()
+    }
+
     fn reset_info(&self, p: &Physics) -> Info {
         let mut info = Info::with_capacity(3);
-        if let Some(g) = &self.goal_ob {
+        // With pixels (and no oracle representation) the goal is a frame, which the env adds.
+        if let Some(g) = self.goal_ob.as_ref().filter(|_| !self.cfg.pixels || self.cfg.use_oracle_rep) {
             info.insert("goal", InfoValue::Vector(g.clone()));
         }
         info.insert("goal_xy", InfoValue::Vector(self.goal_xy.to_vec()));
@@ -647,7 +747,8 @@ mod tests {
         assert!(e.to_string().contains("6 is not a task id (1..=5)"), "{e}");
         for (kw, want) in [
             (serde_json::json!({"reward_task_id": 9}), "reward_task_id"),
-            (serde_json::json!({"ob_type": "pixels"}), "state observations only"),
+            (serde_json::json!({"ob_type": "rgb"}), "unknown observation type 'rgb'"),
+            (serde_json::json!({"ob_type": "pixels", "obs_type": "state"}), "obs_type and ob_type disagree"),
             (serde_json::json!({"success_timing": "during"}), "not pre or post"),
             (serde_json::json!({"maze_unit": 3}), "maze_unit"),
         ] {
@@ -656,6 +757,26 @@ mod tests {
         }
         let e = env.set_full_state(&[("qpos".into(), vec![0.0; 15]), ("qvel".into(), vec![0.0; 14]), ("goal_xy".into(), vec![1.0])]);
         assert!(e.expect_err("short goal").to_string().contains("goal_xy has 1 entries"));
+    }
+
+    #[test]
+    fn visual_ids_observe_frames_and_give_the_goal_as_a_frame() {
+        let mut env = make("visual-antmaze-giant-singletask-task3-v0", serde_json::json!({"render_quality": "fast"})).expect("make");
+        assert_eq!(env.observation_space().shape, vec![64, 64, 3]);
+        let (obs, info) = env.reset(Some(0), &ResetOptions::default()).expect("reset");
+        assert!(matches!(obs.as_pixels(), Some(f) if (f.width, f.height) == (64, 64)), "a 64×64 frame");
+        assert!(matches!(info.get("goal"), Some(InfoValue::Image(_))), "the goal is a frame: {:?}", info.keys().collect::<Vec<_>>());
+        let s = env.step(&[0.0; 8]).expect("step");
+        assert_eq!((s.reward, s.obs.len()), (-1.0, 64 * 64 * 3));
+        // use_oracle_rep gives the goal's x, y instead; a state maze renders the goal on request.
+        let mut oracle =
+            make("visual-antmaze-medium-v0", serde_json::json!({"render_quality": "fast", "use_oracle_rep": true})).expect("make");
+        let (_, info) = oracle.reset(Some(0), &ResetOptions::default()).expect("reset");
+        assert!(matches!(info.get("goal"), Some(InfoValue::Vector(g)) if g.len() == 2), "{info:?}");
+        let mut state =
+            make("pointmaze-medium-v0", serde_json::json!({"render_quality": "fast", "width": 32, "height": 32})).expect("make");
+        let (_, info) = state.reset(Some(0), &ResetOptions { render_goal: true, ..Default::default() }).expect("reset");
+        assert!(matches!(info.get("goal_rendered"), Some(InfoValue::Image(_))), "{:?}", info.keys().collect::<Vec<_>>());
     }
 
     #[test]
