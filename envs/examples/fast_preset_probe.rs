@@ -1,5 +1,6 @@
 //! The fast render preset against the reference one on the same states of a visual OGBench env:
-//! ms per 64×64 frame of each and the mean / max absolute pixel difference
+//! ms per 64×64 frame of each, the mean / max absolute pixel difference, and the `fast` env's
+//! steps/s (each step renders its pixel observation)
 //! (`cargo run --release -p nspg-envs --example fast_preset_probe [ENV] [STEPS]`).
 
 use nspg_envs::{ResetOptions, Rng, make};
@@ -13,10 +14,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     fast.reset(Some(0), &ResetOptions::default())?;
     reference.reset(Some(0), &ResetOptions::default())?;
     let mut rng = Rng::seed_from_u64(1);
-    let (mut t_fast, mut t_ref, mut sum, mut max, mut n) = (0.0, 0.0, 0.0, 0u8, 0usize);
+    let (mut t_fast, mut t_ref, mut t_step, mut sum, mut max, mut n) = (0.0, 0.0, 0.0, 0.0, 0u8, 0usize);
     for _ in 0..steps {
         let a = fast.action_space().sample(&mut rng);
-        fast.step(&a)?;
+        let t0 = std::time::Instant::now();
+        let s = fast.step(&a)?;
+        t_step += t0.elapsed().as_secs_f64();
+        if s.terminated || s.truncated {
+            fast.reset(None, &ResetOptions::default())?;
+        }
         reference.set_full_state(&fast.full_state())?;
         let t0 = std::time::Instant::now();
         let f = fast.render()?;
@@ -32,10 +38,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         n += f.rgb.len();
     }
     println!(
-        "{id}: fast {:.2} ms/frame, reference {:.2} ms/frame, |fast - reference| mean {:.2} max {max}",
+        "{id}: fast {:.2} ms/frame, reference {:.2} ms/frame, |fast - reference| mean {:.2} max {max}, fast env {:.0} steps/s",
         1e3 * t_fast / steps as f64,
         1e3 * t_ref / steps as f64,
-        sum / n as f64
+        sum / n as f64,
+        steps as f64 / t_step
     );
     Ok(())
 }
