@@ -193,6 +193,22 @@ pub struct LocomazeSummary {
     pub behaviour: String,
 }
 
+/// The JSON archive comment of a generated file (`np.load` ignores it; `nspg dataset info` and
+/// training read it).
+fn comment(id: &LocomazeId, args: &GenerateConfig, behaviour: &str, split: &str, preset: Option<&str>) -> String {
+    serde_json::json!({
+        "dataset": id.name(),
+        "env_id": id.env_id(),
+        "split": split,
+        "seed": args.seed,
+        "dataset_type": id.kind.name(),
+        "behaviour": behaviour,
+        "render_preset": preset.unwrap_or("none"),
+        "generator": concat!("nspg ", env!("CARGO_PKG_VERSION"), " dataset generate"),
+    })
+    .to_string()
+}
+
 /// The expert of a maze dataset: the ant's policy, or the point's direction-following rule.
 enum Expert {
     Ant(Box<dyn Policy>),
@@ -252,6 +268,8 @@ pub fn generate_locomaze(args: &GenerateConfig) -> Result<LocomazeSummary> {
         other => return Err(nspg_agents::Error::msg(format!("--kwargs must be a JSON object, got {other}"))),
     };
     kwargs.insert("terminate_at_goal".into(), serde_json::Value::Bool(false));
+    // The render preset of a visual file, recorded so that training evaluates with the same one.
+    let preset = id.visual.then(|| kwargs.get("render_quality").and_then(|v| v.as_str()).unwrap_or("reference").to_string());
     let mut env = make(&id.env_id(), &serde_json::Value::Object(kwargs))?;
     // Pixel ids record frames; the expert always sees the state (ogbench's get_ob(ob_type='states')).
     let ob_shape: Vec<usize> = env.observation_space().shape.clone();
@@ -369,7 +387,11 @@ pub fn generate_locomaze(args: &GenerateConfig) -> Result<LocomazeSummary> {
             ("qpos", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, nq]), qpos_c)?)),
             ("qvel", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n, nv]), qvel_c)?)),
         ];
-        nspg_datasets::write_npz(&path, &arrays, !p.uncompressed)?;
+        let mut w = nspg_datasets::npz_stream::NpzStreamWriter::create(&path, !p.uncompressed)?;
+        for (key, a) in &arrays {
+            w.add_array(key, a)?;
+        }
+        w.finish(&comment(&id, args, &behaviour, if stream == 0 { "train" } else { "val" }, preset.as_deref()))?;
     }
     Ok(LocomazeSummary {
         dataset: args.env.clone(),

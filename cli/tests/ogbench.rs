@@ -130,3 +130,42 @@ fn visual_play_data_trains_the_pixel_agent_with_the_files_render_preset() {
     let policy = nspg_agents::checkpoint::load_policy(&run).expect("policy");
     assert_eq!(policy.obs_shape(), vec![64, 64, 9]);
 }
+
+#[test]
+fn visual_antmaze_data_trains_the_pixel_agent_with_the_files_render_preset() {
+    // OGBench's visual-antmaze navigate recipe with the committed ant, rendered with the fast preset.
+    let dir = tempfile::tempdir().expect("tmp");
+    let data = dir.path().join("visual-antmaze-medium-navigate-v0.npz");
+    let args = GenerateConfig {
+        env: "visual-antmaze-medium-navigate-v0".into(),
+        kwargs: serde_json::json!({"render_quality": "fast"}),
+        steps: None,
+        seed: 1,
+        policy: None,
+        noise: None,
+        out: data.clone(),
+        play: PlayOptions { episodes: Some(2), val_episodes: Some(1), episode_steps: Some(30), ..Default::default() },
+    };
+    let s = nspg_behaviour::locomaze::generate_locomaze(&args).expect("visual maze data");
+    assert_eq!(s.episodes, (2, 1));
+    let mut sets: Vec<String> = [
+        "agent.hidden_dims=[16]",
+        "agent.encoder=\"impala_small\"",
+        "train.frame_stack=1",
+        "train.steps=2",
+        "train.batch_size=4",
+        "train.eval_episodes=1",
+        "train.cuda_if_available=false",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    sets.push(format!("train.dataset=\"{}\"", data.display()));
+    let cfg = resolve_config(Algo::Bc, "visual-antmaze-medium-navigate-singletask-task1-v0", None, &sets).expect("config");
+    assert_eq!(cfg.train.task, "visual-antmaze-medium-singletask-task1-v0");
+    let run = dir.path().join("run");
+    let s = train(&cfg, &run, TrainOptions::default()).expect("visual maze train");
+    assert_eq!(s.evals.len(), 1);
+    let written = std::fs::read_to_string(run.join("config.toml")).expect("config");
+    assert!(written.contains("render_quality = \"fast\""), "the file's preset is the evaluation's:\n{written}");
+}

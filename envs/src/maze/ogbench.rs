@@ -157,8 +157,9 @@ pub fn tasks(maze: Maze) -> Result<[MazeTask; 5]> {
 /// (`relabel_dataset`: the goal cell's centre, which singletask resets do not perturb); None
 /// for other ids.
 pub fn singletask_goal(id: &str) -> Option<nspg_datasets::ogbench::TaskGoal> {
-    let (prefix, rest) = id.split_once('-')?;
-    let loco = Loco::from_prefix(prefix)?;
+    let visual = id.starts_with("visual-");
+    let (prefix, rest) = id.strip_prefix("visual-").unwrap_or(id).split_once('-')?;
+    let loco = Loco::from_prefix(prefix).filter(|l| !visual || *l == Loco::Ant)?;
     let (maze, tail) = rest.split_once("-singletask")?;
     let maze = Maze::from_name(maze).filter(|m| *m != Maze::Umaze)?;
     let t: usize = match tail {
@@ -737,6 +738,11 @@ mod tests {
         // Giant task 5's goal cell is (3, 8); the point's tolerance is 1 m.
         assert_eq!(super::singletask_goal("pointmaze-giant-singletask-task5-v0"), Some(TaskGoal::MazeXy { goal: [28.0, 8.0], tol: 1.0 }));
         assert_eq!(super::singletask_goal("antmaze-umaze-singletask-v0"), None);
+        assert_eq!(
+            super::singletask_goal("visual-antmaze-large-singletask-task3-v0"),
+            super::singletask_goal("antmaze-large-singletask-task3-v0")
+        );
+        assert_eq!(super::singletask_goal("visual-pointmaze-large-singletask-task3-v0"), None);
         assert_eq!(super::singletask_goal("antmaze-medium-v0"), None);
     }
 
