@@ -101,6 +101,28 @@ impl Kwargs {
         self.map.get(key).and_then(|v| v.as_str()).map(str::to_string)
     }
 
+    /// OGBench's `ob_type` (`states` | `pixels`) and nspg's `obs_type` (`state` | `pixels`, left in
+    /// place for the render keywords): whether observations are pixels, `default` when neither is
+    /// given; an unknown `ob_type` or the two disagreeing is an error naming the key.
+    pub fn pixel_obs(&mut self, default: bool) -> Result<bool> {
+        let ob_pixels = match self.opt_string("ob_type")?.as_deref() {
+            None => None,
+            Some("states") => Some(false),
+            Some("pixels") => Some(true),
+            Some(o) => return Err(self.bad("ob_type", format!("unknown observation type '{o}' (valid: states, pixels)"))),
+        };
+        let obs_pixels = match self.peek_string("obs_type").as_deref() {
+            Some("state") => Some(false),
+            Some("pixels") => Some(true),
+            _ => None,
+        };
+        match (ob_pixels, obs_pixels) {
+            (Some(a), Some(b)) if a != b => Err(self.bad("obs_type", "obs_type and ob_type disagree")),
+            (Some(a), _) | (None, Some(a)) => Ok(a),
+            (None, None) => Ok(default),
+        }
+    }
+
     /// An optional string argument (no NUL bytes).
     pub fn opt_string(&mut self, key: &'static str) -> Result<Option<String>> {
         match self.take(key) {

@@ -128,24 +128,7 @@ impl CommonKwargs {
     /// `visual` whether the id is a `visual-` one (pixels, no info colours by default).
     pub fn read(kw: &mut Kwargs, env: &str, singletask: Option<usize>, default_task: usize, visual: bool) -> Result<Self> {
         let bad = |key: &str, reason: String| EnvError::BadKwarg { env: env.to_string(), key: key.into(), reason };
-        let ob_pixels = match kw.opt_string("ob_type")?.as_deref() {
-            None => None,
-            Some("states") => Some(false),
-            Some("pixels") => Some(true),
-            Some(o) => return Err(bad("ob_type", format!("unknown observation type '{o}' (valid: states, pixels)"))),
-        };
-        // nspg's own spelling, as for every env; it must agree with ob_type when both are given.
-        let obs_pixels = match kw.peek_string("obs_type").as_deref() {
-            None => None,
-            Some("state") => Some(false),
-            Some("pixels") => Some(true),
-            Some(_) => None,
-        };
-        let pixels = match (ob_pixels, obs_pixels) {
-            (Some(a), Some(b)) if a != b => return Err(bad("obs_type", "obs_type and ob_type disagree".into())),
-            (Some(a), _) | (None, Some(a)) => a,
-            (None, None) => visual,
-        };
+        let pixels = kw.pixel_obs(visual)?;
         let success_timing = match kw.opt_string("success_timing")?.as_deref() {
             None if singletask.is_some() => SuccessTiming::Pre,
             None => SuccessTiming::Post,

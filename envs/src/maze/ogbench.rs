@@ -317,23 +317,7 @@ impl OgMazeConfig {
         let d = Self::new_visual(loco, maze, singletask, visual);
         let env = loco.prefix();
         let bad = |key: &str, reason: String| EnvError::BadKwarg { env: env.into(), key: key.into(), reason };
-        let ob_pixels = match kw.opt_string("ob_type")?.as_deref() {
-            None => None,
-            Some("states") => Some(false),
-            Some("pixels") => Some(true),
-            Some(o) => return Err(bad("ob_type", format!("unknown observation type '{o}' (valid: states, pixels)"))),
-        };
-        // nspg's own spelling, as for every env; it must agree with ob_type when both are given.
-        let obs_pixels = match kw.peek_string("obs_type").as_deref() {
-            Some("state") => Some(false),
-            Some("pixels") => Some(true),
-            _ => None,
-        };
-        let pixels = match (ob_pixels, obs_pixels) {
-            (Some(a), Some(b)) if a != b => return Err(bad("obs_type", "obs_type and ob_type disagree".into())),
-            (Some(a), _) | (None, Some(a)) => a,
-            (None, None) => d.pixels,
-        };
+        let pixels = kw.pixel_obs(d.pixels)?;
         let success_timing = match kw.opt_string("success_timing")?.as_deref() {
             None => d.success_timing,
             Some("pre") => SuccessTiming::Pre,
