@@ -146,12 +146,9 @@ fn bench_manipulation(id: &str, steps: usize, repeats: usize, with_reference: bo
 /// `mj_rnePostConstraint`; the point: the `qpos` move and 5 × `mj_step`), interleaved as
 /// [`bench_manipulation`] does, and ogbench's rate.
 fn bench_maze(id: &str, steps: usize, repeats: usize, with_reference: bool) -> anyhow::Result<EnvBenchRow> {
-    use nspg_envs::maze::{antmaze::Maze, ogbench};
-    let (loco, maze) = id
-        .split_once('-')
-        .and_then(|(prefix, rest)| Some((ogbench::Loco::from_prefix(prefix)?, Maze::from_name(rest.strip_suffix("-v0")?)?)))
-        .filter(|(_, m)| *m != Maze::Umaze)
-        .ok_or_else(|| anyhow::anyhow!("{id} is not an OGBench maze id"))?;
+    use nspg_envs::maze::ogbench;
+    let (_, loco, maze, _) =
+        ogbench::split_id(id).filter(|_| is_maze(id)).ok_or_else(|| anyhow::anyhow!("{id} is not an OGBench maze id"))?;
     let reg = registration(id)?;
     let spec = EnvSpec { id: id.to_string(), max_episode_steps: Some(reg.max_episode_steps), reward_threshold: None, ref_scores: None };
     let mut env = ogbench::OgMazeConfig::new(loco, maze, None).build(spec)?;
@@ -162,9 +159,7 @@ fn bench_maze(id: &str, steps: usize, repeats: usize, with_reference: bool) -> a
             p.data_mut().rne_post_constraint();
         }
         ogbench::Loco::Point => {
-            let d = p.data_mut();
-            d.qpos_mut().iter_mut().zip(a).for_each(|(q, x)| *q += 0.2 * x);
-            d.qvel_mut().iter_mut().for_each(|v| *v = 0.0);
+            ogbench::Loco::move_point(p, a);
             p.raw_steps(5);
         }
     };
@@ -175,7 +170,7 @@ fn bench_maze(id: &str, steps: usize, repeats: usize, with_reference: bool) -> a
 
 /// Whether `id` is one of the OGBench maze ids [`bench_maze`] measures.
 fn is_maze(id: &str) -> bool {
-    ["antmaze-", "pointmaze-"].iter().any(|p| id.starts_with(p)) && !id.contains("singletask") && id.matches('-').count() == 2
+    nspg_envs::maze::ogbench::split_id(id).is_some_and(|(visual, _, _, tail)| !visual && tail == "-v0")
 }
 
 /// Steps/s of `env` and of the raw bound on the same states (see [`bench_manipulation`]), over

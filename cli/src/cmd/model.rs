@@ -21,13 +21,8 @@ pub struct ModelArgs {
 /// Compiles the scene and writes it.
 pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
     let env = &args.env;
-    use nspg_envs::maze::{antmaze::Maze, ogbench::Loco};
     let visual = env.starts_with("visual-");
-    let maze = env.strip_prefix("visual-").unwrap_or(env).split_once('-').and_then(|(prefix, rest)| {
-        let loco = Loco::from_prefix(prefix)?;
-        let maze = Maze::from_name(rest.split('-').next()?).filter(|m| *m != Maze::Umaze)?;
-        Some((loco, maze))
-    });
+    let maze = nspg_envs::maze::ogbench::split_id(env).map(|(_, loco, maze, _)| (loco, maze));
     let objects = scene::Objects::from_env_id(env);
     let (model, what) = match (objects, maze) {
         (Some(o), _) => (scene::compile(o, scene::SceneOptions::for_obs(env.starts_with("visual-")))?, o.family().to_string()),

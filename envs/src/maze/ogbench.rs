@@ -131,7 +131,7 @@ impl Loco {
     }
 
     /// The point's `step` before `mj_step`: `qpos += 0.2·action`, `qvel = 0`.
-    fn move_point(p: &mut Physics, action: &[f64]) {
+    pub fn move_point(p: &mut Physics, action: &[f64]) {
         let d = p.data_mut();
         d.qpos_mut().iter_mut().zip(action).for_each(|(q, a)| *q += 0.2 * a);
         d.qvel_mut().iter_mut().for_each(|v| *v = 0.0);
@@ -152,16 +152,25 @@ pub fn tasks(maze: Maze) -> Result<[MazeTask; 5]> {
     }
 }
 
+/// The parts of an OGBench maze id or dataset name: whether it is `visual-` (the ant only), the
+/// agent, the maze, and the rest after the maze's name (`-v0`, `-singletask-task3-v0`,
+/// `-navigate-v0`); None for other ids.
+pub fn split_id(id: &str) -> Option<(bool, Loco, Maze, &str)> {
+    let visual = id.starts_with("visual-");
+    let (prefix, rest) = id.strip_prefix("visual-").unwrap_or(id).split_once('-')?;
+    let loco = Loco::from_prefix(prefix).filter(|l| !visual || *l == Loco::Ant)?;
+    let end = rest.find('-')?;
+    let maze = Maze::from_name(&rest[..end]).filter(|m| *m != Maze::Umaze)?;
+    Some((visual, loco, maze, &rest[end..]))
+}
+
 /// The singletask goal of an OGBench maze id (`antmaze-large-singletask-task3-v0`,
 /// `pointmaze-giant-singletask-v0`; no suffix: task 1) for relabelling a dataset
 /// (`relabel_dataset`: the goal cell's centre, which singletask resets do not perturb); None
 /// for other ids.
 pub fn singletask_goal(id: &str) -> Option<nspg_datasets::ogbench::TaskGoal> {
-    let visual = id.starts_with("visual-");
-    let (prefix, rest) = id.strip_prefix("visual-").unwrap_or(id).split_once('-')?;
-    let loco = Loco::from_prefix(prefix).filter(|l| !visual || *l == Loco::Ant)?;
-    let (maze, tail) = rest.split_once("-singletask")?;
-    let maze = Maze::from_name(maze).filter(|m| *m != Maze::Umaze)?;
+    let (_, loco, maze, tail) = split_id(id)?;
+    let tail = tail.strip_prefix("-singletask")?;
     let t: usize = match tail {
         "-v0" => 1,
         _ => tail.strip_prefix("-task")?.strip_suffix("-v0")?.parse().ok().filter(|t| (1..=5).contains(t))?,
@@ -662,8 +671,9 @@ impl Task for OgMazeTask {
         }
     }
 
+    /// The env has run [`Task::check_task_state`] on every key before this.
     fn set_task_state(&mut self, p: &mut Physics, key: &str, value: &[f64]) -> Result<bool> {
-        self.check_task_state(key, value)?;
+        let one = || crate::manipulation::episode::one(key, value);
         match key {
             "goal_xy" => {
                 self.goal_xy = self.check_goal(value)?;
@@ -671,11 +681,11 @@ impl Task for OgMazeTask {
                 p.forward();
             }
             "task_id" => {
-                let t = value[0] as i64;
+                let t = one()? as i64;
                 self.cur_task = (t >= 1).then(|| t as usize - 1);
             }
-            "teleport_key" if self.cfg.maze == Maze::Teleport => self.teleport_key = value[0] as u32,
-            "teleports" if self.cfg.maze == Maze::Teleport => self.teleports = value[0] as u32,
+            "teleport_key" if self.cfg.maze == Maze::Teleport => self.teleport_key = one()? as u32,
+            "teleports" if self.cfg.maze == Maze::Teleport => self.teleports = one()? as u32,
             _ => return Ok(false),
         }
         self.pre = None;
@@ -727,6 +737,9 @@ mod tests {
             super::singletask_goal("antmaze-large-singletask-task3-v0")
         );
         assert_eq!(super::singletask_goal("visual-pointmaze-large-singletask-task3-v0"), None);
+        let (visual, loco, maze, tail) = super::split_id("visual-antmaze-giant-navigate-v0").expect("a maze id");
+        assert_eq!((visual, loco, maze, tail), (true, super::Loco::Ant, super::Maze::Giant, "-navigate-v0"));
+        assert!(super::split_id("antmaze-umaze-v0").is_none() && super::split_id("cube-single-v0").is_none());
         assert_eq!(super::singletask_goal("antmaze-medium-v0"), None);
     }
 
