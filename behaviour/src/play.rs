@@ -23,7 +23,7 @@ use nspg_datasets::DatasetError;
 use nspg_datasets::npz_stream::{NpyDtype, NpzStreamWriter};
 
 use crate::oracle::{CubeGoal, MarkovOracle, OracleNoise, OracleView, PlanKind, PlanOracle, info_vec};
-use nspg_envs::manipulation::{ManipEnv, ManipId, make_manip, scene::Objects};
+use nspg_envs::manipulation::{ManipEnv, ManipId, make_manip, scene::FAMILIES, scene::Objects};
 use nspg_envs::render::Quality;
 use nspg_envs::{EnvError, Info, InfoValue, Observation, ResetOptions, Rng};
 
@@ -57,9 +57,10 @@ pub enum DatasetType {
 /// What to generate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlayConfig {
-    /// OGBench's dataset name: `{visual-}{cube-single|cube-double|puzzle-3x3|puzzle-4x4}-{play|noisy}-v0`.
+    /// OGBench's dataset name: `{visual-}{cube-{single,double,triple,quadruple}|puzzle-{3x3,4x4,4x5,4x6}}-{play|noisy}-v0`.
     pub dataset: String,
-    /// Training episodes (OGBench: 1000).
+    /// Training episodes (OGBench's: 1000, 3000 for cube-triple and puzzle-4x5, 5000 for
+    /// cube-quadruple and puzzle-4x6).
     pub episodes: usize,
     /// Validation episodes (OGBench: episodes / 10), written to `…-val.npz`.
     pub val_episodes: usize,
@@ -80,13 +81,15 @@ pub struct PlayConfig {
 }
 
 impl PlayConfig {
-    /// OGBench's defaults for `dataset` written to `out`: 1000 + 100 episodes of 1001 steps,
-    /// noise 0.1 / 0.5, the `fast` preset, seed 0, compressed, all cores.
+    /// OGBench's defaults for `dataset` written to `out`: its episode count (1000 for the
+    /// smaller scenes, see [`PlayConfig::episodes`]) + a tenth as many validation episodes, of
+    /// 1001 steps, noise 0.1 / 0.5, the `fast` preset, seed 0, compressed, all cores.
     pub fn new(dataset: &str, out: &Path) -> Self {
+        let episodes = PlayDataset::parse(dataset).ok().and_then(|d| d.objects.dataset_episodes()).unwrap_or(1000);
         PlayConfig {
             dataset: dataset.to_string(),
-            episodes: 1000,
-            val_episodes: 100,
+            episodes,
+            val_episodes: episodes / 10,
             episode_steps: 1001,
             seed: 0,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -112,12 +115,15 @@ pub struct PlayDataset {
 }
 
 impl PlayDataset {
-    /// Parses `cube-single-play-v0`, `visual-puzzle-4x4-noisy-v0`, ...
+    /// Parses `cube-single-play-v0`, `visual-puzzle-4x4-noisy-v0`, ... (the families OGBench
+    /// publishes 1M-scale datasets of: every cube and puzzle family but cube-octuple).
     pub fn parse(name: &str) -> Result<Self, PlayError> {
         let bad = || {
+            let families: Vec<&str> = FAMILIES.iter().filter(|f| f.dataset_episodes.is_some()).map(|f| f.name).collect();
             PlayError::Config(format!(
                 "'{name}' is not an OGBench manipulation dataset name (such as cube-single-play-v0, visual-puzzle-4x4-noisy-v0; \
-                 families cube-single, cube-double, puzzle-3x3, puzzle-4x4; types play, noisy)"
+                 families {}; types play, noisy)",
+                families.join(", ")
             ))
         };
         let (env_id, kind) = if let Some(p) = name.strip_suffix("-play-v0") {
@@ -130,6 +136,13 @@ impl PlayDataset {
         let id = ManipId::parse(&env_id).map_err(|_| bad())?;
         if id.singletask.is_some() {
             return Err(bad());
+        }
+        if id.objects.dataset_episodes().is_none() {
+            return Err(PlayError::Config(format!(
+                "OGBench publishes no {name} at this scale ({} datasets exist only at 100M transitions, made by its scripts with \
+                 other settings); the env {env_id} itself is available",
+                id.objects.family()
+            )));
         }
         Ok(PlayDataset { env_id, objects: id.objects, visual: id.visual, kind })
     }

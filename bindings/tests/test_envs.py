@@ -32,7 +32,7 @@ def expected_max_episode_steps(env_id):
 def test_every_registry_id_is_registered():
     # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze + 56 OGBench manipulation (4 families x 7 ids x
     # state/visual) + 84 OGBench mazes (ant, point and visual ant x 4 mazes x 7 ids) + online-ant-xy-v0
-    assert len(nspg.ids()) == 181
+    assert len(nspg.ids()) == 244
     for env_id in nspg.ids():
         spec = gym.spec(f"nspg/{env_id}")
         assert spec.max_episode_steps == expected_max_episode_steps(env_id)

@@ -34,7 +34,7 @@ pub use physics::Physics;
 pub use registry::{Registration, ids, make, make_with_limit, normalized_score, registration};
 pub use render::{FrameStack, Quality, RenderError};
 pub use rng::Rng;
-pub use rollout::{InitState, Trajectory, run_episode};
+pub use rollout::{InitState, Trajectory, run_episode, run_episode_with};
 pub use space::{BoxSpace, DType};
 pub use vector::{EnvRef, Schedule, VectorEnv, VectorError, VectorStep};
 

@@ -9,7 +9,7 @@ use crate::env::{Env, EnvSpec, Info, InfoValue, ResetOptions, State, Step, check
 use crate::error::{EnvError, Result};
 use crate::image::{DepthImage, Image, Observation};
 use crate::kwargs::Kwargs;
-use crate::physics::Physics;
+use crate::physics::{Physics, SubstepStart};
 use crate::render::{CameraConfig, CameraSpec, EnvRenderer, Quality, RenderSettings, ViewConfig};
 use crate::rng::Rng;
 use crate::space::{BoxSpace, DType};
@@ -379,11 +379,26 @@ impl<T: Task> Env for MujocoEnv<T> {
 
     fn full_state(&self) -> Vec<(String, Vec<f64>)> {
         let d = self.physics.data();
+        // After a step, the last substep's start (from which one mj_step gives the step's derived
+        // quantities again); otherwise the current state, whose derived quantities are fresh.
+        let (sq, sv, sw, st) = match self.physics.last_substep() {
+            Some(s) => (s.qpos.to_vec(), s.qvel.to_vec(), s.qacc_warmstart.to_vec(), s.time),
+            None => (d.qpos().to_vec(), d.qvel().to_vec(), d.qacc_warmstart().to_vec(), d.time()),
+        };
         let mut out = vec![
             ("qpos".to_string(), d.qpos().to_vec()),
             ("qvel".to_string(), d.qvel().to_vec()),
             ("qacc_warmstart".to_string(), d.qacc_warmstart().to_vec()),
+            ("ctrl".to_string(), d.ctrl().to_vec()),
+            ("substep_qpos".to_string(), sq),
+            ("substep_qvel".to_string(), sv),
+            ("substep_qacc_warmstart".to_string(), sw),
+            ("substep_time".to_string(), vec![st]),
         ];
+        if !d.act().is_empty() {
+            let act = self.physics.last_substep().map_or_else(|| d.act().to_vec(), |s| s.act.clone());
+            out.push(("substep_act".to_string(), act));
+        }
         if !d.mocap_pos().is_empty() {
             out.push(("mocap_pos".into(), d.mocap_pos().iter().flatten().copied().collect()));
             out.push(("mocap_quat".into(), d.mocap_quat().iter().flatten().copied().collect()));
@@ -394,7 +409,10 @@ impl<T: Task> Env for MujocoEnv<T> {
         out
     }
 
-    /// Restores a [`full_state`](Env::full_state): qpos, qvel and mocap, `mj_forward`, then the
+    /// Restores a [`full_state`](Env::full_state): qpos, qvel, mocap and ctrl, `mj_forward` (or,
+    /// for a state taken after a step, whose `substep_*` differ from qpos/qvel, one `mj_step`
+    /// from the last substep's start and qpos/qvel set again: such a state's derived quantities
+    /// are that substep's), then the
     /// solver warm start and `cfrc_ext` (which `mj_forward` leaves alone), the step counter and
     /// the task's keys. Every key and length is checked before anything moves.
     fn set_full_state(&mut self, entries: &[(String, Vec<f64>)]) -> Result<()> {
@@ -404,8 +422,11 @@ impl<T: Task> Env for MujocoEnv<T> {
         let known: Vec<String> = self.full_state().into_iter().map(|(k, _)| k).collect();
         for (k, v) in entries {
             let want = match k.as_str() {
-                "qpos" => Some(nq),
-                "qvel" | "qacc_warmstart" => Some(nv),
+                "qpos" | "substep_qpos" => Some(nq),
+                "qvel" | "qacc_warmstart" | "substep_qvel" | "substep_qacc_warmstart" => Some(nv),
+                "ctrl" => Some(self.physics.nu()),
+                "substep_act" => Some(self.physics.data().act().len()),
+                "substep_time" => Some(1),
                 "mocap_pos" => Some(3 * nmocap),
                 "mocap_quat" => Some(4 * nmocap),
                 "cfrc_ext" => Some(6 * nbody),
@@ -440,6 +461,20 @@ impl<T: Task> Env for MujocoEnv<T> {
         {
             return Err(EnvError::BadState(format!("{}: elapsed_steps {e} is not a step count", self.spec.id)));
         }
+        let substep = match (get("substep_qpos"), get("substep_qvel"), get("substep_qacc_warmstart"), get("substep_time"), get("ctrl")) {
+            (None, None, None, None, None) => None,
+            (Some(sq), Some(sv), Some(sw), Some(st), Some(_)) => {
+                let act = get("substep_act").map_or_else(|| self.physics.data().act().to_vec(), <[f64]>::to_vec);
+                Some(SubstepStart { qpos: sq.to_vec(), qvel: sv.to_vec(), act, qacc_warmstart: sw.to_vec(), time: st[0] })
+            }
+            _ => {
+                return Err(EnvError::BadState(format!(
+                    "{}: substep_qpos, substep_qvel, substep_qacc_warmstart, substep_time and ctrl go together \
+                     (a state taken after a step needs all of them)",
+                    self.spec.id
+                )));
+            }
+        };
         {
             let d = self.physics.data_mut();
             d.qpos_mut().copy_from_slice(qpos);
@@ -451,7 +486,21 @@ impl<T: Task> Env for MujocoEnv<T> {
                 d.mocap_quat_mut().iter_mut().flatten().zip(q).for_each(|(x, &y)| *x = y);
             }
         }
-        self.physics.forward();
+        if let Some(c) = get("ctrl") {
+            self.physics.data_mut().ctrl_mut().copy_from_slice(c);
+        }
+        match substep {
+            // A state taken after a step: its derived quantities are the last substep's.
+            Some(start) if (start.qpos.as_slice(), start.qvel.as_slice()) != (qpos, qvel) => {
+                self.physics.set_stepped_state(qpos, qvel, &start);
+            }
+            Some(start) => {
+                // Fresh derived quantities: the state's time is the "substep" one.
+                self.physics.data_mut().set_time(start.time);
+                self.physics.forward();
+            }
+            None => self.physics.forward(),
+        }
         {
             let d = self.physics.data_mut();
             if let Some(w) = get("qacc_warmstart") {
@@ -465,8 +514,22 @@ impl<T: Task> Env for MujocoEnv<T> {
             self.elapsed_steps = e[0] as usize;
         }
         for (k, v) in entries {
-            if !matches!(k.as_str(), "qpos" | "qvel" | "qacc_warmstart" | "mocap_pos" | "mocap_quat" | "cfrc_ext" | "elapsed_steps")
-                && !self.task.set_task_state(&mut self.physics, k, v)?
+            if !matches!(
+                k.as_str(),
+                "qpos"
+                    | "qvel"
+                    | "qacc_warmstart"
+                    | "ctrl"
+                    | "substep_qpos"
+                    | "substep_qvel"
+                    | "substep_qacc_warmstart"
+                    | "substep_time"
+                    | "substep_act"
+                    | "mocap_pos"
+                    | "mocap_quat"
+                    | "cfrc_ext"
+                    | "elapsed_steps"
+            ) && !self.task.set_task_state(&mut self.physics, k, v)?
             {
                 return Err(EnvError::BadState(format!("{}: the state has no key '{k}'", self.spec.id)));
             }

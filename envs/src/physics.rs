@@ -119,6 +119,45 @@ pub struct Physics {
     /// The MuJoCo error that ended the current simulation, until the next [`Physics::reset`];
     /// while set, the other guarded calls do nothing.
     fatal: Option<String>,
+    /// The integration state at the start of the last substep of the last [`Physics::step`]
+    /// (what MuJoCo's derived quantities, body and site poses among them, then describe: that
+    /// substep's `mj_forward` or, under RK4, its last stage); `None` once a reset or `mj_forward`
+    /// has made them describe the current state.
+    last_substep: Option<SubstepStart>,
+    /// The buffers of `last_substep`, kept to avoid an allocation per step.
+    spare: SubstepStart,
+}
+
+/// MuJoCo's integration state at the start of a substep, less what a step leaves as it was
+/// (ctrl, mocap, applied forces): one `mj_step` from it with the same ctrl gives the step's
+/// state and derived quantities again, bit for bit.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SubstepStart {
+    /// `qpos`.
+    pub qpos: Vec<f64>,
+    /// `qvel`.
+    pub qvel: Vec<f64>,
+    /// `act` (empty without stateful actuators).
+    pub act: Vec<f64>,
+    /// `qacc_warmstart`.
+    pub qacc_warmstart: Vec<f64>,
+    /// `time`.
+    pub time: f64,
+}
+
+impl SubstepStart {
+    fn copy_from(&mut self, d: &MjData<Arc<MjModel>>) {
+        for (dst, src) in [
+            (&mut self.qpos, d.qpos()),
+            (&mut self.qvel, d.qvel()),
+            (&mut self.act, d.act()),
+            (&mut self.qacc_warmstart, d.qacc_warmstart()),
+        ] {
+            dst.clear();
+            dst.extend_from_slice(src);
+        }
+        self.time = d.time();
+    }
 }
 
 fn load_error(source_name: &str, e: impl std::fmt::Display) -> EnvError {
@@ -150,7 +189,7 @@ impl Physics {
         let model = Arc::new(model);
         let data = MjData::try_new(model).map_err(|e| load_error("mjData", e))?;
         install_log_handler();
-        Ok(Self { data, warning_counts: [0; 8], fatal: None })
+        Ok(Self { data, warning_counts: [0; 8], fatal: None, last_substep: None, spare: SubstepStart::default() })
     }
 
     /// The compiled model.
@@ -225,12 +264,51 @@ impl Physics {
         // SAFETY: valid model and data pointers of this physics (see `guarded`).
         self.guarded(|m, d| unsafe { unwinding::mj_resetData(m, d) });
         self.warning_counts = [0; 8];
+        self.forget_substep();
     }
 
     /// `mj_forward`.
     pub fn forward(&mut self) {
         // SAFETY: valid model and data pointers of this physics (see `guarded`).
         self.guarded(|m, d| unsafe { unwinding::mj_forward(m, d) });
+        self.forget_substep();
+    }
+
+    fn forget_substep(&mut self) {
+        if let Some(s) = self.last_substep.take() {
+            self.spare = s;
+        }
+    }
+
+    /// The state at the start of the last substep when the derived quantities (body and site
+    /// poses, velocities) describe that substep rather than the current qpos: after a step and
+    /// before any `mj_forward` or reset. An env that reads poses after a step (the OGBench
+    /// effector, Ant's torso) reads them one substep stale, so an exact mid-episode snapshot
+    /// holds this too.
+    pub fn last_substep(&self) -> Option<&SubstepStart> {
+        self.last_substep.as_ref()
+    }
+
+    /// Restores the state a step left, derived quantities included: from `start` one `mj_step`
+    /// with the current ctrl (the caller sets ctrl and mocap first), then `qpos` and `qvel` as
+    /// given (a task may have moved them after the step, as the teleport does). Lengths are the
+    /// caller's to check.
+    pub fn set_stepped_state(&mut self, qpos: &[f64], qvel: &[f64], start: &SubstepStart) {
+        {
+            let d = &mut self.data;
+            d.qpos_mut().copy_from_slice(&start.qpos);
+            d.qvel_mut().copy_from_slice(&start.qvel);
+            d.act_mut().copy_from_slice(&start.act);
+            d.qacc_warmstart_mut().copy_from_slice(&start.qacc_warmstart);
+            d.set_time(start.time);
+        }
+        // SAFETY: valid model and data pointers of this physics (see `guarded`).
+        self.guarded(|m, d| unsafe { unwinding::mj_step(m, d) });
+        // A warning of this replayed substep was reported when it first ran.
+        let _ = self.new_warnings();
+        self.data.qpos_mut().copy_from_slice(qpos);
+        self.data.qvel_mut().copy_from_slice(qvel);
+        self.last_substep = Some(start.clone());
     }
 
     /// Sets qpos and qvel (sizes checked), clears activations when the model has none, then runs
@@ -278,13 +356,28 @@ impl Physics {
         self.data.ctrl_mut().copy_from_slice(ctrl);
         // SAFETY: valid model and data pointers of this physics (see `guarded`).
         self.guarded(|m, d| unsafe {
-            for _ in 0..n_substeps {
+            for _ in 1..n_substeps {
+                unwinding::mj_step(m, d);
+            }
+        });
+        // The last substep's start, which the derived quantities will describe (a few copies
+        // of a few dozen numbers against `n_substeps` full steps).
+        let mut start = self.last_substep.take().unwrap_or_else(|| std::mem::take(&mut self.spare));
+        start.copy_from(&self.data);
+        // SAFETY: as above.
+        self.guarded(|m, d| unsafe {
+            if n_substeps > 0 {
                 unwinding::mj_step(m, d);
             }
             if rne_post_constraint {
                 unwinding::mj_rnePostConstraint(m, d);
             }
         });
+        if n_substeps > 0 {
+            self.last_substep = Some(start);
+        } else {
+            self.spare = start;
+        }
         self.new_warnings()
     }
 

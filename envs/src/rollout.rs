@@ -27,6 +27,9 @@ pub struct Trajectory {
     pub reset_info: Vec<(&'static str, f64)>,
     /// The full state after reset (or after the injection): `Env::full_state`.
     pub init: Vec<(String, Vec<f64>)>,
+    /// The full state after every step (empty unless asked for, [`run_episode_with`]), so a
+    /// reference can be re-synced to it before each step.
+    pub states: Vec<Vec<(String, Vec<f64>)>>,
 }
 
 /// A state to start from: qpos/qvel, or a full state.
@@ -56,6 +59,19 @@ pub fn run_episode(
     init: Option<&InitState>,
     actions: &[Vec<f64>],
 ) -> Result<Trajectory> {
+    run_episode_with(env, seed, options, init, actions, false)
+}
+
+/// As [`run_episode`], and with `full_states` also the full state after every step
+/// ([`Trajectory::states`]).
+pub fn run_episode_with(
+    env: &mut dyn Env,
+    seed: u64,
+    options: &ResetOptions,
+    init: Option<&InitState>,
+    actions: &[Vec<f64>],
+    full_states: bool,
+) -> Result<Trajectory> {
     let (mut obs0, mut reset_info) = env.reset(Some(seed), options)?;
     if let Some(state) = init {
         match state {
@@ -77,6 +93,7 @@ pub fn run_episode(
         info: vec![],
         reset_info: reset_info.iter().filter_map(|(k, v)| info_number(v).map(|x| (k, x))).collect(),
         init: env.full_state(),
+        states: vec![],
     };
     for (i, action) in actions.iter().enumerate() {
         let step = env.step(action).map_err(|e| EnvError::AtStep { step: i, source: Box::new(e) })?;
@@ -95,6 +112,9 @@ pub fn run_episode(
         t.truncated.push(step.truncated);
         t.qpos.push(s.qpos);
         t.qvel.push(s.qvel);
+        if full_states {
+            t.states.push(env.full_state());
+        }
         if step.terminated || step.truncated {
             break;
         }

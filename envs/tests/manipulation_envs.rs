@@ -87,6 +87,47 @@ fn a_button_pressed_through_minus_two_cm_toggles_itself_and_its_neighbours() {
 }
 
 #[test]
+fn a_full_state_taken_mid_episode_replays_the_same_steps() {
+    // After a step MuJoCo's derived poses are the last substep's, which the next step reads (the
+    // OGBench effector): the state carries that substep's qpos/qvel.
+    for id in ["cube-triple-v0", "puzzle-4x5-v0", "cube-single-singletask-v0", "Hopper-v5", "Ant-v5"] {
+        let mut a = make(id, &json!(null)).expect("make");
+        let mut b = make(id, &json!(null)).expect("make");
+        a.reset(Some(3), &ResetOptions::default()).expect("reset");
+        b.reset(Some(99), &ResetOptions::default()).expect("reset");
+        let mut rng = nspg_envs::Rng::seed_from_u64(4);
+        for _ in 0..15 {
+            let act = a.action_space().sample(&mut rng);
+            a.step(&act).expect("a");
+        }
+        let state = a.full_state();
+        let get = |k: &str| state.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone()).expect(k);
+        // The puzzles run mj_forward after each step (ogbench's `_apply_button_states`): fresh poses.
+        assert_eq!(get("substep_qpos") == get("qpos"), id.starts_with("puzzle"), "{id}: where the substep state stands apart");
+        b.set_full_state(&state).expect("inject");
+        assert_eq!(b.full_state(), state, "{id}: the state reads back as it was written");
+        assert_eq!(a.observation(), b.observation(), "{id}");
+        for t in 0..20 {
+            let act = a.action_space().sample(&mut rng);
+            let (sa, sb) = (a.step(&act).expect("a"), b.step(&act).expect("b"));
+            if sa.obs != sb.obs || sa.reward != sb.reward {
+                let (oa, ob) = (sa.obs.to_f64(), sb.obs.to_f64());
+                let d: Vec<(usize, f64)> =
+                    oa.iter().zip(&ob).enumerate().filter(|(_, (x, y))| x != y).map(|(i, (x, y))| (i, x - y)).collect();
+                panic!("{id}: step {t} after the injection: rewards {} vs {}, obs differ at {d:?}", sa.reward, sb.reward);
+            }
+        }
+    }
+    let mut e = make("cube-single-v0", &json!(null)).expect("make");
+    e.reset(Some(0), &ResetOptions::default()).expect("reset");
+    let before = e.full_state();
+    let half: Vec<(String, Vec<f64>)> = before.iter().filter(|(k, _)| k != "substep_qvel").cloned().collect();
+    let msg = e.set_full_state(&half).expect_err("half a substep").to_string();
+    assert!(msg.contains("go together") && msg.contains("substep_qvel"), "{msg}");
+    assert_eq!(e.full_state(), before, "a refused state moves nothing");
+}
+
+#[test]
 fn the_full_state_round_trips_and_replays_the_same_steps() {
     for id in ["cube-double-v0", "puzzle-4x4-v0"] {
         let mut a = make(id, &json!(null)).expect("make");

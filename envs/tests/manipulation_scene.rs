@@ -14,6 +14,13 @@ fn scenes_have_the_reference_sizes_and_gains() {
         (Objects::Cubes(2), 28, 16, 28, 26, 7, 66, 28, 2, 3, 1),
         (Objects::Buttons(3, 3), 42, 23, 23, 23, 7, 170, 33, 0, 3, 1),
         (Objects::Buttons(4, 4), 56, 30, 30, 30, 7, 254, 33, 0, 3, 1),
+        // Each cube adds its body and target (a mocap), a free joint and two geoms; each button
+        // two bodies, a slide joint and twelve geoms.
+        (Objects::Cubes(3), 30, 17, 35, 32, 7, 68, 28, 3, 3, 1),
+        (Objects::Cubes(4), 32, 18, 42, 38, 7, 70, 28, 4, 3, 1),
+        (Objects::Cubes(8), 40, 22, 70, 62, 7, 78, 28, 8, 3, 1),
+        (Objects::Buttons(4, 5), 64, 34, 34, 34, 7, 302, 33, 0, 3, 1),
+        (Objects::Buttons(4, 6), 72, 38, 38, 38, 7, 350, 33, 0, 3, 1),
     ];
     for (objects, nbody, njnt, nq, nv, nu, ngeom, nmesh, nmocap, neq, ntendon) in table {
         let m = compile(objects, SceneOptions::for_obs(false)).unwrap_or_else(|e| panic!("{objects:?}: {e}"));
@@ -37,7 +44,10 @@ fn scenes_have_the_reference_sizes_and_gains() {
     let id = |s: &str| Objects::from_env_id(s);
     assert_eq!(id("visual-puzzle-4x4-singletask-task1-v0"), Some(Objects::Buttons(4, 4)));
     assert_eq!(id("cube-double-play-v0"), Some(Objects::Cubes(2)));
-    assert_eq!(id("cube-triple-v0"), None);
+    assert_eq!(id("cube-triple-singletask-task5-v0"), Some(Objects::Cubes(3)));
+    assert_eq!(id("visual-puzzle-4x6-v0"), Some(Objects::Buttons(4, 6)));
+    assert_eq!(id("cube-quintuple-v0"), None);
+    assert_eq!(id("puzzle-5x5-v0"), None);
 }
 
 #[test]

@@ -15,7 +15,21 @@ import ogbench  # noqa: F401  (registers the ids)
 import pytest
 
 NSPG = os.environ.get("NSPG_BIN", "target/release/nspg")
-IDS = ["cube-single-v0", "cube-double-v0", "puzzle-3x3-v0", "puzzle-4x4-v0", "visual-cube-single-v0", "visual-puzzle-3x3-v0"]
+IDS = [
+    "cube-single-v0",
+    "cube-double-v0",
+    "cube-triple-v0",
+    "cube-quadruple-v0",
+    "cube-octuple-v0",
+    "puzzle-3x3-v0",
+    "puzzle-4x4-v0",
+    "puzzle-4x5-v0",
+    "puzzle-4x6-v0",
+    "visual-cube-single-v0",
+    "visual-cube-quadruple-v0",
+    "visual-puzzle-3x3-v0",
+    "visual-puzzle-4x6-v0",
+]
 PATHS = {"paths", "mesh_pathadr", "tex_pathadr", "hfield_pathadr", "skin_pathadr", "plugin_pathadr", "npaths", "nbuffer", "signature"}
 
 

@@ -8,8 +8,8 @@ use nspg_envs::manipulation::scene;
 /// Arguments of `nspg model`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ModelArgs {
-    /// The OGBench env id whose scene to compile (cube-single-v0, cube-double-v0, puzzle-3x3-v0,
-    /// puzzle-4x4-v0, their visual- ids; {antmaze,pointmaze}-{medium,large,giant,teleport}-v0,
+    /// The OGBench env id whose scene to compile (cube-{single,double,triple,quadruple,octuple}-v0,
+    /// puzzle-{3x3,4x4,4x5,4x6}-v0, their visual- ids; {antmaze,pointmaze}-{medium,large,giant,teleport}-v0,
     /// visual-antmaze-...).
     #[arg(long)]
     pub env: String,
@@ -30,10 +30,13 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
             let model = nspg_envs::maze::ogbench::OgMazeConfig::new_visual(loco, m, None, visual).model()?;
             (model, format!("{}{}-{}", if visual { "visual-" } else { "" }, loco.prefix(), m.name()))
         }
-        (None, None) => anyhow::bail!(
-            "'{env}' is not an OGBench manipulation or maze id (cube-single-v0, cube-double-v0, puzzle-3x3-v0, puzzle-4x4-v0, \
-             visual-..., {{antmaze,pointmaze}}-{{medium,large,giant,teleport}}-v0)"
-        ),
+        (None, None) => {
+            let families: Vec<String> = scene::FAMILIES.iter().map(|f| format!("{}-v0", f.name)).collect();
+            anyhow::bail!(
+                "'{env}' is not an OGBench manipulation or maze id ({}, visual-..., {{antmaze,pointmaze}}-{{medium,large,giant,teleport}}-v0)",
+                families.join(", ")
+            )
+        }
     };
     anyhow::ensure!(
         !args.out.is_dir(),

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use ndarray::{Array1, ArrayD, IxDyn};
 use nspg_datasets::{Array, read_npy_f64, read_npz, write_npz};
-use nspg_envs::{InitState, ResetOptions, State, Trajectory, make, run_episode};
+use nspg_envs::{InitState, ResetOptions, State, Trajectory, make, run_episode_with};
 use serde_json::Value;
 
 /// What to replay (the arguments of `nspg rollout`).
@@ -34,6 +34,10 @@ pub struct RolloutArgs {
     /// Where to write the trajectory `.npz` (keys obs, reward, terminated, truncated, qpos, qvel, info/*).
     #[arg(long)]
     pub out: PathBuf,
+    /// Also write the full state after every step (`state/<key>`, the keys of `init/` with a
+    /// leading steps axis), so that a reference can be re-synced to it before each step.
+    #[arg(long)]
+    pub full_state: bool,
 }
 
 /// Observations as one array: float64 `(steps + 1, obs_dim)`, or uint8 `(steps + 1, H, W, 3)` frames.
@@ -77,24 +81,42 @@ pub fn write_trajectory(path: &Path, t: &Trajectory) -> anyhow::Result<()> {
         arrays.push((format!("reset_info/{k}"), Array::F64(Array1::from(vec![*x]).into_dyn())));
     }
     for (k, v) in &t.init {
-        let a = match k.as_str() {
-            "task_id" | "elapsed_steps" | "target_block" | "target_button" | "teleport_key" | "teleports" => {
-                Array::I64(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] as i64])?)
-            }
-            "success" => Array::Bool(ArrayD::from_shape_vec(IxDyn(&[]), vec![v[0] != 0.0])?),
-            "button_states" | "target_button_states" => {
-                Array::I64(Array1::from(v.iter().map(|&x| x as i64).collect::<Vec<_>>()).into_dyn())
-            }
-            "mocap_pos" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 3, 3]), v.clone())?),
-            "mocap_quat" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 4, 4]), v.clone())?),
-            "cfrc_ext" => Array::F64(ArrayD::from_shape_vec(IxDyn(&[v.len() / 6, 6]), v.clone())?),
-            _ => Array::F64(Array1::from(v.clone()).into_dyn()),
-        };
-        arrays.push((format!("init/{k}"), a));
+        arrays.push((format!("init/{k}"), state_array(k, &[v.as_slice()], false)?));
+    }
+    if let Some(first) = t.states.first() {
+        for (i, (k, _)) in first.iter().enumerate() {
+            let rows: Vec<&[f64]> = t.states.iter().map(|s| s.get(i).map_or(&[][..], |(_, v)| v.as_slice())).collect();
+            arrays.push((format!("state/{k}"), state_array(k, &rows, true)?));
+        }
     }
     let named: Vec<(&str, Array)> = arrays.iter().map(|(k, a)| (k.as_str(), a.clone())).collect();
     write_npz(path, &named, false)?;
     Ok(())
+}
+
+/// One full-state entry as an array: the integer, boolean and (n, 3) / (n, 4) / (n, 6) shapes
+/// of the references' own arrays; `stacked` puts the rows on a leading steps axis (`state/`),
+/// else the one row has the entry's own shape (`init/`).
+fn state_array(key: &str, rows: &[&[f64]], stacked: bool) -> anyhow::Result<Array> {
+    let lead: Vec<usize> = if stacked { vec![rows.len()] } else { vec![] };
+    let flat: Vec<f64> = rows.iter().flat_map(|r| r.iter().copied()).collect();
+    let per_row = rows.first().map_or(0, |r| r.len());
+    anyhow::ensure!(rows.iter().all(|r| r.len() == per_row), "the full state's '{key}' changed length during the episode");
+    let shape = |inner: &[usize]| IxDyn(&[lead.as_slice(), inner].concat());
+    Ok(match key {
+        "task_id" | "elapsed_steps" | "target_block" | "target_button" | "teleport_key" | "teleports" => {
+            Array::I64(ArrayD::from_shape_vec(shape(&[]), flat.iter().map(|&x| x as i64).collect())?)
+        }
+        "success" => Array::Bool(ArrayD::from_shape_vec(shape(&[]), flat.iter().map(|&x| x != 0.0).collect())?),
+        "substep_time" => Array::F64(ArrayD::from_shape_vec(shape(&[]), flat)?),
+        "button_states" | "target_button_states" => {
+            Array::I64(ArrayD::from_shape_vec(shape(&[per_row]), flat.iter().map(|&x| x as i64).collect())?)
+        }
+        "mocap_pos" => Array::F64(ArrayD::from_shape_vec(shape(&[per_row / 3, 3]), flat)?),
+        "mocap_quat" => Array::F64(ArrayD::from_shape_vec(shape(&[per_row / 4, 4]), flat)?),
+        "cfrc_ext" => Array::F64(ArrayD::from_shape_vec(shape(&[per_row / 6, 6]), flat)?),
+        _ => Array::F64(ArrayD::from_shape_vec(shape(&[per_row]), flat)?),
+    })
 }
 
 /// Reads a start state from an `.npz`: the full state when it has `init/qpos` (a trajectory of
@@ -180,7 +202,7 @@ pub fn rollout(args: &RolloutArgs) -> anyhow::Result<Trajectory> {
     }
     let init = args.init_state.as_deref().map(read_init_state).transpose()?;
     let rows: Vec<Vec<f64>> = actions.rows().into_iter().map(|r| r.to_vec()).collect();
-    let t = run_episode(env.as_mut(), args.seed, &args.reset_options, init.as_ref(), &rows)?;
+    let t = run_episode_with(env.as_mut(), args.seed, &args.reset_options, init.as_ref(), &rows, args.full_state)?;
     write_trajectory(&args.out, &t)?;
     Ok(t)
 }

@@ -1,4 +1,4 @@
-//! OGBench's cube envs (`cube-single`, `cube-double`; ogbench 1.2.2 `CubeEnv`), state
+//! OGBench's cube envs (`cube-single`, `-double`, `-triple`, `-quadruple`, `-octuple`; ogbench 1.2.2 `CubeEnv`), state
 //! observations, task and data-collection modes, goal-conditioned and singletask ids.
 //!
 //! Per step (20 Hz, see [`arm`]): the 5-D action (relative pinch position ±5 cm, yaw ±0.3 rad, gripper
@@ -57,7 +57,8 @@ pub struct CubeTaskInfo {
     pub goal: Vec<[f64; 3]>,
 }
 
-/// The 5 evaluation tasks of `n` cubes (envs.md §5.6).
+/// The 5 evaluation tasks of `n` cubes (envs.md §5.6; ogbench 1.2.2's `CubeEnv.set_tasks` for 3, 4
+/// and 8 cubes); none for a count ogbench does not define.
 pub fn tasks(n: usize) -> Vec<CubeTaskInfo> {
     let t = |name, init: &[[f64; 3]], goal: &[[f64; 3]]| CubeTaskInfo { name, init: init.to_vec(), goal: goal.to_vec() };
     match n {
@@ -68,20 +69,192 @@ pub fn tasks(n: usize) -> Vec<CubeTaskInfo> {
             t("task4_diagonal1", &[[0.35, -0.2, 0.02]], &[[0.50, 0.2, 0.02]]),
             t("task5_diagonal2", &[[0.35, 0.2, 0.02]], &[[0.50, -0.2, 0.02]]),
         ],
-        _ => vec![
+        2 => vec![
             t("task1_single_pnp", &[[0.425, 0.0, 0.02], [0.425, -0.1, 0.02]], &[[0.425, 0.0, 0.02], [0.425, 0.1, 0.02]]),
             t("task2_double_pnp1", &[[0.35, -0.1, 0.02], [0.50, -0.1, 0.02]], &[[0.35, 0.1, 0.02], [0.50, 0.1, 0.02]]),
             t("task3_double_pnp2", &[[0.35, 0.0, 0.02], [0.50, 0.0, 0.02]], &[[0.425, -0.2, 0.02], [0.425, 0.2, 0.02]]),
             t("task4_swap", &[[0.425, -0.1, 0.02], [0.425, 0.1, 0.02]], &[[0.425, 0.1, 0.02], [0.425, -0.1, 0.02]]),
             t("task5_stack", &[[0.425, -0.2, 0.02], [0.425, 0.2, 0.02]], &[[0.425, 0.0, 0.02], [0.425, 0.0, 0.06]]),
         ],
+        3 => vec![
+            t(
+                "task1_single_pnp",
+                &[[0.35, -0.1, 0.02], [0.35, 0.1, 0.02], [0.50, -0.1, 0.02]],
+                &[[0.35, -0.1, 0.02], [0.35, 0.1, 0.02], [0.50, 0.1, 0.02]],
+            ),
+            t(
+                "task2_triple_pnp",
+                &[[0.35, -0.2, 0.02], [0.35, 0.0, 0.02], [0.35, 0.2, 0.02]],
+                &[[0.50, 0.0, 0.02], [0.50, 0.2, 0.02], [0.50, -0.2, 0.02]],
+            ),
+            t(
+                "task3_pnp_from_stack",
+                &[[0.425, 0.2, 0.02], [0.425, 0.2, 0.06], [0.425, 0.2, 0.10]],
+                &[[0.35, -0.1, 0.02], [0.50, -0.2, 0.02], [0.50, 0.0, 0.02]],
+            ),
+            t(
+                "task4_cycle",
+                &[[0.35, 0.0, 0.02], [0.50, -0.1, 0.02], [0.50, 0.1, 0.02]],
+                &[[0.50, -0.1, 0.02], [0.50, 0.1, 0.02], [0.35, 0.0, 0.02]],
+            ),
+            t(
+                "task5_stack",
+                &[[0.35, -0.1, 0.02], [0.50, -0.2, 0.02], [0.50, 0.0, 0.02]],
+                &[[0.425, 0.2, 0.02], [0.425, 0.2, 0.06], [0.425, 0.2, 0.10]],
+            ),
+        ],
+        4 => vec![
+            t(
+                "task1_double_pnp",
+                &[[0.35, -0.1, 0.02], [0.35, 0.1, 0.02], [0.50, -0.1, 0.02], [0.50, 0.1, 0.02]],
+                &[[0.35, -0.25, 0.02], [0.35, 0.1, 0.02], [0.50, -0.1, 0.02], [0.50, 0.25, 0.02]],
+            ),
+            t(
+                "task2_quadruple_pnp",
+                &[[0.325, -0.2, 0.02], [0.325, 0.2, 0.02], [0.525, -0.2, 0.02], [0.525, 0.2, 0.02]],
+                &[[0.375, 0.1, 0.02], [0.475, 0.1, 0.02], [0.375, -0.1, 0.02], [0.475, -0.1, 0.02]],
+            ),
+            t(
+                "task3_pnp_from_square",
+                &[[0.425, -0.02, 0.02], [0.425, 0.02, 0.02], [0.425, -0.02, 0.06], [0.425, 0.02, 0.06]],
+                &[[0.525, -0.2, 0.02], [0.325, 0.2, 0.02], [0.325, -0.2, 0.02], [0.525, 0.2, 0.02]],
+            ),
+            t(
+                "task4_cycle",
+                &[[0.525, -0.1, 0.02], [0.525, 0.1, 0.02], [0.325, 0.1, 0.02], [0.325, -0.1, 0.02]],
+                &[[0.525, 0.1, 0.02], [0.325, 0.1, 0.02], [0.325, -0.1, 0.02], [0.525, -0.1, 0.02]],
+            ),
+            t(
+                "task5_stack",
+                &[[0.50, -0.05, 0.02], [0.50, -0.2, 0.02], [0.35, -0.2, 0.02], [0.35, -0.05, 0.02]],
+                &[[0.425, 0.2, 0.02], [0.425, 0.2, 0.06], [0.425, 0.2, 0.10], [0.425, 0.2, 0.14]],
+            ),
+        ],
+        8 => vec![
+            t(
+                "task1_quadruple_pnp",
+                &[
+                    [0.325, -0.15, 0.02],
+                    [0.425, -0.15, 0.02],
+                    [0.425, -0.05, 0.02],
+                    [0.525, -0.05, 0.02],
+                    [0.325, 0.05, 0.02],
+                    [0.425, 0.05, 0.02],
+                    [0.425, 0.15, 0.02],
+                    [0.525, 0.15, 0.02],
+                ],
+                &[
+                    [0.525, 0.05, 0.02],
+                    [0.425, -0.15, 0.02],
+                    [0.425, -0.05, 0.02],
+                    [0.325, 0.15, 0.02],
+                    [0.525, -0.15, 0.02],
+                    [0.425, 0.05, 0.02],
+                    [0.425, 0.15, 0.02],
+                    [0.325, -0.05, 0.02],
+                ],
+            ),
+            t(
+                "task2_octuple_pnp1",
+                &[
+                    [0.40, -0.15, 0.02],
+                    [0.40, -0.05, 0.02],
+                    [0.40, 0.05, 0.02],
+                    [0.40, 0.15, 0.02],
+                    [0.45, -0.15, 0.02],
+                    [0.45, -0.05, 0.02],
+                    [0.45, 0.05, 0.02],
+                    [0.45, 0.15, 0.02],
+                ],
+                &[
+                    [0.525, 0.2, 0.02],
+                    [0.525, 0.0, 0.02],
+                    [0.525, -0.2, 0.02],
+                    [0.425, -0.2, 0.02],
+                    [0.325, -0.2, 0.02],
+                    [0.325, 0.0, 0.02],
+                    [0.325, 0.2, 0.02],
+                    [0.425, 0.2, 0.02],
+                ],
+            ),
+            t(
+                "task3_octuple_pnp2",
+                &[
+                    [0.32, -0.15, 0.02],
+                    [0.32, 0.05, 0.02],
+                    [0.39, -0.05, 0.02],
+                    [0.39, 0.15, 0.02],
+                    [0.46, -0.15, 0.02],
+                    [0.46, 0.05, 0.02],
+                    [0.53, -0.05, 0.02],
+                    [0.53, 0.15, 0.02],
+                ],
+                &[
+                    [0.32, 0.15, 0.02],
+                    [0.46, 0.15, 0.02],
+                    [0.39, 0.05, 0.02],
+                    [0.53, 0.05, 0.02],
+                    [0.32, -0.05, 0.02],
+                    [0.46, -0.05, 0.02],
+                    [0.39, -0.15, 0.02],
+                    [0.53, -0.15, 0.02],
+                ],
+            ),
+            t(
+                "task4_stack1",
+                &[
+                    [0.40, -0.025, 0.02],
+                    [0.40, -0.025, 0.06],
+                    [0.40, 0.025, 0.02],
+                    [0.40, 0.025, 0.06],
+                    [0.45, -0.025, 0.02],
+                    [0.45, -0.025, 0.06],
+                    [0.45, 0.025, 0.02],
+                    [0.45, 0.025, 0.06],
+                ],
+                &[
+                    [0.525, 0.05, 0.02],
+                    [0.525, -0.05, 0.02],
+                    [0.425, -0.15, 0.06],
+                    [0.425, -0.15, 0.02],
+                    [0.425, 0.15, 0.06],
+                    [0.425, 0.15, 0.02],
+                    [0.325, -0.05, 0.02],
+                    [0.325, 0.05, 0.02],
+                ],
+            ),
+            t(
+                "task5_stack2",
+                &[
+                    [0.50, 0.2, 0.06],
+                    [0.50, 0.2, 0.02],
+                    [0.50, -0.2, 0.06],
+                    [0.50, -0.2, 0.02],
+                    [0.35, -0.2, 0.06],
+                    [0.35, -0.2, 0.02],
+                    [0.35, 0.2, 0.06],
+                    [0.35, 0.2, 0.02],
+                ],
+                &[
+                    [0.325, 0.0, 0.02],
+                    [0.325, 0.0, 0.06],
+                    [0.425, 0.2, 0.02],
+                    [0.425, 0.2, 0.06],
+                    [0.525, 0.0, 0.02],
+                    [0.525, 0.0, 0.06],
+                    [0.425, -0.2, 0.02],
+                    [0.425, -0.2, 0.06],
+                ],
+            ),
+        ],
+        _ => Vec::new(),
     }
 }
 
 /// The cube envs' keyword arguments, with ogbench's names and defaults.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct CubeConfig {
-    /// Number of cubes (`env_type` single = 1, double = 2).
+    /// Number of cubes (`env_type` single = 1, double = 2, triple = 3, quadruple = 4, octuple = 8).
     pub num_cubes: usize,
     /// `terminate_at_goal`.
     pub terminate_at_goal: bool,
@@ -187,7 +360,8 @@ pub fn check_task_option(options: &ResetOptions, mode: Mode, num_tasks: usize) -
 impl CubeConfig {
     /// Reads the keyword arguments over the defaults of a registered id.
     pub fn from_kwargs(kw: &mut Kwargs, num_cubes: usize, singletask: Option<usize>, visual: bool) -> Result<(Self, CommonKwargs)> {
-        let c = CommonKwargs::read(kw, &crate::manipulation::scene::Objects::Cubes(num_cubes).family(), singletask, 2, visual)?;
+        let objects = crate::manipulation::scene::Objects::Cubes(num_cubes);
+        let c = CommonKwargs::read(kw, &objects.family(), singletask, objects.default_task(), visual)?;
         Ok((
             Self {
                 num_cubes,
@@ -206,9 +380,9 @@ impl CubeConfig {
 }
 
 /// Info keys per cube (static names for the info dict).
-const BLOCK_POS: [&str; 2] = ["privileged/block_0_pos", "privileged/block_1_pos"];
-const BLOCK_QUAT: [&str; 2] = ["privileged/block_0_quat", "privileged/block_1_quat"];
-const BLOCK_YAW: [&str; 2] = ["privileged/block_0_yaw", "privileged/block_1_yaw"];
+const BLOCK_POS: [&str; 24] = indexed_keys!("privileged/block_", "_pos");
+const BLOCK_QUAT: [&str; 24] = indexed_keys!("privileged/block_", "_quat");
+const BLOCK_YAW: [&str; 24] = indexed_keys!("privileged/block_", "_yaw");
 
 /// The cube task over the composed scene.
 #[derive(Debug)]
@@ -230,6 +404,13 @@ pub struct CubeTask {
 impl CubeTask {
     /// The task for the compiled scene in `physics` (at qpos0, after `mj_resetData` + `mj_forward`).
     pub fn new(cfg: CubeConfig, physics: &mut Physics, ik: DiffIk) -> Result<Self> {
+        if tasks(cfg.num_cubes).is_empty() {
+            return Err(EnvError::BadKwarg {
+                env: format!("cube-{}", cfg.num_cubes),
+                key: "env_type".into(),
+                reason: "ogbench defines cube envs of 1, 2, 3, 4 or 8 cubes".into(),
+            });
+        }
         physics.reset();
         physics.forward();
         let arm = Arm::new(physics, ik, [[0.25, -0.35, 0.20], [0.6, 0.35, 0.35]])?;
@@ -430,7 +611,7 @@ impl CubeTask {
         let mut info = Info::with_capacity(24);
         let v = InfoValue::Vector;
         self.arm.info(p, &mut info);
-        for i in 0..self.cfg.num_cubes.min(2) {
+        for i in 0..self.cfg.num_cubes {
             let q = self.cube_quat(p, i);
             info.insert(BLOCK_POS[i], v(self.cube_pos(p, i).to_vec()));
             info.insert(BLOCK_QUAT[i], v(q.to_vec()));

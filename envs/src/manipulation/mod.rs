@@ -3,6 +3,39 @@
 //! ([`cube`]) and Lights-Out puzzles ([`puzzle`]), with state or 64×64 pixel observations. The
 //! family's ids are [`registrations`].
 
+/// `[concat!(pre, 0, post), concat!(pre, 1, post), ...]`: the info keys of numbered objects
+/// (`privileged/block_3_pos`), as the `&'static str` an [`crate::env::Info`] holds.
+macro_rules! indexed_keys {
+    ($pre:literal, $post:literal) => {
+        [
+            concat!($pre, 0, $post),
+            concat!($pre, 1, $post),
+            concat!($pre, 2, $post),
+            concat!($pre, 3, $post),
+            concat!($pre, 4, $post),
+            concat!($pre, 5, $post),
+            concat!($pre, 6, $post),
+            concat!($pre, 7, $post),
+            concat!($pre, 8, $post),
+            concat!($pre, 9, $post),
+            concat!($pre, 10, $post),
+            concat!($pre, 11, $post),
+            concat!($pre, 12, $post),
+            concat!($pre, 13, $post),
+            concat!($pre, 14, $post),
+            concat!($pre, 15, $post),
+            concat!($pre, 16, $post),
+            concat!($pre, 17, $post),
+            concat!($pre, 18, $post),
+            concat!($pre, 19, $post),
+            concat!($pre, 20, $post),
+            concat!($pre, 21, $post),
+            concat!($pre, 22, $post),
+            concat!($pre, 23, $post),
+        ]
+    };
+}
+
 pub mod arm;
 pub mod cube;
 pub mod episode;
@@ -37,7 +70,8 @@ fn scene_parts(
     let opts = scene::SceneOptions { size: (render.width, render.height), pixels: common.pixels, transparent_arm: common.transparent_arm };
     let physics = Physics::new(scene::compile(objects, opts)?)?;
     let assets = scene::assets_dir()?;
-    let ik_model = Physics::from_xml_path(&assets.join("universal_robots_ur5e/ur5e.xml"))?;
+    let ik_path = assets.join("universal_robots_ur5e/ur5e.xml");
+    let ik_model = scene::cached_model(ik_path.display().to_string(), || Physics::from_xml_path(&ik_path))?;
     Ok((render, physics, ik::DiffIk::new(ik_model, "attachment_site")?))
 }
 
@@ -110,7 +144,7 @@ impl ManipId {
         let objects = scene::Objects::from_env_id(id).ok_or_else(unknown)?;
         let visual = id.starts_with("visual-");
         let rest = id.strip_prefix("visual-").unwrap_or(id).strip_prefix(&objects.family()).ok_or_else(unknown)?;
-        let default_task = if matches!(objects, scene::Objects::Cubes(_)) { 2 } else { 4 };
+        let default_task = objects.default_task();
         let singletask = match rest {
             "-v0" => None,
             "-singletask-v0" => Some(default_task),
@@ -188,58 +222,36 @@ pub fn singletask_goal(id: &str) -> Result<nspg_datasets::ogbench::TaskGoal> {
     })
 }
 
-/// The cube and puzzle ids: goal-conditioned `cube-{single,double}-v0`, singletask `-singletask-v0` (the
-/// default task 2) and `-singletask-task{1..5}-v0`.
+/// The cube and puzzle ids of every family in [`scene::FAMILIES`]: goal-conditioned
+/// `{family}-v0`, singletask `-singletask-v0` (the family's default task) and
+/// `-singletask-task{1..5}-v0`, and their `visual-` ids (64×64 pixels) where ogbench has them.
 pub fn registrations() -> Vec<Registration> {
     let mut out = Vec::new();
     for visual in [false, true] {
         let (pre, what) = if visual { ("visual-", ", 64×64 pixels") } else { ("", "") };
-        for (name, n, steps) in [("single", 1usize, 200usize), ("double", 2, 500)] {
+        for fam in scene::FAMILIES.into_iter().filter(|f| f.visual || !visual) {
+            let (name, objects, default) = (fam.name, fam.objects, fam.default_task);
             let reg = |id: String, description: String, singletask: Option<usize>| Registration {
                 id,
-                max_episode_steps: steps,
+                max_episode_steps: fam.max_episode_steps,
                 reward_threshold: None,
                 ref_scores: None,
                 description,
-                build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| build_cube(kw, spec, n, singletask, visual)),
+                build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| match objects {
+                    scene::Objects::Cubes(n) => build_cube(kw, spec, n, singletask, visual),
+                    scene::Objects::Buttons(r, c) => build_puzzle(kw, spec, r, c, singletask, visual),
+                }),
             };
-            out.push(reg(
-                format!("{pre}cube-{name}-v0"),
-                format!("OGBench cube-{name} (goal-conditioned, 5 evaluation tasks{what})"),
-                None,
-            ));
-            out.push(reg(
-                format!("{pre}cube-{name}-singletask-v0"),
-                format!("OGBench cube-{name}, singletask (default task 2{what})"),
-                Some(2),
-            ));
-            for t in 1..=5 {
-                out.push(reg(
-                    format!("{pre}cube-{name}-singletask-task{t}-v0"),
-                    format!("OGBench cube-{name}, singletask task {t}{what}"),
-                    Some(t),
-                ));
-            }
-        }
-    }
-    for visual in [false, true] {
-        let (pre, what) = if visual { ("visual-", ", 64×64 pixels") } else { ("", "") };
-        for (rows, cols) in [(3usize, 3usize), (4, 4)] {
-            let name = format!("puzzle-{rows}x{cols}");
-            let reg = |id: String, description: String, singletask: Option<usize>| Registration {
-                id,
-                max_episode_steps: 500,
-                reward_threshold: None,
-                ref_scores: None,
-                description,
-                build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| build_puzzle(kw, spec, rows, cols, singletask, visual)),
+            let kind = match objects {
+                scene::Objects::Cubes(_) => "",
+                scene::Objects::Buttons(..) => "Lights-Out, ",
             };
+            out.push(reg(format!("{pre}{name}-v0"), format!("OGBench {name} ({kind}goal-conditioned, 5 evaluation tasks{what})"), None));
             out.push(reg(
-                format!("{pre}{name}-v0"),
-                format!("OGBench {name} (Lights-Out, goal-conditioned, 5 evaluation tasks{what})"),
-                None,
+                format!("{pre}{name}-singletask-v0"),
+                format!("OGBench {name}, singletask (default task {default}{what})"),
+                Some(default),
             ));
-            out.push(reg(format!("{pre}{name}-singletask-v0"), format!("OGBench {name}, singletask (default task 4{what})"), Some(4)));
             for t in 1..=5 {
                 out.push(reg(format!("{pre}{name}-singletask-task{t}-v0"), format!("OGBench {name}, singletask task {t}{what}"), Some(t)));
             }

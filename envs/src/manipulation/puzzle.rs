@@ -1,4 +1,4 @@
-//! OGBench's Lights-Out puzzles (`puzzle-3x3`, `puzzle-4x4`; ogbench 1.2.2 `PuzzleEnv`), state
+//! OGBench's Lights-Out puzzles (`puzzle-3x3`, `-4x4`, `-4x5`, `-4x6`; ogbench 1.2.2 `PuzzleEnv`), state
 //! observations, task and data-collection modes, goal-conditioned and singletask ids.
 //!
 //! A button toggles when its joint crosses −0.02 downward within one control step (from the
@@ -25,81 +25,45 @@ use mujoco_rs::prelude::*;
 pub const PRESS: f64 = -0.02;
 /// The button joint's scale in the observation.
 const BUTTON_SCALER: f64 = 120.0;
-const STATE_KEYS: [&str; 16] = [
-    "privileged/button_0_state",
-    "privileged/button_1_state",
-    "privileged/button_2_state",
-    "privileged/button_3_state",
-    "privileged/button_4_state",
-    "privileged/button_5_state",
-    "privileged/button_6_state",
-    "privileged/button_7_state",
-    "privileged/button_8_state",
-    "privileged/button_9_state",
-    "privileged/button_10_state",
-    "privileged/button_11_state",
-    "privileged/button_12_state",
-    "privileged/button_13_state",
-    "privileged/button_14_state",
-    "privileged/button_15_state",
-];
-const POS_KEYS: [&str; 16] = [
-    "privileged/button_0_pos",
-    "privileged/button_1_pos",
-    "privileged/button_2_pos",
-    "privileged/button_3_pos",
-    "privileged/button_4_pos",
-    "privileged/button_5_pos",
-    "privileged/button_6_pos",
-    "privileged/button_7_pos",
-    "privileged/button_8_pos",
-    "privileged/button_9_pos",
-    "privileged/button_10_pos",
-    "privileged/button_11_pos",
-    "privileged/button_12_pos",
-    "privileged/button_13_pos",
-    "privileged/button_14_pos",
-    "privileged/button_15_pos",
-];
-const VEL_KEYS: [&str; 16] = [
-    "privileged/button_0_vel",
-    "privileged/button_1_vel",
-    "privileged/button_2_vel",
-    "privileged/button_3_vel",
-    "privileged/button_4_vel",
-    "privileged/button_5_vel",
-    "privileged/button_6_vel",
-    "privileged/button_7_vel",
-    "privileged/button_8_vel",
-    "privileged/button_9_vel",
-    "privileged/button_10_vel",
-    "privileged/button_11_vel",
-    "privileged/button_12_vel",
-    "privileged/button_13_vel",
-    "privileged/button_14_vel",
-    "privileged/button_15_vel",
-];
+const STATE_KEYS: [&str; 24] = indexed_keys!("privileged/button_", "_state");
+const POS_KEYS: [&str; 24] = indexed_keys!("privileged/button_", "_pos");
+const VEL_KEYS: [&str; 24] = indexed_keys!("privileged/button_", "_vel");
 
-/// The 5 evaluation tasks of a rows × cols grid (row-major, envs.md §5.6): (init, goal).
+/// The 5 evaluation tasks of a rows × cols grid (row-major, envs.md §5.6; ogbench 1.2.2's
+/// `PuzzleEnv.set_tasks` for 4x5 and 4x6): (init, goal); none for a grid ogbench does not define.
 pub fn tasks(rows: usize, cols: usize) -> Vec<(Vec<u8>, Vec<u8>)> {
     let g = |s: &str| -> Vec<u8> { s.bytes().filter(|b| b.is_ascii_digit()).map(|b| b - b'0').collect() };
     let t = |a: &str, b: &str| (g(a), g(b));
-    if (rows, cols) == (3, 3) {
-        vec![
+    match (rows, cols) {
+        (3, 3) => vec![
             t("000/000/000", "110/101/011"),
             t("111/111/111", "011/111/111"),
             t("010/111/010", "101/010/101"),
             t("010/101/010", "111/111/111"),
             t("111/111/111", "101/101/101"),
-        ]
-    } else {
-        vec![
+        ],
+        (4, 4) => vec![
             t("0000/0000/0000/0000", "1111/1111/1111/1111"),
             t("1111/1111/1111/1111", "1111/1001/1001/1111"),
             t("1000/0000/0000/0001", "0101/1010/0101/1010"),
             t("1001/1001/1001/1001", "0000/0000/0000/0000"),
             t("0101/0010/0001/1000", "0000/0000/0000/0000"),
-        ]
+        ],
+        (4, 5) => vec![
+            t("11011/01010/01010/11011", "00000/00000/00000/00000"),
+            t("00000/00000/00000/00000", "11111/11111/11111/11111"),
+            t("00000/00100/00100/00000", "11111/10001/10001/11111"),
+            t("00000/00000/00000/00000", "00000/00100/00100/00000"),
+            t("00000/00000/00000/00000", "10001/01110/01110/10001"),
+        ],
+        (4, 6) => vec![
+            t("110111/001010/010100/111011", "000000/000000/000000/000000"),
+            t("111111/111111/111111/111111", "000000/000000/000000/000000"),
+            t("000000/000000/000000/000000", "111110/110101/101011/011111"),
+            t("010101/101010/010101/101010", "100001/000000/000000/100001"),
+            t("000000/000000/000000/000000", "100001/011110/011110/100001"),
+        ],
+        _ => Vec::new(),
     }
 }
 
@@ -116,7 +80,8 @@ pub struct PuzzleConfig {
     pub success_timing: SuccessTiming,
     /// `mode`.
     pub mode: Mode,
-    /// `reward_task_id`: singletask mode with this task (0 = the default task 4).
+    /// `reward_task_id`: singletask mode with this task (0 = the family's default: task 4 for
+    /// 3x3 and 4x4, task 2 for 4x5 and 4x6).
     pub reward_task_id: Option<usize>,
     /// Pixel observations.
     pub pixels: bool,
@@ -133,7 +98,8 @@ impl PuzzleConfig {
         singletask: Option<usize>,
         visual: bool,
     ) -> Result<(Self, crate::manipulation::cube::CommonKwargs)> {
-        let c = crate::manipulation::cube::CommonKwargs::read(kw, &format!("puzzle-{rows}x{cols}"), singletask, 4, visual)?;
+        let objects = crate::manipulation::scene::Objects::Buttons(rows, cols);
+        let c = crate::manipulation::cube::CommonKwargs::read(kw, &objects.family(), singletask, objects.default_task(), visual)?;
         Ok((
             Self {
                 rows,
@@ -174,6 +140,13 @@ pub struct PuzzleTask {
 impl PuzzleTask {
     /// The task for the compiled scene in `physics`.
     pub fn new(cfg: PuzzleConfig, physics: &mut Physics, ik: DiffIk) -> Result<Self> {
+        if tasks(cfg.rows, cfg.cols).is_empty() {
+            return Err(EnvError::BadKwarg {
+                env: format!("puzzle-{}x{}", cfg.rows, cfg.cols),
+                key: "env_type".into(),
+                reason: "ogbench defines 3x3, 4x4, 4x5 and 4x6 puzzles".into(),
+            });
+        }
         physics.reset();
         physics.forward();
         let arm = Arm::new(physics, ik, [[0.25, -0.2, 0.20], [0.6, 0.2, 0.25]])?;

@@ -51,36 +51,90 @@ fn build_tree_assets() -> Option<PathBuf> {
 /// The object layout of a scene.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum Objects {
-    /// `n` cubes (cube-single: 1, cube-double: 2).
+    /// `n` cubes (cube-single: 1, double: 2, triple: 3, quadruple: 4, octuple: 8).
     Cubes(usize),
     /// A Lights-Out grid of buttons (rows, columns).
     Buttons(usize, usize),
 }
 
+/// One OGBench cube or puzzle family and its per-env facts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Family {
+    /// The id stem (`cube-triple`, `puzzle-4x5`).
+    pub name: &'static str,
+    /// Its scene.
+    pub objects: Objects,
+    /// The registered `max_episode_steps`.
+    pub max_episode_steps: usize,
+    /// The task of `-singletask-v0` (and of `reward_task_id=0`).
+    pub default_task: usize,
+    /// OGBench's training episodes of its `-play`/`-noisy` datasets (`data_gen_scripts/commands.sh`);
+    /// `None` where it publishes none at the 1M-step scale (cube-octuple: 100M only).
+    pub dataset_episodes: Option<usize>,
+    /// Whether ogbench registers `visual-` ids of it (all but cube-octuple).
+    pub visual: bool,
+}
+
+/// A family row; the ones OGBench publishes datasets of are also its `visual-` ones.
+const fn family(
+    name: &'static str,
+    objects: Objects,
+    max_episode_steps: usize,
+    default_task: usize,
+    dataset_episodes: Option<usize>,
+) -> Family {
+    Family { name, objects, max_episode_steps, default_task, dataset_episodes, visual: dataset_episodes.is_some() }
+}
+
+/// Every OGBench cube and puzzle family, in ogbench 1.2.2's registration order.
+pub const FAMILIES: [Family; 9] = [
+    family("cube-single", Objects::Cubes(1), 200, 2, Some(1000)),
+    family("cube-double", Objects::Cubes(2), 500, 2, Some(1000)),
+    family("cube-triple", Objects::Cubes(3), 1000, 2, Some(3000)),
+    family("cube-quadruple", Objects::Cubes(4), 1000, 2, Some(5000)),
+    family("cube-octuple", Objects::Cubes(8), 1500, 2, None),
+    family("puzzle-3x3", Objects::Buttons(3, 3), 500, 4, Some(1000)),
+    family("puzzle-4x4", Objects::Buttons(4, 4), 500, 4, Some(1000)),
+    family("puzzle-4x5", Objects::Buttons(4, 5), 1000, 2, Some(3000)),
+    family("puzzle-4x6", Objects::Buttons(4, 6), 1000, 2, Some(5000)),
+];
+
 impl Objects {
+    /// This scene's entry of [`FAMILIES`], if it is one of OGBench's.
+    pub fn family_info(self) -> Option<&'static Family> {
+        FAMILIES.iter().find(|f| f.objects == self)
+    }
+
     /// The OGBench env family name (`cube-single`, `puzzle-3x3`, ...).
     pub fn family(self) -> String {
-        match self {
-            Objects::Cubes(1) => "cube-single".into(),
-            Objects::Cubes(2) => "cube-double".into(),
-            Objects::Cubes(3) => "cube-triple".into(),
-            Objects::Cubes(n) => format!("cube-{n}"),
-            Objects::Buttons(r, c) => format!("puzzle-{r}x{c}"),
+        match (self.family_info(), self) {
+            (Some(f), _) => f.name.to_string(),
+            (None, Objects::Cubes(n)) => format!("cube-{n}"),
+            (None, Objects::Buttons(r, c)) => format!("puzzle-{r}x{c}"),
         }
+    }
+
+    /// The registered time limit (ogbench's `max_episode_steps`).
+    pub fn max_episode_steps(self) -> usize {
+        self.family_info().map_or(1000, |f| f.max_episode_steps)
+    }
+
+    /// The task a `-singletask-v0` id (or `reward_task_id=0`) means: 2 for the cubes and the
+    /// 4x5/4x6 puzzles, 4 for puzzle-3x3 and 4x4 (a per-env fact in ogbench).
+    pub fn default_task(self) -> usize {
+        self.family_info().map_or(2, |f| f.default_task)
+    }
+
+    /// OGBench's training episodes of its published `-play`/`-noisy` datasets
+    /// (`data_gen_scripts/commands.sh`), `None` for cube-octuple (published at 100M steps only).
+    pub fn dataset_episodes(self) -> Option<usize> {
+        self.family_info().and_then(|f| f.dataset_episodes)
     }
 
     /// The scene of an OGBench env id (`cube-single-v0`, `visual-puzzle-4x4-singletask-task1-v0`, ...).
     pub fn from_env_id(id: &str) -> Option<Self> {
         let id = id.strip_prefix("visual-").unwrap_or(id);
-        [
-            ("cube-single", Objects::Cubes(1)),
-            ("cube-double", Objects::Cubes(2)),
-            ("puzzle-3x3", Objects::Buttons(3, 3)),
-            ("puzzle-4x4", Objects::Buttons(4, 4)),
-        ]
-        .into_iter()
-        .find(|(f, _)| id.starts_with(&format!("{f}-")))
-        .map(|(_, o)| o)
+        FAMILIES.iter().find(|f| id.starts_with(&format!("{}-", f.name))).map(|f| f.objects)
     }
 }
 
@@ -392,9 +446,32 @@ pub fn compile(objects: Objects, opts: SceneOptions) -> Result<MjModel> {
     compile_with(objects, opts, &assets_dir()?)
 }
 
-/// Compiles the scene of `objects` with the assets in `assets`, with the post-compilation edits.
+/// Compiled models by what they were built from: composing a scene parses and compiles the arm's
+/// and gripper's meshes (seconds), where copying a compiled model takes a millisecond, and every
+/// env (each sub-env of a vector env, each `make`) needs its own copy (`reset` recolours geoms).
+static MODELS: std::sync::Mutex<Vec<(String, MjModel)>> = std::sync::Mutex::new(Vec::new());
+
+/// A copy of the model `key` names, compiled by `build` the first time (a failure is not kept).
+pub(crate) fn cached_model(key: String, build: impl FnOnce() -> Result<MjModel>) -> Result<MjModel> {
+    if let Some((_, m)) = MODELS.lock().unwrap_or_else(std::sync::PoisonError::into_inner).iter().find(|(k, _)| *k == key) {
+        return Ok(m.clone());
+    }
+    let model = build()?;
+    let mut cache = MODELS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if !cache.iter().any(|(k, _)| *k == key) {
+        cache.push((key, model.clone()));
+    }
+    Ok(model)
+}
+
+/// Compiles the scene of `objects` with the assets in `assets`, with the post-compilation edits
+/// (once per process and set of arguments; later calls copy the compiled model).
 pub fn compile_with(objects: Objects, opts: SceneOptions, assets: &Path) -> Result<MjModel> {
     check_assets(assets)?;
+    cached_model(format!("{objects:?} {opts:?} {}", assets.display()), || compile_uncached(objects, opts, assets))
+}
+
+fn compile_uncached(objects: Objects, opts: SceneOptions, assets: &Path) -> Result<MjModel> {
     let size = opts.size;
     crate::physics::install_log_handler();
     let arena_src = arena_xml(objects, assets, size);
