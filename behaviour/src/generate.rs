@@ -97,9 +97,10 @@ pub struct PlayOptions {
     pub uncompressed: bool,
 }
 
-/// Whether `env` names an OGBench play/noisy dataset (`cube-single-play-v0`, ...).
+/// Whether `env` names an OGBench play/noisy dataset (`cube-single-play-v0`, ...), or one shaped
+/// like it that [`generate_play`] refuses with the reason (`cube-octuple-play-v0`).
 pub fn is_play_dataset(env: &str) -> bool {
-    crate::play::PlayDataset::parse(env).is_ok()
+    crate::play::PlayDataset::names_manipulation(env)
 }
 
 /// Generates an OGBench play/noisy dataset with the scripted oracles (`args.env` is its name),

@@ -120,14 +120,9 @@ impl CubeGoal {
     /// The data-collection target of the info dict (`privileged/target_block*`).
     pub fn from_info(info: &Info) -> Result<Self> {
         let b = info_int(info, "privileged/target_block")?;
-        let (pos_key, yaw_key) = match b {
-            0 => ("privileged/block_0_pos", "privileged/block_0_yaw"),
-            1 => ("privileged/block_1_pos", "privileged/block_1_yaw"),
-            _ => return Err(missing("privileged/block_{i}_pos")),
-        };
         Ok(CubeGoal {
-            block_pos: info_xyz(info, pos_key)?,
-            block_yaw: info_scalar(info, yaw_key)?,
+            block_pos: info_xyz(info, &format!("privileged/block_{b}_pos"))?,
+            block_yaw: info_scalar(info, &format!("privileged/block_{b}_yaw"))?,
             target_pos: info_xyz(info, "privileged/target_block_pos")?,
             target_yaw: info_scalar(info, "privileged/target_block_yaw")?,
         })

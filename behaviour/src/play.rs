@@ -115,6 +115,12 @@ pub struct PlayDataset {
 }
 
 impl PlayDataset {
+    /// Whether `name` is shaped as an OGBench manipulation dataset name (`{family}-{play,noisy}-v0`
+    /// of a cube or puzzle family), valid or not: [`PlayDataset::parse`] says what is wrong.
+    pub fn names_manipulation(name: &str) -> bool {
+        ["-play-v0", "-noisy-v0"].iter().any(|s| name.strip_suffix(s).is_some_and(|p| Objects::from_env_id(&format!("{p}-v0")).is_some()))
+    }
+
     /// Parses `cube-single-play-v0`, `visual-puzzle-4x4-noisy-v0`, ... (the families OGBench
     /// publishes 1M-scale datasets of: every cube and puzzle family but cube-octuple).
     pub fn parse(name: &str) -> Result<Self, PlayError> {
@@ -139,8 +145,7 @@ impl PlayDataset {
         }
         if id.objects.dataset_episodes().is_none() {
             return Err(PlayError::Config(format!(
-                "OGBench publishes no {name} at this scale ({} datasets exist only at 100M transitions, made by its scripts with \
-                 other settings); the env {env_id} itself is available",
+                "OGBench publishes no {name} ({} datasets exist only at 100M transitions); the env {env_id} itself is available",
                 id.objects.family()
             )));
         }

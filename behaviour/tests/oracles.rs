@@ -89,8 +89,26 @@ fn puzzle_files_record_int64_button_states_that_the_oracle_changes() {
 
 #[test]
 fn dataset_names_are_checked() {
-    for bad in ["cube-single-v0", "cube-triple-play-v0", "cube-single-singletask-play-v0", "puzzle-3x3-expert-v0"] {
+    for bad in ["cube-single-v0", "cube-quintuple-play-v0", "cube-single-singletask-play-v0", "puzzle-3x3-expert-v0", "puzzle-5x5-play-v0"]
+    {
         assert!(PlayDataset::parse(bad).is_err(), "{bad}");
+    }
+    // cube-octuple is an env, not a dataset OGBench publishes at this scale; it has no visual ids.
+    let msg = PlayDataset::parse("cube-octuple-play-v0").expect_err("octuple").to_string();
+    assert!(msg.contains("100M") && msg.contains("cube-octuple-v0"), "{msg}");
+    assert!(PlayDataset::parse("visual-cube-octuple-noisy-v0").is_err());
+    // Default sizes are OGBench's (data_gen_scripts/commands.sh).
+    for (name, episodes) in [
+        ("cube-single-play-v0", 1000),
+        ("cube-triple-play-v0", 3000),
+        ("visual-cube-quadruple-noisy-v0", 5000),
+        ("puzzle-4x4-play-v0", 1000),
+        ("puzzle-4x5-noisy-v0", 3000),
+        ("puzzle-4x6-play-v0", 5000),
+    ] {
+        let c = PlayConfig::new(name, std::path::Path::new("x.npz"));
+        assert_eq!((c.episodes, c.val_episodes), (episodes, episodes / 10), "{name}");
+        assert_eq!(PlayDataset::parse(name).expect("name").env_id, name.replace("-play-v0", "-v0").replace("-noisy-v0", "-v0"));
     }
     let d = PlayDataset::parse("visual-puzzle-4x4-noisy-v0").expect("name");
     assert!(d.visual && d.env_id == "visual-puzzle-4x4-v0");
@@ -147,8 +165,15 @@ fn singletask_loading_relabels_and_checks_the_env() {
 }
 
 #[test]
-fn markov_oracles_of_noisy_datasets_complete_most_subgoals() {
-    for (name, min_rate) in [("cube-single-noisy-v0", 0.6), ("puzzle-3x3-noisy-v0", 0.8)] {
+fn the_oracles_complete_most_subgoals_in_every_scene_size() {
+    for (name, min_rate) in [
+        ("cube-single-noisy-v0", 0.6),
+        ("puzzle-3x3-noisy-v0", 0.8),
+        ("cube-quadruple-noisy-v0", 0.5),
+        ("puzzle-4x6-noisy-v0", 0.7),
+        ("cube-triple-play-v0", 0.6),
+        ("puzzle-4x5-play-v0", 0.7),
+    ] {
         let dir = tempfile::tempdir().expect("tempdir");
         let mut c = small(name, dir.path(), 2);
         c.episodes = 2;

@@ -144,6 +144,10 @@ def test_relabelling_rejects_a_task_of_another_env(tmp_path):
     ("cube-double-play-v0", (37,), 28, 26, None),
     ("puzzle-4x4-play-v0", (83,), 30, 30, 16),
     ("cube-single-noisy-v0", (28,), 21, 20, None),
+    ("cube-triple-play-v0", (46,), 35, 32, None),
+    ("cube-quadruple-noisy-v0", (55,), 42, 38, None),
+    ("puzzle-4x5-noisy-v0", (99,), 34, 34, 20),
+    ("puzzle-4x6-play-v0", (115,), 38, 38, 24),
 ])
 def test_generated_files_have_ogbench_layout_and_load_identically(tmp_path, dataset, obs_shape, nq, nv, buttons):
     out = tmp_path / f"{dataset}.npz"
@@ -185,27 +189,29 @@ def test_dataset_info_on_ogbench_files(tmp_path):
     assert info["action_dim"] == 5 and info["reward_sum"] is None
 
 
-CUBE_GOALS = {
-    "cube-single": [[(0.425, -0.1, 0.02)], [(0.50, 0, 0.02)], [(0.35, 0, 0.02)], [(0.50, 0.2, 0.02)], [(0.50, -0.2, 0.02)]],
-    "cube-double": [
-        [(0.425, 0, .02), (0.425, 0.1, .02)], [(0.35, 0.1, .02), (0.50, 0.1, .02)], [(0.425, -0.2, .02), (0.425, 0.2, .02)],
-        [(0.425, 0.1, .02), (0.425, -0.1, .02)], [(0.425, 0, .02), (0.425, 0, .06)],
-    ],
-}
+def task_goals(family):
+    """ogbench's goal positions of the family's 5 tasks (`task_infos`)."""
+    env = gymnasium.make(f"{family}-singletask-v0")
+    env.reset(seed=0)
+    goals = [info["goal_xyzs"] for info in env.unwrapped.task_infos]
+    env.close()
+    return goals
 
 
-@pytest.mark.parametrize("family", ["cube-single", "cube-double"])
+@pytest.mark.parametrize("family", ["cube-single", "cube-double", "cube-triple", "cube-quadruple"])
 def test_relabelling_matches_ogbench_near_the_goals(tmp_path, family):
-    """The play fixtures rarely put a cube at a task's goal: move the cubes of every row to a
-    random offset of 0 to 0.08 m from some task's goals (half of them inside the 0.04 radius) and
-    compare the relabelling of all 5 tasks."""
+    """Play data rarely puts a cube at a task's goal: move the cubes of every row to a random
+    offset of 0 to 0.08 m from some task's goals (half of them inside the 0.04 radius) and
+    compare the relabelling of all 5 tasks. The rows come from the play fixture where there is
+    one, else from a small generated file."""
     src = FIXTURES / f"{family}-play-fixture.npz"
     if not src.is_file():
-        pytest.skip("no fixtures")
+        src = tmp_path / f"{family}-play-v0.npz"
+        nspg("dataset", "generate", "--env", f"{family}-play-v0", "--out", src, "--episodes", 2, "--val-episodes", 0, "--episode-steps", 50, "--seed", 1)
     rng = np.random.default_rng(0)
     with np.load(src) as f:
         arrays = {k: f[k].copy() for k in f.files}
-    goals = CUBE_GOALS[family]
+    goals = task_goals(family)
     for r in range(len(arrays["qpos"])):
         g = goals[r % 5]
         for i, goal in enumerate(g):

@@ -143,6 +143,9 @@ impl ManipId {
         };
         let objects = scene::Objects::from_env_id(id).ok_or_else(unknown)?;
         let visual = id.starts_with("visual-");
+        if visual && objects.family_info().is_some_and(|f| !f.visual) {
+            return Err(unknown());
+        }
         let rest = id.strip_prefix("visual-").unwrap_or(id).strip_prefix(&objects.family()).ok_or_else(unknown)?;
         let default_task = objects.default_task();
         let singletask = match rest {
