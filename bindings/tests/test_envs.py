@@ -24,14 +24,17 @@ def expected_max_episode_steps(env_id):
     env_id = env_id.removeprefix("visual-")
     if env_id.startswith("cube-single"):
         return 200
-    if env_id.startswith(("cube-double", "puzzle-")):
+    if env_id.startswith(("cube-double", "puzzle-3x3", "puzzle-4x4")):
         return 500
+    if env_id.startswith("cube-octuple"):
+        return 1500
     return 1000
 
 
 def test_every_registry_id_is_registered():
-    # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze + 56 OGBench manipulation (4 families x 7 ids x
-    # state/visual) + 84 OGBench mazes (ant, point and visual ant x 4 mazes x 7 ids) + online-ant-xy-v0
+    # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze + 119 OGBench manipulation (9 families x 7 ids,
+    # and visual for 8 of them: no visual cube-octuple) + 84 OGBench mazes (ant, point and visual
+    # ant x 4 mazes x 7 ids) + online-ant-xy-v0
     assert len(nspg.ids()) == 244
     for env_id in nspg.ids():
         spec = gym.spec(f"nspg/{env_id}")
