@@ -16,7 +16,14 @@ NSPG = os.environ.get("NSPG_BIN", "target/release/nspg")
 STEPS = 10
 
 
-@pytest.mark.parametrize("env_id,task", [("visual-cube-single-v0", 2), ("visual-cube-double-singletask-v0", None), ("visual-puzzle-3x3-v0", 4), ("visual-puzzle-4x4-singletask-task1-v0", None)])
+@pytest.mark.parametrize("env_id,task", [
+    ("visual-cube-single-v0", 2),
+    ("visual-cube-double-singletask-v0", None),
+    ("visual-puzzle-3x3-v0", 4),
+    ("visual-puzzle-4x4-singletask-task1-v0", None),
+    ("visual-cube-quadruple-v0", 5),
+    ("visual-puzzle-4x6-singletask-v0", None),
+])
 def test_frames_are_byte_identical(env_id, task, tmp_path, monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "egl")
     actions = np.random.default_rng(3).uniform(-1, 1, (STEPS, 5))

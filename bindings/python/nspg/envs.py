@@ -92,8 +92,10 @@ class NspgEnv(_Base):  # type: ignore[misc, valid-type]
         self._env.set_state(np.ascontiguousarray(qpos, dtype=np.float64), np.ascontiguousarray(qvel, dtype=np.float64))
 
     def full_state(self) -> dict[str, np.ndarray]:
-        """Every array an exact replay needs: ``qpos``, ``qvel``, ``qacc_warmstart``, mocap targets,
-        ``cfrc_ext``, ``elapsed_steps`` and, for OGBench envs, ``task_id``, ``success`` and
+        """Every array an exact replay needs, at any step: ``qpos``, ``qvel``, ``qacc_warmstart``,
+        ``ctrl``, mocap targets, ``cfrc_ext``, ``elapsed_steps``, the last substep's start
+        (``substep_qpos``, ``substep_qvel``, ``substep_qacc_warmstart``, ``substep_time``: after a
+        step MuJoCo's poses are that substep's) and, for OGBench envs, ``task_id``, ``success`` and
         ``button_states``/``target_button_states`` (all flattened float64)."""
         return self._env.full_state()
 
