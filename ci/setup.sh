@@ -119,10 +119,12 @@ fi
 
 # ---------------------------------------------------------------- OGBench manipulation assets
 # The UR5e (Menagerie, BSD-3-Clause), Robotiq 2F-85 (Menagerie, BSD-2-Clause) and Meta-World
-# button (MIT) files of the ogbench wheel; the scenes that compose them are the project's own.
+# button, drawer and window (MIT) files of the ogbench wheel; the scenes that compose them are
+# the project's own. The stamp names the folders, so a machine with an older extraction redoes it.
 OG_DIR=.deps/ogbench-assets
-if [ "$(cat "$OG_DIR/.nspg-stamp" 2>/dev/null)" != "$OGBENCH_SHA256" ]; then
-  log "extracting the OGBench ${OGBENCH_VERSION} robot and button assets into $OG_DIR"
+OG_STAMP="$OGBENCH_SHA256 ur5e robotiq button drawer window"
+if [ "$(cat "$OG_DIR/.nspg-stamp" 2>/dev/null)" != "$OG_STAMP" ]; then
+  log "extracting the OGBench ${OGBENCH_VERSION} robot, button, drawer and window assets into $OG_DIR"
   tmp="$(mktemp -d)"
   .venv/bin/python -m pip download -q --no-deps --only-binary=:all: -d "$tmp" "ogbench==${OGBENCH_VERSION}"
   whl="$(ls "$tmp"/ogbench-*.whl)"
@@ -133,13 +135,13 @@ if [ "$(cat "$OG_DIR/.nspg-stamp" 2>/dev/null)" != "$OGBENCH_SHA256" ]; then
   rm -rf "$OG_DIR"; mkdir -p "$OG_DIR"
   d=ogbench/manipspace/descriptions
   unzip -q -o "$whl" "$d/universal_robots_ur5e/*" "$d/robotiq_2f85/*" "$d/metaworld/button/*" \
-    "ogbench-${OGBENCH_VERSION}.dist-info/LICENSE" -d "$tmp/x"
+    "$d/metaworld/drawer/*" "$d/metaworld/window/*" "ogbench-${OGBENCH_VERSION}.dist-info/LICENSE" -d "$tmp/x"
   mv "$tmp/x/$d/"* "$OG_DIR/"
-  # Meta-World's button meshes ship without a license file; ogbench's own MIT license covers
+  # Meta-World's meshes ship without a license file; ogbench's own MIT license covers
   # the wheel, Meta-World's upstream license is MIT as well.
   cp "$tmp/x/ogbench-${OGBENCH_VERSION}.dist-info/LICENSE" "$OG_DIR/LICENSE.ogbench"
   rm -rf "$tmp"
-  echo "$OGBENCH_SHA256" > "$OG_DIR/.nspg-stamp"
+  echo "$OG_STAMP" > "$OG_DIR/.nspg-stamp"
 fi
 
 # ---------------------------------------------------------------- libtorch

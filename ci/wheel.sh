@@ -59,7 +59,8 @@ WHEEL="$(ls "$OUT"/nspg-*.whl)"
 echo "[wheel] built $(basename "$WHEEL") ($(du -h "$WHEEL" | cut -f1))"
 for f in nspg/ogbench_assets/universal_robots_ur5e/ur5e.xml nspg/ogbench_assets/universal_robots_ur5e/LICENSE \
   nspg/ogbench_assets/robotiq_2f85/2f85.xml nspg/ogbench_assets/robotiq_2f85/LICENSE \
-  nspg/ogbench_assets/metaworld/button/stopbutton.stl nspg/ogbench_assets/LICENSE.ogbench; do
+  nspg/ogbench_assets/metaworld/button/stopbutton.stl nspg/ogbench_assets/metaworld/drawer/drawer.stl \
+  nspg/ogbench_assets/metaworld/window/window_h_base.stl nspg/ogbench_assets/LICENSE.ogbench; do
   unzip -l "$WHEEL" "$f" >/dev/null || { echo "[wheel] $f is not in the wheel" >&2; exit 1; }
 done
 ( cd "$TMP" && unzip -q "$WHEEL" 'nspg/_core*.so' )

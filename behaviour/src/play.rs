@@ -125,7 +125,8 @@ impl PlayDataset {
     /// publishes 1M-scale datasets of: every cube and puzzle family but cube-octuple).
     pub fn parse(name: &str) -> Result<Self, PlayError> {
         let bad = || {
-            let families: Vec<&str> = FAMILIES.iter().filter(|f| f.dataset_episodes.is_some()).map(|f| f.name).collect();
+            let families: Vec<&str> =
+                FAMILIES.iter().filter(|f| f.dataset_episodes.is_some() && f.objects != Objects::Scene).map(|f| f.name).collect();
             PlayError::Config(format!(
                 "'{name}' is not an OGBench manipulation dataset name (such as cube-single-play-v0, visual-puzzle-4x4-noisy-v0; \
                  families {}; types play, noisy)",
@@ -142,6 +143,12 @@ impl PlayDataset {
         let id = ManipId::parse(&env_id).map_err(|_| bad())?;
         if id.singletask.is_some() {
             return Err(bad());
+        }
+        if id.objects == Objects::Scene {
+            return Err(PlayError::Config(format!(
+                "nspg cannot generate {name} yet: the env {env_id} is available, but the scene's scripted oracles (drawer, window and \
+                 lock-button plans) are not written yet"
+            )));
         }
         if id.objects.dataset_episodes().is_none() {
             return Err(PlayError::Config(format!(
@@ -247,6 +254,7 @@ fn arm_bounds(objects: Objects) -> [[f64; 3]; 2] {
     match objects {
         Objects::Cubes(_) => [[0.25, -0.35, 0.20], [0.6, 0.35, 0.35]],
         Objects::Buttons(..) => [[0.25, -0.2, 0.20], [0.6, 0.2, 0.25]],
+        Objects::Scene => nspg_envs::manipulation::scene_env::ARM_BOUNDS,
     }
 }
 
@@ -275,7 +283,7 @@ fn run_episode(env: &mut ManipEnv, ds: &PlayDataset, cfg: &PlayConfig, e: usize)
     let mut rng = Rng::seed_from_u64(oracle_seed);
     let kind = if matches!(ds.objects, Objects::Cubes(_)) { PlanKind::Cube } else { PlanKind::Button };
     let p_stack = match ds.objects {
-        Objects::Cubes(1) | Objects::Buttons(..) => 0.0,
+        Objects::Cubes(1) | Objects::Buttons(..) | Objects::Scene => 0.0,
         Objects::Cubes(2) => rng.uniform(0.0, 0.25),
         Objects::Cubes(3) => rng.uniform(0.05, 0.35),
         Objects::Cubes(4) => rng.uniform(0.1, 0.5),
@@ -510,6 +518,7 @@ pub fn generate_play(cfg: &PlayConfig, progress: &mut dyn FnMut(PlayProgress)) -
         nv: st.qvel.len(),
         buttons: match ds.objects {
             Objects::Buttons(r, c) => Some(r * c),
+            Objects::Scene => Some(nspg_envs::manipulation::scene_env::NUM_BUTTONS),
             Objects::Cubes(_) => None,
         },
     };

@@ -1,6 +1,7 @@
 """The single-env class: Gymnasium's env checker, parity with the reference, seeding, bad input."""
 
 import pathlib
+import re
 import subprocess
 import sys
 import warnings
@@ -28,21 +29,29 @@ def expected_max_episode_steps(env_id):
         return 500
     if env_id.startswith("cube-octuple"):
         return 1500
+    if env_id.startswith("scene"):
+        return 750
     return 1000
 
 
 def test_every_registry_id_is_registered():
-    # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze + 119 OGBench manipulation (9 families x 7 ids,
-    # and visual for 8 of them: no visual cube-octuple) + 84 OGBench mazes (ant, point and visual
+    # 4 v5 + 24 D4RL locomotion + 12 D4RL AntMaze + 133 OGBench manipulation (10 families x 7 ids,
+    # and visual for 9 of them: no visual cube-octuple) + 84 OGBench mazes (ant, point and visual
     # ant x 4 mazes x 7 ids) + online-ant-xy-v0
-    assert len(nspg.ids()) == 244
+    assert len(nspg.ids()) == 258
     for env_id in nspg.ids():
         spec = gym.spec(f"nspg/{env_id}")
         assert spec.max_episode_steps == expected_max_episode_steps(env_id)
         assert spec.vector_entry_point == "nspg.vector:NspgVectorEnv"
 
 
-@pytest.mark.parametrize("env_id", nspg.ids())
+# Gymnasium's checker on every id but the singletask task 2-5 ids of the OGBench families, which
+# differ from their task-1 id only in the task index (the registry test above and the Rust
+# registry tests still run every id); this keeps the suite inside CI's time.
+CHECKED_IDS = [i for i in nspg.ids() if not re.search(r"-singletask-task[2-5]-v0$", i)]
+
+
+@pytest.mark.parametrize("env_id", CHECKED_IDS)
 def test_check_env_passes_without_warnings(env_id):
     visual = env_id.startswith("visual-")
     # Pixel envs render with the fast preset here: a reference frame of an OGBench scene takes 0.3 s.

@@ -442,6 +442,52 @@ impl Physics {
         }
     }
 
+    /// Sets one DoF's damping in the compiled model (ogbench's `scene` locks its drawer and window
+    /// by raising their joints' damping to 1e6). Out-of-range ids are ignored.
+    pub fn set_dof_damping(&mut self, dof: usize, damping: f64) {
+        let m = self.data.model().ffi();
+        if dof >= m.nv as usize {
+            return;
+        }
+        // SAFETY: `dof < nv`, so the double lies inside the model's `dof_damping` buffer; nothing
+        // reads the model while this `&mut self` method writes it (see `set_geom_rgba`).
+        unsafe { m.dof_damping.add(dof).write(damping) }
+    }
+
+    /// A DoF's damping in the compiled model.
+    pub fn dof_damping(&self, dof: usize) -> Option<f64> {
+        self.model().dof_damping().get(dof).copied()
+    }
+
+    /// Sets a material's colour in the compiled model (`scene` colours its drawer and window
+    /// handles by their lock state). Out-of-range ids are ignored.
+    pub fn set_material_rgba(&mut self, material: usize, rgba: [f32; 4]) {
+        let m = self.data.model().ffi();
+        if material >= m.nmat as usize {
+            return;
+        }
+        // SAFETY: `material < nmat`, so the four floats lie inside the model's `mat_rgba` buffer;
+        // nothing reads the model while this `&mut self` method writes it (see `set_geom_rgba`).
+        unsafe {
+            for (k, v) in rgba.iter().enumerate() {
+                m.mat_rgba.add(4 * material + k).write(*v);
+            }
+        }
+    }
+
+    /// Sets one coordinate (`axis` 0, 1 or 2) of a site's position in its body, in the compiled
+    /// model (`scene` moves its drawer and window target sites). Out-of-range ids are ignored.
+    pub fn set_site_pos_axis(&mut self, site: usize, axis: usize, value: f64) {
+        let m = self.data.model().ffi();
+        if site >= m.nsite as usize || axis > 2 {
+            return;
+        }
+        // SAFETY: `site < nsite` and `axis < 3`, so the double lies inside the model's `site_pos`
+        // buffer; nothing reads the model while this `&mut self` method writes it (see
+        // `set_geom_rgba`).
+        unsafe { m.site_pos.add(3 * site + axis).write(value) }
+    }
+
     /// Every geom's colour in the compiled model.
     pub fn geom_rgba_all(&self) -> Vec<[f32; 4]> {
         self.model().geom_rgba().to_vec()

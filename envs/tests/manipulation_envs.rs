@@ -90,9 +90,18 @@ fn a_button_pressed_through_minus_two_cm_toggles_itself_and_its_neighbours() {
 fn a_full_state_taken_mid_episode_replays_the_same_steps() {
     // After a step MuJoCo's derived poses are the last substep's, which the next step reads (the
     // OGBench effector): the state carries that substep's qpos/qvel.
-    for id in ["cube-triple-v0", "puzzle-4x5-v0", "cube-single-singletask-v0", "Hopper-v5", "Ant-v5"] {
-        let mut a = make(id, &json!(null)).expect("make");
-        let mut b = make(id, &json!(null)).expect("make");
+    let scene_play = json!({"mode": "data_collection"});
+    for (id, kw) in [
+        ("cube-triple-v0", json!(null)),
+        ("puzzle-4x5-v0", json!(null)),
+        ("cube-single-singletask-v0", json!(null)),
+        ("scene-v0", json!(null)),
+        ("scene-v0", scene_play),
+        ("Hopper-v5", json!(null)),
+        ("Ant-v5", json!(null)),
+    ] {
+        let mut a = make(id, &kw).expect("make");
+        let mut b = make(id, &kw).expect("make");
         a.reset(Some(3), &ResetOptions::default()).expect("reset");
         b.reset(Some(99), &ResetOptions::default()).expect("reset");
         let mut rng = nspg_envs::Rng::seed_from_u64(4);
@@ -102,8 +111,10 @@ fn a_full_state_taken_mid_episode_replays_the_same_steps() {
         }
         let state = a.full_state();
         let get = |k: &str| state.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone()).expect(k);
-        // The puzzles run mj_forward after each step (ogbench's `_apply_button_states`): fresh poses.
-        assert_eq!(get("substep_qpos") == get("qpos"), id.starts_with("puzzle"), "{id}: where the substep state stands apart");
+        // The puzzles and the scene run mj_forward after each step (ogbench's
+        // `_apply_button_states`): fresh poses.
+        let fresh = id.starts_with("puzzle") || id.starts_with("scene");
+        assert_eq!(get("substep_qpos") == get("qpos"), fresh, "{id}: where the substep state stands apart");
         b.set_full_state(&state).expect("inject");
         assert_eq!(b.full_state(), state, "{id}: the state reads back as it was written");
         assert_eq!(a.observation(), b.observation(), "{id}");
@@ -206,4 +217,77 @@ fn oracle_goal_representations_and_state_goal_frames() {
     let mut d = make("cube-single-v0", &json!({"mode": "data_collection"})).expect("make");
     let (_, info) = d.reset(Some(0), &ResetOptions { render_goal: true, ..Default::default() }).expect("reset");
     assert!(info.get("goal").is_none() && info.get("goal_rendered").is_none());
+}
+
+#[test]
+fn the_scene_locks_its_drawer_and_window_until_their_button_is_pressed() {
+    use nspg_envs::manipulation::{ManipEnv, make_manip, scene_env};
+    let ManipEnv::Scene(mut e) = make_manip("scene-v0", &json!(null)).expect("make") else { panic!("a scene env") };
+    let env: &mut dyn nspg_envs::Env = &mut e;
+    // Task 2 starts locked (both buttons 0) with the drawer and the window open.
+    let (obs, info) = env.reset(Some(0), &ResetOptions { task_id: Some(2), ..Default::default() }).expect("reset");
+    assert_eq!(obs.len(), 40, "19 arm + 9 cube + 2 × 4 buttons + 4 fixtures");
+    assert_eq!(vector(&info, "button_states"), vec![0.0, 0.0]);
+    assert!((vector(&info, "privileged/drawer_pos")[0] + 0.16).abs() <= 0.01 + 1e-12);
+    assert!((vector(&info, "privileged/window_pos")[0] - 0.2).abs() <= 0.01 + 1e-12);
+    let (drawer_dof, window_dof) = (23 - 1, 24 - 1); // qpos 23/24; the free joint has 7 qpos, 6 dofs
+    let damping = |e: &mut nspg_envs::mujoco_env::MujocoEnv<scene_env::SceneTask>| {
+        let (_, p) = e.task_and_physics_mut();
+        (p.dof_damping(drawer_dof), p.dof_damping(window_dof))
+    };
+    assert_eq!(damping(&mut e), (Some(scene_env::LOCKED_DAMPING), Some(scene_env::LOCKED_DAMPING)));
+    // Press button 0 (qpos 21) through −2 cm: it unlocks the drawer only.
+    let env: &mut dyn nspg_envs::Env = &mut e;
+    let mut state = env.full_state();
+    let at = |state: &Vec<(String, Vec<f64>)>, k: &str| state.iter().position(|(n, _)| n == k).expect("key");
+    let (iq, iv) = (at(&state, "qpos"), at(&state, "qvel"));
+    state[iq].1[21] = -0.0199;
+    state[iv].1[20] = -3.0;
+    env.set_full_state(&state).expect("inject");
+    let s = env.step(&[0.0; 5]).expect("step");
+    assert_eq!(vector(&s.info, "button_states"), vec![1.0, 0.0]);
+    assert_eq!(vector(&s.info, "prev_button_states"), vec![0.0, 0.0]);
+    assert_eq!(&s.obs.to_f64()[28..30], &[0.0, 1.0], "button 0's one-hot says unlocked");
+    assert_eq!(damping(&mut e), (Some(scene_env::UNLOCKED_DAMPING), Some(scene_env::LOCKED_DAMPING)));
+    // A refused state moves nothing and names the key and the expected shape.
+    let env: &mut dyn nspg_envs::Env = &mut e;
+    let before = env.full_state();
+    for (key, value, says) in [
+        ("button_states", vec![1.0, 0.0, 1.0], "expected 2"),
+        ("button_states", vec![0.5, 0.0], "0 or 1"),
+        ("target_drawer_pos", vec![0.3], "outside the joint's range"),
+        ("target_task", vec![4.0], "sub-task index"),
+    ] {
+        let mut bad = before.clone();
+        let i = at(&bad, key);
+        bad[i].1 = value;
+        let msg = env.set_full_state(&bad).expect_err(key).to_string();
+        assert!(msg.contains(key) && msg.contains(says), "{key}: {msg}");
+        assert_eq!(env.full_state(), before, "{key}: a refused state moves nothing");
+    }
+    // A scene state into a cube env: refused, naming what does not fit; the cube env still steps.
+    let mut cube = make("cube-single-v0", &json!(null)).expect("make");
+    cube.reset(Some(0), &ResetOptions::default()).expect("reset");
+    let cube_before = cube.full_state();
+    let msg = cube.set_full_state(&before).expect_err("scene into cube").to_string();
+    assert!(msg.contains("qpos") && msg.contains("expected 21"), "{msg}");
+    let no_qpos: Vec<(String, Vec<f64>)> =
+        before.iter().filter(|(k, _)| !k.starts_with("q") && !k.starts_with("substep") && k != "ctrl").cloned().collect();
+    let mut mixed = cube_before.clone();
+    mixed.extend(no_qpos.into_iter().filter(|(k, _)| k == "target_drawer_pos"));
+    let msg = cube.set_full_state(&mixed).expect_err("a scene key").to_string();
+    assert!(msg.contains("target_drawer_pos"), "{msg}");
+    assert_eq!(cube.full_state(), cube_before);
+    cube.step(&[0.0; 5]).expect("the cube env still steps");
+    // Singletask task 3 starts 4 of its 5 sub-goals away (cube, button 1, drawer, window).
+    let mut st = make("scene-singletask-task3-v0", &json!(null)).expect("make");
+    st.reset(Some(2), &ResetOptions::default()).expect("reset");
+    assert_eq!(st.step(&[0.0; 5]).expect("step").reward, -4.0);
+    // use_oracle_rep: cube xyz, the lock states, drawer × 18, window × 15 (task 2's goal: closed).
+    let mut o = make("scene-v0", &json!({"use_oracle_rep": true})).expect("make");
+    let (_, info) = o.reset(Some(0), &ResetOptions { task_id: Some(2), ..Default::default() }).expect("reset");
+    let g = vector(&info, "goal");
+    assert_eq!(g.len(), 7);
+    assert_eq!(&g[3..5], &[0.0, 0.0]);
+    assert!(g[5].abs() < 0.05 && g[6].abs() < 0.05, "{g:?}");
 }

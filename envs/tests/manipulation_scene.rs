@@ -21,6 +21,10 @@ fn scenes_have_the_reference_sizes_and_gains() {
         (Objects::Cubes(8), 40, 22, 70, 62, 7, 78, 28, 8, 3, 1),
         (Objects::Buttons(4, 5), 64, 34, 34, 34, 7, 302, 33, 0, 3, 1),
         (Objects::Buttons(4, 6), 72, 38, 38, 38, 7, 350, 33, 0, 3, 1),
+        // scene: a cube, two buttons, the drawer (two bodies, a virtual target body, a slide)
+        // and the window (four bodies, a slide); 15 Meta-World meshes on top of the arm's 28
+        // and the buttons' 5.
+        (Objects::Scene, 38, 19, 25, 24, 7, 137, 48, 1, 3, 1),
     ];
     for (objects, nbody, njnt, nq, nv, nu, ngeom, nmesh, nmocap, neq, ntendon) in table {
         let m = compile(objects, SceneOptions::for_obs(false)).unwrap_or_else(|e| panic!("{objects:?}: {e}"));
@@ -48,6 +52,8 @@ fn scenes_have_the_reference_sizes_and_gains() {
     assert_eq!(id("visual-puzzle-4x6-v0"), Some(Objects::Buttons(4, 6)));
     assert_eq!(id("cube-quintuple-v0"), None);
     assert_eq!(id("puzzle-5x5-v0"), None);
+    assert_eq!(id("visual-scene-singletask-task4-v0"), Some(Objects::Scene));
+    assert_eq!(id("scenery-v0"), None);
 }
 
 #[test]

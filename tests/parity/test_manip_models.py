@@ -21,6 +21,7 @@ IDS = [
     "cube-triple-v0",
     "cube-quadruple-v0",
     "cube-octuple-v0",
+    "scene-v0",
     "puzzle-3x3-v0",
     "puzzle-4x4-v0",
     "puzzle-4x5-v0",
@@ -29,6 +30,7 @@ IDS = [
     "visual-cube-quadruple-v0",
     "visual-puzzle-3x3-v0",
     "visual-puzzle-4x6-v0",
+    "visual-scene-v0",
 ]
 PATHS = {"paths", "mesh_pathadr", "tex_pathadr", "hfield_pathadr", "skin_pathadr", "plugin_pathadr", "npaths", "nbuffer", "signature"}
 

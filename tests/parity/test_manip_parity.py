@@ -44,8 +44,11 @@ CASES = [
     ("cube-octuple-v0", 2),
     ("puzzle-4x5-v0", 3),
     ("puzzle-4x6-singletask-v0", None),
+    ("scene-v0", 3),
+    ("scene-singletask-v0", None),
+    ("scene-singletask-task4-v0", None),
 ]
-FAMILIES = ["cube-single", "cube-double", "cube-triple", "cube-quadruple", "cube-octuple", "puzzle-3x3", "puzzle-4x4", "puzzle-4x5", "puzzle-4x6"]
+FAMILIES = ["cube-single", "cube-double", "cube-triple", "cube-quadruple", "cube-octuple", "scene", "puzzle-3x3", "puzzle-4x4", "puzzle-4x5", "puzzle-4x6"]
 STEPS = 200
 # The one-step bound of the re-synced check (the reference restarted from nspg's state each step).
 RESYNC_TOL = 1e-9
@@ -87,6 +90,12 @@ def inject(env, init):
         u._cur_button_states = init["button_states"].astype(np.int64).copy()
         u._target_button_states = init["target_button_states"].astype(np.int64).copy()
         u._target_button = int(init["target_button"])
+        if "target_drawer_pos" in init:  # scene: the fixtures' targets and the sub-task
+            u._target_drawer_pos = init["target_drawer_pos"].item()
+            u._model.site("drawer_handle_center_target").pos[1] = u._target_drawer_pos
+            u._target_window_pos = init["target_window_pos"].item()
+            u._model.site("window_handle_center_target").pos[0] = u._target_window_pos
+            u._target_task = ["cube", "button", "drawer", "window"][int(init["target_task"].item())]
         u._apply_button_states()
     if not stale:
         mujoco.mj_forward(m, d)
@@ -164,6 +173,20 @@ def test_task_tables_and_defaults_match_ogbench(family, tmp_path):
                 a = u._model.joint(f"object_joint_{i}").qposadr[0]
                 d = np.abs(t["init/qpos"][a : a + 3] - info["init_xyzs"][i])
                 assert d[:2].max() <= 0.0101 and d[2] <= 0.01, f"{env_id}: cube {i} starts at {t['init/qpos'][a : a + 3]}, not {info['init_xyzs'][i]}"
+        elif family == "scene":
+            init, goal = info["init"], info["goal"]
+            m = u._cube_target_mocap_ids[0]
+            assert np.array_equal(t["init/mocap_pos"][m], goal["block_xyzs"][0]), f"{env_id}: cube goal"
+            a = u._model.joint("object_joint_0").qposadr[0]
+            d = np.abs(t["init/qpos"][a : a + 3] - init["block_xyzs"][0])
+            assert d[:2].max() <= 0.0101 and d[2] <= 0.01, f"{env_id}: the cube starts at {t['init/qpos'][a : a + 3]}"
+            assert np.array_equal(t["init/button_states"], init["button_states"]), env_id
+            assert np.array_equal(t["init/target_button_states"], goal["button_states"]), env_id
+            assert t["init/target_drawer_pos"].item() == goal["drawer_pos"] and t["init/target_window_pos"].item() == goal["window_pos"], env_id
+            for joint, lo, hi in [("drawer_slide", -0.16, 0.0), ("window_slide", 0.0, 0.2)]:
+                q = t["init/qpos"][u._model.joint(joint).qposadr[0]]
+                want = init["drawer_pos" if joint == "drawer_slide" else "window_pos"]
+                assert lo <= q <= hi and abs(q - want) <= 0.0101, f"{env_id}: {joint} starts at {q}, not {want} ± 0.01"
         else:
             assert np.array_equal(t["init/button_states"], info["init_button_states"]), env_id
             assert np.array_equal(t["init/target_button_states"], info["goal_button_states"]), env_id

@@ -23,6 +23,7 @@ STEPS = 10
     ("visual-puzzle-4x4-singletask-task1-v0", None),
     ("visual-cube-quadruple-v0", 5),
     ("visual-puzzle-4x6-singletask-v0", None),
+    ("visual-scene-v0", 4),
 ])
 def test_frames_are_byte_identical(env_id, task, tmp_path, monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "egl")

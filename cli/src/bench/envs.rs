@@ -136,6 +136,7 @@ fn bench_manipulation(id: &str, steps: usize, repeats: usize, with_reference: bo
     let (ours, bound) = match nspg_envs::manipulation::make_manip(id, &serde_json::Value::Null)? {
         nspg_envs::manipulation::ManipEnv::Cube(mut e) => interleaved(&mut e, &mut raw, work, steps, repeats)?,
         nspg_envs::manipulation::ManipEnv::Puzzle(mut e) => interleaved(&mut e, &mut raw, work, steps, repeats)?,
+        nspg_envs::manipulation::ManipEnv::Scene(mut e) => interleaved(&mut e, &mut raw, work, steps, repeats)?,
     };
     let reference = if with_reference { gymnasium_rate(id, steps, repeats) } else { None };
     Ok(EnvBenchRow { env: id.to_string(), nspg_steps_per_s: ours, raw_steps_per_s: bound, gymnasium_steps_per_s: reference })

@@ -58,6 +58,6 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
     let written = std::fs::metadata(tmp.path()).map(|m| m.len()).unwrap_or(0);
     anyhow::ensure!(written > 0, "writing {}: MuJoCo wrote nothing", args.out.display());
     tmp.persist(&args.out).with_context(|| format!("writing {}", args.out.display()))?;
-    eprintln!("wrote the {what} scene (nq {}, nbody {}) to {}", model.ffi().nq, model.ffi().nbody, args.out.display());
+    eprintln!("wrote the {what} model (nq {}, nbody {}) to {}", model.ffi().nq, model.ffi().nbody, args.out.display());
     Ok(())
 }

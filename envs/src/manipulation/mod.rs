@@ -1,7 +1,7 @@
 //! OGBench manipulation (ogbench 1.2.2 `manipspace`): the scenes ([`scene`]), ogbench's
 //! rotation arithmetic ([`lie`]) and differential-IK controller ([`ik`]), and the cube envs
-//! ([`cube`]) and Lights-Out puzzles ([`puzzle`]), with state or 64×64 pixel observations. The
-//! family's ids are [`registrations`].
+//! ([`cube`]), Lights-Out puzzles ([`puzzle`]) and `scene` ([`scene_env`]), with state or 64×64
+//! pixel observations. The family's ids are [`registrations`].
 
 /// `[concat!(pre, 0, post), concat!(pre, 1, post), ...]`: the info keys of numbered objects
 /// (`privileged/block_3_pos`), as the `&'static str` an [`crate::env::Info`] holds.
@@ -43,6 +43,7 @@ pub mod ik;
 pub mod lie;
 pub mod puzzle;
 pub mod scene;
+pub mod scene_env;
 
 use std::sync::Arc;
 
@@ -112,6 +113,18 @@ fn build_puzzle(kw: &mut Kwargs, spec: EnvSpec, rows: usize, cols: usize, single
     Ok(Box::new(puzzle_env(kw, spec, rows, cols, singletask, visual)?))
 }
 
+/// Builds a `scene` env.
+fn scene_env(kw: &mut Kwargs, spec: EnvSpec, singletask: Option<usize>, visual: bool) -> Result<MujocoEnv<scene_env::SceneTask>> {
+    let (cfg, common) = scene_env::SceneConfig::from_kwargs(kw, singletask, visual)?;
+    let (render, mut physics, ik) = scene_parts(kw, scene::Objects::Scene, &common, visual)?;
+    let task = scene_env::SceneTask::new(cfg, &mut physics, ik)?;
+    MujocoEnv::new(physics, task, spec)?.with_render(&render)
+}
+
+fn build_scene(kw: &mut Kwargs, spec: EnvSpec, singletask: Option<usize>, visual: bool) -> Result<Box<dyn Env>> {
+    Ok(Box::new(scene_env(kw, spec, singletask, visual)?))
+}
+
 /// A manipulation env with its task type known (what the oracles and data collection need:
 /// `set_new_target` and the info dict of the current state).
 #[derive(Debug)]
@@ -120,6 +133,8 @@ pub enum ManipEnv {
     Cube(MujocoEnv<cube::CubeTask>),
     /// A puzzle env.
     Puzzle(MujocoEnv<puzzle::PuzzleTask>),
+    /// A `scene` env.
+    Scene(MujocoEnv<scene_env::SceneTask>),
 }
 
 /// What an OGBench manipulation id names: the scene, the singletask task, pixels or not.
@@ -174,6 +189,7 @@ pub fn make_manip(id: &str, kwargs: &serde_json::Value) -> Result<ManipEnv> {
     let env = match parsed.objects {
         scene::Objects::Cubes(n) => ManipEnv::Cube(cube_env(&mut kw, spec, n, parsed.singletask, parsed.visual)?),
         scene::Objects::Buttons(r, c) => ManipEnv::Puzzle(puzzle_env(&mut kw, spec, r, c, parsed.singletask, parsed.visual)?),
+        scene::Objects::Scene => ManipEnv::Scene(scene_env(&mut kw, spec, parsed.singletask, parsed.visual)?),
     };
     kw.finish()?;
     Ok(env)
@@ -185,6 +201,7 @@ impl ManipEnv {
         match self {
             ManipEnv::Cube(e) => e,
             ManipEnv::Puzzle(e) => e,
+            ManipEnv::Scene(e) => e,
         }
     }
 
@@ -200,6 +217,11 @@ impl ManipEnv {
             ManipEnv::Puzzle(e) => {
                 let (task, physics) = e.task_and_physics_mut();
                 task.set_new_target(physics, rng);
+                task.ob_info(physics)
+            }
+            ManipEnv::Scene(e) => {
+                let (task, physics) = e.task_and_physics_mut();
+                task.set_new_target(physics, rng, p_stack);
                 task.ob_info(physics)
             }
         }
@@ -222,10 +244,17 @@ pub fn singletask_goal(id: &str) -> Result<nspg_datasets::ogbench::TaskGoal> {
         scene::Objects::Buttons(r, c) => {
             nspg_datasets::ogbench::TaskGoal::Buttons(puzzle::tasks(r, c)[t - 1].1.iter().map(|&b| i64::from(b)).collect())
         }
+        scene::Objects::Scene => {
+            return Err(crate::error::EnvError::BadKwarg {
+                env: id.to_string(),
+                key: "task".into(),
+                reason: "relabelling scene datasets is not supported yet (nspg makes no scene dataset yet)".into(),
+            });
+        }
     })
 }
 
-/// The cube and puzzle ids of every family in [`scene::FAMILIES`]: goal-conditioned
+/// The cube, puzzle and scene ids of every family in [`scene::FAMILIES`]: goal-conditioned
 /// `{family}-v0`, singletask `-singletask-v0` (the family's default task) and
 /// `-singletask-task{1..5}-v0`, and their `visual-` ids (64×64 pixels) where ogbench has them.
 pub fn registrations() -> Vec<Registration> {
@@ -243,11 +272,13 @@ pub fn registrations() -> Vec<Registration> {
                 build: Arc::new(move |kw: &mut Kwargs, spec: EnvSpec| match objects {
                     scene::Objects::Cubes(n) => build_cube(kw, spec, n, singletask, visual),
                     scene::Objects::Buttons(r, c) => build_puzzle(kw, spec, r, c, singletask, visual),
+                    scene::Objects::Scene => build_scene(kw, spec, singletask, visual),
                 }),
             };
             let kind = match objects {
                 scene::Objects::Cubes(_) => "",
                 scene::Objects::Buttons(..) => "Lights-Out, ",
+                scene::Objects::Scene => "cube, drawer, window and lock buttons, ",
             };
             out.push(reg(format!("{pre}{name}-v0"), format!("OGBench {name} ({kind}goal-conditioned, 5 evaluation tasks{what})"), None));
             out.push(reg(

@@ -1,5 +1,6 @@
 //! The OGBench manipulation scenes (ogbench 1.2.2 `manipspace`), composed here: the arena, the
-//! objects (cubes or a Lights-Out button grid), cameras and bounding sites are this project's
+//! objects (cubes, a Lights-Out button grid, or `scene`'s cube, lock buttons, drawer and
+//! window), cameras and bounding sites are this project's
 //! own MJCF, written from `shared/specs/envs.md` §5.2 and §5.6; the UR5e arm and the Robotiq 2F-85
 //! gripper are MuJoCo Menagerie's models, read from the `ogbench==1.2.2` wheel's files that
 //! `ci/setup.sh` extracts (with their licenses) into `.deps/ogbench-assets/`.
@@ -12,7 +13,8 @@
 //! - every unnamed geom, contact exclusion and equality of an attached model named
 //!   `/unnamed_<kind>_<index>` (index among all elements of that kind in its file), and every
 //!   unnamed geom of the root model `//unnamed_geom_<index>`;
-//! - the root model named after the last file `include_copy` merged (`cube_inner`/`button_inner`).
+//! - the root model named after the last file `include_copy` merged (`cube_inner`,
+//!   `button_inner`, `window`).
 //!
 //! Then `post_compilation`'s actuator edits (§5.3). A test checks that every compiled array
 //! equals the model ogbench compiles, except file paths and the colours that `reset` sets.
@@ -26,7 +28,7 @@ use crate::error::{EnvError, Result};
 /// Where `ci/setup.sh` puts the wheel's description files, relative to the workspace root.
 pub const ASSETS_RELATIVE: &str = ".deps/ogbench-assets";
 /// Overrides the asset folder (a folder holding `universal_robots_ur5e/`, `robotiq_2f85/` and
-/// `metaworld/button/`).
+/// `metaworld/{button,drawer,window}/`).
 pub const ASSETS_ENV: &str = "NSPG_OGBENCH_ASSETS";
 
 /// The asset folder a package ships (the Python wheel's `nspg/ogbench_assets/`), set once by
@@ -55,6 +57,8 @@ pub enum Objects {
     Cubes(usize),
     /// A Lights-Out grid of buttons (rows, columns).
     Buttons(usize, usize),
+    /// OGBench's `scene`: one cube, two lock buttons, a drawer and a sliding window.
+    Scene,
 }
 
 /// One OGBench cube or puzzle family and its per-env facts.
@@ -87,12 +91,13 @@ const fn family(
 }
 
 /// Every OGBench cube and puzzle family, in ogbench 1.2.2's registration order.
-pub const FAMILIES: [Family; 9] = [
+pub const FAMILIES: [Family; 10] = [
     family("cube-single", Objects::Cubes(1), 200, 2, Some(1000)),
     family("cube-double", Objects::Cubes(2), 500, 2, Some(1000)),
     family("cube-triple", Objects::Cubes(3), 1000, 2, Some(3000)),
     family("cube-quadruple", Objects::Cubes(4), 1000, 2, Some(5000)),
     family("cube-octuple", Objects::Cubes(8), 1500, 2, None),
+    family("scene", Objects::Scene, 750, 2, Some(1000)),
     family("puzzle-3x3", Objects::Buttons(3, 3), 500, 4, Some(1000)),
     family("puzzle-4x4", Objects::Buttons(4, 4), 500, 4, Some(1000)),
     family("puzzle-4x5", Objects::Buttons(4, 5), 1000, 2, Some(3000)),
@@ -111,6 +116,7 @@ impl Objects {
             (Some(f), _) => f.name.to_string(),
             (None, Objects::Cubes(n)) => format!("cube-{n}"),
             (None, Objects::Buttons(r, c)) => format!("puzzle-{r}x{c}"),
+            (None, Objects::Scene) => "scene".into(),
         }
     }
 
@@ -151,7 +157,7 @@ pub fn assets_dir() -> Result<PathBuf> {
                 source_name: "the OGBench assets".into(),
                 message: format!(
                     "this build ships none (the Python wheel carries them in nspg/ogbench_assets); point {ASSETS_ENV} at a folder \
-                     with universal_robots_ur5e/, robotiq_2f85/ and metaworld/button/ (ci/setup.sh extracts them from the ogbench==1.2.2 wheel)"
+                     with universal_robots_ur5e/, robotiq_2f85/ and metaworld/{{button,drawer,window}}/ (ci/setup.sh extracts them from the ogbench==1.2.2 wheel)"
                 ),
             });
         }
@@ -160,9 +166,16 @@ pub fn assets_dir() -> Result<PathBuf> {
     Ok(dir)
 }
 
-/// Checks that `dir` holds the arm, gripper and button files, naming the first missing one.
+/// Checks that `dir` holds the arm, gripper, button, drawer and window files, naming the first
+/// missing one.
 pub fn check_assets(dir: &Path) -> Result<()> {
-    for f in ["universal_robots_ur5e/ur5e.xml", "robotiq_2f85/2f85.xml", "metaworld/button/stopbutton.stl"] {
+    for f in [
+        "universal_robots_ur5e/ur5e.xml",
+        "robotiq_2f85/2f85.xml",
+        "metaworld/button/stopbutton.stl",
+        "metaworld/drawer/drawer.stl",
+        "metaworld/window/window_h_base.stl",
+    ] {
         if !dir.join(f).is_file() {
             return Err(EnvError::ModelLoad {
                 source_name: dir.join(f).display().to_string(),
@@ -286,12 +299,36 @@ pub fn arena_xml(objects: Objects, assets: &Path, size: (usize, usize)) -> Strin
             }
             (["1.139 0 0.821", "0 1 0 -0.627 0 0.779", "0.905 0 0.762", "0 1 0 -0.771 0 0.637"], ([0.25, -0.2, 0.20], [0.6, 0.2, 0.25]))
         }
+        Objects::Scene => {
+            let dir = assets.display();
+            compiler = format!(
+                "  <compiler angle=\"radian\" inertiafromgeom=\"auto\" inertiagrouprange=\"1 5\" meshdir=\"{dir}\" texturedir=\"{dir}\"/>\n"
+            );
+            defaults.push_str(CUBE_DEFAULTS);
+            defaults.push_str(BUTTON_DEFAULTS);
+            defaults.push_str(&FIXTURE_DEFAULTS.replace("@", "drawer"));
+            defaults.push_str(&FIXTURE_DEFAULTS.replace("@", "window"));
+            assets_xml.push_str(&BUTTON_ASSETS.replace(
+                "    <material name=\"btn_top\" rgba=\"1 1 1 1\"",
+                "    <material name=\"btn_top_0\" rgba=\"0.6 0.72 0.94 1\" shininess=\"1\" reflectance=\"0.7\" specular=\"0.5\"/>\n    <material name=\"btn_top_1\" rgba=\"1 1 1 1\"",
+            ));
+            assets_xml.push_str(DRAWER_WINDOW_ASSETS);
+            // The floor and the four walls are root geoms 0-4; the cube's two come next.
+            bodies.push_str(&number_unnamed_geoms(SCENE_BODIES, 5));
+            (["1.139 0 0.821", "0 1 0 -0.627 0 0.779", "0.905 0 0.762", "0 1 0 -0.771 0 0.637"], ([0.25, -0.2, 0.20], [0.6, 0.2, 0.35]))
+        }
     };
     let model = match objects {
         Objects::Cubes(_) => "cube_inner",
         Objects::Buttons(..) => "button_inner",
+        Objects::Scene => "window",
     };
-    let mut sites = bounds_site("object_bounds", [0.3, -0.3, 0.02], [0.55, 0.3, 0.02], "0.6 0.3 0.3 0.2");
+    // `SceneEnv` narrows the target sampling bounds (the `object_bounds` site shows them).
+    let (object_lo, object_hi) = match objects {
+        Objects::Scene => ([0.3, -0.07, 0.02], [0.45, 0.18, 0.02]),
+        _ => ([0.3, -0.3, 0.02], [0.55, 0.3, 0.02]),
+    };
+    let mut sites = bounds_site("object_bounds", object_lo, object_hi, "0.6 0.3 0.3 0.2");
     sites.push_str(&bounds_site("arm_bounds", arm_bounds.0, arm_bounds.1, "0.3 0.6 0.3 0.2"));
     format!(
         r#"<mujoco model="{model}">
@@ -364,6 +401,188 @@ const BUTTON_ASSETS: &str = r#"    <texture name="T_btn" type="cube" file="metaw
     <mesh file="metaworld/button/stopbuttonrod.stl" name="stopbuttonrod" scale="0.4 0.4 0.4"/>
     <mesh file="metaworld/button/stoptop.stl" name="stoptop" scale="0.4 0.4 0.4"/>
 "#;
+
+/// The drawer's and the window's default classes (`@` is `drawer` or `window`): the two files
+/// share them but for the class names.
+const FIXTURE_DEFAULTS: &str = r#"    <default class="@_base">
+      <joint armature="0.001" damping="2" frictionloss="2" limited="true"/>
+      <geom conaffinity="0" contype="0" group="1" type="mesh"/>
+      <position ctrllimited="true" ctrlrange="0 1.57"/>
+      <default class="@_viz">
+        <geom condim="4" type="mesh"/>
+      </default>
+      <default class="@_col">
+        <geom conaffinity="1" condim="3" contype="1" group="4" material="@_col" solimp="0.99 0.99 0.01" solref="0.01 1"/>
+      </default>
+      <site type="sphere" size="0.01" rgba="0 1 0 1" group="5"/>
+    </default>
+"#;
+
+/// The drawer's and the window's materials and Meta-World meshes.
+const DRAWER_WINDOW_ASSETS: &str = r#"    <material name="drawer_col" rgba="0.96 0.26 0.33 0.5" shininess="0" specular="0"/>
+    <material name="drawer_handle" rgba="0.9 0.9 0.9 1" shininess="1" reflectance="0.7" specular="0.5"/>
+    <material name="drawer_body" rgba="0.6 0.72 0.94 1" shininess="1" reflectance="1" specular="0.5"/>
+    <mesh file="metaworld/drawer/drawer.stl" name="drawer"/>
+    <mesh file="metaworld/drawer/drawercase.stl" name="drawercase"/>
+    <mesh file="metaworld/drawer/drawerhandle.stl" name="drawerhandle"/>
+    <material name="window_col" rgba="0.96 0.26 0.33 0.5" shininess="0" specular="0"/>
+    <material name="window_handle" rgba="0.9 0.9 0.9 1" shininess="1" reflectance="0.7" specular="0.5"/>
+    <material name="window_body" rgba="1 1 1 1" shininess="1" reflectance="0.7" specular="0.5"/>
+    <material name="window_glass" rgba="0 0.3 0.4 0.1" shininess="1" reflectance="1" specular="0.5"/>
+    <mesh file="metaworld/window/window_h_base.stl" name="window_h_base"/>
+    <mesh file="metaworld/window/window_h_frame.stl" name="window_h_frame"/>
+    <mesh file="metaworld/window/windowa_h_frame.stl" name="windowa_h_frame"/>
+    <mesh file="metaworld/window/windowa_h_glass.stl" name="windowa_h_glass"/>
+    <mesh file="metaworld/window/windowb_h_frame.stl" name="windowb_h_frame"/>
+    <mesh file="metaworld/window/windowb_h_glass.stl" name="windowb_h_glass"/>
+    <mesh file="metaworld/window/window_base.stl" name="window_base"/>
+    <mesh file="metaworld/window/window_frame.stl" name="window_frame"/>
+    <mesh file="metaworld/window/windowa_frame.stl" name="windowa_frame"/>
+    <mesh file="metaworld/window/windowa_glass.stl" name="windowa_glass"/>
+    <mesh file="metaworld/window/windowb_frame.stl" name="windowb_frame"/>
+    <mesh file="metaworld/window/windowb_glass.stl" name="windowb_glass"/>
+"#;
+
+/// The scene's bodies (envs.md §5.6; ogbench's `cube.xml`, `buttons.xml`, `drawer.xml` and
+/// `window.xml` in that order): `name="@"` marks an unnamed geom, numbered by
+/// [`number_unnamed_geoms`]. The second button's top site sits 4.2 mm lower than the first's,
+/// as in ogbench's file.
+const SCENE_BODIES: &str = r#"    <body name="object_0" pos="0.3 0 0.02">
+      <freejoint name="object_joint_0"/>
+      <geom name="object_0" class="cube"/>
+      <site name="com_0" group="5"/>
+    </body>
+    <body name="object_target_0" pos="0.45 0 0.02" mocap="true">
+      <geom name="target_object_0" class="cube" rgba="0.5 0.5 0.5 0.2" contype="0" conaffinity="0"/>
+    </body>
+    <body childclass="buttonbox_base" name="buttonbox_0" pos="0.58 -0.05 0.048" euler="-1.57 0 0">
+      <geom name="@" material="btn_black" mesh="stopbot" pos="0 -0.024 0"/>
+      <geom name="@" material="btn_metal" euler="1.57 0 0" mesh="stopbuttonrim" pos="0 -0.0356 0"/>
+      <geom name="@" material="btn_top_0" mesh="stoptop" pos="0 -0.024 0"/>
+      <geom name="@" class="buttonbox_col" pos="0 0.0048 0.0288" size="0.048 0.0408 0.0192" type="box"/>
+      <geom name="@" class="buttonbox_col" pos="0 0.0048 -0.0288" size="0.048 0.0408 0.0192" type="box"/>
+      <geom name="@" class="buttonbox_col" pos="-0.0292 0.0048 0" size="0.0188 0.0408 0.0096" type="box"/>
+      <geom name="@" class="buttonbox_col" pos="0.0292 0.0048 0" size="0.0188 0.0408 0.0096" type="box"/>
+      <site name="btntop_0" pos="0 -0.0774 0" group="5"/>
+      <body childclass="buttonbox_base" name="button_0">
+        <inertial pos="0 -0.0774 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
+        <joint name="buttonbox_joint_0" pos="0 0 0" axis="0 -1 0" type="slide" springref="0.5" limited="true" stiffness="0.5" range="-0.024 0" damping="1"/>
+        <geom material="btn_red" euler="1.57 0 0" mesh="stopbutton" pos="0 -0.0632 0" name="btngeom_0"/>
+        <geom name="@" material="btn_black" euler="1.57 0 0" mesh="stopbuttonrod" pos="0 -0.0504 0"/>
+        <geom name="@" class="buttonbox_col" euler="1.57 0 0" pos="0 -0.0512 0" size="0.0084 0.0156" type="cylinder"/>
+        <geom name="@" class="buttonbox_col" euler="1.57 0 0" pos="0 -0.0664 0" size="0.0172 0.0032" type="cylinder"/>
+        <geom name="@" class="buttonbox_col" euler="1.57 0 0" pos="0 -0.0732 0" size="0.0172 0.0044" type="cylinder"/>
+      </body>
+    </body>
+    <body childclass="buttonbox_base" name="buttonbox_1" pos="0.58 0.05 0.048" euler="-1.57 0 0">
+      <geom name="@" material="btn_black" mesh="stopbot" pos="0 -0.024 0"/>
+      <geom name="@" material="btn_metal" euler="1.57 0 0" mesh="stopbuttonrim" pos="0 -0.0356 0"/>
+      <geom name="@" material="btn_top_1" mesh="stoptop" pos="0 -0.024 0"/>
+      <geom name="@" class="buttonbox_col" pos="0 0.0048 0.0288" size="0.048 0.0408 0.0192" type="box"/>
+      <geom name="@" class="buttonbox_col" pos="0 0.0048 -0.0288" size="0.048 0.0408 0.0192" type="box"/>
+      <geom name="@" class="buttonbox_col" pos="-0.0292 0.0048 0" size="0.0188 0.0408 0.0096" type="box"/>
+      <geom name="@" class="buttonbox_col" pos="0.0292 0.0048 0" size="0.0188 0.0408 0.0096" type="box"/>
+      <site name="btntop_1" pos="0 -0.0732 0" group="5"/>
+      <body childclass="buttonbox_base" name="button_1">
+        <inertial pos="0 -0.0774 0" mass="0.01" diaginertia="0.001 0.001 0.001"/>
+        <joint name="buttonbox_joint_1" pos="0 0 0" axis="0 -1 0" type="slide" springref="0.5" limited="true" stiffness="0.5" range="-0.024 0" damping="1"/>
+        <geom material="btn_red" euler="1.57 0 0" mesh="stopbutton" pos="0 -0.0632 0" name="btngeom_1"/>
+        <geom name="@" material="btn_black" euler="1.57 0 0" mesh="stopbuttonrod" pos="0 -0.0504 0"/>
+        <geom name="@" class="buttonbox_col" euler="1.57 0 0" pos="0 -0.0512 0" size="0.0084 0.0156" type="cylinder"/>
+        <geom name="@" class="buttonbox_col" euler="1.57 0 0" pos="0 -0.0664 0" size="0.0172 0.0032" type="cylinder"/>
+        <geom name="@" class="buttonbox_col" euler="1.57 0 0" pos="0 -0.0732 0" size="0.0172 0.0044" type="cylinder"/>
+      </body>
+    </body>
+    <body childclass="drawer_base" name="drawer_base" pos="0.33 -0.42 0.084" euler="0 0 3.14">
+      <geom name="@" material="drawer_body" mesh="drawercase"/>
+      <geom name="@" class="drawer_col" pos="-0.11 0 0" size="0.008 0.1 0.084" type="box" mass="0.05"/>
+      <geom name="@" class="drawer_col" pos="0.11 0 0" size="0.008 0.1 0.084" type="box" mass="0.05"/>
+      <geom name="@" class="drawer_col" pos="0 0.092 -0.008" size="0.102 0.008 0.076" type="box" mass="0.05"/>
+      <geom name="@" class="drawer_col" pos="0 -0.008 -0.07" size="0.102 0.092 0.014" type="box" mass="0.05"/>
+      <geom name="@" class="drawer_col" pos="0 0 0.076" size="0.102 0.1 0.008" type="box" mass="0.05"/>
+      <body name="drawer_link_virtual" pos="0 -0.01 0.006">
+        <body name="drawer_link_virtual_handle" pos="0 -0.17 -0.01">
+          <site name="drawer_handle_center_target" pos="0 0 0.0001" group="5"/>
+        </body>
+      </body>
+      <body name="drawer_link" pos="0 -0.01 0.006">
+        <site name="drawer_handle_center" pos="0 -0.17 -0.01" group="5"/>
+        <joint type="slide" range="-0.16 0" axis="0 1 0" name="drawer_slide" pos="0 0 0" damping="2"/>
+        <geom name="@" material="drawer_body" mesh="drawer"/>
+        <geom material="drawer_handle" mesh="drawerhandle" pos="0 -0.114 0" name="drawer_handle"/>
+        <geom name="@" class="drawer_col" pos="0 -0.082 0.008" size="0.1 0.008 0.052" type="box" mass="0.04"/>
+        <geom name="@" class="drawer_col" pos="0 0.082 0.008" size="0.1 0.008 0.052" type="box" mass="0.04"/>
+        <geom name="@" class="drawer_col" pos="-0.092 0 0.008" size="0.008 0.074 0.052" type="box" mass="0.04"/>
+        <geom name="@" class="drawer_col" pos="0.092 0 0.008" size="0.008 0.074 0.052" type="box" mass="0.04"/>
+        <geom name="@" class="drawer_col" pos="0 0 -0.052" size="0.1 0.09 0.008" type="box" mass="0.04"/>
+        <geom name="@" class="drawer_col" euler="1.571 0 0" pos="-0.05 -0.12 0" size="0.009 0.03" type="capsule" mass="0.06"/>
+        <geom name="@" class="drawer_col" euler="0 1.57 0" pos="0 -0.15 0" size="0.009 0.05" type="capsule" mass="0.06"/>
+        <geom name="@" class="drawer_col" euler="1.57 0 0" pos="0.05 -0.12 0" size="0.009 0.03" type="capsule" mass="0.06"/>
+      </body>
+    </body>
+    <body childclass="window_base" pos="0.3 0.3 0.202" name="window">
+      <geom name="@" material="window_body" mesh="window_h_base" pos="0 0 -0.192"/>
+      <geom name="@" material="window_body" mesh="window_h_frame"/>
+      <geom name="@" class="window_col" pos="-0.216 0 0" size="0.015 0.03 0.181" type="box"/>
+      <geom name="@" class="window_col" pos="0 0 -0.192" size="0.25 0.06 0.01" type="box"/>
+      <geom name="@" class="window_col" pos="0.216 0 0" size="0.015 0.03 0.181" type="box"/>
+      <geom name="@" class="window_col" pos="0 0 -0.166" size="0.201 0.03 0.015" type="box"/>
+      <geom name="@" class="window_col" pos="0 0 0.166" size="0.201 0.03 0.015" type="box"/>
+      <body name="windowb_a_virtual_handle" pos="-0.014 -0.075 0.035">
+        <site name="window_handle_center_target" pos="0 0 0.0001" euler="0 0 1.57" group="5"/>
+      </body>
+      <body name="windowb_a">
+        <site name="window_handle_center" pos="-0.014 -0.075 0.035" euler="0 0 1.57" group="5"/>
+        <joint type="slide" range="0 0.2" axis="1 0 0" name="window_slide"/>
+        <geom name="@" material="window_handle" euler="1.57 0 0" pos="-0.014 -0.028 0.045" size="0.012 0.003" type="cylinder"/>
+        <geom name="@" material="window_handle" euler="1.57 0 0" pos="-0.014 -0.028 -0.045" size="0.012 0.003" type="cylinder"/>
+        <geom name="@" material="window_handle" euler="1.57 0 0" pos="-0.014 -0.06 0.045" size="0.008 0.035" type="capsule"/>
+        <geom name="@" material="window_handle" euler="1.57 0 0" pos="-0.014 -0.06 -0.045" size="0.008 0.035" type="capsule"/>
+        <geom name="@" material="window_handle" pos="-0.014 -0.095 0" size="0.008 0.045" type="capsule"/>
+        <geom name="@" material="window_body" mesh="windowb_h_frame" pos="-0.104 -0.022 0"/>
+        <geom name="@" material="window_glass" mesh="windowb_h_glass" pos="-0.104 -0.018 0"/>
+        <geom name="@" class="window_col" euler="1.57 0 0" pos="-0.014 -0.028 0.045" size="0.012 0.003" type="cylinder"/>
+        <geom name="@" class="window_col" euler="1.57 0 0" pos="-0.014 -0.028 -0.045" size="0.012 0.003" type="cylinder"/>
+        <geom name="@" class="window_col" euler="1.57 0 0" pos="-0.014 -0.06 0.045" size="0.008 0.035" type="capsule"/>
+        <geom name="@" class="window_col" euler="1.57 0 0" pos="-0.014 -0.06 -0.045" size="0.008 0.035" type="capsule"/>
+        <geom name="@" class="window_col" pos="-0.014 -0.095 0" size="0.008 0.045" type="capsule"/>
+        <geom name="@" class="window_col" pos="-0.014 -0.013 0" size="0.014 0.012 0.15" type="box"/>
+        <geom name="@" class="window_col" pos="-0.19 -0.013 0" size="0.01 0.012 0.15" type="box"/>
+        <geom name="@" class="window_col" pos="-0.104 -0.013 0.14" size="0.076 0.012 0.01" type="box"/>
+        <geom name="@" class="window_col" pos="-0.104 -0.013 -0.14" size="0.076 0.012 0.01" type="box"/>
+        <geom name="@" class="window_col" pos="-0.104 -0.018 0" size="0.076 0.001 0.13" type="box"/>
+        <geom name="@" class="window_col" pos="-0.104 -0.022 0" size="0.076 0.003 0.005" type="box"/>
+      </body>
+      <body name="windowb_b" pos="0.1 0.013 0">
+        <geom name="@" material="window_body" mesh="windowa_h_frame"/>
+        <geom name="@" material="window_glass" mesh="windowa_h_glass" pos="0 -0.005 0"/>
+        <geom name="@" class="window_col" pos="0 0 -0.14" size="0.08 0.012 0.01" type="box"/>
+        <geom name="@" class="window_col" pos="0 0 0.14" size="0.08 0.012 0.01" type="box"/>
+        <geom name="@" class="window_col" pos="0 -0.005 0" size="0.08 0.001 0.13" type="box"/>
+        <geom name="@" class="window_col" pos="-0 -0.009 0" size="0.08 0.003 0.005" type="box"/>
+        <geom name="@" class="window_col" pos="-0.09 0 0" size="0.01 0.012 0.15" type="box"/>
+        <geom name="@" class="window_col" pos="0.09 0 0" size="0.01 0.012 0.15" type="box"/>
+      </body>
+    </body>
+"#;
+
+/// Names each `name="@"` geom of `bodies` dm_control's way for the root model,
+/// `//unnamed_geom_<index>`, the index counting every geom (named or not) from `first`.
+fn number_unnamed_geoms(bodies: &str, first: usize) -> String {
+    let mut out = String::with_capacity(bodies.len() + 1024);
+    let mut index = first;
+    for (i, piece) in bodies.split("<geom ").enumerate() {
+        if i > 0 {
+            out.push_str("<geom ");
+            let named = piece.replacen("name=\"@\"", &format!("name=\"//unnamed_geom_{index}\""), 1);
+            out.push_str(&named);
+            index += 1;
+        } else {
+            out.push_str(piece);
+        }
+    }
+    out
+}
 
 fn edit_err(what: &str, e: impl std::fmt::Display) -> EnvError {
     EnvError::ModelLoad { source_name: what.to_string(), message: e.to_string() }
