@@ -1,7 +1,7 @@
 //! OGBench's scripted oracles for play data (ogbench 1.2.2 `manipspace/oracles`): plan oracles
 //! (open-loop keyframe plans with temporally correlated noise, the `play` datasets) and Markov
 //! oracles (closed-loop, the `noisy` datasets) for cube pick-and-place (stacking included: the
-//! target may sit on another cube) and for button pressing.
+//! target may sit on another cube), button pressing, and `scene`'s drawer and window.
 //!
 //! An oracle reads only the env's info dict (`proprio/*`, `privileged/*`, `time`), as
 //! ogbench's do, so it drives the data-collection envs and, given a goal, the evaluation tasks.
@@ -218,10 +218,9 @@ fn se3_interpolate(p0: &Pose, p1: &Pose, alpha: f64) -> Pose {
     Pose { rot: lie::mul(&p0.rot, &rot), pos: [r[0] + p0.pos[0], r[1] + p0.pos[1], r[2] + p0.pos[2]] }
 }
 
-/// `PlanOracle.shortest_yaw`: the object's pose with the one of its 4-fold symmetric yaws
-/// nearest the effector's.
-fn shortest_yaw(eff_yaw: f64, obj_yaw: f64, pos: [f64; 3]) -> Pose {
-    let n = 4;
+/// `shortest_yaw` of the plan and Markov oracles: the one of the object's `n`-fold symmetric
+/// yaws (`i·2π/n + obj_yaw`, i in −n..=n) nearest the effector's, as a raw angle.
+fn symmetric_yaw(eff_yaw: f64, obj_yaw: f64, n: i32) -> f64 {
     let mut best = (f64::INFINITY, 0.0);
     for i in -n..=n {
         let s = f64::from(i) * 2.0 * PI / f64::from(n) + obj_yaw;
@@ -230,7 +229,13 @@ fn shortest_yaw(eff_yaw: f64, obj_yaw: f64, pos: [f64; 3]) -> Pose {
             best = (d, s);
         }
     }
-    Pose::new(pos, best.1)
+    best.1
+}
+
+/// `PlanOracle.shortest_yaw`: the object's pose with the one of its 4-fold symmetric yaws
+/// nearest the effector's.
+fn shortest_yaw(eff_yaw: f64, obj_yaw: f64, pos: [f64; 3]) -> Pose {
+    Pose::new(pos, symmetric_yaw(eff_yaw, obj_yaw, 4))
 }
 
 /// SciPy's `gaussian_filter1d(x, sigma, axis=0)` (reflect mode, truncate 4) on a T × 5 array.
@@ -277,13 +282,55 @@ struct Keyframe {
     grasp: f64,
 }
 
-/// Which plan oracle.
+/// Which oracle (plan or Markov) drives a sub-goal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlanKind {
-    /// `CubePlanOracle`.
+    /// `CubePlanOracle` / `CubeMarkovOracle`.
     Cube,
-    /// `ButtonPlanOracle(gripper_always_closed=True)`, as the puzzle play data uses it.
+    /// The button oracles with `gripper_always_closed=True`, as the puzzle data uses them.
     Button,
+    /// The button oracles with the gripper closing to press and opening after (`scene`'s).
+    SceneButton,
+    /// `DrawerPlanOracle` / `DrawerMarkovOracle`: grasp the handle, slide it to the target.
+    Drawer,
+    /// `WindowPlanOracle` / `WindowMarkovOracle`.
+    Window,
+}
+
+impl PlanKind {
+    /// The oracle of a `scene` data-collection target (`privileged/target_task`).
+    pub fn for_scene_target(target_task: &str) -> Option<Self> {
+        match target_task {
+            "cube" => Some(PlanKind::Cube),
+            "button" => Some(PlanKind::SceneButton),
+            "drawer" => Some(PlanKind::Drawer),
+            "window" => Some(PlanKind::Window),
+            _ => None,
+        }
+    }
+}
+
+/// A drawer or window sub-goal: its handle's pose and the handle's target position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixtureGoal {
+    /// The handle (`privileged/{drawer,window}_handle_pos`).
+    pub handle_pos: [f64; 3],
+    /// Its yaw (`..._handle_yaw`).
+    pub handle_yaw: f64,
+    /// Where the handle should go (`privileged/target_{drawer,window}_handle_pos`).
+    pub target_pos: [f64; 3],
+}
+
+impl FixtureGoal {
+    /// The drawer's (`kind` Drawer) or the window's sub-goal from the info dict.
+    pub fn from_info(info: &Info, kind: PlanKind) -> Result<Self> {
+        let what = if kind == PlanKind::Window { "window" } else { "drawer" };
+        Ok(FixtureGoal {
+            handle_pos: info_xyz(info, &format!("privileged/{what}_handle_pos"))?,
+            handle_yaw: info_scalar(info, &format!("privileged/{what}_handle_yaw"))?,
+            target_pos: info_xyz(info, &format!("privileged/target_{what}_handle_pos"))?,
+        })
+    }
 }
 
 /// ogbench's `PlanOracle`: a keyframe plan per sub-goal, followed open loop.
@@ -361,7 +408,42 @@ impl PlanOracle {
         self.start(view.time, &frames, rng);
     }
 
-    /// `ButtonPlanOracle.reset` (gripper always closed): plans pressing the button whose top is at `button_top`.
+    /// `DrawerPlanOracle.reset` / `WindowPlanOracle.reset` (by this oracle's kind): approach the
+    /// handle from above (0.12 m drawer, 0.06 m window), grasp it, slide it to the target,
+    /// release, clear, go to a random final pose; the handle's yaw is 2-fold symmetric.
+    pub fn reset_fixture(&mut self, view: &OracleView, goal: &FixtureGoal, rng: &mut Rng) {
+        let initial = Pose::new(view.effector_pos, view.effector_yaw);
+        let final_pose = self.random_final(rng);
+        let handle_yaw = Pose::new(goal.handle_pos, goal.handle_yaw).yaw_positive();
+        let eff_yaw = initial.yaw_positive();
+        let start = Pose::new(goal.handle_pos, symmetric_yaw(eff_yaw, handle_yaw, 2));
+        let end = Pose::new(goal.target_pos, symmetric_yaw(eff_yaw, handle_yaw, 2));
+        let up = if self.kind == PlanKind::Window { 0.06 } else { 0.12 };
+        let dt = SEGMENT_DT;
+        // initial, approach, grasp_start, grasp_end, move, release, clearance, final.
+        let steps = [0.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5, 1.0];
+        let poses = [initial, start.above(up), start, start, end, end, end.above(up), final_pose];
+        let mut times = [0.0; 8];
+        for i in 1..8 {
+            times[i] = times[i - 1] + dt * steps[i];
+        }
+        for t in times.iter_mut().skip(1) {
+            *t += rng.uniform(-1.0, 1.0) * dt * 0.1;
+        }
+        // The grasp closes at grasp_end and opens at release.
+        let grasps = [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0];
+        let frames: Vec<Keyframe> = (0..8).map(|i| Keyframe { t: times[i], pose: poses[i], grasp: grasps[i] }).collect();
+        self.start(view.time, &frames, rng);
+    }
+
+    /// Makes this oracle drive sub-goals of `kind` from the next reset on (`scene` switches
+    /// between its four oracles by target).
+    pub fn set_kind(&mut self, kind: PlanKind) {
+        self.kind = kind;
+    }
+
+    /// `ButtonPlanOracle.reset`: plans pressing the button whose top is at `button_top`, the
+    /// gripper closed throughout (puzzles) or closing to press and opening at the end (scene).
     pub fn reset_button(&mut self, view: &OracleView, button_top: [f64; 3], rng: &mut Rng) {
         let initial = Pose::new(view.effector_pos, view.effector_yaw);
         let final_pose = self.random_final(rng);
@@ -380,7 +462,9 @@ impl PlanOracle {
             *t += rng.uniform(-1.0, 1.0) * dt * 0.1;
         }
         let poses = [initial, press_start, press, press_start, final_pose];
-        let frames: Vec<Keyframe> = (0..5).map(|i| Keyframe { t: times[i], pose: poses[i], grasp: 1.0 }).collect();
+        // gripper_always_closed=False: g toggles at press_start and at final.
+        let grasps = if self.kind == PlanKind::SceneButton { [0.0, 1.0, 1.0, 1.0, 0.0] } else { [1.0; 5] };
+        let frames: Vec<Keyframe> = (0..5).map(|i| Keyframe { t: times[i], pose: poses[i], grasp: grasps[i] }).collect();
         self.start(view.time, &frames, rng);
     }
 
@@ -450,10 +534,11 @@ fn normalize(d: usize, a: f64) -> f64 {
 }
 
 /// ogbench's Markov (closed-loop) oracles of the `noisy` datasets (`CubeMarkovOracle`,
-/// `ButtonMarkovOracle(gripper_always_closed=True)`, `min_norm` 0.4): each step picks its phase
-/// from the current state (aligned with the block? grasped? above 0.16 m?) and moves towards that
-/// phase's waypoint with gains 5 (position) and 3 (yaw); done once back at a random final pose,
-/// or after `max_step` steps (200 cube, 100 button).
+/// `ButtonMarkovOracle`, `DrawerMarkovOracle`, `WindowMarkovOracle`, `min_norm` 0.4): each step
+/// picks its phase from the current state (aligned with the block? grasped? above 0.16 m?) and
+/// moves towards that phase's waypoint with gains 5 (position) and 3 (yaw); done once back at a
+/// random final pose, or after `max_step` steps (200 cube, 100 button, 75 drawer and window;
+/// `scene` gives its cube oracle 100).
 #[derive(Debug, Clone)]
 pub struct MarkovOracle {
     kind: PlanKind,
@@ -473,8 +558,20 @@ fn norm3(v: &[f64]) -> f64 {
 impl MarkovOracle {
     /// A Markov oracle of `kind`; `arm_bounds` as for [`PlanOracle::new`].
     pub fn new(kind: PlanKind, arm_bounds: [[f64; 3]; 2]) -> Self {
-        let max_step = if kind == PlanKind::Cube { 200 } else { 100 };
-        MarkovOracle { kind, min_norm: 0.4, max_step, step: 0, done: true, final_pos: [0.0; 3], final_yaw: 0.0, arm_bounds }
+        let mut o = MarkovOracle { kind, min_norm: 0.4, max_step: 0, step: 0, done: true, final_pos: [0.0; 3], final_yaw: 0.0, arm_bounds };
+        o.set_kind(kind, None);
+        o
+    }
+
+    /// Makes this oracle drive sub-goals of `kind` from the next reset on, with ogbench's step
+    /// budget for it unless `max_step` is given (`scene`'s cube oracle: 100).
+    pub fn set_kind(&mut self, kind: PlanKind, max_step: Option<usize>) {
+        self.kind = kind;
+        self.max_step = max_step.unwrap_or(match kind {
+            PlanKind::Cube => 200,
+            PlanKind::Button | PlanKind::SceneButton => 100,
+            PlanKind::Drawer | PlanKind::Window => 75,
+        });
     }
 
     /// Whether the sub-goal is finished (or its step budget spent).
@@ -484,7 +581,11 @@ impl MarkovOracle {
 
     /// `reset`: a new random final pose.
     pub fn reset(&mut self, rng: &mut Rng) {
-        let [lo, hi] = self.arm_bounds;
+        let [mut lo, hi] = self.arm_bounds;
+        if self.kind == PlanKind::Window {
+            // WindowMarkovOracle ends at least 0.3 m up.
+            lo[2] = lo[2].max(0.3);
+        }
         self.final_pos = [rng.uniform(lo[0], hi[0]), rng.uniform(lo[1], hi[1]), rng.uniform(lo[2], hi[2])];
         self.final_yaw = rng.uniform(-PI, PI);
         self.step = 0;
@@ -502,16 +603,7 @@ impl MarkovOracle {
         let eff = info_xyz(info, "proprio/effector_pos")?;
         let eff_yaw = info_scalar(info, "proprio/effector_yaw")?;
         // `shortest_yaw` as a raw angle (not wrapped into (−π, π]).
-        let sym = |obj: f64| {
-            let mut best = (f64::INFINITY, 0.0);
-            for i in -4..=4 {
-                let s = f64::from(i) * 2.0 * PI / 4.0 + obj;
-                if (eff_yaw - s).abs() < best.0 {
-                    best = ((eff_yaw - s).abs(), s);
-                }
-            }
-            best.1
-        };
+        let sym = |obj: f64| symmetric_yaw(eff_yaw, obj, 4);
         let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
         let (gain_pos, gain_yaw, above_threshold) = (5.0, 3.0, 0.16);
         let above = eff[2] > above_threshold;
@@ -565,7 +657,34 @@ impl MarkovOracle {
                     }
                 }
             }
-            PlanKind::Button => {
+            PlanKind::Drawer | PlanKind::Window => {
+                let g = FixtureGoal::from_info(info, self.kind)?;
+                let window = self.kind == PlanKind::Window;
+                let (handle, target) = (g.handle_pos, g.target_pos);
+                let yaw = symmetric_yaw(eff_yaw, g.handle_yaw, 2);
+                let (up, threshold) = if window { (0.06, 0.28) } else { (0.12, 0.18) };
+                let above = eff[2] > threshold;
+                let xy_aligned = norm3(&sub(handle, eff)[..2]) <= 0.04;
+                let pos_aligned = norm3(&sub(handle, eff)) <= 0.03;
+                let target_aligned = norm3(&sub(target, handle)) <= 0.01;
+                if !target_aligned {
+                    if !xy_aligned {
+                        set(sub([handle[0], handle[1], handle[2] + up], eff), yaw - eff_yaw, -1.0, self);
+                    } else if !pos_aligned {
+                        set(sub(handle, eff), yaw - eff_yaw, -1.0, self);
+                    } else {
+                        // The window is pushed with the gripper closed, the drawer pulled open-handed.
+                        set(sub(target, eff), yaw - eff_yaw, if window { 1.0 } else { -1.0 }, self);
+                    }
+                } else {
+                    let to = if above { self.final_pos } else { [handle[0], handle[1], threshold * 2.0] };
+                    set(sub(to, eff), self.final_yaw - eff_yaw, -1.0, self);
+                    if final_aligned {
+                        self.done = true;
+                    }
+                }
+            }
+            PlanKind::Button | PlanKind::SceneButton => {
                 let b = info_int(info, "privileged/target_button")?;
                 let top = info_xyz(info, "privileged/target_button_top_pos")?;
                 let state = match info.get(&format!("privileged/button_{b}_state")) {
@@ -583,7 +702,8 @@ impl MarkovOracle {
                     set(sub(if xy_aligned { bottom } else { up }, eff), 0.0, 1.0, self);
                 } else {
                     let to = if above { self.final_pos } else { [up[0], up[1], above_threshold * 2.0] };
-                    set(sub(to, eff), self.final_yaw - eff_yaw, 1.0, self);
+                    let grip = if self.kind == PlanKind::SceneButton { -1.0 } else { 1.0 };
+                    set(sub(to, eff), self.final_yaw - eff_yaw, grip, self);
                     if final_aligned {
                         self.done = true;
                     }

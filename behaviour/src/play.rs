@@ -22,7 +22,7 @@ use std::sync::{Arc, Condvar, Mutex, mpsc};
 use nspg_datasets::DatasetError;
 use nspg_datasets::npz_stream::{NpyDtype, NpzStreamWriter};
 
-use crate::oracle::{CubeGoal, MarkovOracle, OracleNoise, OracleView, PlanKind, PlanOracle, info_vec};
+use crate::oracle::{CubeGoal, FixtureGoal, MarkovOracle, OracleNoise, OracleView, PlanKind, PlanOracle, info_vec};
 use nspg_envs::manipulation::{ManipEnv, ManipId, make_manip, scene::FAMILIES, scene::Objects};
 use nspg_envs::render::Quality;
 use nspg_envs::{EnvError, Info, InfoValue, Observation, ResetOptions, Rng};
@@ -125,8 +125,7 @@ impl PlayDataset {
     /// publishes 1M-scale datasets of: every cube and puzzle family but cube-octuple).
     pub fn parse(name: &str) -> Result<Self, PlayError> {
         let bad = || {
-            let families: Vec<&str> =
-                FAMILIES.iter().filter(|f| f.dataset_episodes.is_some() && f.objects != Objects::Scene).map(|f| f.name).collect();
+            let families: Vec<&str> = FAMILIES.iter().filter(|f| f.dataset_episodes.is_some()).map(|f| f.name).collect();
             PlayError::Config(format!(
                 "'{name}' is not an OGBench manipulation dataset name (such as cube-single-play-v0, visual-puzzle-4x4-noisy-v0; \
                  families {}; types play, noisy)",
@@ -143,12 +142,6 @@ impl PlayDataset {
         let id = ManipId::parse(&env_id).map_err(|_| bad())?;
         if id.singletask.is_some() {
             return Err(bad());
-        }
-        if id.objects == Objects::Scene {
-            return Err(PlayError::Config(format!(
-                "nspg cannot generate {name} yet: the env {env_id} is available, but the scene's scripted oracles (drawer, window and \
-                 lock-button plans) are not written yet"
-            )));
         }
         if id.objects.dataset_episodes().is_none() {
             return Err(PlayError::Config(format!(
@@ -258,30 +251,82 @@ fn arm_bounds(objects: Objects) -> [[f64; 3]; 2] {
     }
 }
 
-/// Starts a sub-goal from the current info dict.
-fn begin(driver: &mut Driver, kind: PlanKind, info: &Info, rng: &mut Rng) -> Result<(), PlayError> {
+/// Starts a sub-goal from the current info dict. The scene picks the oracle by the target's
+/// sub-task (`privileged/target_task`, as ogbench's generator picks from its four agents), the
+/// others keep `kind`.
+fn begin(driver: &mut Driver, kind: PlanKind, objects: Objects, info: &Info, rng: &mut Rng) -> Result<(), PlayError> {
+    let kind = if objects == Objects::Scene {
+        let task = match info.get("privileged/target_task") {
+            Some(InfoValue::Text(t)) => t.as_str(),
+            _ => return Err(PlayError::Config("the scene's info has no privileged/target_task (not in data-collection mode?)".into())),
+        };
+        PlanKind::for_scene_target(task).ok_or_else(|| PlayError::Config(format!("unknown scene sub-task '{task}'")))?
+    } else {
+        kind
+    };
     match driver {
         Driver::Plan(o) => {
+            o.set_kind(kind);
             let view = OracleView::from_info(info)?;
             match kind {
                 PlanKind::Cube => o.reset_cube(&view, &CubeGoal::from_info(info)?, rng),
-                PlanKind::Button => {
+                PlanKind::Button | PlanKind::SceneButton => {
                     let top = info_vec(info, "privileged/target_button_top_pos")?;
                     let top = [top[0], top[1], top[2]];
                     o.reset_button(&view, top, rng);
                 }
+                PlanKind::Drawer | PlanKind::Window => o.reset_fixture(&view, &FixtureGoal::from_info(info, kind)?, rng),
             }
         }
-        Driver::Markov(o) => o.reset(rng),
+        Driver::Markov(o) => {
+            // generate_manipspace.py gives the scene's cube Markov oracle 100 steps.
+            o.set_kind(kind, (objects == Objects::Scene && kind == PlanKind::Cube).then_some(100));
+            o.reset(rng);
+        }
     }
     Ok(())
 }
 
+/// `generate_manipspace.py`'s health check of a scene episode (rows of qpos; the cube is qpos
+/// 14..17): the cube never goes too far right (y ≥ 0.29), nor too far left (y ≤ −0.3) unless
+/// at the drawer's height (0.06 ≤ z ≤ 0.08), so that goal images never hide it.
+fn scene_episode_is_healthy(qpos: &[f32], nq: usize) -> bool {
+    qpos.chunks_exact(nq).all(|q| {
+        let (y, z) = (q[15], q[16]);
+        y < 0.29 && (y > -0.3 || (0.06..=0.08).contains(&z))
+    })
+}
+
+/// How many times an unhealthy scene episode is drawn again (with new seeds) before giving up.
+const SCENE_RETRIES: usize = 100;
+
+/// Runs one episode; a scene episode that fails the health check is drawn again with new
+/// seeds, as ogbench's generator does.
+fn collect_episode(env: &mut ManipEnv, ds: &PlayDataset, cfg: &PlayConfig, e: usize) -> Result<Episode, PlayError> {
+    for attempt in 0..=SCENE_RETRIES {
+        let ep = run_episode(env, ds, cfg, e, attempt)?;
+        let nq = ep.qpos.len().checked_div(cfg.episode_steps).unwrap_or(0);
+        if ds.objects != Objects::Scene || nq <= 16 || scene_episode_is_healthy(&ep.qpos, nq) {
+            return Ok(ep);
+        }
+    }
+    Err(PlayError::Config(format!("episode {e}: {} draws in a row failed the scene's health check", SCENE_RETRIES + 1)))
+}
+
+/// The generators of draw `attempt` of episode `e` (a scene episode that fails the health check
+/// is drawn again): draw 0 is [`episode_seeds`].
+fn attempt_seeds(seed: u64, e: usize, attempt: usize) -> (u64, u64) {
+    episode_seeds(seed ^ (attempt as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15), e)
+}
+
 /// Runs one episode of `steps` rows.
-fn run_episode(env: &mut ManipEnv, ds: &PlayDataset, cfg: &PlayConfig, e: usize) -> Result<Episode, PlayError> {
-    let (env_seed, oracle_seed) = episode_seeds(cfg.seed, e);
+fn run_episode(env: &mut ManipEnv, ds: &PlayDataset, cfg: &PlayConfig, e: usize, attempt: usize) -> Result<Episode, PlayError> {
+    let (env_seed, oracle_seed) = attempt_seeds(cfg.seed, e, attempt);
     let mut rng = Rng::seed_from_u64(oracle_seed);
-    let kind = if matches!(ds.objects, Objects::Cubes(_)) { PlanKind::Cube } else { PlanKind::Button };
+    let kind = match ds.objects {
+        Objects::Cubes(_) | Objects::Scene => PlanKind::Cube,
+        Objects::Buttons(..) => PlanKind::Button,
+    };
     let p_stack = match ds.objects {
         Objects::Cubes(1) | Objects::Buttons(..) | Objects::Scene => 0.0,
         Objects::Cubes(2) => rng.uniform(0.0, 0.25),
@@ -292,6 +337,7 @@ fn run_episode(env: &mut ManipEnv, ds: &PlayDataset, cfg: &PlayConfig, e: usize)
     // noisy: ξ ~ U(0, 0.1) per episode, noise N(0, [ξ, ξ, ξ, 3ξ, 10ξ]), random actions.
     let (xi, p_random) = match ds.kind {
         DatasetType::Play => (0.0, 0.0),
+        // --p_random_action: 0.1 for the cubes and the scene, 0.2 for the puzzles.
         DatasetType::Noisy => (rng.uniform(0.0, 0.1), if kind == PlanKind::Cube { 0.1 } else { 0.2 }),
     };
     let mut driver = match ds.kind {
@@ -299,7 +345,7 @@ fn run_episode(env: &mut ManipEnv, ds: &PlayDataset, cfg: &PlayConfig, e: usize)
         DatasetType::Noisy => Driver::Markov(MarkovOracle::new(kind, arm_bounds(ds.objects))),
     };
     let (mut obs, mut info) = env.env().reset(Some(env_seed), &ResetOptions::default())?;
-    begin(&mut driver, kind, &info, &mut rng)?;
+    begin(&mut driver, kind, ds.objects, &info, &mut rng)?;
     let mut ep = Episode::default();
     let n = cfg.episode_steps;
     for t in 0..n {
@@ -310,7 +356,7 @@ fn run_episode(env: &mut ManipEnv, ds: &PlayDataset, cfg: &PlayConfig, e: usize)
         let state = env.env().state();
         ep.qpos.extend(state.qpos.iter().map(|&x| x as f32));
         ep.qvel.extend(state.qvel.iter().map(|&x| x as f32));
-        if let Objects::Buttons(..) = ds.objects {
+        if let Objects::Buttons(..) | Objects::Scene = ds.objects {
             ep.buttons.extend(info_vec(&info, "button_states")?.iter().map(|&b| b as i64));
         }
         let mut a = match &mut driver {
@@ -342,7 +388,7 @@ fn run_episode(env: &mut ManipEnv, ds: &PlayDataset, cfg: &PlayConfig, e: usize)
             ep.subgoals += 1;
             ep.succeeded += usize::from(matches!(info.get("success"), Some(InfoValue::Bool(true))));
             info = env.set_new_target(&mut rng, p_stack);
-            begin(&mut driver, kind, &info, &mut rng)?;
+            begin(&mut driver, kind, ds.objects, &info, &mut rng)?;
         }
     }
     Ok(ep)
@@ -445,7 +491,20 @@ pub fn replay_rate(cfg: &PlayConfig, path: &Path) -> Result<f64, PlayError> {
     let mut env = collection_env(&ds, cfg)?;
     let mut seconds = 0.0;
     for e in 0..episodes {
-        env.env().reset(Some(episode_seeds(cfg.seed, e).0), &ResetOptions::default())?;
+        // The draw whose reset state is the episode's first row (draw 0 unless a scene
+        // episode was drawn again).
+        let first = &qpos[e * n * nq..(e * n + 1) * nq];
+        let mut found = false;
+        for attempt in 0..=SCENE_RETRIES {
+            env.env().reset(Some(attempt_seeds(cfg.seed, e, attempt).0), &ResetOptions::default())?;
+            if env.env().state().qpos.iter().zip(first).all(|(a, b)| *a as f32 == *b) || ds.objects != Objects::Scene {
+                found = true;
+                break;
+            }
+        }
+        if !found {
+            return Err(PlayError::Config(format!("replay of {} left the file's states at row {}", path.display(), e * n)));
+        }
         for t in 0..n {
             let row = e * n + t;
             let q = env.env().state().qpos;
@@ -579,7 +638,7 @@ pub fn generate_play(cfg: &PlayConfig, progress: &mut dyn FnMut(PlayProgress)) -
                             };
                         }
                     }
-                    let r = run_episode(&mut env, ds, cfg, e);
+                    let r = collect_episode(&mut env, ds, cfg, e);
                     if tx.send((e, r)).is_err() {
                         return;
                     }
@@ -682,4 +741,32 @@ pub fn solve_cube_task(env: &mut ManipEnv, task_id: usize, seed: u64, noise: Ora
         }
     }
     Ok(false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scene_health_check_is_ogbenchs() {
+        // Rows of 25 qpos entries; the cube's x, y, z are entries 14, 15, 16.
+        let row = |y: f32, z: f32| {
+            let mut q = vec![0.0f32; 25];
+            q[14] = 0.4;
+            q[15] = y;
+            q[16] = z;
+            q
+        };
+        let ok = [row(0.0, 0.02), row(0.28, 0.02), row(-0.35, 0.066), row(-0.29, 0.02)].concat();
+        assert!(scene_episode_is_healthy(&ok, 25));
+        for (y, z, why) in
+            [(0.29, 0.02, "too far right"), (-0.3, 0.02, "left of the table, not in the drawer"), (-0.35, 0.09, "above the drawer")]
+        {
+            let bad = [row(0.0, 0.02), row(y, z)].concat();
+            assert!(!scene_episode_is_healthy(&bad, 25), "{why}");
+        }
+        // A redrawn episode gets other generators than the first draw.
+        assert_ne!(attempt_seeds(7, 3, 1), attempt_seeds(7, 3, 0));
+        assert_eq!(attempt_seeds(7, 3, 0), episode_seeds(7, 3));
+    }
 }

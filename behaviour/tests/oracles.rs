@@ -105,6 +105,8 @@ fn dataset_names_are_checked() {
         ("puzzle-4x4-play-v0", 1000),
         ("puzzle-4x5-noisy-v0", 3000),
         ("puzzle-4x6-play-v0", 5000),
+        ("scene-play-v0", 1000),
+        ("visual-scene-noisy-v0", 1000),
     ] {
         let c = PlayConfig::new(name, std::path::Path::new("x.npz"));
         assert_eq!((c.episodes, c.val_episodes), (episodes, episodes / 10), "{name}");
@@ -173,6 +175,8 @@ fn the_oracles_complete_most_subgoals_in_every_scene_size() {
         ("puzzle-4x6-noisy-v0", 0.7),
         ("cube-triple-play-v0", 0.6),
         ("puzzle-4x5-play-v0", 0.7),
+        ("scene-play-v0", 0.7),
+        ("scene-noisy-v0", 0.7),
     ] {
         let dir = tempfile::tempdir().expect("tempdir");
         let mut c = small(name, dir.path(), 2);
@@ -211,7 +215,7 @@ fn a_generated_file_replays_to_its_own_states() {
     // The benchmark's denominator: the env alone on the file's states. Replaying each episode
     // from its seed with the file's actions must reproduce the stored qpos row by row.
     let dir = tempfile::tempdir().expect("tempdir");
-    for dataset in ["cube-single-play-v0", "puzzle-3x3-noisy-v0"] {
+    for dataset in ["cube-single-play-v0", "puzzle-3x3-noisy-v0", "scene-play-v0"] {
         let mut cfg = small(dataset, dir.path(), 2);
         cfg.val_episodes = 0;
         let summary = generate_play(&cfg, &mut |_| {}).expect("generate");

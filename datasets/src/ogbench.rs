@@ -378,6 +378,18 @@ pub enum TaskGoal {
     Cubes(Vec<[f64; 3]>),
     /// Puzzle envs: the goal state of each button (row-major).
     Buttons(Vec<i64>),
+    /// `scene`: the cube's goal, the lock buttons' goal states, the drawer's and window's goal
+    /// joint positions.
+    Scene {
+        /// The cube's goal position.
+        block: [f64; 3],
+        /// The two buttons' goal states.
+        buttons: [i64; 2],
+        /// The drawer joint's goal.
+        drawer: f64,
+        /// The window joint's goal.
+        window: f64,
+    },
     /// Maze envs: success within `tol` of the goal's x, y (`qpos[:, :2]`).
     MazeXy {
         /// The goal (x, y).
@@ -475,6 +487,50 @@ pub fn relabel(ds: &OgbenchDataset, goal: &TaskGoal) -> Result<Relabelled> {
                 .map(|&r| {
                     let (x, y) = (q[r * cols] - goal[0], q[r * cols + 1] - goal[1]);
                     usize::from((x * x + y * y).sqrt() <= *tol)
+                })
+                .collect()
+        }
+        TaskGoal::Scene { block, buttons, drawer, window } => {
+            // The cube, the two buttons, the drawer, the window.
+            n_obj = 5;
+            let qpos = need("qpos")?;
+            let b = need("button_states")?;
+            // qpos: arm and gripper (14), the cube (7), the two buttons, the drawer, the window.
+            let want = QPOS_CUBE_START + QPOS_CUBE_LEN + 4;
+            let cols = qpos.shape().get(1).copied().unwrap_or(0);
+            if cols != want {
+                return Err(shape_err(
+                    &ds.path,
+                    "qpos",
+                    qpos.shape(),
+                    format!("(N, {want}) of the scene: this task is not one of this dataset's env"),
+                ));
+            }
+            let Array::I64(states) = b else {
+                return Err(shape_err(&ds.path, "button_states", b.shape(), format!("int64 (N, 2) (the file has {})", dtype_name(b))));
+            };
+            if states.shape().get(1).copied() != Some(2) {
+                return Err(shape_err(&ds.path, "button_states", states.shape(), "(N, 2) of the scene's two lock buttons".to_string()));
+            }
+            let q = qpos_f64(qpos);
+            let flat = states.as_standard_layout();
+            let v = flat.as_slice().unwrap_or(&[]);
+            let (drawer_at, window_at) = (QPOS_CUBE_START + QPOS_CUBE_LEN + 2, QPOS_CUBE_START + QPOS_CUBE_LEN + 3);
+            // ogbench compares the float32 qpos with the Python-float goals in float32 (NumPy 2's
+            // weak scalars), the cube against its float64 mocap goal in float64.
+            let fixture = |x: f64, goal: f64| ((x as f32) - (goal as f32)).abs() <= 0.04_f32;
+            ds.rows
+                .iter()
+                .map(|&r| {
+                    let row = &q[r * cols..(r + 1) * cols];
+                    let a = QPOS_CUBE_START;
+                    let d = [block[0] - row[a], block[1] - row[a + 1], block[2] - row[a + 2]];
+                    let cube = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() <= CUBE_SUCCESS_RADIUS;
+                    let presses = v[r * 2..r * 2 + 2].iter().zip(buttons).filter(|(x, y)| x == y).count();
+                    usize::from(cube)
+                        + presses
+                        + usize::from(fixture(row[drawer_at], *drawer))
+                        + usize::from(fixture(row[window_at], *window))
                 })
                 .collect()
         }

@@ -111,8 +111,13 @@ def inject(env, init):
     time_limit(env)._elapsed_steps = int(init["elapsed_steps"])
 
 
-@pytest.mark.parametrize("env_id,task", CASES)
-@pytest.mark.parametrize("scale", [1.0, 0.01])
+# Small actions (×0.01) reach the first contact much later; one case per kind of scene is
+# enough for that (the re-synced test below is the exactness check of every case).
+SMALL_ACTIONS = {"cube-single-v0", "puzzle-3x3-v0", "scene-v0"}
+OPEN_LOOP = [(e, t, 1.0) for e, t in CASES] + [(e, t, 0.01) for e, t in CASES if e in SMALL_ACTIONS]
+
+
+@pytest.mark.parametrize("env_id,task,scale", OPEN_LOOP)
 def test_open_loop_matches_ogbench(env_id, task, scale, tmp_path):
     rng = np.random.default_rng(7)
     actions = rng.uniform(-1, 1, (STEPS, 5)) * scale

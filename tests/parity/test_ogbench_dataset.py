@@ -117,9 +117,10 @@ def relabel_reference(path, env_name, compact):
 
 @pytest.mark.parametrize("compact", [False, True])
 def test_relabelling_matches_ogbench_for_every_task(tmp_path, compact):
+    # Compaction drops rows before the same relabelling: compact files check tasks 1 and 4.
     for path in fixture_files():
         family = path.name.replace("-play-fixture.npz", "")
-        for task in range(1, 6):
+        for task in [1, 4] if compact else range(1, 6):
             env_name = f"{family}-singletask-task{task}-v0"
             ref = relabel_reference(path, env_name, compact)
             ours = rust_load(path, tmp_path, compact, True, env_name)
@@ -148,6 +149,7 @@ def test_relabelling_rejects_a_task_of_another_env(tmp_path):
     ("cube-quadruple-noisy-v0", (55,), 42, 38, None),
     ("puzzle-4x5-noisy-v0", (99,), 34, 34, 20),
     ("puzzle-4x6-play-v0", (115,), 38, 38, 24),
+    ("scene-play-v0", (40,), 25, 24, 2),
 ])
 def test_generated_files_have_ogbench_layout_and_load_identically(tmp_path, dataset, obs_shape, nq, nv, buttons):
     out = tmp_path / f"{dataset}.npz"
@@ -223,6 +225,36 @@ def test_relabelling_matches_ogbench_near_the_goals(tmp_path, family):
         env_name = f"{family}-singletask-task{task}-v0"
         ref = relabel_reference(path, env_name, False)
         assert len(np.unique(ref["rewards"])) >= 2, f"{env_name}: the test data should hit and miss the goal"
+        assert_same(rust_load(path, tmp_path, False, True, env_name), ref, f"{path.name} {env_name}")
+
+
+def test_scene_relabelling_matches_ogbench_near_the_goals(tmp_path):
+    """As above for `scene`: every row moves the cube to within 0 to 0.08 m of some task's goal,
+    the drawer and window joints to within 0.08 of theirs (inside their ranges), and draws each
+    lock state at random, so that all five sub-goals hit and miss; all 5 tasks relabel as
+    ogbench's `relabel_dataset` does (its drawer and window comparisons run in float32)."""
+    src = tmp_path / "scene-play-v0.npz"
+    nspg("dataset", "generate", "--env", "scene-play-v0", "--out", src, "--episodes", 2, "--val-episodes", 0, "--episode-steps", 60, "--seed", 1)
+    env = gymnasium.make("scene-singletask-v0")
+    env.reset(seed=0)
+    goals = [info["goal"] for info in env.unwrapped.task_infos]
+    env.close()
+    rng = np.random.default_rng(0)
+    with np.load(src) as f:
+        arrays = {k: f[k].copy() for k in f.files}
+    for r in range(len(arrays["qpos"])):
+        g = goals[r % 5]
+        d = rng.normal(size=3)
+        arrays["qpos"][r, 14:17] = np.asarray(g["block_xyzs"][0]) + d / np.linalg.norm(d) * rng.uniform(0, 0.08)
+        arrays["qpos"][r, 23] = np.clip(g["drawer_pos"] + rng.uniform(-0.08, 0.08), -0.16, 0.0)
+        arrays["qpos"][r, 24] = np.clip(g["window_pos"] + rng.uniform(-0.08, 0.08), 0.0, 0.2)
+        arrays["button_states"][r] = rng.integers(0, 2, size=2)
+    path = tmp_path / "scene-near.npz"
+    np.savez_compressed(path, **arrays)
+    for task in range(1, 6):
+        env_name = f"scene-singletask-task{task}-v0"
+        ref = relabel_reference(path, env_name, False)
+        assert len(np.unique(ref["rewards"])) >= 3, f"{env_name}: the test data should hit and miss the sub-goals"
         assert_same(rust_load(path, tmp_path, False, True, env_name), ref, f"{path.name} {env_name}")
 
 

@@ -117,19 +117,20 @@ fn gymnasium_rate(id: &str, steps: usize, repeats: usize) -> Option<f64> {
 
 /// An OGBench manipulation env: nspg steps/s (random actions) beside the raw bound, the MuJoCo work
 /// ogbench's semantics require on the same states (25 × `mj_step` + `mj_rnePostConstraint`, plus
-/// the `mj_forward` puzzles do after each step), and ogbench's rate. The two are interleaved step
+/// the `mj_forward` the puzzles and the scene do after each step), and ogbench's rate. The two are interleaved step
 /// by step: before each step the env's data is copied (`mj_copyData`, untimed) into a second
 /// physics of the same model, the env steps (timed), then the copy steps with the controls the env
 /// applied (timed). Load on a shared machine hits both alike; resets are timed for neither.
 fn bench_manipulation(id: &str, steps: usize, repeats: usize, with_reference: bool) -> anyhow::Result<EnvBenchRow> {
-    let puzzle = id.contains("puzzle");
     let objects = nspg_envs::manipulation::scene::Objects::from_env_id(id).ok_or_else(|| anyhow::anyhow!("{id} is not an OGBench id"))?;
+    // `_apply_button_states` ends every puzzle and scene step with an `mj_forward`.
+    let forwards = !matches!(objects, nspg_envs::manipulation::scene::Objects::Cubes(_));
     let model = nspg_envs::manipulation::scene::compile(objects, nspg_envs::manipulation::scene::SceneOptions::for_obs(false))?;
     let mut raw = nspg_envs::Physics::new(model)?;
     let work = |p: &mut nspg_envs::Physics, _: &[f64]| {
         p.raw_steps(25);
         p.data_mut().rne_post_constraint();
-        if puzzle {
+        if forwards {
             p.forward();
         }
     };

@@ -28,6 +28,9 @@ pub fn bench_play(dataset: &str, episodes: usize, episode_steps: usize, with_ref
     anyhow::ensure!(!ds.visual, "nspg bench play measures state datasets (visual generation is render-bound: see the README)");
     anyhow::ensure!(episodes >= 1 && episode_steps >= 2, "--episodes must be at least 1 and --episode-steps at least 2");
     let dir = tempfile::tempdir()?;
+    // Compile the scene once, untimed: every later make copies it (the first measurement would
+    // otherwise pay seconds of mesh parsing).
+    drop(nspg_envs::manipulation::make_manip(&ds.env_id, &serde_json::Value::Null)?);
     let mut rows = Vec::new();
     let mut replay = None;
     for threads in [1usize, 2] {

@@ -245,11 +245,13 @@ pub fn singletask_goal(id: &str) -> Result<nspg_datasets::ogbench::TaskGoal> {
             nspg_datasets::ogbench::TaskGoal::Buttons(puzzle::tasks(r, c)[t - 1].1.iter().map(|&b| i64::from(b)).collect())
         }
         scene::Objects::Scene => {
-            return Err(crate::error::EnvError::BadKwarg {
-                env: id.to_string(),
-                key: "task".into(),
-                reason: "relabelling scene datasets is not supported yet (nspg makes no scene dataset yet)".into(),
-            });
+            let g = scene_env::tasks()[t - 1].goal;
+            nspg_datasets::ogbench::TaskGoal::Scene {
+                block: g.block,
+                buttons: g.buttons.map(i64::from),
+                drawer: g.drawer,
+                window: g.window,
+            }
         }
     })
 }
