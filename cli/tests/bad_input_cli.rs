@@ -95,6 +95,10 @@ fn every_command_rejects_bad_input_cleanly() {
         (vec!["dataset", "info", "ok.npy", "--format", "nope"], 1, "--format nope"),
         (vec!["dataset", "info", "empty.hdf5"], 1, "empty.hdf5: not a dataset in D4RL's layout: missing observations, actions, rewards"),
         (vec!["dataset", "qlearning", "other.npz", "--out", "q.npz"], 1, "other.npz: not a dataset in OGBench's layout"),
+        (vec!["dataset", "repack", "missing.npz", "out.npz", "--uncompressed"], 1, "missing.npz"),
+        (vec!["dataset", "repack", "corrupt.npz", "out.npz", "--uncompressed"], 1, "corrupt.npz"),
+        (vec!["dataset", "repack", "empty.hdf5", "out.npz"], 1, "repack rewrites .npz archives"),
+        (vec!["dataset", "repack", "other.npz", "."], 1, "is a directory"),
         (
             vec!["train", "--algo", "bc", "--task", "hopper-medium-v2", "--dataset", "empty.hdf5"],
             1,

@@ -129,6 +129,25 @@ fn visual_play_data_trains_the_pixel_agent_with_the_files_render_preset() {
     assert!(written.contains("render_quality = \"fast\""), "{written}");
     let policy = nspg_agents::checkpoint::load_policy(&run).expect("policy");
     assert_eq!(policy.obs_shape(), vec![64, 64, 9]);
+    // The same file stored uncompressed (`nspg dataset repack --uncompressed`) trains from frames
+    // mapped from disk (the batches are the read ones': agents' pixel unit tests; the losses are
+    // not compared here, as torch's global generator is shared with the tests beside this one).
+    let plain = dir.path().join("plain").join("visual-cube-single-play-v0.npz");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_nspg"))
+        .args(["dataset", "repack"])
+        .args([&data, &plain])
+        .arg("--uncompressed")
+        .output()
+        .expect("nspg");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let ds = nspg_datasets::Dataset::open_for_training(&plain).expect("open");
+    assert!(ds.mapped.contains_key("observations"), "uncompressed frames are mapped");
+    let mut cfg2 = cfg.clone();
+    cfg2.train.dataset = plain.clone();
+    let s2 = train(&cfg2, &dir.path().join("run2"), TrainOptions::default()).expect("mapped train");
+    assert_eq!(s2.evals.len(), s.evals.len());
+    assert_eq!(s2.steps, s.steps);
+    assert!(s2.last_metrics.values().all(|v| v.is_finite()), "{:?}", s2.last_metrics);
 }
 
 #[test]

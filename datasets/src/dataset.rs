@@ -7,7 +7,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::info::{DatasetFormat, npz_attributes};
-use crate::{Array, DatasetError, ReadLimits, Result, d4rl, is_hdf5, minari, ogbench};
+use crate::mapped::{Mappable, available_memory, map_npz_u8};
+use crate::{Array, DatasetError, MappedArray, ReadLimits, Result, d4rl, is_hdf5, minari, ogbench};
 
 /// What holds a dataset's arrays.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -44,6 +45,9 @@ pub struct Dataset {
     pub attrs: BTreeMap<String, String>,
     /// HDF5 objects not read (other dtypes, references), by path.
     pub skipped: Vec<String>,
+    /// Arrays mapped from the file instead of read ([`Dataset::open_for_training`]): the uint8
+    /// `observations` of an npz stored uncompressed. They are not in `arrays`.
+    pub mapped: BTreeMap<String, MappedArray>,
 }
 
 impl Dataset {
@@ -56,17 +60,69 @@ impl Dataset {
 
     /// [`Dataset::open`] with the layout given (`None`: guessed) and explicit read limits.
     pub fn open_with(path: &Path, format: Option<DatasetFormat>, limits: &ReadLimits) -> Result<Self> {
-        Self::read(path, format, limits, false)
+        Self::read(path, format, limits, false, false)
+    }
+
+    /// As [`Dataset::open`], for training: the uint8 `observations` (frames) of an npz stored
+    /// uncompressed are mapped, not read (see [`crate::mapped`]), so a visual dataset larger
+    /// than memory trains; compressed frames larger than the memory available (or the read
+    /// limit) are an error naming `nspg dataset repack --uncompressed`.
+    pub fn open_for_training(path: &Path) -> Result<Self> {
+        Self::open_for_training_with(path, &ReadLimits::from_env(path)?, available_memory())
+    }
+
+    /// [`Dataset::open_for_training`] under explicit limits, with `available` the memory the
+    /// frames may take when they must be read (`None`: only the read limit applies).
+    pub fn open_for_training_with(path: &Path, limits: &ReadLimits, available: Option<u64>) -> Result<Self> {
+        if Self::container_of(path) != Container::Npz {
+            return Self::read(path, None, limits, false, false);
+        }
+        let headers = crate::read_npz_headers(path)?;
+        let frames = headers.get("observations").is_some_and(|h| h.dtype == "uint8");
+        if !frames {
+            return Self::read(path, None, limits, false, false);
+        }
+        match map_npz_u8(path, "observations")? {
+            Mappable::Mapped(m) => {
+                let mut d = Self::read(path, None, limits, false, true)?;
+                d.mapped.insert("observations".into(), m);
+                d.check_keys()?;
+                Ok(d)
+            }
+            Mappable::Compressed { bytes } => {
+                let room = available.map_or(limits.max_array_bytes, |a| a.min(limits.max_array_bytes));
+                if bytes > room {
+                    let gb = |b: u64| format!("{:.2} GB", b as f64 / 1e9);
+                    return Err(DatasetError::Invalid {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "its 'observations' are a compressed frame array of {}, more than the {} this process may hold (the \
+                             memory available, capped by {}), and a compressed array cannot be mapped: rewrite the file \
+                             uncompressed with `nspg dataset repack {} OUT.npz --uncompressed` (its -val file too) and train on \
+                             OUT.npz, whose frames are then mapped from disk",
+                            gb(bytes),
+                            gb(room),
+                            crate::limits::MAX_ARRAY_BYTES_ENV,
+                            path.display()
+                        ),
+                    });
+                }
+                Self::read(path, None, limits, false, false)
+            }
+            Mappable::Missing => Self::read(path, None, limits, false, false),
+        }
     }
 
     /// As [`Dataset::open`], with every array of the file kept (an OGBench npz's other arrays
     /// too): what `nspg.datasets.load` returns.
     pub fn open_all(path: &Path) -> Result<Self> {
-        Self::read(path, None, &ReadLimits::from_env(path)?, true)
+        Self::read(path, None, &ReadLimits::from_env(path)?, true, false)
     }
 
-    /// Reads `path`: the loader's arrays, or with `all` every array.
-    fn read(path: &Path, format: Option<DatasetFormat>, limits: &ReadLimits, all: bool) -> Result<Self> {
+    /// Reads `path`: the loader's arrays, or with `all` every array; with `skip_observations`
+    /// (an npz whose observations the caller maps) all but `observations`, and the key check is
+    /// the caller's.
+    fn read(path: &Path, format: Option<DatasetFormat>, limits: &ReadLimits, all: bool, skip_observations: bool) -> Result<Self> {
         let container = Self::container_of(path);
         let headers = match container {
             Container::Npz => Some(crate::read_npz_headers(path)?),
@@ -84,6 +140,15 @@ impl Dataset {
             }
             Container::Npz => {
                 let arrays = match format {
+                    _ if skip_observations => {
+                        let all_keys: Vec<String> = headers.iter().flat_map(|h| h.keys()).cloned().collect();
+                        let wanted: Vec<&str> = match format {
+                            DatasetFormat::D4rl => all_keys.iter().map(String::as_str).collect(),
+                            DatasetFormat::Ogbench => OGBENCH_KEYS.iter().chain(ogbench::INFO_KEYS.iter()).copied().collect(),
+                        };
+                        let keys: Vec<&str> = wanted.into_iter().filter(|k| *k != "observations").collect();
+                        crate::npz::read_npz_keys_with(path, &keys, limits)?
+                    }
                     _ if all => crate::read_npz_with(path, limits)?,
                     DatasetFormat::D4rl => crate::read_npz_with(path, limits)?,
                     DatasetFormat::Ogbench => {
@@ -94,24 +159,36 @@ impl Dataset {
                 (arrays, npz_attributes(path)?, Vec::new())
             }
         };
-        let needed: &[&str] = match format {
+        let d = Self { path: path.to_path_buf(), container, format, arrays, attrs, skipped, mapped: BTreeMap::new() };
+        if !skip_observations {
+            d.check_keys()?;
+        }
+        Ok(d)
+    }
+
+    /// An error naming the missing keys unless the layout's loader finds all it needs (read or
+    /// mapped).
+    fn check_keys(&self) -> Result<()> {
+        let needed: &[&str] = match self.format {
             DatasetFormat::D4rl => &D4RL_KEYS,
             DatasetFormat::Ogbench => &OGBENCH_KEYS,
         };
-        let missing: Vec<&str> = needed.iter().copied().filter(|k| !arrays.contains_key(*k)).collect();
-        if !missing.is_empty() {
-            let available = if arrays.is_empty() { "no arrays".to_string() } else { arrays.keys().cloned().collect::<Vec<_>>().join(", ") };
-            return Err(DatasetError::NotADataset {
-                path: path.to_path_buf(),
-                layout: match format {
-                    DatasetFormat::D4rl => "D4RL",
-                    DatasetFormat::Ogbench => "OGBench",
-                },
-                missing: missing.join(", "),
-                available,
-            });
+        let has = |k: &str| self.arrays.contains_key(k) || self.mapped.contains_key(k);
+        let missing: Vec<&str> = needed.iter().copied().filter(|k| !has(k)).collect();
+        if missing.is_empty() {
+            return Ok(());
         }
-        Ok(Self { path: path.to_path_buf(), container, format, arrays, attrs, skipped })
+        let keys: Vec<String> = self.arrays.keys().chain(self.mapped.keys()).cloned().collect();
+        let available = if keys.is_empty() { "no arrays".to_string() } else { keys.join(", ") };
+        Err(DatasetError::NotADataset {
+            path: self.path.clone(),
+            layout: match self.format {
+                DatasetFormat::D4rl => "D4RL",
+                DatasetFormat::Ogbench => "OGBench",
+            },
+            missing: missing.join(", "),
+            available,
+        })
     }
 
     /// The container of `path`, from the file's signature (not its name).
@@ -140,7 +217,8 @@ impl Dataset {
                 arrays.remove(k);
             }
         }
-        ogbench::from_arrays(&self.path, arrays, opts)
+        let mut mapped = self.mapped;
+        ogbench::from_parts(&self.path, arrays, mapped.remove("observations"), opts)
     }
 
     /// An error naming the file unless its layout is `want`.
@@ -209,5 +287,57 @@ mod tests {
             .expect("write");
         let e = Dataset::open(&partial).expect_err("partial").to_string();
         assert!(e.contains("missing actions, terminals") && e.contains("file has: observations, rewards"), "{e}");
+    }
+
+    /// A small OGBench visual file: two trajectories of three 4×4×3 frames.
+    fn visual_arrays() -> Vec<(&'static str, Array)> {
+        let frames: Vec<u8> = (0..6 * 48).map(|i| (i * 13 % 251) as u8).collect();
+        vec![
+            ("observations", Array::U8(ndarray::ArrayD::from_shape_vec(ndarray::IxDyn(&[6, 4, 4, 3]), frames).expect("shape"))),
+            ("actions", f32a(&[6, 2], (0..12).map(|i| i as f32 / 20.0).collect())),
+            ("terminals", f32a(&[6], vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0])),
+            ("qpos", f32a(&[6, 1], vec![0.0; 6])),
+        ]
+    }
+
+    #[test]
+    fn training_maps_uncompressed_frames_and_loads_them_as_it_reads_compressed_ones() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let (plain, packed) = (dir.path().join("plain.npz"), dir.path().join("packed.npz"));
+        crate::write_npz(&plain, &visual_arrays(), false).expect("write");
+        crate::write_npz(&packed, &visual_arrays(), true).expect("write");
+        let limits = ReadLimits::default();
+        let mapped = Dataset::open_for_training_with(&plain, &limits, None).expect("plain");
+        assert!(mapped.mapped.contains_key("observations") && !mapped.arrays.contains_key("observations"));
+        assert_eq!(mapped.format, DatasetFormat::Ogbench);
+        let read = Dataset::open_for_training_with(&packed, &limits, None).expect("packed");
+        assert!(read.mapped.is_empty() && read.arrays.contains_key("observations"));
+        let opts = ogbench::LoadOptions { add_info: true, ..Default::default() };
+        let (m, r) = (mapped.into_ogbench(&opts).expect("mapped"), read.into_ogbench(&opts).expect("read"));
+        assert!(matches!(&m.observations, ogbench::Observations::U8(b) if b.is_mapped()));
+        assert_eq!(m.to_arrays().expect("arrays"), r.to_arrays().expect("arrays"), "the same dict either way");
+        // State files and plain opens read as before.
+        assert!(Dataset::open(&plain).expect("open").mapped.is_empty());
+    }
+
+    #[test]
+    fn compressed_frames_larger_than_memory_name_the_repack_command_and_repacking_maps_them() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let packed = dir.path().join("packed.npz");
+        crate::write_npz(&packed, &visual_arrays(), true).expect("write");
+        let frame_bytes = 6 * 48;
+        let e =
+            Dataset::open_for_training_with(&packed, &ReadLimits::default(), Some(frame_bytes / 2)).expect_err("does not fit").to_string();
+        assert!(e.contains("packed.npz") && e.contains("cannot be mapped") && e.contains("nspg dataset repack"), "{e}");
+        // The read limit caps it too (no memory figure known).
+        let tight = ReadLimits { max_array_bytes: 100, ..ReadLimits::default() };
+        assert!(Dataset::open_for_training_with(&packed, &tight, None).is_err());
+        let plain = dir.path().join("plain.npz");
+        let written = crate::repack_npz(&packed, &plain, false).expect("repack");
+        assert!(written > frame_bytes, "{written}");
+        // Mapped frames take no read allowance: the same tight limits now load.
+        let d = Dataset::open_for_training_with(&plain, &tight, Some(frame_bytes / 2)).expect("mapped");
+        assert!(d.mapped.contains_key("observations"));
+        assert_eq!(crate::read_npz(&plain).expect("plain"), crate::read_npz(&packed).expect("packed"));
     }
 }

@@ -16,6 +16,7 @@ pub mod dataset;
 pub mod hdf5;
 pub mod info;
 pub mod limits;
+pub mod mapped;
 pub mod minari;
 mod npy;
 pub mod npz;
@@ -29,9 +30,11 @@ pub use dataset::{Container, Dataset};
 pub use hdf5::{Hdf5Contents, is_hdf5, read_hdf5, read_hdf5_with, write_hdf5};
 pub use info::{DatasetFormat, DatasetInfo, dataset_info};
 pub use limits::ReadLimits;
+pub use mapped::{FrameBytes, MappedArray};
 pub use npy::NpyHeader;
 pub use npz::{
-    Array, read_npy_f64, read_npy_f64_with, read_npz, read_npz_comment, read_npz_headers, read_npz_keys_with, read_npz_with, write_npz,
+    Array, read_npy_f64, read_npy_f64_with, read_npz, read_npz_comment, read_npz_headers, read_npz_keys_with, read_npz_with, repack_npz,
+    write_npz,
 };
 
 use std::collections::BTreeMap;

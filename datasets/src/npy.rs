@@ -255,6 +255,22 @@ pub(crate) fn read_npy_header<R: Read>(r: &mut R, available: u64, file: &Path, k
     Ok(NpyHeader { dtype: header.dtype.name(), shape: header.shape })
 }
 
+/// An `.npy` header as the frame mapper needs it: dtype name, order, shape.
+pub(crate) struct HeaderOf {
+    /// NumPy's dtype name.
+    pub dtype: &'static str,
+    /// `fortran_order`.
+    pub fortran_order: bool,
+    /// The shape.
+    pub shape: Vec<usize>,
+}
+
+/// Reads the header of an `.npy` stream and returns it with the number of bytes it took.
+pub(crate) fn read_header_of<R: Read>(r: &mut R, available: u64, file: &Path, key: &str) -> Result<(HeaderOf, u64)> {
+    let (h, len) = read_header(r, available, file, key)?;
+    Ok((HeaderOf { dtype: h.dtype.name(), fortran_order: h.fortran_order, shape: h.shape }, len))
+}
+
 /// The `.npy` header of a stream and the number of bytes it took.
 fn read_header<R: Read>(r: &mut R, available: u64, file: &Path, key: &str) -> Result<(Header, u64)> {
     let fmt = |message: String| DatasetError::Format { path: file.to_path_buf(), message: format!("array '{key}': {message}") };

@@ -182,6 +182,51 @@ fn read_npz_selected(path: &Path, keys: Option<&[&str]>, limits: &ReadLimits) ->
     Ok(out)
 }
 
+/// Rewrites the `.npz` archive `input` as `output` with every entry stored uncompressed
+/// (`compressed = false`, so that its frames can be mapped) or deflated, entry by entry in
+/// bounded memory, keeping the archive comment (nspg's attributes). Each entry's CRC is checked
+/// as it is read; `output` is replaced atomically (it may be `input`). Returns the bytes written.
+pub fn repack_npz(input: &Path, output: &Path, compressed: bool) -> Result<u64> {
+    let (mut zip, file_len) = open_zip(input)?;
+    let tmp = TempFile::for_target(output)?;
+    let file = BufWriter::with_capacity(1 << 20, File::create(tmp.path()).map_err(io_err(tmp.path()))?);
+    let mut out = zip::ZipWriter::new(file);
+    let method = if compressed { zip::CompressionMethod::Deflated } else { zip::CompressionMethod::Stored };
+    let mut buf = vec![0u8; 1 << 20];
+    for i in 0..zip.len() {
+        let mut entry = zip.by_index(i).map_err(|e| fmt_err(input, format!("entry {i}: {e}")))?;
+        if entry.is_dir() {
+            continue;
+        }
+        let (key, declared) = checked_entry(input, &entry, file_len)?;
+        let options = zip::write::SimpleFileOptions::default()
+            .compression_method(method)
+            .last_modified_time(zip::DateTime::default())
+            .unix_permissions(0o644)
+            .large_file(declared >= u64::from(u32::MAX) - (1 << 20));
+        out.start_file(entry.name().to_string(), options).map_err(|e| fmt_err(output, format!("array '{key}': {e}")))?;
+        let mut copied = 0u64;
+        loop {
+            let k = std::io::Read::read(&mut entry, &mut buf).map_err(|e| fmt_err(input, format!("array '{key}': {e}")))?;
+            if k == 0 {
+                break;
+            }
+            copied += k as u64;
+            out.write_all(&buf[..k]).map_err(io_err(tmp.path()))?;
+        }
+        if copied != declared {
+            return Err(fmt_err(input, format!("array '{key}': {copied} bytes read, {declared} declared (truncated or corrupt)")));
+        }
+    }
+    out.set_comment(String::from_utf8_lossy(zip.comment()).into_owned());
+    let mut w = out.finish().map_err(|e| fmt_err(output, e))?;
+    w.flush().map_err(io_err(tmp.path()))?;
+    drop(w);
+    let written = std::fs::metadata(tmp.path()).map_err(io_err(tmp.path()))?.len();
+    tmp.commit()?;
+    Ok(written)
+}
+
 /// The dtype and shape of every array of an `.npz` archive, from the `.npy` headers alone
 /// (only the start of each entry is decompressed), by key.
 pub fn read_npz_headers(path: &Path) -> Result<BTreeMap<String, npy::NpyHeader>> {
@@ -244,6 +289,34 @@ pub fn read_npy_f64_with(path: &Path, limits: &ReadLimits) -> Result<ndarray::Ar
 mod tests {
     use super::*;
     use ndarray::IxDyn;
+
+    #[test]
+    fn repacking_keeps_every_array_and_the_attributes_and_refuses_a_corrupt_entry() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (src, out) = (dir.path().join("src.npz"), dir.path().join("out.npz"));
+        let frames = Array::U8(ArrayD::from_shape_vec(IxDyn(&[3, 2, 2, 3]), (0..36).collect()).expect("shape"));
+        let mut w = crate::npz_stream::NpzStreamWriter::create(&src, true).expect("create");
+        w.add_array("observations", &frames).expect("frames");
+        w.add_array("terminals", &Array::Bool(ArrayD::from_shape_vec(IxDyn(&[3]), vec![false, false, true]).expect("shape")))
+            .expect("terminals");
+        w.finish(r#"{"env_id": "visual-cube-single-v0"}"#).expect("finish");
+        repack_npz(&src, &out, false).expect("repack");
+        assert_eq!(read_npz(&out).expect("out"), read_npz(&src).expect("src"));
+        assert_eq!(read_npz_comment(&out).expect("comment"), read_npz_comment(&src).expect("comment"));
+        let mut zip = zip::ZipArchive::new(File::open(&out).expect("open")).expect("zip");
+        assert!((0..zip.len()).all(|i| zip.by_index(i).expect("entry").compression() == zip::CompressionMethod::Stored));
+        // A flipped data byte of a stored entry fails its CRC: an error, and nothing is written.
+        let mut bytes = std::fs::read(&out).expect("read");
+        let at = bytes.windows(3).position(|w| w == [10u8, 11, 12]).expect("frame bytes");
+        bytes[at] ^= 0xff;
+        let bad = dir.path().join("bad.npz");
+        std::fs::write(&bad, &bytes).expect("write");
+        let again = dir.path().join("again.npz");
+        let e = repack_npz(&bad, &again, true).expect_err("corrupt").to_string();
+        assert!(e.contains("bad.npz") && e.contains("observations"), "{e}");
+        assert!(!again.exists(), "nothing written for a corrupt input");
+        assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 3, "no temporary file left");
+    }
 
     #[test]
     fn npz_roundtrip_all_dtypes() {

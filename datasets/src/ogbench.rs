@@ -51,8 +51,8 @@ pub enum ObsKind {
 pub enum Observations {
     /// State vectors (float32; float64 files are rounded to float32 as `load_dataset` does).
     F32(Vec<f32>),
-    /// Pixels (uint8, kept as stored).
-    U8(Vec<u8>),
+    /// Pixels (uint8, kept as stored: read, or mapped from an uncompressed file).
+    U8(crate::FrameBytes),
 }
 
 impl Observations {
@@ -140,30 +140,34 @@ pub fn load_with(path: &Path, opts: &LoadOptions, limits: &ReadLimits) -> Result
 }
 
 /// `load_dataset` over arrays already read from `path` (named in errors).
-pub fn from_arrays(path: &Path, mut arrays: BTreeMap<String, Array>, opts: &LoadOptions) -> Result<OgbenchDataset> {
-    let available = arrays.keys().cloned().collect::<Vec<_>>().join(", ");
+pub fn from_arrays(path: &Path, arrays: BTreeMap<String, Array>, opts: &LoadOptions) -> Result<OgbenchDataset> {
+    from_parts(path, arrays, None, opts)
+}
+
+/// [`from_arrays`] with the observations, when `mapped`, taken from that mapped frame array
+/// rather than from `arrays`.
+pub fn from_parts(
+    path: &Path,
+    mut arrays: BTreeMap<String, Array>,
+    mapped: Option<crate::MappedArray>,
+    opts: &LoadOptions,
+) -> Result<OgbenchDataset> {
+    let available = arrays.keys().cloned().chain(mapped.iter().map(|_| "observations".to_string())).collect::<Vec<_>>().join(", ");
     let mut take = |k: &str| {
         arrays.remove(k).ok_or_else(|| DatasetError::MissingKey { path: path.to_path_buf(), key: k.into(), available: available.clone() })
     };
-    let obs = take("observations")?;
+    let (n, empty, obs_shape, observations) = match mapped {
+        Some(m) => {
+            let shape = m.shape.clone();
+            if shape.len() != 4 {
+                return Err(shape_err(path, "observations", &shape, "uint8 (N, H, W, C) pixels"));
+            }
+            (shape[0], false, shape[1..].to_vec(), Observations::U8(crate::FrameBytes::Mapped(m)))
+        }
+        None => read_observations(path, take("observations")?)?,
+    };
     let actions = take("actions")?;
     let terminals = take("terminals")?;
-    let n = rows_of(&obs);
-    let empty = n == 0 && obs.shape().len() == 1;
-    let obs_shape: Vec<usize> = if empty { Vec::new() } else { obs.shape()[1..].to_vec() };
-    let observations = match obs {
-        Array::F32(a) if a.ndim() == 2 || empty => Observations::F32(a.into_raw_vec_and_offset().0),
-        Array::F64(a) if a.ndim() == 2 || empty => Observations::F32(a.iter().map(|&x| x as f32).collect()),
-        Array::U8(a) if a.ndim() == 4 || empty => Observations::U8(a.into_raw_vec_and_offset().0),
-        other => {
-            return Err(shape_err(
-                path,
-                "observations",
-                other.shape(),
-                format!("float32 (N, D) states or uint8 (N, H, W, C) pixels (the file has {})", dtype_name(&other)),
-            ));
-        }
-    };
     match (opts.expect, &observations) {
         (ObsKind::State, Observations::U8(_)) if !empty => {
             let mut s = vec![n];
@@ -177,6 +181,39 @@ pub fn from_arrays(path: &Path, mut arrays: BTreeMap<String, Array>, opts: &Load
         }
         _ => {}
     }
+    from_columns(path, arrays, (n, empty, obs_shape, observations), actions, terminals, opts)
+}
+
+/// Rows, emptiness, row shape and values of a read observation array.
+fn read_observations(path: &Path, obs: Array) -> Result<(usize, bool, Vec<usize>, Observations)> {
+    let n = rows_of(&obs);
+    let empty = n == 0 && obs.shape().len() == 1;
+    let obs_shape: Vec<usize> = if empty { Vec::new() } else { obs.shape()[1..].to_vec() };
+    let observations = match obs {
+        Array::F32(a) if a.ndim() == 2 || empty => Observations::F32(a.into_raw_vec_and_offset().0),
+        Array::F64(a) if a.ndim() == 2 || empty => Observations::F32(a.iter().map(|&x| x as f32).collect()),
+        Array::U8(a) if a.ndim() == 4 || empty => Observations::U8(a.into_raw_vec_and_offset().0.into()),
+        other => {
+            return Err(shape_err(
+                path,
+                "observations",
+                other.shape(),
+                format!("float32 (N, D) states or uint8 (N, H, W, C) pixels (the file has {})", dtype_name(&other)),
+            ));
+        }
+    };
+    Ok((n, empty, obs_shape, observations))
+}
+
+/// The rest of `load_dataset` once the observations are in hand.
+fn from_columns(
+    path: &Path,
+    mut arrays: BTreeMap<String, Array>,
+    (n, empty, obs_shape, observations): (usize, bool, Vec<usize>, Observations),
+    actions: Array,
+    terminals: Array,
+    opts: &LoadOptions,
+) -> Result<OgbenchDataset> {
     let (act_dim, actions) = match actions {
         Array::F32(a) if a.ndim() == 2 => (a.shape()[1], a.into_raw_vec_and_offset().0),
         Array::F32(a) if a.ndim() == 1 && a.is_empty() => (0, Vec::new()),

@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use nspg_datasets::Array;
+use nspg_datasets::{Array, FrameBytes};
 use nspg_envs::Rng;
 use tch::{Device, Kind, Tensor};
 
@@ -44,7 +44,7 @@ pub struct PixelData {
     /// The frames (N, H, W, C) as a tensor over `frame_buf` (no copy); declared first so it is
     /// dropped before the buffer it borrows.
     frames: Tensor,
-    frame_buf: Vec<u8>,
+    frame_buf: FrameBytes,
     /// (H, W, C) of one stored frame.
     pub frame_shape: [i64; 3],
     /// Action dimension.
@@ -101,8 +101,22 @@ fn flags(path: &Path, f: &BTreeMap<String, Array>, key: &str, n: usize) -> Resul
 impl PixelData {
     /// Loads a pixel dataset file (`observations` uint8 (N, H, W, C)), D4RL-style: `actions`,
     /// `rewards`, `terminals`, optional `timeouts`.
+    /// The frames of a file stored uncompressed are mapped, not read
+    /// ([`nspg_datasets::Dataset::open_for_training`]).
     pub fn from_file(path: &Path, options: PixelOptions, seed: u64) -> Result<Self, DataError> {
-        Self::from_arrays(path, nspg_datasets::Dataset::open(path)?.arrays, options, seed)
+        Self::from_dataset(nspg_datasets::Dataset::open_for_training(path)?, options, seed)
+    }
+
+    /// [`PixelData::from_file`] over an opened dataset: its mapped frames when it has them, else
+    /// its read `observations` (moved, not copied).
+    pub fn from_dataset(mut dataset: nspg_datasets::Dataset, options: PixelOptions, seed: u64) -> Result<Self, DataError> {
+        match dataset.mapped.remove("observations") {
+            Some(m) => {
+                let shape = m.shape.clone();
+                Self::from_frames(&dataset.path, FrameBytes::Mapped(m), shape, dataset.arrays, options, seed)
+            }
+            None => Self::from_arrays(&dataset.path, dataset.arrays, options, seed),
+        }
     }
 
     /// [`PixelData::from_file`] over arrays already read (`path` names them in errors). The
@@ -116,6 +130,24 @@ impl PixelData {
             ));
         };
         let shape = frames.shape().to_vec();
+        // A file's array is already in standard (C) order: take its buffer as it is (no copy).
+        let frames = if frames.is_standard_layout() { frames } else { frames.as_standard_layout().into_owned() };
+        let (buf, offset) = frames.into_raw_vec_and_offset();
+        if offset.is_some_and(|o| o != 0) {
+            return Err(invalid(path, "'observations' is a view into a larger buffer"));
+        }
+        Self::from_frames(path, FrameBytes::Owned(buf), shape, f, options, seed)
+    }
+
+    /// The D4RL-style columns of `f` beside frames of `shape` held in `frames`.
+    fn from_frames(
+        path: &Path,
+        frames: FrameBytes,
+        shape: Vec<usize>,
+        f: BTreeMap<String, Array>,
+        options: PixelOptions,
+        seed: u64,
+    ) -> Result<Self, DataError> {
         if shape.len() != 4 || shape.contains(&0) {
             return Err(invalid(path, format!("'observations' must be (N, H, W, C) frames, got shape {shape:?}")));
         }
@@ -136,21 +168,15 @@ impl PixelData {
         // ends after a terminal or a timeout.
         let valid: Vec<bool> = (0..n).map(|t| t + 1 < n && !timeouts[t]).collect();
         let ends: Vec<bool> = (0..n).map(|t| terminals[t] || timeouts[t]).collect();
-        // A file's array is already in standard (C) order: take its buffer as it is (no copy).
-        let frames = if frames.is_standard_layout() { frames } else { frames.as_standard_layout().into_owned() };
-        let (buf, offset) = frames.into_raw_vec_and_offset();
-        if offset.is_some_and(|o| o != 0) {
-            return Err(invalid(path, "'observations' is a view into a larger buffer"));
-        }
-        Self::from_parts(buf, [shape[0], shape[1], shape[2], shape[3]], act_dim, actions, rewards, masks, &valid, &ends, options, seed)
+        Self::from_parts(frames, [shape[0], shape[1], shape[2], shape[3]], act_dim, actions, rewards, masks, &valid, &ends, options, seed)
     }
 
-    /// Builds the dataset from its columns: `frames` (N·H·W·C bytes), per-row `actions`,
+    /// Builds the dataset from its columns: `frames` (N·H·W·C bytes, held or mapped), per-row `actions`,
     /// `rewards` and `masks` (1 − terminal), which rows are transitions (`valid`: their next
     /// observation is the next row) and which rows end an episode (`ends`).
     #[allow(clippy::too_many_arguments)]
     pub fn from_parts(
-        frames: Vec<u8>,
+        frames: impl Into<FrameBytes>,
         shape: [usize; 4],
         act_dim: usize,
         actions: Vec<f32>,
@@ -161,6 +187,7 @@ impl PixelData {
         options: PixelOptions,
         seed: u64,
     ) -> Result<Self, DataError> {
+        let frames: FrameBytes = frames.into();
         let n = shape[0];
         let bad = |m: String| DataError::Invalid { path: "pixel dataset".into(), message: m };
         if frames.len() != shape.iter().product::<usize>() || actions.len() != n * act_dim || rewards.len() != n || masks.len() != n {
@@ -187,7 +214,8 @@ impl PixelData {
         let dims: Vec<i64> = shape.iter().map(|&d| d as i64).collect();
         // SAFETY: `frames` holds exactly N·H·W·C bytes (checked above), lives in `frame_buf`
         // as long as the tensor (which is dropped first) and is never written while the tensor
-        // exists; a Vec's heap buffer does not move when the Vec is moved.
+        // exists (the tensor is only read: index_select gathers copies); neither a Vec's heap
+        // buffer nor a memory map moves when its owner is moved.
         let strides = [dims[1] * dims[2] * dims[3], dims[2] * dims[3], dims[3], 1];
         let tensor = unsafe { Tensor::f_from_blob(frames.as_ptr(), &dims, &strides, Kind::Uint8, Device::Cpu) }
             .map_err(|e| bad(format!("frames: {e}")))?;
@@ -245,7 +273,12 @@ impl PixelData {
         self.rows.iter().filter(|&&t| self.masks[t as usize] == 0.0).count()
     }
 
-    /// Bytes held by the frames (the one copy).
+    /// Whether the frames are mapped from the file (not held in memory).
+    pub fn frames_mapped(&self) -> bool {
+        self.frame_buf.is_mapped()
+    }
+
+    /// Bytes of the frame array (held once, or mapped).
     pub fn frame_bytes(&self) -> usize {
         self.frame_buf.len()
     }
@@ -429,5 +462,30 @@ mod tests {
         f.insert("rewards".to_string(), Array::F32(ArrayD::zeros(IxDyn(&[4]))));
         let d = PixelData::from_arrays(p, f, PixelOptions::default(), 0).expect("valid");
         assert_eq!((d.len(), d.frame_bytes()), (3, 48));
+    }
+
+    #[test]
+    fn an_uncompressed_file_trains_from_mapped_frames_with_the_batches_of_a_read_one() {
+        use ndarray::{ArrayD, IxDyn};
+        let dir = tempfile::tempdir().expect("tmp");
+        let n = 12;
+        let frames: Vec<u8> = (0..n * 4 * 5 * 3).map(|i| (i * 31 % 253) as u8).collect();
+        let arrays = vec![
+            ("observations", Array::U8(ArrayD::from_shape_vec(IxDyn(&[n, 4, 5, 3]), frames).expect("shape"))),
+            ("actions", Array::F32(ArrayD::from_elem(IxDyn(&[n, 2]), 0.25))),
+            ("rewards", Array::F32(ArrayD::from_shape_vec(IxDyn(&[n]), (0..n).map(|t| t as f32).collect()).expect("shape"))),
+            ("terminals", Array::Bool(ArrayD::from_shape_vec(IxDyn(&[n]), (0..n).map(|t| t == 5).collect()).expect("shape"))),
+        ];
+        let (plain, packed) = (dir.path().join("plain.npz"), dir.path().join("packed.npz"));
+        nspg_datasets::write_npz(&plain, &arrays, false).expect("write");
+        nspg_datasets::write_npz(&packed, &arrays, true).expect("write");
+        let opts = PixelOptions { frame_stack: 3, p_aug: 1.0, crop_pad: 2, next_actions: false };
+        let mapped = PixelData::from_file(&plain, opts, 4).expect("mapped");
+        let read = PixelData::from_file(&packed, opts, 4).expect("read");
+        assert!(mapped.frames_mapped() && !read.frames_mapped());
+        assert_eq!((mapped.len(), mapped.frame_bytes()), (read.len(), read.frame_bytes()));
+        let idx: Vec<i64> = (0..mapped.len() as i64).collect();
+        let (a, b) = (mapped.batch(&idx, 3, Device::Cpu), read.batch(&idx, 3, Device::Cpu));
+        assert!(a.obs.equal(&b.obs) && a.next_obs.equal(&b.next_obs) && a.rewards.equal(&b.rewards));
     }
 }

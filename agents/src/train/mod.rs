@@ -138,8 +138,14 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     if let Some(n) = threads {
         crate::ensure!(n >= 1, "--threads {n}: must be at least 1");
     }
-    // The dataset is opened once: its layout, arrays and attributes.
-    let dataset = nspg_datasets::Dataset::open(&cfg.train.dataset)?;
+    // The dataset is opened once: its layout, arrays and attributes; a pixel agent's frames
+    // stored uncompressed are mapped from the file, not read.
+    let pixels = cfg.agent.encoder != EncoderKind::None;
+    let dataset = if pixels {
+        nspg_datasets::Dataset::open_for_training(&cfg.train.dataset)?
+    } else {
+        nspg_datasets::Dataset::open(&cfg.train.dataset)?
+    };
     let ogbench = dataset.format == nspg_datasets::DatasetFormat::Ogbench;
     // The evaluation env's kwargs are part of the run: the requested ones, else the dataset's.
     let cfg = &resolve_env_kwargs(cfg, &dataset.attrs)?;
@@ -154,11 +160,10 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     // Only ReBRAC's critic penalty reads the dataset's next actions: other runs never gather them.
     let next_actions = cfg.agent.algo == crate::algo::Algo::Rebrac && cfg.agent.rebrac.alpha_critic > 0.0;
     let opts = PixelOptions { frame_stack: t.frame_stack, p_aug: t.p_aug, next_actions, ..PixelOptions::default() };
-    let pixels = cfg.agent.encoder != EncoderKind::None;
     let mut data = if ogbench {
         singletask_data(&t.task, dataset, pixels, opts, t.seed)?
     } else if pixels {
-        TrainData::Pixels(PixelData::from_arrays(&t.dataset, dataset.arrays, opts, t.seed)?)
+        TrainData::Pixels(PixelData::from_dataset(dataset, opts, t.seed)?)
     } else {
         TrainData::State(from_arrays(&t.dataset, &dataset.arrays)?)
     };
@@ -403,7 +408,7 @@ impl TrainData {
                 let dev = if next_actions { dev.with_next_actions(&d) } else { dev };
                 Batches::State { dev, obs_dim: d.obs_dim, act_dim: d.act_dim, len: d.len() }
             }
-            TrainData::Pixels(d) => Batches::Pixels(d),
+            TrainData::Pixels(d) => Batches::Pixels(Box::new(d)),
         }
     }
 }
@@ -411,7 +416,7 @@ impl TrainData {
 /// Where training batches come from.
 enum Batches {
     State { dev: DeviceData, obs_dim: usize, act_dim: usize, len: usize },
-    Pixels(PixelData),
+    Pixels(Box<PixelData>),
 }
 
 impl Batches {

@@ -143,6 +143,9 @@ pub enum BenchCommand {
         /// Measure loading this file in this process and print one JSON line (the child's job).
         #[arg(long, hide = true)]
         read: Option<std::path::PathBuf>,
+        /// With --read: read the frames into memory instead of mapping them.
+        #[arg(long, hide = true)]
+        in_memory: bool,
     },
     /// State play-data generation (OGBench's datasets made here) with 1 and 2 threads, beside the
     /// env alone on the generated states and OGBench's generator loop (ogbench 1.2.2's env and
@@ -261,20 +264,32 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Play { env, episodes, episode_steps, no_reference } => {
             print!("{}", play_table(&bench_play(&env, episodes, episode_steps, !no_reference)?));
         }
-        BenchCommand::Load { frames, dir, read } => match read {
-            Some(path) => println!("{}", serde_json::to_string(&measure_load(&path)?)?),
+        BenchCommand::Load { frames, dir, read, in_memory } => match read {
+            Some(path) => println!("{}", serde_json::to_string(&measure_load(&path, !in_memory)?)?),
             None => {
-                let r = bench_load(frames, &dir)?;
                 let gb = |b: u64| format!("{:.2} GB", b as f64 / 1e9);
-                let mut t = Table::new(["frames", "uint8 array", "RSS before", "peak RSS", "(peak − before) / array", "load s"]);
-                t.row([
-                    r.frames.to_string(),
-                    gb(r.frame_bytes),
-                    gb(r.base_rss),
-                    gb(r.peak_rss),
-                    format!("{:.3}", r.ratio()),
-                    format!("{:.1}", r.load_s),
+                let mut t = Table::new([
+                    "frames",
+                    "uint8 array",
+                    "frames are",
+                    "RSS before",
+                    "peak RSS (load + 1 batch)",
+                    "(peak − before) / array",
+                    "anonymous growth after every frame / array",
+                    "load s",
                 ]);
+                for r in bench_load(frames, &dir)? {
+                    t.row([
+                        r.frames.to_string(),
+                        gb(r.frame_bytes),
+                        if r.mapped { "mapped" } else { "read" }.to_string(),
+                        gb(r.base_rss),
+                        gb(r.peak_rss),
+                        format!("{:.3}", r.ratio()),
+                        format!("{:.3}", r.swept_ratio()),
+                        format!("{:.1}", r.load_s),
+                    ]);
+                }
                 print!("{}", t.markdown());
             }
         },

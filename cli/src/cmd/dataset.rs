@@ -85,6 +85,18 @@ pub enum DatasetCommand {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Rewrite an .npz with every array stored uncompressed (--uncompressed: training then maps
+    /// its frames from disk instead of reading them, for visual data larger than memory) or
+    /// deflated, array by array in bounded memory, keeping its attributes.
+    Repack {
+        /// The input .npz.
+        file: PathBuf,
+        /// The output .npz (may be the input: it is replaced atomically).
+        out: PathBuf,
+        /// Store the arrays uncompressed (np.savez) instead of deflated (np.savez_compressed).
+        #[arg(long)]
+        uncompressed: bool,
+    },
 }
 
 /// The waypoint rule of `nspg dataset reach` ([`nspg_behaviour::antmaze::Navigation`]).
@@ -237,6 +249,16 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
         DatasetCommand::Qlearning { file, out } => {
             let n = convert_qlearning(&file, &out)?;
             eprintln!("wrote {n} transitions to {}", out.display());
+        }
+        DatasetCommand::Repack { file, out, uncompressed } => {
+            anyhow::ensure!(
+                nspg_datasets::Dataset::container_of(&file) == nspg_datasets::Container::Npz,
+                "{}: repack rewrites .npz archives (this is an HDF5 file or a Minari folder)",
+                file.display()
+            );
+            let bytes = nspg_datasets::repack_npz(&file, &out, !uncompressed)?;
+            let how = if uncompressed { "uncompressed" } else { "deflated" };
+            eprintln!("wrote {} ({how}, {:.2} GB)", out.display(), bytes as f64 / 1e9);
         }
     }
     Ok(())
