@@ -39,6 +39,9 @@ PY_PACKAGES=(
   "numpy>=2,<3"
   "h5py>=3.10"
   "pytest>=8"
+  # ci/test.sh runs the Python tests on two workers (they are single-threaded and wait on nspg
+  # subprocesses): the parity suite's wall time roughly halves on two cores.
+  "pytest-xdist>=3.5"
   "maturin==1.16.0"
   "imageio>=2.14"
   # The OGBench reference of the manipulation parity tests (pulls dm_control and scipy).

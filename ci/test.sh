@@ -20,11 +20,13 @@ cargo build --release --workspace --bins --examples
 cargo test --release --workspace
 # `nspg sweep slurm` against a real single-node Slurm started (and stopped) by the script.
 NSPG_BIN="$ROOT/target/release/nspg" bash ci/slurm_test.sh
-NSPG_BIN="$ROOT/target/release/nspg" .venv/bin/python -m pytest -q -W ignore::DeprecationWarning tests
+# Two pytest workers (NSPG_TEST_WORKERS overrides; 0 runs in this process).
+WORKERS="${NSPG_TEST_WORKERS:-2}"
+NSPG_BIN="$ROOT/target/release/nspg" .venv/bin/python -m pytest -q -n "$WORKERS" -W ignore::DeprecationWarning --durations=15 tests
 # The Python package: pip builds it with the venv's maturin through cargo's cache (seconds when
 # nothing changed) and installs it like a user would (not editable).
 PATH="$ROOT/.venv/bin:$PATH" .venv/bin/python -m pip install -q --no-build-isolation ./bindings
-.venv/bin/python -m pytest -q bindings/tests
+.venv/bin/python -m pytest -q -n "$WORKERS" --durations=10 bindings/tests
 # The Rust-free wheel, installed into a fresh virtualenv outside the repository (ci/wheel.sh).
 bash ci/wheel.sh
 # The book (docs/): it builds, and its marked examples (```sh,check / ```python,check) run

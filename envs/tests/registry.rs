@@ -12,18 +12,24 @@ const PIXEL_STEPS: usize = 5;
 
 /// The kwargs and step count each check uses for `id`: its defaults, except that pixel envs
 /// render with the fast preset (decided by the declared observation dtype, not by a list).
+/// Worked out once per id for all the checks (a reference-preset pixel env is costly to make).
 fn test_setup(id: &str) -> (Value, usize) {
-    let env = make(id, &Value::Null).unwrap_or_else(|e| panic!("{id}: {e}"));
-    if env.observation_space().dtype == nspg_envs::DType::Uint8 {
-        (serde_json::json!({"render_quality": "fast"}), PIXEL_STEPS)
-    } else {
-        (Value::Null, STEPS)
+    static SETUPS: std::sync::OnceLock<std::sync::Mutex<std::collections::HashMap<String, (Value, usize)>>> = std::sync::OnceLock::new();
+    let setups = SETUPS.get_or_init(Default::default);
+    if let Some(s) = setups.lock().unwrap_or_else(|e| e.into_inner()).get(id) {
+        return s.clone();
     }
+    // An env that takes the fast preset is made with it (cheaper than the reference scene);
+    // one that does not know the keyword is made with its defaults.
+    let fast = serde_json::json!({"render_quality": "fast"});
+    let env = make(id, &fast).or_else(|_| make(id, &Value::Null)).unwrap_or_else(|e| panic!("{id}: {e}"));
+    let setup = if env.observation_space().dtype == nspg_envs::DType::Uint8 { (fast, PIXEL_STEPS) } else { (Value::Null, STEPS) };
+    setups.lock().unwrap_or_else(|e| e.into_inner()).insert(id.to_string(), setup.clone());
+    setup
 }
 
-fn trajectory(id: &str, seed: u64, action_seed: u64) -> Vec<(Observation, f64, bool, bool)> {
-    let (kwargs, steps) = test_setup(id);
-    let mut env = make(id, &kwargs).unwrap_or_else(|e| panic!("{id}: {e}"));
+/// A trajectory of `env` from `reset(seed)` under random actions drawn from `action_seed`.
+fn trajectory_of(env: &mut dyn nspg_envs::Env, id: &str, seed: u64, action_seed: u64, steps: usize) -> Vec<(Observation, f64, bool, bool)> {
     let mut rng = Rng::seed_from_u64(action_seed);
     let (obs, _) = env.reset(Some(seed), &ResetOptions::default()).unwrap_or_else(|e| panic!("{id}: {e}"));
     let mut out = vec![(obs, 0.0, false, false)];
@@ -37,6 +43,13 @@ fn trajectory(id: &str, seed: u64, action_seed: u64) -> Vec<(Observation, f64, b
         }
     }
     out
+}
+
+/// A fresh env's trajectory from `reset(seed)`.
+fn trajectory(id: &str, seed: u64, action_seed: u64) -> Vec<(Observation, f64, bool, bool)> {
+    let (kwargs, steps) = test_setup(id);
+    let mut env = make(id, &kwargs).unwrap_or_else(|e| panic!("{id}: {e}"));
+    trajectory_of(env.as_mut(), id, seed, action_seed, steps)
 }
 
 #[test]
@@ -56,13 +69,19 @@ fn the_registry_is_not_empty_and_ids_are_unique() {
 }
 
 #[test]
-fn every_id_is_deterministic_per_seed_and_differs_across_seeds() {
+fn every_id_is_deterministic_per_seed_even_after_other_episodes_and_differs_across_seeds() {
     for id in ids() {
+        // Two fresh envs, then the second one re-seeded by its next resets (Gymnasium's
+        // `reset(seed=...)`: nothing of the earlier episode may leak into the new one).
         let a = trajectory(id, 7, 1);
-        let b = trajectory(id, 7, 1);
+        let (kwargs, steps) = test_setup(id);
+        let mut env = make(id, &kwargs).unwrap_or_else(|e| panic!("{id}: {e}"));
+        let b = trajectory_of(env.as_mut(), id, 7, 1, steps);
         assert_eq!(a, b, "{id}: same seed and actions gave different trajectories");
-        let c = trajectory(id, 8, 1);
+        let c = trajectory_of(env.as_mut(), id, 8, 1, steps);
         assert_ne!(a, c, "{id}: seeds 7 and 8 gave the same trajectory");
+        let again = trajectory_of(env.as_mut(), id, 7, 1, steps);
+        assert_eq!(a, again, "{id}: reset(seed=7) after other episodes gave another trajectory");
     }
 }
 
