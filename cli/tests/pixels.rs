@@ -128,3 +128,27 @@ fn mismatched_pixel_settings_are_errors_before_any_run_file() {
     assert!(e.contains("train.frame_stack"), "{e}");
     assert!(!run.exists(), "a refused run must not leave files");
 }
+
+#[test]
+fn bench_load_shows_mapped_frames_held_far_below_read_ones() {
+    // 10,000 frames (123 MB), uncompressed: the mapped loader's resident growth must stay at
+    // least half the array below the reading loader's, after one batch and after every frame.
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_nspg"))
+        .args(["bench", "load", "--frames", "10000", "--dir"])
+        .arg(dir.path())
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .expect("nspg");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}\n{}", String::from_utf8_lossy(&out.stderr));
+    let ratios = |mode: &str| -> (f64, f64) {
+        let row = text.lines().find(|l| l.contains(&format!("| {mode} |"))).unwrap_or_else(|| panic!("no {mode} row:\n{text}"));
+        let cells: Vec<&str> = row.split('|').map(str::trim).filter(|c| !c.is_empty()).collect();
+        (cells[5].parse().expect("ratio"), cells[6].parse().expect("swept ratio"))
+    };
+    let (mapped, read) = (ratios("mapped"), ratios("read"));
+    assert!(read.0 > 0.9 && read.1 > 0.9, "the read frames are held: {read:?}\n{text}");
+    assert!(mapped.0 + 0.5 < read.0 && mapped.1 + 0.5 < read.1, "mapped {mapped:?} against read {read:?}\n{text}");
+    assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0, "the synthetic file is removed");
+}
