@@ -12,6 +12,14 @@ use nspg_agents::nn::encoder::EncoderKind;
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
+/// libtorch's generator is process-global: every test here seeds or draws from it, so each
+/// takes this lock (a reloaded agent's update is compared with the original's under one seed).
+static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn t2(v: &[f32], rows: i64) -> Tensor {
     Tensor::from_slice(v).view([rows, -1])
 }
@@ -26,6 +34,7 @@ fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
 
 #[test]
 fn each_loss_matches_a_hand_computation() {
+    let _guard = lock();
     // IQL's expectile: residuals 1 (weight τ) and −2 (weight 1 − τ).
     let l = iql::expectile_loss(&Tensor::from_slice(&[1.0f32, -2.0]), 0.9).double_value(&[]);
     assert!((l - (0.9 * 1.0 + 0.1 * 4.0) / 2.0).abs() < 1e-6, "{l}");
@@ -62,6 +71,7 @@ fn each_loss_matches_a_hand_computation() {
 
 #[test]
 fn a_term_trains_its_own_network_and_targets_mix_the_pre_step_weights() {
+    let _guard = lock();
     let vs = VarStore::new(Device::Cpu);
     let wa = vs.root().sub("a").var("w", &[1], tch::nn::Init::Const(2.0));
     let wb = vs.root().sub("b").var("w", &[1], tch::nn::Init::Const(3.0));
@@ -130,6 +140,7 @@ fn moved(a: &BTreeMap<String, Tensor>, b: &BTreeMap<String, Tensor>) -> bool {
 
 #[test]
 fn rebrac_updates_its_actor_and_targets_every_second_iteration_only() {
+    let _guard = lock();
     tch::manual_seed(0);
     let mut agent = build(tiny(Algo::Rebrac), &[3], 2, Device::Cpu, 1).expect("agent");
     let b = state_batch(8, 3, 2);
@@ -157,6 +168,7 @@ fn rebrac_updates_its_actor_and_targets_every_second_iteration_only() {
 
 #[test]
 fn every_baseline_trains_acts_and_round_trips_on_states_and_frames() {
+    let _guard = lock();
     for algo in [Algo::Rebrac, Algo::Iql, Algo::Fql] {
         for pixels in [false, true] {
             tch::manual_seed(2);
@@ -200,6 +212,7 @@ fn every_baseline_trains_acts_and_round_trips_on_states_and_frames() {
 
 #[test]
 fn evaluation_actions_follow_each_reference() {
+    let _guard = lock();
     let obs = Tensor::randn([4, 5], (Kind::Float, Device::Cpu));
     // ReBRAC's tanh(μ) and IQL's clip(μ) are deterministic; FQL samples fresh noise each call.
     for (algo, deterministic) in [(Algo::Rebrac, true), (Algo::Iql, true), (Algo::Fql, false)] {

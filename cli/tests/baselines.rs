@@ -14,6 +14,14 @@ mod common;
 
 const ALGOS: [&str; 3] = ["rebrac", "iql", "fql"];
 
+/// libtorch's generator is process-global: the tests that train in this process take this lock,
+/// so that the resume check's two runs draw the same numbers.
+static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn nspg(args: &[String]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_nspg")).args(args).output().expect("run nspg");
     (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
@@ -90,6 +98,7 @@ fn each_baseline_trains_to_a_final_score_and_loads_back_as_a_policy() {
 
 #[test]
 fn resume_reproduces_each_baselines_uninterrupted_run() {
+    let _guard = lock();
     tch::set_num_threads(1);
     let dir = tempfile::tempdir().expect("tmp");
     let data = hopper_dataset(dir.path());
@@ -150,6 +159,7 @@ fn out_of_range_settings_are_errors_before_any_run_file_and_unread_fields_are_wa
 
 #[test]
 fn each_baseline_trains_on_frames() {
+    let _guard = lock();
     let dir = tempfile::tempdir().expect("tmp");
     let data = dir.path().join("pixels.hdf5");
     let kwargs = serde_json::json!({"obs_type": "pixels", "width": 64, "height": 64, "render_quality": "fast"});
