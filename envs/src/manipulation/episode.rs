@@ -4,7 +4,7 @@
 
 use crate::env::{Info, InfoValue, ResetOptions};
 use crate::error::{EnvError, Result};
-use crate::mujoco_env::GoalScene;
+use crate::mujoco_env::{GoalScene, Outcome};
 use crate::physics::Physics;
 use crate::rng::Rng;
 
@@ -54,6 +54,24 @@ impl Episode {
         if let Some(g) = self.goal_ob.as_ref().filter(|_| vector_goal) {
             info.insert("goal", InfoValue::Vector(g.clone()));
         }
+    }
+
+    /// A task's reset info: its step info `info` with the goal vector when `vector_goal`.
+    pub fn reset_info(&self, mut info: Info, vector_goal: bool) -> Info {
+        self.insert_goal(&mut info, vector_goal);
+        info
+    }
+
+    /// A step's outcome: 'pre' timing's (success, reward, terminated) of the state before the
+    /// action when `pre` holds one (taken from [`Episode::pre`]), else `success` with `now()`'s
+    /// (reward, terminated) of the state after it; `info` gains `success`.
+    pub fn outcome(pre: Option<(bool, f64, bool)>, success: bool, now: impl FnOnce() -> (f64, bool), mut info: Info) -> Outcome {
+        let (success, reward, terminated) = pre.unwrap_or_else(|| {
+            let (reward, terminated) = now();
+            (success, reward, terminated)
+        });
+        info.insert("success", InfoValue::Bool(success));
+        Outcome { reward, terminated, info }
     }
 
     /// `task_id` (1-based, −1 without one) and `success`, the shared keys of the full state.

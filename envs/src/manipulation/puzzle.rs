@@ -377,19 +377,12 @@ impl Task for PuzzleTask {
 
     fn after_step(&mut self, p: &mut Physics, _ctrl: &[f64], _dt: f64) -> Result<Outcome> {
         self.post_step(p);
-        let (success, reward, terminated) = match self.ep.pre.take() {
-            Some(pre) => pre,
-            None => (self.ep.success, self.reward(), self.terminated()),
-        };
-        let mut info = self.ob_info(p);
-        info.insert("success", InfoValue::Bool(success));
-        Ok(Outcome { reward, terminated, info })
+        let pre = self.ep.pre.take();
+        Ok(Episode::outcome(pre, self.ep.success, || (self.reward(), self.terminated()), self.ob_info(p)))
     }
 
     fn reset_info(&self, p: &Physics) -> Info {
-        let mut info = self.ob_info(p);
-        self.ep.insert_goal(&mut info, !self.cfg.pixels || self.cfg.use_oracle_rep);
-        info
+        self.ep.reset_info(self.ob_info(p), !self.cfg.pixels || self.cfg.use_oracle_rep)
     }
 
     fn take_goal_scene(&mut self) -> Option<GoalScene> {
