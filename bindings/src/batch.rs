@@ -96,7 +96,7 @@ where
 }
 
 /// Reads a `(n, m)` float32 or float64 action array into `out` as float64, checking its shape.
-fn read_actions(actions: &Bound<'_, PyAny>, n: usize, m: usize, out: &mut Vec<f64>) -> PyResult<()> {
+pub(crate) fn read_actions(actions: &Bound<'_, PyAny>, n: usize, m: usize, out: &mut Vec<f64>) -> PyResult<()> {
     let check = |shape: &[usize]| {
         if shape == [n, m] {
             Ok(())
@@ -146,7 +146,7 @@ fn obs_buffer<'py>(obs: &Bound<'py, PyAny>) -> PyResult<ObsBuffer<'py>> {
 }
 
 /// The number of worker threads for `n` envs: `min(n, available cores)`, or `threads` if given.
-fn thread_count(n: usize, threads: Option<usize>) -> usize {
+pub(crate) fn thread_count(n: usize, threads: Option<usize>) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
     threads.unwrap_or(cores).clamp(1, n.max(1))
 }

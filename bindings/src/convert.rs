@@ -64,7 +64,7 @@ pub(crate) fn batch_err(e: VectorError) -> PyErr {
             let note = step_failed_note(failed);
             Python::attach(|py| PyRuntimeError::new_err(format!("sub-env {index}: {}{note}", err.value(py))))
         }
-        VectorError::Shape(m) => PyValueError::new_err(m),
+        VectorError::Shape(m) | VectorError::Usage(m) => PyValueError::new_err(m),
         VectorError::WorkerLost | VectorError::Panicked { .. } => PyRuntimeError::new_err(e.to_string()),
     }
 }

@@ -7,6 +7,7 @@
 //! (`RustBatch`, the vector env), `datasets` (the dataset functions); the registry functions and
 //! the module are here.
 
+mod async_batch;
 mod batch;
 mod convert;
 mod datasets;
@@ -79,6 +80,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RenderUnavailableError", m.py().get_type::<RenderUnavailableError>())?;
     m.add_class::<RustEnv>()?;
     m.add_class::<RustBatch>()?;
+    m.add_class::<async_batch::RustAsyncBatch>()?;
     m.add_function(wrap_pyfunction!(ids, m)?)?;
     m.add_function(wrap_pyfunction!(registration, m)?)?;
     m.add_function(wrap_pyfunction!(normalized_score, m)?)?;

@@ -126,3 +126,111 @@ def test_bad_actions_raise_value_error():
     a[1, 2] = np.nan
     with pytest.raises(ValueError, match="sub-env 1.*entry 2"):
         envs.step(a)
+
+
+def policy(obs, act_dim):
+    """A deterministic policy of each row's own observation (float32, in [-1, 1])."""
+    return np.sin(3.0 * obs[:, np.arange(act_dim) % obs.shape[1]] + np.arange(act_dim)).astype(np.float32)
+
+
+@pytest.mark.parametrize("n,batch,threads", [(6, 3, 2), (6, 2, 1), (5, 5, 2), (4, 1, 3)])
+def test_async_results_per_env_equal_the_env_alone_whatever_the_timing(n, batch, threads):
+    """EnvPool's mode: each env's rows (obs, reward, flags, info) are those of a lone NspgEnv with
+    the same seed fed the same policy, NEXT_STEP autoreset included; only the order differs."""
+    limit = 9
+    envs = make_native("Hopper-v5", n, max_episode_steps=limit, batch_size=batch, num_threads=threads)
+    assert envs.batch_size == batch and envs.num_threads == min(threads, n)
+    envs.async_reset(seed=40)
+    got = {i: [] for i in range(n)}
+    for _ in range(60):
+        obs, rew, term, trunc, info = envs.recv()
+        ids = info["env_id"]
+        assert obs.shape == (batch, 11) and ids.dtype == np.int32 and len(set(ids.tolist())) == batch
+        for k, i in enumerate(ids):
+            got[int(i)].append((obs[k].copy(), rew[k], term[k], trunc[k], float(info["x_position"][k])))
+        envs.send(policy(obs, 3), ids)
+    envs.close()
+    assert sum(len(v) for v in got.values()) == 60 * batch
+    crossed = 0
+    for i, rows in got.items():
+        assert rows, f"env {i} never came back"
+        single = gym.make("nspg/Hopper-v5", max_episode_steps=limit)
+        o, inf = single.reset(seed=40 + i)
+        expect = [(o, 0.0, False, False, inf["x_position"])]
+        done = False
+        while len(expect) < len(rows):
+            if done:
+                o, inf = single.reset()
+                expect.append((o, 0.0, False, False, inf["x_position"]))
+                done = False
+                continue
+            o, r, te, tr, inf = single.step(policy(expect[-1][0][None], 3)[0])
+            expect.append((o, r, te, tr, inf["x_position"]))
+            done = te or tr
+        for t, (a, b) in enumerate(zip(rows, expect)):
+            assert np.array_equal(a[0], b[0]) and a[1:] == tuple(b[1:]), (i, t)
+        crossed += sum(r[3] for r in rows)
+    assert crossed > 0  # the episodes' time limit was crossed
+
+
+def test_async_bad_input_names_the_argument_and_the_env_stays_usable():
+    for bad in (0, 5):
+        with pytest.raises(ValueError, match="batch_size"):
+            make_native("Hopper-v5", 4, batch_size=bad)
+    envs = make_native("Hopper-v5", 4, batch_size=2)
+    # The synchronous calls name batch_size; recv with nothing in flight is an error, not a hang.
+    for call in (lambda: envs.step(np.zeros((4, 3))), lambda: envs.reset(seed=0), envs.unwrapped.state):
+        with pytest.raises(RuntimeError, match="batch_size=2"):
+            call()
+    with pytest.raises(ValueError, match=r"batch_size = 2.*0 are in flight"):
+        envs.recv()
+    with pytest.raises(ValueError, match="never reset"):
+        envs.send(np.zeros((1, 3)), [0])
+    envs.async_reset(seed=1)
+    with pytest.raises(ValueError, match="in flight"):
+        envs.async_reset(seed=1)
+    _, _, _, _, info = envs.recv()
+    ids = [int(i) for i in info["env_id"]]
+    other = next(i for i in range(4) if i not in ids)
+    cases = {
+        "out of range": ([4], (1, 3)),
+        "-1 is out of range": ([-1], (1, 3)),
+        "appears more than once": ([ids[0], ids[0]], (2, 3)),
+        "already in flight": ([other], (1, 3)),
+        r"expected shape \(2, 3\)": (ids, (2, 4)),
+        "env_ids is empty": ([], (0, 3)),
+    }
+    for message, (bad_ids, shape) in cases.items():
+        with pytest.raises(ValueError, match=message):
+            envs.send(np.zeros(shape), bad_ids)
+    nan = np.zeros((2, 3))
+    nan[1, 0] = np.nan
+    with pytest.raises(ValueError, match=f"sub-env {ids[1]}"):
+        envs.send(nan, ids)
+    # Nothing above was sent: two envs are in flight and the two returned can be sent (by default
+    # to the last recv's ids).
+    assert envs.unwrapped._batch.in_flight == 2
+    envs.send(np.zeros((2, 3)))
+    obs, *_ = envs.recv()
+    obs, *_ = envs.recv()
+    assert obs.shape == (2, 11)
+    # A synchronous env has no send/recv.
+    sync = make_native("Hopper-v5", 2)
+    with pytest.raises(RuntimeError, match="batch_size"):
+        sync.recv()
+
+
+def test_async_reset_of_some_envs_with_options():
+    envs = make_native("cube-single-v0", 3, batch_size=1, num_threads=1)
+    envs.async_reset(seed=[5, 6], env_ids=[2, 0], options={"task_id": 3})
+    rows = {}
+    for _ in range(2):
+        obs, rew, term, trunc, info = envs.recv()
+        rows[int(info["env_id"][0])] = (obs[0], info["goal"][0])
+    assert sorted(rows) == [0, 2]
+    lone = gym.make("nspg/cube-single-v0")
+    for i, s in ((2, 5), (0, 6)):
+        o, inf = lone.reset(seed=s, options={"task_id": 3})
+        assert np.array_equal(rows[i][0], o) and np.array_equal(rows[i][1], inf["goal"])
+    with pytest.raises(ValueError, match="recv returns batch_size = 1 envs, but 0"):
+        envs.recv()

@@ -36,7 +36,7 @@ pub use render::{FrameStack, Quality, RenderError};
 pub use rng::Rng;
 pub use rollout::{InitState, Trajectory, run_episode, run_episode_with};
 pub use space::{BoxSpace, DType};
-pub use vector::{EnvRef, Schedule, VectorEnv, VectorError, VectorStep};
+pub use vector::{AsyncStep, AsyncVectorEnv, EnvRef, Schedule, VectorEnv, VectorError, VectorStep};
 
 /// The fixed goal an OGBench singletask id relabels its dataset with (`relabel_dataset`): a
 /// maze's goal position (`antmaze-giant-singletask-task2-v0`) or a manipulation task's cube or

@@ -171,3 +171,50 @@ fn bad_render_kwargs_are_errors() {
     assert!(make("Hopper-v5", &json!({"camera_id": -1})).is_ok());
     assert!(make("Hopper-v5", &json!({"camera_id": 0})).is_ok());
 }
+
+#[test]
+fn async_pixel_envs_keep_to_their_worker_and_give_each_env_its_own_frames() {
+    let kw = json!({"obs_type": "pixels", "width": 32, "height": 24, "max_episode_steps": 6});
+    let (n, rounds) = (4, 12);
+    let frame = 24 * 32 * 3;
+    // The reference: each env alone, action 0.3·(env + 1) on every step, NEXT_STEP autoreset.
+    let reference: Vec<Vec<Vec<u8>>> = (0..n)
+        .map(|i| {
+            let mut e = nspg_envs::make_with_limit("HalfCheetah-v5", &kw, true).expect("make");
+            let (o, _) = e.reset(Some(i as u64), &ResetOptions::default()).expect("reset");
+            let mut frames = vec![o.as_pixels().expect("pixels").rgb.clone()];
+            let mut done = false;
+            // An env may come back in every batch: up to 2·rounds times.
+            for _ in 0..2 * rounds {
+                let o = if done {
+                    done = false;
+                    e.reset(None, &ResetOptions::default()).expect("reset").0
+                } else {
+                    let s = e.step(&[0.3 * (i + 1) as f64; 6]).expect("step");
+                    done = s.terminated || s.truncated;
+                    s.obs
+                };
+                frames.push(o.as_pixels().expect("pixels").rgb.clone());
+            }
+            frames
+        })
+        .collect();
+    let envs = (0..n).map(|_| nspg_envs::make_with_limit("HalfCheetah-v5", &kw, true).expect("make")).collect();
+    let mut v = nspg_envs::AsyncVectorEnv::new(envs, 2, 2).expect("async");
+    v.async_reset(&(0..n as u64).map(Some).collect::<Vec<_>>(), &ResetOptions::default()).expect("reset");
+    let mut got: Vec<Vec<Vec<u8>>> = vec![Vec::new(); n];
+    let mut obs = vec![0u8; 2 * frame];
+    for _ in 0..rounds {
+        let s = v.recv(&mut obs).expect("recv");
+        let mut acts = Vec::new();
+        for (k, &i) in s.env_ids.iter().enumerate() {
+            got[i].push(obs[k * frame..(k + 1) * frame].to_vec());
+            acts.extend([0.3 * (i + 1) as f64; 6]);
+        }
+        v.send(&acts, &s.env_ids).expect("send");
+    }
+    for (i, g) in got.iter().enumerate() {
+        assert!(g.len() >= 2, "env {i} came back {} times", g.len());
+        assert!(g[..] == reference[i][..g.len()], "env {i}'s frames differ from the env alone");
+    }
+}

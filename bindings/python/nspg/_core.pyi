@@ -79,6 +79,47 @@ class RustBatch:
         self, index: int, qpos: npt.NDArray[np.float64], qvel: npt.NDArray[np.float64]
     ) -> npt.NDArray[np.float64] | npt.NDArray[np.uint8]: ...
 
+class RustAsyncBatch:
+    """N Rust environments stepped by background workers: send actions, recv batch_size results."""
+
+    def __init__(
+        self,
+        env_id: str,
+        num_envs: int,
+        batch_size: int,
+        kwargs_json: str,
+        max_episode_steps: int | None = None,
+        num_threads: int | None = None,
+    ) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def batch_size(self) -> int: ...
+    @property
+    def num_threads(self) -> int: ...
+    @property
+    def in_flight(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    def spaces(self) -> dict[str, dict[str, Any]]: ...
+    def async_reset(
+        self,
+        seeds: list[int | None],
+        env_ids: list[int] | None = None,
+        task_id: int | None = None,
+        render_goal: bool = False,
+    ) -> None: ...
+    def send(self, actions: npt.NDArray[np.float32] | npt.NDArray[np.float64], env_ids: list[int]) -> None: ...
+    def recv(
+        self,
+    ) -> tuple[
+        npt.NDArray[np.float64] | npt.NDArray[np.uint8],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+    ]: ...
+
 def ids() -> list[str]: ...
 def registration(env_id: str) -> dict[str, Any]: ...
 def normalized_score(env_id: str, episode_return: float) -> float | None: ...

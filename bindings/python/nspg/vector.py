@@ -22,6 +22,12 @@ class NspgVectorEnv(VectorEnv):
     ``reset(seed=s)``, so a ``SyncVectorEnv`` of ``NspgEnv``s with the same seeds is identical.
     Observations are written into one preallocated buffer; ``copy=False`` returns that buffer
     itself (overwritten by the next step) instead of a copy.
+
+    Made with ``batch_size=M`` (``make_vec(..., num_envs=N, batch_size=M)``), it runs EnvPool's
+    asynchronous mode instead: ``async_reset(seed=...)``, ``send(actions, env_ids)`` and
+    ``recv()``, which returns the first ``M`` envs that finished, with ``info["env_id"]``. Its
+    ``num_threads`` workers are then all background threads, so the caller's policy work on one
+    batch overlaps the physics of the others; ``step`` and ``reset`` are errors.
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 20}
@@ -34,12 +40,21 @@ class NspgVectorEnv(VectorEnv):
         render_mode: str | None = None,
         num_threads: int | None = None,
         copy: bool = True,
+        batch_size: int | None = None,
         **kwargs: Any,
     ) -> None:
         kwargs = with_render_mode(kwargs, render_mode, self.metadata["render_modes"])
         self.env_id = env_id
         self.render_mode = render_mode
-        self._batch = _core.RustBatch(env_id, int(num_envs), kwargs_json(kwargs), max_episode_steps, num_threads)
+        self.batch_size: int | None = None if batch_size is None else int(batch_size)
+        # The ids of the last recv: the default env_ids of the next send.
+        self._last_ids: np.ndarray | None = None
+        if self.batch_size is None:
+            self._batch: Any = _core.RustBatch(env_id, int(num_envs), kwargs_json(kwargs), max_episode_steps, num_threads)
+        else:
+            self._batch = _core.RustAsyncBatch(
+                env_id, int(num_envs), self.batch_size, kwargs_json(kwargs), max_episode_steps, num_threads
+            )
         sp = self._batch.spaces()
         self.num_envs = int(num_envs)
         self.single_observation_space = box(sp["observation"])
@@ -55,21 +70,78 @@ class NspgVectorEnv(VectorEnv):
 
     @property
     def num_threads(self) -> int:
-        """The number of threads that step (the caller's included)."""
+        """The number of threads that step (the caller's included; in asynchronous mode, the
+        background workers)."""
         return self._batch.num_threads
+
+    def _sync_only(self, name: str) -> None:
+        if self.batch_size is not None:
+            raise RuntimeError(
+                f"{name}() is not available on a vector env made with batch_size={self.batch_size} "
+                "(EnvPool's asynchronous mode): use async_reset(), send(actions, env_ids) and recv(), "
+                "or make it without batch_size"
+            )
+
+    def _async_only(self, name: str) -> None:
+        if self.batch_size is None:
+            raise RuntimeError(f"{name}() needs a vector env made with batch_size (make_vec(..., batch_size=M)); use step()/reset()")
+
+    def _seeds(self, seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
+        if seed is None:
+            return [None] * n
+        if isinstance(seed, (int, np.integer)):
+            return [int(seed) + i for i in range(n)]
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"got {len(seeds)} seeds for {n} envs")
+        return seeds
+
+    def async_reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+        env_ids: Sequence[int] | np.ndarray | None = None,
+    ) -> None:
+        """Resets the sub-envs ``env_ids`` (default: all; none may be in flight) without waiting;
+        their observations come back through ``recv()``. An int seed gives the ``k``-th env reset
+        the seed ``seed + k``, a list one each (as ``reset``)."""
+        self._async_only("async_reset")
+        ids = None if env_ids is None else [int(i) for i in np.asarray(env_ids).reshape(-1)]
+        seeds = self._seeds(seed, self.num_envs if ids is None else len(ids))
+        super().reset(seed=seeds[0] if isinstance(seed, (list, tuple)) else seed)  # seeds np_random only
+        if options and options.get("reset_mask") is not None:
+            raise ValueError("reset_mask is only for AutoresetMode.DISABLED; this env uses NEXT_STEP (pass env_ids)")
+        task_id, render_goal = reset_options(options)
+        self._batch.async_reset([None if s is None else rust_seed(int(s)) for s in seeds], ids, task_id, render_goal)
+
+    def send(self, actions: Any, env_ids: Sequence[int] | np.ndarray | None = None) -> None:
+        """Sends ``actions`` (shape (len(env_ids), action_dim)) to the sub-envs ``env_ids`` (default:
+        those of the last ``recv()``) without waiting for their steps."""
+        self._async_only("send")
+        if env_ids is None:
+            if self._last_ids is None:
+                raise ValueError("send: env_ids is required before the first recv()")
+            env_ids = self._last_ids
+        ids = [int(i) for i in np.asarray(env_ids).reshape(-1)]
+        if type(actions) is not np.ndarray or actions.dtype.char not in "fd":
+            actions = np.asarray(actions, dtype=np.float64)
+        self._batch.send(actions, ids)
+
+    def recv(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Waits for the first ``batch_size`` sub-envs to finish; returns ``(obs, reward,
+        terminated, truncated, info)`` of those envs, ``info["env_id"]`` (int32) naming each row."""
+        self._async_only("recv")
+        out = self._batch.recv()
+        self._last_ids = out[4]["env_id"]
+        return out
 
     def reset(
         self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Resets all sub-envs; an int seed gives sub-env ``i`` the seed ``seed + i``, a list one each."""
-        if seed is None:
-            seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(self.num_envs)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} envs")
+        self._sync_only("reset")
+        seeds = self._seeds(seed, self.num_envs)
         super().reset(seed=seeds[0] if isinstance(seed, (list, tuple)) else seed)
         if options and options.get("reset_mask") is not None:
             raise ValueError("reset_mask is only for AutoresetMode.DISABLED; this env uses NEXT_STEP")
@@ -79,6 +151,7 @@ class NspgVectorEnv(VectorEnv):
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every sub-env with its row of ``actions`` (shape (num_envs, action_dim))."""
+        self._sync_only("step")
         # float32 and float64 arrays go to Rust as they are (any layout); the rest via NumPy.
         if type(actions) is not np.ndarray or actions.dtype.char not in "fd":
             actions = np.asarray(actions, dtype=np.float64)
@@ -86,10 +159,12 @@ class NspgVectorEnv(VectorEnv):
 
     def state(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """The ``(qpos, qvel)`` of every sub-env, as two lists."""
+        self._sync_only("state")
         return self._batch.states()
 
     def set_state(self, index: int, qpos: Any, qvel: Any) -> np.ndarray:
         """Sets the state of sub-env ``index``; returns its observation."""
+        self._sync_only("set_state")
         obs = self._batch.set_state(
             int(index), np.ascontiguousarray(qpos, dtype=np.float64), np.ascontiguousarray(qvel, dtype=np.float64)
         )
@@ -102,6 +177,7 @@ class NspgVectorEnv(VectorEnv):
         if self.render_mode is None:
             gym.logger.warn("NspgVectorEnv.render: no render_mode; make it with render_mode='rgb_array'")
             return None
+        self._sync_only("render")
         return tuple(self._batch.render())
 
     def close_extras(self, **kwargs: Any) -> None:

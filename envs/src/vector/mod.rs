@@ -17,6 +17,7 @@
 //! that stepped it and reported as [`VectorError::Panicked`]. Pure Rust, so it is tested
 //! without Python.
 
+mod asynchronous;
 mod pool;
 
 use std::ops::Range;
@@ -29,6 +30,7 @@ use crate::image::{Image, Observation};
 use crate::space::DType;
 use pool::{Pool, lock};
 
+pub use asynchronous::{AsyncStep, AsyncVectorEnv};
 pub use pool::SPIN;
 
 /// What can go wrong in a vector-env operation.
@@ -56,6 +58,10 @@ pub enum VectorError {
     /// An input with the wrong shape.
     #[error("{0}")]
     Shape(String),
+    /// A call that does not fit the env's configuration or state (an env id out of range or in
+    /// flight, a `recv` with too few envs in flight, a `batch_size` out of range).
+    #[error("{0}")]
+    Usage(String),
     /// A worker thread is gone (it could not be started, or failed outside any sub-env).
     #[error("a worker thread of the vector env stopped unexpectedly")]
     WorkerLost,

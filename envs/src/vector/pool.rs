@@ -37,7 +37,7 @@ pub(crate) struct WorkerLost;
 /// its core to a thread of its own pool; on a busy machine with enough cores a yield hands the
 /// core to another process for a scheduler slice, and the batch waits that long.
 #[inline]
-fn relax(spins: u32, may_yield: bool) {
+pub(crate) fn relax(spins: u32, may_yield: bool) {
     if spins < 256 || !may_yield {
         std::hint::spin_loop();
     } else {
