@@ -11,9 +11,11 @@ env: ``--repeats`` interleaved rounds (nspg's env, then Gymnasium's, each round)
 the median of the per-round ratios. The vector cells: ``--rounds`` interleaved rounds, each
 variant (EnvPool's subprocess included) stepping ``--vec-steps`` env steps in turn, so that the
 machine's swings hit all of them alike; medians, and medians of the per-round ratios. Random
-float32 actions drawn before the clock.
+float32 actions drawn before the clock. ``--busy`` measures every vector cell twice in each round,
+on the idle machine and beside one ``nice -n 19`` busy loop that the benchmark starts and stops
+itself (the rows marked ``busy``), so both conditions see the same swings.
 
-    .venv/bin/python bindings/benches/bench_python.py [--steps 10000] [--repeats 3] [--rounds 9] [--envpool]
+    .venv/bin/python bindings/benches/bench_python.py [--steps 10000] [--repeats 3] [--rounds 9] [--envpool] [--busy]
 """
 
 from __future__ import annotations
@@ -99,6 +101,27 @@ def vector_round(envs, actions) -> float:
     return len(actions) * envs.num_envs / (time.perf_counter() - t0)
 
 
+class Busy:
+    """One ``nice -n 19`` busy loop in a subprocess while the block runs: the load beside which
+    the rows marked busy are measured (a no-op when ``on`` is false)."""
+
+    def __init__(self, on: bool) -> None:
+        self.on = on
+        self.proc: subprocess.Popen | None = None
+
+    def __enter__(self) -> "Busy":
+        if self.on:
+            self.proc = subprocess.Popen(["nice", "-n", "19", sys.executable, "-c", "while True: pass"])
+            time.sleep(0.2)  # let it reach the scheduler's steady state
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.proc is not None:
+            self.proc.kill()
+            self.proc.wait()
+            self.proc = None
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=10000, help="steps per single-env run (Ant: half)")
@@ -107,6 +130,7 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--envpool", action="store_true", help="also measure EnvPool (installs it into .bench-envpool/)")
     p.add_argument("--vector-only", action="store_true", help="skip the single-env table")
+    p.add_argument("--busy", action="store_true", help="also measure each vector cell beside a nice -n 19 busy loop")
     args = p.parse_args()
     print(f"cores: {os.cpu_count()}, gymnasium {gym.__version__}, nspg {nspg.__version__}")
 
@@ -125,8 +149,8 @@ def main() -> None:
         f"\nMedians over {args.rounds} interleaved rounds (each variant in turn, every round); "
         "ratios are medians of the per-round ratios."
         " The ceiling: two Python threads each stepping a 1-thread native env of N/2 envs."
-        "\n\n| env | N | native 1 thread | native 2 threads | 2 / 1 threads | ceiling / 1 thread | Gymnasium Sync | Gymnasium Async | EnvPool | native 2 threads / EnvPool |"
-        "\n|---|---|---|---|---|---|---|---|---|---|"
+        "\n\n| env | N | load | native 1 thread | native 2 threads | 2 / 1 threads | ceiling / 1 thread | Gymnasium Sync | Gymnasium Async | EnvPool | native 2 threads / EnvPool |"
+        "\n|---|---|---|---|---|---|---|---|---|---|---|"
     )
     for env_id in ENVS:
         vsteps = args.vec_steps if env_id != "Ant-v5" else args.vec_steps // 2
@@ -140,28 +164,37 @@ def main() -> None:
                 variants["async"] = make_vector(env_id, n, "async")
             actions = [variants["one"].action_space.sample() for _ in range(max(1, vsteps // n))]
             halves = [make_vector(f"nspg/{env_id}", n // 2, "vector_entry_point", num_threads=1) for _ in range(2)] if n > 1 else []
-            rates: dict[str, list[float]] = {k: [] for k in [*variants, "free", "envpool"]}
+            loads = ["idle", "busy"] if args.busy else ["idle"]
+            rates: dict[str, dict[str, list[float]]] = {ld: {k: [] for k in [*variants, "free", "envpool"]} for ld in loads}
             for _ in range(args.rounds):
-                for k, envs in variants.items():
-                    rates[k].append(vector_round(envs, actions))
-                if halves:
-                    rates["free"].append(free_round(halves, actions))
-                if envpool is not None:
-                    rates["envpool"].append(envpool.round(env_id, n, len(actions)))
+                for ld in loads:
+                    with Busy(ld == "busy"):
+                        for k, envs in variants.items():
+                            rates[ld][k].append(vector_round(envs, actions))
+                        if halves:
+                            rates[ld]["free"].append(free_round(halves, actions))
+                        if envpool is not None:
+                            rates[ld]["envpool"].append(envpool.round(env_id, n, len(actions)))
             for envs in [*variants.values(), *halves]:
                 envs.close()
-            med = {k: float(np.median(v)) if v else float("nan") for k, v in rates.items()}
-            two_one = float(np.median(np.array(rates["two"]) / np.array(rates["one"])))
-            ep = f"{med['envpool']:.0f}" if rates["envpool"] else "–"
-            vs_ep = f"{np.median(np.array(rates['two']) / np.array(rates['envpool'])):.2f}×" if rates["envpool"] else "–"
-            asyn = f"{med['async']:.0f}" if "async" in med else "–"
-            free = f"{np.median(np.array(rates['free']) / np.array(rates['one'])):.2f}×" if rates["free"] else "–"
-            print(
-                f"| {env_id} | {n} | {med['one']:.0f} | {med['two']:.0f} | {two_one:.2f}× | {free} | {med['sync']:.0f} | {asyn} | {ep} | {vs_ep} |",
-                flush=True,
-            )
+            for ld in loads:
+                print_vector_row(env_id, n, ld, rates[ld])
     if envpool is not None:
         envpool.stop()
+
+
+def print_vector_row(env_id: str, n: int, load: str, rates: dict[str, list[float]]) -> None:
+    """One row of the vector table from one load condition's per-round rates."""
+    med = {k: float(np.median(v)) if v else float("nan") for k, v in rates.items()}
+    two_one = float(np.median(np.array(rates["two"]) / np.array(rates["one"])))
+    ep = f"{med['envpool']:.0f}" if rates["envpool"] else "–"
+    vs_ep = f"{np.median(np.array(rates['two']) / np.array(rates['envpool'])):.2f}×" if rates["envpool"] else "–"
+    asyn = f"{med['async']:.0f}" if rates.get("async") else "–"
+    free = f"{np.median(np.array(rates['free']) / np.array(rates['one'])):.2f}×" if rates["free"] else "–"
+    print(
+        f"| {env_id} | {n} | {load} | {med['one']:.0f} | {med['two']:.0f} | {two_one:.2f}× | {free} | {med['sync']:.0f} | {asyn} | {ep} | {vs_ep} |",
+        flush=True,
+    )
 
 
 ENVPOOL_SCRIPT = r"""

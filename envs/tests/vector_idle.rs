@@ -78,7 +78,7 @@ fn an_idle_async_vector_env_uses_no_cpu() {
     let before = worker_ticks_of("nspg-async");
     std::thread::sleep(std::time::Duration::from_millis(600));
     let after = worker_ticks_of("nspg-async");
-    assert_eq!(after.len(), 3, "three async workers");
+    assert_eq!(after.len(), 2, "two async workers beside the caller");
     let used = ticks_between(&before, &after);
     assert!(used <= 5, "idle async workers used {used} ticks in 0.6 s");
 }

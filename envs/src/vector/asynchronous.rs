@@ -10,12 +10,15 @@
 //! its seed and the actions sent to it, never on which thread stepped it or when: only the order
 //! in which envs come back depends on timing.
 //!
-//! The `num_threads` workers are all background threads (the caller does not step, unlike the
-//! synchronous env's): state envs are claimed from one shared queue by whichever worker is
-//! free; pixel envs keep to a fixed worker each (contiguous chunks, as in the synchronous env),
-//! since a thread that renders an env holds a render context for it. Waits spin for up to
-//! [`SPIN`](super::SPIN) and then sleep on a condition variable, so an idle env uses no CPU;
-//! they yield the core only when the workers and the caller outnumber the cores.
+//! `num_threads` counts the threads that step, the caller's included, as in the synchronous env:
+//! `num_threads - 1` background workers step while the caller does its own work, and the caller
+//! steps queued envs itself while it waits in `recv` (its core is free then, and a worker the OS
+//! has descheduled does not hold up the batch). State envs are claimed from one shared queue by
+//! whichever thread is free; pixel envs keep to a fixed thread each (contiguous chunks, the
+//! first the caller's, as in the synchronous env), since a thread that renders an env holds a
+//! render context for it. Waits spin for up to [`SPIN`](super::SPIN) and then sleep on a
+//! condition variable, so an idle env uses no CPU; they yield the core only when the threads
+//! outnumber the cores.
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -140,6 +143,22 @@ impl<T> Channel<T> {
         }
     }
 
+    /// Takes the first item, if any, without waiting.
+    fn try_take(&self) -> Option<T> {
+        if self.len.load(Ordering::Acquire) == 0 {
+            return None;
+        }
+        let mut g = lock(&self.inner);
+        let item = g.items.pop_front();
+        self.len.store(g.items.len(), Ordering::Release);
+        item
+    }
+
+    /// The number of items queued (a snapshot).
+    fn len(&self) -> usize {
+        self.len.load(Ordering::Acquire)
+    }
+
     /// Wakes every sleeper (after `stop` was set), taking the lock so that none is between its
     /// check of `stop` and its sleep.
     fn wake_all(&self) {
@@ -151,14 +170,15 @@ impl<T> Channel<T> {
 /// What the workers and the caller share.
 struct Shared {
     slots: Box<[Mutex<Slot>]>,
-    /// The workers' queues: one shared by all (state envs) or one per worker (pixel envs).
+    /// The queues: one shared by every thread (state envs), or one per thread (pixel envs), the
+    /// first served by the caller in `recv`, the others by the workers.
     tasks: Box<[Channel<Task>]>,
     done: Channel<Done>,
     /// Set when the env is dropped: the workers return.
     stop: AtomicBool,
     /// Never set: the caller's wait for results does not end early.
     never: AtomicBool,
-    /// Whether waits may yield the core (the workers and the caller outnumber the cores).
+    /// Whether waits may yield the core (the threads outnumber the cores).
     may_yield: bool,
 }
 
@@ -166,34 +186,31 @@ impl Shared {
     /// A worker's loop: take a task from queue `q`, run it on its env, report it.
     fn serve(&self, q: usize) {
         while let Some(tasks) = self.tasks[q].take(1, &self.stop, self.may_yield) {
-            for Task { env, op } in tasks {
-                let result = {
-                    let mut slot = lock(&self.slots[env]);
-                    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match op {
-                        Op::Step(action) => slot.step(&action),
-                        Op::Reset(seed, options) => {
-                            slot.autoreset = false;
-                            slot.env.reset(seed, &options).map(|(obs, info)| Step {
-                                obs,
-                                reward: 0.0,
-                                terminated: false,
-                                truncated: false,
-                                info,
-                            })
-                        }
-                    }));
-                    match r {
-                        Ok(r) => r.map_err(Failure::Env),
-                        Err(p) => {
-                            let message = panic_message(p.as_ref());
-                            slot.panicked = Some(message.clone());
-                            Err(Failure::Panic(message))
-                        }
-                    }
-                };
-                self.done.push([Done { env, result }], false);
-            }
+            tasks.into_iter().for_each(|t| self.run(t));
         }
+    }
+
+    /// Runs one task on its env (on whichever thread calls this) and reports it.
+    fn run(&self, Task { env, op }: Task) {
+        let result = {
+            let mut slot = lock(&self.slots[env]);
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match op {
+                Op::Step(action) => slot.step(&action),
+                Op::Reset(seed, options) => {
+                    slot.autoreset = false;
+                    slot.env.reset(seed, &options).map(|(obs, info)| Step { obs, reward: 0.0, terminated: false, truncated: false, info })
+                }
+            }));
+            match r {
+                Ok(r) => r.map_err(Failure::Env),
+                Err(p) => {
+                    let message = panic_message(p.as_ref());
+                    slot.panicked = Some(message.clone());
+                    Err(Failure::Panic(message))
+                }
+            }
+        };
+        self.done.push([Done { env, result }], false);
     }
 }
 
@@ -222,7 +239,7 @@ impl std::fmt::Debug for AsyncVectorEnv {
         f.debug_struct("AsyncVectorEnv")
             .field("num_envs", &self.num_envs)
             .field("batch_size", &self.batch_size)
-            .field("num_threads", &self.workers.len())
+            .field("num_threads", &self.num_threads())
             .field("in_flight", &self.pending)
             .finish_non_exhaustive()
     }
@@ -230,7 +247,8 @@ impl std::fmt::Debug for AsyncVectorEnv {
 
 impl AsyncVectorEnv {
     /// Builds an asynchronous batch from `envs` (all of one id) that returns `batch_size` envs per
-    /// `recv`, stepped by `threads` background workers (clamped to `1..=envs.len()`).
+    /// `recv`, stepped by `threads` threads in all (clamped to `1..=envs.len()`): `threads - 1`
+    /// background workers and the caller, while it waits in `recv`.
     pub fn new(envs: Vec<Box<dyn Env>>, batch_size: usize, threads: usize) -> Result<Self> {
         let num_envs = envs.len();
         let first = envs.first().ok_or_else(|| VectorError::Shape("num_envs must be at least 1".into()))?;
@@ -242,7 +260,8 @@ impl AsyncVectorEnv {
         let pixels = first.observation_space().dtype == DType::Uint8;
         let threads = threads.clamp(1, num_envs);
         let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
-        // Pixel envs keep to a worker each (its render context); state envs go to one queue.
+        // Pixel envs keep to a thread each (its render context; chunk 0 is the caller's); state
+        // envs go to one queue.
         let queue_of: Box<[usize]> = if pixels {
             let mut q = vec![0; num_envs];
             for (w, r) in split(num_envs, threads).into_iter().enumerate() {
@@ -259,11 +278,11 @@ impl AsyncVectorEnv {
             done: Channel::new(),
             stop: AtomicBool::new(false),
             never: AtomicBool::new(false),
-            may_yield: threads + 1 > cores,
+            may_yield: threads > cores,
         });
         let mut env = Self {
             shared,
-            workers: Vec::with_capacity(threads),
+            workers: Vec::with_capacity(threads - 1),
             queue_of,
             in_flight: vec![false; num_envs],
             started: vec![false; num_envs],
@@ -274,7 +293,7 @@ impl AsyncVectorEnv {
             obs_dim,
             act_dim,
         };
-        for w in 0..threads {
+        for w in 1..threads {
             let shared = Arc::clone(&env.shared);
             let q = if pixels { w } else { 0 };
             // On failure, `env` drops: the workers already started are stopped and joined.
@@ -297,9 +316,9 @@ impl AsyncVectorEnv {
         self.batch_size
     }
 
-    /// The number of background worker threads.
+    /// The number of threads that step: the background workers and the caller.
     pub fn num_threads(&self) -> usize {
-        self.workers.len()
+        self.workers.len() + 1
     }
 
     /// The observation size of one sub-env.
@@ -434,6 +453,16 @@ impl AsyncVectorEnv {
                 "recv returns batch_size = {m} envs, but {} are in flight (send actions or async_reset first)",
                 self.pending
             )));
+        }
+        // The caller steps queued envs itself while too few have finished (any state env; its
+        // own chunk of pixel envs), instead of waiting for a worker that the OS may not be
+        // running: its core is free meanwhile. Only the caller sends, so once its queue is empty
+        // every env in flight is finished or on a worker.
+        while self.shared.done.len() < m {
+            match self.shared.tasks[0].try_take() {
+                Some(task) => self.shared.run(task),
+                None => break,
+            }
         }
         let dones = self.shared.done.take(m, &self.shared.never, self.shared.may_yield).ok_or(VectorError::WorkerLost)?;
         let mut out = AsyncStep {
