@@ -28,6 +28,34 @@ fn bench_vector_times_every_variant_and_refuses_bad_sizes() {
         assert!(rates.len() == 4 && rates.iter().all(|&x| x.is_finite() && x > 0.0), "{r}");
         assert_eq!(r["ratio_to_one"][0].as_f64(), Some(1.0));
     }
+    // Pixel envs through --env-kwargs, at the sizes asked for.
+    let px = r#"{"obs_type": "pixels", "width": 16, "height": 16, "render_quality": "fast"}"#;
+    let out = Command::new(env!("CARGO_BIN_EXE_nspg"))
+        .args([
+            "bench",
+            "vector",
+            "--env",
+            "Hopper-v5",
+            "--env-kwargs",
+            px,
+            "--num-envs",
+            "2,4",
+            "--steps",
+            "64",
+            "--rounds",
+            "1",
+            "--no-busy",
+        ])
+        .output()
+        .expect("run");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = String::from_utf8_lossy(&out.stdout);
+    let ns: Vec<&str> =
+        table.lines().filter(|l| l.starts_with("| Hopper-v5 |")).filter_map(|l| l.split('|').nth(2)).map(str::trim).collect();
+    assert_eq!(ns, ["2", "4"], "{table}");
+    let out = Command::new(env!("CARGO_BIN_EXE_nspg")).args(["bench", "vector", "--num-envs", "1,8"]).output().expect("run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("every N must be at least 2"), "{err}");
     for bad in [["--rounds", "0"], ["--steps", "10"]] {
         let out = Command::new(env!("CARGO_BIN_EXE_nspg")).args(["bench", "vector"]).args(bad).output().expect("run");
         let err = String::from_utf8_lossy(&out.stderr);

@@ -184,6 +184,13 @@ pub enum BenchCommand {
         /// Only the machine as it is: no rounds beside the busy process.
         #[arg(long)]
         no_busy: bool,
+        /// Env keyword arguments as a JSON object, for every env (e.g. `{"render_quality": "fast"}`
+        /// for the visual scenes).
+        #[arg(long, value_parser = crate::cmd::parse_json)]
+        env_kwargs: Option<serde_json::Value>,
+        /// The batch sizes N, comma separated (pixel envs hold a renderer each: ~90-160 MB).
+        #[arg(long, value_delimiter = ',', default_values_t = [2usize, 8, 32])]
+        num_envs: Vec<usize>,
     },
     /// Render frames/s (64×64, 256×256; reference and fast presets) beside Python's mujoco.Renderer.
     Render {
@@ -293,10 +300,11 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
                 print!("{}", t.markdown());
             }
         },
-        BenchCommand::Vector { envs, steps, rounds, json, no_busy } => {
+        BenchCommand::Vector { envs, steps, rounds, json, no_busy, env_kwargs, num_envs } => {
             let mut rows = Vec::new();
+            let kwargs = env_kwargs.unwrap_or(serde_json::Value::Null);
             for env in &envs {
-                rows.extend(vector::bench_vector(env, steps, rounds, !no_busy)?);
+                rows.extend(vector::bench_vector(env, &kwargs, &num_envs, steps, rounds, !no_busy)?);
             }
             print!("{}", vector::vector_table(&rows));
             if let Some(path) = json {

@@ -52,8 +52,8 @@ impl Drop for Busy {
     }
 }
 
-fn make(id: &str, n: usize) -> anyhow::Result<Vec<Box<dyn Env>>> {
-    Ok((0..n).map(|_| nspg_envs::make(id, &serde_json::Value::Null)).collect::<Result<Vec<_>, _>>()?)
+fn make(id: &str, kwargs: &serde_json::Value, n: usize) -> anyhow::Result<Vec<Box<dyn Env>>> {
+    Ok((0..n).map(|_| nspg_envs::make(id, kwargs)).collect::<Result<Vec<_>, _>>()?)
 }
 
 /// Env steps/s of one pass of `acts` through `v`.
@@ -96,16 +96,29 @@ fn free_pass(halves: &mut [Vec<Box<dyn Env>>; 2], acts: &[Vec<f64>], act_dim: us
     Ok((acts.len() * n) as f64 / t0.elapsed().as_secs_f64())
 }
 
-/// Runs the benchmark on `id` with about `steps` env steps per measurement and `rounds` rounds,
-/// beside the busy process too when `busy` (its rows follow the machine-as-is rows of each N).
-pub fn bench_vector(id: &str, steps: usize, rounds: usize, busy: bool) -> anyhow::Result<Vec<VectorBenchRow>> {
+/// Runs the benchmark on `id` (made with `kwargs`) for each N in `sizes` (each at least 2) with
+/// about `steps` env steps per measurement and `rounds` rounds, beside the busy process too when `busy` (its rows follow the
+/// machine-as-is rows of each N). Pixel envs get the same variants: `static` is their default
+/// (fixed chunks), `dynamic` claims them from the counter (a render context per env per thread).
+pub fn bench_vector(
+    id: &str,
+    kwargs: &serde_json::Value,
+    sizes: &[usize],
+    steps: usize,
+    rounds: usize,
+    busy: bool,
+) -> anyhow::Result<Vec<VectorBenchRow>> {
     anyhow::ensure!(steps >= 64 && rounds >= 1, "--steps {steps} --rounds {rounds}: use at least 64 steps and 1 round");
+    anyhow::ensure!(
+        !sizes.is_empty() && sizes.iter().all(|&n| n >= 2),
+        "--num-envs {sizes:?}: every N must be at least 2 (two threads share it)"
+    );
     let mut rows = Vec::new();
-    for n in [2usize, 8, 32] {
+    for &n in sizes {
         let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
         let mut vs = Vec::new();
         for (threads, schedule) in [(1, Schedule::Static), (2, Schedule::Static), (2, Schedule::Dynamic)] {
-            let mut v = VectorEnv::with_schedule(make(id, n)?, threads, schedule)?;
+            let mut v = VectorEnv::with_schedule(make(id, kwargs, n)?, threads, schedule)?;
             let mut obs = vec![0.0; n * v.obs_dim()];
             v.reset(&seeds, &mut obs)?;
             vs.push((v, obs));
@@ -113,7 +126,7 @@ pub fn bench_vector(id: &str, steps: usize, rounds: usize, busy: bool) -> anyhow
         let act_dim = vs[0].0.act_dim();
         let mut rng = nspg_envs::Rng::seed_from_u64(0);
         let acts: Vec<Vec<f64>> = (0..(steps / n).max(1)).map(|_| (0..n * act_dim).map(|_| rng.uniform(-1.0, 1.0)).collect()).collect();
-        let mut all = make(id, n)?;
+        let mut all = make(id, kwargs, n)?;
         for (i, e) in all.iter_mut().enumerate() {
             e.reset(Some(i as u64), &ResetOptions::default())?;
         }
