@@ -697,38 +697,54 @@ pub fn generate_play(cfg: &PlayConfig, progress: &mut dyn FnMut(PlayProgress)) -
     Ok(summary)
 }
 
-/// Drives the cube plan oracle towards an evaluation task's goal in task mode (the check that
-/// the oracles solve the tasks): cube by cube, the first cube not at its goal is picked and
-/// placed, re-planning whenever a plan ends. Whether the task was solved (`info['success']`)
-/// within the env's time limit.
-pub fn solve_cube_task(env: &mut ManipEnv, task_id: usize, seed: u64, noise: OracleNoise) -> Result<bool, PlayError> {
-    let ManipEnv::Cube(_) = env else {
-        return Err(PlayError::Config("solve_cube_task drives cube envs".into()));
-    };
+/// Drives the plan oracles towards an evaluation task's goal in task mode (the check that the
+/// oracles solve the tasks), re-planning from the current state whenever a plan ends:
+/// - cubes: the lowest goal first among the cubes not at theirs (a cube stacked on another
+///   waits for the one below), picked and placed;
+/// - puzzles: the fewest presses that turn the board into the goal (a solve over GF(2)), the
+///   first of them pressed; an accidental press is simply part of the next plan;
+/// - the scene: [`next_scene_step`]'s order (the cube first, opening the drawer for it when it
+///   goes in or comes out; then the drawer, the window, and the locks last), unlocking a fixture
+///   before moving it.
+///
+/// Whether the task was solved (`info['success']`) within the env's time limit.
+pub fn solve_task(env: &mut ManipEnv, task_id: usize, seed: u64, noise: OracleNoise) -> Result<bool, PlayError> {
     let (_, mut info) = env.env().reset(Some(seed), &ResetOptions { task_id: Some(task_id), ..Default::default() })?;
-    let num_cubes = (0..).take_while(|i| info.get(&format!("privileged/block_{i}_pos")).is_some()).count();
-    let goals = nspg_envs::manipulation::cube::tasks(num_cubes)
-        .get(task_id.wrapping_sub(1))
-        .map(|t| t.goal.clone())
-        .ok_or_else(|| PlayError::Config(format!("task {task_id} is not 1..=5")))?;
     let mut rng = Rng::seed_from_u64(seed ^ 0x000a_5c1e);
-    let mut oracle = PlanOracle::new(PlanKind::Cube, noise, arm_bounds(Objects::Cubes(num_cubes)));
+    let (kind, objects) = match env {
+        ManipEnv::Cube(_) => {
+            let n = (0..).take_while(|i| info.get(&format!("privileged/block_{i}_pos")).is_some()).count();
+            (PlanKind::Cube, Objects::Cubes(n))
+        }
+        ManipEnv::Puzzle(_) => (PlanKind::Button, Objects::Buttons(0, 0)),
+        ManipEnv::Scene(_) => (PlanKind::Cube, Objects::Scene),
+    };
+    // The targets after `permute_blocks` (which cube goes where is drawn at each reset).
+    let cube_goals = env.cube_targets().unwrap_or_default();
+    let mut oracle = PlanOracle::new(kind, noise, arm_bounds(objects));
     let limit = env.env().spec().max_episode_steps.unwrap_or(200);
     for _ in 0..limit {
         if oracle.done() {
             let view = OracleView::from_info(&info)?;
-            let mut chosen = None;
-            for (i, goal) in goals.iter().enumerate() {
-                let pos = info_vec(&info, &format!("privileged/block_{i}_pos"))?;
-                let d = (0..3).map(|k| (pos[k] - goal[k]).powi(2)).sum::<f64>().sqrt();
-                if d > nspg_envs::manipulation::cube::SUCCESS_RADIUS / 2.0 {
-                    let yaw = info_vec(&info, &format!("privileged/block_{i}_yaw"))?;
-                    chosen = Some(CubeGoal { block_pos: [pos[0], pos[1], pos[2]], block_yaw: yaw[0], target_pos: *goal, target_yaw: 0.0 });
-                    break;
+            match objects {
+                Objects::Cubes(_) => {
+                    let Some(g) = next_cube(&info, &cube_goals)? else { break };
+                    oracle.reset_cube(&view, &g, &mut rng);
+                }
+                Objects::Scene => {
+                    let board = env.scene_board().ok_or_else(|| PlayError::Config("not the scene env".into()))?;
+                    let Some(next) = next_scene_step(&board) else { break };
+                    begin_scene_step(&mut oracle, next, &board, &info, &view, &mut rng)?;
+                }
+                Objects::Buttons(..) => {
+                    let board = env.puzzle_board().ok_or_else(|| PlayError::Config("not a puzzle env".into()))?;
+                    let presses =
+                        nspg_envs::manipulation::puzzle::lights_out_presses(board.shape.0, board.shape.1, &board.states, &board.targets)
+                            .ok_or_else(|| PlayError::Config(format!("task {task_id}: no presses reach the goal")))?;
+                    let Some(&b) = presses.first() else { break };
+                    oracle.reset_button(&view, board.tops[b], &mut rng);
                 }
             }
-            let Some(g) = chosen else { break };
-            oracle.reset_cube(&view, &g, &mut rng);
         }
         let a = oracle.select_action(&OracleView::from_info(&info)?);
         let step = env.env().step(&a.map(|x| f64::from(x as f32)))?;
@@ -741,6 +757,142 @@ pub fn solve_cube_task(env: &mut ManipEnv, task_id: usize, seed: u64, noise: Ora
         }
     }
     Ok(false)
+}
+
+/// One sub-goal of a scene task.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum SceneStep {
+    /// Press this lock button.
+    Press(usize),
+    /// Move the drawer to this joint position.
+    Drawer(f64),
+    /// Move the window to this joint position.
+    Window(f64),
+    /// Put the cube at its target.
+    Cube,
+}
+
+/// The next sub-goal towards the scene's targets, or None when everything is there. A fixture
+/// (button 0 locks the drawer, button 1 the window) is unlocked before it moves; the cube goes
+/// first, through the open drawer when it goes in or comes out; the locks are set last.
+fn next_scene_step(b: &nspg_envs::manipulation::scene_env::SceneBoard) -> Option<SceneStep> {
+    use nspg_envs::manipulation::scene_env::{DRAWER_RANGE, FIXTURE_RADIUS};
+    let dist = (0..3).map(|k| (b.cube[k] - b.cube_target[k]).powi(2)).sum::<f64>().sqrt();
+    let target = scene_cube_target(b);
+    let cube_ok = dist <= nspg_envs::manipulation::cube::SUCCESS_RADIUS / 2.0
+        || (0..3).map(|k| (b.cube[k] - target[k]).powi(2)).sum::<f64>().sqrt() <= nspg_envs::manipulation::cube::SUCCESS_RADIUS / 2.0;
+    let unlock_or = |button: usize, then: SceneStep| if b.states[button] == 0 { SceneStep::Press(button) } else { then };
+    if !cube_ok {
+        if (in_drawer(b.cube, b.drawer) || in_drawer(b.cube_target, b.target_drawer)) && b.drawer > DRAWER_RANGE[0] + FIXTURE_RADIUS / 2.0 {
+            return Some(unlock_or(0, SceneStep::Drawer(DRAWER_RANGE[0])));
+        }
+        return Some(SceneStep::Cube);
+    }
+    if (b.drawer - b.target_drawer).abs() > FIXTURE_RADIUS / 2.0 {
+        return Some(unlock_or(0, SceneStep::Drawer(b.target_drawer)));
+    }
+    if (b.window - b.target_window).abs() > FIXTURE_RADIUS / 2.0 {
+        return Some(unlock_or(1, SceneStep::Window(b.target_window)));
+    }
+    (0..2).find(|&i| b.states[i] != b.target_states[i]).map(SceneStep::Press)
+}
+
+/// Whether a point is inside the drawer when the drawer joint is at `drawer`: the drawer body
+/// moves to −y as the joint closes, so `y + drawer` is the point's y with the drawer closed,
+/// where its inside lies behind y = −0.3 (the closed drawer's centre is at −0.356).
+fn in_drawer(pos: [f64; 3], drawer: f64) -> bool {
+    pos[1] + drawer < -0.3
+}
+
+/// Where the cube goes now: its target, or, for a target inside the drawer, the same place in
+/// the drawer as it is now (it then rides to the target as the drawer moves to its own).
+fn scene_cube_target(b: &nspg_envs::manipulation::scene_env::SceneBoard) -> [f64; 3] {
+    let mut t = b.cube_target;
+    if in_drawer(b.cube_target, b.target_drawer) {
+        t[1] += b.target_drawer - b.drawer;
+    }
+    t
+}
+
+/// Starts the plan oracle on a scene sub-goal. A fixture's handle target is the task's target
+/// handle site when the fixture goes to its target, else the handle moved by the joint's change
+/// (the drawer's along +y as it opens, the window's along +x).
+fn begin_scene_step(
+    oracle: &mut PlanOracle,
+    step: SceneStep,
+    b: &nspg_envs::manipulation::scene_env::SceneBoard,
+    info: &Info,
+    view: &OracleView,
+    rng: &mut Rng,
+) -> Result<(), PlayError> {
+    match step {
+        SceneStep::Press(i) => {
+            oracle.set_kind(PlanKind::SceneButton);
+            oracle.reset_button(view, b.button_tops[i], rng);
+        }
+        SceneStep::Cube => {
+            oracle.set_kind(PlanKind::Cube);
+            let pos = info_vec(info, "privileged/block_0_pos")?;
+            let yaw = info_vec(info, "privileged/block_0_yaw")?;
+            let g = CubeGoal { block_pos: [pos[0], pos[1], pos[2]], block_yaw: yaw[0], target_pos: scene_cube_target(b), target_yaw: 0.0 };
+            oracle.reset_cube(view, &g, rng);
+        }
+        SceneStep::Drawer(t) | SceneStep::Window(t) => {
+            let drawer = matches!(step, SceneStep::Drawer(_));
+            let kind = if drawer { PlanKind::Drawer } else { PlanKind::Window };
+            oracle.set_kind(kind);
+            let what = if drawer { "drawer" } else { "window" };
+            let handle = info_vec(info, &format!("privileged/{what}_handle_pos"))?;
+            let handle = [handle[0], handle[1], handle[2]];
+            // The drawer opens (its joint goes negative) as its handle moves to +y; the window
+            // opens (positive) to +x.
+            let (now, target, target_handle, axis, sign) = if drawer {
+                (b.drawer, b.target_drawer, b.drawer_target_handle, 1, -1.0)
+            } else {
+                (b.window, b.target_window, b.window_target_handle, 0, 1.0)
+            };
+            let target_pos = if (t - target).abs() < 1e-12 {
+                target_handle
+            } else {
+                let mut h = handle;
+                h[axis] += sign * (t - now);
+                h
+            };
+            let yaw = info_vec(info, &format!("privileged/{what}_handle_yaw"))?;
+            oracle.reset_fixture(view, &FixtureGoal { handle_pos: handle, handle_yaw: yaw[0], target_pos }, rng);
+        }
+    }
+    Ok(())
+}
+
+/// The next cube to move: among the cubes not within half the success radius of their goal,
+/// the one whose goal is lowest (so a stack is built from the bottom), placed at its goal; but if
+/// another unplaced cube sits on that goal (a swap), that one is first parked on a free spot.
+/// None if all are placed.
+fn next_cube(info: &Info, goals: &[[f64; 3]]) -> Result<Option<CubeGoal>, PlayError> {
+    let pos: Vec<[f64; 3]> = (0..goals.len())
+        .map(|i| info_vec(info, &format!("privileged/block_{i}_pos")).map(|p| [p[0], p[1], p[2]]))
+        .collect::<Result<_, _>>()?;
+    let dist = |a: [f64; 3], b: [f64; 3]| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
+    let flat = |a: [f64; 3], b: [f64; 3]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let placed = |i: usize| dist(pos[i], goals[i]) <= nspg_envs::manipulation::cube::SUCCESS_RADIUS / 2.0;
+    let Some(c) = (0..goals.len()).filter(|&i| !placed(i)).min_by(|&a, &b| goals[a][2].total_cmp(&goals[b][2]).then(a.cmp(&b))) else {
+        return Ok(None);
+    };
+    let goal_of = |i: usize, target: [f64; 3]| -> Result<CubeGoal, PlayError> {
+        let yaw = info_vec(info, &format!("privileged/block_{i}_yaw"))?;
+        Ok(CubeGoal { block_pos: pos[i], block_yaw: yaw[0], target_pos: target, target_yaw: 0.0 })
+    };
+    if let Some(j) = (0..goals.len()).find(|&j| j != c && !placed(j) && flat(pos[j], goals[c]) < 0.04) {
+        // The first spot on a 5 cm grid over the table, 7 cm from every cube and goal.
+        let spot = (0..6)
+            .flat_map(|ix| (0..11).map(move |iy| [0.3 + 0.05 * f64::from(ix), -0.25 + 0.05 * f64::from(iy), 0.02]))
+            .find(|s| pos.iter().chain(goals).all(|q| flat(*s, *q) > 0.07));
+        if let Some(spot) = spot {
+            return goal_of(j, spot).map(Some);
+        }
+    }
+    goal_of(c, goals[c]).map(Some)
 }
 
 #[cfg(test)]

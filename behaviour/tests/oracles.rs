@@ -1,25 +1,62 @@
-//! The scripted oracles and play-data generation (issue 12): the cube plan oracle solves
-//! cube-single's evaluation tasks, generated files have OGBench's layout, and they depend on the
-//! seed only (not on the number of threads).
+//! The scripted oracles and play-data generation (issue 12): the plan oracles solve the cube
+//! and puzzle envs' evaluation tasks from fixed seeds, generated files have OGBench's layout,
+//! and they depend on the seed only (not on the number of threads).
 
 use std::collections::BTreeMap;
 
 use nspg_behaviour::oracle::OracleNoise;
-use nspg_behaviour::play::{PlayConfig, PlayDataset, generate_play, solve_cube_task};
+use nspg_behaviour::play::{PlayConfig, PlayDataset, generate_play, solve_task};
 use nspg_datasets::Array;
 use nspg_datasets::ogbench::{LoadOptions, load};
 use nspg_envs::manipulation::make_manip;
 
+/// Solves each of `env_id`'s five tasks from `episodes` fixed seeds; the number solved per task.
+fn solved_per_task(env_id: &str, episodes: u64) -> Vec<u64> {
+    let mut env = make_manip(env_id, &serde_json::Value::Null).expect("env");
+    (1..=5)
+        .map(|task| {
+            let solved = (0..episodes)
+                .filter(|&k| solve_task(&mut env, task, 1000 * task as u64 + k, OracleNoise::default()).expect("episode"))
+                .count() as u64;
+            eprintln!("{env_id} task {task}: solved {solved}/{episodes}");
+            solved
+        })
+        .collect()
+}
+
 #[test]
 fn cube_plan_oracle_solves_each_cube_single_task_in_80_percent_of_episodes() {
-    let mut env = make_manip("cube-single-v0", &serde_json::Value::Null).expect("env");
-    let episodes = 10;
-    for task in 1..=5 {
-        let solved = (0..episodes)
-            .filter(|&k| solve_cube_task(&mut env, task, 1000 * task as u64 + k, OracleNoise::default()).expect("episode"))
-            .count();
-        eprintln!("task {task}: solved {solved}/{episodes}");
-        assert!(solved * 10 >= episodes as usize * 8, "task {task}: solved {solved}/{episodes}");
+    for (task, solved) in solved_per_task("cube-single-v0", 10).into_iter().enumerate() {
+        assert!(solved >= 8, "task {}: solved {solved}/10", task + 1);
+    }
+}
+
+#[test]
+fn cube_plan_oracle_reaches_every_goal_of_the_larger_scenes() {
+    // Stacks are built from the bottom, a cube on another's goal (cube-double's swap) is parked
+    // first, and the targets are the env's after `permute_blocks`.
+    for id in ["cube-double-v0", "cube-triple-v0", "cube-quadruple-v0"] {
+        for (task, solved) in solved_per_task(id, 2).into_iter().enumerate() {
+            assert_eq!(solved, 2, "{id} task {}", task + 1);
+        }
+    }
+}
+
+#[test]
+fn puzzle_oracle_solves_every_board_by_the_fewest_presses() {
+    for id in ["puzzle-3x3-v0", "puzzle-4x4-v0", "puzzle-4x5-v0", "puzzle-4x6-v0"] {
+        for (task, solved) in solved_per_task(id, 1).into_iter().enumerate() {
+            assert_eq!(solved, 1, "{id} task {}", task + 1);
+        }
+    }
+}
+
+#[test]
+fn scene_oracles_solve_every_task_unlocking_before_moving() {
+    // The drawer is opened for a cube that goes in, the cube placed where the drawer carries it
+    // to its target, the locks set last.
+    for (task, solved) in solved_per_task("scene-v0", 3).into_iter().enumerate() {
+        assert_eq!(solved, 3, "scene task {}", task + 1);
     }
 }
 

@@ -549,6 +549,11 @@ impl CubeTask {
         self.post_step(p);
     }
 
+    /// Each cube's target position (the task's goal in task mode, after `permute_blocks`).
+    pub fn targets(&self, p: &Physics) -> Vec<[f64; 3]> {
+        self.cube_mocap.iter().map(|&m| p.data().mocap_pos()[m]).collect()
+    }
+
     /// `set_new_target` (data-collection mode): a new target cube and pose, p_stack = 0.5.
     pub fn set_new_target(&mut self, p: &mut Physics, rng: &mut Rng, p_stack: f64) {
         let n = self.cfg.num_cubes;

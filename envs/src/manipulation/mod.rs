@@ -205,6 +205,27 @@ impl ManipEnv {
         }
     }
 
+    /// A puzzle env's board: its shape, the current and target button states, and where each
+    /// button's top is (None for the other envs).
+    pub fn puzzle_board(&self) -> Option<PuzzleBoard> {
+        let ManipEnv::Puzzle(e) = self else { return None };
+        let (task, p) = (e.task(), e.physics());
+        let (states, targets) = task.states();
+        Some(PuzzleBoard { shape: task.shape(), states: states.to_vec(), targets: targets.to_vec(), tops: task.button_tops(p) })
+    }
+
+    /// Each cube's target position in a cube env (None for the other envs).
+    pub fn cube_targets(&self) -> Option<Vec<[f64; 3]>> {
+        let ManipEnv::Cube(e) = self else { return None };
+        Some(e.task().targets(e.physics()))
+    }
+
+    /// The scene's state and targets (None for the other envs).
+    pub fn scene_board(&self) -> Option<scene_env::SceneBoard> {
+        let ManipEnv::Scene(e) = self else { return None };
+        Some(e.task().board(e.physics()))
+    }
+
     /// `set_new_target` (data-collection mode; cubes stack with probability `p_stack`) and the
     /// info dict of the state with the new target (`compute_ob_info`).
     pub fn set_new_target(&mut self, rng: &mut crate::rng::Rng, p_stack: f64) -> crate::env::Info {
@@ -226,6 +247,19 @@ impl ManipEnv {
             }
         }
     }
+}
+
+/// A puzzle board as [`ManipEnv::puzzle_board`] reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PuzzleBoard {
+    /// Rows and columns.
+    pub shape: (usize, usize),
+    /// The button states now (row-major, 0 or 1).
+    pub states: Vec<u8>,
+    /// The target states (the task's goal in task mode).
+    pub targets: Vec<u8>,
+    /// Each button's top site position.
+    pub tops: Vec<[f64; 3]>,
 }
 
 /// The fixed goal a singletask id's relabelling uses (`relabel_dataset` reads the env's mocap

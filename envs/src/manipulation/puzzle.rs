@@ -67,6 +67,74 @@ pub fn tasks(rows: usize, cols: usize) -> Vec<(Vec<u8>, Vec<u8>)> {
     }
 }
 
+/// The buttons to press once each (fewest presses) to turn the `rows × cols` board `from` into
+/// `to` under the Lights-Out rule (a press flips a button and its four neighbours): a solve of the
+/// linear system over GF(2), trying every assignment of its free variables. None if no set of
+/// presses does it, or if the states do not fit the board.
+pub fn lights_out_presses(rows: usize, cols: usize, from: &[u8], to: &[u8]) -> Option<Vec<usize>> {
+    let n = rows * cols;
+    if n == 0 || n > 63 || from.len() != n || to.len() != n {
+        return None;
+    }
+    // Row k: which presses flip button k (bits 0..n), and whether k must flip (bit n).
+    let mut m: Vec<u64> = (0..n)
+        .map(|k| {
+            let (r, c) = (k / cols, k % cols);
+            let mut row = 1u64 << k;
+            if r > 0 {
+                row |= 1 << (k - cols);
+            }
+            if r + 1 < rows {
+                row |= 1 << (k + cols);
+            }
+            if c > 0 {
+                row |= 1 << (k - 1);
+            }
+            if c + 1 < cols {
+                row |= 1 << (k + 1);
+            }
+            row | (u64::from((from[k] ^ to[k]) & 1) << n)
+        })
+        .collect();
+    // Gauss-Jordan elimination; `pivots[j]` is the row whose leading variable is j.
+    let mut pivots = vec![None; n];
+    let mut rank = 0;
+    for (j, pivot) in pivots.iter_mut().enumerate() {
+        let Some(p) = (rank..n).find(|&r| m[r] >> j & 1 == 1) else { continue };
+        m.swap(rank, p);
+        let row = m[rank];
+        for (r, other) in m.iter_mut().enumerate() {
+            if r != rank && *other >> j & 1 == 1 {
+                *other ^= row;
+            }
+        }
+        *pivot = Some(rank);
+        rank += 1;
+    }
+    if m[rank..].iter().any(|&row| row >> n & 1 == 1) {
+        return None;
+    }
+    let free: Vec<usize> = (0..n).filter(|&j| pivots[j].is_none()).collect();
+    let mut best: Option<u64> = None;
+    for assign in 0..1u64 << free.len().min(20) {
+        let mut x = 0u64;
+        for (b, &j) in free.iter().enumerate() {
+            x |= (assign >> b & 1) << j;
+        }
+        for (j, p) in pivots.iter().enumerate() {
+            if let Some(r) = *p {
+                // x_j = rhs_r + the free variables in row r.
+                let bit = (m[r] >> n & 1) ^ u64::from((m[r] & x & !(1u64 << j) & ((1u64 << n) - 1)).count_ones() & 1);
+                x |= bit << j;
+            }
+        }
+        if best.is_none_or(|b| x.count_ones() < b.count_ones()) {
+            best = Some(x);
+        }
+    }
+    best.map(|x| (0..n).filter(|&j| x >> j & 1 == 1).collect())
+}
+
 /// The puzzle envs' keyword arguments, with ogbench's names and defaults.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PuzzleConfig {
@@ -251,6 +319,21 @@ impl PuzzleTask {
         self.post_step(p);
     }
 
+    /// The board's rows and columns.
+    pub fn shape(&self) -> (usize, usize) {
+        (self.cfg.rows, self.cfg.cols)
+    }
+
+    /// The current button states and the target states (the task's goal in task mode).
+    pub fn states(&self) -> (&[u8], &[u8]) {
+        (&self.states, &self.target_states)
+    }
+
+    /// The position of each button's top site (where the gripper presses it).
+    pub fn button_tops(&self, p: &Physics) -> Vec<[f64; 3]> {
+        self.top_site.iter().map(|&s| p.data().site_xpos()[s]).collect()
+    }
+
     /// `set_new_target` (data-collection mode): a random button and its flipped state.
     pub fn set_new_target(&mut self, p: &mut Physics, rng: &mut Rng) {
         let n = self.n();
@@ -426,5 +509,49 @@ impl Task for PuzzleTask {
             _ => return self.ep.set_state(key, value, self.tasks.len()),
         }
         Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `from` after pressing each of `presses` once.
+    fn press_all(rows: usize, cols: usize, from: &[u8], presses: &[usize]) -> Vec<u8> {
+        let mut s = from.to_vec();
+        for &i in presses {
+            let (r, c) = ((i / cols) as i64, (i % cols) as i64);
+            for (dr, dc) in [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)] {
+                let (nr, nc) = (r + dr, c + dc);
+                if (0..rows as i64).contains(&nr) && (0..cols as i64).contains(&nc) {
+                    s[(nr * cols as i64 + nc) as usize] ^= 1;
+                }
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn lights_out_presses_reach_every_tasks_goal_with_the_fewest_presses() {
+        for (rows, cols) in [(3, 3), (4, 4), (4, 5), (4, 6)] {
+            for (k, (from, to)) in tasks(rows, cols).iter().enumerate() {
+                let presses = lights_out_presses(rows, cols, from, to).expect("solvable");
+                assert_eq!(press_all(rows, cols, from, &presses), *to, "{rows}x{cols} task {}", k + 1);
+                if rows * cols <= 16 {
+                    // Brute force over every set of presses: none is smaller.
+                    let n = rows * cols;
+                    let fewest = (0..1u32 << n)
+                        .filter(|&x| press_all(rows, cols, from, &(0..n).filter(|&j| x >> j & 1 == 1).collect::<Vec<_>>()) == *to)
+                        .map(u32::count_ones)
+                        .min();
+                    assert_eq!(fewest, Some(presses.len() as u32), "{rows}x{cols} task {}", k + 1);
+                }
+            }
+        }
+        // 4x4's system is singular: a single lit corner cannot be reached from dark.
+        let mut corner = vec![0; 16];
+        corner[0] = 1;
+        assert_eq!(lights_out_presses(4, 4, &[0; 16], &corner), None);
+        assert_eq!(lights_out_presses(3, 3, &[0; 8], &[0; 9]), None, "states that do not fit the board");
     }
 }

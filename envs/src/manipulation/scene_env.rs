@@ -108,6 +108,33 @@ pub struct SceneLayout {
     pub window: f64,
 }
 
+/// A scene's state and targets as [`SceneTask::board`] reads them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneBoard {
+    /// The cube's position.
+    pub cube: [f64; 3],
+    /// The cube's target position.
+    pub cube_target: [f64; 3],
+    /// The lock states (1 = unlocked): button 0 the drawer's, button 1 the window's.
+    pub states: [u8; 2],
+    /// Their targets.
+    pub target_states: [u8; 2],
+    /// Where each button's top is.
+    pub button_tops: [[f64; 3]; 2],
+    /// The drawer joint and its target.
+    pub drawer: f64,
+    /// The drawer joint's target.
+    pub target_drawer: f64,
+    /// Where the drawer's handle is when the drawer is at its target.
+    pub drawer_target_handle: [f64; 3],
+    /// The window joint.
+    pub window: f64,
+    /// The window joint's target.
+    pub target_window: f64,
+    /// Where the window's handle is when the window is at its target.
+    pub window_target_handle: [f64; 3],
+}
+
 /// `scene`'s 5 evaluation tasks (ogbench 1.2.2's `SceneEnv.set_tasks`).
 pub fn tasks() -> Vec<SceneTaskInfo> {
     let l = |block: [f64; 3], buttons: [u8; 2], drawer: f64, window: f64| SceneLayout { block, buttons, drawer, window };
@@ -460,6 +487,25 @@ impl SceneTask {
         self.pre_step(p);
         let _ = p.step(&ctrl, 25, true);
         self.post_step(p, rng);
+    }
+
+    /// Where everything is and should be (the task's goal in task mode), for an oracle that
+    /// plans a whole task.
+    pub fn board(&self, p: &Physics) -> SceneBoard {
+        let d = p.data();
+        SceneBoard {
+            cube: self.cube_pos(p),
+            cube_target: d.mocap_pos()[self.ids.cube_mocap],
+            states: self.states,
+            target_states: self.target_states,
+            button_tops: self.ids.button_top.map(|s| d.site_xpos()[s]),
+            drawer: self.drawer(p),
+            target_drawer: self.target_drawer,
+            drawer_target_handle: d.site_xpos()[self.ids.drawer_target_site],
+            window: self.window(p),
+            target_window: self.target_window,
+            window_target_handle: d.site_xpos()[self.ids.window_target_site],
+        }
     }
 
     /// `set_new_target` (data-collection mode): a sub-task drawn with ogbench's weights (the
