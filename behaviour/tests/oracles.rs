@@ -155,30 +155,39 @@ fn dataset_names_are_checked() {
 
 #[test]
 fn visual_play_data_is_uint8_frames_and_thread_independent() {
-    let d1 = tempfile::tempdir().expect("tempdir");
-    let d2 = tempfile::tempdir().expect("tempdir");
-    let mk = |dir: &std::path::Path, threads| {
-        let mut c = small("visual-cube-single-play-v0", dir, threads);
-        c.episodes = 2;
-        c.val_episodes = 1;
-        c.episode_steps = 25;
-        c
-    };
-    let s = generate_play(&mk(d1.path(), 1), &mut |_| {}).expect("generate");
-    generate_play(&mk(d2.path(), 2), &mut |_| {}).expect("generate");
-    for name in ["visual-cube-single-play-v0.npz", "visual-cube-single-play-v0-val.npz"] {
-        assert!(std::fs::read(d1.path().join(name)).expect("read") == std::fs::read(d2.path().join(name)).expect("read"), "{name}");
+    // The cube and the scene (its frames show the drawer, window and locks; it records the
+    // lock states as button_states).
+    for dataset in ["visual-cube-single-play-v0", "visual-scene-play-v0"] {
+        let d1 = tempfile::tempdir().expect("tempdir");
+        let d2 = tempfile::tempdir().expect("tempdir");
+        let mk = |dir: &std::path::Path, threads| {
+            let mut c = small(dataset, dir, threads);
+            c.episodes = 2;
+            c.val_episodes = 1;
+            c.episode_steps = 25;
+            c
+        };
+        let s = generate_play(&mk(d1.path(), 1), &mut |_| {}).expect("generate");
+        generate_play(&mk(d2.path(), 2), &mut |_| {}).expect("generate");
+        for name in [format!("{dataset}.npz"), format!("{dataset}-val.npz")] {
+            assert!(std::fs::read(d1.path().join(&name)).expect("read") == std::fs::read(d2.path().join(&name)).expect("read"), "{name}");
+        }
+        let raw = nspg_datasets::read_npz(&s.train_path).expect("read");
+        let Array::U8(o) = &raw["observations"] else { panic!("{dataset}: observations dtype") };
+        assert_eq!(o.shape(), &[50, 64, 64, 3], "{dataset}");
+        // Frames change as the arm moves, and are not blank.
+        assert!(o.iter().any(|&p| p > 0));
+        let first: Vec<u8> = o.outer_iter().next().expect("row").iter().copied().collect();
+        let last: Vec<u8> = o.outer_iter().nth(24).expect("row").iter().copied().collect();
+        assert!(first != last, "{dataset}");
+        let comment = nspg_datasets::read_npz_comment(&s.train_path).expect("comment");
+        assert!(comment.contains("\"render_preset\":\"fast\""), "{comment}");
+        if dataset.contains("scene") {
+            let Array::I64(b) = &raw["button_states"] else { panic!("scene: button_states dtype") };
+            assert_eq!(b.shape(), &[50, 2]);
+            assert_eq!(raw["qpos"].shape(), &[50, 25], "the scene's qpos: arm, cube, buttons, drawer, window");
+        }
     }
-    let raw = nspg_datasets::read_npz(&s.train_path).expect("read");
-    let Array::U8(o) = &raw["observations"] else { panic!("observations dtype") };
-    assert_eq!(o.shape(), &[50, 64, 64, 3]);
-    // Frames change as the arm moves, and are not blank.
-    assert!(o.iter().any(|&p| p > 0));
-    let first: Vec<u8> = o.outer_iter().next().expect("row").iter().copied().collect();
-    let last: Vec<u8> = o.outer_iter().nth(24).expect("row").iter().copied().collect();
-    assert!(first != last);
-    let comment = nspg_datasets::read_npz_comment(&s.train_path).expect("comment");
-    assert!(comment.contains("\"render_preset\":\"fast\""), "{comment}");
 }
 
 #[test]
