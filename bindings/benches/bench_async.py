@@ -39,7 +39,7 @@ import numpy as np  # noqa: E402
 import nspg  # noqa: E402, F401
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_python import Busy  # noqa: E402
+from bench_python import Busy, start_envpool  # noqa: E402
 
 ENVS = ["HalfCheetah-v5", "Ant-v5"]
 
@@ -194,25 +194,8 @@ class EnvPoolLoops:
 
     @classmethod
     def start(cls) -> "EnvPoolLoops | None":
-        venv = Path(__file__).resolve().parents[2] / ".bench-envpool"
-        py = venv / "bin" / "python"
-        try:
-            if not py.exists():
-                subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-            if subprocess.run([str(py), "-c", "import envpool"], capture_output=True).returncode != 0:
-                subprocess.run([str(py), "-m", "pip", "install", "-q", "envpool"], check=True)
-            proc = subprocess.Popen(
-                [str(py), "-c", ENVPOOL_SCRIPT],
-                stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE,
-                text=True,
-                env={**os.environ, "OMP_NUM_THREADS": "1"},
-            )
-            assert proc.stdout is not None
-            return cls(proc, json.loads(proc.stdout.readline())["version"])
-        except (subprocess.CalledProcessError, OSError, ValueError, KeyError) as e:
-            print(f"EnvPool skipped: {e}", file=sys.stderr)
-            return None
+        started = start_envpool(ENVPOOL_SCRIPT)
+        return None if started is None else cls(*started)
 
     def round(self, env_id: str, n: int, m: int, steps: int) -> tuple[float, float]:
         """EnvPool's env steps/s in one sync round (batch n) and one async round (batch m)."""

@@ -222,6 +222,31 @@ for line in sys.stdin:
 """
 
 
+def start_envpool(script: str) -> tuple[subprocess.Popen, str] | None:
+    """Runs `script` in EnvPool's own venv (``.bench-envpool/``, made and EnvPool installed into
+    it if needed) as a subprocess that reads requests on stdin, and reads the version it prints
+    first; None (with a note) when EnvPool cannot be installed or run here."""
+    venv = Path(__file__).resolve().parents[2] / ".bench-envpool"
+    py = venv / "bin" / "python"
+    try:
+        if not py.exists():
+            subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+        if subprocess.run([str(py), "-c", "import envpool"], capture_output=True).returncode != 0:
+            subprocess.run([str(py), "-m", "pip", "install", "-q", "envpool"], check=True)
+        proc = subprocess.Popen(
+            [str(py), "-c", script],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env={**os.environ, "OMP_NUM_THREADS": "1"},
+        )
+        assert proc.stdout is not None
+        return proc, json.loads(proc.stdout.readline())["version"]
+    except (subprocess.CalledProcessError, OSError, ValueError, KeyError) as e:
+        print(f"EnvPool skipped: {e}", file=sys.stderr)
+        return None
+
+
 class EnvPool:
     """EnvPool in its own venv (it pins its own MuJoCo), as a subprocess that runs one round of
     steps per request, so that its rounds interleave with nspg's in the same run."""
@@ -231,25 +256,8 @@ class EnvPool:
 
     @classmethod
     def start(cls) -> "EnvPool | None":
-        venv = Path(__file__).resolve().parents[2] / ".bench-envpool"
-        py = venv / "bin" / "python"
-        try:
-            if not py.exists():
-                subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-            if subprocess.run([str(py), "-c", "import envpool"], capture_output=True).returncode != 0:
-                subprocess.run([str(py), "-m", "pip", "install", "-q", "envpool"], check=True)
-            proc = subprocess.Popen(
-                [str(py), "-c", ENVPOOL_SCRIPT],
-                stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE,
-                text=True,
-                env={**os.environ, "OMP_NUM_THREADS": "1"},
-            )
-            assert proc.stdout is not None
-            return cls(proc, json.loads(proc.stdout.readline())["version"])
-        except (subprocess.CalledProcessError, OSError, ValueError, KeyError) as e:
-            print(f"EnvPool skipped: {e}", file=sys.stderr)
-            return None
+        started = start_envpool(ENVPOOL_SCRIPT)
+        return None if started is None else cls(*started)
 
     def round(self, env_id: str, n: int, batches: int) -> float:
         """EnvPool's env steps/s over `batches` steps of `n` envs (batch = n, 2 threads)."""

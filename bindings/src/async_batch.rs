@@ -6,10 +6,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use nspg_envs::vector::{AsyncStep, AsyncVectorEnv, VectorError};
+use nspg_envs::vector::{AsyncStep, AsyncVectorEnv};
 use nspg_envs::{BoxSpace, DType, ResetOptions};
 
-use crate::batch::{read_actions, thread_count};
+use crate::batch::{make_envs, read_actions, thread_count};
 use crate::convert::*;
 
 /// N Rust environments stepped by background workers; `send` actions for some env ids, `recv`
@@ -51,25 +51,12 @@ impl RustAsyncBatch {
         max_episode_steps: Option<usize>,
         num_threads: Option<usize>,
     ) -> PyResult<Self> {
-        if num_envs == 0 {
-            return Err(PyValueError::new_err("num_envs must be at least 1"));
-        }
-        if batch_size == 0 || batch_size > num_envs {
+        if batch_size == 0 || batch_size > num_envs.max(1) {
             return Err(PyValueError::new_err(format!("batch_size must be in 1..=num_envs = {num_envs}, got {batch_size}")));
         }
-        let mut kwargs = parse_kwargs(kwargs_json)?;
-        let limit = max_episode_steps.is_some();
-        if let (Some(m), serde_json::Value::Object(map)) = (max_episode_steps, &mut kwargs) {
-            map.insert("max_episode_steps".into(), m.into());
-        }
         let batch = py
-            .detach(|| {
-                let envs = (0..num_envs)
-                    .map(|_| nspg_envs::make_with_limit(env_id, &kwargs, limit))
-                    .collect::<Result<Vec<_>, _>>()
-                    .map_err(|source| VectorError::Env { index: 0, source })?;
-                AsyncVectorEnv::new(envs, batch_size, thread_count(num_envs, num_threads))
-            })
+            .detach(|| make_envs(env_id, num_envs, kwargs_json, max_episode_steps))?
+            .and_then(|envs| AsyncVectorEnv::new(envs, batch_size, thread_count(num_envs, num_threads)))
             .map_err(batch_err)?;
         let obs_space = batch.with_first(|e| e.observation_space().clone());
         Ok(Self { batch, obs_space, actions: Vec::new(), obs_f64: Vec::new(), obs_u8: Vec::new() })

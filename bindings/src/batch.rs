@@ -145,6 +145,29 @@ fn obs_buffer<'py>(obs: &Bound<'py, PyAny>) -> PyResult<ObsBuffer<'py>> {
     }
 }
 
+/// `num_envs` copies of `env_id` (keyword arguments as JSON; `max_episode_steps`, None for no
+/// limit, truncates inside) for a vector env: a bad argument is a `ValueError` (the outer
+/// result), a failed make the vector env's error for sub-env 0 (the inner one).
+pub(crate) fn make_envs(
+    env_id: &str,
+    num_envs: usize,
+    kwargs_json: &str,
+    max_episode_steps: Option<usize>,
+) -> PyResult<Result<Vec<Box<dyn nspg_envs::Env>>, VectorError>> {
+    if num_envs == 0 {
+        return Err(PyValueError::new_err("num_envs must be at least 1"));
+    }
+    let mut kwargs = parse_kwargs(kwargs_json)?;
+    let limit = max_episode_steps.is_some();
+    if let (Some(m), serde_json::Value::Object(map)) = (max_episode_steps, &mut kwargs) {
+        map.insert("max_episode_steps".into(), m.into());
+    }
+    Ok((0..num_envs)
+        .map(|_| nspg_envs::make_with_limit(env_id, &kwargs, limit))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|source| VectorError::Env { index: 0, source }))
+}
+
 /// The number of worker threads for `n` envs: `min(n, available cores)`, or `threads` if given.
 pub(crate) fn thread_count(n: usize, threads: Option<usize>) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
@@ -164,22 +187,9 @@ impl RustBatch {
         max_episode_steps: Option<usize>,
         num_threads: Option<usize>,
     ) -> PyResult<Self> {
-        if num_envs == 0 {
-            return Err(PyValueError::new_err("num_envs must be at least 1"));
-        }
-        let mut kwargs = parse_kwargs(kwargs_json)?;
-        let limit = max_episode_steps.is_some();
-        if let (Some(m), serde_json::Value::Object(map)) = (max_episode_steps, &mut kwargs) {
-            map.insert("max_episode_steps".into(), m.into());
-        }
         let batch = py
-            .detach(|| {
-                let envs = (0..num_envs)
-                    .map(|_| nspg_envs::make_with_limit(env_id, &kwargs, limit))
-                    .collect::<Result<Vec<_>, _>>()
-                    .map_err(|source| VectorError::Env { index: 0, source })?;
-                VectorEnv::new(envs, thread_count(num_envs, num_threads))
-            })
+            .detach(|| make_envs(env_id, num_envs, kwargs_json, max_episode_steps))?
+            .and_then(|envs| VectorEnv::new(envs, thread_count(num_envs, num_threads)))
             .map_err(batch_err)?;
         let (obs_dim, act_dim) = (batch.obs_dim(), batch.act_dim());
         let obs_space = batch.first().map(|e| e.observation_space().clone()).ok_or_else(|| PyRuntimeError::new_err("empty batch"))?;
