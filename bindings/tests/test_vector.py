@@ -234,3 +234,22 @@ def test_async_reset_of_some_envs_with_options():
         assert np.array_equal(rows[i][0], o) and np.array_equal(rows[i][1], inf["goal"])
     with pytest.raises(ValueError, match="recv returns batch_size = 1 envs, but 0"):
         envs.recv()
+
+
+def test_async_pixel_envs_return_uint8_frames_of_each_env():
+    kw = {"obs_type": "pixels", "width": 32, "height": 24, "render_quality": "fast"}
+    envs = make_native("HalfCheetah-v5", 4, batch_size=2, num_threads=2, **kw)
+    envs.async_reset(seed=3)
+    lone = {i: gym.make("nspg/HalfCheetah-v5", **kw) for i in range(4)}
+    expect = {i: lone[i].reset(seed=3 + i)[0] for i in range(4)}
+    seen = 0
+    for _ in range(6):
+        obs, rew, term, trunc, info = envs.recv()
+        assert obs.shape == (2, 24, 32, 3) and obs.dtype == np.uint8
+        for k, i in enumerate(info["env_id"]):
+            assert np.array_equal(obs[k], expect[int(i)]), int(i)
+            expect[int(i)] = lone[int(i)].step(np.full(6, 0.2, dtype=np.float32))[0]
+            seen += 1
+        envs.send(np.full((2, 6), 0.2, dtype=np.float32), info["env_id"])
+    assert seen == 12
+    envs.close()
