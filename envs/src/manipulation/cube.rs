@@ -652,21 +652,7 @@ impl Task for CubeTask {
         }
     }
 
-    fn action_space(&self, _p: &Physics) -> BoxSpace {
-        BoxSpace::bounded(vec![-1.0; 5], vec![1.0; 5], DType::Float32)
-    }
-
-    fn n_substeps(&self) -> usize {
-        25
-    }
-
-    fn rne_post_constraint(&self) -> bool {
-        true
-    }
-
-    fn check_options(&self, options: &ResetOptions) -> Result<()> {
-        check_task_option(options, self.cfg.mode, self.tasks.len())
-    }
+    manip_task_constants!();
 
     fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, options: &ResetOptions) -> Result<()> {
         p.forward();

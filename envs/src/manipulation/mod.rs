@@ -36,6 +36,29 @@ macro_rules! indexed_keys {
     };
 }
 
+/// The [`crate::mujoco_env::Task`] methods every OGBench manipulation task (cube, puzzle, scene)
+/// has alike: actions in a 5-D box of [−1, 1], 25 substeps per step with `mj_rnePostConstraint`,
+/// and `options["task_id"]` checked against `self.tasks` in `self.cfg.mode`.
+macro_rules! manip_task_constants {
+    () => {
+        fn action_space(&self, _p: &Physics) -> BoxSpace {
+            BoxSpace::bounded(vec![-1.0; 5], vec![1.0; 5], DType::Float32)
+        }
+
+        fn n_substeps(&self) -> usize {
+            25
+        }
+
+        fn rne_post_constraint(&self) -> bool {
+            true
+        }
+
+        fn check_options(&self, options: &ResetOptions) -> Result<()> {
+            crate::manipulation::cube::check_task_option(options, self.cfg.mode, self.tasks.len())
+        }
+    };
+}
+
 pub mod arm;
 pub mod cube;
 pub mod episode;

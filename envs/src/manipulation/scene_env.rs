@@ -15,7 +15,7 @@ use crate::env::{Info, InfoValue, ResetOptions};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
 use crate::manipulation::arm::{self, Arm, XYZ_CENTER, XYZ_SCALER, colors, id};
-use crate::manipulation::cube::{CommonKwargs, Mode, SUCCESS_RADIUS, SuccessTiming, check_task_option};
+use crate::manipulation::cube::{CommonKwargs, Mode, SUCCESS_RADIUS, SuccessTiming};
 use crate::manipulation::episode::{self, Episode};
 use crate::manipulation::ik::DiffIk;
 use crate::manipulation::lie::{self, Quat};
@@ -654,21 +654,7 @@ impl Task for SceneTask {
         out.push(d.qvel()[self.ids.window_dof]);
     }
 
-    fn action_space(&self, _p: &Physics) -> BoxSpace {
-        BoxSpace::bounded(vec![-1.0; 5], vec![1.0; 5], DType::Float32)
-    }
-
-    fn n_substeps(&self) -> usize {
-        25
-    }
-
-    fn rne_post_constraint(&self) -> bool {
-        true
-    }
-
-    fn check_options(&self, options: &ResetOptions) -> Result<()> {
-        check_task_option(options, self.cfg.mode, self.tasks.len())
-    }
+    manip_task_constants!();
 
     fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, options: &ResetOptions) -> Result<()> {
         self.step_rng = Rng::seed_from_u64(rng.next_u64());
