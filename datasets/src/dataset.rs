@@ -60,7 +60,7 @@ impl Dataset {
 
     /// [`Dataset::open`] with the layout given (`None`: guessed) and explicit read limits.
     pub fn open_with(path: &Path, format: Option<DatasetFormat>, limits: &ReadLimits) -> Result<Self> {
-        Self::read(path, format, limits, false, false)
+        Self::read(path, format, limits, false, false, None)
     }
 
     /// As [`Dataset::open`], for training: the uint8 `observations` (frames) of an npz stored
@@ -75,16 +75,16 @@ impl Dataset {
     /// frames may take when they must be read (`None`: only the read limit applies).
     pub fn open_for_training_with(path: &Path, limits: &ReadLimits, available: Option<u64>) -> Result<Self> {
         if Self::container_of(path) != Container::Npz {
-            return Self::read(path, None, limits, false, false);
+            return Self::read(path, None, limits, false, false, None);
         }
         let headers = crate::read_npz_headers(path)?;
         let frames = headers.get("observations").is_some_and(|h| h.dtype == "uint8");
         if !frames {
-            return Self::read(path, None, limits, false, false);
+            return Self::read(path, None, limits, false, false, Some(headers));
         }
         match map_npz_u8(path, "observations")? {
             Mappable::Mapped(m) => {
-                let mut d = Self::read(path, None, limits, false, true)?;
+                let mut d = Self::read(path, None, limits, false, true, Some(headers))?;
                 d.mapped.insert("observations".into(), m);
                 d.check_keys()?;
                 Ok(d)
@@ -107,25 +107,33 @@ impl Dataset {
                         ),
                     });
                 }
-                Self::read(path, None, limits, false, false)
+                Self::read(path, None, limits, false, false, Some(headers))
             }
-            Mappable::Missing => Self::read(path, None, limits, false, false),
+            Mappable::Missing => Self::read(path, None, limits, false, false, Some(headers)),
         }
     }
 
     /// As [`Dataset::open`], with every array of the file kept (an OGBench npz's other arrays
     /// too): what `nspg.datasets.load` returns.
     pub fn open_all(path: &Path) -> Result<Self> {
-        Self::read(path, None, &ReadLimits::from_env(path)?, true, false)
+        Self::read(path, None, &ReadLimits::from_env(path)?, true, false, None)
     }
 
     /// Reads `path`: the loader's arrays, or with `all` every array; with `skip_observations`
     /// (an npz whose observations the caller maps) all but `observations`, and the key check is
-    /// the caller's.
-    fn read(path: &Path, format: Option<DatasetFormat>, limits: &ReadLimits, all: bool, skip_observations: bool) -> Result<Self> {
+    /// the caller's. `npz_headers`: an npz's headers when the caller has parsed them already.
+    fn read(
+        path: &Path,
+        format: Option<DatasetFormat>,
+        limits: &ReadLimits,
+        all: bool,
+        skip_observations: bool,
+        npz_headers: Option<BTreeMap<String, crate::npy::NpyHeader>>,
+    ) -> Result<Self> {
         let container = Self::container_of(path);
-        let headers = match container {
-            Container::Npz => Some(crate::read_npz_headers(path)?),
+        let headers = match (container, npz_headers) {
+            (Container::Npz, Some(h)) => Some(h),
+            (Container::Npz, None) => Some(crate::read_npz_headers(path)?),
             _ => None,
         };
         let format = format.unwrap_or(match &headers {
