@@ -68,8 +68,11 @@ pub fn measure_load(path: &std::path::Path, map: bool) -> anyhow::Result<LoadBen
     let b = data.batch(&idx, 0, tch::Device::Cpu);
     anyhow::ensure!(b.obs.size()[3] == 9, "unexpected batch shape {:?}", b.obs.size());
     let (peak_rss, _, _) = memory_status()?;
-    for start in (0..n).step_by(1024) {
-        let idx: Vec<i64> = (start..(start + 1024).min(n)).collect();
+    // Batches of 64: a batch's float tensor (64 × 9 × 64 × 64 × 4 bytes, 9.4 MB) is then a
+    // small part of the array even at 10k frames, where batches of 1024 (151 MB, more than the
+    // array) made the anonymous growth the allocator's, not the loader's.
+    for start in (0..n).step_by(64) {
+        let idx: Vec<i64> = (start..(start + 64).min(n)).collect();
         drop(data.batch(&idx, 0, tch::Device::Cpu));
     }
     let (_, _, swept_anon) = memory_status()?;
