@@ -319,7 +319,12 @@ fn write_into(
     group_attrs: &[(&str, &str, NumAttr)],
     compress: bool,
 ) -> Result<()> {
-    let file = h5::File::create(tmp).map_err(|e| h5_err(target, "cannot create", e))?;
+    // No HDF5 file lock on the file being written: its descriptor is opened without O_CLOEXEC,
+    // so a process forked meanwhile (a sweep's job, a test's `nspg`) would inherit the exclusive
+    // lock and keep it after this file is closed, and the next open of the file, ours included,
+    // would fail with EAGAIN ("unable to lock file"). Nothing can read the file while it is
+    // written: it is a temporary name until the atomic rename.
+    let file = h5::File::with_options().with_fapl(|p| p.file_locking(false)).create(tmp).map_err(|e| h5_err(target, "cannot create", e))?;
     for g in groups {
         ensure_group(&file, g).map_err(|e| h5_err(target, &format!("group '{g}'"), e))?;
     }
