@@ -703,7 +703,7 @@ pub fn generate_play(cfg: &PlayConfig, progress: &mut dyn FnMut(PlayProgress)) -
 ///   waits for the one below), picked and placed;
 /// - puzzles: the fewest presses that turn the board into the goal (a solve over GF(2)), the
 ///   first of them pressed; an accidental press is simply part of the next plan;
-/// - the scene: [`next_scene_step`]'s order (the cube first, opening the drawer for it when it
+/// - the scene: `next_scene_step`'s order (the cube first, opening the drawer for it when it
 ///   goes in or comes out; then the drawer, the window, and the locks last), unlocking a fixture
 ///   before moving it.
 ///
