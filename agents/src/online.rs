@@ -191,6 +191,7 @@ pub fn train_sac(
         "{} already holds a SAC run (metrics.jsonl); choose another --out or remove it",
         out.display()
     );
+    cfg.agent.validate()?;
     tch::set_num_threads(cfg.threads.max(1));
     // The env is checked before anything is written: a bad id or action box leaves no folder.
     let mut env = make_env()?;

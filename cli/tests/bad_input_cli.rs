@@ -107,6 +107,12 @@ fn every_command_rejects_bad_input_cleanly() {
         (vec!["model", "--env", "Hopper-v5", "--out", "m.mjb"], 1, "not an OGBench manipulation or maze id"),
         (vec!["model", "--env", "cube-single-v0", "--out", "."], 1, "is a directory"),
         (vec!["sac", "--env", "Nope-v0", "--steps", "10", "--out", "sacrun"], 1, "Nope-v0"),
+        (
+            vec!["sac", "--env", "Hopper-v5", "--alpha", "0", "--steps", "10", "--out", "sacrun"],
+            1,
+            "--alpha`) = 0: the temperature must be",
+        ),
+        (vec!["sac", "--env", "Hopper-v5", "--alpha", "0.1", "--target-entropy", "-3", "--out", "sacrun"], 2, "cannot be used with"),
     ];
     for (args, code, needle) in cases {
         let dir = tempfile::tempdir().expect("tempdir");

@@ -135,6 +135,62 @@ fn sac_learns_to_reach_and_its_snapshots_reload() {
 }
 
 #[test]
+fn sac_with_layer_norm_critics_learns_to_reach_and_records_it() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
+    let mut cfg = SacRunConfig { save_replay: false, ..small_run(3000) };
+    cfg.agent.critic_layer_norm = true;
+    let s = train_sac(&make, &cfg, dir.path(), &mut |_| {}).expect("train");
+    assert!(s.evals[1].1 > -4.0, "SAC with LayerNorm critics should beat random actions (about -8): {:?}", s.evals);
+    let config: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("config.json")).expect("config")).expect("json");
+    assert_eq!(config["agent"]["critic_layer_norm"], true);
+}
+
+/// The temperature α of every logged update of a finished run.
+fn logged_alphas(dir: &std::path::Path) -> Vec<f64> {
+    let text = std::fs::read_to_string(dir.join("metrics.jsonl")).expect("metrics");
+    text.lines().map(|l| serde_json::from_str::<serde_json::Value>(l).expect("json")["stats/alpha"].as_f64().expect("alpha")).collect()
+}
+
+#[test]
+fn a_fixed_temperature_stays_fixed_and_the_target_entropy_steers_a_tuned_one() {
+    let _guard = lock();
+    let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
+    let run = |agent: SacConfig| {
+        let dir = tempfile::tempdir().expect("tmp");
+        let cfg = SacRunConfig { eval_every: 500, eval_episodes: 2, save_replay: false, agent, ..small_run(1500) };
+        train_sac(&make, &cfg, dir.path(), &mut |_| {}).expect("train");
+        let config: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("config.json")).expect("config")).expect("json");
+        (logged_alphas(dir.path()), config)
+    };
+    let base = small_run(1).agent;
+    let (fixed, config) = run(SacConfig { init_alpha: 0.05, autotune: false, ..base.clone() });
+    assert_eq!(fixed.len(), 3);
+    assert!(fixed.iter().all(|&a| (a - 0.05).abs() < 1e-7), "a fixed alpha moved: {fixed:?}");
+    assert_eq!(config["agent"]["autotune"], false);
+    // One action dimension: a tanh-Gaussian's entropy is at most ln 2, so a target of +1 is out of
+    // reach and alpha must grow; a target of -8 is far below any useful policy's, so alpha must fall.
+    let (high, config) = run(SacConfig { target_entropy: Some(1.0), ..base.clone() });
+    assert_eq!(config["agent"]["target_entropy"], 1.0);
+    let (low, _) = run(SacConfig { target_entropy: Some(-8.0), ..base });
+    let (h, l) = (high[high.len() - 1], low[low.len() - 1]);
+    assert!(h > 0.2 && l < 0.2 && h > 2.0 * l, "alpha after 1000 updates: target +1 -> {h}, target -8 -> {l}");
+    // Bad values are errors naming the field, found before anything is written.
+    let dir = tempfile::tempdir().expect("tmp");
+    for (agent, needle) in [
+        (SacConfig { init_alpha: f64::NAN, ..small_run(1).agent }, "init_alpha"),
+        (SacConfig { target_entropy: Some(f64::INFINITY), ..small_run(1).agent }, "target_entropy = inf"),
+    ] {
+        let out = dir.path().join("run");
+        let err = train_sac(&make, &SacRunConfig { agent, ..small_run(10) }, &out, &mut |_| {}).expect_err("bad").to_string();
+        assert!(err.contains(needle), "{err}");
+        assert!(!out.exists(), "a rejected config wrote {}", out.display());
+    }
+}
+
+#[test]
 fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
     let _guard = lock();
     let dir = tempfile::tempdir().expect("tmp");

@@ -48,10 +48,15 @@ pub struct SacConfig {
     pub policy_frequency: usize,
     /// Initial temperature α.
     pub init_alpha: f64,
-    /// Learn α towards the target entropy −|A| (false keeps `init_alpha`).
+    /// Learn α towards the target entropy (false keeps `init_alpha`).
     pub autotune: bool,
+    /// The entropy α is tuned towards; `None` is CleanRL's −|A|. Lower values make a less noisy
+    /// policy: on the 24-joint Adroit hand −|A| keeps every finger shaking enough to drop the pen.
+    pub target_entropy: Option<f64>,
     /// log σ bounds of the actor's Gaussian.
     pub log_std_range: (f64, f64),
+    /// LayerNorm in the critics' hidden layers (RLPD's critics; CleanRL has none).
+    pub critic_layer_norm: bool,
     /// The nonlinearity of both networks (CleanRL: ReLU).
     pub activation: Activation,
     /// Rewards are multiplied by this in the TD target (the replay keeps the env's rewards):
@@ -74,10 +79,34 @@ impl Default for SacConfig {
             policy_frequency: 2,
             init_alpha: 0.2,
             autotune: true,
+            target_entropy: None,
             log_std_range: (-5.0, 2.0),
+            critic_layer_norm: false,
             activation: Activation::Relu,
             reward_scale: 1.0,
         }
+    }
+}
+
+impl SacConfig {
+    /// Checks the settings a user can give (`nspg sac`'s flags, a `sac.json`): an error names the field.
+    pub fn validate(&self) -> crate::Result<()> {
+        crate::ensure!(self.batch_size > 0, "SAC needs batch_size > 0");
+        crate::ensure!(self.policy_frequency > 0, "policy_frequency must be at least 1");
+        crate::ensure!(
+            self.reward_scale.is_finite() && self.reward_scale > 0.0,
+            "reward_scale = {}: must be a finite number > 0",
+            self.reward_scale
+        );
+        crate::ensure!(
+            self.init_alpha.is_finite() && self.init_alpha > 0.0,
+            "init_alpha (`nspg sac --alpha`) = {}: the temperature must be a finite number > 0",
+            self.init_alpha
+        );
+        if let Some(h) = self.target_entropy {
+            crate::ensure!(h.is_finite(), "target_entropy = {h}: must be a finite number");
+        }
+        Ok(())
     }
 }
 
@@ -184,20 +213,16 @@ impl SacAgent {
     /// Fresh networks for (obs_dim, act_dim) on `device`; the target critics start equal to the online ones.
     pub fn new(cfg: SacConfig, obs_dim: i64, act_dim: i64, device: Device, seed: u64) -> crate::Result<Self> {
         check_sizes(&cfg, obs_dim, act_dim)?;
-        crate::ensure!(cfg.batch_size > 0, "SAC needs batch_size > 0");
-        crate::ensure!(cfg.policy_frequency > 0, "policy_frequency must be at least 1");
-        crate::ensure!(
-            cfg.reward_scale.is_finite() && cfg.reward_scale > 0.0,
-            "reward_scale = {}: must be a finite number > 0",
-            cfg.reward_scale
-        );
+        cfg.validate()?;
         tch::manual_seed(i64::try_from(seed % (1 << 62)).unwrap_or(0));
         let actor_vs = VarStore::new(device);
         let actor = Actor::new(&(actor_vs.root() / "actor"), obs_dim, act_dim, &cfg);
         let critic_vs = VarStore::new(device);
-        let critic = Critic::with_activation(&(critic_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation);
+        let critic = Critic::with_activation(&(critic_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation)
+            .with_layer_norm(cfg.critic_layer_norm);
         let mut target_vs = VarStore::new(device);
-        let target = Critic::with_activation(&(target_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation);
+        let target = Critic::with_activation(&(target_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation)
+            .with_layer_norm(cfg.critic_layer_norm);
         crate::nn::optim::hard_copy(&mut target_vs, &critic_vs)?;
         target_vs.freeze();
         let alpha_vs = VarStore::new(device);
@@ -225,6 +250,11 @@ impl SacAgent {
             critic_opt,
             alpha_opt,
         })
+    }
+
+    /// The entropy α is tuned towards: the configured one, else −|A|.
+    pub fn target_entropy(&self) -> f64 {
+        self.cfg.target_entropy.unwrap_or(-(self.act_dim as f64))
     }
 
     /// The current temperature α.
@@ -263,7 +293,7 @@ impl SacAgent {
                 m.insert("losses/actor".into(), actor_loss.double_value(&[]));
                 m.insert("stats/entropy".into(), -lp.mean(Kind::Float).double_value(&[]));
                 if self.cfg.autotune {
-                    let target_entropy = -(self.act_dim as f64);
+                    let target_entropy = self.target_entropy();
                     let alpha_loss = (-self.log_alpha.exp() * (lp.detach() + target_entropy)).mean(Kind::Float);
                     let _ = self.alpha_opt.backward_step(&alpha_loss);
                     m.insert("losses/alpha".into(), alpha_loss.double_value(&[]));

@@ -195,6 +195,7 @@ pub struct EnsembleMlp {
     heads: i64,
     weights: Vec<(Tensor, Tensor)>,
     act: Activation,
+    layer_norm: bool,
 }
 
 impl EnsembleMlp {
@@ -216,7 +217,15 @@ impl EnsembleMlp {
                 (q.var("kernel", &[heads, w[0], w[1]], xavier(w[0], w[1])), q.var("bias", &[heads, 1, w[1]], Init::Const(0.0)))
             })
             .collect();
-        Self { heads, weights, act }
+        Self { heads, weights, act, layer_norm: false }
+    }
+
+    /// The same heads with a LayerNorm (no learnable scale or bias) after every hidden layer's
+    /// affine map, before its activation, as RLPD's critics: it bounds the features a value
+    /// target can blow up through.
+    pub fn with_layer_norm(mut self, layer_norm: bool) -> Self {
+        self.layer_norm = layer_norm;
+        self
     }
 
     /// Applies every head to the same input (B, in), giving (H, B, out).
@@ -227,6 +236,10 @@ impl EnsembleMlp {
         for (i, (w, bias)) in self.weights.iter().enumerate() {
             h = bias.baddbmm(&h, w, 1.0, 1.0);
             if i + 1 < n {
+                if self.layer_norm {
+                    let d = h.size()[2];
+                    h = h.layer_norm([d], None::<&Tensor>, None::<&Tensor>, 1e-5, false);
+                }
                 h = self.act.apply(&h);
             }
         }
@@ -249,6 +262,11 @@ impl Critic {
     /// H heads over concat[s, a] with `act` between layers.
     pub fn with_activation(p: &Path, heads: i64, obs_dim: i64, act_dim: i64, hidden: &[i64], act: Activation) -> Self {
         Self { net: EnsembleMlp::with_activation(p, heads, obs_dim + act_dim, hidden, 1, act) }
+    }
+
+    /// The same critic with LayerNorm in its hidden layers (see [`EnsembleMlp::with_layer_norm`]).
+    pub fn with_layer_norm(self, layer_norm: bool) -> Self {
+        Self { net: self.net.with_layer_norm(layer_norm) }
     }
 
     /// Q values, shape (H, B).
@@ -358,6 +376,33 @@ mod tests {
         assert!(diff < 1e-5, "{diff}");
         // Heads differ (independent initialisation).
         assert!((y.get(0) - y.get(1)).abs().max().double_value(&[]) > 1e-4);
+    }
+
+    #[test]
+    fn layer_norm_heads_normalise_each_hidden_layer_and_bound_their_output() {
+        tch::manual_seed(0);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let e = EnsembleMlp::with_activation(&vs.root(), 2, 4, &[16, 16], 1, Activation::Relu).with_layer_norm(true);
+        let x = Tensor::randn([5, 4], (Kind::Float, Device::Cpu));
+        // Head 0 by hand: affine, normalise over the features (biased variance, eps 1e-5), ReLU.
+        let mut h = x.shallow_clone();
+        for (i, (w, b)) in e.weights.iter().enumerate() {
+            h = h.matmul(&w.get(0)) + b.get(0);
+            if i + 1 < e.weights.len() {
+                let mean = h.mean_dim(&[-1i64][..], true, Kind::Float);
+                let var = (&h - &mean).square().mean_dim(&[-1i64][..], true, Kind::Float);
+                h = ((&h - mean) / (var + 1e-5).sqrt()).relu();
+            }
+        }
+        let diff = (e.forward(&x).get(0) - h).abs().max().double_value(&[]);
+        assert!(diff < 1e-4, "{diff}");
+        // Zero biases at initialisation: the normalised net is scale-invariant in its input, the
+        // plain one grows with it.
+        let plain = EnsembleMlp::with_activation(&(vs.root() / "plain"), 2, 4, &[16, 16], 1, Activation::Relu);
+        let big = &x * 1000.0;
+        let ln_ratio = (e.forward(&big) - e.forward(&x)).abs().max().double_value(&[]);
+        let plain_ratio = plain.forward(&big).abs().max().double_value(&[]) / plain.forward(&x).abs().max().double_value(&[]);
+        assert!(ln_ratio < 1e-3 && plain_ratio > 100.0, "ln change {ln_ratio}, plain growth {plain_ratio}");
     }
 
     #[test]

@@ -46,6 +46,15 @@ pub struct SacArgs {
     /// `online-ant-xy-v0` pays the displacement of a 0.1 s step, so 10 makes it a velocity.
     #[arg(long, default_value_t = SacConfig::default().reward_scale)]
     pub reward_scale: f64,
+    /// A fixed temperature α (no tuning); without it α starts at 0.2 and is tuned towards the target entropy.
+    #[arg(long)]
+    pub alpha: Option<f64>,
+    /// The entropy α is tuned towards (default −|A|); lower makes a quieter policy.
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "alpha")]
+    pub target_entropy: Option<f64>,
+    /// LayerNorm in the critics' hidden layers (RLPD's critics), against value targets that run away.
+    #[arg(long)]
+    pub critic_layer_norm: bool,
 }
 
 impl SacArgs {
@@ -62,6 +71,10 @@ impl SacArgs {
                 hidden_dims: self.hidden_dims.clone(),
                 learning_starts: self.learning_starts,
                 reward_scale: self.reward_scale,
+                init_alpha: self.alpha.unwrap_or(SacConfig::default().init_alpha),
+                autotune: self.alpha.is_none(),
+                target_entropy: self.target_entropy,
+                critic_layer_norm: self.critic_layer_norm,
                 ..SacConfig::default()
             },
         }
