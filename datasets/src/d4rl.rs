@@ -231,3 +231,98 @@ pub fn qlearning(path: &Path, f: &BTreeMap<String, Array>) -> Result<Transitions
     }
     Ok(data)
 }
+
+/// One input of [`mix`]: a D4RL-layout file's arrays and how many times its rows are repeated.
+#[derive(Debug, Clone, Copy)]
+pub struct MixPart<'a> {
+    /// The file (for messages).
+    pub path: &'a Path,
+    /// Its arrays, as [`crate::read_arrays`] gives them.
+    pub arrays: &'a BTreeMap<String, Array>,
+    /// How many copies of the whole file go into the mix (at least 1).
+    pub repeat: usize,
+}
+
+/// Concatenates whole D4RL-layout files row-wise, each `repeat` times, in the order given: the
+/// recipe of D4RL's `*-cloned` data (demonstrations and a cloned policy's rollouts, 50/50). Every
+/// input must hold the same arrays with the same dtypes and row shapes, and end on an episode
+/// boundary (its last row a terminal or a timeout), so no episode runs from one part into the next.
+pub fn mix(parts: &[MixPart<'_>]) -> Result<BTreeMap<String, Array>> {
+    let Some(first) = parts.first() else {
+        return Err(invalid(Path::new("-"), "mix needs at least one input file"));
+    };
+    for p in parts {
+        if p.repeat == 0 {
+            return Err(invalid(p.path, "repeat 0: every input goes in at least once"));
+        }
+        let keys: Vec<&String> = p.arrays.keys().collect();
+        let want: Vec<&String> = first.arrays.keys().collect();
+        if keys != want {
+            return Err(invalid(
+                p.path,
+                format!(
+                    "holds the arrays {} but {} holds {}: mixed files must hold the same arrays",
+                    keys.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", "),
+                    first.path.display(),
+                    want.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+        for (k, a) in p.arrays {
+            let b = &first.arrays[k];
+            if a.dtype_name() != b.dtype_name() || a.shape().get(1..) != b.shape().get(1..) {
+                return Err(invalid(
+                    p.path,
+                    format!(
+                        "array '{k}' is {} {:?} but in {} it is {} {:?}: rows must have one dtype and shape",
+                        a.dtype_name(),
+                        a.shape(),
+                        first.path.display(),
+                        b.dtype_name(),
+                        b.shape()
+                    ),
+                ));
+            }
+        }
+        // Equal lengths and the D4RL keys, checked as training checks them.
+        qlearning(p.path, p.arrays)?;
+        let flag = |key: &str| -> bool {
+            p.arrays.get(key).is_some_and(|a| a.to_f64().as_slice_memory_order().and_then(|s| s.last().copied()).unwrap_or(0.0) != 0.0)
+        };
+        if !flag("terminals") && !flag("timeouts") {
+            return Err(invalid(
+                p.path,
+                "its last row ends no episode (neither terminal nor timeout): mixing it would join its last episode to the next file's first",
+            ));
+        }
+    }
+    let mut out = BTreeMap::new();
+    for k in first.arrays.keys() {
+        let rows: Vec<&Array> = parts.iter().flat_map(|p| std::iter::repeat_n(&p.arrays[k], p.repeat)).collect();
+        out.insert(k.clone(), concat_rows(k, &rows).map_err(|m| invalid(first.path, m))?);
+    }
+    Ok(out)
+}
+
+/// Stacks arrays of one dtype along their first axis.
+fn concat_rows(key: &str, rows: &[&Array]) -> std::result::Result<Array, String> {
+    macro_rules! cat {
+        ($variant:ident) => {{
+            let views: Vec<_> = rows
+                .iter()
+                .map(|a| match a {
+                    Array::$variant(x) => Ok(x.view()),
+                    other => Err(format!("array '{key}': {} among {}", other.dtype_name(), rows[0].dtype_name())),
+                })
+                .collect::<std::result::Result<_, _>>()?;
+            Array::$variant(ndarray::concatenate(ndarray::Axis(0), &views).map_err(|e| format!("array '{key}': {e}"))?)
+        }};
+    }
+    Ok(match rows[0] {
+        Array::F64(_) => cat!(F64),
+        Array::F32(_) => cat!(F32),
+        Array::Bool(_) => cat!(Bool),
+        Array::I64(_) => cat!(I64),
+        Array::U8(_) => cat!(U8),
+    })
+}

@@ -77,6 +77,23 @@ pub enum DatasetCommand {
         #[arg(long, value_enum, default_value = "d4rl")]
         navigator: Navigator,
     },
+    /// Concatenate whole D4RL-layout files, each --repeat times, into one: D4RL's `*-cloned`
+    /// recipe (demonstrations and a cloned policy's rollouts, 50/50). The inputs must be recorded
+    /// in one env and hold the same arrays.
+    Mix {
+        /// The input files (.hdf5 or .npz), in order.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Copies of each input, comma separated, one per file (default 1 each).
+        #[arg(long, value_delimiter = ',')]
+        repeat: Vec<usize>,
+        /// The output file: .hdf5 (with attributes) or .npz.
+        #[arg(long)]
+        out: PathBuf,
+        /// How the mix was made, in words, stored as the `recipe` attribute.
+        #[arg(long)]
+        recipe: Option<String>,
+    },
     /// Write the transitions training uses (d4rl.qlearning_dataset's arrays) as .npz.
     Qlearning {
         /// The input file (.hdf5 or .npz).
@@ -252,6 +269,10 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string(&r)?);
             }
         }
+        DatasetCommand::Mix { files, repeat, out, recipe } => {
+            let s = mix_files(&files, &repeat, &out, recipe.as_deref())?;
+            println!("{}", serde_json::to_string_pretty(&s)?);
+        }
         DatasetCommand::Qlearning { file, out } => {
             let n = convert_qlearning(&file, &out)?;
             eprintln!("wrote {n} transitions to {}", out.display());
@@ -338,6 +359,69 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
         let _ = writeln!(out, "D4RL-normalised mean return ({id}): {score:.1}");
     }
     Ok(out)
+}
+
+/// `nspg dataset mix`: reads every input, checks they come from one env with the same arrays,
+/// and writes their concatenation with attributes naming each part; nothing is written on an error.
+pub fn mix_files(files: &[PathBuf], repeat: &[usize], out: &Path, recipe: Option<&str>) -> anyhow::Result<serde_json::Value> {
+    anyhow::ensure!(
+        repeat.is_empty() || repeat.len() == files.len(),
+        "--repeat has {} values for {} files: give one per file, in order",
+        repeat.len(),
+        files.len()
+    );
+    anyhow::ensure!(!out.is_dir(), "--out {} is a directory; name a file such as {}/mix.hdf5", out.display(), out.display());
+    let mut sets = Vec::with_capacity(files.len());
+    for f in files {
+        let limits = nspg_datasets::ReadLimits::from_env(f)?;
+        let d = Dataset::open_with(f, Some(DatasetFormat::D4rl), &limits)?;
+        anyhow::ensure!(d.skipped.is_empty(), "{}: holds objects mix cannot copy: {}", f.display(), d.skipped.join(", "));
+        sets.push(d);
+    }
+    let env_of = |d: &Dataset| d.attrs.get("env_id").cloned();
+    for (f, d) in files.iter().zip(&sets).skip(1) {
+        anyhow::ensure!(
+            env_of(d) == env_of(&sets[0]),
+            "{} was recorded in {} but {} in {}: mixed files must come from one env",
+            f.display(),
+            env_of(d).unwrap_or_else(|| "an unnamed env".into()),
+            files[0].display(),
+            env_of(&sets[0]).unwrap_or_else(|| "an unnamed env".into())
+        );
+    }
+    let parts: Vec<nspg_datasets::d4rl::MixPart<'_>> = files
+        .iter()
+        .zip(&sets)
+        .enumerate()
+        .map(|(i, (f, d))| nspg_datasets::d4rl::MixPart { path: f, arrays: &d.arrays, repeat: repeat.get(i).copied().unwrap_or(1) })
+        .collect();
+    let mixed = nspg_datasets::d4rl::mix(&parts)?;
+    let described: Vec<String> = parts
+        .iter()
+        .zip(&sets)
+        .map(|(p, d)| {
+            let rows = d.arrays.get("rewards").map_or(0, |a| a.shape()[0]);
+            let behaviour = d.attrs.get("behaviour").map_or("unrecorded", String::as_str);
+            format!("{} x {} ({rows} rows, behaviour {behaviour})", p.repeat, p.path.display())
+        })
+        .collect();
+    let behaviour = format!("mix of {}", described.join(" + "));
+    let rows = mixed.get("rewards").map_or(0, |a| a.shape()[0]);
+    let mut attrs: Vec<(&str, &str)> =
+        vec![("behaviour", &behaviour), ("generator", concat!("nspg ", env!("CARGO_PKG_VERSION"), " dataset mix"))];
+    for key in ["env_id", "env_kwargs"] {
+        if let Some(v) = sets[0].attrs.get(key) {
+            attrs.push((key, v));
+        }
+    }
+    if let Some(r) = recipe {
+        attrs.push(("recipe", r));
+    }
+    let (names, values): (Vec<String>, Vec<Array>) = mixed.into_iter().unzip();
+    let arrays: Vec<(&str, Array)> = names.iter().map(String::as_str).zip(values).collect();
+    nspg_behaviour::generate::check_output(out)?;
+    nspg_behaviour::generate::write_dataset(out, nspg_behaviour::generate::Format::from_path(out), &arrays, &attrs)?;
+    Ok(serde_json::json!({ "out": out, "rows": rows, "behaviour": behaviour, "env_id": sets[0].attrs.get("env_id") }))
 }
 
 /// Writes the transitions training uses (`d4rl.qlearning_dataset`'s five arrays plus
