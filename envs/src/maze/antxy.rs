@@ -58,30 +58,34 @@ impl AntXyConfig {
     pub fn build(&self, spec: EnvSpec) -> Result<MujocoEnv<AntXyTask>> {
         let xml = super::ogbench::XML.replace("FLOOR_POS", "0 0 0").replace("FLOOR_SIZE", "100 100 0.2").replace("    <!--MAZE-->\n", "");
         let physics = Physics::new(Physics::from_xml_str(&xml, "ogbench_antmaze_ant.xml")?)?;
-        let task = AntXyTask { cfg: self.clone(), z: [1.0, 0.0], steps: 0, xy_before: [0.0; 2], rng: Rng::seed_from_u64(0) };
+        let task = AntXyTask { cfg: self.clone(), heading: Heading::new(), xy_before: [0.0; 2] };
         MujocoEnv::new(physics, task, spec)
     }
 }
 
-/// The directional ant's command, reward and termination.
+/// The command of the directional online envs (`online-ant-xy-v0`, `online-humanoid-xy-v0`): a
+/// unit direction drawn at reset and redrawn every `resample_interval` steps, after the step,
+/// from a stream of its own seeded from the env's generator at each reset.
 #[derive(Debug, Clone)]
-pub struct AntXyTask {
-    cfg: AntXyConfig,
+pub(crate) struct Heading {
     z: [f64; 2],
     steps: usize,
-    xy_before: [f64; 2],
-    /// Draws the directions after reset (seeded from the env's generator at each reset).
     rng: Rng,
 }
 
-impl AntXyTask {
+impl Heading {
+    /// East, before the first reset.
+    pub(crate) fn new() -> Self {
+        Self { z: [1.0, 0.0], steps: 0, rng: Rng::seed_from_u64(0) }
+    }
+
     /// The commanded unit direction.
-    pub fn direction(&self) -> [f64; 2] {
+    pub(crate) fn z(&self) -> [f64; 2] {
         self.z
     }
 
     /// A unit direction from a normalised 2-D standard normal (ogbench's `z`).
-    pub fn draw(rng: &mut Rng) -> [f64; 2] {
+    fn draw(rng: &mut Rng) -> [f64; 2] {
         loop {
             let z = [rng.standard_normal(), rng.standard_normal()];
             let n = (z[0] * z[0] + z[1] * z[1]).sqrt();
@@ -89,6 +93,49 @@ impl AntXyTask {
                 return [z[0] / n, z[1] / n];
             }
         }
+    }
+
+    /// A new stream from the env's reset generator, and the episode's first direction.
+    pub(crate) fn reset(&mut self, rng: &mut Rng) {
+        self.rng = Rng::seed_from_u64(rng.next_u64());
+        self.z = Self::draw(&mut self.rng);
+        self.steps = 0;
+    }
+
+    /// The displacement from `before` to `xy` along the direction.
+    pub(crate) fn along(&self, before: [f64; 2], xy: [f64; 2]) -> f64 {
+        (xy[0] - before[0]) * self.z[0] + (xy[1] - before[1]) * self.z[1]
+    }
+
+    /// `info["xy"]` and `info["direction"]` (the direction the step was paid for).
+    pub(crate) fn info(&self, xy: &[f64]) -> Info {
+        let mut info = Info::with_capacity(2);
+        info.insert("xy", InfoValue::Vector(xy.to_vec()));
+        info.insert("direction", InfoValue::Vector(self.z.to_vec()));
+        info
+    }
+
+    /// Counts a step, drawing a new direction every `interval` steps.
+    pub(crate) fn advance(&mut self, interval: usize) {
+        self.steps += 1;
+        if self.steps.is_multiple_of(interval) {
+            self.z = Self::draw(&mut self.rng);
+        }
+    }
+}
+
+/// The directional ant's command, reward and termination.
+#[derive(Debug, Clone)]
+pub struct AntXyTask {
+    cfg: AntXyConfig,
+    heading: Heading,
+    xy_before: [f64; 2],
+}
+
+impl AntXyTask {
+    /// The commanded unit direction.
+    pub fn direction(&self) -> [f64; 2] {
+        self.heading.z()
     }
 }
 
@@ -100,7 +147,7 @@ impl Task for AntXyTask {
     fn observe(&self, p: &Physics, out: &mut Vec<f64>) {
         out.extend_from_slice(&p.data().qpos()[2..]);
         out.extend_from_slice(p.data().qvel());
-        out.extend_from_slice(&self.z);
+        out.extend_from_slice(&self.heading.z());
     }
 
     fn action_space(&self, _p: &Physics) -> BoxSpace {
@@ -124,33 +171,23 @@ impl Task for AntXyTask {
 
     fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, _options: &ResetOptions) -> Result<()> {
         reset_with_noise(p, rng, ResetNoise::UniformNormal(self.cfg.reset_noise_scale), |_| {})?;
-        self.rng = Rng::seed_from_u64(rng.next_u64());
-        self.z = Self::draw(&mut self.rng);
-        self.steps = 0;
+        self.heading.reset(rng);
         Ok(())
     }
 
     fn after_step(&mut self, p: &mut Physics, _ctrl: &[f64], _dt: f64) -> Result<Outcome> {
         let q = p.data().qpos();
         let xy = [q[0], q[1]];
-        let reward = (xy[0] - self.xy_before[0]) * self.z[0] + (xy[1] - self.xy_before[1]) * self.z[1];
+        let reward = self.heading.along(self.xy_before, xy);
         let (lo, hi) = self.cfg.healthy_z_range;
         let healthy = p.data().qpos().iter().chain(p.data().qvel()).all(|v| v.is_finite()) && (lo..=hi).contains(&q[2]);
-        let mut info = Info::with_capacity(3);
-        info.insert("xy", InfoValue::Vector(xy.to_vec()));
-        info.insert("direction", InfoValue::Vector(self.z.to_vec()));
-        self.steps += 1;
-        if self.steps.is_multiple_of(self.cfg.resample_interval) {
-            self.z = Self::draw(&mut self.rng);
-        }
+        let info = self.heading.info(&xy);
+        self.heading.advance(self.cfg.resample_interval);
         Ok(Outcome { reward, terminated: !healthy, info })
     }
 
     fn reset_info(&self, p: &Physics) -> Info {
-        let mut info = Info::with_capacity(2);
-        info.insert("xy", InfoValue::Vector(p.data().qpos()[..2].to_vec()));
-        info.insert("direction", InfoValue::Vector(self.z.to_vec()));
-        info
+        self.heading.info(&p.data().qpos()[..2])
     }
 }
 

@@ -14,8 +14,9 @@
 //!   steps (200) after the step. Reset: the humanoid's random pose free of contacts, at rest (the
 //!   online humanoid, unlike the maze's, leaves `qvel` at 0). No termination; time limit 1000.
 
+use super::antxy::Heading;
 use super::ogbench::Loco;
-use crate::env::{EnvSpec, Info, InfoValue, ResetOptions};
+use crate::env::{EnvSpec, Info, ResetOptions};
 use crate::error::{EnvError, Result};
 use crate::kwargs::Kwargs;
 use crate::mujoco_env::{MujocoEnv, Outcome, Task};
@@ -59,7 +60,7 @@ impl HumanoidXyConfig {
             .replace("    <!--TELEPORT_ASSETS-->\n", "")
             .replace("    <!--MAZE-->\n", "");
         let physics = Physics::new(Physics::from_xml_str(&xml, Loco::Humanoid.model_name())?)?;
-        let task = HumanoidXyTask { cfg: self.clone(), z: [1.0, 0.0], steps: 0, xy_before: [0.0; 2], rng: Rng::seed_from_u64(0) };
+        let task = HumanoidXyTask { cfg: self.clone(), heading: Heading::new(), xy_before: [0.0; 2] };
         MujocoEnv::new(physics, task, spec)
     }
 }
@@ -85,17 +86,14 @@ fn tolerance_above(x: f64, lower: f64, margin: f64, gaussian: bool) -> f64 {
 #[derive(Debug, Clone)]
 pub struct HumanoidXyTask {
     cfg: HumanoidXyConfig,
-    z: [f64; 2],
-    steps: usize,
+    heading: Heading,
     xy_before: [f64; 2],
-    /// Draws the directions after reset (seeded from the env's generator at each reset).
-    rng: Rng,
 }
 
 impl HumanoidXyTask {
     /// The commanded unit direction.
     pub fn direction(&self) -> [f64; 2] {
-        self.z
+        self.heading.z()
     }
 
     /// `stand` of the reward: standing (head height) times upright (torso zz).
@@ -116,7 +114,7 @@ impl Task for HumanoidXyTask {
         let start = out.len();
         Loco::observe_humanoid(p, out);
         out.drain(start..start + 2);
-        out.extend_from_slice(&self.z);
+        out.extend_from_slice(&self.heading.z());
     }
 
     fn action_space(&self, _p: &Physics) -> BoxSpace {
@@ -136,9 +134,7 @@ impl Task for HumanoidXyTask {
 
     fn initialize_episode(&mut self, p: &mut Physics, rng: &mut Rng, _options: &ResetOptions) -> Result<()> {
         Loco::reset_humanoid(p, rng, false)?;
-        self.rng = Rng::seed_from_u64(rng.next_u64());
-        self.z = super::antxy::AntXyTask::draw(&mut self.rng);
-        self.steps = 0;
+        self.heading.reset(rng);
         Ok(())
     }
 
@@ -148,23 +144,15 @@ impl Task for HumanoidXyTask {
         p.check_fatal()?;
         let q = p.data().qpos();
         let xy = [q[0], q[1]];
-        let along = (xy[0] - self.xy_before[0]) * self.z[0] + (xy[1] - self.xy_before[1]) * self.z[1];
+        let along = self.heading.along(self.xy_before, xy);
         let reward = Self::stand_reward(p) * (1.0 + along * 100.0);
-        let mut info = Info::with_capacity(2);
-        info.insert("xy", InfoValue::Vector(xy.to_vec()));
-        info.insert("direction", InfoValue::Vector(self.z.to_vec()));
-        self.steps += 1;
-        if self.steps.is_multiple_of(self.cfg.resample_interval) {
-            self.z = super::antxy::AntXyTask::draw(&mut self.rng);
-        }
+        let info = self.heading.info(&xy);
+        self.heading.advance(self.cfg.resample_interval);
         Ok(Outcome { reward, terminated: false, info })
     }
 
     fn reset_info(&self, p: &Physics) -> Info {
-        let mut info = Info::with_capacity(2);
-        info.insert("xy", InfoValue::Vector(p.data().qpos()[..2].to_vec()));
-        info.insert("direction", InfoValue::Vector(self.z.to_vec()));
-        info
+        self.heading.info(&p.data().qpos()[..2])
     }
 }
 
