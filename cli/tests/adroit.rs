@@ -130,15 +130,18 @@ fn the_cloned_recipe_mixes_demos_and_a_cloned_policys_rollouts_and_trains() {
 }
 
 #[test]
-fn the_committed_pen_policy_holds_and_turns_the_pen_better_than_a_still_hand() {
-    let policy = concat!(env!("CARGO_MANIFEST_DIR"), "/../behaviour/policies/pen-sac-partial");
-    let (code, out, err) = nspg(&["eval", "--policy", policy, "--env", "pen-expert-v1", "--episodes", "20", "--seed", "100", "--json"]);
-    assert_eq!(code, 0, "{err}");
-    let r: serde_json::Value = serde_json::from_str(&out).expect("eval JSON");
-    let mean = r["mean"].as_f64().expect("mean");
+fn the_committed_pen_policies_hold_and_turn_the_pen_better_than_a_still_hand() {
     // The hand held still scores about 1.3 and random actions about -1.3 (50 episodes each, as
-    // behaviour/policies/README.md says); the snapshot averaged 26 over 50 other episodes.
-    assert!(mean > 8.0, "the committed pen policy's D4RL score over 20 episodes: {mean} ({r})");
-    let best = r["scores"].as_array().expect("scores").iter().filter_map(serde_json::Value::as_f64).fold(f64::MIN, f64::max);
-    assert!(best > 50.0, "at least one episode should turn the pen to its target and hold it: best {best}");
+    // behaviour/policies/README.md says); over 50 other episodes the snapshots averaged 26 and 67.
+    for (name, floor) in [("pen-sac-partial", 8.0), ("pen-sac-300k", 25.0)] {
+        let policy = format!("{}/../behaviour/policies/{name}", env!("CARGO_MANIFEST_DIR"));
+        let (code, out, err) =
+            nspg(&["eval", "--policy", &policy, "--env", "pen-expert-v1", "--episodes", "20", "--seed", "100", "--json"]);
+        assert_eq!(code, 0, "{err}");
+        let r: serde_json::Value = serde_json::from_str(&out).expect("eval JSON");
+        let mean = r["mean"].as_f64().expect("mean");
+        assert!(mean > floor, "{name}'s D4RL score over 20 episodes: {mean} ({r})");
+        let best = r["scores"].as_array().expect("scores").iter().filter_map(serde_json::Value::as_f64).fold(f64::MIN, f64::max);
+        assert!(best > 50.0, "{name}: at least one episode should turn the pen to its target and hold it: best {best}");
+    }
 }
