@@ -105,6 +105,76 @@ impl ReplayBuffer {
         ])
     }
 
+    /// The buffer as named CPU tensors and its scalars (capacity, fill, write position), for a
+    /// resumable run's checkpoint.
+    fn to_tensors(&self) -> (Vec<(&'static str, Tensor)>, serde_json::Value) {
+        let truncated: Vec<u8> = self.truncated.iter().map(|&t| u8::from(t)).collect();
+        let tensors = vec![
+            ("obs", Tensor::from_slice(&self.obs)),
+            ("actions", Tensor::from_slice(&self.actions)),
+            ("rewards", Tensor::from_slice(&self.rewards)),
+            ("next_obs", Tensor::from_slice(&self.next_obs)),
+            ("masks", Tensor::from_slice(&self.masks)),
+            ("truncated", Tensor::from_slice(&truncated)),
+        ];
+        let scalars =
+            serde_json::json!({"cap": self.cap, "len": self.len, "next": self.next, "obs_dim": self.obs_dim, "act_dim": self.act_dim});
+        (tensors, scalars)
+    }
+
+    /// Rebuilds a buffer from [`ReplayBuffer::to_tensors`]; every size is checked against the
+    /// scalars, so a damaged checkpoint is an error naming the array, not a panic later.
+    fn from_tensors(tensors: &BTreeMap<String, Tensor>, s: &serde_json::Value, obs_dim: usize, act_dim: usize) -> crate::Result<Self> {
+        let num = |k: &str| -> crate::Result<usize> {
+            s.get(k).and_then(serde_json::Value::as_u64).map(|v| v as usize).with_context(|| format!("the replay's '{k}' is missing"))
+        };
+        let (cap, len, next) = (num("cap")?, num("len")?, num("next")?);
+        ensure!(
+            num("obs_dim")? == obs_dim && num("act_dim")? == act_dim,
+            "the replay holds obs_dim {}, act_dim {}; the env has {obs_dim} and {act_dim}",
+            num("obs_dim")?,
+            num("act_dim")?
+        );
+        ensure!(
+            cap >= 1 && len <= cap && next < cap && (len == cap || next == len % cap),
+            "the replay's cap {cap}, len {len}, next {next} disagree"
+        );
+        let f32s = |k: &str, per_row: usize| -> crate::Result<Vec<f32>> {
+            let t = tensors.get(k).with_context(|| format!("the replay lacks '{k}'"))?;
+            let v = Vec::<f32>::try_from(t.view([-1])).with_context(|| format!("the replay's '{k}' is not float32"))?;
+            ensure!(v.len() == len * per_row, "the replay's '{k}' has {} values, not {len} rows of {per_row}", v.len());
+            Ok(v)
+        };
+        let truncated = {
+            let t = tensors.get("truncated").context("the replay lacks 'truncated'")?;
+            let v = Vec::<u8>::try_from(t.view([-1])).context("the replay's 'truncated' is not uint8")?;
+            ensure!(v.len() == len, "the replay's 'truncated' has {} values, not {len}", v.len());
+            v.into_iter().map(|b| b != 0).collect()
+        };
+        Ok(Self {
+            obs_dim,
+            act_dim,
+            cap,
+            len,
+            next,
+            obs: f32s("obs", obs_dim)?,
+            actions: f32s("actions", act_dim)?,
+            rewards: f32s("rewards", 1)?,
+            next_obs: f32s("next_obs", obs_dim)?,
+            masks: f32s("masks", 1)?,
+            truncated,
+        })
+    }
+
+    /// Marks the newest transition as the end of its episode by time (a resumed run starts a new
+    /// episode there, so the exported replay must not join the cut episode to the next).
+    fn cut_last_episode(&mut self) {
+        if self.len > 0 {
+            let i = (self.next + self.cap - 1) % self.cap;
+            self.truncated[i] = true;
+        }
+    }
+
     /// `b` transitions drawn uniformly (with replacement) as tensors on `device`.
     pub fn sample(&self, b: usize, rng: &mut Rng, device: Device) -> SacBatch {
         let (o, a) = (self.obs_dim, self.act_dim);
@@ -152,7 +222,7 @@ impl Default for SacRunConfig {
 }
 
 /// What a SAC run produced.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SacSummary {
     /// Env steps taken.
     pub steps: usize,
@@ -175,23 +245,135 @@ pub struct SacEval {
     pub alpha: f64,
 }
 
+/// The checkpoint a SAC run writes after each evaluation (`resume/` in its folder): the whole
+/// training state, so that `--resume` continues from the last evaluation.
+const RESUME_DIR: &str = "resume";
+
+/// Seed of the collecting env's new episode and of libtorch when a run resumes at env step
+/// `step` (a resumed run is reproducible, but its random streams are not those of an
+/// uninterrupted run: the cut episode is not continued).
+fn resume_seed(seed: u64, step: usize) -> u64 {
+    seed ^ (step as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+}
+
+/// The fields where two configs (as JSON) differ, as dotted paths.
+fn config_diff(saved: &serde_json::Value, asked: &serde_json::Value, prefix: &str, out: &mut Vec<String>) {
+    match (saved, asked) {
+        (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
+            let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+            for k in keys {
+                let null = serde_json::Value::Null;
+                let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                config_diff(a.get(k).unwrap_or(&null), b.get(k).unwrap_or(&null), &path, out);
+            }
+        }
+        (a, b) if a != b => out.push(format!("{prefix} (the run has {a}, this call asks {b})")),
+        _ => {}
+    }
+}
+
+/// Writes the resume checkpoint of `out` atomically: a temporary folder swapped in for the old one.
+fn save_resume(out: &Path, step: usize, agent: &SacAgent, buffer: &ReplayBuffer, rng: &Rng, summary: &SacSummary) -> crate::Result<()> {
+    let dir = out.join(RESUME_DIR);
+    let tmp = out.join(format!(".{RESUME_DIR}.tmp"));
+    let _ = fs::remove_dir_all(&tmp);
+    let written = (|| -> crate::Result<()> {
+        fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        let named = agent.named_tensors();
+        let refs: Vec<(&str, &Tensor)> = named.iter().map(|(n, t)| (n.as_str(), t)).collect();
+        Tensor::save_multi(&refs, tmp.join("agent.ot")).context("saving the agent")?;
+        let (replay, replay_scalars) = buffer.to_tensors();
+        let refs: Vec<(&str, &Tensor)> = replay.iter().map(|(n, t)| (*n, t)).collect();
+        Tensor::save_multi(&refs, tmp.join("replay.ot")).context("saving the replay")?;
+        let (rng_s, spare) = rng.state();
+        let state = serde_json::json!({
+            "env_step": step, "agent": agent.scalars(), "replay": replay_scalars,
+            "rng": {"s": rng_s, "spare_normal_bits": spare}, "summary": summary,
+        });
+        crate::checkpoint::write_atomic(&tmp.join("state.json"), &serde_json::to_vec_pretty(&state)?)
+    })();
+    if let Err(e) = written {
+        let _ = fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    let old = out.join(format!(".{RESUME_DIR}.old"));
+    let _ = fs::remove_dir_all(&old);
+    if dir.exists() {
+        fs::rename(&dir, &old).with_context(|| format!("moving {} aside", dir.display()))?;
+    }
+    fs::rename(&tmp, &dir).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
+    let _ = fs::remove_dir_all(&old);
+    Ok(())
+}
+
+/// The training state read back from a resume checkpoint.
+struct Resumed {
+    step: usize,
+    buffer: ReplayBuffer,
+    rng: Rng,
+    summary: SacSummary,
+}
+
+/// Reads `out`'s resume checkpoint into `agent`; every part is checked, so a damaged checkpoint
+/// is an error naming the file and the part.
+fn load_resume(out: &Path, agent: &mut SacAgent, obs_dim: usize, act_dim: usize) -> crate::Result<Resumed> {
+    let dir = out.join(RESUME_DIR);
+    let mut read = || -> crate::Result<Resumed> {
+        let state: serde_json::Value = serde_json::from_slice(&fs::read(dir.join("state.json"))?).context("state.json is not JSON")?;
+        let step = state["env_step"].as_u64().context("state.json lacks env_step")? as usize;
+        let tensors: BTreeMap<String, Tensor> = Tensor::load_multi(dir.join("agent.ot")).context("reading agent.ot")?.into_iter().collect();
+        agent.load(&tensors, &state["agent"])?;
+        let replay: BTreeMap<String, Tensor> =
+            Tensor::load_multi(dir.join("replay.ot")).context("reading replay.ot")?.into_iter().collect();
+        let buffer = ReplayBuffer::from_tensors(&replay, &state["replay"], obs_dim, act_dim)?;
+        let rng_s: [u64; 4] = serde_json::from_value(state["rng"]["s"].clone()).context("state.json's rng state")?;
+        let spare: Option<u64> = serde_json::from_value(state["rng"]["spare_normal_bits"].clone()).context("state.json's rng state")?;
+        let summary: SacSummary = serde_json::from_value(state["summary"].clone()).context("state.json's summary")?;
+        ensure!(summary.evals.last().is_some_and(|e| e.0 == step), "state.json's evaluations do not end at its env_step {step}");
+        Ok(Resumed { step, buffer, rng: Rng::from_state(rng_s, spare), summary })
+    };
+    read().with_context(|| format!("the resume checkpoint {} is unreadable", dir.display()))
+}
+
 /// Trains SAC online on envs made by `make_env` (one to collect, fresh ones to evaluate), writing
 /// `metrics.jsonl`, `summary.json`, a policy snapshot `policies/step-<N>` per evaluation and,
-/// with `save_replay`, `replay.hdf5` into `out`. `on_eval` hears of each evaluation as it ends.
+/// with `save_replay`, `replay.hdf5` into `out`. After each evaluation the whole training state
+/// goes to `out/resume` (replacing the last), and `resume` continues a run from there: the same
+/// config is required except `steps` (which may grow) and `threads`/`save_replay`; the episode
+/// running at the checkpoint is cut (a timeout in the replay) and a new one starts. `resume`
+/// on a folder without a checkpoint starts the run. `on_eval` hears of each evaluation as it ends.
 pub fn train_sac(
     make_env: &dyn Fn() -> crate::Result<Box<dyn Env>>,
     cfg: &SacRunConfig,
     out: &Path,
+    resume: bool,
     on_eval: &mut dyn FnMut(&SacEval),
 ) -> crate::Result<SacSummary> {
     ensure!(cfg.steps > 0 && cfg.eval_every > 0 && cfg.eval_episodes > 0, "steps, eval_every and eval_episodes must be positive");
-    // A finished or running SAC run is never overwritten (its metrics would be truncated).
+    let asked_resume = resume;
+    let resume = resume && out.join(RESUME_DIR).join("state.json").is_file();
+    // A finished or running SAC run is never overwritten (its metrics would be truncated): only
+    // `--resume` on a run killed before its first evaluation (no rows yet) starts it again.
+    let rows = fs::read_to_string(out.join("metrics.jsonl")).map(|t| t.lines().any(|l| !l.trim().is_empty()));
     ensure!(
-        !out.join("metrics.jsonl").exists(),
-        "{} already holds a SAC run (metrics.jsonl); choose another --out or remove it",
-        out.display()
+        resume || rows.is_err() || (asked_resume && rows.as_ref().is_ok_and(|r| !r)),
+        "{} already holds a SAC run (metrics.jsonl){}; choose another --out or remove it",
+        out.display(),
+        if asked_resume { " without a resume checkpoint to continue from" } else { "; pass --resume to continue it" }
     );
     cfg.agent.validate()?;
+    if resume {
+        let path = out.join("config.json");
+        let saved: serde_json::Value = serde_json::from_slice(&fs::read(&path).with_context(|| format!("reading {}", path.display()))?)
+            .with_context(|| format!("{} is not JSON", path.display()))?;
+        let mut asked = serde_json::to_value(cfg)?;
+        for k in ["steps", "threads", "save_replay"] {
+            asked[k] = saved[k].clone();
+        }
+        let mut diff = vec![];
+        config_diff(&saved, &asked, "", &mut diff);
+        ensure!(diff.is_empty(), "--resume: {} was made with other settings: {}", out.display(), diff.join("; "));
+    }
     tch::set_num_threads(cfg.threads.max(1));
     // The env is checked before anything is written: a bad id or action box leaves no folder.
     let mut env = make_env()?;
@@ -204,15 +386,37 @@ pub fn train_sac(
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let device = if tch::Cuda::is_available() { Device::Cuda(0) } else { Device::Cpu };
     let mut agent = SacAgent::new(cfg.agent.clone(), obs_dim as i64, act_dim as i64, device, cfg.seed)?;
-    let mut buffer = ReplayBuffer::new(cfg.agent.buffer_size, obs_dim, act_dim);
-    let mut rng = Rng::seed_from_u64(cfg.seed ^ 0x5ac0_5ac0);
-    crate::checkpoint::write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(cfg)?)?;
     let metrics_path = out.join("metrics.jsonl");
-    let mut metrics = fs::File::create(&metrics_path).with_context(|| format!("creating {}", metrics_path.display()))?;
-    let mut obs = state_obs(env.reset(Some(cfg.seed), &ResetOptions::default())?.0)?;
-    let mut summary = SacSummary { steps: 0, evals: vec![], policies: vec![], train_returns: vec![] };
+    let (first, mut buffer, mut rng, mut summary, mut obs);
+    if resume {
+        let r = load_resume(out, &mut agent, obs_dim, act_dim)?;
+        ensure!(
+            cfg.steps >= r.step,
+            "--resume: {} already holds {} env steps; --steps {} would shorten it",
+            out.display(),
+            r.step,
+            cfg.steps
+        );
+        crate::train::truncate_jsonl(&metrics_path, r.step as i64)?;
+        tch::manual_seed(i64::try_from(resume_seed(cfg.seed, r.step) % (1 << 62)).unwrap_or(0));
+        obs = state_obs(env.reset(Some(resume_seed(cfg.seed, r.step)), &ResetOptions::default())?.0)?;
+        (first, buffer, rng, summary) = (r.step + 1, r.buffer, r.rng, r.summary);
+        buffer.cut_last_episode();
+    } else {
+        let _ = fs::remove_dir_all(out.join(RESUME_DIR));
+        let _ = fs::remove_file(&metrics_path);
+        (first, buffer, rng) = (1, ReplayBuffer::new(cfg.agent.buffer_size, obs_dim, act_dim), Rng::seed_from_u64(cfg.seed ^ 0x5ac0_5ac0));
+        summary = SacSummary { steps: 0, evals: vec![], policies: vec![], train_returns: vec![] };
+        obs = state_obs(env.reset(Some(cfg.seed), &ResetOptions::default())?.0)?;
+    }
+    crate::checkpoint::write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(cfg)?)?;
+    let mut metrics = fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&metrics_path)
+        .with_context(|| format!("opening {}", metrics_path.display()))?;
     let (mut ret, mut last) = (0.0, BTreeMap::new());
-    for step in 1..=cfg.steps {
+    for step in first..=cfg.steps {
         let action: Vec<f64> = if step <= cfg.agent.learning_starts {
             env.action_space().sample(&mut rng)
         } else {
@@ -252,6 +456,8 @@ pub fn train_sac(
             }
             use std::io::Write as _;
             writeln!(metrics, "{row}")?;
+            metrics.flush()?;
+            save_resume(out, step, &agent, &buffer, &rng, &summary)?;
             on_eval(&SacEval { step, eval_return: r.mean_return, alpha: agent.alpha() });
         }
     }

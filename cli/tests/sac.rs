@@ -96,7 +96,7 @@ fn sac_learns_to_reach_and_its_snapshots_reload() {
     let _guard = lock();
     let dir = tempfile::tempdir().expect("tmp");
     let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
-    let s = train_sac(&make, &small_run(3000), dir.path(), &mut |_| {}).expect("train");
+    let s = train_sac(&make, &small_run(3000), dir.path(), false, &mut |_| {}).expect("train");
     assert_eq!(s.evals.len(), 2);
     let last = s.evals[1].1;
     assert!(last > -4.0, "SAC should beat random actions (about -8) clearly: eval returns {:?}", s.evals);
@@ -141,7 +141,7 @@ fn sac_with_layer_norm_critics_learns_to_reach_and_records_it() {
     let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
     let mut cfg = SacRunConfig { save_replay: false, ..small_run(3000) };
     cfg.agent.critic_layer_norm = true;
-    let s = train_sac(&make, &cfg, dir.path(), &mut |_| {}).expect("train");
+    let s = train_sac(&make, &cfg, dir.path(), false, &mut |_| {}).expect("train");
     assert!(s.evals[1].1 > -4.0, "SAC with LayerNorm critics should beat random actions (about -8): {:?}", s.evals);
     let config: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("config.json")).expect("config")).expect("json");
     assert_eq!(config["agent"]["critic_layer_norm"], true);
@@ -160,7 +160,7 @@ fn a_fixed_temperature_stays_fixed_and_the_target_entropy_steers_a_tuned_one() {
     let run = |agent: SacConfig| {
         let dir = tempfile::tempdir().expect("tmp");
         let cfg = SacRunConfig { eval_every: 500, eval_episodes: 2, save_replay: false, agent, ..small_run(1500) };
-        train_sac(&make, &cfg, dir.path(), &mut |_| {}).expect("train");
+        train_sac(&make, &cfg, dir.path(), false, &mut |_| {}).expect("train");
         let config: serde_json::Value =
             serde_json::from_slice(&std::fs::read(dir.path().join("config.json")).expect("config")).expect("json");
         (logged_alphas(dir.path()), config)
@@ -184,7 +184,7 @@ fn a_fixed_temperature_stays_fixed_and_the_target_entropy_steers_a_tuned_one() {
         (SacConfig { target_entropy: Some(f64::INFINITY), ..small_run(1).agent }, "target_entropy = inf"),
     ] {
         let out = dir.path().join("run");
-        let err = train_sac(&make, &SacRunConfig { agent, ..small_run(10) }, &out, &mut |_| {}).expect_err("bad").to_string();
+        let err = train_sac(&make, &SacRunConfig { agent, ..small_run(10) }, &out, false, &mut |_| {}).expect_err("bad").to_string();
         assert!(err.contains(needle), "{err}");
         assert!(!out.exists(), "a rejected config wrote {}", out.display());
     }
@@ -198,7 +198,7 @@ fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
     let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(nspg_envs::make("Hopper-v5", &serde_json::Value::Null)?) };
     let mut cfg = small_run(600);
     cfg.eval_episodes = 1;
-    let s = train_sac(&make, &cfg, dir.path(), &mut |_| {}).expect("train");
+    let s = train_sac(&make, &cfg, dir.path(), false, &mut |_| {}).expect("train");
     let out = dir.path().join("hopper-sac.hdf5");
     let args = nspg_behaviour::generate::GenerateConfig {
         env: "hopper-medium-v2".into(),
@@ -275,13 +275,152 @@ fn a_bad_env_writes_nothing_and_an_existing_run_is_never_overwritten() {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("run");
     let bad = || -> nspg_agents::Result<Box<dyn Env>> { Ok(nspg_envs::make("Nope-v0", &serde_json::Value::Null)?) };
-    let err = train_sac(&bad, &small_run(100), &out, &mut |_| {}).expect_err("unknown id");
+    let err = train_sac(&bad, &small_run(100), &out, false, &mut |_| {}).expect_err("unknown id");
     assert!(err.to_string().contains("Nope-v0"), "{err}");
     assert!(!out.exists(), "a failed start leaves no run folder");
     std::fs::create_dir_all(&out).expect("mkdir");
     std::fs::write(out.join("metrics.jsonl"), "{\"step\": 1}\n").expect("write");
     let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
-    let err = train_sac(&make, &small_run(100), &out, &mut |_| {}).expect_err("existing run");
+    let err = train_sac(&make, &small_run(100), &out, false, &mut |_| {}).expect_err("existing run");
     assert!(err.to_string().contains("already holds a SAC run"), "{err}");
     assert_eq!(std::fs::read_to_string(out.join("metrics.jsonl")).expect("read"), "{\"step\": 1}\n");
+}
+
+fn resumable_run(steps: usize) -> SacRunConfig {
+    SacRunConfig { eval_every: 330, ..small_run(steps) }
+}
+
+fn replay_rows(dir: &std::path::Path) -> (Vec<f32>, Vec<f32>, Vec<bool>) {
+    let r = nspg_datasets::read_arrays(&dir.join("replay.hdf5")).expect("replay");
+    let f = |k: &str| match &r[k] {
+        nspg_datasets::Array::F32(a) => a.iter().copied().collect::<Vec<f32>>(),
+        _ => panic!("{k} is float32"),
+    };
+    let t = match &r["timeouts"] {
+        nspg_datasets::Array::Bool(t) => t.iter().copied().collect(),
+        _ => panic!("timeouts are bool"),
+    };
+    (f("observations"), f("actions"), t)
+}
+
+fn metric_steps(dir: &std::path::Path) -> Vec<u64> {
+    let text = std::fs::read_to_string(dir.join("metrics.jsonl")).expect("metrics");
+    text.lines().map(|l| serde_json::from_str::<serde_json::Value>(l).expect("row")["step"].as_u64().expect("step")).collect()
+}
+
+#[test]
+fn a_sac_run_resumes_from_its_last_evaluation_with_its_replay_and_learner() {
+    let _guard = lock();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
+    let mut finals = vec![];
+    for name in ["a", "b"] {
+        let dir = tmp.path().join(name);
+        // 1010 steps end mid-episode (episodes are 20 steps): the checkpoint cuts one.
+        let first = train_sac(&make, &resumable_run(1010), &dir, false, &mut |_| {}).expect("first leg");
+        assert_eq!(first.evals.iter().map(|e| e.0).collect::<Vec<_>>(), [330, 660, 990, 1010]);
+        assert!(dir.join("resume/state.json").is_file() && dir.join("resume/replay.ot").is_file());
+        let (obs1, act1, _) = replay_rows(&dir);
+        let mut heard = vec![];
+        let s = train_sac(&make, &resumable_run(2000), &dir, true, &mut |e| heard.push(e.step)).expect("resume");
+        assert_eq!(heard, [1320, 1650, 1980, 2000], "only the new evaluations run");
+        assert_eq!(s.evals.iter().map(|e| e.0).collect::<Vec<_>>(), [330, 660, 990, 1010, 1320, 1650, 1980, 2000]);
+        assert_eq!(&s.evals[..4], &first.evals[..], "the first leg's evaluations are kept");
+        assert_eq!(metric_steps(&dir), [330, 660, 990, 1010, 1320, 1650, 1980, 2000]);
+        // The replay came back whole: the first 1010 rows are the first leg's, the cut episode
+        // ends at row 1010 as a timeout, and 990 new rows follow (49 episodes and a part).
+        let (obs, act, timeouts) = replay_rows(&dir);
+        assert_eq!((obs.len(), act.len()), (4000, 2000));
+        assert_eq!((&obs[..2020], &act[..1010]), (&obs1[..], &act1[..]));
+        assert!(timeouts[1009] && !timeouts[1008]);
+        assert_eq!(timeouts.iter().filter(|&&t| t).count(), 50 + 1 + 49 + 1);
+        // The learner came back too: 1600 updates in all (2000 steps less 400 random ones),
+        // where a learner restarted from scratch would count 990.
+        let meta: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(s.policies[7].join("sac.json")).expect("sac.json")).expect("json");
+        assert_eq!(meta["step"], 1600);
+        assert!(s.evals[7].1 > -4.0, "the resumed run still reaches: {:?}", s.evals);
+        finals.push(s.evals);
+    }
+    assert_eq!(finals[0], finals[1], "a resumed run is reproducible");
+    let dir = tmp.path().join("a");
+    // Resuming a finished run at its length adds nothing; a shorter length, another setting,
+    // no --resume or a damaged checkpoint is an error that names it and leaves the run as it was.
+    let again = train_sac(&make, &resumable_run(2000), &dir, true, &mut |_| panic!("no new evaluation")).expect("no-op");
+    assert_eq!(again.evals, finals[0]);
+    let metrics = std::fs::read_to_string(dir.join("metrics.jsonl")).expect("metrics");
+    let err = train_sac(&make, &resumable_run(1500), &dir, true, &mut |_| {}).expect_err("shorter").to_string();
+    assert!(err.contains("2000 env steps") && err.contains("--steps 1500"), "{err}");
+    let mut other = resumable_run(3000);
+    other.agent.reward_scale = 2.0;
+    let err = train_sac(&make, &other, &dir, true, &mut |_| {}).expect_err("other settings").to_string();
+    assert!(err.contains("agent.reward_scale (the run has 1.0, this call asks 2.0)"), "{err}");
+    let err = train_sac(&make, &resumable_run(3000), &dir, false, &mut |_| {}).expect_err("no --resume").to_string();
+    assert!(err.contains("already holds a SAC run") && err.contains("--resume"), "{err}");
+    let replay = dir.join("resume/replay.ot");
+    let bytes = std::fs::read(&replay).expect("read");
+    std::fs::write(&replay, &bytes[..bytes.len() / 2]).expect("truncate");
+    let err = format!("{:#}", train_sac(&make, &resumable_run(3000), &dir, true, &mut |_| {}).expect_err("damaged"));
+    assert!(err.contains("resume checkpoint") && err.contains("replay.ot"), "{err}");
+    assert_eq!(std::fs::read_to_string(dir.join("metrics.jsonl")).expect("metrics"), metrics);
+    assert!(dir.join("policies/step-000002000/sac.json").is_file());
+}
+
+#[test]
+fn resume_on_a_folder_without_a_checkpoint_starts_the_run_but_never_replaces_one() {
+    let _guard = lock();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let make = || -> nspg_agents::Result<Box<dyn Env>> { Ok(Box::new(Reach::new())) };
+    // A run killed before its first evaluation (an empty metrics file) starts again.
+    let dir = tmp.path().join("killed");
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    std::fs::write(dir.join("metrics.jsonl"), "").expect("write");
+    let s = train_sac(&make, &small_run(600), &dir, true, &mut |_| {}).expect("start");
+    assert_eq!(metric_steps(&dir), [300, 600]);
+    assert_eq!(s.evals.len(), 2);
+    // A run with evaluations but no checkpoint (made before runs were resumable) is kept.
+    let old = tmp.path().join("old");
+    std::fs::create_dir_all(&old).expect("mkdir");
+    std::fs::write(old.join("metrics.jsonl"), "{\"step\": 100}\n").expect("write");
+    let err = train_sac(&make, &small_run(600), &old, true, &mut |_| {}).expect_err("kept").to_string();
+    assert!(err.contains("without a resume checkpoint"), "{err}");
+    assert_eq!(std::fs::read_to_string(old.join("metrics.jsonl")).expect("read"), "{\"step\": 100}\n");
+}
+
+#[test]
+fn nspg_sac_killed_mid_run_resumes_with_the_same_command() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let out = tmp.path().join("run");
+    let args = |steps: &str| -> Vec<String> {
+        let mut a: Vec<String> = ["sac", "--env", "Hopper-v5", "--eval-every", "150", "--eval-episodes", "1", "--learning-starts", "100"]
+            .map(String::from)
+            .to_vec();
+        a.extend(["--hidden", "64,64", "--steps", steps, "--out"].map(String::from));
+        a.push(out.display().to_string());
+        a
+    };
+    let nspg = env!("CARGO_BIN_EXE_nspg");
+    let mut child = std::process::Command::new(nspg).args(args("3000")).stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    let state = out.join("resume/state.json");
+    let t0 = std::time::Instant::now();
+    while !state.is_file() && t0.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().expect("kill");
+    let _ = child.wait();
+    assert!(state.is_file(), "no checkpoint within 120 s");
+    let mut resumed = args("3000");
+    resumed.push("--resume".into());
+    let run = std::process::Command::new(nspg).args(&resumed).env("RUST_BACKTRACE", "0").output().expect("resume");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&run.stdout).expect("summary json");
+    let steps: Vec<u64> = summary["evals"].as_array().expect("evals").iter().map(|e| e[0].as_u64().expect("step")).collect();
+    assert_eq!(steps, (1..=20).map(|k| 150 * k).collect::<Vec<u64>>());
+    assert_eq!(metric_steps(&out), steps, "every evaluation once, in order");
+    // Another setting on --resume is refused, naming it.
+    let mut other = resumed.clone();
+    other.extend(["--reward-scale".into(), "3".into()]);
+    let run = std::process::Command::new(nspg).args(&other).env("RUST_BACKTRACE", "0").output().expect("resume");
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success() && err.contains("agent.reward_scale (the run has 1.0, this call asks 3.0)"), "{err}");
 }

@@ -170,7 +170,7 @@ pub struct SacAgent {
     critic: Critic,
     target_vs: VarStore,
     target: Critic,
-    _alpha_vs: VarStore,
+    alpha_vs: VarStore,
     log_alpha: Tensor,
     actor_opt: AdamW,
     critic_opt: AdamW,
@@ -244,7 +244,7 @@ impl SacAgent {
             critic,
             target_vs,
             target,
-            _alpha_vs: alpha_vs,
+            alpha_vs,
             log_alpha,
             actor_opt,
             critic_opt,
@@ -304,6 +304,54 @@ impl SacAgent {
         m.insert("stats/alpha".into(), self.alpha());
         self.step += 1;
         m
+    }
+
+    /// The networks' stores by checkpoint prefix.
+    fn stores(&self) -> [(&'static str, &VarStore); 4] {
+        [("actor", &self.actor_vs), ("critic", &self.critic_vs), ("critic_target", &self.target_vs), ("alpha", &self.alpha_vs)]
+    }
+
+    /// Every tensor of the training state, by name (actor, critics, targets, α, optimiser moments):
+    /// what a resumable SAC run saves.
+    pub fn named_tensors(&self) -> Vec<(String, Tensor)> {
+        let mut out = crate::nn::named_vars(&self.stores());
+        out.extend(self.actor_opt.state_tensors("opt_actor"));
+        out.extend(self.critic_opt.state_tensors("opt_critic"));
+        out.extend(self.alpha_opt.state_tensors("opt_alpha"));
+        out
+    }
+
+    /// The scalar training state that goes beside [`SacAgent::named_tensors`].
+    pub fn scalars(&self) -> serde_json::Value {
+        serde_json::json!({
+            "step": self.step, "obs_dim": self.obs_dim, "act_dim": self.act_dim,
+            "actor_opt_step": self.actor_opt.step, "critic_opt_step": self.critic_opt.step, "alpha_opt_step": self.alpha_opt.step,
+        })
+    }
+
+    /// Restores what [`SacAgent::named_tensors`] and [`SacAgent::scalars`] wrote; an error names
+    /// every tensor that is missing or has another shape.
+    pub fn load(&mut self, tensors: &BTreeMap<String, Tensor>, scalars: &serde_json::Value) -> crate::Result<()> {
+        let num = |k: &str| scalars.get(k).and_then(serde_json::Value::as_i64);
+        crate::ensure!(
+            num("obs_dim") == Some(self.obs_dim) && num("act_dim") == Some(self.act_dim),
+            "the checkpoint is for obs_dim {:?}, act_dim {:?}; this agent has {} and {}",
+            num("obs_dim"),
+            num("act_dim"),
+            self.obs_dim,
+            self.act_dim
+        );
+        let get = |k: &str| tensors.get(k).map(|t| t.to_device(self.device));
+        let mut missing = crate::nn::load_vars(&self.stores(), &get);
+        missing.extend(self.actor_opt.load_state("opt_actor", &get));
+        missing.extend(self.critic_opt.load_state("opt_critic", &get));
+        missing.extend(self.alpha_opt.load_state("opt_alpha", &get));
+        crate::ensure!(missing.is_empty(), "the checkpoint lacks or mismatches: {}", missing.join(", "));
+        self.step = num("step").unwrap_or(0);
+        self.actor_opt.step = num("actor_opt_step").unwrap_or(0);
+        self.critic_opt.step = num("critic_opt_step").unwrap_or(0);
+        self.alpha_opt.step = num("alpha_opt_step").unwrap_or(0);
+        Ok(())
     }
 
     /// Writes the actor (the policy) to `dir`: `actor.ot` and `sac.json` (config, dims, step).
@@ -406,5 +454,46 @@ impl Policy for SacAgent {
     /// The deterministic action (evaluation).
     fn act(&self, obs: &Tensor) -> Tensor {
         tch::no_grad(|| self.actor.mode(&obs.to_device(self.device))).to_device(Device::Cpu)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn batch(rows: i64, obs: i64, act: i64) -> SacBatch {
+        SacBatch {
+            obs: Tensor::randn([rows, obs], (Kind::Float, Device::Cpu)),
+            actions: Tensor::rand([rows, act], (Kind::Float, Device::Cpu)) * 2.0 - 1.0,
+            rewards: Tensor::randn([rows], (Kind::Float, Device::Cpu)),
+            next_obs: Tensor::randn([rows, obs], (Kind::Float, Device::Cpu)),
+            masks: Tensor::ones([rows], (Kind::Float, Device::Cpu)),
+        }
+    }
+
+    #[test]
+    fn a_loaded_learner_is_the_saved_one_and_a_mismatch_names_the_tensor() {
+        let cfg = SacConfig { hidden_dims: vec![16, 16], ..SacConfig::default() };
+        let mut a = SacAgent::new(cfg.clone(), 3, 2, Device::Cpu, 1).expect("agent");
+        for _ in 0..5 {
+            a.update(&batch(8, 3, 2));
+        }
+        let saved: BTreeMap<String, Tensor> = a.named_tensors().into_iter().map(|(n, t)| (n, t.copy())).collect();
+        let mut b = SacAgent::new(cfg.clone(), 3, 2, Device::Cpu, 2).expect("agent");
+        b.load(&saved, &a.scalars()).expect("load");
+        assert_eq!((b.step, b.alpha()), (5, a.alpha()));
+        for (n, t) in b.named_tensors() {
+            assert!(t.equal(&saved[&n]), "{n} differs after load");
+        }
+        // The optimisers' step counts (Adam's bias correction) come back with their moments.
+        let steps = |x: &SacAgent| (x.actor_opt.step, x.critic_opt.step, x.alpha_opt.step);
+        assert_eq!(steps(&b), steps(&a));
+        assert!(steps(&a).0 > 0 && steps(&a).1 == 5);
+        let mut wide = SacAgent::new(SacConfig { hidden_dims: vec![32, 16], ..cfg.clone() }, 3, 2, Device::Cpu, 2).expect("agent");
+        let err = wide.load(&saved, &a.scalars()).expect_err("other widths").to_string();
+        assert!(err.contains("actor/") && err.contains("shape"), "{err}");
+        let mut other = SacAgent::new(cfg, 4, 2, Device::Cpu, 2).expect("agent");
+        let err = other.load(&saved, &a.scalars()).expect_err("other dims").to_string();
+        assert!(err.contains("obs_dim Some(3)"), "{err}");
     }
 }

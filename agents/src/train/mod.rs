@@ -45,7 +45,7 @@ fn append_jsonl(path: &Path, row: &serde_json::Value) -> crate::Result<()> {
 }
 
 /// Keeps only the JSONL rows with `step <= max_step` (after a resume).
-fn truncate_jsonl(path: &Path, max_step: i64) -> crate::Result<()> {
+pub(crate) fn truncate_jsonl(path: &Path, max_step: i64) -> crate::Result<()> {
     if !path.exists() {
         return Ok(());
     }

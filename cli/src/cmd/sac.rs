@@ -1,4 +1,4 @@
-//! `nspg sac`: a SAC behaviour policy trained online, with a snapshot per evaluation.
+//! `nspg sac`: a SAC behaviour policy trained online, with a snapshot and a resume checkpoint per evaluation.
 
 use std::path::PathBuf;
 
@@ -55,6 +55,10 @@ pub struct SacArgs {
     /// LayerNorm in the critics' hidden layers (RLPD's critics), against value targets that run away.
     #[arg(long)]
     pub critic_layer_norm: bool,
+    /// Continue the run in --out from its last evaluation (the same flags; --steps may grow,
+    /// --threads and --save-replay may change); a folder without a checkpoint starts the run.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 impl SacArgs {
@@ -84,7 +88,7 @@ impl SacArgs {
 /// Trains and prints the summary.
 pub fn run(args: &SacArgs) -> anyhow::Result<()> {
     let make_env = || -> nspg_agents::Result<Box<dyn nspg_envs::Env>> { Ok(nspg_envs::make(&args.env, &args.kwargs)?) };
-    let s = train_sac(&make_env, &args.config(), &args.out, &mut |e| {
+    let s = train_sac(&make_env, &args.config(), &args.out, args.resume, &mut |e| {
         eprintln!("sac step {}: eval return {:.1} (alpha {:.3})", e.step, e.eval_return, e.alpha);
     })?;
     println!("{}", serde_json::to_string_pretty(&s)?);
