@@ -26,7 +26,9 @@ pub struct ReplayBuffer {
     rewards: Vec<f32>,
     next_obs: Vec<f32>,
     masks: Vec<f32>,
+    terminals: Vec<bool>,
     truncated: Vec<bool>,
+    cut_at_time_limit: bool,
 }
 
 impl ReplayBuffer {
@@ -43,8 +45,17 @@ impl ReplayBuffer {
             rewards: vec![],
             next_obs: vec![],
             masks: vec![],
+            terminals: vec![],
             truncated: vec![],
+            cut_at_time_limit: false,
         }
+    }
+
+    /// The same buffer, but a time-limit truncation stops the critics' bootstrapping as a
+    /// termination does (OGBench's `terminate_at_end`); the exported replay keeps the env's flags.
+    pub fn cutting_at_time_limits(mut self, cut: bool) -> Self {
+        self.cut_at_time_limit = cut;
+        self
     }
 
     /// Stored transitions.
@@ -57,8 +68,11 @@ impl ReplayBuffer {
         self.len == 0
     }
 
-    /// Adds (s, a, r, s', terminated, truncated), overwriting the oldest once full.
+    /// Adds (s, a, r, s', terminated, truncated), overwriting the oldest once full. The critics
+    /// bootstrap from s' unless `terminated` (or `truncated`, for a buffer
+    /// [`ReplayBuffer::cutting_at_time_limits`]).
     pub fn push(&mut self, obs: &[f64], action: &[f64], reward: f64, next_obs: &[f64], terminated: bool, truncated: bool) {
+        let mask = if terminated || (truncated && self.cut_at_time_limit) { 0.0 } else { 1.0 };
         let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<_>>();
         let (o, a) = (self.obs_dim, self.act_dim);
         if self.len < self.cap {
@@ -66,7 +80,8 @@ impl ReplayBuffer {
             self.actions.extend(f(action));
             self.rewards.push(reward as f32);
             self.next_obs.extend(f(next_obs));
-            self.masks.push(if terminated { 0.0 } else { 1.0 });
+            self.masks.push(mask);
+            self.terminals.push(terminated);
             self.truncated.push(truncated);
             self.len += 1;
         } else {
@@ -75,7 +90,8 @@ impl ReplayBuffer {
             self.actions[i * a..(i + 1) * a].copy_from_slice(&f(action));
             self.rewards[i] = reward as f32;
             self.next_obs[i * o..(i + 1) * o].copy_from_slice(&f(next_obs));
-            self.masks[i] = if terminated { 0.0 } else { 1.0 };
+            self.masks[i] = mask;
+            self.terminals[i] = terminated;
             self.truncated[i] = truncated;
         }
         self.next = (self.next + 1) % self.cap;
@@ -90,7 +106,7 @@ impl ReplayBuffer {
         let start = if self.len < self.cap { 0 } else { self.next };
         let order: Vec<usize> = (0..n).map(|k| (start + k) % n.max(1)).collect();
         let rows = |src: &[f32], d: usize| -> Vec<f32> { order.iter().flat_map(|&i| src[i * d..(i + 1) * d].iter().copied()).collect() };
-        let terminals: Vec<bool> = order.iter().map(|&i| self.masks[i] == 0.0).collect();
+        let terminals: Vec<bool> = order.iter().map(|&i| self.terminals[i]).collect();
         let mut timeouts: Vec<bool> = order.iter().map(|&i| self.truncated[i]).collect();
         if let (Some(t), Some(&term)) = (timeouts.last_mut(), terminals.last()) {
             *t = *t || !term;
@@ -109,6 +125,7 @@ impl ReplayBuffer {
     /// resumable run's checkpoint.
     fn to_tensors(&self) -> (Vec<(&'static str, Tensor)>, serde_json::Value) {
         let truncated: Vec<u8> = self.truncated.iter().map(|&t| u8::from(t)).collect();
+        let terminals: Vec<u8> = self.terminals.iter().map(|&t| u8::from(t)).collect();
         let tensors = vec![
             ("obs", Tensor::from_slice(&self.obs)),
             ("actions", Tensor::from_slice(&self.actions)),
@@ -116,6 +133,7 @@ impl ReplayBuffer {
             ("next_obs", Tensor::from_slice(&self.next_obs)),
             ("masks", Tensor::from_slice(&self.masks)),
             ("truncated", Tensor::from_slice(&truncated)),
+            ("terminals", Tensor::from_slice(&terminals)),
         ];
         let scalars =
             serde_json::json!({"cap": self.cap, "len": self.len, "next": self.next, "obs_dim": self.obs_dim, "act_dim": self.act_dim});
@@ -145,13 +163,14 @@ impl ReplayBuffer {
             ensure!(v.len() == len * per_row, "the replay's '{k}' has {} values, not {len} rows of {per_row}", v.len());
             Ok(v)
         };
-        let truncated = {
-            let t = tensors.get("truncated").context("the replay lacks 'truncated'")?;
-            let v = Vec::<u8>::try_from(t.view([-1])).context("the replay's 'truncated' is not uint8")?;
-            ensure!(v.len() == len, "the replay's 'truncated' has {} values, not {len}", v.len());
-            v.into_iter().map(|b| b != 0).collect()
+        let flags = |k: &str| -> crate::Result<Vec<bool>> {
+            let t = tensors.get(k).with_context(|| format!("the replay lacks '{k}'"))?;
+            let v = Vec::<u8>::try_from(t.view([-1])).with_context(|| format!("the replay's '{k}' is not uint8"))?;
+            ensure!(v.len() == len, "the replay's '{k}' has {} values, not {len}", v.len());
+            Ok(v.into_iter().map(|b| b != 0).collect())
         };
         Ok(Self {
+            cut_at_time_limit: false,
             obs_dim,
             act_dim,
             cap,
@@ -162,7 +181,8 @@ impl ReplayBuffer {
             rewards: f32s("rewards", 1)?,
             next_obs: f32s("next_obs", obs_dim)?,
             masks: f32s("masks", 1)?,
-            truncated,
+            terminals: flags("terminals")?,
+            truncated: flags("truncated")?,
         })
     }
 
@@ -400,12 +420,16 @@ pub fn train_sac(
         crate::train::truncate_jsonl(&metrics_path, r.step as i64)?;
         tch::manual_seed(i64::try_from(resume_seed(cfg.seed, r.step) % (1 << 62)).unwrap_or(0));
         obs = state_obs(env.reset(Some(resume_seed(cfg.seed, r.step)), &ResetOptions::default())?.0)?;
-        (first, buffer, rng, summary) = (r.step + 1, r.buffer, r.rng, r.summary);
+        (first, buffer, rng, summary) = (r.step + 1, r.buffer.cutting_at_time_limits(cfg.agent.terminate_at_end), r.rng, r.summary);
         buffer.cut_last_episode();
     } else {
         let _ = fs::remove_dir_all(out.join(RESUME_DIR));
         let _ = fs::remove_file(&metrics_path);
-        (first, buffer, rng) = (1, ReplayBuffer::new(cfg.agent.buffer_size, obs_dim, act_dim), Rng::seed_from_u64(cfg.seed ^ 0x5ac0_5ac0));
+        (first, buffer, rng) = (
+            1,
+            ReplayBuffer::new(cfg.agent.buffer_size, obs_dim, act_dim).cutting_at_time_limits(cfg.agent.terminate_at_end),
+            Rng::seed_from_u64(cfg.seed ^ 0x5ac0_5ac0),
+        );
         summary = SacSummary { steps: 0, evals: vec![], policies: vec![], train_returns: vec![] };
         obs = state_obs(env.reset(Some(cfg.seed), &ResetOptions::default())?.0)?;
     }
@@ -433,7 +457,7 @@ pub fn train_sac(
             ret = 0.0;
             obs = state_obs(env.reset(None, &ResetOptions::default())?.0)?;
         }
-        if step > cfg.agent.learning_starts {
+        if step > cfg.agent.learning_starts && step % cfg.agent.train_interval == 0 {
             let batch = buffer.sample(cfg.agent.batch_size as usize, &mut rng, device);
             last = agent.update(&batch);
             if let Some((k, v)) = last.iter().find(|(_, v)| !v.is_finite()) {
@@ -470,4 +494,32 @@ pub fn train_sac(
     }
     crate::checkpoint::write_atomic(&out.join("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn terminate_at_end_cuts_bootstrapping_at_the_time_limit_but_the_replay_keeps_the_env_s_flags() {
+        for cut in [false, true] {
+            let mut b = ReplayBuffer::new(10, 1, 1).cutting_at_time_limits(cut);
+            b.push(&[0.0], &[0.0], 1.0, &[1.0], false, false);
+            b.push(&[1.0], &[0.0], 1.0, &[2.0], false, true); // the time limit
+            b.push(&[0.0], &[0.0], 1.0, &[1.0], true, false); // a real termination
+            assert_eq!(b.masks, [1.0, if cut { 0.0 } else { 1.0 }, 0.0]);
+            let arrays: BTreeMap<&str, nspg_datasets::Array> = b.to_arrays().expect("arrays").into_iter().collect();
+            let flags = |k: &str| match &arrays[k] {
+                nspg_datasets::Array::Bool(a) => a.iter().copied().collect::<Vec<bool>>(),
+                _ => panic!("{k} is bool"),
+            };
+            assert_eq!(flags("terminals"), [false, false, true]);
+            assert_eq!(flags("timeouts"), [false, true, false]);
+            // The checkpoint keeps both: masks and the env's flags come back as they were.
+            let (tensors, scalars) = b.to_tensors();
+            let named: BTreeMap<String, Tensor> = tensors.into_iter().map(|(k, t)| (k.to_string(), t)).collect();
+            let back = ReplayBuffer::from_tensors(&named, &scalars, 1, 1).expect("back");
+            assert_eq!((back.masks, back.terminals, back.truncated), (b.masks.clone(), b.terminals.clone(), b.truncated.clone()));
+        }
+    }
 }

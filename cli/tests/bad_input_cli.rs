@@ -113,6 +113,21 @@ fn every_command_rejects_bad_input_cleanly() {
             "--alpha`) = 0: the temperature must be",
         ),
         (vec!["sac", "--env", "Hopper-v5", "--alpha", "0.1", "--target-entropy", "-3", "--out", "sacrun"], 2, "cannot be used with"),
+        (
+            vec!["sac", "--env", "Hopper-v5", "--train-interval", "0", "--out", "sacrun"],
+            1,
+            "train_interval (`nspg sac --train-interval`) must be at least 1",
+        ),
+        (
+            vec!["sac", "--env", "Hopper-v5", "--lr", "0", "--out", "sacrun"],
+            1,
+            "actor_lr (`nspg sac --lr`) = 0: must be a finite number > 0",
+        ),
+        (
+            vec!["sac", "--env", "Hopper-v5", "--critic-hidden", "64,0", "--out", "sacrun"],
+            1,
+            "critic_hidden_dims[1] = 0: must be in 1..=65536",
+        ),
     ];
     for (args, code, needle) in cases {
         let dir = tempfile::tempdir().expect("tempdir");

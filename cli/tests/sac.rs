@@ -424,3 +424,48 @@ fn nspg_sac_killed_mid_run_resumes_with_the_same_command() {
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success() && err.contains("agent.reward_scale (the run has 1.0, this call asks 3.0)"), "{err}");
 }
+
+#[test]
+fn ogbench_s_recipe_flags_reach_the_run_one_update_every_train_interval_steps() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let out = tmp.path().join("run");
+    let args = [
+        "sac",
+        "--env",
+        "Hopper-v5",
+        "--steps",
+        "500",
+        "--eval-every",
+        "500",
+        "--eval-episodes",
+        "1",
+        "--learning-starts",
+        "100",
+        "--hidden",
+        "16,16",
+        "--critic-hidden",
+        "32,32,32",
+        "--train-interval",
+        "4",
+        "--terminate-at-end",
+        "--mean-q",
+        "--lr",
+        "1e-4",
+        "--target-entropy",
+        "-1.5",
+        "--out",
+    ];
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_nspg")).args(args).arg(&out).env("RUST_BACKTRACE", "0").output().expect("run");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let cfg: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("config.json")).expect("config")).expect("json");
+    let a = &cfg["agent"];
+    assert_eq!((a["critic_hidden_dims"].clone(), a["train_interval"].clone()), (serde_json::json!([32, 32, 32]), serde_json::json!(4)));
+    assert_eq!((a["terminate_at_end"].clone(), a["min_q"].clone()), (serde_json::json!(true), serde_json::json!(false)));
+    for k in ["actor_lr", "critic_lr", "alpha_lr"] {
+        assert_eq!(a[k], 1e-4, "{k}");
+    }
+    // Updates at steps 104, 108, …, 500: 100 of them, where an update per step would make 400.
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("policies/step-000000500/sac.json")).expect("sac.json")).expect("json");
+    assert_eq!(meta["step"], 100);
+}

@@ -28,6 +28,9 @@ use crate::nn::optim::{AdamW, AdamWConfig, ema_update};
 pub struct SacConfig {
     /// Hidden widths of the actor and of each critic, comma separated.
     pub hidden_dims: Vec<i64>,
+    /// Hidden widths of each critic where they differ from the actor's (OGBench's humanoid:
+    /// 1024×3 critics beside a 256×256 actor); `None` uses `hidden_dims`.
+    pub critic_hidden_dims: Option<Vec<i64>>,
     /// Actor learning rate.
     pub actor_lr: f64,
     /// Critic learning rate.
@@ -44,6 +47,14 @@ pub struct SacConfig {
     pub buffer_size: usize,
     /// Uniform random actions before the first update.
     pub learning_starts: usize,
+    /// One update every this many env steps (OGBench's `train_interval`; CleanRL: 1).
+    pub train_interval: usize,
+    /// Store a time-limit truncation as a termination, so the critics do not bootstrap past the
+    /// episode's end (OGBench's `terminate_at_end`, used for its dribbling ant).
+    pub terminate_at_end: bool,
+    /// The critics' value is the minimum of the two heads (true: CleanRL, OGBench's default) or
+    /// their mean (OGBench's humanoid: `min_q=False`), in the target and in the actor's loss.
+    pub min_q: bool,
     /// Actor (and α) updates every this many critic updates, each time this many of them (CleanRL's delayed update).
     pub policy_frequency: usize,
     /// Initial temperature α.
@@ -68,6 +79,7 @@ impl Default for SacConfig {
     fn default() -> Self {
         Self {
             hidden_dims: vec![256, 256],
+            critic_hidden_dims: None,
             actor_lr: 3e-4,
             critic_lr: 1e-3,
             alpha_lr: 1e-3,
@@ -76,6 +88,9 @@ impl Default for SacConfig {
             batch_size: 256,
             buffer_size: 1_000_000,
             learning_starts: 5000,
+            train_interval: 1,
+            terminate_at_end: false,
+            min_q: true,
             policy_frequency: 2,
             init_alpha: 0.2,
             autotune: true,
@@ -93,6 +108,10 @@ impl SacConfig {
     pub fn validate(&self) -> crate::Result<()> {
         crate::ensure!(self.batch_size > 0, "SAC needs batch_size > 0");
         crate::ensure!(self.policy_frequency > 0, "policy_frequency must be at least 1");
+        crate::ensure!(self.train_interval > 0, "train_interval (`nspg sac --train-interval`) must be at least 1");
+        for (name, lr) in [("actor_lr", self.actor_lr), ("critic_lr", self.critic_lr), ("alpha_lr", self.alpha_lr)] {
+            crate::ensure!(lr.is_finite() && lr > 0.0, "{name} (`nspg sac --lr`) = {lr}: must be a finite number > 0");
+        }
         crate::ensure!(
             self.reward_scale.is_finite() && self.reward_scale > 0.0,
             "reward_scale = {}: must be a finite number > 0",
@@ -105,6 +124,19 @@ impl SacConfig {
         );
         if let Some(h) = self.target_entropy {
             crate::ensure!(h.is_finite(), "target_entropy = {h}: must be a finite number");
+        }
+        self.check_widths()
+    }
+
+    /// Checks the hidden widths (`--hidden`, `--critic-hidden`, a snapshot's `sac.json`): at least
+    /// one layer, each in 1..=65536.
+    fn check_widths(&self) -> crate::Result<()> {
+        for (name, dims) in [("hidden_dims", Some(&self.hidden_dims)), ("critic_hidden_dims", self.critic_hidden_dims.as_ref())] {
+            let Some(dims) = dims else { continue };
+            crate::ensure!(!dims.is_empty(), "{name} is empty: SAC needs at least one hidden layer");
+            for (i, &h) in dims.iter().enumerate() {
+                crate::ensure!((1..=65_536).contains(&h), "{name}[{i}] = {h}: must be in 1..=65536");
+            }
         }
         Ok(())
     }
@@ -202,11 +234,7 @@ fn check_sizes(cfg: &SacConfig, obs_dim: i64, act_dim: i64) -> crate::Result<()>
     let max = crate::checkpoint::MAX_OBS_SIZE;
     crate::ensure!((1..=max).contains(&obs_dim), "obs_dim = {obs_dim}: must be in 1..={max}");
     crate::ensure!((1..=max).contains(&act_dim), "act_dim = {act_dim}: must be in 1..={max}");
-    crate::ensure!(!cfg.hidden_dims.is_empty(), "hidden_dims is empty: SAC needs at least one hidden layer");
-    for (i, &h) in cfg.hidden_dims.iter().enumerate() {
-        crate::ensure!((1..=65_536).contains(&h), "hidden_dims[{i}] = {h}: must be in 1..=65536");
-    }
-    Ok(())
+    cfg.check_widths()
 }
 
 impl SacAgent {
@@ -218,10 +246,11 @@ impl SacAgent {
         let actor_vs = VarStore::new(device);
         let actor = Actor::new(&(actor_vs.root() / "actor"), obs_dim, act_dim, &cfg);
         let critic_vs = VarStore::new(device);
-        let critic = Critic::with_activation(&(critic_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation)
+        let critic_dims = cfg.critic_hidden_dims.clone().unwrap_or_else(|| cfg.hidden_dims.clone());
+        let critic = Critic::with_activation(&(critic_vs.root() / "critic"), 2, obs_dim, act_dim, &critic_dims, cfg.activation)
             .with_layer_norm(cfg.critic_layer_norm);
         let mut target_vs = VarStore::new(device);
-        let target = Critic::with_activation(&(target_vs.root() / "critic"), 2, obs_dim, act_dim, &cfg.hidden_dims, cfg.activation)
+        let target = Critic::with_activation(&(target_vs.root() / "critic"), 2, obs_dim, act_dim, &critic_dims, cfg.activation)
             .with_layer_norm(cfg.critic_layer_norm);
         crate::nn::optim::hard_copy(&mut target_vs, &critic_vs)?;
         target_vs.freeze();
@@ -252,6 +281,11 @@ impl SacAgent {
         })
     }
 
+    /// The two critic heads (2, B) as one value per row: their minimum, or their mean without `min_q`.
+    fn reduce_heads(&self, q: &Tensor) -> Tensor {
+        if self.cfg.min_q { q.min_dim(0, false).0 } else { q.mean_dim(0, false, Kind::Float) }
+    }
+
     /// The entropy α is tuned towards: the configured one, else −|A|.
     pub fn target_entropy(&self) -> f64 {
         self.cfg.target_entropy.unwrap_or(-(self.act_dim as f64))
@@ -274,7 +308,7 @@ impl SacAgent {
         let alpha = self.log_alpha.exp().detach();
         let target_q = tch::no_grad(|| {
             let (na, nlp) = self.actor.sample(&b.next_obs);
-            let q = self.target.forward(&b.next_obs, &na).min_dim(0, false).0;
+            let q = self.reduce_heads(&self.target.forward(&b.next_obs, &na));
             &b.rewards * self.cfg.reward_scale + self.cfg.gamma * &b.masks * (q - &alpha * nlp)
         });
         let q = self.critic.forward(&b.obs, &b.actions);
@@ -285,7 +319,7 @@ impl SacAgent {
         if self.step % self.cfg.policy_frequency as i64 == 0 {
             for _ in 0..self.cfg.policy_frequency {
                 let (a, lp) = self.actor.sample(&b.obs);
-                let qpi = self.critic.forward(&b.obs, &a).min_dim(0, false).0;
+                let qpi = self.reduce_heads(&self.critic.forward(&b.obs, &a));
                 let alpha = self.log_alpha.exp().detach();
                 let actor_loss = (&alpha * &lp - qpi).mean(Kind::Float);
                 let _ = self.actor_opt.backward_step(&actor_loss);
@@ -495,5 +529,36 @@ mod tests {
         let mut other = SacAgent::new(cfg, 4, 2, Device::Cpu, 2).expect("agent");
         let err = other.load(&saved, &a.scalars()).expect_err("other dims").to_string();
         assert!(err.contains("obs_dim Some(3)"), "{err}");
+    }
+
+    #[test]
+    fn ogbench_s_options_shape_the_critics_and_bad_values_name_their_field() {
+        // Critics of their own widths: three 8-wide hidden layers beside a 16×16 actor.
+        let cfg = SacConfig { hidden_dims: vec![16, 16], critic_hidden_dims: Some(vec![8, 8, 8]), min_q: false, ..SacConfig::default() };
+        let a = SacAgent::new(cfg.clone(), 3, 2, Device::Cpu, 1).expect("agent");
+        let shapes: BTreeMap<String, Vec<i64>> = a.named_tensors().into_iter().map(|(n, t)| (n, t.size())).collect();
+        let critic_widths: Vec<i64> = shapes
+            .iter()
+            .filter(|(n, _)| n.starts_with("critic/") && !n.starts_with("critic_target"))
+            .map(|(_, s)| *s.last().unwrap_or(&0))
+            .collect();
+        assert!(critic_widths.contains(&8) && !critic_widths.contains(&16), "{shapes:?}");
+        assert!(shapes.iter().any(|(n, s)| n.starts_with("actor/") && s.contains(&16)), "{shapes:?}");
+        // min_q = false takes the mean of the two heads, true their minimum.
+        let q = Tensor::from_slice(&[1.0f32, 4.0, 3.0, 2.0]).view([2, 2]);
+        assert_eq!(Vec::<f32>::try_from(a.reduce_heads(&q)).expect("vec"), [2.0, 3.0]);
+        let b = SacAgent::new(SacConfig { min_q: true, ..cfg.clone() }, 3, 2, Device::Cpu, 1).expect("agent");
+        assert_eq!(Vec::<f32>::try_from(b.reduce_heads(&q)).expect("vec"), [1.0, 2.0]);
+        let bad = [
+            (SacConfig { critic_hidden_dims: Some(vec![8, 0]), ..cfg.clone() }, "critic_hidden_dims[1] = 0"),
+            (SacConfig { critic_hidden_dims: Some(vec![]), ..cfg.clone() }, "critic_hidden_dims is empty"),
+            (SacConfig { train_interval: 0, ..cfg.clone() }, "train_interval"),
+            (SacConfig { critic_lr: 0.0, ..cfg.clone() }, "critic_lr (`nspg sac --lr`) = 0"),
+            (SacConfig { actor_lr: f64::NAN, ..cfg.clone() }, "actor_lr"),
+        ];
+        for (c, needle) in bad {
+            let err = c.validate().expect_err(needle).to_string();
+            assert!(err.contains(needle), "{err}");
+        }
     }
 }

@@ -39,6 +39,23 @@ pub struct SacArgs {
     /// Hidden widths of the actor and of each critic, comma separated.
     #[arg(long = "hidden", value_delimiter = ',', default_values_t = SacConfig::default().hidden_dims)]
     pub hidden_dims: Vec<i64>,
+    /// Hidden widths of each critic where they differ from the actor's, comma separated
+    /// (OGBench's humanoid: 1024,1024,1024).
+    #[arg(long = "critic-hidden", value_delimiter = ',')]
+    pub critic_hidden_dims: Option<Vec<i64>>,
+    /// One update every this many env steps (OGBench's dribbler and humanoid: 4).
+    #[arg(long, default_value_t = SacConfig::default().train_interval)]
+    pub train_interval: usize,
+    /// Store a time-limit truncation as a termination in the critics' targets (OGBench's dribbler).
+    #[arg(long)]
+    pub terminate_at_end: bool,
+    /// The mean of the two critic heads instead of their minimum (OGBench's humanoid, `min_q=False`).
+    #[arg(long)]
+    pub mean_q: bool,
+    /// One learning rate for the actor, the critics and α (OGBench: 1e-4); without it CleanRL's
+    /// 3e-4, 1e-3 and 1e-3.
+    #[arg(long)]
+    pub lr: Option<f64>,
     /// Uniform random actions before the first update.
     #[arg(long, default_value_t = SacConfig::default().learning_starts)]
     pub learning_starts: usize,
@@ -64,6 +81,7 @@ pub struct SacArgs {
 impl SacArgs {
     /// The run's settings: the flags over SAC's defaults.
     pub fn config(&self) -> SacRunConfig {
+        let d = SacConfig::default();
         SacRunConfig {
             steps: self.steps,
             seed: self.seed,
@@ -73,13 +91,20 @@ impl SacArgs {
             save_replay: self.save_replay,
             agent: SacConfig {
                 hidden_dims: self.hidden_dims.clone(),
+                critic_hidden_dims: self.critic_hidden_dims.clone(),
                 learning_starts: self.learning_starts,
+                train_interval: self.train_interval,
+                terminate_at_end: self.terminate_at_end,
+                min_q: !self.mean_q,
+                actor_lr: self.lr.unwrap_or(d.actor_lr),
+                critic_lr: self.lr.unwrap_or(d.critic_lr),
+                alpha_lr: self.lr.unwrap_or(d.alpha_lr),
                 reward_scale: self.reward_scale,
-                init_alpha: self.alpha.unwrap_or(SacConfig::default().init_alpha),
+                init_alpha: self.alpha.unwrap_or(d.init_alpha),
                 autotune: self.alpha.is_none(),
                 target_entropy: self.target_entropy,
                 critic_layer_norm: self.critic_layer_norm,
-                ..SacConfig::default()
+                ..d
             },
         }
     }
