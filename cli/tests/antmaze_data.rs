@@ -376,6 +376,28 @@ fn reach_reports_each_mazes_share_of_reached_goals_reproducibly() {
     let (code, _, err) = nspg(dir, &["bench", "antmaze", "--policy", a, "--steps", "10"]);
     assert_ne!(code, 0);
     assert!(err.contains("at least one episode"), "{err}");
+    // With a humanoid and a dribbler (untrained snapshots of the right shapes: only the speed
+    // is measured), the HumanoidMaze and AntSoccer generators get their rows; a policy of the
+    // wrong shape is an error naming it.
+    let humanoid = snapshot(dir, "online-humanoid-xy-v0");
+    let dribbler = snapshot(dir, "online-antball-v0");
+    let (h, d) = (humanoid.to_str().expect("utf8"), dribbler.to_str().expect("utf8"));
+    let (code, out, err) =
+        nspg(dir, &["bench", "antmaze", "--policy", a, "--humanoid-policy", h, "--dribbler", d, "--steps", "1001", "--repeats", "1"]);
+    assert_eq!(code, 0, "{err}");
+    let rows: Vec<Vec<&str>> = out.lines().skip(2).map(|l| l.split('|').map(str::trim).collect()).collect();
+    assert_eq!(
+        rows.iter().map(|r| r[1]).collect::<Vec<_>>()[3..],
+        ["humanoidmaze-medium-navigate-v0", "antsoccer-arena-navigate-v0"],
+        "{out}"
+    );
+    for r in &rows[3..] {
+        let (env, generate): (f64, f64) = (r[3].parse().expect("env"), r[4].parse().expect("gen"));
+        assert!(env > 0.0 && generate > 0.0, "{out}");
+    }
+    let (code, _, err) = nspg(dir, &["bench", "antmaze", "--policy", a, "--dribbler", h, "--steps", "1001", "--repeats", "1"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("the dribbler takes 42"), "{err}");
 }
 
 /// The committed ant (compiled in, no --policy) reaches most random goals: the figures of its

@@ -120,12 +120,21 @@ pub enum BenchCommand {
         no_reference: bool,
     },
     /// Maze dataset generation rows/s (D4RL diverse and OGBench navigate with a goal-reaching ant,
-    /// OGBench's point navigate) beside the same env's raw steps/s, and the time for 1M rows.
+    /// OGBench's point navigate; HumanoidMaze and AntSoccer navigate when their policies are
+    /// given) beside the same env's raw steps/s, and the time for 1M rows.
     Antmaze {
         /// The goal-reaching ant (default: the committed behaviour/policies/ant-xy, compiled in).
         #[arg(long)]
         policy: Option<std::path::PathBuf>,
-        /// Rows per measurement (whole 1001-row episodes).
+        /// A goal-reaching humanoid (an `online-humanoid-xy-v0` SAC snapshot): adds a
+        /// humanoidmaze-medium-navigate-v0 row (nspg ships none).
+        #[arg(long)]
+        humanoid_policy: Option<std::path::PathBuf>,
+        /// A dribbler (an `online-antball-v0` SAC snapshot): adds an antsoccer-arena-navigate-v0
+        /// row (nspg ships none).
+        #[arg(long)]
+        dribbler: Option<std::path::PathBuf>,
+        /// Rows per measurement (whole episodes: 1001 rows, the humanoid's 2001).
         #[arg(long, default_value_t = 10_010)]
         steps: usize,
         /// Measurements (the best is reported).
@@ -265,8 +274,10 @@ pub fn run(what: BenchCommand) -> anyhow::Result<()> {
             let rows = dataset::bench_dataset(&envs, steps, repeats, !no_reference)?;
             print!("{}", dataset::dataset_table(&rows));
         }
-        BenchCommand::Antmaze { policy, steps, repeats } => {
-            let rows = antmaze::bench_antmaze(policy.as_deref(), steps, repeats)?;
+        BenchCommand::Antmaze { policy, humanoid_policy, dribbler, steps, repeats } => {
+            let policies =
+                antmaze::MazePolicies { ant: policy.as_deref(), humanoid: humanoid_policy.as_deref(), dribbler: dribbler.as_deref() };
+            let rows = antmaze::bench_antmaze(policies, steps, repeats)?;
             print!("{}", antmaze::antmaze_bench_table(&rows));
         }
         BenchCommand::Play { env, episodes, episode_steps, no_reference } => {
