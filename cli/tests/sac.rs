@@ -147,10 +147,15 @@ fn sac_with_layer_norm_critics_learns_to_reach_and_records_it() {
     assert_eq!(config["agent"]["critic_layer_norm"], true);
 }
 
+/// One column of a run's `metrics.jsonl`, a value per row.
+fn metric(dir: &std::path::Path, key: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(dir.join("metrics.jsonl")).expect("metrics");
+    text.lines().map(|l| serde_json::from_str::<serde_json::Value>(l).expect("json")[key].as_f64().expect(key)).collect()
+}
+
 /// The temperature α of every logged update of a finished run.
 fn logged_alphas(dir: &std::path::Path) -> Vec<f64> {
-    let text = std::fs::read_to_string(dir.join("metrics.jsonl")).expect("metrics");
-    text.lines().map(|l| serde_json::from_str::<serde_json::Value>(l).expect("json")["stats/alpha"].as_f64().expect("alpha")).collect()
+    metric(dir, "stats/alpha")
 }
 
 #[test]
@@ -303,9 +308,9 @@ fn replay_rows(dir: &std::path::Path) -> (Vec<f32>, Vec<f32>, Vec<bool>) {
     (f("observations"), f("actions"), t)
 }
 
+/// The env step of each row of a run's `metrics.jsonl`.
 fn metric_steps(dir: &std::path::Path) -> Vec<u64> {
-    let text = std::fs::read_to_string(dir.join("metrics.jsonl")).expect("metrics");
-    text.lines().map(|l| serde_json::from_str::<serde_json::Value>(l).expect("row")["step"].as_u64().expect("step")).collect()
+    metric(dir, "step").into_iter().map(|s| s as u64).collect()
 }
 
 #[test]
