@@ -19,6 +19,28 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> crate::Result<()> {
     nspg_datasets::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
+/// Swaps the fully written folder `tmp` in as `dir`: an older `dir` is moved to `old` first and
+/// removed only once `tmp` is in place, and put back if the swap fails, so `dir` is never left
+/// without a whole copy.
+pub fn replace_dir(tmp: &Path, dir: &Path, old: &Path) -> crate::Result<()> {
+    let had_old = dir.exists();
+    if had_old {
+        let _ = fs::remove_dir_all(old);
+        fs::rename(dir, old).with_context(|| format!("moving the old {} aside", dir.display()))?;
+    }
+    if let Err(e) = fs::rename(tmp, dir) {
+        if had_old {
+            let _ = fs::rename(old, dir);
+        }
+        let _ = fs::remove_dir_all(tmp);
+        return Err(e).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()));
+    }
+    if had_old {
+        let _ = fs::remove_dir_all(old);
+    }
+    Ok(())
+}
+
 /// Writes a checkpoint directory atomically (temporary directory + rename) and points `latest` at it.
 pub fn save_checkpoint(run_dir: &Path, agent: &dyn Agent, sampler: &EpochSampler, evals: &[(i64, f64)]) -> crate::Result<PathBuf> {
     let ck_root = run_dir.join("checkpoints");

@@ -316,14 +316,7 @@ fn save_resume(out: &Path, step: usize, agent: &SacAgent, buffer: &ReplayBuffer,
         let _ = fs::remove_dir_all(&tmp);
         return Err(e);
     }
-    let old = out.join(format!(".{RESUME_DIR}.old"));
-    let _ = fs::remove_dir_all(&old);
-    if dir.exists() {
-        fs::rename(&dir, &old).with_context(|| format!("moving {} aside", dir.display()))?;
-    }
-    fs::rename(&tmp, &dir).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
-    let _ = fs::remove_dir_all(&old);
-    Ok(())
+    crate::checkpoint::replace_dir(&tmp, &dir, &out.join(format!(".{RESUME_DIR}.old")))
 }
 
 /// The training state read back from a resume checkpoint.

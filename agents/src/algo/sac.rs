@@ -408,22 +408,7 @@ impl SacAgent {
             let _ = fs::remove_dir_all(&tmp);
             return Err(e);
         }
-        let old = dir.with_extension("old");
-        let had_old = dir.exists();
-        if had_old {
-            let _ = fs::remove_dir_all(&old);
-            fs::rename(dir, &old).with_context(|| format!("moving the old snapshot {} aside", dir.display()))?;
-        }
-        if let Err(e) = fs::rename(&tmp, dir) {
-            if had_old {
-                let _ = fs::rename(&old, dir);
-            }
-            let _ = fs::remove_dir_all(&tmp);
-            return Err(e).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()));
-        }
-        if had_old {
-            let _ = fs::remove_dir_all(&old);
-        }
+        crate::checkpoint::replace_dir(&tmp, dir, &dir.with_extension("old"))?;
         Ok(dir.to_path_buf())
     }
 }
