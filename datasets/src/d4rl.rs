@@ -232,6 +232,52 @@ pub fn qlearning(path: &Path, f: &BTreeMap<String, Array>) -> Result<Transitions
     Ok(data)
 }
 
+/// Checks that D4RL-named arrays hold what [`qlearning`] needs (the four required arrays, one
+/// row count, 1-D flags and rewards, `next_observations` shaped like `observations`, finite
+/// observations, actions and rewards) by their shapes and in place: no converted copy is made, so
+/// checking a large (pixel) file costs no memory. Returns the row count.
+pub fn check_layout(path: &Path, f: &BTreeMap<String, Array>) -> Result<usize> {
+    let need = |k: &str| {
+        f.get(k)
+            .ok_or_else(|| invalid(path, format!("missing array '{k}' (file has: {})", f.keys().cloned().collect::<Vec<_>>().join(", "))))
+    };
+    let rows = |key: &str, a: &Array, flat: bool| -> Result<usize> {
+        match a.shape() {
+            [n] | [n, 1] if flat => Ok(*n),
+            [n, ..] if !flat => Ok(*n),
+            s => Err(invalid(path, format!("'{key}' has shape {s:?}, expected {}", if flat { "(N,)" } else { "(N, dim)" }))),
+        }
+    };
+    let obs = need("observations")?;
+    let n = rows("observations", obs, false)?;
+    let na = rows("actions", need("actions")?, false)?;
+    let nr = rows("rewards", need("rewards")?, true)?;
+    let nt = rows("terminals", need("terminals")?, true)?;
+    if na != n || nr != n || nt != n {
+        return Err(invalid(path, format!("lengths differ: observations {n}, actions {na}, rewards {nr}, terminals {nt}")));
+    }
+    if let Some(t) = f.get("timeouts") {
+        let m = rows("timeouts", t, true)?;
+        if m != n {
+            return Err(invalid(path, format!("timeouts has {m} rows, expected {n}")));
+        }
+    }
+    if let Some(next) = f.get("next_observations")
+        && next.shape() != obs.shape()
+    {
+        return Err(invalid(path, format!("next_observations is {:?}, expected {:?} (as observations)", next.shape(), obs.shape())));
+    }
+    if n == 0 {
+        return Err(invalid(path, "no rows"));
+    }
+    for key in ["observations", "actions", "rewards", "next_observations"] {
+        if let Some(i) = f.get(key).and_then(Array::first_non_finite) {
+            return Err(invalid(path, format!("non-finite value in '{key}' at flat index {i}")));
+        }
+    }
+    Ok(n)
+}
+
 /// One input of [`mix`]: a D4RL-layout file's arrays and how many times its rows are repeated.
 #[derive(Debug, Clone, Copy)]
 pub struct MixPart<'a> {
@@ -284,8 +330,8 @@ pub fn mix(parts: &[MixPart<'_>]) -> Result<BTreeMap<String, Array>> {
                 ));
             }
         }
-        // Equal lengths and the D4RL keys, checked as training checks them.
-        qlearning(p.path, p.arrays)?;
+        // Equal lengths, the D4RL keys and finite values, checked in place (no converted copy).
+        check_layout(p.path, p.arrays)?;
         let flag = |key: &str| -> bool {
             p.arrays.get(key).is_some_and(|a| a.to_f64().as_slice_memory_order().and_then(|s| s.last().copied()).unwrap_or(0.0) != 0.0)
         };

@@ -49,6 +49,16 @@ impl Array {
         }
     }
 
+    /// The flat (row-major) index of the first NaN or infinity, without copying the values;
+    /// `None` when every value is finite (always for the integer and bool dtypes).
+    pub fn first_non_finite(&self) -> Option<usize> {
+        match self {
+            Array::F64(a) => a.iter().position(|x| !x.is_finite()),
+            Array::F32(a) => a.iter().position(|x| !x.is_finite()),
+            Array::Bool(_) | Array::I64(_) | Array::U8(_) => None,
+        }
+    }
+
     /// The values converted to float64 (bool → 0/1).
     pub fn to_f64(&self) -> ArrayD<f64> {
         match self {
