@@ -144,33 +144,20 @@ fn as_1d(path: &Path, key: &str, a: &Array) -> Result<Vec<f64>> {
 /// kept:       0→1  1→2  2→3*  3→4  -      5→6  -        (* terminal: next is masked)
 /// ```
 pub fn qlearning(path: &Path, f: &BTreeMap<String, Array>) -> Result<Transitions> {
-    let need = |k: &str| {
-        f.get(k)
-            .ok_or_else(|| invalid(path, format!("missing array '{k}' (file has: {})", f.keys().cloned().collect::<Vec<_>>().join(", "))))
-    };
-    let (n, obs_dim, obs) = as_2d(path, "observations", need("observations")?)?;
-    let (na, act_dim, actions) = as_2d(path, "actions", need("actions")?)?;
+    // The arrays, their row counts and shapes and finite values; what follows only converts.
+    let n = check_layout(path, f)?;
+    let need = |k: &str| f.get(k).ok_or_else(|| invalid(path, format!("missing array '{k}'")));
+    let (_, obs_dim, obs) = as_2d(path, "observations", need("observations")?)?;
+    let (_, act_dim, actions) = as_2d(path, "actions", need("actions")?)?;
     let rewards = as_1d(path, "rewards", need("rewards")?)?;
     let terminals = as_1d(path, "terminals", need("terminals")?)?;
-    if na != n || rewards.len() != n || terminals.len() != n {
-        return Err(invalid(
-            path,
-            format!("lengths differ: observations {n}, actions {na}, rewards {}, terminals {}", rewards.len(), terminals.len()),
-        ));
-    }
     let timeouts = match f.get("timeouts") {
         Some(t) => as_1d(path, "timeouts", t)?,
         None => vec![0.0; n],
     };
-    if timeouts.len() != n {
-        return Err(invalid(path, format!("timeouts has {} rows, expected {n}", timeouts.len())));
-    }
     let term: Vec<bool> = terminals.iter().map(|&x| x != 0.0).collect();
     let data = if let Some(next) = f.get("next_observations") {
-        let (nn, nd, next_obs) = as_2d(path, "next_observations", next)?;
-        if nn != n || nd != obs_dim {
-            return Err(invalid(path, format!("next_observations is ({nn}, {nd}), expected ({n}, {obs_dim})")));
-        }
+        let (_, _, next_obs) = as_2d(path, "next_observations", next)?;
         let ends = (0..n)
             .map(|i| {
                 term[i]
@@ -225,9 +212,6 @@ pub fn qlearning(path: &Path, f: &BTreeMap<String, Array>) -> Result<Transitions
     };
     if data.is_empty() {
         return Err(invalid(path, "no transitions"));
-    }
-    if let Some(i) = data.observations.iter().chain(&data.actions).chain(&data.rewards).position(|x| !x.is_finite()) {
-        return Err(invalid(path, format!("non-finite value at flat index {i}")));
     }
     Ok(data)
 }
