@@ -215,3 +215,29 @@ fn an_unwritable_output_is_refused_before_any_work() {
         assert!(t0.elapsed().as_secs_f64() < 5.0, "the refusal came after collecting");
     }
 }
+
+#[test]
+fn mix_and_qlearning_refuse_to_write_over_their_input_and_a_damaged_hdf5_says_so() {
+    use nspg_cli::cmd::dataset::mix_files;
+    let dir = tempfile::tempdir().expect("tmp");
+    let path = dir.path().join("hopper.hdf5");
+    generate(&args("Hopper-v5", 40, &path), &mut |_| {}).expect("generate");
+    let before = std::fs::read(&path).expect("read");
+    // The same file by another spelling of its path is still the input.
+    let other_spelling = dir.path().join(".").join("hopper.hdf5");
+    let e = mix_files(&[path.clone(), path.clone()], &[], &other_spelling, None).expect_err("out is an input").to_string();
+    assert!(e.contains("is the input") && e.contains("hopper.hdf5"), "{e}");
+    let e = convert_qlearning(&path, &path).expect_err("out is the input").to_string();
+    assert!(e.contains("is the input"), "{e}");
+    assert_eq!(std::fs::read(&path).expect("read"), before, "the input is untouched");
+    // Another output is written as before.
+    let mixed = dir.path().join("mixed.hdf5");
+    let s = mix_files(&[path.clone(), path.clone()], &[], &mixed, None).expect("mix");
+    assert_eq!(s["rows"], 80, "{s}");
+    // A file named .hdf5 without HDF5's signature is reported by the HDF5 reader, not as NumPy.
+    let junk = dir.path().join("junk.hdf5");
+    std::fs::write(&junk, b"not a dataset").expect("write");
+    let e = mix_files(&[path, junk], &[], &dir.path().join("m.hdf5"), None).expect_err("junk").to_string();
+    assert!(e.contains("junk.hdf5: not a readable HDF5 file") && e.contains("no HDF5 signature") && !e.contains("NumPy"), "{e}");
+    assert!(!dir.path().join("m.hdf5").exists(), "nothing written for a refused mix");
+}

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use crate::info::{DatasetFormat, npz_attributes};
 use crate::mapped::{Mappable, available_memory, map_npz_u8};
-use crate::{Array, DatasetError, MappedArray, ReadLimits, Result, d4rl, is_hdf5, minari, ogbench};
+use crate::{Array, DatasetError, MappedArray, ReadLimits, Result, d4rl, minari, ogbench, read_as_hdf5};
 
 /// What holds a dataset's arrays.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -203,7 +203,7 @@ impl Dataset {
     pub fn container_of(path: &Path) -> Container {
         if minari::data_dir(path).is_some() {
             Container::Minari
-        } else if is_hdf5(path) {
+        } else if read_as_hdf5(path) {
             Container::Hdf5
         } else {
             Container::Npz

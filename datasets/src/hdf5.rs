@@ -42,7 +42,7 @@ fn h5_err(path: &Path, what: &str, e: h5::Error) -> DatasetError {
 }
 
 fn fmt_err_hdf5(path: &Path, message: String) -> DatasetError {
-    DatasetError::Format { path: path.to_path_buf(), message: format!("HDF5: {message}") }
+    DatasetError::Hdf5 { path: path.to_path_buf(), message }
 }
 
 /// Whether `path` starts with the HDF5 signature (false for unreadable files).
@@ -50,6 +50,14 @@ pub fn is_hdf5(path: &Path) -> bool {
     use std::io::Read;
     let mut head = [0u8; 8];
     std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut head)).is_ok() && head == HDF5_SIGNATURE
+}
+
+/// Whether `path` is read as HDF5: it has the signature, or its name says HDF5 (`.hdf5`, `.h5`),
+/// so that a damaged `.hdf5` file is reported by the HDF5 reader ("no HDF5 signature") rather
+/// than as an unreadable NumPy archive.
+pub fn read_as_hdf5(path: &Path) -> bool {
+    let named = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("hdf5") || e.eq_ignore_ascii_case("h5"));
+    named || is_hdf5(path)
 }
 
 /// Reads every numeric dataset and the root attributes of an HDF5 file, under

@@ -27,7 +27,7 @@ mod test_arrays;
 
 pub use atomic::write_atomic;
 pub use dataset::{Container, Dataset};
-pub use hdf5::{Hdf5Contents, is_hdf5, read_hdf5, read_hdf5_with, write_hdf5};
+pub use hdf5::{Hdf5Contents, is_hdf5, read_as_hdf5, read_hdf5, read_hdf5_with, write_hdf5};
 pub use info::{DatasetFormat, DatasetInfo, dataset_info};
 pub use limits::ReadLimits;
 pub use mapped::{FrameBytes, MappedArray};
@@ -55,6 +55,14 @@ pub enum DatasetError {
     /// The file is not a valid npy/npz file, or an array has an unsupported dtype.
     #[error("{path}: not a readable NumPy file: {message}")]
     Format {
+        /// The file.
+        path: PathBuf,
+        /// What the reader said.
+        message: String,
+    },
+    /// The file is not a valid HDF5 file, or holds what the reader cannot take.
+    #[error("{path}: not a readable HDF5 file: {message}")]
+    Hdf5 {
         /// The file.
         path: PathBuf,
         /// What the reader said.
@@ -158,5 +166,5 @@ pub fn read_arrays_with(path: &Path, limits: &ReadLimits) -> Result<BTreeMap<Str
     if minari::data_dir(path).is_some() {
         return minari::read_minari(path);
     }
-    if is_hdf5(path) { Ok(read_hdf5_with(path, limits)?.arrays) } else { read_npz_with(path, limits) }
+    if read_as_hdf5(path) { Ok(read_hdf5_with(path, limits)?.arrays) } else { read_npz_with(path, limits) }
 }

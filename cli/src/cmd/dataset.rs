@@ -361,6 +361,16 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
     Ok(out)
 }
 
+/// Refuses an `--out` that is one of the command's inputs (the same file by any path): the
+/// command would replace a file it reads with something else, and the input would be lost.
+fn refuse_out_is_input(inputs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
+    let Ok(target) = out.canonicalize() else { return Ok(()) };
+    if let Some(same) = inputs.iter().find(|i| i.canonicalize().is_ok_and(|c| c == target)) {
+        anyhow::bail!("--out {} is the input {}: writing it would replace that file; name another file", out.display(), same.display());
+    }
+    Ok(())
+}
+
 /// `nspg dataset mix`: reads every input, checks they come from one env with the same arrays,
 /// and writes their concatenation with attributes naming each part; nothing is written on an error.
 pub fn mix_files(files: &[PathBuf], repeat: &[usize], out: &Path, recipe: Option<&str>) -> anyhow::Result<serde_json::Value> {
@@ -371,6 +381,7 @@ pub fn mix_files(files: &[PathBuf], repeat: &[usize], out: &Path, recipe: Option
         files.len()
     );
     anyhow::ensure!(!out.is_dir(), "--out {} is a directory; name a file such as {}/mix.hdf5", out.display(), out.display());
+    refuse_out_is_input(files, out)?;
     let mut sets = Vec::with_capacity(files.len());
     for f in files {
         let limits = nspg_datasets::ReadLimits::from_env(f)?;
@@ -427,6 +438,7 @@ pub fn mix_files(files: &[PathBuf], repeat: &[usize], out: &Path, recipe: Option
 /// Writes the transitions training uses (`d4rl.qlearning_dataset`'s five arrays plus
 /// `episode_ends`) of any dataset file as a compressed `.npz`.
 pub fn convert_qlearning(input: &Path, out: &Path) -> anyhow::Result<usize> {
+    refuse_out_is_input(&[input.to_path_buf()], out)?;
     // The file's own action values: no training-time clipping in an export.
     let d = Dataset::open(input)?.qlearning()?;
     let n = d.len();
