@@ -400,3 +400,27 @@ fn a_second_pool_leaves_cells_that_another_process_is_training() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("1 cells trained, 1 already done, 0 running elsewhere"), "{out}\n{err}");
 }
+
+#[test]
+fn every_committed_sweep_file_plans_and_names_the_command_that_runs_it() {
+    // The study sweeps under cli/sweeps/ are what the results pages cite: each must still plan
+    // (its keys exist, its values pass validation, its algorithms have presets or say
+    // allow_defaults) and its header must give the command that runs it.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+    let mut counts = std::collections::BTreeMap::new();
+    for entry in std::fs::read_dir(&dir).expect("cli/sweeps") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let name = path.file_name().and_then(|n| n.to_str()).expect("name").to_string();
+        let (_, plan) = nspg_cli::sweep::load(&path).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        let text = std::fs::read_to_string(&path).expect("read");
+        let runs = ["run", "slurm"].iter().any(|how| text.contains(&format!("nspg sweep {how} cli/sweeps/{name}")));
+        assert!(runs, "{name}: its header names no `nspg sweep run|slurm cli/sweeps/{name}`");
+        counts.insert(name, plan.cells.len());
+    }
+    // Two of them, with the cells their pages describe.
+    assert_eq!(counts.get("cpu-pen.toml"), Some(&18), "3 algorithms x 3 seeds x 2 tasks: {counts:?}");
+    assert_eq!(counts.get("cpu-ogbench-baselines.toml"), Some(&13), "6 ReBRAC + 6 IQL alphas and one FQL cell: {counts:?}");
+}
