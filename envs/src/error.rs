@@ -10,13 +10,13 @@ pub enum EnvError {
     #[error("MuJoCo error: {0} (the simulation cannot continue; reset the env)")]
     Mujoco(String),
     /// The environment id is not in the registry.
-    #[error("unknown environment id '{id}'{hint}; registered ids: {valid}")]
+    #[error("unknown environment id '{id}'{hint}; {valid}")]
     UnknownEnv {
         /// The id that was asked for.
         id: String,
         /// A "did you mean" hint, possibly empty.
         hint: String,
-        /// The registered ids, comma separated.
+        /// The registered ids like the asked one (or the id families), and where to list them all.
         valid: String,
     },
     /// A keyword argument that the environment does not take.

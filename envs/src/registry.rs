@@ -55,17 +55,69 @@ pub fn ids() -> Vec<&'static str> {
     registry().iter().map(|r| r.id.as_str()).collect()
 }
 
-/// The registration of `id`, or an error listing the registered ids.
+/// The registration of `id`, or an error naming the closest registered id and the ids like it.
 pub fn registration(id: &str) -> Result<&'static Registration> {
-    registry().iter().find(|r| r.id == id).ok_or_else(|| {
-        let lower = id.to_ascii_lowercase();
-        let hint = registry()
-            .iter()
-            .find(|r| r.id.to_ascii_lowercase() == lower || r.id.starts_with(id.split('-').next().unwrap_or(id)))
-            .map(|r| format!(" (did you mean '{}'?)", r.id))
-            .unwrap_or_default();
-        EnvError::UnknownEnv { id: id.to_string(), hint, valid: ids().join(", ") }
-    })
+    registry().iter().find(|r| r.id == id).ok_or_else(|| unknown_env(id))
+}
+
+/// The error of an id that is not registered: a "did you mean" for a close id (a few edits away,
+/// case ignored), the registered ids of its family (the same first word, narrowed to the first
+/// two words when that family is large), or the families when none shares its first word, and
+/// where to list every id: the full list has hundreds, too many to read in a message.
+pub fn unknown_env(id: &str) -> EnvError {
+    let all = ids();
+    let lower = id.to_ascii_lowercase();
+    let near = all.iter().map(|r| (edit_distance(&lower, &r.to_ascii_lowercase()), *r)).min_by_key(|&(d, _)| d);
+    // An OGBench dataset name (`antmaze-medium-navigate-v0`, `cube-single-play-singletask-v0`)
+    // asked as an env: the dataset type is not part of the env id.
+    let env_of_dataset = ["navigate", "stitch", "explore", "play", "noisy"]
+        .iter()
+        .map(|t| id.replacen(&format!("-{t}"), "", 1))
+        .find(|e| e != id && all.contains(&e.as_str()));
+    let hint = match env_of_dataset {
+        Some(e) => format!(" (an OGBench dataset name: its env is '{e}')"),
+        None => {
+            near.filter(|&(d, _)| d <= (id.chars().count() / 3).max(2)).map(|(_, r)| format!(" (did you mean '{r}'?)")).unwrap_or_default()
+        }
+    };
+    let words = |s: &str, n: usize| s.to_ascii_lowercase().split('-').take(n).collect::<Vec<_>>().join("-");
+    let mut family: Vec<&str> = all.iter().copied().filter(|r| words(r, 1) == words(id, 1)).collect();
+    if family.len() > 30 {
+        let two: Vec<&str> = family.iter().copied().filter(|r| words(r, 2) == words(id, 2)).collect();
+        if !two.is_empty() {
+            family = two;
+        }
+    }
+    let listed = if family.is_empty() {
+        let mut firsts: Vec<&str> = Vec::new();
+        for r in &all {
+            let w = r.split('-').next().unwrap_or(r);
+            if !firsts.contains(&w) {
+                firsts.push(w);
+            }
+        }
+        format!("the registered families: {}-…", firsts.join("-…, "))
+    } else {
+        format!("registered ids like it: {}", family.join(", "))
+    };
+    let valid = format!("{listed} ({} ids in all: `nspg list`, or nspg.ids() in Python)", all.len());
+    EnvError::UnknownEnv { id: id.to_string(), hint, valid }
+}
+
+/// Levenshtein distance between two strings (by chars).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
 }
 
 /// Builds `id` with Gymnasium-style keyword arguments (a JSON object, or null for the defaults),
@@ -94,4 +146,52 @@ pub fn make_with_limit(id: &str, kwargs: &Value, time_limit: bool) -> Result<Box
 /// D4RL's normalised score: 100 · (return − min) / (max − min), for ids with reference scores.
 pub fn normalized_score(id: &str, episode_return: f64) -> Result<Option<f64>> {
     Ok(registration(id)?.ref_scores.map(|(lo, hi)| 100.0 * (episode_return - lo) / (hi - lo)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn message(id: &str) -> String {
+        registration(id).err().map(|e| e.to_string()).unwrap_or_else(|| panic!("{id} is registered"))
+    }
+
+    #[test]
+    fn an_unknown_id_gets_the_closest_id_and_its_family_not_every_id() {
+        let m = message("pen-human-v2");
+        assert!(m.starts_with("unknown environment id 'pen-human-v2' (did you mean 'pen-human-v1'?)"), "{m}");
+        assert!(m.contains("registered ids like it: pen-human-v1, pen-cloned-v1, pen-expert-v1 ("), "{m}");
+        assert!(!m.contains("Hopper-v5") && m.contains(&format!("{} ids in all: `nspg list`", ids().len())), "{m}");
+        assert!(message("hopper-medum-v2").contains("did you mean 'hopper-medium-v2'?"));
+        assert!(message("HOPPER-v5").contains("did you mean 'Hopper-v5'?"));
+        // OGBench dataset names asked as envs.
+        for (dataset, env) in [
+            ("cube-single-play-v0", "cube-single-v0"),
+            ("antmaze-medium-navigate-v0", "antmaze-medium-v0"),
+            ("puzzle-3x3-play-singletask-task4-v0", "puzzle-3x3-singletask-task4-v0"),
+            ("visual-antmaze-giant-stitch-v0", "visual-antmaze-giant-v0"),
+        ] {
+            let m = message(dataset);
+            assert!(m.contains(&format!("(an OGBench dataset name: its env is '{env}')")), "{m}");
+        }
+        // Hopper-v9: the family, in both spellings D4RL and Gymnasium use.
+        let m = message("Hopper-v9");
+        assert!(m.contains("Hopper-v5") && m.contains("hopper-medium-v2") && !m.contains("Walker2d-v5"), "{m}");
+        // A large family is narrowed to its first two words.
+        let m = message("visual-cube-single-v1");
+        assert!(m.contains("visual-cube-single-v0") && !m.contains("visual-puzzle") && !m.contains("visual-antmaze"), "{m}");
+        // No family: no guess, and the families to pick from.
+        let m = message("Nope-v0");
+        assert!(!m.contains("did you mean") && m.contains("the registered families: HalfCheetah-…, Hopper-…"), "{m}");
+        assert!(m.contains("pen-…") && m.contains("cube-…") && m.len() < 600, "{m}");
+    }
+
+    #[test]
+    fn edit_distance_counts_insertions_deletions_and_substitutions() {
+        assert_eq!(edit_distance("", ""), 0);
+        assert_eq!(edit_distance("abc", "abc"), 0);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(edit_distance("abc", "ab"), 1);
+    }
 }

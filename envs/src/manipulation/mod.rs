@@ -174,11 +174,7 @@ pub struct ManipId {
 impl ManipId {
     /// Parses a registered cube or puzzle id (`visual-cube-double-singletask-task3-v0`, ...).
     pub fn parse(id: &str) -> Result<Self> {
-        let unknown = || crate::error::EnvError::UnknownEnv {
-            id: id.to_string(),
-            hint: String::new(),
-            valid: registrations().iter().map(|r| r.id.clone()).collect::<Vec<_>>().join(", "),
-        };
+        let unknown = || crate::registry::unknown_env(id);
         let objects = scene::Objects::from_env_id(id).ok_or_else(unknown)?;
         let visual = id.starts_with("visual-");
         if visual && objects.family_info().is_some_and(|f| !f.visual) {
