@@ -130,6 +130,7 @@ impl Dataset {
         skip_observations: bool,
         npz_headers: Option<BTreeMap<String, crate::npy::NpyHeader>>,
     ) -> Result<Self> {
+        minari::check_not_plain_folder(path)?;
         let container = Self::container_of(path);
         let headers = match (container, npz_headers) {
             (Container::Npz, Some(h)) => Some(h),

@@ -70,6 +70,7 @@ pub struct DatasetInfo {
 
 /// Describes `path`, in `format` or the guessed one, under [`ReadLimits::from_env`].
 pub fn dataset_info(path: &Path, format: Option<DatasetFormat>) -> Result<DatasetInfo> {
+    crate::minari::check_not_plain_folder(path)?;
     let limits = ReadLimits::from_env(path)?;
     let format = match format {
         Some(f) => f,

@@ -166,5 +166,6 @@ pub fn read_arrays_with(path: &Path, limits: &ReadLimits) -> Result<BTreeMap<Str
     if minari::data_dir(path).is_some() {
         return minari::read_minari(path);
     }
+    minari::check_not_plain_folder(path)?;
     if read_as_hdf5(path) { Ok(read_hdf5_with(path, limits)?.arrays) } else { read_npz_with(path, limits) }
 }

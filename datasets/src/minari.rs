@@ -34,6 +34,19 @@ pub fn data_dir(path: &Path) -> Option<PathBuf> {
     None
 }
 
+/// Refuses a folder that is not a Minari dataset before a reader tries to open it as a file
+/// (which fails with a bare "i/o error").
+pub fn check_not_plain_folder(path: &Path) -> Result<()> {
+    if path.is_dir() && data_dir(path).is_none() {
+        return Err(invalid(
+            path,
+            "is a folder but not a Minari dataset (no main_data.hdf5 or metadata.json in it or in its data/ folder): \
+             give a .hdf5 or .npz file, or a Minari dataset folder",
+        ));
+    }
+    Ok(())
+}
+
 fn invalid(path: &Path, message: impl Into<String>) -> DatasetError {
     DatasetError::Invalid { path: path.to_path_buf(), message: message.into() }
 }
