@@ -269,10 +269,20 @@ impl RunConfig {
     }
 
     /// What is legal but likely a mistake, one line each: a final window that averages fewer than
-    /// three evaluations (the final score then rests on one or two).
+    /// three evaluations (the final score then rests on one or two); an OGBench singletask task
+    /// whose −1/0 rewards a reward-reading algorithm rescales (the library's default rule, which
+    /// only a preset or `train.reward_tune` replaces).
     pub fn warnings(&self) -> Vec<String> {
         let (t, n) = (&self.train, self.final_evaluations());
         let mut out = Vec::new();
+        if t.task.contains("-singletask") && t.reward_tune != RewardTune::None && self.agent.algo != Algo::Bc {
+            out.push(format!(
+                "train.reward_tune = {} on {}: OGBench's singletask rewards are already -1 until success and 0 after, and its \
+                 agents (and nspg's presets) use them unscaled; set train.reward_tune = \"none\" unless the rescaling is meant",
+                toml::Value::try_from(t.reward_tune).map_or_else(|_| format!("{:?}", t.reward_tune), |v| v.to_string()),
+                t.task
+            ));
+        }
         if t.eval_episodes > 0 && n < 3 {
             out.push(format!(
                 "the final score averages {n} evaluation{} only: train.final_window = {} with train.eval_every = {} over {} steps \
