@@ -146,7 +146,33 @@ fn check_recorded_env(task: &str, path: &Path, attrs: &std::collections::BTreeMa
         if pen_data { "an Adroit pen env" } else { "not an Adroit pen env" },
         if pen_task { "a pen env" } else { "not a pen env" },
     );
+    // A maze or a manipulation scene: the same observation size across its sizes and object
+    // counts is no proof of the same env (antmaze-medium data trains an antmaze-large task
+    // without a shape error, and evaluates where it never went).
+    if let (Some(data), Some(want)) = (scene_family(recorded), scene_family(&env))
+        && data != want
+    {
+        crate::bail!(
+            "{}: the dataset was recorded in '{recorded}' ({data}), but --task {task} is a task of {want}; \
+             train on data recorded in {want}, or pick a {data} task",
+            path.display()
+        );
+    }
     Ok(())
+}
+
+/// The maze (`antmaze-medium`, `pointmaze-giant`, `antsoccer-arena`, ...) or manipulation scene
+/// (`cube-double`, `puzzle-4x4`, `scene`) of a D4RL or OGBench env or dataset id, pixels or not;
+/// None for the other envs (locomotion data trains on either Gymnasium's or D4RL's id).
+fn scene_family(id: &str) -> Option<String> {
+    const FAMILIES: [&str; 7] = ["antmaze", "pointmaze", "humanoidmaze", "antsoccer", "cube", "puzzle", "scene"];
+    const NOT_PART: [&str; 9] = ["singletask", "play", "diverse", "navigate", "stitch", "explore", "noisy", "oraclerep", "v0"];
+    let words: Vec<&str> = id.strip_prefix("visual-").unwrap_or(id).split('-').collect();
+    if !FAMILIES.contains(words.first()?) {
+        return None;
+    }
+    let end = words.iter().position(|w| NOT_PART.contains(w) || (w.starts_with('v') && w[1..].parse::<u32>().is_ok()));
+    Some(words[..end.unwrap_or(words.len())].join("-"))
 }
 
 /// Trains according to `cfg` in `run_dir` (created; with `opts.resume`, continued from its latest
@@ -465,6 +491,51 @@ impl Batches {
         match self {
             Batches::State { dev, .. } => dev.batch(idx),
             Batches::Pixels(d) => d.batch(idx, step, device),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scene_family_of_an_id_ignores_dataset_type_task_and_pixels() {
+        for (id, family) in [
+            ("antmaze-medium-play-v0", Some("antmaze-medium")),
+            ("antmaze-umaze-diverse-v2", Some("antmaze-umaze")),
+            ("antmaze-large-singletask-task3-v0", Some("antmaze-large")),
+            ("visual-antmaze-giant-stitch-v0", Some("antmaze-giant")),
+            ("cube-single-v0", Some("cube-single")),
+            ("visual-cube-double-singletask-task1-v0", Some("cube-double")),
+            ("puzzle-3x3-play-v0", Some("puzzle-3x3")),
+            ("scene-singletask-v0", Some("scene")),
+            ("antsoccer-arena-navigate-v0", Some("antsoccer-arena")),
+            ("hopper-medium-v2", None),
+            ("Hopper-v5", None),
+            ("pen-human-v1", None),
+        ] {
+            assert_eq!(scene_family(id).as_deref(), family, "{id}");
+        }
+    }
+
+    #[test]
+    fn data_of_another_maze_or_scene_is_refused_naming_both() {
+        let attrs = |id: &str| std::collections::BTreeMap::from([("env_id".to_string(), id.to_string())]);
+        let path = Path::new("data.npz");
+        let e = check_recorded_env("antmaze-large-singletask-task1-v0", path, &attrs("antmaze-medium-v0")).expect_err("maze").to_string();
+        assert!(e.contains("'antmaze-medium-v0' (antmaze-medium)") && e.contains("is a task of antmaze-large"), "{e}");
+        let e = check_recorded_env("cube-double-singletask-task2-v0", path, &attrs("cube-single-v0")).expect_err("cubes").to_string();
+        assert!(e.contains("cube-single") && e.contains("cube-double"), "{e}");
+        // The same maze or scene under another dataset type, task or observation: accepted.
+        for (task, recorded) in [
+            ("antmaze-medium-diverse-v0", "antmaze-medium-play-v0"),
+            ("antmaze-medium-singletask-task2-v0", "antmaze-medium-v0"),
+            ("visual-cube-single-singletask-task1-v0", "visual-cube-single-v0"),
+            ("hopper-medium-v2", "Hopper-v5"),
+            ("puzzle-3x3-singletask-task4-v0", "puzzle-3x3-v0"),
+        ] {
+            check_recorded_env(task, path, &attrs(recorded)).unwrap_or_else(|e| panic!("{task} on {recorded}: {e}"));
         }
     }
 }
