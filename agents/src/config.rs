@@ -131,7 +131,7 @@ presets! {
     "fql" / "visual-puzzle-3x3-singletask-task1-v0", "fql" / "visual-puzzle-4x4-singletask-task1-v0",
     "fql" / "antmaze-medium-play-v0", "fql" / "antmaze-medium-diverse-v0",
     "fql" / "antmaze-large-play-v0", "fql" / "antmaze-large-diverse-v0",
-    "iql" / "visual-cube-single-singletask-task1-v0",
+    "iql" / "visual-cube-single-singletask-task1-v0", "iql" / "cube-single-singletask",
     "rebrac" / "visual-cube-single-singletask-task1-v0",
 }
 

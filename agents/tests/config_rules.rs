@@ -154,21 +154,31 @@ fn baselines_read_their_own_section_and_the_shared_discount_rate_and_encoder() {
 
 #[test]
 fn rescaled_rewards_on_an_ogbench_singletask_task_are_a_warning() {
-    // No preset (ReBRAC and IQL have none for the state cube): the default rule rescales the
-    // rewards, which changes IQL's effective inverse temperature; the warning names the field.
-    let w = with(Algo::Iql, "cube-single-singletask-task2-v0", &[]).expect("iql").warnings();
-    assert!(
-        w.iter().any(|l| l.contains("train.reward_tune = \"iql_locomotion\" on cube-single-singletask-task2-v0") && l.contains("\"none\"")),
-        "{w:?}"
-    );
+    // No preset (IQL has none for the puzzles, ReBRAC none for the state cube): the default rule
+    // rescales the rewards, which changes IQL's effective inverse temperature; the warning names
+    // the field.
+    for (algo, task) in [(Algo::Iql, "puzzle-3x3-singletask-task4-v0"), (Algo::Rebrac, "cube-single-singletask-task2-v0")] {
+        let w = with(algo, task, &[]).expect(task).warnings();
+        let want = format!("train.reward_tune = \"iql_locomotion\" on {task}");
+        assert!(w.iter().any(|l| l.contains(&want) && l.contains("\"none\"")), "{w:?}");
+    }
     // Said as meant, a preset that says none, BC (which reads no reward), and D4RL tasks: silent.
     for (algo, task, set) in [
-        (Algo::Iql, "cube-single-singletask-task2-v0", &["train.reward_tune=\"none\""][..]),
+        (Algo::Rebrac, "cube-single-singletask-task2-v0", &["train.reward_tune=\"none\""][..]),
         (Algo::Fql, "cube-single-singletask-task2-v0", &[][..]),
+        (Algo::Iql, "cube-single-singletask-task5-v0", &[][..]),
         (Algo::Bc, "puzzle-3x3-singletask-task4-v0", &[][..]),
         (Algo::Rebrac, "hopper-medium-v2", &[][..]),
     ] {
         let w = with(algo, task, set).expect(task).warnings();
         assert!(!w.iter().any(|l| l.contains("reward_tune")), "{algo:?} {task}: {w:?}");
     }
+}
+
+#[test]
+fn iql_reads_its_cpu_swept_cube_preset() {
+    let cfg = with(Algo::Iql, "cube-single-singletask-task3-v0", &[]).expect("iql cube");
+    assert_eq!((cfg.agent.iql.alpha, cfg.agent.iql.expectile), (0.3, 0.9));
+    assert_eq!((cfg.train.reward_tune, cfg.train.steps), (nspg_agents::data::RewardTune::None, 1_000_000));
+    assert!(cfg.warnings().is_empty(), "{:?}", cfg.warnings());
 }
