@@ -62,7 +62,8 @@ pub fn registration(id: &str) -> Result<&'static Registration> {
 
 /// The error of an id that is not registered: a "did you mean" for a close id (a few edits away,
 /// case ignored), the registered ids of its family (the same first word, narrowed to the first
-/// two words when that family is large), or the families when none shares its first word, and
+/// two words when that family is large; the suggestion's family when the first word is misspelt),
+/// or the families when none is found, and
 /// where to list every id: the full list has hundreds, too many to read in a message.
 pub fn unknown_env(id: &str) -> EnvError {
     let all = ids();
@@ -74,14 +75,21 @@ pub fn unknown_env(id: &str) -> EnvError {
         .iter()
         .map(|t| id.replacen(&format!("-{t}"), "", 1))
         .find(|e| e != id && all.contains(&e.as_str()));
-    let hint = match env_of_dataset {
-        Some(e) => format!(" (an OGBench dataset name: its env is '{e}')"),
-        None => {
-            near.filter(|&(d, _)| d <= (id.chars().count() / 3).max(2)).map(|(_, r)| format!(" (did you mean '{r}'?)")).unwrap_or_default()
-        }
+    let close = near.filter(|&(d, _)| d <= (id.chars().count() / 3).max(2)).map(|(_, r)| r.to_string());
+    let hint = match (&env_of_dataset, &close) {
+        (Some(e), _) => format!(" (an OGBench dataset name: its env is '{e}')"),
+        (None, Some(r)) => format!(" (did you mean '{r}'?)"),
+        (None, None) => String::new(),
     };
     let words = |s: &str, n: usize| s.to_ascii_lowercase().split('-').take(n).collect::<Vec<_>>().join("-");
-    let mut family: Vec<&str> = all.iter().copied().filter(|r| words(r, 1) == words(id, 1)).collect();
+    // The asked id's family, or else (a misspelt first word, `Hoper-v5`) the suggested id's.
+    let family_of = |like: &str| -> Vec<&str> { all.iter().copied().filter(|r| words(r, 1) == words(like, 1)).collect() };
+    let mut family = family_of(id);
+    if family.is_empty()
+        && let Some(r) = env_of_dataset.as_ref().or(close.as_ref())
+    {
+        family = family_of(r);
+    }
     if family.len() > 30 {
         let two: Vec<&str> = family.iter().copied().filter(|r| words(r, 2) == words(id, 2)).collect();
         if !two.is_empty() {
@@ -164,6 +172,9 @@ mod tests {
         assert!(!m.contains("Hopper-v5") && m.contains(&format!("{} ids in all: `nspg list`", ids().len())), "{m}");
         assert!(message("hopper-medum-v2").contains("did you mean 'hopper-medium-v2'?"));
         assert!(message("HOPPER-v5").contains("did you mean 'Hopper-v5'?"));
+        // A misspelt first word: the suggestion's family is listed.
+        let m = message("Walker-v5");
+        assert!(m.contains("did you mean 'Walker2d-v5'?") && m.contains("registered ids like it: Walker2d-v5, walker2d-random-v2"), "{m}");
         // OGBench dataset names asked as envs.
         for (dataset, env) in [
             ("cube-single-play-v0", "cube-single-v0"),

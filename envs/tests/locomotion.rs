@@ -115,7 +115,9 @@ fn bad_actions_and_order_are_errors() {
 #[test]
 fn unknown_ids_and_kwargs_list_the_valid_ones() {
     let e = make("Hoper-v5", &Value::Null).expect_err("typo").to_string();
-    assert!(e.contains("Hopper-v5") && e.contains("Ant-v5"), "{e}");
+    // The closest id, its family (not every registered id), and where the full list is.
+    assert!(e.contains("did you mean 'Hopper-v5'?") && e.contains("registered ids like it: Hopper-v5, hopper-random-v2"), "{e}");
+    assert!(!e.contains("Ant-v5") && e.contains("`nspg list`"), "{e}");
     let e = make("Hopper-v5", &json!({"ctrl_cost": 1.0})).expect_err("bad key").to_string();
     assert!(e.contains("'ctrl_cost'") && e.contains("ctrl_cost_weight"), "{e}");
     let e = make("Hopper-v5", &json!({"healthy_z_range": [2.0, 1.0]})).expect_err("range").to_string();
