@@ -420,7 +420,9 @@ fn every_committed_sweep_file_plans_and_names_the_command_that_runs_it() {
         assert!(runs, "{name}: its header names no `nspg sweep run|slurm cli/sweeps/{name}`");
         counts.insert(name, plan.cells.len());
     }
-    // Two of them, with the cells their pages describe.
+    // Some of them, with the cells their pages describe.
     assert_eq!(counts.get("cpu-pen.toml"), Some(&18), "3 algorithms x 3 seeds x 2 tasks: {counts:?}");
     assert_eq!(counts.get("cpu-ogbench-baselines.toml"), Some(&13), "6 ReBRAC + 6 IQL alphas and one FQL cell: {counts:?}");
+    assert_eq!(counts.get("cpu-ogbench-nsac-guidance.toml"), Some(&4), "NSAC, lambda 300 and 30 x both last steps: {counts:?}");
+    assert_eq!(counts.get("cpu-ogbench-cube-tasks.toml"), Some(&10), "IQL and BC on the five cube tasks: {counts:?}");
 }
