@@ -10,8 +10,10 @@
 //! - Goals: umaze the eval goal region (the G cell); **diverse** a uniformly drawn free cell (random
 //!   goals, the D4RL paper's meaning); **play** one of the maze's hand-picked goal cells, which
 //!   here are its junctions and dead ends (cells with other than two free neighbours, OGBench's
-//!   "vertex" cells; D4RL's own hand-picked list is not published with its script). The goal is the
-//!   cell's centre + U(0, 1)² (`add_random_noise`).
+//!   "vertex" cells) and the eval goal's cell (the map's `G`). D4RL's own hand-picked list is not
+//!   published with its script, whose sampler draws any free cell of the goal-less training map, the
+//!   eval goal's among them; without that cell a play file holds almost no reward (31 rewarded rows
+//!   in 1M on the medium maze). The goal is the cell's centre + U(0, 1)² (`add_random_noise`).
 //! - Actions: the snapshot's deterministic action for `obs[2:] ++` the unit direction to the
 //!   navigator's waypoint, + N(0, noise²) (`--noise`, D4RL's 0.2), clipped to [−1, 1].
 //! - Rewards and terminals relabelled as D4RL's `relabel_antmaze_rewards.py`:
@@ -61,8 +63,9 @@ pub fn parse_id(env: &str) -> Option<(Maze, GoalKind)> {
 }
 
 /// The play goals of a maze: its free cells with other than two free neighbours (junctions and
-/// dead ends), row by row.
+/// dead ends) and the eval goal's cell (the map's `G`), row by row.
 pub fn play_cells(grid: &Grid) -> Vec<(usize, usize)> {
+    let goal = grid.maze().goal_cell();
     grid.free_cells()
         .into_iter()
         .filter(|&(i, j)| {
@@ -70,7 +73,7 @@ pub fn play_cells(grid: &Grid) -> Vec<(usize, usize)> {
                 .iter()
                 .filter(|&&(a, b)| grid.is_free(a, b))
                 .count();
-            n != 2
+            n != 2 || (i, j) == goal
         })
         .collect()
 }
@@ -349,4 +352,25 @@ pub fn generate_antmaze(args: &GenerateConfig, steps: usize) -> Result<DatasetSu
         dataset: args.out.clone(),
         format,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The play goals of the medium and large mazes: their junctions and dead ends, and the eval
+    /// goal's cell, which is neither (a play file without it holds almost no reward).
+    #[test]
+    fn play_goals_hold_the_eval_goals_cell() {
+        let medium = play_cells(&Grid::new(Maze::Medium));
+        assert_eq!(medium, vec![(2, 2), (2, 5), (3, 2), (3, 4), (4, 4), (6, 5), (6, 6)]);
+        let large = play_cells(&Grid::new(Maze::Large));
+        assert_eq!(large.len(), 11, "{large:?}");
+        for maze in [Maze::Medium, Maze::Large] {
+            let grid = Grid::new(maze);
+            let cells = play_cells(&grid);
+            assert!(cells.contains(&maze.goal_cell()), "{maze:?}: {cells:?}");
+            assert!(cells.iter().all(|&(i, j)| grid.is_free(i, j)), "{maze:?}: a goal in a wall");
+        }
+    }
 }

@@ -79,6 +79,11 @@ impl Grid {
         Self { maze, free: maze.rows().iter().map(|r| r.chars().map(|c| c != '1').collect()).collect() }
     }
 
+    /// The maze the grid is of.
+    pub fn maze(&self) -> Maze {
+        self.maze
+    }
+
     /// Rows and columns.
     pub fn shape(&self) -> (usize, usize) {
         (self.free.len(), self.free[0].len())
