@@ -35,8 +35,14 @@ impl EvalResult {
     }
 }
 
+/// The most episodes an evaluation steps at once. Each env holds its own MuJoCo data (about 90 MB
+/// for a cube env), so a larger evaluation runs in waves of this many, one after another, with the
+/// same reset seeds; OGBench's 50 episodes per task run in one wave, as before there were waves.
+pub const MAX_CONCURRENT_EPISODES: usize = 50;
+
 /// Runs `episodes` episodes of `task` made with `kwargs` in lockstep (one batched action
-/// selection per step), with reset seeds `seed, seed + 1, …`.
+/// selection per step, at most [`MAX_CONCURRENT_EPISODES`] at a time), with reset seeds
+/// `seed, seed + 1, …`.
 pub fn evaluate(
     agent: &dyn Policy,
     task: &str,
@@ -45,10 +51,37 @@ pub fn evaluate(
     seed: u64,
     device: Device,
 ) -> crate::Result<EvalResult> {
-    let envs: Vec<Box<dyn Env>> = (0..episodes).map(|_| make(task, kwargs)).collect::<Result<_, _>>()?;
-    let mut r = evaluate_envs(agent, envs, seed, device)?;
+    let mut r =
+        run_episodes_in_waves(agent, &|| make(task, kwargs), episodes, seed, &ResetOptions::default(), device, &mut || ())?.summary();
     r.normalized_score = normalized_score(task, r.mean_return)?;
     Ok(r)
+}
+
+/// `episodes` episodes of envs made by `make_env`, [`MAX_CONCURRENT_EPISODES`] at a time (each
+/// wave in lockstep, as [`run_episodes`], its envs made when it starts and dropped when it ends),
+/// with reset seeds `seed, seed + 1, …` across the waves; the outcomes in episode order.
+pub fn run_episodes_in_waves(
+    agent: &dyn Policy,
+    make_env: &dyn Fn() -> Result<Box<dyn Env>, nspg_envs::EnvError>,
+    episodes: usize,
+    seed: u64,
+    options: &ResetOptions,
+    device: Device,
+    on_done: &mut dyn FnMut(),
+) -> crate::Result<Episodes> {
+    crate::ensure!(episodes > 0, "no evaluation episodes");
+    let mut all = Episodes::default();
+    let mut start = 0;
+    while start < episodes {
+        let n = (episodes - start).min(MAX_CONCURRENT_EPISODES);
+        let envs: Vec<Box<dyn Env>> = (0..n).map(|_| make_env()).collect::<Result<_, _>>()?;
+        let wave = run_episodes(agent, envs, seed + start as u64, options, device, on_done)?;
+        all.returns.extend(wave.returns);
+        all.lengths.extend(wave.lengths);
+        all.success.extend(wave.success);
+        start += n;
+    }
+    Ok(all)
 }
 
 /// Per-env frame deques of a pixel policy: S frames of H·W·C bytes each, oldest first.
@@ -205,4 +238,58 @@ pub fn run_episodes(
         }
     }
     Ok(Episodes { returns, lengths, success })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A policy that always pushes with `push` on every action dimension.
+    #[derive(Debug)]
+    struct Constant {
+        obs: i64,
+        act: i64,
+        push: f64,
+    }
+
+    impl Policy for Constant {
+        fn obs_dim(&self) -> i64 {
+            self.obs
+        }
+        fn act_dim(&self) -> i64 {
+            self.act
+        }
+        fn act(&self, obs: &Tensor) -> Tensor {
+            Tensor::full([obs.size()[0], self.act], self.push, (Kind::Float, obs.device()))
+        }
+    }
+
+    /// More episodes than one wave holds: each episode is the one its reset seed gives alone.
+    #[test]
+    fn waves_keep_each_episodes_reset_seed() {
+        let task = "Hopper-v5";
+        let kw = serde_json::Value::Null;
+        let policy = Constant { obs: 11, act: 3, push: 0.3 };
+        let n = MAX_CONCURRENT_EPISODES + 7;
+        let mut done = 0;
+        let all = run_episodes_in_waves(&policy, &|| make(task, &kw), n, 40, &ResetOptions::default(), Device::Cpu, &mut || done += 1)
+            .expect("waves");
+        assert_eq!((all.returns.len(), all.lengths.len(), all.success.len(), done), (n, n, n, n));
+        for i in [0, 1, MAX_CONCURRENT_EPISODES - 1, MAX_CONCURRENT_EPISODES, n - 1] {
+            let alone = run_episodes(
+                &policy,
+                vec![make(task, &kw).expect("env")],
+                40 + i as u64,
+                &ResetOptions::default(),
+                Device::Cpu,
+                &mut || (),
+            )
+            .expect("alone");
+            assert_eq!((all.returns[i], all.lengths[i]), (alone.returns[0], alone.lengths[0]), "episode {i}");
+        }
+        assert!(all.lengths.iter().any(|&l| l != all.lengths[0]), "the seeds should give different episodes: {:?}", all.lengths);
+        let r = evaluate(&policy, task, &kw, n, 40, Device::Cpu).expect("evaluate");
+        assert!((r.mean_length - all.lengths.iter().sum::<usize>() as f64 / n as f64).abs() < 1e-12);
+        assert!(run_episodes_in_waves(&policy, &|| make(task, &kw), 0, 0, &ResetOptions::default(), Device::Cpu, &mut || ()).is_err());
+    }
 }

@@ -10,7 +10,7 @@ use serde::Serialize;
 use tch::Device;
 
 use nspg_agents::config::RunConfig;
-use nspg_agents::eval::{Episodes, run_episodes};
+use nspg_agents::eval::{Episodes, run_episodes_in_waves};
 use nspg_envs::stats::Divisor;
 
 /// Arguments of `nspg eval`.
@@ -207,13 +207,14 @@ pub fn evaluate_policy(args: &EvalArgs) -> anyhow::Result<EvalReport> {
     );
     let mut results = Vec::with_capacity(tasks.len());
     for task in &tasks {
-        let envs: Vec<Box<dyn Env>> = (0..args.episodes).map(|_| make(&env_id, &kwargs)).collect::<Result<_, _>>()?;
         let options = ResetOptions { task_id: *task, ..ResetOptions::default() };
+        let make_env = || make(&env_id, &kwargs);
         let episodes =
-            run_episodes(policy.as_ref(), envs, args.seed, &options, Device::Cpu, &mut || bar.inc(1)).with_context(|| match task {
-                Some(t) => format!("evaluating task {t}"),
-                None => "evaluating".into(),
-            })?;
+            run_episodes_in_waves(policy.as_ref(), &make_env, args.episodes, args.seed, &options, Device::Cpu, &mut || bar.inc(1))
+                .with_context(|| match task {
+                    Some(t) => format!("evaluating task {t}"),
+                    None => "evaluating".into(),
+                })?;
         results.push((*task, episodes));
     }
     bar.finish_and_clear();
