@@ -87,6 +87,7 @@ fn state_play_data_trains_a_singletask_agent_with_ogbench_success() {
             candidates: None,
             video: None,
             json: false,
+            threads: None,
         })
     };
     let r = eval(None, None).expect("eval the run");

@@ -310,6 +310,7 @@ fn eval_candidates_override_the_runs_count_and_are_refused_where_a_policy_choose
             candidates,
             video: None,
             json: true,
+            threads: None,
         })
     };
     let default = eval(&nsac, None).expect("eval");
@@ -336,4 +337,22 @@ fn eval_candidates_override_the_runs_count_and_are_refused_where_a_policy_choose
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("--candidates") && err.contains("1..=1024"), "{err}");
+
+    // --threads: the policy's libtorch threads; one thread replays this process's episodes (it
+    // runs one), and 0 is refused before anything loads.
+    let cli = |threads: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_nspg"))
+            .args(["eval", "--policy", nsac.to_str().expect("utf8"), "--episodes", "2", "--seed", "3", "--json", "--threads", threads])
+            .output()
+            .expect("run nspg")
+    };
+    let out = cli("1");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let returns: Vec<f64> = report["returns"].as_array().expect("returns").iter().filter_map(serde_json::Value::as_f64).collect();
+    assert_eq!(returns, default.returns, "--threads 1 gives the in-process (one-thread) episodes");
+    let out = cli("0");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--threads"), "{err}");
 }

@@ -44,6 +44,11 @@ pub struct EvalArgs {
     /// Prints the result as one JSON object instead of the summary lines.
     #[arg(long)]
     pub json: bool,
+    /// libtorch intra-op threads for the policy (default: libtorch's, one per core). Beside
+    /// another busy process, 1 is much faster for the small MLP policies: libtorch's OpenMP
+    /// threads spin at each parallel region waiting for a thread the other process holds.
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=1024))]
+    pub threads: Option<i32>,
 }
 
 /// How the score is computed.
@@ -181,6 +186,9 @@ pub fn evaluate_policy(args: &EvalArgs) -> anyhow::Result<EvalReport> {
     };
     // SAC snapshots act deterministically (tanh of the mean), as SAC is evaluated; the
     // diffusion agents' candidate sampling draws from libtorch's generator, seeded here.
+    if let Some(n) = args.threads {
+        tch::set_num_threads(n);
+    }
     let policy = nspg_agents::checkpoint::load_any_with_candidates(&args.policy, false, args.candidates)?;
     tch::manual_seed(args.seed as i64);
     let mut probe = make(&env_id, &kwargs)?;
