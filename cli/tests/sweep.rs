@@ -428,4 +428,5 @@ fn every_committed_sweep_file_plans_and_names_the_command_that_runs_it() {
     assert_eq!(counts.get("cpu-ogbench-nsac-pessimism.toml"), Some(&2), "NSAC with rho 1, lambda 300 and 30: {counts:?}");
     assert_eq!(counts.get("cpu-antmaze-baselines.toml"), Some(&2), "IQL and FQL on AntMaze, seed 0: {counts:?}");
     assert_eq!(counts.get("cpu-antmaze-iql-long.toml"), Some(&1), "IQL on AntMaze for 300k steps: {counts:?}");
+    assert_eq!(counts.get("cpu-antmaze-nsac-long.toml"), Some(&1), "NSAC on AntMaze for 300k steps: {counts:?}");
 }
