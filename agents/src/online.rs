@@ -458,8 +458,16 @@ pub fn train_sac(
             }
         }
         if step % cfg.eval_every == 0 || step == cfg.steps {
-            let envs = (0..cfg.eval_episodes).map(|_| make_env()).collect::<crate::Result<Vec<_>>>()?;
-            let r = crate::eval::evaluate_envs(&agent, envs, 1_000_000 + cfg.seed, Device::Cpu)?;
+            let r = crate::eval::run_episodes_in_waves(
+                &agent,
+                make_env,
+                cfg.eval_episodes,
+                1_000_000 + cfg.seed,
+                &ResetOptions::default(),
+                Device::Cpu,
+                &mut || (),
+            )?
+            .summary();
             let dir = out.join("policies").join(format!("step-{step:09}"));
             agent.save_policy(&dir, &serde_json::json!({"eval_return": r.mean_return, "env_step": step}))?;
             summary.evals.push((step, r.mean_return));

@@ -51,8 +51,8 @@ pub fn evaluate(
     seed: u64,
     device: Device,
 ) -> crate::Result<EvalResult> {
-    let mut r =
-        run_episodes_in_waves(agent, &|| make(task, kwargs), episodes, seed, &ResetOptions::default(), device, &mut || ())?.summary();
+    let make_env = || Ok(make(task, kwargs)?);
+    let mut r = run_episodes_in_waves(agent, &make_env, episodes, seed, &ResetOptions::default(), device, &mut || ())?.summary();
     r.normalized_score = normalized_score(task, r.mean_return)?;
     Ok(r)
 }
@@ -62,7 +62,7 @@ pub fn evaluate(
 /// with reset seeds `seed, seed + 1, …` across the waves; the outcomes in episode order.
 pub fn run_episodes_in_waves(
     agent: &dyn Policy,
-    make_env: &dyn Fn() -> Result<Box<dyn Env>, nspg_envs::EnvError>,
+    make_env: &dyn Fn() -> crate::Result<Box<dyn Env>>,
     episodes: usize,
     seed: u64,
     options: &ResetOptions,
@@ -74,7 +74,7 @@ pub fn run_episodes_in_waves(
     let mut start = 0;
     while start < episodes {
         let n = (episodes - start).min(MAX_CONCURRENT_EPISODES);
-        let envs: Vec<Box<dyn Env>> = (0..n).map(|_| make_env()).collect::<Result<_, _>>()?;
+        let envs = (0..n).map(|_| make_env()).collect::<crate::Result<Vec<_>>>()?;
         let wave = run_episodes(agent, envs, seed + start as u64, options, device, on_done)?;
         all.returns.extend(wave.returns);
         all.lengths.extend(wave.lengths);
@@ -123,13 +123,6 @@ fn flag(v: &InfoValue) -> Option<bool> {
     }
 }
 
-/// One episode in each of `envs` (reset seeds `seed, seed + 1, …`) in lockstep with any
-/// [`Policy`], stepped by the native vector env (finished episodes stay finished); observations
-/// go to `device`. The score is the mean return, or the success rate where the env reports one.
-pub fn evaluate_envs(agent: &dyn Policy, envs: Vec<Box<dyn Env>>, seed: u64, device: Device) -> crate::Result<EvalResult> {
-    Ok(run_episodes(agent, envs, seed, &ResetOptions::default(), device, &mut || ())?.summary())
-}
-
 /// The per-episode outcomes of an evaluation, in episode order.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct Episodes {
@@ -156,8 +149,10 @@ impl Episodes {
     }
 }
 
-/// As [`evaluate_envs`], resetting with `options` (an OGBench `task_id`), calling `on_done`
-/// once per finished episode, and returning every episode's outcome.
+/// One episode in each of `envs` (reset seeds `seed, seed + 1, …`, reset with `options`, e.g. an
+/// OGBench `task_id`) in lockstep with any [`Policy`], stepped by the native vector env (finished
+/// episodes stay finished), observations on `device`, calling `on_done` once per finished
+/// episode; every episode's outcome.
 pub fn run_episodes(
     agent: &dyn Policy,
     envs: Vec<Box<dyn Env>>,
@@ -272,7 +267,7 @@ mod tests {
         let policy = Constant { obs: 11, act: 3, push: 0.3 };
         let n = MAX_CONCURRENT_EPISODES + 7;
         let mut done = 0;
-        let all = run_episodes_in_waves(&policy, &|| make(task, &kw), n, 40, &ResetOptions::default(), Device::Cpu, &mut || done += 1)
+        let all = run_episodes_in_waves(&policy, &|| Ok(make(task, &kw)?), n, 40, &ResetOptions::default(), Device::Cpu, &mut || done += 1)
             .expect("waves");
         assert_eq!((all.returns.len(), all.lengths.len(), all.success.len(), done), (n, n, n, n));
         for i in [0, 1, MAX_CONCURRENT_EPISODES - 1, MAX_CONCURRENT_EPISODES, n - 1] {
@@ -290,6 +285,6 @@ mod tests {
         assert!(all.lengths.iter().any(|&l| l != all.lengths[0]), "the seeds should give different episodes: {:?}", all.lengths);
         let r = evaluate(&policy, task, &kw, n, 40, Device::Cpu).expect("evaluate");
         assert!((r.mean_length - all.lengths.iter().sum::<usize>() as f64 / n as f64).abs() < 1e-12);
-        assert!(run_episodes_in_waves(&policy, &|| make(task, &kw), 0, 0, &ResetOptions::default(), Device::Cpu, &mut || ()).is_err());
+        assert!(run_episodes_in_waves(&policy, &|| Ok(make(task, &kw)?), 0, 0, &ResetOptions::default(), Device::Cpu, &mut || ()).is_err());
     }
 }

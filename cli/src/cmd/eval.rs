@@ -184,11 +184,11 @@ pub fn evaluate_policy(args: &EvalArgs) -> anyhow::Result<EvalReport> {
         (None, Some(c)) => serde_json::to_value(&c.train.env_kwargs)?,
         (None, None) => serde_json::Value::Object(Default::default()),
     };
-    // SAC snapshots act deterministically (tanh of the mean), as SAC is evaluated; the
-    // diffusion agents' candidate sampling draws from libtorch's generator, seeded here.
     if let Some(n) = args.threads {
         tch::set_num_threads(n);
     }
+    // SAC snapshots act deterministically (tanh of the mean), as SAC is evaluated; the
+    // diffusion agents' candidate sampling draws from libtorch's generator, seeded here.
     let policy = nspg_agents::checkpoint::load_any_with_candidates(&args.policy, false, args.candidates)?;
     tch::manual_seed(args.seed as i64);
     let mut probe = make(&env_id, &kwargs)?;
@@ -216,7 +216,7 @@ pub fn evaluate_policy(args: &EvalArgs) -> anyhow::Result<EvalReport> {
     let mut results = Vec::with_capacity(tasks.len());
     for task in &tasks {
         let options = ResetOptions { task_id: *task, ..ResetOptions::default() };
-        let make_env = || make(&env_id, &kwargs);
+        let make_env = || Ok(make(&env_id, &kwargs)?);
         let episodes =
             run_episodes_in_waves(policy.as_ref(), &make_env, args.episodes, args.seed, &options, Device::Cpu, &mut || bar.inc(1))
                 .with_context(|| match task {
