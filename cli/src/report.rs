@@ -37,8 +37,12 @@ const NOT_A_VARIANT: &[&str] = &["train.seed", "train.threads", "train.cuda_if_a
 pub struct RunRecord {
     /// Its folder.
     pub dir: PathBuf,
-    /// `train.task`.
+    /// `train.task` (an env id).
     pub task: String,
+    /// The task as the report names it: OGBench's combined name
+    /// (`cube-single-play-singletask-task2-v0`) when the run's dataset file is OGBench data of its
+    /// env ([`ogbench_task_name`]), else `train.task`.
+    pub label: String,
     /// `agent.algo`.
     pub algo: String,
     /// `train.seed`.
@@ -83,6 +87,25 @@ fn flatten(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
     }
 }
 
+/// The OGBench name of a run's task, `<env head>-<data kind><env tail>`, where `dataset` is the
+/// OGBench file of the env `task` names: `cube-single-singletask-task2-v0` trained on
+/// `…/cube-single-play-v0.npz` is `cube-single-play-singletask-task2-v0`, so the report's task
+/// column says which data (play or noisy, navigate or stitch) a row was trained on. Only a name that
+/// splits back into the same env and dataset ([`nspg_agents::config::split_ogbench_task`]) is given.
+pub fn ogbench_task_name(task: &str, dataset: &Path) -> Option<String> {
+    let file = dataset.file_name()?.to_str()?;
+    let stem = [".npz", ".hdf5", ".h5"].iter().find_map(|ext| file.strip_suffix(ext))?;
+    let data_head = stem.strip_suffix("-v0")?;
+    let (env_head, tail) = match task.find("-singletask") {
+        Some(i) => (&task[..i], &task[i..]),
+        None => (task.strip_suffix("-v0")?, "-v0"),
+    };
+    data_head.strip_prefix(env_head).filter(|kind| !kind.is_empty())?;
+    let name = format!("{data_head}{tail}");
+    let (env, data) = nspg_agents::config::split_ogbench_task(&name)?;
+    (env == task && data == stem).then_some(name)
+}
+
 /// Reads one run folder, naming the first field it lacks.
 pub fn read_run(dir: &Path) -> anyhow::Result<RunRecord> {
     let cfg_path = dir.join("config.toml");
@@ -98,6 +121,8 @@ pub fn read_run(dir: &Path) -> anyhow::Result<RunRecord> {
     let seed = seed.with_context(|| format!("{}: train.seed is not a non-negative integer", cfg_path.display()))?;
     let mut flat = BTreeMap::new();
     flatten("", &cfg, &mut flat);
+    let dataset = cfg.get("train").and_then(|t| t.get("dataset")).and_then(toml::Value::as_str).map(Path::new);
+    let label = dataset.and_then(|d| ogbench_task_name(&task, d)).unwrap_or_else(|| task.clone());
     let summary_path = dir.join("summary.json");
     let summary: Option<serde_json::Value> = match std::fs::read(&summary_path) {
         Ok(b) => Some(serde_json::from_slice(&b).with_context(|| format!("{} is not JSON", summary_path.display()))?),
@@ -130,7 +155,7 @@ pub fn read_run(dir: &Path) -> anyhow::Result<RunRecord> {
     if let Some(list) = summary.as_ref().and_then(|s| s["evals"].as_array()).filter(|_| evals.is_empty()) {
         evals = list.iter().filter_map(|p| Some((p.get(0)?.as_i64()?, p.get(1)?.as_f64()?))).collect();
     }
-    Ok(RunRecord { dir: dir.to_path_buf(), task, algo, seed, final_score, evals, last_metrics, flat })
+    Ok(RunRecord { dir: dir.to_path_buf(), task, label, algo, seed, final_score, evals, last_metrics, flat })
 }
 
 /// Every folder under `root` (itself included) that holds a `config.toml`, checkpoints and
@@ -239,7 +264,7 @@ pub fn published_score(task: &str, algo: &str) -> Option<(f64, &'static str)> {
 /// One row of the report: a task × algorithm × variant over its seeds.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ReportRow {
-    /// The task.
+    /// The task, as [`RunRecord::label`] names it.
     pub task: String,
     /// The algorithm.
     pub algo: String,
@@ -281,14 +306,15 @@ fn varied_keys(runs: &[&RunRecord]) -> Vec<String> {
 
 /// The report's rows: runs grouped by task, algorithm and the values of their varied keys.
 pub fn rows(runs: &[RunRecord]) -> Vec<ReportRow> {
-    let mut by_ta: BTreeMap<(&str, &str), Vec<&RunRecord>> = BTreeMap::new();
+    let mut by_ta: BTreeMap<(&str, &str, &str), Vec<&RunRecord>> = BTreeMap::new();
     for r in runs {
-        by_ta.entry((&r.task, &r.algo)).or_default().push(r);
+        by_ta.entry((&r.label, &r.task, &r.algo)).or_default().push(r);
     }
     let mut out = Vec::new();
-    for ((task, algo), group) in by_ta {
+    for ((label, task, algo), group) in by_ta {
         let keys = varied_keys(&group);
-        let published = published_score(task, algo);
+        // The published OGBench numbers are for the play data: a row named by other data has none.
+        let published = published_score(task, algo).filter(|_| label == task || label.contains("-play-"));
         let mut variants: BTreeMap<Vec<String>, Vec<&RunRecord>> = BTreeMap::new();
         for r in group {
             let v: Vec<String> = keys.iter().map(|k| format!("{k}={}", r.flat.get(k).map_or("(unset)", String::as_str))).collect();
@@ -303,7 +329,7 @@ pub fn rows(runs: &[RunRecord]) -> Vec<ReportRow> {
                 (Some(m), Some(s))
             };
             out.push(ReportRow {
-                task: task.to_string(),
+                task: label.to_string(),
                 algo: algo.to_string(),
                 variant,
                 mean,
@@ -565,6 +591,7 @@ mod tests {
         RunRecord {
             dir: PathBuf::from(format!("/r/{algo}-{lambda}-{seed}")),
             task: "hopper-medium-v2".into(),
+            label: "hopper-medium-v2".into(),
             algo: algo.into(),
             seed,
             final_score: score,
@@ -572,6 +599,44 @@ mod tests {
             last_metrics: BTreeMap::new(),
             flat,
         }
+    }
+
+    #[test]
+    fn ogbench_runs_are_named_by_their_data() {
+        let name = |task: &str, data: &str| ogbench_task_name(task, Path::new(data));
+        assert_eq!(
+            name("cube-single-singletask-task2-v0", "/d/cube-single-play-v0.npz").as_deref(),
+            Some("cube-single-play-singletask-task2-v0")
+        );
+        assert_eq!(name("puzzle-3x3-singletask-v0", "puzzle-3x3-noisy-v0.npz").as_deref(), Some("puzzle-3x3-noisy-singletask-v0"));
+        assert_eq!(
+            name("antmaze-large-singletask-task1-v0", "antmaze-large-stitch-v0.npz").as_deref(),
+            Some("antmaze-large-stitch-singletask-task1-v0")
+        );
+        // Not OGBench data of that env: the env id stands.
+        assert_eq!(name("cube-single-singletask-task2-v0", "cube-double-play-v0.npz"), None);
+        assert_eq!(name("cube-single-singletask-task2-v0", "mydata.npz"), None);
+        assert_eq!(name("antmaze-medium-play-v0", "antmaze-medium-play-v0.hdf5"), None);
+        assert_eq!(name("hopper-medium-v2", "hopper-medium-v2.hdf5"), None);
+        // A run folder gets its name from its config's dataset.
+        let dir = tempfile::tempdir().expect("tempdir");
+        let cfg = "[train]\ntask = \"cube-single-singletask-task2-v0\"\ndataset = \"/d/cube-single-noisy-v0.npz\"\nseed = 1\n[agent]\nalgo = \"iql\"\n";
+        std::fs::write(dir.path().join("config.toml"), cfg).expect("write");
+        let r = read_run(dir.path()).expect("read_run");
+        assert_eq!((r.task.as_str(), r.label.as_str()), ("cube-single-singletask-task2-v0", "cube-single-noisy-singletask-task2-v0"));
+        // Play and noisy runs of one env are two rows, each named by its data.
+        let mut play = run("iql", 0, "1.0", Some(10.0));
+        let mut noisy = run("iql", 0, "1.0", Some(30.0));
+        for (r, kind) in [(&mut play, "play"), (&mut noisy, "noisy")] {
+            r.task = "cube-single-singletask-task2-v0".into();
+            r.label = format!("cube-single-{kind}-singletask-task2-v0");
+        }
+        let rows = rows(&[play, noisy]);
+        let names: Vec<(&str, Option<f64>)> = rows.iter().map(|r| (r.task.as_str(), r.mean)).collect();
+        assert_eq!(names, [("cube-single-noisy-singletask-task2-v0", Some(30.0)), ("cube-single-play-singletask-task2-v0", Some(10.0))]);
+        // The published number (FQL's, on the play data) is found by the env id, for the play row only.
+        let sources: Vec<Option<&str>> = rows.iter().map(|r| r.paper_source.as_deref()).collect();
+        assert_eq!(sources, [None, Some("FQL paper Table 2 (mean of 5 tasks; its BC is Gaussian)")]);
     }
 
     #[test]
