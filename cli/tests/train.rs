@@ -346,11 +346,19 @@ fn eval_candidates_override_the_runs_count_and_are_refused_where_a_policy_choose
             .output()
             .expect("run nspg")
     };
-    let out = cli("1");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    let returns: Vec<f64> = report["returns"].as_array().expect("returns").iter().filter_map(serde_json::Value::as_f64).collect();
-    assert_eq!(returns, default.returns, "--threads 1 gives the in-process (one-thread) episodes");
+    let run = |threads: &str| {
+        let out = cli(threads);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        let returns: Vec<f64> = report["returns"].as_array().expect("returns").iter().filter_map(serde_json::Value::as_f64).collect();
+        (returns, report["threads"].as_i64())
+    };
+    let (returns, threads) = run("1");
+    assert_eq!((&returns, threads), (&default.returns, Some(1)), "--threads 1 gives the in-process (one-thread) episodes");
+    let (returns, threads) = run("2");
+    assert_eq!((&returns, threads), (&default.returns, Some(2)), "two threads, the same episodes");
+    // A state policy runs on one thread unless told otherwise.
+    assert_eq!(default.threads, 1);
     let out = cli("0");
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");

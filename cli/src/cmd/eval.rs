@@ -44,9 +44,10 @@ pub struct EvalArgs {
     /// Prints the result as one JSON object instead of the summary lines.
     #[arg(long)]
     pub json: bool,
-    /// libtorch intra-op threads for the policy (default: libtorch's, one per core). Beside
-    /// another busy process, 1 is much faster for the small MLP policies: libtorch's OpenMP
-    /// threads spin at each parallel region waiting for a thread the other process holds.
+    /// libtorch intra-op threads for the policy (default: 1 for a state policy, libtorch's one per
+    /// core for a pixel one). One thread is faster for the small MLP policies, on an idle machine
+    /// too (the envs step on the other cores), and much faster beside another busy process, where
+    /// libtorch's OpenMP threads spin at each parallel region waiting for a core the other holds.
     #[arg(long, value_parser = clap::value_parser!(i32).range(1..=1024))]
     pub threads: Option<i32>,
 }
@@ -103,6 +104,8 @@ pub struct EvalReport {
     pub scores: Vec<f64>,
     /// Per task.
     pub tasks: Vec<TaskResult>,
+    /// The libtorch intra-op threads the policy ran with (`--threads`, or the default for its kind).
+    pub threads: i32,
 }
 
 /// `nspg eval`: evaluates and prints the result.
@@ -184,9 +187,16 @@ pub fn evaluate_policy(args: &EvalArgs) -> anyhow::Result<EvalReport> {
         (None, Some(c)) => serde_json::to_value(&c.train.env_kwargs)?,
         (None, None) => serde_json::Value::Object(Default::default()),
     };
-    if let Some(n) = args.threads {
-        tch::set_num_threads(n);
+    // A state policy's forward passes are small: one libtorch thread, measured faster than two
+    // on a 2-core machine idle (50 cube episodes of NSAC, 10 candidates: 8.0 s against 10.1 s)
+    // and 4.6x faster beside a busy process. A pixel policy's encoder keeps libtorch's default.
+    let pixels = run_cfg.as_ref().is_some_and(|c| c.agent.encoder != nspg_agents::nn::encoder::EncoderKind::None);
+    match (args.threads, pixels) {
+        (Some(n), _) => tch::set_num_threads(n),
+        (None, false) => tch::set_num_threads(1),
+        (None, true) => {}
     }
+    let threads = tch::get_num_threads();
     // SAC snapshots act deterministically (tanh of the mean), as SAC is evaluated; the
     // diffusion agents' candidate sampling draws from libtorch's generator, seeded here.
     let policy = nspg_agents::checkpoint::load_any_with_candidates(&args.policy, false, args.candidates)?;
@@ -263,6 +273,7 @@ pub fn evaluate_policy(args: &EvalArgs) -> anyhow::Result<EvalReport> {
         returns,
         scores,
         tasks: tasks_out,
+        threads,
     })
 }
 
