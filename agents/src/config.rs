@@ -132,7 +132,7 @@ presets! {
     "fql" / "antmaze-medium-play-v0", "fql" / "antmaze-medium-diverse-v0",
     "fql" / "antmaze-large-play-v0", "fql" / "antmaze-large-diverse-v0",
     "iql" / "visual-cube-single-singletask-task1-v0", "iql" / "cube-single-singletask",
-    "rebrac" / "visual-cube-single-singletask-task1-v0",
+    "rebrac" / "visual-cube-single-singletask-task1-v0", "rebrac" / "cube-single-singletask",
 }
 
 /// The preset a task reads, with its name: the task's own file, else its family's. Every task of

@@ -154,17 +154,18 @@ fn baselines_read_their_own_section_and_the_shared_discount_rate_and_encoder() {
 
 #[test]
 fn rescaled_rewards_on_an_ogbench_singletask_task_are_a_warning() {
-    // No preset (IQL has none for the puzzles, ReBRAC none for the state cube): the default rule
+    // No preset (IQL and ReBRAC have none for the puzzles): the default rule
     // rescales the rewards, which changes IQL's effective inverse temperature; the warning names
     // the field.
-    for (algo, task) in [(Algo::Iql, "puzzle-3x3-singletask-task4-v0"), (Algo::Rebrac, "cube-single-singletask-task2-v0")] {
+    for (algo, task) in [(Algo::Iql, "puzzle-3x3-singletask-task4-v0"), (Algo::Rebrac, "puzzle-4x4-singletask-task2-v0")] {
         let w = with(algo, task, &[]).expect(task).warnings();
         let want = format!("train.reward_tune = \"iql_locomotion\" on {task}");
         assert!(w.iter().any(|l| l.contains(&want) && l.contains("\"none\"")), "{w:?}");
     }
     // Said as meant, a preset that says none, BC (which reads no reward), and D4RL tasks: silent.
     for (algo, task, set) in [
-        (Algo::Rebrac, "cube-single-singletask-task2-v0", &["train.reward_tune=\"none\""][..]),
+        (Algo::Rebrac, "puzzle-3x3-singletask-task4-v0", &["train.reward_tune=\"none\""][..]),
+        (Algo::Rebrac, "cube-single-singletask-task2-v0", &[][..]),
         (Algo::Fql, "cube-single-singletask-task2-v0", &[][..]),
         (Algo::Iql, "cube-single-singletask-task5-v0", &[][..]),
         (Algo::Bc, "puzzle-3x3-singletask-task4-v0", &[][..]),
@@ -181,4 +182,14 @@ fn iql_reads_its_cpu_swept_cube_preset() {
     assert_eq!((cfg.agent.iql.alpha, cfg.agent.iql.expectile), (0.3, 0.9));
     assert_eq!((cfg.train.reward_tune, cfg.train.steps), (nspg_agents::data::RewardTune::None, 1_000_000));
     assert!(cfg.warnings().is_empty(), "{:?}", cfg.warnings());
+}
+
+#[test]
+fn rebrac_reads_its_cube_preset_on_every_cube_task() {
+    for task in ["cube-single-singletask-v0", "cube-single-singletask-task2-v0", "cube-single-play-singletask-task5-v0"] {
+        let cfg = with(Algo::Rebrac, task, &[]).expect(task);
+        assert_eq!((cfg.agent.rebrac.alpha_actor, cfg.agent.rebrac.alpha_critic), (1.0, 0.0), "{task}");
+        assert_eq!((cfg.train.reward_tune, cfg.train.steps), (nspg_agents::data::RewardTune::None, 1_000_000), "{task}");
+        assert!(cfg.warnings().is_empty(), "{task}: {:?}", cfg.warnings());
+    }
 }
