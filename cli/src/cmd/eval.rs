@@ -187,21 +187,22 @@ pub fn evaluate_policy(args: &EvalArgs) -> anyhow::Result<EvalReport> {
         (None, Some(c)) => serde_json::to_value(&c.train.env_kwargs)?,
         (None, None) => serde_json::Value::Object(Default::default()),
     };
+    // SAC snapshots act deterministically (tanh of the mean), as SAC is evaluated; the
+    // diffusion agents' candidate sampling draws from libtorch's generator, seeded here.
+    let policy = nspg_agents::checkpoint::load_any_with_candidates(&args.policy, false, args.candidates)?;
+    tch::manual_seed(args.seed as i64);
+    let mut probe = make(&env_id, &kwargs)?;
     // A state policy's forward passes are small: one libtorch thread, measured faster than two
     // on a 2-core machine idle (50 cube episodes of NSAC, 10 candidates: 8.0 s against 10.1 s)
-    // and 4.6x faster beside a busy process. A pixel policy's encoder keeps libtorch's default.
-    let pixels = run_cfg.as_ref().is_some_and(|c| c.agent.encoder != nspg_agents::nn::encoder::EncoderKind::None);
+    // and 4.6x faster beside a busy process. A pixel policy's encoder (the env's observations
+    // are images) keeps libtorch's default.
+    let pixels = probe.observation_space().shape.len() > 1;
     match (args.threads, pixels) {
         (Some(n), _) => tch::set_num_threads(n),
         (None, false) => tch::set_num_threads(1),
         (None, true) => {}
     }
     let threads = tch::get_num_threads();
-    // SAC snapshots act deterministically (tanh of the mean), as SAC is evaluated; the
-    // diffusion agents' candidate sampling draws from libtorch's generator, seeded here.
-    let policy = nspg_agents::checkpoint::load_any_with_candidates(&args.policy, false, args.candidates)?;
-    tch::manual_seed(args.seed as i64);
-    let mut probe = make(&env_id, &kwargs)?;
     nspg_agents::eval::policy::check_dims(
         policy.as_ref(),
         &args.policy,
