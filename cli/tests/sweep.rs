@@ -432,4 +432,5 @@ fn every_committed_sweep_file_plans_and_names_the_command_that_runs_it() {
     assert_eq!(counts.get("cpu-puzzle-baselines.toml"), Some(&13), "6 IQL + 6 ReBRAC alphas and one FQL cell on puzzle-3x3: {counts:?}");
     assert_eq!(counts.get("cpu-rebrac-long.toml"), Some(&1), "ReBRAC on cube-single for 300k steps: {counts:?}");
     assert_eq!(counts.get("cpu-puzzle-fql-long.toml"), Some(&1), "FQL on puzzle-3x3 for 300k steps: {counts:?}");
+    assert_eq!(counts.get("cpu-cube-long.toml"), Some(&2), "NSAC and FQL on cube-single for 300k steps: {counts:?}");
 }
