@@ -153,6 +153,24 @@ pub fn preset_for(algo: Algo, task: &str) -> Option<(String, &'static str)> {
     preset(algo, &family).map(|p| (family, p))
 }
 
+/// Whether `algo` has per-task coefficients that only a preset sets well (every algorithm but
+/// BC, whose loss has none): without a preset it trains with the library's defaults.
+pub fn needs_preset(algo: Algo) -> bool {
+    algo != Algo::Bc
+}
+
+/// The warning for a run of `algo` on `task` that no preset covers, or `None` where one does (or
+/// the algorithm needs none): the library's defaults are a starting point, not a tuned value.
+pub fn missing_preset_warning(algo: Algo, task: &str) -> Option<String> {
+    (needs_preset(algo) && preset_for(algo, &task_env_id(task)).is_none()).then(|| {
+        format!(
+            "{a} has no preset for {task} (agents/configs/{a}/): it trains with the library's defaults for every \
+             coefficient; choose them with --config or --set",
+            a = algo.name()
+        )
+    })
+}
+
 /// Sets `path` (dotted, e.g. `agent.lambda`) in a TOML document to `value` (a TOML literal, or a
 /// bare string).
 pub fn set_override(doc: &mut toml::Value, path: &str, value: &str) -> crate::Result<()> {
@@ -223,7 +241,14 @@ pub fn resolve_config(algo: Algo, task: &str, file: Option<&Path>, overrides: &[
     }
     for o in overrides {
         let (k, v) = o.split_once('=').with_context(|| format!("--set '{o}': expected KEY=VALUE"))?;
-        set_override(&mut doc, k.trim(), v.trim())?;
+        let k = k.trim();
+        crate::ensure!(
+            k != "train.task" && k != "agent.algo",
+            "--set {k}: the {} is chosen by {} (its presets are looked up by it), not by --set",
+            if k == "train.task" { "task" } else { "algorithm" },
+            if k == "train.task" { "--task" } else { "--algo" }
+        );
+        set_override(&mut doc, k, v.trim())?;
     }
     set_override(&mut doc, "agent.algo", &format!("\"{}\"", format!("{algo:?}").to_lowercase()))?;
     set_override(&mut doc, "train.task", &format!("\"{task}\""))?;
@@ -243,7 +268,7 @@ impl RunConfig {
         at_least("train.log_every", t.log_every, 1)?;
         at_least("train.checkpoint_every", t.checkpoint_every, 0)?;
         at_least("train.final_window", t.final_window, 0)?;
-        at_least("train.threads", i64::from(t.threads), 0)?;
+        crate::ensure!((0..=1024).contains(&t.threads), "train.threads = {}: must be in 0..=1024 (0 = libtorch's default)", t.threads);
         crate::ensure!((1..=16).contains(&t.frame_stack), "train.frame_stack = {}: must be in 1..=16", t.frame_stack);
         in_unit("train.p_aug", t.p_aug, false)?;
         if t.frame_stack > 1 || t.p_aug > 0.0 {

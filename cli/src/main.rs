@@ -21,9 +21,35 @@ fn default_sigpipe() {
     }
 }
 
+/// Keeps libtorch's allocation failures (a panic inside tch, which `nspg train` turns into an
+/// error naming the batch size and widths) off stderr; every other panic is reported as usual.
+fn quiet_allocation_failures() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !nspg_agents::train::is_allocation_failure(info.payload()) {
+            default(info);
+        }
+    }));
+}
+
 fn main() -> anyhow::Result<()> {
     #[cfg(unix)]
     default_sigpipe();
+    quiet_allocation_failures();
     nspg_agents::tune_allocator();
-    nspg_cli::cmd::run(Cli::parse().command)
+    let command = Cli::parse().command;
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| nspg_cli::cmd::run(command))) {
+        Ok(r) => r,
+        // An allocation failure that `nspg train` did not already turn into an error.
+        Err(p) if nspg_agents::train::is_allocation_failure(p.as_ref()) => {
+            let msg = p.downcast_ref::<String>().map_or("", String::as_str);
+            let what = msg
+                .split("can't allocate memory: ")
+                .nth(1)
+                .and_then(|r| r.split(". Error code").next())
+                .unwrap_or("see --help for the sizes");
+            anyhow::bail!("out of memory: libtorch could not allocate a tensor ({what})")
+        }
+        Err(p) => std::panic::resume_unwind(p),
+    }
 }

@@ -364,3 +364,87 @@ fn eval_candidates_override_the_runs_count_and_are_refused_where_a_policy_choose
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("--threads"), "{err}");
 }
+
+#[test]
+fn a_resumed_run_may_go_on_to_more_steps_and_names_any_other_change() {
+    let _guard = lock();
+    let dir = tempfile::tempdir().expect("tmp");
+    let data = hopper_dataset(dir.path(), 300);
+    let run = dir.path().join("run");
+    let cfg = small(Algo::Bc, &data, 20);
+    train(&cfg, &run, TrainOptions::default()).expect("first 20 steps");
+    assert!(run.join("summary.json").exists());
+    // More steps: the run goes on from its checkpoint at 20 to 40, and says so in its files.
+    let longer = small(Algo::Bc, &data, 40);
+    let s = train(&longer, &run, TrainOptions { resume: true, ..Default::default() }).expect("resumed to 40");
+    assert_eq!(s.steps, 40);
+    let saved: RunConfig = toml::from_str(&std::fs::read_to_string(run.join("config.toml")).expect("config")).expect("toml");
+    assert_eq!(saved.train.steps, 40, "config.toml records the new last step");
+    let last = std::fs::read_to_string(run.join("metrics.jsonl")).expect("metrics");
+    assert!(last.lines().any(|l| l.contains("\"step\":40")), "the metrics go on to step 40");
+    // Fewer steps, or any other field, is an error that names the field and both values.
+    let err = train(&small(Algo::Bc, &data, 30), &run, TrainOptions { resume: true, ..Default::default() }).expect_err("fewer").to_string();
+    assert!(err.contains("train.steps: 40 -> 30") && err.contains("only up"), "{err}");
+    let mut other = small(Algo::Bc, &data, 40);
+    other.train.batch_size = 16;
+    let err = train(&other, &run, TrainOptions { resume: true, ..Default::default() }).expect_err("batch").to_string();
+    assert!(err.contains("train.batch_size: 32 -> 16"), "{err}");
+}
+
+/// `nspg train` with `args`, in `dir`, its address space capped at `limit_kib` (`ulimit -v`):
+/// the exit code and stderr.
+fn nspg_capped(dir: &Path, limit_kib: u64, args: &[&str]) -> (Option<i32>, String) {
+    let quoted: Vec<String> = args.iter().map(|a| format!("'{a}'")).collect();
+    let script = format!("ulimit -v {limit_kib}; exec '{}' {}", env!("CARGO_BIN_EXE_nspg"), quoted.join(" "));
+    let out =
+        std::process::Command::new("sh").args(["-c", &script]).current_dir(dir).env("RUST_BACKTRACE", "0").output().expect("run nspg");
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn running_out_of_memory_is_an_error_naming_the_sizes_and_leaves_no_run_folder() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let data = hopper_dataset(dir.path(), 300);
+    let data = data.to_str().expect("utf8");
+    let common = ["train", "--algo", "bc", "--task", "Hopper-v5", "--dataset", data, "--quiet", "--threads", "1", "--set", "train.steps=3"];
+    // A 65536-wide layer asks for a 16 GiB weight; the address space is capped at 6 GiB.
+    let mut wide = common.to_vec();
+    wide.extend(["--set", "agent.hidden_dims=[65536, 65536]", "--out", "wide"]);
+    let (code, err) = nspg_capped(dir.path(), 6_000_000, &wide);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("out of memory") && err.contains("agent.hidden_dims = [65536, 65536]"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!dir.path().join("wide").exists(), "a run folder was left by a run that could not start");
+    // A batch of 100M rows asks for 4 GiB per gathered array.
+    let mut big = common.to_vec();
+    big.extend(["--set", "agent.hidden_dims=[16]", "--set", "train.batch_size=100000000", "--out", "big"]);
+    let (code, err) = nspg_capped(dir.path(), 6_000_000, &big);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("out of memory") && err.contains("train.batch_size (now 100000000)"), "{err}");
+    assert!(!dir.path().join("big").exists(), "a run folder was left by a run that could not start");
+    // The same command with sizes that fit trains, into a folder the failed runs did not claim.
+    let mut ok = common.to_vec();
+    ok.extend(["--set", "agent.hidden_dims=[16]", "--set", "train.eval_episodes=0", "--out", "big"]);
+    let (code, err) = nspg_capped(dir.path(), 6_000_000, &ok);
+    assert_eq!(code, Some(0), "{err}");
+}
+
+#[test]
+fn training_without_a_preset_is_a_warning_except_for_bc() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let data = hopper_dataset(dir.path(), 300);
+    let data = data.to_str().expect("utf8");
+    for (algo, warns) in [("rebrac", true), ("bc", false)] {
+        let args = ["train", "--algo", algo, "--task", "Hopper-v5", "--dataset", data, "--quiet", "--threads", "1"];
+        let sets = ["--set", "train.steps=2", "--set", "train.eval_episodes=0", "--out", algo];
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_nspg"))
+            .args(args)
+            .args(sets)
+            .current_dir(dir.path())
+            .output()
+            .expect("run nspg");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        assert_eq!(err.contains(&format!("{algo} has no preset for Hopper-v5")), warns, "{algo}: {err}");
+    }
+}

@@ -181,7 +181,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     let TrainOptions { resume: resume_asked, force, threads, stop_after } = opts;
     cfg.validate()?;
     if let Some(n) = threads {
-        crate::ensure!(n >= 1, "--threads {n}: must be at least 1");
+        crate::ensure!((1..=1024).contains(&n), "--threads {n}: must be in 1..=1024");
     }
     // The dataset is opened once: its layout, arrays and attributes; a pixel agent's frames
     // stored uncompressed are mapped from the file, not read.
@@ -220,7 +220,9 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     let reward_factor = data.tune_rewards(t.reward_tune);
     let batches = data.into_batches(device, next_actions);
     dir.create(cfg)?;
-    let mut agent = crate::algo::build(cfg.agent.clone(), &batches.obs_shape(), batches.act_dim(), device, t.seed)?;
+    let built =
+        or_out_of_memory(cfg, || Ok(crate::algo::build(cfg.agent.clone(), &batches.obs_shape(), batches.act_dim(), device, t.seed)?));
+    let mut agent = built.inspect_err(|_| dir.abandon())?;
     agent.set_frame_stack(t.frame_stack);
     let mut sampler = EpochSampler::new(batches.len(), t.seed);
     let mut evals: Vec<(i64, f64)> = Vec::new();
@@ -246,13 +248,32 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     let mut last_eval = None;
     let mut last_good: Option<PathBuf> = None;
     while agent.steps_done() < t.steps {
-        let batch = batches.batch(&sampler.next_batch(t.batch_size), agent.steps_done(), device);
+        let batch = match or_out_of_memory(cfg, || Ok(batches.batch(&sampler.next_batch(t.batch_size), agent.steps_done(), device))) {
+            Ok(b) => b,
+            Err(e) => {
+                // The heartbeat stops first, so that it writes nothing into a folder removed.
+                drop(heartbeat);
+                if last_good.is_none() {
+                    dir.abandon();
+                }
+                return Err(e);
+            }
+        };
         // Metrics are read from the device only where they are used: logging, evaluation and
         // checkpoint steps (the NaN guard checks them there, before a checkpoint is written).
         let next = agent.steps_done() + 1;
         let every = |n: i64| n > 0 && next % n == 0;
         let report = next == t.steps || every(t.log_every) || every(t.checkpoint_every) || (t.eval_episodes > 0 && every(t.eval_every));
-        let m = agent.update_reporting(&batch, report)?;
+        let m = match or_out_of_memory(cfg, || Ok(agent.update_reporting(&batch, report)?)) {
+            Ok(m) => m,
+            Err(e) => {
+                drop(heartbeat);
+                if last_good.is_none() && is_out_of_memory(&e) {
+                    dir.abandon();
+                }
+                return Err(e);
+            }
+        };
         if let Some((k, v)) = m.iter().find(|(_, v)| !v.is_finite()) {
             let ck = last_good.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "none yet".into());
             crate::bail!(
@@ -313,6 +334,41 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     let summary = RunSummary { run_dir: run_dir.clone(), steps: agent.steps_done(), final_score, evals, last_metrics: last };
     write_atomic(&run_dir.join("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
     Ok(summary)
+}
+
+/// What libtorch says when an allocation fails: tch unwraps that error into a panic.
+const ALLOCATION_FAILURE: [&str; 2] = ["can't allocate memory", "out of memory"];
+
+/// Whether a panic's message is libtorch's allocation failure (the CLI keeps it off stderr, as
+/// [`or_out_of_memory`] turns it into an error).
+pub fn is_allocation_failure(payload: &(dyn std::any::Any + Send)) -> bool {
+    let msg = payload.downcast_ref::<String>().map(String::as_str).or_else(|| payload.downcast_ref::<&str>().copied());
+    msg.is_some_and(|m| ALLOCATION_FAILURE.iter().any(|f| m.contains(f)))
+}
+
+/// Whether `e` is the error [`or_out_of_memory`] makes.
+fn is_out_of_memory(e: &crate::Error) -> bool {
+    e.to_string().starts_with("out of memory")
+}
+
+/// Runs `f`, turning libtorch's allocation failure (a panic inside tch) into an error that names
+/// what sets the memory: the batch size and the networks' widths. Any other panic goes on.
+fn or_out_of_memory<T>(cfg: &RunConfig, f: impl FnOnce() -> crate::Result<T>) -> crate::Result<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(p) if is_allocation_failure(p.as_ref()) => {
+            let msg = p.downcast_ref::<String>().cloned().unwrap_or_default();
+            let asked = msg.split("tried to allocate ").nth(1).and_then(|r| r.split(" bytes").next()).and_then(|n| n.parse::<u64>().ok());
+            let asked = asked.map_or_else(String::new, |n| format!(" ({:.1} GiB asked for one tensor)", n as f64 / f64::from(1u32 << 30)));
+            crate::bail!(
+                "out of memory: libtorch could not allocate{asked}; lower train.batch_size (now {}) or the networks' widths \
+                 (agent.hidden_dims = {:?}, or the algorithm's own hidden_dims)",
+                cfg.train.batch_size,
+                cfg.agent.hidden_dims
+            )
+        }
+        Err(p) => std::panic::resume_unwind(p),
+    }
 }
 
 /// An OGBench file (no rewards) for the singletask id `task`: `load_dataset`'s transitions with

@@ -22,6 +22,8 @@ pub struct RunDir {
     staging: Option<PathBuf>,
     /// Whether this call continues the run from its latest checkpoint.
     resume: bool,
+    /// Whether the folder did not exist before this call.
+    new_folder: bool,
 }
 
 impl RunDir {
@@ -48,7 +50,7 @@ impl RunDir {
             let _ = fs::remove_dir_all(st);
         }
         let dir = staging.clone().unwrap_or_else(|| run_dir.to_path_buf());
-        Ok(Self { final_dir: run_dir.to_path_buf(), dir, staging, resume })
+        Ok(Self { final_dir: run_dir.to_path_buf(), dir, staging, resume, new_folder: !run_dir.exists() })
     }
 
     /// Whether this call continues the run from its latest checkpoint.
@@ -68,11 +70,36 @@ impl RunDir {
         let cfg_path = self.dir.join("config.toml");
         if self.resume {
             let saved: RunConfig = toml::from_str(&fs::read_to_string(&cfg_path).context("resume: config.toml missing")?)?;
-            crate::ensure!(saved == *cfg, "resume: {} differs from the requested config", cfg_path.display());
+            let diff = config_diff(&saved, cfg)?;
+            let grows = diff.len() == 1 && diff[0].starts_with("train.steps:") && cfg.train.steps > saved.train.steps;
+            crate::ensure!(
+                diff.is_empty() || grows,
+                "resume: {} differs from the requested config in {} (only train.steps may change on resume, and only up)",
+                cfg_path.display(),
+                diff.join("; ")
+            );
+            if grows {
+                // The run goes on to the new last step: it is not finished any more.
+                let _ = fs::remove_file(self.dir.join("summary.json"));
+                write_atomic(&cfg_path, toml::to_string_pretty(cfg)?.as_bytes())?;
+            }
         } else {
             write_atomic(&cfg_path, toml::to_string_pretty(cfg)?.as_bytes())?;
         }
         Ok(())
+    }
+
+    /// After a start that failed before its first checkpoint: removes what this call made (a
+    /// replacing run's staging folder, or a folder that did not exist before), so that the same
+    /// command can be run again without `--force`. A resumed run, or a folder that was already
+    /// there, is left as it is.
+    pub fn abandon(&self) {
+        if self.resume {
+            return;
+        }
+        if self.staging.as_deref() == Some(self.dir.as_path()) || self.new_folder {
+            let _ = fs::remove_dir_all(&self.dir);
+        }
     }
 
     /// After a checkpoint `ck` was written: a replacing run's staging folder takes the old run's
@@ -103,13 +130,42 @@ fn has_checkpoint(run_dir: &Path, cfg: &RunConfig) -> crate::Result<bool> {
     if cfg_path.exists() {
         let text = fs::read_to_string(&cfg_path).with_context(|| format!("reading {}", cfg_path.display()))?;
         let saved: RunConfig = toml::from_str(&text).with_context(|| format!("resume: {} is not a run config", cfg_path.display()))?;
+        let diff = config_diff(&saved, cfg)?;
         crate::ensure!(
-            saved == *cfg,
-            "resume: {} has no checkpoint yet, and its config.toml differs from the requested config (another run's folder?)",
-            run_dir.display()
+            diff.is_empty(),
+            "resume: {} has no checkpoint yet, and its config.toml differs from the requested config in {} (another run's folder?)",
+            run_dir.display(),
+            diff.join("; ")
         );
     }
     Ok(false)
+}
+
+/// The fields in which two run configs differ, one `key: saved -> requested` line each (dotted
+/// keys, in order).
+pub fn config_diff(saved: &RunConfig, requested: &RunConfig) -> crate::Result<Vec<String>> {
+    fn flatten(prefix: &str, v: &toml::Value, out: &mut std::collections::BTreeMap<String, String>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, v) in t {
+                    flatten(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, v, out);
+                }
+            }
+            other => {
+                out.insert(prefix.to_string(), other.to_string());
+            }
+        }
+    }
+    let (mut a, mut b) = (std::collections::BTreeMap::new(), std::collections::BTreeMap::new());
+    flatten("", &toml::Value::try_from(saved)?, &mut a);
+    flatten("", &toml::Value::try_from(requested)?, &mut b);
+    let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+    let none = "(none)".to_string();
+    Ok(keys
+        .into_iter()
+        .filter(|k| a.get(*k) != b.get(*k))
+        .map(|k| format!("{k}: {} -> {}", a.get(k).unwrap_or(&none), b.get(k).unwrap_or(&none)))
+        .collect())
 }
 
 /// Seconds between two heartbeats of a running `train` (`heartbeat.json` in its run folder).

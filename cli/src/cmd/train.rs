@@ -63,7 +63,7 @@ pub struct TrainFlags {
     pub quiet: bool,
     /// libtorch intra-op threads for this call (overrides train.threads; not part of the run's
     /// config, so a resumed run may use another count).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=1024))]
     pub threads: Option<i32>,
 }
 
@@ -138,6 +138,9 @@ impl TrainArgs {
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     let cfg = args.resolve()?;
     for w in args.unread_overrides() {
+        eprintln!("warning: {w}");
+    }
+    if let Some(w) = args.config.is_none().then(|| nspg_agents::config::missing_preset_warning(args.algo, &args.task)).flatten() {
         eprintln!("warning: {w}");
     }
     let summary = train_with_bar(&cfg, &args.run_dir(&cfg), args.options.options(), args.options.quiet)?;

@@ -32,14 +32,10 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 
 use nspg_agents::algo::agent::Algo;
-use nspg_agents::config::{preset_for, resolve_config, task_env_id};
+use nspg_agents::config::{needs_preset, preset_for, resolve_config, task_env_id};
 
 /// Whether an algorithm's cells need a tuned preset (BC has no task settings to tune; ReBRAC's
 /// defaults α = 0 are plain TD3, and IQL's and FQL's α are per task).
-fn needs_preset(algo: Algo) -> bool {
-    algo != Algo::Bc
-}
-
 /// One task of a sweep (`[[tasks]]`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
