@@ -137,6 +137,19 @@ pub fn generate_play(args: &GenerateConfig, progress: &mut dyn FnMut(Progress)) 
         ensure!(t >= 1, "--threads must be at least 1");
         cfg.threads = t;
     }
+    for (flag, n) in [("--episodes", cfg.episodes), ("--val-episodes", cfg.val_episodes)] {
+        let rows = n.saturating_mul(cfg.episode_steps);
+        ensure!(
+            rows <= MAX_STEPS,
+            "{flag} {n} with --episode-steps {} makes {rows} rows, more than {MAX_STEPS} for one file",
+            cfg.episode_steps
+        );
+    }
+    ensure!(
+        p.render_quality.is_none() || args.env.starts_with("visual-"),
+        "--render-quality applies to visual datasets (visual-…); {} stores states",
+        args.env
+    );
     let defaults = OracleNoise::default();
     cfg.noise = OracleNoise { noise: args.noise.unwrap_or(defaults.noise), smoothing: p.noise_smoothing.unwrap_or(defaults.smoothing) };
     for (flag, v) in [("--noise", cfg.noise.noise), ("--noise-smoothing", cfg.noise.smoothing)] {
@@ -213,6 +226,12 @@ impl Behaviour {
 /// would lose the work.
 pub fn check_output(out: &std::path::Path) -> Result<()> {
     ensure!(!out.is_dir(), "--out {} is a directory; name a file such as {}/data.hdf5", out.display(), out.display());
+    let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    ensure!(
+        matches!(ext.as_deref(), Some("hdf5" | "h5" | "npz")),
+        "--out {}: name a .hdf5 (or .h5) or .npz file; the format follows the extension",
+        out.display()
+    );
     let dir = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => std::path::PathBuf::from("."),

@@ -69,6 +69,8 @@ fn eval_refuses_bad_input_with_a_clear_message() {
         (vec!["--policy", &policy], "give the env with --env"),
         (vec!["--policy", &policy, "--env", "HalfCheetah-v5"], "obs dim 11 / action dim 3, but HalfCheetah-v5 has 17 / 6"),
         (vec!["--policy", &policy, "--env", "hopper-medium-v2", "--tasks", "1,2"], "has no OGBench evaluation tasks"),
+        (vec!["--policy", &policy, "--env", "cube-single-v0", "--tasks", "2,1,2"], "--tasks: task 2 is given twice"),
+        (vec!["--policy", "no-such-run", "--env", "Hopper-v5"], "--policy no-such-run: no such file or folder"),
         (vec!["--policy", &policy, "--env", "NoSuchEnv-v9"], "NoSuchEnv-v9"),
         (vec!["--policy", dir.path().to_str().expect("utf8"), "--env", "Hopper-v5"], "not a policy"),
     ];

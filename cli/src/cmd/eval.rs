@@ -168,6 +168,13 @@ fn mean_std(xs: &[f64]) -> (f64, f64) {
 /// records the video when asked.
 pub fn evaluate_policy(args: &EvalArgs) -> anyhow::Result<EvalReport> {
     anyhow::ensure!(args.episodes > 0, "--episodes must be at least 1 (got 0)");
+    anyhow::ensure!(args.policy.exists(), "--policy {}: no such file or folder", args.policy.display());
+    if let Some(t) = &args.tasks {
+        let mut seen = std::collections::BTreeSet::new();
+        if let Some(d) = t.iter().find(|&&k| !seen.insert(k)) {
+            anyhow::bail!("--tasks: task {d} is given twice");
+        }
+    }
     let run_cfg: Option<RunConfig> = match run_dir_of(&args.policy) {
         Some(dir) => {
             let path = dir.join("config.toml");

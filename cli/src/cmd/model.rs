@@ -59,6 +59,7 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
+    std::fs::create_dir_all(&dir).with_context(|| format!("--out {}: cannot create the folder {}", args.out.display(), dir.display()))?;
     let tmp = tempfile::Builder::new()
         .prefix(".nspg-model-")
         .suffix(".mjb")

@@ -112,7 +112,7 @@ pub fn write_gif(path: &Path, frames: &[Image], fps: f64) -> anyhow::Result<()> 
         let file = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
         let mut enc = gif::Encoder::new(std::io::BufWriter::new(file), w, h, &[])?;
         enc.set_repeat(gif::Repeat::Infinite)?;
-        let delay = (100.0 / fps.max(1.0)).round().clamp(2.0, 65535.0) as u16;
+        let delay = (100.0 / fps.max(0.01)).round().clamp(2.0, 65535.0) as u16;
         for f in frames {
             let mut frame = gif::Frame::from_rgb_speed(w, h, &f.rgb, 10);
             frame.delay = delay;
@@ -148,6 +148,13 @@ pub fn write_png_dir(dir: &Path, frames: &[Image]) -> anyhow::Result<()> {
 pub fn render(args: &RenderArgs) -> anyhow::Result<RenderSummary> {
     if args.out.is_none() && args.png_dir.is_none() {
         anyhow::bail!("give --out episode.gif (or --out DIR / --png-dir DIR for PNG frames)");
+    }
+    if let Some(f) = args.fps {
+        // A GIF's frame delay is whole hundredths of a second, and viewers treat under 2 as 10.
+        anyhow::ensure!(
+            f.is_finite() && (0.01..=50.0).contains(&f),
+            "--fps {f}: must be in 0.01..=50 (a GIF's shortest frame delay is 0.02 s)"
+        );
     }
     let (frames, dt) = record_episode(args)?;
     let fps = args.fps.unwrap_or((1.0 / dt).min(50.0));
