@@ -79,7 +79,33 @@ CASES = [
     ("asset folder that is not one", lambda t: nspg._core.set_ogbench_assets(str(t / "none")), ValueError, "none: not a folder"),
     ("unknown dataset format", lambda t: nspg.datasets.info(write(t, "x.npz", b""), format="csv"), ValueError, "csv"),
     ("missing OGBench file", lambda t: nspg.ogbench.make_env_and_datasets("cube-single-play-v0", dataset_dir=str(t)), FileNotFoundError, "cube-single-play-v0"),
+    ("negative num_envs", lambda t: gym.make_vec("nspg/Hopper-v5", num_envs=-1), ValueError, "num_envs must be an integer >= 1, got -1"),
+    ("zero batch_size", lambda t: gym.make_vec("nspg/Hopper-v5", num_envs=2, batch_size=0), ValueError, "batch_size must be an integer >= 1"),
+    ("negative num_threads", lambda t: gym.make_vec("nspg/Hopper-v5", num_envs=2, num_threads=-2), ValueError, "num_threads must be"),
+    ("negative time limit", lambda t: gym.make_vec("nspg/Hopper-v5", num_envs=2, max_episode_steps=-3), ValueError, "max_episode_steps must be"),
+    ("step after close", lambda t: closed_vector().step(np.zeros((2, 3))), gym.error.ClosedEnvironmentError, "closed"),
+    ("another env's dataset", lambda t: gym.make("nspg/walker2d-medium-v2").unwrapped.get_dataset(hopper_rows(t)), ValueError, r"observations have shape \(11,\) per row, but walker2d-medium-v2's observation space is \(17,\)"),
 ]
+
+
+def closed_vector():
+    envs = gym.make_vec("nspg/Hopper-v5", num_envs=2)
+    envs.reset(seed=0)
+    envs.close()
+    return envs
+
+
+def hopper_rows(tmp: pathlib.Path) -> str:
+    """A D4RL-layout file of 4 Hopper rows."""
+    return npz(
+        tmp,
+        "hopper.npz",
+        observations=np.zeros((4, 11), np.float32),
+        actions=np.zeros((4, 3), np.float32),
+        rewards=np.zeros(4, np.float32),
+        terminals=np.zeros(4, bool),
+        timeouts=np.zeros(4, bool),
+    )
 
 
 @pytest.mark.parametrize("name,call,exc,match", CASES, ids=[c[0] for c in CASES])

@@ -253,3 +253,20 @@ def test_async_pixel_envs_return_uint8_frames_of_each_env():
         envs.send(np.full((2, 6), 0.2, dtype=np.float32), info["env_id"])
     assert seen == 12
     envs.close()
+
+
+def test_max_episode_steps_minus_one_means_no_time_limit_as_in_gymnasium_make():
+    # HalfCheetah never terminates, so only a time limit could end its episodes.
+    limited = make_native("HalfCheetah-v5", 1, max_episode_steps=5)
+    unlimited = make_native("HalfCheetah-v5", 1, max_episode_steps=-1)
+    for envs, first_truncation in ((limited, 5), (unlimited, None)):
+        envs.reset(seed=0)
+        seen = None
+        for t in range(1, 1101):
+            _, _, terminated, truncated, _ = envs.step(np.zeros((1, 6), np.float32))
+            assert not terminated[0]
+            if truncated[0]:
+                seen = t
+                break
+        assert seen == first_truncation
+        envs.close()

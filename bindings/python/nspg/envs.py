@@ -193,7 +193,20 @@ class NspgEnv(_Base):  # type: ignore[misc, valid-type]
         a ``FileNotFoundError`` naming the paths tried and how to make one
         (``nspg dataset generate``)."""
         chosen = path if path is not None else h5path
-        return _core.get_dataset(self.env_id, None if chosen is None else os.fspath(chosen))
+        data = _core.get_dataset(self.env_id, None if chosen is None else os.fspath(chosen))
+        # As D4RL's get_dataset asserts: the rows must fit this env's spaces.
+        name = "the dataset" if chosen is None else os.fspath(chosen)
+        for key, label, space in (
+            ("observations", "observation space", self.observation_space),
+            ("actions", "action space", self.action_space),
+        ):
+            arr = data.get(key)
+            if arr is not None and tuple(arr.shape[1:]) != tuple(space.shape):
+                raise ValueError(
+                    f"{name}: its {key} have shape {tuple(arr.shape[1:])} per row, but {self.env_id}'s {label} "
+                    f"is {tuple(space.shape)} (a dataset of another env?)"
+                )
+        return data
 
     def _get_obs(self) -> np.ndarray:
         """The observation of the current state (as Gymnasium's ``MujocoEnv._get_obs``)."""

@@ -6,6 +6,7 @@ from typing import Any, Sequence
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.error import ClosedEnvironmentError
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -44,6 +45,13 @@ class NspgVectorEnv(VectorEnv):
         **kwargs: Any,
     ) -> None:
         kwargs = with_render_mode(kwargs, render_mode, self.metadata["render_modes"])
+        num_envs = _count("num_envs", num_envs)
+        batch_size = None if batch_size is None else _count("batch_size", batch_size)
+        num_threads = None if num_threads is None else _count("num_threads", num_threads)
+        # -1 is Gymnasium's "no TimeLimit" (gymnasium.make's max_episode_steps=-1).
+        if max_episode_steps is not None and int(max_episode_steps) == -1:
+            max_episode_steps = None
+        max_episode_steps = None if max_episode_steps is None else _count("max_episode_steps", max_episode_steps)
         self.env_id = env_id
         self.render_mode = render_mode
         self.batch_size: int | None = None if batch_size is None else int(batch_size)
@@ -183,3 +191,17 @@ class NspgVectorEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         """Stops the worker threads."""
         self.__dict__.pop("_batch", None)
+
+    def __getattr__(self, name: str) -> Any:
+        # Only reached when normal lookup fails: after close(), the Rust batch is gone.
+        if name == "_batch":
+            env_id = self.__dict__.get("env_id", "nspg")
+            raise ClosedEnvironmentError(f"{env_id}: the vector env is closed (close() was called); make a new one")
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+
+def _count(name: str, value: Any) -> int:
+    """``value`` as an int >= 1, else a ValueError naming the argument."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
