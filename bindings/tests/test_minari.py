@@ -39,18 +39,23 @@ def test_an_exported_dataset_loads_in_minari_and_equals_the_source(tmp_path, mon
     if not ends or ends[-1] != len(f["rewards"]) - 1:
         ends.append(len(f["rewards"]) - 1)
     starts = [0] + [e + 1 for e in ends[:-1]]
-    # No next_observations in the source: each episode's last transition is dropped (its final
-    # observation is unknown) and the shortened episode ends as a truncation.
-    expected = [(s, e) for s, e in zip(starts, ends) if e > s]
+    # No next_observations in the source. An episode that ends in a terminal keeps its last step,
+    # its final observation the file's next row (D4RL's qlearning_dataset pairing); one that ends
+    # in a timeout or at the file's end loses its last step (its successor is unknown) and ends as
+    # a truncation.
+    n = len(f["rewards"])
+    kept = lambda e: bool(f["terminals"][e]) and e + 1 < n
+    expected = [(s, e + 1 if kept(e) else e, kept(e)) for s, e in zip(starts, ends) if kept(e) or e > s]
+    assert any(k for _, _, k in expected) and not all(k for _, _, k in expected), "both kinds of ending"
     episodes = list(ds.iterate_episodes())
-    assert len(episodes) == len(expected) == ds.total_episodes and ds.total_steps == sum(e - s for s, e in expected)
-    for ep, (s, e) in zip(episodes, expected):
+    assert len(episodes) == len(expected) == ds.total_episodes and ds.total_steps == sum(e - s for s, e, _ in expected)
+    for ep, (s, e, terminal) in zip(episodes, expected):
         np.testing.assert_array_equal(ep.observations, f["observations"][s : e + 1])
         np.testing.assert_array_equal(ep.actions, f["actions"][s:e])
         np.testing.assert_array_equal(ep.rewards, f["rewards"][s:e].astype(np.float64))
         np.testing.assert_array_equal(ep.terminations, f["terminals"][s:e])
         np.testing.assert_array_equal(ep.truncations[:-1], f["timeouts"][s : e - 1])
-        assert ep.truncations[-1]
+        assert ep.truncations[-1] != terminal and ep.terminations[-1] == terminal
     assert ds.recover_environment().unwrapped.env_id == "Hopper-v5"
     # Never overwritten; a bad id names the rule.
     code, _, err = run("dataset", "export", str(src), "--to", "minari", "--root", str(root), "--dataset-id", "nspg/hopper-random-v0")

@@ -229,8 +229,10 @@ pub struct EnvFacts {
 /// optional `timeouts` and `next_observations`) as the Minari dataset `dataset_id` under `root`.
 /// Episodes end at `terminals` or `timeouts` (and at the file's end, as a truncation). Minari
 /// stores every episode's final observation: it is `next_observations` of the last step where
-/// the file has them; otherwise that last transition is dropped (its successor is unknown) and
-/// the shortened episode ends as a truncation. The folder is written whole or not at all, and an
+/// the file has them. Otherwise an episode that ends in a terminal keeps its last transition,
+/// with the file's next row as the final observation (the row D4RL's `qlearning_dataset` pairs it
+/// with; no target reads it, as the episode ended), and an episode that ends in a timeout (or at
+/// the file's end) loses its last transition (its successor is unknown) and ends as a truncation. The folder is written whole or not at all, and an
 /// existing dataset is never overwritten.
 pub fn write_minari(arrays: &BTreeMap<String, Array>, root: &Path, dataset_id: &str, env: Option<&EnvFacts>) -> Result<MinariExport> {
     let bad = |m: String| invalid(root, m);
@@ -281,6 +283,10 @@ pub fn write_minari(arrays: &BTreeMap<String, Array>, root: &Path, dataset_id: &
                     .ok_or_else(|| invalid(src, "observations and next_observations differ in dtype or shape"))?;
                 (e + 1 - s, o, !(terminals[e] || timeouts[e]))
             }
+            // A terminal step keeps its transition: its successor never enters a target (the
+            // episode ended), and D4RL's qlearning_dataset pairs it with the file's next row, so
+            // that row is the final observation, and the export's transitions are the file's.
+            None if terminals[e] && e + 1 < n => (e + 1 - s, rows(obs, s..e + 2), false),
             None => {
                 dropped += 1;
                 if e == s {

@@ -62,16 +62,17 @@ fn next_observations_keep_every_transition() {
 }
 
 #[test]
-fn without_next_observations_each_episodes_last_transition_is_dropped() {
+fn without_next_observations_a_terminal_keeps_its_step_and_a_timeout_loses_it() {
     let dir = tempfile::tempdir().expect("tmp");
     let s = write_minari(&source(false), dir.path(), "nspg/toy-v0", None).expect("export");
-    assert_eq!((s.episodes, s.steps, s.dropped_transitions), (2, 4, 2));
+    assert_eq!((s.episodes, s.steps, s.dropped_transitions), (2, 5, 1));
     let back = read_minari(&dir.path().join("nspg/toy-v0/data/main_data.hdf5")).expect("read");
-    assert_eq!(f32s(&back["rewards"]), vec![0.0, 1.0, 3.0, 4.0]);
-    assert_eq!(f32s(&back["next_observations"]), vec![2.0, 3.0, 4.0, 5.0, 8.0, 9.0, 10.0, 11.0]);
-    // The shortened episodes end as truncations; the dropped terminal is gone with its step.
-    assert!(matches!(&back["timeouts"], Array::Bool(t) if t.iter().copied().eq([false, true, false, true])));
-    assert!(matches!(&back["terminals"], Array::Bool(t) if !t.iter().any(|x| *x)));
+    assert_eq!(f32s(&back["rewards"]), vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+    // The terminal step's final observation is the file's next row (D4RL's pairing); the
+    // timeout's last step is gone, and its episode ends as a truncation one step earlier.
+    assert_eq!(f32s(&back["next_observations"]), vec![2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0]);
+    assert!(matches!(&back["terminals"], Array::Bool(t) if t.iter().copied().eq([false, false, true, false, false])));
+    assert!(matches!(&back["timeouts"], Array::Bool(t) if t.iter().copied().eq([false, false, false, false, true])));
     std::fs::remove_file(dir.path().join("nspg/toy-v0/data/metadata.json")).expect("rm");
     let e = read_minari(&dir.path().join("nspg/toy-v0")).expect_err("no metadata").to_string();
     assert!(e.contains("metadata.json"), "{e}");
