@@ -78,6 +78,10 @@ fn generated_file_has_d4rl_layout_and_exact_states() {
     let info = describe(&path, None).expect("describe");
     assert!(info.contains("infos/qpos") && info.contains("@env_id = hopper-random-v2"), "{info}");
     assert!(info.contains("D4RL-normalised mean return (hopper-random-v2)"), "{info}");
+    let info = describe(&path, Some("hopper-medium-v2")).expect("another hopper id");
+    assert!(info.contains("D4RL-normalised mean return (hopper-medium-v2)"), "{info}");
+    let e = describe(&path, Some("walker2d-medium-v2")).expect_err("walker's spaces").to_string();
+    assert!(e.contains("observations have shape [11] per row, but --env walker2d-medium-v2 has [17]"), "{e}");
 }
 
 #[test]

@@ -340,7 +340,7 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
 const ALLOCATION_FAILURE: [&str; 2] = ["can't allocate memory", "out of memory"];
 
 /// Whether a panic's message is libtorch's allocation failure (the CLI keeps it off stderr, as
-/// [`or_out_of_memory`] turns it into an error).
+/// `or_out_of_memory` turns it into an error).
 pub fn is_allocation_failure(payload: &(dyn std::any::Any + Send)) -> bool {
     let msg = payload.downcast_ref::<String>().map(String::as_str).or_else(|| payload.downcast_ref::<&str>().copied());
     msg.is_some_and(|m| ALLOCATION_FAILURE.iter().any(|f| m.contains(f)))

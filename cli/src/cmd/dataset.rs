@@ -336,6 +336,19 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
     for (k, v) in &attrs {
         let _ = writeln!(out, "  @{k} = {v}");
     }
+    if let Some(id) = env {
+        // A score computed for another env's data is a wrong answer, not a description.
+        let e = nspg_envs::make(id, &serde_json::json!({}))?;
+        for (key, space) in [("observations", e.observation_space()), ("actions", e.action_space())] {
+            let per_row: Vec<usize> = arrays.get(key).map(|a| a.shape()[1..].to_vec()).unwrap_or_default();
+            anyhow::ensure!(
+                per_row == space.shape,
+                "{}: its {key} have shape {per_row:?} per row, but --env {id} has {:?} (a dataset of another env?)",
+                path.display(),
+                space.shape
+            );
+        }
+    }
     let frames = matches!(arrays.get("observations"), Some(Array::U8(o)) if o.ndim() >= 3);
     let (len, returns, terminals) = if frames {
         // Pixel files: the frames stay uint8 (no float copy for a summary).
