@@ -80,8 +80,10 @@ fn generated_file_has_d4rl_layout_and_exact_states() {
     assert!(info.contains("D4RL-normalised mean return (hopper-random-v2)"), "{info}");
     let info = describe(&path, Some("hopper-medium-v2")).expect("another hopper id");
     assert!(info.contains("D4RL-normalised mean return (hopper-medium-v2)"), "{info}");
-    let e = describe(&path, Some("walker2d-medium-v2")).expect_err("walker's spaces").to_string();
-    assert!(e.contains("observations have shape [11] per row, but --env walker2d-medium-v2 has [17]"), "{e}");
+    assert!(!info.contains("warning"), "{info}");
+    let info = describe(&path, Some("walker2d-medium-v2")).expect("walker's scale");
+    assert!(info.contains("warning: its observations have shape [11] per row, but --env walker2d-medium-v2 has [17]"), "{info}");
+    assert!(info.contains("its actions have shape [3] per row, but --env walker2d-medium-v2 has [6]"), "{info}");
 }
 
 #[test]

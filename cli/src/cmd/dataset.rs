@@ -336,17 +336,16 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
     for (k, v) in &attrs {
         let _ = writeln!(out, "  @{k} = {v}");
     }
+    // `--env` sets the score's scale; where the rows do not fit that env's spaces, the score is
+    // another env's scale applied to this file, and the output says so.
+    let mut misfit = Vec::new();
     if let Some(id) = env {
-        // A score computed for another env's data is a wrong answer, not a description.
         let e = nspg_envs::make(id, &serde_json::json!({}))?;
         for (key, space) in [("observations", e.observation_space()), ("actions", e.action_space())] {
             let per_row: Vec<usize> = arrays.get(key).map(|a| a.shape()[1..].to_vec()).unwrap_or_default();
-            anyhow::ensure!(
-                per_row == space.shape,
-                "{}: its {key} have shape {per_row:?} per row, but --env {id} has {:?} (a dataset of another env?)",
-                path.display(),
-                space.shape
-            );
+            if per_row != space.shape {
+                misfit.push(format!("its {key} have shape {per_row:?} per row, but --env {id} has {:?}", space.shape));
+            }
         }
     }
     let frames = matches!(arrays.get("observations"), Some(Array::U8(o)) if o.ndim() >= 3);
@@ -370,6 +369,13 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
         && let Some(score) = nspg_envs::normalized_score(id, mean)?
     {
         let _ = writeln!(out, "D4RL-normalised mean return ({id}): {score:.1}");
+    }
+    for m in &misfit {
+        let _ = writeln!(
+            out,
+            "warning: {m}: the score above is {} scale, not this file's env's (a dataset of another env?)",
+            env.unwrap_or("that env's")
+        );
     }
     Ok(out)
 }
