@@ -171,6 +171,21 @@ pub fn missing_preset_warning(algo: Algo, task: &str) -> Option<String> {
     })
 }
 
+/// Every leaf of a TOML value under its dotted key (`agent.lambda`), as its TOML text, into `out`
+/// (`prefix` is the key of `v`; "" for a whole document).
+pub fn flatten_toml(prefix: &str, v: &toml::Value, out: &mut std::collections::BTreeMap<String, String>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                flatten_toml(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, v, out);
+            }
+        }
+        other => {
+            out.insert(prefix.to_string(), other.to_string());
+        }
+    }
+}
+
 /// Sets `path` (dotted, e.g. `agent.lambda`) in a TOML document to `value` (a TOML literal, or a
 /// bare string).
 pub fn set_override(doc: &mut toml::Value, path: &str, value: &str) -> crate::Result<()> {

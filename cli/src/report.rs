@@ -74,19 +74,6 @@ pub const DIAGNOSTICS: &[&str] = &[
     "losses/actor",
 ];
 
-fn flatten(prefix: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
-    match v {
-        toml::Value::Table(t) => {
-            for (k, v) in t {
-                flatten(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, v, out);
-            }
-        }
-        other => {
-            out.insert(prefix.to_string(), other.to_string());
-        }
-    }
-}
-
 /// The OGBench name of a run's task, `<env head>-<data kind><env tail>`, where `dataset` is the
 /// OGBench file of the env `task` names: `cube-single-singletask-task2-v0` trained on
 /// `…/cube-single-play-v0.npz` is `cube-single-play-singletask-task2-v0`, so the report's task
@@ -120,7 +107,7 @@ pub fn read_run(dir: &Path) -> anyhow::Result<RunRecord> {
     let seed = field("train.seed")?.as_integer().and_then(|s| u64::try_from(s).ok());
     let seed = seed.with_context(|| format!("{}: train.seed is not a non-negative integer", cfg_path.display()))?;
     let mut flat = BTreeMap::new();
-    flatten("", &cfg, &mut flat);
+    nspg_agents::config::flatten_toml("", &cfg, &mut flat);
     let dataset = cfg.get("train").and_then(|t| t.get("dataset")).and_then(toml::Value::as_str).map(Path::new);
     let label = dataset.and_then(|d| ogbench_task_name(&task, d)).unwrap_or_else(|| task.clone());
     let summary_path = dir.join("summary.json");

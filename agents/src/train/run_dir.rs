@@ -144,21 +144,10 @@ fn has_checkpoint(run_dir: &Path, cfg: &RunConfig) -> crate::Result<bool> {
 /// The fields in which two run configs differ, one `key: saved -> requested` line each (dotted
 /// keys, in order).
 pub fn config_diff(saved: &RunConfig, requested: &RunConfig) -> crate::Result<Vec<String>> {
-    fn flatten(prefix: &str, v: &toml::Value, out: &mut std::collections::BTreeMap<String, String>) {
-        match v {
-            toml::Value::Table(t) => {
-                for (k, v) in t {
-                    flatten(&if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }, v, out);
-                }
-            }
-            other => {
-                out.insert(prefix.to_string(), other.to_string());
-            }
-        }
-    }
+    use crate::config::flatten_toml;
     let (mut a, mut b) = (std::collections::BTreeMap::new(), std::collections::BTreeMap::new());
-    flatten("", &toml::Value::try_from(saved)?, &mut a);
-    flatten("", &toml::Value::try_from(requested)?, &mut b);
+    flatten_toml("", &toml::Value::try_from(saved)?, &mut a);
+    flatten_toml("", &toml::Value::try_from(requested)?, &mut b);
     let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
     let none = "(none)".to_string();
     Ok(keys
