@@ -248,25 +248,19 @@ pub fn train(cfg: &RunConfig, run_dir: &Path, opts: TrainOptions, progress: &mut
     let mut last_eval = None;
     let mut last_good: Option<PathBuf> = None;
     while agent.steps_done() < t.steps {
-        let batch = match or_out_of_memory(cfg, || Ok(batches.batch(&sampler.next_batch(t.batch_size), agent.steps_done(), device))) {
-            Ok(b) => b,
-            Err(e) => {
-                // The heartbeat stops first, so that it writes nothing into a folder removed.
-                drop(heartbeat);
-                if last_good.is_none() {
-                    dir.abandon();
-                }
-                return Err(e);
-            }
-        };
         // Metrics are read from the device only where they are used: logging, evaluation and
         // checkpoint steps (the NaN guard checks them there, before a checkpoint is written).
         let next = agent.steps_done() + 1;
         let every = |n: i64| n > 0 && next % n == 0;
         let report = next == t.steps || every(t.log_every) || every(t.checkpoint_every) || (t.eval_episodes > 0 && every(t.eval_every));
-        let m = match or_out_of_memory(cfg, || Ok(agent.update_reporting(&batch, report)?)) {
+        let stepped = or_out_of_memory(cfg, || {
+            let batch = batches.batch(&sampler.next_batch(t.batch_size), agent.steps_done(), device);
+            Ok(agent.update_reporting(&batch, report)?)
+        });
+        let m = match stepped {
             Ok(m) => m,
             Err(e) => {
+                // The heartbeat stops first, so that it writes nothing into a folder removed.
                 drop(heartbeat);
                 if last_good.is_none() && is_out_of_memory(&e) {
                     dir.abandon();
