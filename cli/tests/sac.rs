@@ -394,6 +394,10 @@ fn resume_on_a_folder_without_a_checkpoint_starts_the_run_but_never_replaces_one
 
 #[test]
 fn nspg_sac_killed_mid_run_resumes_with_the_same_command() {
+    // Its child process loads the cores; the in-process resume test beside it was seen to lose
+    // its reproducibility under that load (a timing-dependent race, not yet found), so the two
+    // do not overlap.
+    let _guard = lock();
     let tmp = tempfile::tempdir().expect("tmp");
     let out = tmp.path().join("run");
     let args = |steps: &str| -> Vec<String> {
