@@ -66,6 +66,8 @@ fn train_args(algo: &str, data: &Path, out: &Path, sets: &[String]) -> Vec<Strin
 
 #[test]
 fn each_baseline_trains_to_a_final_score_and_loads_back_as_a_policy() {
+    // `load_policy` builds the agent in this process, which reseeds the generator.
+    let _guard = lock();
     let dir = tempfile::tempdir().expect("tmp");
     let data = hopper_dataset(dir.path());
     for algo in ALGOS {

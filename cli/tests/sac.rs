@@ -72,7 +72,8 @@ impl Env for Reach {
     }
 }
 
-/// libtorch's generator is process-global: tests that draw from it take this lock.
+/// libtorch's generator is process-global: every test that seeds it (building or loading an agent
+/// does) or draws from it in this process takes this lock, or it moves another test's run.
 static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn lock() -> std::sync::MutexGuard<'static, ()> {
@@ -253,6 +254,8 @@ fn a_sac_snapshot_generates_a_dataset_and_bad_snapshots_are_errors() {
 
 #[test]
 fn a_snapshot_replaces_the_old_one_whole_and_a_failed_save_keeps_it() {
+    // `SacAgent::new` reseeds the generator: unlocked, it lands inside another test's run.
+    let _guard = lock();
     use nspg_agents::algo::sac::SacAgent;
     let dir = tempfile::tempdir().expect("tmp");
     let snap = dir.path().join("step-1");
