@@ -212,6 +212,34 @@ def test_kwargs_reach_rust_and_errors_are_value_errors():
         gym.make("nspg/Hopper-v5", bogus=1)
 
 
+@pytest.mark.parametrize("env_id", ["Hopper-v5", "cube-single-singletask-task2-v0", "AdroitHandPen-v1"])
+def test_pickle_and_deepcopy_make_a_fresh_env_from_the_arguments_as_gymnasiums_do(env_id):
+    import copy
+    import pickle
+
+    env = gym.make(f"nspg/{env_id}", render_mode="rgb_array", max_episode_steps=7)
+    env.reset(seed=1)
+    env.step(env.action_space.sample())
+    for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
+        u = clone.unwrapped
+        assert type(u) is type(env.unwrapped) and u.env_id == env_id and u.render_mode == "rgb_array"
+        assert clone.spec.max_episode_steps == 7 and clone.observation_space == env.observation_space
+        # a fresh env, as Gymnasium's MuJoCo envs unpickle: reset before stepping, then it is the same env
+        with pytest.raises(RuntimeError, match="before reset"):
+            u.step(env.action_space.sample())
+        a, _ = clone.reset(seed=3)
+        b, _ = env.reset(seed=3)
+        assert np.array_equal(a, b)
+        act = seeded_actions(env.action_space, 1, 0)[0]
+        assert np.array_equal(clone.step(act)[0], env.step(act)[0])
+        assert clone.render().shape == env.render().shape
+    # the constructor's keyword arguments travel with the pickle
+    light = pickle.loads(pickle.dumps(gym.make("nspg/Hopper-v5", ctrl_cost_weight=0.0))) if env_id == "Hopper-v5" else None
+    if light is not None:
+        light.reset(seed=0)
+        assert light.step(np.ones(3))[4]["reward_ctrl"] == 0.0
+
+
 def test_render_without_mode_warns_and_rgb_array_is_plumbed():
     env = gym.make("nspg/Hopper-v5", disable_env_checker=True)
     env.reset(seed=0)

@@ -44,6 +44,7 @@ class NspgEnv(_Base):  # type: ignore[misc, valid-type]
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(self, env_id: str, render_mode: str | None = None, **kwargs: Any) -> None:
+        self._ctor_args: tuple[str, str | None, dict[str, Any]] = (env_id, render_mode, dict(kwargs))
         kwargs = with_render_mode(kwargs, render_mode, self.metadata["render_modes"])
         self.env_id = env_id
         self.render_mode = render_mode
@@ -58,6 +59,19 @@ class NspgEnv(_Base):  # type: ignore[misc, valid-type]
         self._model: mujoco.MjModel | None = None
         self._data: mujoco.MjData | None = None
         self._data_fresh = False
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What ``pickle`` and ``copy.deepcopy`` keep: the constructor's arguments, as Gymnasium's
+        MuJoCo envs do (``EzPickle``); the copy is a fresh env, to be reset before stepping. Its
+        ``spec`` is kept too (Gymnasium's copies lose it)."""
+        env_id, render_mode, kwargs = self._ctor_args
+        return {"env_id": env_id, "render_mode": render_mode, "kwargs": kwargs, "spec": self.spec}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuilds the env from the arguments :meth:`__getstate__` kept."""
+        fresh = type(self)(state["env_id"], state["render_mode"], **state["kwargs"])
+        self.__dict__.update(fresh.__dict__)
+        self.spec = state.get("spec")
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Starts an episode; a seed (or the first reset) reseeds the Rust generator from ``np_random``.
