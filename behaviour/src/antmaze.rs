@@ -240,7 +240,8 @@ pub fn reach_rate(agent: &dyn Policy, maze: Maze, episodes: usize, seed: u64, no
 pub fn generate_antmaze(args: &GenerateConfig, steps: usize) -> Result<DatasetSummary> {
     let (maze, kind) =
         parse_id(&args.env).ok_or_else(|| nspg_agents::Error::msg(format!("{} is not a D4RL AntMaze dataset id", args.env)))?;
-    ensure!((1..=super::generate::MAX_STEPS).contains(&steps), "--steps {steps} is outside 1..={}", super::generate::MAX_STEPS);
+    let (lo, hi) = (super::generate::MIN_STEPS, super::generate::MAX_STEPS);
+    ensure!((lo..=hi).contains(&steps), "--steps {steps} is outside {lo}..={hi} (a transition pairs a row with the next)");
     let noise = args.noise.unwrap_or(0.2);
     ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");
     check_output(&args.out)?;

@@ -246,6 +246,10 @@ pub fn check_output(out: &std::path::Path) -> Result<()> {
 /// The most rows `nspg dataset generate` collects into one file (its arrays are sized up front).
 pub const MAX_STEPS: usize = 20_000_000;
 
+/// The fewest rows a D4RL-layout file may hold: a transition pairs a row with the next, so a
+/// 1-row file has none and every reader refuses it.
+pub const MIN_STEPS: usize = 2;
+
 /// Rows of a generated dataset when `--steps` is not given (AntMaze: [`crate::antmaze::DEFAULT_ANTMAZE_STEPS`]).
 pub const DEFAULT_STEPS: usize = 100_000;
 
@@ -253,7 +257,10 @@ pub const DEFAULT_STEPS: usize = 100_000;
 /// `progress` the steps done.
 pub fn generate(args: &GenerateConfig, progress: &mut dyn FnMut(Progress)) -> Result<DatasetSummary> {
     let n = args.steps.unwrap_or(DEFAULT_STEPS);
-    ensure!((1..=MAX_STEPS).contains(&n), "--steps {n} is outside 1..={MAX_STEPS} (D4RL's largest dataset has 2M rows)");
+    ensure!(
+        (MIN_STEPS..=MAX_STEPS).contains(&n),
+        "--steps {n} is outside {MIN_STEPS}..={MAX_STEPS} (a transition pairs a row with the next; D4RL's largest dataset has 2M rows)"
+    );
     check_output(&args.out)?;
     let noise = args.noise.unwrap_or(0.0);
     ensure!(noise.is_finite() && noise >= 0.0, "--noise must be a finite number >= 0, got {noise}");

@@ -32,7 +32,21 @@ fn quiet_allocation_failures() {
     }));
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("Error: {}", nspg_cli::error_report(&e));
+            if e.backtrace().status() == std::backtrace::BacktraceStatus::Captured {
+                eprintln!("\nStack backtrace:\n{}", e.backtrace());
+            }
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// Runs the command, an allocation failure (a libtorch panic) turned into an error.
+fn run() -> anyhow::Result<()> {
     #[cfg(unix)]
     default_sigpipe();
     quiet_allocation_failures();

@@ -29,6 +29,7 @@ fn inputs(dir: &Path) {
     let npy = |name: &str, a: ndarray::Array2<f64>| a.write_npy(std::fs::File::create(dir.join(name)).expect("create")).expect("write");
     npy("ok.npy", ndarray::Array2::zeros((3, 3)));
     npy("wide.npy", ndarray::Array2::zeros((3, 7)));
+    ndarray::Array1::<f64>::zeros(3).write_npy(std::fs::File::create(dir.join("flat.npy")).expect("create")).expect("write");
     let mut nan = ndarray::Array2::zeros((2, 3));
     nan[[0, 1]] = f64::NAN;
     npy("nan.npy", nan);
@@ -67,6 +68,12 @@ fn every_command_rejects_bad_input_cleanly() {
             1,
             "wide.npy: actions have shape (3, 7)",
         ),
+        (
+            vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "flat.npy", "--out", "t.npz"],
+            1,
+            "flat.npy: actions have one value per row (3 rows: a 1-D array or (3, 1)), expected (steps, 3)",
+        ),
+        (vec!["dataset", "info", "missing.hdf5"], 1, "missing.hdf5: No such file or directory (os error 2)"),
         (vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "bad.npy", "--out", "t.npz"], 1, "bad.npy"),
         (vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "missing.npy", "--out", "t.npz"], 1, "missing.npy"),
         (vec!["rollout", "--env", "Hopper-v5", "--seed", "0", "--actions", "ok.npy", "--out", "."], 1, "is a directory"),
@@ -107,6 +114,9 @@ fn every_command_rejects_bad_input_cleanly() {
             "--steps 18446744073709551615 is outside",
         ),
         (vec!["dataset", "generate", "--env", "hopper-random-v2", "--steps", "10", "--out", "."], 1, "is a directory"),
+        (vec!["dataset", "generate", "--env", "Hopper-v5", "--steps", "1", "--out", "x.hdf5"], 1, "--steps 1 is outside 2..="),
+        (vec!["dataset", "generate", "--env", "antmaze-umaze-v2", "--steps", "1", "--out", "x.hdf5"], 1, "--steps 1 is outside 2..="),
+        (vec!["quickstart", "--out", "qs", "--transitions", "1"], 1, "--transitions 1 is outside 2..="),
         (vec!["dataset", "generate", "--env", "Nope-v0", "--steps", "10", "--out", "x.hdf5"], 1, "Nope-v0"),
         (vec!["dataset", "generate", "--env", "cube-single-play-v0", "--episodes", "0", "--out", "c.npz"], 1, "--episodes"),
         (vec!["dataset", "info", "missing.npz"], 1, "missing.npz"),
@@ -168,6 +178,11 @@ fn every_command_rejects_bad_input_cleanly() {
         assert_eq!(out.status.code(), Some(code), "nspg {what}: exit code; stderr:\n{stderr}");
         assert!(stderr.contains(needle), "nspg {what}: the message should name '{needle}':\n{stderr}");
         assert!(!stderr.contains("panicked"), "nspg {what} panicked:\n{stderr}");
+        if let Some((head, causes)) = stderr.split_once("Caused by:") {
+            for cause in causes.lines().map(|l| l.trim().trim_start_matches(|c: char| c.is_ascii_digit() || c == ':').trim()) {
+                assert!(cause.is_empty() || !head.contains(cause), "nspg {what} says '{cause}' twice:\n{stderr}");
+            }
+        }
         assert_eq!(tree(dir.path()), before, "nspg {what} left files behind");
     }
 }

@@ -370,12 +370,15 @@ fn or_out_of_memory<T>(cfg: &RunConfig, f: impl FnOnce() -> crate::Result<T>) ->
 fn singletask_data(task: &str, dataset: nspg_datasets::Dataset, pixels: bool, opts: PixelOptions, seed: u64) -> crate::Result<TrainData> {
     use nspg_datasets::ogbench::{LoadOptions, ObsKind, Observations, relabel};
     let path = &dataset.path.clone();
+    // The suggestion is the file's own dataset name where it records one (an nspg-made file
+    // does), else the task's when it is an OGBench name; never a D4RL id with a suffix.
+    let base = dataset.attrs.get("dataset").map(String::as_str).or(task.strip_suffix("-v0").map(|_| task));
+    let such_as = base.map_or_else(String::new, |b| format!(" such as {}-singletask-task1-v0", b.trim_end_matches("-v0")));
     crate::ensure!(
         task.contains("-singletask"),
-        "{} is an OGBench dataset (no rewards): train on a singletask id such as {}-singletask-task1-v0, or OGBench's name \
+        "{} is an OGBench dataset (no rewards): train on a singletask id{such_as}, or OGBench's name \
          …-play-singletask-task1-v0 (got --task {task})",
         path.display(),
-        task.trim_end_matches("-v0")
     );
     let goal = nspg_envs::singletask_goal(task)?;
     let expect = if pixels { ObsKind::Pixels } else { ObsKind::State };

@@ -250,7 +250,7 @@ pub fn run(what: DatasetCommand) -> anyhow::Result<()> {
             if json {
                 println!("{}", serde_json::to_string(&info)?);
             } else if info.format == nspg_datasets::DatasetFormat::Ogbench {
-                println!("{}", serde_json::to_string_pretty(&info)?);
+                print!("{}", describe_ogbench(&info));
             } else {
                 print!("{}", describe(&file, env.as_deref())?);
             }
@@ -320,6 +320,24 @@ pub fn export_minari(
         .with_context(|| format!("exporting {}", file.display()))
 }
 
+/// The text `dataset info` prints for an OGBench-layout file (`--json` prints the same facts as
+/// one object): its counts under `load_dataset`'s semantics, then its attributes.
+pub fn describe_ogbench(info: &nspg_datasets::DatasetInfo) -> String {
+    let mut out = format!("{} (OGBench layout)\n", info.path);
+    let rewards = info
+        .reward_sum
+        .map_or_else(|| "no rewards (play data: a task's relabelling gives them)".to_string(), |r| format!("reward sum {r:.2}"));
+    let _ = writeln!(
+        out,
+        "  transitions (load_dataset): {}, episodes: {}, observations {:?} {}, action dim {}, {rewards}",
+        info.transitions, info.episodes, info.obs_shape, info.obs_dtype, info.action_dim
+    );
+    for (k, v) in &info.attributes {
+        let _ = writeln!(out, "  @{k} = {v}");
+    }
+    out
+}
+
 /// A text description of a dataset file: every array's shape and dtype, the root attributes,
 /// and what training would see (transitions, episodes, returns, normalised score with `env`).
 pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
@@ -348,6 +366,7 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
             }
         }
     }
+    let rows = arrays.get("observations").or_else(|| arrays.get("rewards")).map_or(0, |a| a.shape().first().copied().unwrap_or(0));
     let frames = matches!(arrays.get("observations"), Some(Array::U8(o)) if o.ndim() >= 3);
     let (len, returns, terminals) = if frames {
         // Pixel files: the frames stay uint8 (no float copy for a summary).
@@ -361,7 +380,7 @@ pub fn describe(path: &Path, env: Option<&str>) -> anyhow::Result<String> {
     let (lo, hi) = returns.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| (a.min(r), b.max(r)));
     let _ = writeln!(
         out,
-        "transitions (qlearning_dataset): {len}, terminals: {terminals}, trajectories: {}, return mean {mean:.2} min {lo:.2} max {hi:.2}",
+        "rows: {rows}, transitions (qlearning_dataset): {len}, terminals: {terminals}, trajectories: {}, return mean {mean:.2} min {lo:.2} max {hi:.2}",
         returns.len()
     );
     let env = env.or_else(|| attrs.get("env_id").map(String::as_str));

@@ -96,8 +96,8 @@ pub fn quick_nsac_config(dataset: &Path, task: &str, q: &QuickstartConfig) -> an
 /// Runs the quickstart into `out_dir` and returns the report's Markdown.
 pub fn quickstart(out_dir: &Path, q: &QuickstartConfig) -> anyhow::Result<String> {
     let (steps, seed) = (q.transitions, q.seed);
-    let max = nspg_behaviour::generate::MAX_STEPS;
-    anyhow::ensure!((1..=max).contains(&steps), "--transitions {steps} is outside 1..={max}");
+    let (min, max) = (nspg_behaviour::generate::MIN_STEPS, nspg_behaviour::generate::MAX_STEPS);
+    anyhow::ensure!((min..=max).contains(&steps), "--transitions {steps} is outside {min}..={max}");
     std::fs::create_dir_all(out_dir)?;
     let ids = ["HalfCheetah-v5", "hopper-random-v2", "Walker2d-v5", "Ant-v5"];
     let mut summaries = Vec::new();

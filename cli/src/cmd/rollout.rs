@@ -192,13 +192,13 @@ pub fn rollout(args: &RolloutArgs) -> anyhow::Result<Trajectory> {
     let actions = read_npy_f64(&args.actions)?;
     let expected = env.action_space().size();
     if actions.ncols() != expected {
-        anyhow::bail!(
-            "{}: actions have shape ({}, {}), expected (steps, {expected}) for {}",
-            args.actions.display(),
-            actions.nrows(),
-            actions.ncols(),
-            args.env
-        );
+        // A 1-D file is read as one action value per row, so its shape is said that way.
+        let shape = if actions.ncols() == 1 {
+            format!("one value per row ({} rows: a 1-D array or ({}, 1))", actions.nrows(), actions.nrows())
+        } else {
+            format!("shape ({}, {})", actions.nrows(), actions.ncols())
+        };
+        anyhow::bail!("{}: actions have {shape}, expected (steps, {expected}) for {}", args.actions.display(), args.env);
     }
     let init = args.init_state.as_deref().map(read_init_state).transpose()?;
     let rows: Vec<Vec<f64>> = actions.rows().into_iter().map(|r| r.to_vec()).collect();
