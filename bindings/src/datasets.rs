@@ -82,8 +82,32 @@ pub(crate) fn qlearning_arrays<'py>(py: Python<'py>, arrays: Bound<'py, PyDict>)
 #[pyfunction]
 #[pyo3(signature = (env_id, path=None))]
 pub(crate) fn get_dataset<'py>(py: Python<'py>, env_id: &str, path: Option<std::path::PathBuf>) -> PyResult<Bound<'py, PyDict>> {
-    let arrays = py.detach(|| nspg_datasets::d4rl::get_dataset(env_id, path.as_deref())).map_err(dataset_err)?;
-    arrays_to_dict(py, arrays)
+    let (path, ds) = py
+        .detach(|| -> Result<_, nspg_datasets::DatasetError> {
+            let path = nspg_datasets::d4rl::dataset_path(env_id, path.as_deref())?;
+            let ds = nspg_datasets::Dataset::open_all(&path)?;
+            nspg_datasets::d4rl::qlearning(&path, &ds.arrays)?;
+            Ok((path, ds))
+        })
+        .map_err(dataset_err)?;
+    check_recorded_env(&path, &ds.attrs, env_id)?;
+    arrays_to_dict(py, ds.arrays)
+}
+
+/// A `ValueError` where the file's `env_id` attribute names another maze, scene or locomotion
+/// body than `env_id` ([`nspg_envs::registry::recorded_env_conflict`]): same shapes, other env.
+pub(crate) fn check_recorded_env(path: &std::path::Path, attrs: &BTreeMap<String, String>, env_id: &str) -> PyResult<()> {
+    match attrs.get("env_id").and_then(|recorded| nspg_envs::registry::recorded_env_conflict(recorded, env_id)) {
+        Some(why) => {
+            Err(PyValueError::new_err(format!("{}: {why} (its env_id attribute); load data recorded in that env", path.display())))
+        }
+        None => Ok(()),
+    }
+}
+
+/// The attributes an nspg-written `.npz` records (empty for other files).
+pub(crate) fn npz_attributes(path: &std::path::Path) -> BTreeMap<String, String> {
+    nspg_datasets::info::npz_attributes(path).unwrap_or_default()
 }
 
 /// A dict of NumPy arrays from the suite's arrays.
@@ -120,9 +144,10 @@ pub(crate) fn dataset_info(py: Python<'_>, path: std::path::PathBuf, format: Opt
 }
 
 /// `ogbench.utils.load_dataset` of an OGBench `.npz` (`ob_kind` "pixels" or "states"), with the
-/// singletask relabelling of `task` (a singletask env id) adding `rewards` and `masks`.
+/// singletask relabelling of `task` (a singletask env id) adding `rewards` and `masks`; with
+/// `env_id`, a file recorded in another maze or scene is a `ValueError`.
 #[pyfunction]
-#[pyo3(signature = (path, ob_kind, compact_dataset=false, add_info=false, task=None))]
+#[pyo3(signature = (path, ob_kind, compact_dataset=false, add_info=false, task=None, env_id=None))]
 pub(crate) fn ogbench_load<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
@@ -130,6 +155,7 @@ pub(crate) fn ogbench_load<'py>(
     compact_dataset: bool,
     add_info: bool,
     task: Option<String>,
+    env_id: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use nspg_datasets::ogbench::{LoadOptions, ObsKind, load, relabel};
     let expect = match ob_kind {
@@ -138,6 +164,9 @@ pub(crate) fn ogbench_load<'py>(
         other => return Err(PyValueError::new_err(format!("ob_kind '{other}': expected 'pixels' or 'states'"))),
     };
     let goal = task.as_deref().map(nspg_envs::singletask_goal).transpose().map_err(env_err)?;
+    if let Some(env_id) = env_id.as_deref() {
+        check_recorded_env(&path, &npz_attributes(&path), env_id)?;
+    }
     let arrays = py
         .detach(|| -> Result<_, nspg_datasets::DatasetError> {
             let ds = load(&path, &LoadOptions { compact: compact_dataset, add_info: add_info || goal.is_some(), expect })?;

@@ -44,7 +44,9 @@ fn registration<'py>(py: Python<'py>, env_id: &str) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
-/// D4RL's normalised score of a return (None for ids without reference scores).
+/// D4RL's normalised score of a return ×100, as D4RL's papers and `nspg eval` print it (100 =
+/// expert; `env.get_normalized_score` and `d4rl.get_normalized_score` give the fraction); None
+/// for ids without reference scores.
 #[pyfunction]
 fn normalized_score(env_id: &str, episode_return: f64) -> PyResult<Option<f64>> {
     nspg_envs::normalized_score(env_id, episode_return).map_err(env_err)

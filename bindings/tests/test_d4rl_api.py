@@ -96,3 +96,42 @@ def test_missing_datasets_and_ids_without_scores_are_clear_errors(tmp_path, monk
         gym.make("nspg/Hopper-v5").unwrapped.get_normalized_score(1.0)
     with pytest.raises(TypeError, match="get_dataset"):
         nspg.datasets.qlearning_dataset(object())
+
+
+def _d4rl_qlearning(ds, terminate_on_end):
+    """D4RL's own loop (d4rl/__init__.py, use_timeouts=True), for comparison."""
+    obs, nxt, act, rew, done = [], [], [], [], []
+    for i in range(len(ds["rewards"]) - 1):
+        if not terminate_on_end and ds["timeouts"][i]:
+            continue
+        obs.append(ds["observations"][i]), nxt.append(ds["observations"][i + 1]), act.append(ds["actions"][i])
+        rew.append(ds["rewards"][i]), done.append(bool(ds["terminals"][i]))
+    return {"observations": np.array(obs), "next_observations": np.array(nxt), "actions": np.array(act),
+            "rewards": np.array(rew), "terminals": np.array(done)}
+
+
+def test_terminate_on_end_is_d4rls_and_bad_arrays_name_the_key(data_dir, monkeypatch):
+    monkeypatch.setenv("NSPG_DATA_DIR", str(data_dir))
+    env = gym.make("hopper-medium-v2")
+    ds = env.get_dataset()
+    assert ds["timeouts"].any(), "the file should end episodes by timeouts too"
+    for flag in (False, True):
+        ours, ref = d4rl.qlearning_dataset(env, terminate_on_end=flag), _d4rl_qlearning(ds, flag)
+        for k, v in ref.items():
+            np.testing.assert_array_equal(ours[k], v.astype(ours[k].dtype), err_msg=f"{k} terminate_on_end={flag}")
+    path = data_dir / "hopper-medium-v2.hdf5"
+    np.testing.assert_array_equal(nspg.datasets.qlearning_dataset(path, terminate_on_end=True)["rewards"], ref["rewards"])
+    ends = d4rl.qlearning_dataset(env, terminate_on_end=True)["episode_ends"]
+    assert ends[np.flatnonzero(ds["timeouts"][: len(ends)])].all()
+    bad = {**ds, "observations": ds["observations"].tolist()}
+    with pytest.raises(ValueError, match="'observations' is a list, not a NumPy array"):
+        d4rl.qlearning_dataset(env, dataset=bad)
+
+
+def test_a_dataset_of_another_body_with_the_same_shapes_is_refused(tmp_path):
+    # Walker2d and HalfCheetah both have 17 observations and 6 actions.
+    walker = tmp_path / "walker.hdf5"
+    subprocess.run([NSPG, "dataset", "generate", "--env", "walker2d-random-v2", "--steps", "50", "--out", str(walker)], check=True, capture_output=True)
+    with pytest.raises(ValueError, match=r"recorded in 'walker2d-random-v2' \(walker2d\), but halfcheetah-medium-v2 is an env of halfcheetah"):
+        gym.make("halfcheetah-medium-v2").get_dataset(str(walker))
+    assert gym.make("walker2d-medium-v2").get_dataset(str(walker))["observations"].shape == (50, 17)

@@ -58,6 +58,20 @@ def test_data_after_a_step_equals_gymnasiums(env_id):
             assert info["x_velocity"] == info_ref["x_velocity"]
 
 
+def test_mujoco_envs_own_simulation_calls_are_refused_not_run_on_the_copy():
+    env = gym.make("nspg/Hopper-v5")
+    env.reset(seed=3)
+    u = env.unwrapped
+    before = u.state()[0].copy()
+    for call in (lambda: u.do_simulation(np.ones(3), 5), lambda: u._step_mujoco_simulation(np.ones(3), 5), u._reset_simulation):
+        with pytest.raises(NotImplementedError, match=r"physics of nspg's envs runs in Rust.*step\(action\).*set_state"):
+            call()
+    assert np.array_equal(u.state()[0], before) and np.array_equal(u.data.qpos, before)
+    for bad, what in ((None, "None"), (np.ones(3) * 1j, "complex")):
+        with pytest.raises(ValueError, match=f"action is {what}"):
+            env.step(bad)
+
+
 def test_gymnasiums_velocity_definitions_hold_on_the_views():
     """x_velocity is (qpos[0] after − before) / dt; Ant's is the torso's body com over dt."""
     for env_id in ("HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"):

@@ -83,3 +83,18 @@ def test_info_matches_the_command_line(play_dir: pathlib.Path) -> None:
     assert info["obs_shape"] == [28] and info["action_dim"] == 5
     with pytest.raises(ValueError, match="expected 'd4rl' or 'ogbench'"):
         nspg.datasets.info(path, format="minari")
+
+
+def test_data_of_another_scene_or_maze_is_refused_and_the_hint_never_overwrites(play_dir: pathlib.Path, tmp_path: pathlib.Path) -> None:
+    cube = str(play_dir / "cube-single-play-v0.npz")
+    # Another cube count (other shapes) and another family (a maze task relabelled from cube data).
+    with pytest.raises(ValueError, match=r"recorded in 'cube-single-v0' \(cube-single\), but cube-double-v0 is an env of cube-double"):
+        nspg.ogbench.make_env_and_datasets("cube-double-play-v0", dataset_path=cube)
+    with pytest.raises(ValueError, match="antmaze-medium"):
+        nspg.ogbench.make_env_and_datasets("antmaze-medium-navigate-singletask-task1-v0", dataset_path=cube, dataset_only=True)
+    # Only the -val file is missing: the hint does not offer to write over the training file.
+    lone = tmp_path / "mine.npz"
+    lone.write_bytes((play_dir / "cube-single-play-v0.npz").read_bytes())
+    with pytest.raises(FileNotFoundError) as e:
+        nspg.ogbench.make_env_and_datasets("cube-single-play-v0", dataset_path=str(lone))
+    assert "mine-val.npz" in str(e.value) and f"--out {lone}" not in str(e.value), e.value

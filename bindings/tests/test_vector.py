@@ -115,6 +115,20 @@ def test_state_and_set_state():
     single.set_state(qpos[1], qvel[1])
     obs = envs.unwrapped.set_state(1, qpos[1], qvel[1])
     assert np.array_equal(obs, single._get_obs())
+    for bad in (-1, 2, 1.0, True):
+        with pytest.raises(ValueError, match=r"sub-env index .* out of range \(0\.\.1\)"):
+            envs.unwrapped.set_state(bad, qpos[1], qvel[1])
+
+
+def test_make_vec_autoreset_modes_next_step_works_and_the_others_say_where_to_go():
+    envs = gym.make_vec("nspg/Hopper-v5", num_envs=2, autoreset_mode=AutoresetMode.NEXT_STEP)
+    assert envs.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    envs.reset(seed=0)
+    for mode in (AutoresetMode.SAME_STEP, AutoresetMode.DISABLED):
+        with pytest.raises(ValueError, match="NEXT_STEP.*only.*vectorization_mode='sync'"):
+            gym.make_vec("nspg/Hopper-v5", num_envs=2, autoreset_mode=mode)
+    sync = gym.make_vec("nspg/Hopper-v5", num_envs=2, vectorization_mode="sync", vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP})
+    assert sync.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
 
 
 def test_bad_actions_raise_value_error():

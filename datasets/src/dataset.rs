@@ -235,7 +235,17 @@ impl Dataset {
         if self.format == want {
             return Ok(());
         }
-        Err(DatasetError::Invalid { path: self.path.clone(), message: format!("is {} data, not {} data", self.format.name(), want.name()) })
+        let hint = match self.format {
+            // OGBench files have no rewards: a task's relabelling gives them.
+            DatasetFormat::Ogbench => {
+                " (no rewards: OGBench's loader reads it, `nspg.ogbench.make_env_and_datasets` or `nspg train` with a singletask id)"
+            }
+            DatasetFormat::D4rl => " (it has rewards: D4RL's qlearning_dataset reads it)",
+        };
+        Err(DatasetError::Invalid {
+            path: self.path.clone(),
+            message: format!("is {} data, not {} data{hint}", self.format.name(), want.name()),
+        })
     }
 }
 

@@ -206,3 +206,88 @@ mod tests {
         assert_eq!(edit_distance("abc", "ab"), 1);
     }
 }
+
+/// The env a dataset must come from to train or evaluate on `id` (an env or dataset id): the
+/// maze or manipulation scene (`antmaze-medium`, `cube-double`, `puzzle-3x3`, `scene`, pixels or
+/// not, any dataset type or task), the locomotion body (`hopper`, `halfcheetah`, `walker2d`, ...;
+/// Gymnasium's and D4RL's ids alike) or `pen`; None for the other ids. Two ids of different
+/// families never share data, even where their shapes agree (HalfCheetah and Walker2d both have
+/// 17 observations and 6 actions; antmaze-medium and antmaze-large one layout).
+pub fn data_family(id: &str) -> Option<String> {
+    const SCENES: [&str; 7] = ["antmaze", "pointmaze", "humanoidmaze", "antsoccer", "cube", "puzzle", "scene"];
+    const NOT_PART: [&str; 9] = ["singletask", "play", "diverse", "navigate", "stitch", "explore", "noisy", "oraclerep", "v0"];
+    const BODIES: [&str; 11] = [
+        "hopper",
+        "halfcheetah",
+        "walker2d",
+        "ant",
+        "humanoid",
+        "humanoidstandup",
+        "swimmer",
+        "reacher",
+        "pusher",
+        "invertedpendulum",
+        "inverteddoublependulum",
+    ];
+    let id = id.strip_prefix("nspg/").unwrap_or(id);
+    if crate::adroit::is_pen_id(id) {
+        return Some("pen".into());
+    }
+    let words: Vec<&str> = id.strip_prefix("visual-").unwrap_or(id).split('-').collect();
+    let first = words.first()?.to_ascii_lowercase();
+    if BODIES.contains(&first.as_str()) {
+        return Some(first);
+    }
+    if !SCENES.contains(&first.as_str()) {
+        return None;
+    }
+    let end = words.iter().position(|w| NOT_PART.contains(w) || (w.starts_with('v') && w[1..].parse::<u32>().is_ok()));
+    Some(words[..end.unwrap_or(words.len())].join("-"))
+}
+
+/// Why data recorded in `recorded` (a file's `env_id`) does not fit `id`, if it does not: their
+/// [`data_family`] differ. Ids without a family (or equal ones) fit.
+pub fn recorded_env_conflict(recorded: &str, id: &str) -> Option<String> {
+    match (data_family(recorded), data_family(id)) {
+        (Some(data), Some(want)) if data != want => {
+            Some(format!("the dataset was recorded in '{recorded}' ({data}), but {id} is an env of {want}"))
+        }
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod family_tests {
+    use super::*;
+
+    #[test]
+    fn the_data_family_of_an_id_ignores_dataset_type_task_version_and_pixels() {
+        for (id, family) in [
+            ("antmaze-medium-play-v0", Some("antmaze-medium")),
+            ("antmaze-umaze-diverse-v2", Some("antmaze-umaze")),
+            ("antmaze-large-singletask-task3-v0", Some("antmaze-large")),
+            ("visual-antmaze-giant-stitch-v0", Some("antmaze-giant")),
+            ("cube-single-v0", Some("cube-single")),
+            ("visual-cube-double-singletask-task1-v0", Some("cube-double")),
+            ("puzzle-3x3-play-v0", Some("puzzle-3x3")),
+            ("scene-singletask-v0", Some("scene")),
+            ("antsoccer-arena-navigate-v0", Some("antsoccer-arena")),
+            ("hopper-medium-v2", Some("hopper")),
+            ("Hopper-v5", Some("hopper")),
+            ("nspg/HalfCheetah-v5", Some("halfcheetah")),
+            ("walker2d-random-v2", Some("walker2d")),
+            ("Ant-v5", Some("ant")),
+            ("pen-human-v1", Some("pen")),
+            ("AdroitHandPen-v1", Some("pen")),
+            ("online-antball-v0", None),
+            ("Reach-test", None),
+        ] {
+            assert_eq!(data_family(id).as_deref(), family, "{id}");
+        }
+        let e = recorded_env_conflict("walker2d-random-v2", "halfcheetah-medium-v2").expect("bodies differ");
+        assert!(e.contains("'walker2d-random-v2' (walker2d)") && e.contains("an env of halfcheetah"), "{e}");
+        assert!(recorded_env_conflict("Hopper-v5", "hopper-medium-v2").is_none());
+        assert!(recorded_env_conflict("online-antball-v0", "Ant-v5").is_none());
+        assert!(recorded_env_conflict("antmaze-medium-v0", "antmaze-medium-play-v2").is_none());
+    }
+}

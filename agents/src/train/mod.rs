@@ -132,8 +132,9 @@ pub enum Progress<'a> {
 
 /// Refuses a dataset recorded in another env than the task's where the two are told apart for
 /// sure: Adroit pen data (a Minari `D4RL/pen/*` folder's env spec is `AdroitHandPen-v1`; nspg's
-/// files record `env_id`) trains only on a pen id, and a pen task only on pen data. Other pairs
-/// are left to the shape check (Hopper-v5 data may train hopper-medium-v2).
+/// files record `env_id`) trains only on a pen id, and a pen task only on pen data; and data of
+/// another maze, scene or locomotion body ([`nspg_envs::registry::data_family`]) is refused. Ids
+/// of one family share data (Hopper-v5 data may train hopper-medium-v2).
 fn check_recorded_env(task: &str, path: &Path, attrs: &std::collections::BTreeMap<String, String>) -> crate::Result<()> {
     let Some(recorded) = attrs.get("env_id") else { return Ok(()) };
     let env = crate::config::task_env_id(task);
@@ -146,10 +147,10 @@ fn check_recorded_env(task: &str, path: &Path, attrs: &std::collections::BTreeMa
         if pen_data { "an Adroit pen env" } else { "not an Adroit pen env" },
         if pen_task { "a pen env" } else { "not a pen env" },
     );
-    // A maze or a manipulation scene: the same observation size across its sizes and object
-    // counts is no proof of the same env (antmaze-medium data trains an antmaze-large task
-    // without a shape error, and evaluates where it never went).
-    if let (Some(data), Some(want)) = (scene_family(recorded), scene_family(&env))
+    // A maze, a manipulation scene or a locomotion body: the same observation size across its
+    // sizes and object counts (or bodies) is no proof of the same env (antmaze-medium data trains
+    // an antmaze-large task without a shape error, and evaluates where it never went).
+    if let (Some(data), Some(want)) = (nspg_envs::registry::data_family(recorded), nspg_envs::registry::data_family(&env))
         && data != want
     {
         crate::bail!(
@@ -159,20 +160,6 @@ fn check_recorded_env(task: &str, path: &Path, attrs: &std::collections::BTreeMa
         );
     }
     Ok(())
-}
-
-/// The maze (`antmaze-medium`, `pointmaze-giant`, `antsoccer-arena`, ...) or manipulation scene
-/// (`cube-double`, `puzzle-4x4`, `scene`) of a D4RL or OGBench env or dataset id, pixels or not;
-/// None for the other envs (locomotion data trains on either Gymnasium's or D4RL's id).
-fn scene_family(id: &str) -> Option<String> {
-    const FAMILIES: [&str; 7] = ["antmaze", "pointmaze", "humanoidmaze", "antsoccer", "cube", "puzzle", "scene"];
-    const NOT_PART: [&str; 9] = ["singletask", "play", "diverse", "navigate", "stitch", "explore", "noisy", "oraclerep", "v0"];
-    let words: Vec<&str> = id.strip_prefix("visual-").unwrap_or(id).split('-').collect();
-    if !FAMILIES.contains(words.first()?) {
-        return None;
-    }
-    let end = words.iter().position(|w| NOT_PART.contains(w) || (w.starts_with('v') && w[1..].parse::<u32>().is_ok()));
-    Some(words[..end.unwrap_or(words.len())].join("-"))
 }
 
 /// Trains according to `cfg` in `run_dir` (created; with `opts.resume`, continued from its latest
@@ -553,26 +540,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_scene_family_of_an_id_ignores_dataset_type_task_and_pixels() {
-        for (id, family) in [
-            ("antmaze-medium-play-v0", Some("antmaze-medium")),
-            ("antmaze-umaze-diverse-v2", Some("antmaze-umaze")),
-            ("antmaze-large-singletask-task3-v0", Some("antmaze-large")),
-            ("visual-antmaze-giant-stitch-v0", Some("antmaze-giant")),
-            ("cube-single-v0", Some("cube-single")),
-            ("visual-cube-double-singletask-task1-v0", Some("cube-double")),
-            ("puzzle-3x3-play-v0", Some("puzzle-3x3")),
-            ("scene-singletask-v0", Some("scene")),
-            ("antsoccer-arena-navigate-v0", Some("antsoccer-arena")),
-            ("hopper-medium-v2", None),
-            ("Hopper-v5", None),
-            ("pen-human-v1", None),
-        ] {
-            assert_eq!(scene_family(id).as_deref(), family, "{id}");
-        }
-    }
-
-    #[test]
     fn data_of_another_maze_or_scene_is_refused_naming_both() {
         let attrs = |id: &str| std::collections::BTreeMap::from([("env_id".to_string(), id.to_string())]);
         let path = Path::new("data.npz");
@@ -580,6 +547,9 @@ mod tests {
         assert!(e.contains("'antmaze-medium-v0' (antmaze-medium)") && e.contains("is a task of antmaze-large"), "{e}");
         let e = check_recorded_env("cube-double-singletask-task2-v0", path, &attrs("cube-single-v0")).expect_err("cubes").to_string();
         assert!(e.contains("cube-single") && e.contains("cube-double"), "{e}");
+        // Locomotion bodies with the same shapes: HalfCheetah and Walker2d (17 and 6).
+        let e = check_recorded_env("halfcheetah-medium-v2", path, &attrs("walker2d-random-v2")).expect_err("bodies").to_string();
+        assert!(e.contains("(walker2d)") && e.contains("is a task of halfcheetah"), "{e}");
         // The same maze or scene under another dataset type, task or observation: accepted.
         for (task, recorded) in [
             ("antmaze-medium-diverse-v0", "antmaze-medium-play-v0"),

@@ -122,7 +122,8 @@ class RustAsyncBatch:
 
 def ids() -> list[str]: ...
 def registration(env_id: str) -> dict[str, Any]: ...
-def normalized_score(env_id: str, episode_return: float) -> float | None: ...
+def normalized_score(env_id: str, episode_return: float) -> float | None:
+    """D4RL's normalised score ×100 (100 = expert; ``get_normalized_score`` gives the fraction); None without reference scores."""
 def set_ogbench_assets(path: str | PathLike[str]) -> None:
     """Where the package ships OGBench's assets ($NSPG_OGBENCH_ASSETS still wins)."""
 def set_adroit_assets(path: str | PathLike[str]) -> None:
@@ -141,7 +142,9 @@ def ogbench_load(
     compact_dataset: bool = False,
     add_info: bool = False,
     task: str | None = None,
+    env_id: str | None = None,
 ) -> dict[str, np.ndarray]:
-    """``ogbench.utils.load_dataset`` of an OGBench npz, relabelled for the singletask id ``task``."""
+    """``ogbench.utils.load_dataset`` of an OGBench npz, relabelled for the singletask id ``task``;
+    a file recorded in another maze or scene than ``env_id`` is a ``ValueError``."""
 
 def _panic_for_tests(message: str, released: bool = False) -> None: ...

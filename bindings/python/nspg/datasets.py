@@ -27,8 +27,10 @@ def load(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     return _core.read_arrays(os.fspath(path))
 
 
-def qlearning_dataset(env_or_path: Any, dataset: dict[str, np.ndarray] | None = None, **kwargs: Any) -> dict[str, np.ndarray]:
-    """``d4rl.qlearning_dataset`` (``terminate_on_end=False``) of a file, or of an env's dataset.
+def qlearning_dataset(
+    env_or_path: Any, dataset: dict[str, np.ndarray] | None = None, terminate_on_end: bool = False, **kwargs: Any
+) -> dict[str, np.ndarray]:
+    """``d4rl.qlearning_dataset`` of a file, or of an env's dataset.
 
     ``qlearning_dataset(path)`` reads the file at ``path``. ``qlearning_dataset(env, dataset=None,
     **kwargs)`` is D4RL's form: ``dataset`` (a dict as ``get_dataset`` returns) or else
@@ -37,17 +39,35 @@ def qlearning_dataset(env_or_path: Any, dataset: dict[str, np.ndarray] | None = 
     Returns float32 ``observations``, ``actions``, ``next_observations``, ``rewards`` and bool
     ``terminals``, plus ``episode_ends`` (terminal, timeout or discontinuity) for splitting
     trajectories. Actions are the file's, not clipped.
+
+    ``terminate_on_end=True`` is D4RL's too: timeout rows are kept, each paired with the next row
+    (the next episode's first observation, as D4RL pairs it), and only the last row is dropped;
+    ``episode_ends`` still marks them.
     """
     if isinstance(env_or_path, (str, os.PathLike)):
         if dataset is not None or kwargs:
-            raise TypeError("qlearning_dataset(path) takes no dataset or keyword arguments")
-        return _core.qlearning_dataset(os.fspath(env_or_path))
+            raise TypeError("qlearning_dataset(path) takes no dataset or keyword arguments other than terminate_on_end")
+        if not terminate_on_end:
+            return _core.qlearning_dataset(os.fspath(env_or_path))
+        dataset = load(env_or_path)
     if dataset is None:
         unwrapped = getattr(env_or_path, "unwrapped", env_or_path)
         if not hasattr(unwrapped, "get_dataset"):
             raise TypeError(f"qlearning_dataset takes a path or an env with get_dataset(), not {type(env_or_path).__name__}")
         dataset = unwrapped.get_dataset(**kwargs)
-    return _core.qlearning_arrays({k: _supported(v) for k, v in dataset.items() if isinstance(v, np.ndarray)})
+    for key in ("observations", "actions", "rewards", "terminals", "timeouts", "next_observations"):
+        if key in dataset and not isinstance(dataset[key], np.ndarray):
+            raise ValueError(f"the dataset's '{key}' is a {type(dataset[key]).__name__}, not a NumPy array")
+    arrays = {k: _supported(v) for k, v in dataset.items() if isinstance(v, np.ndarray)}
+    timeouts = arrays.get("timeouts")
+    if terminate_on_end and timeouts is not None and "next_observations" not in arrays:
+        # D4RL's rule with timeouts ignored: every row but the last pairs with the next one.
+        arrays["timeouts"] = np.zeros_like(timeouts, dtype=bool)
+        out = _core.qlearning_arrays(arrays)
+        n = len(out["rewards"])
+        out["episode_ends"] = out["episode_ends"] | np.asarray(timeouts[:n], dtype=bool)
+        return out
+    return _core.qlearning_arrays(arrays)
 
 
 def _supported(a: np.ndarray) -> np.ndarray:

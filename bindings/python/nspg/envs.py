@@ -91,10 +91,32 @@ class NspgEnv(_Base):  # type: ignore[misc, valid-type]
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One step; a wrong shape or a NaN/inf entry raises ``ValueError``."""
+        if action is None or np.iscomplexobj(action):
+            what = "None" if action is None else "complex"
+            raise ValueError(f"action is {what}; expected real numbers of shape {self.action_space.shape}")
         # asarray(order="C") = ascontiguousarray without its 0-d → (1,) promotion, so errors show the
         # caller's shape.
         self._data_fresh = False
         return self._env.step(np.asarray(action, dtype=np.float64, order="C"))
+
+    def _rust_physics(self, name: str) -> None:
+        raise NotImplementedError(
+            f"{name}() would step only the read-only copy in `data`: the physics of nspg's envs runs in Rust. "
+            "Use step(action) (frame_skip substeps with the env's control rule), or set_state(qpos, qvel) to move it"
+        )
+
+    def do_simulation(self, ctrl: Any, n_frames: int) -> None:
+        """Not available: ``MujocoEnv.do_simulation`` would step the read-only ``data`` copy, not
+        the Rust physics; raises ``NotImplementedError`` naming ``step`` and ``set_state``."""
+        self._rust_physics("do_simulation")
+
+    def _step_mujoco_simulation(self, ctrl: Any, n_frames: int) -> None:
+        """Not available (see :meth:`do_simulation`)."""
+        self._rust_physics("_step_mujoco_simulation")
+
+    def _reset_simulation(self) -> None:
+        """Not available (see :meth:`do_simulation`); ``reset()`` resets the Rust physics."""
+        self._rust_physics("_reset_simulation")
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """The current ``(qpos, qvel)``."""

@@ -75,17 +75,29 @@ def make_env_and_datasets(
         val_path = train_path.replace(".npz", "-val.npz")
     for p in (train_path, val_path):
         if not os.path.exists(p):
-            raise FileNotFoundError(
-                f"{p}: no such dataset file (nothing is downloaded); make it with "
-                f"`nspg dataset generate --env {data_name} --out {train_path}`"
+            # Never suggest a command that would write over a file that is there.
+            fix = (
+                f"make it with `nspg dataset generate --env {data_name} --out {train_path}` (it writes both)"
+                if not os.path.exists(train_path)
+                else f"the training file {train_path} is there; its validation file is written beside it by the "
+                f"`nspg dataset generate --env {data_name}` that made it (give that command another --out to keep this file)"
             )
+            raise FileNotFoundError(f"{p}: no such dataset file (nothing is downloaded); {fix}")
     ob_kind = "pixels" if "visual" in env_name else "states"
     task = env_name if singletask else None
 
     def load(path: str) -> dict[str, np.ndarray]:
-        return _core.ogbench_load(path, ob_kind, compact_dataset, add_info, task)
+        return _core.ogbench_load(path, ob_kind, compact_dataset, add_info, task, env_name)
 
     train, val = load(train_path), load(val_path)
+    if env is not None:
+        space = env.observation_space.shape
+        for name, data in (("train", train), ("val", val)):
+            if tuple(data["observations"].shape[1:]) != tuple(space):
+                raise ValueError(
+                    f"{dataset_name}: the {name} file's observations are {tuple(data['observations'].shape[1:])} per row, "
+                    f"but {env_name}'s are {tuple(space)} (a dataset of another env?)"
+                )
     if dataset_only:
         return train, val
     return env, train, val

@@ -42,8 +42,16 @@ class NspgVectorEnv(VectorEnv):
         num_threads: int | None = None,
         copy: bool = True,
         batch_size: int | None = None,
+        autoreset_mode: Any = None,
         **kwargs: Any,
     ) -> None:
+        # gymnasium.make_vec passes Gymnasium's autoreset mode here; the native env has one.
+        if autoreset_mode is not None and str(getattr(autoreset_mode, "value", autoreset_mode)) != AutoresetMode.NEXT_STEP.value:
+            raise ValueError(
+                f"autoreset_mode {autoreset_mode!r}: the native vector env resets a finished sub-env on its next step "
+                "(AutoresetMode.NEXT_STEP) only; for SAME_STEP or DISABLED use gymnasium.make_vec(..., "
+                "vectorization_mode='sync', vector_kwargs={'autoreset_mode': ...}) (or 'async')"
+            )
         kwargs = with_render_mode(kwargs, render_mode, self.metadata["render_modes"])
         num_envs = _count("num_envs", num_envs)
         batch_size = None if batch_size is None else _count("batch_size", batch_size)
@@ -173,6 +181,8 @@ class NspgVectorEnv(VectorEnv):
     def set_state(self, index: int, qpos: Any, qvel: Any) -> np.ndarray:
         """Sets the state of sub-env ``index``; returns its observation."""
         self._sync_only("set_state")
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= int(index) < self.num_envs:
+            raise ValueError(f"sub-env index {index!r} out of range (0..{self.num_envs - 1})")
         obs = self._batch.set_state(
             int(index), np.ascontiguousarray(qpos, dtype=np.float64), np.ascontiguousarray(qvel, dtype=np.float64)
         )
