@@ -169,11 +169,16 @@ fn bad_inputs_are_clear_errors() {
     let _guard = lock();
     let dir = tempfile::tempdir().expect("tmp");
     let data = hopper_dataset(dir.path(), 100);
-    // Dataset dims that do not fit the task.
+    // Data of another body (its recorded env_id says so), then dims that do not fit the task's env.
     let mut cfg = small(Algo::Nsac, &data, 5);
     cfg.train.task = "HalfCheetah-v5".into();
+    let err = train(&cfg, &dir.path().join("r1"), TrainOptions::default()).expect_err("body").to_string();
+    assert!(err.contains("recorded in 'Hopper-v5' (hopper)") && err.contains("HalfCheetah-v5 is a task of halfcheetah"), "{err}");
+    cfg.train.task = "Hopper-v5".into();
+    cfg.train.env_kwargs.insert("exclude_current_positions_from_observation".into(), toml::Value::Boolean(false));
     let err = train(&cfg, &dir.path().join("r1"), TrainOptions::default()).expect_err("dims").to_string();
-    assert!(err.contains("obs dim 11") && err.contains("HalfCheetah-v5"), "{err}");
+    assert!(err.contains("obs dim 11") && err.contains("Hopper-v5"), "{err}");
+    cfg.train.env_kwargs.clear();
     // Unknown task.
     cfg.train.task = "Hopper-v9".into();
     let err = train(&cfg, &dir.path().join("r2"), TrainOptions::default()).expect_err("task").to_string();
