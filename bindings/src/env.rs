@@ -93,6 +93,11 @@ impl RustEnv {
         self.env_mut().set_state(&state).map_err(env_err)
     }
 
+    /// OGBench's `task_infos` as JSON text (a list; empty for envs without evaluation tasks).
+    fn task_infos(&mut self) -> PyResult<String> {
+        serde_json::to_string(&self.env_mut().task_infos()).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
     /// The compiled model as `.mjb` bytes (for `mujoco.MjModel`), or None.
     fn model_mjb<'py>(&mut self, py: Python<'py>) -> Option<Bound<'py, pyo3::types::PyBytes>> {
         self.env_mut().model_mjb().map(|b| pyo3::types::PyBytes::new(py, &b))

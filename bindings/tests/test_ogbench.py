@@ -98,3 +98,48 @@ def test_data_of_another_scene_or_maze_is_refused_and_the_hint_never_overwrites(
     with pytest.raises(FileNotFoundError) as e:
         nspg.ogbench.make_env_and_datasets("cube-single-play-v0", dataset_path=str(lone))
     assert "mine-val.npz" in str(e.value) and f"--out {lone}" not in str(e.value), e.value
+
+
+def _same(a, b, where):
+    assert type(a) is type(b) or (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)), (where, type(a), type(b))
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), (where, a.keys(), b.keys())
+        for k in a:
+            _same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, np.ndarray):
+        assert a.shape == b.shape and a.dtype.kind == b.dtype.kind, (where, a.shape, b.shape, a.dtype, b.dtype)
+        np.testing.assert_allclose(a, b, err_msg=where)
+    else:
+        assert np.allclose(a, b) if not isinstance(a, str) else a == b, (where, a, b)
+
+
+@pytest.mark.parametrize(
+    "env_id", ["cube-single-v0", "cube-double-v0", "puzzle-3x3-v0", "puzzle-4x4-v0", "scene-v0", "antmaze-medium-v0",
+               "pointmaze-giant-v0", "antsoccer-arena-v0", "cube-single-singletask-task3-v0"],
+)
+def test_task_infos_and_the_current_task_are_ogbenchs(env_id: str) -> None:
+    import gymnasium
+
+    ours = gymnasium.make(f"nspg/{env_id}").unwrapped
+    ref = gymnasium.make(env_id).unwrapped
+    assert ours.num_tasks == ref.num_tasks == 5
+    for i, (a, b) in enumerate(zip(ours.task_infos, ref.task_infos, strict=True)):
+        _same(a, b, f"{env_id} task {i + 1}")
+    assert ours.cur_task_id is None and ours.cur_task_info is None
+    if "singletask" in env_id:
+        ours.reset(seed=0, options={"task_id": 1})  # a singletask id keeps its own task, as OGBench's
+        ref.reset(seed=0, options={"task_id": 1})
+        assert ours.cur_task_id == ref.cur_task_id == 3
+    else:
+        ours.reset(seed=0, options={"task_id": 4})
+        assert ours.cur_task_id == 4 and ours.cur_task_info["task_name"] == ref.task_infos[3]["task_name"]
+        ours.reset(seed=1)  # a task drawn by the env
+        assert 1 <= ours.cur_task_id <= 5
+
+
+def test_envs_without_tasks_have_none() -> None:
+    import gymnasium
+
+    env = gymnasium.make("nspg/Hopper-v5").unwrapped
+    env.reset(seed=0)
+    assert (env.task_infos, env.num_tasks, env.cur_task_id, env.cur_task_info) == ([], 0, None, None)

@@ -178,6 +178,11 @@ pub trait Env: Send + std::fmt::Debug {
     }
     /// The current observation, computed from the current state (pixel envs: the last frame).
     fn observation(&self) -> Observation;
+    /// OGBench's `task_infos` of a goal-conditioned env: each evaluation task's name, start and
+    /// goal under OGBench's keys; empty for envs without evaluation tasks.
+    fn task_infos(&self) -> Vec<serde_json::Value> {
+        Vec::new()
+    }
     /// The compiled model as MuJoCo's binary `.mjb` bytes (for Python's `mujoco.MjModel` of the
     /// same model); None for envs without a MuJoCo model.
     fn model_mjb(&self) -> Option<Vec<u8>> {

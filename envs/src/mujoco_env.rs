@@ -101,6 +101,11 @@ pub trait Task: Send + 'static {
     fn take_goal_scene(&mut self) -> Option<GoalScene> {
         None
     }
+    /// OGBench's `task_infos`: each evaluation task's name, start and goal under OGBench's keys
+    /// (`task_name`, `init_xyzs`, `goal_ij`, ...); empty for envs without evaluation tasks.
+    fn task_infos(&self) -> Vec<serde_json::Value> {
+        Vec::new()
+    }
     /// Task state beyond the physics that an exact replay needs (`task_id`, `success`, ...).
     fn task_state(&self) -> Vec<(String, Vec<f64>)> {
         Vec::new()
@@ -349,6 +354,10 @@ impl<T: Task> Env for MujocoEnv<T> {
 
     fn state(&self) -> State {
         State { qpos: self.physics.data().qpos().to_vec(), qvel: self.physics.data().qvel().to_vec() }
+    }
+
+    fn task_infos(&self) -> Vec<serde_json::Value> {
+        self.task.task_infos()
     }
 
     fn model_mjb(&self) -> Option<Vec<u8>> {

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from typing import Any
@@ -244,6 +245,37 @@ class NspgEnv(_Base):  # type: ignore[misc, valid-type]
                 )
         return data
 
+    @property
+    def task_infos(self) -> list[dict[str, Any]]:
+        """OGBench's ``task_infos``: each evaluation task's ``task_name``, start and goal under
+        OGBench's keys and types (``init_xyzs``/``goal_xyzs`` arrays for cubes, button-state arrays
+        for puzzles, ``init``/``goal`` layouts for the scene, ``(i, j)`` cells and ``(x, y)`` tuples
+        for mazes); ``[]`` for envs without evaluation tasks. OGBench's own evaluation loop reads it."""
+        if "_task_infos" not in self.__dict__:
+            self._task_infos = [_ogbench_types(t) for t in json.loads(self._env.task_infos())]
+        return self._task_infos
+
+    @property
+    def num_tasks(self) -> int:
+        """The number of evaluation tasks (OGBench's ``num_tasks``; 0 without any)."""
+        return len(self.task_infos)
+
+    @property
+    def cur_task_id(self) -> int | None:
+        """The current episode's evaluation task, 1-based (the reset's ``task_id``, a singletask
+        id's task, or the one drawn), as OGBench's ``cur_task_id``; None before a reset or without
+        tasks."""
+        if not self.task_infos or not self._rust_seeded:
+            return None
+        t = self._env.full_state().get("task_id")
+        return int(t[0]) if t is not None and t[0] >= 1 else None
+
+    @property
+    def cur_task_info(self) -> dict[str, Any] | None:
+        """``task_infos[cur_task_id - 1]``, as OGBench's ``cur_task_info``; None without a task."""
+        t = self.cur_task_id
+        return None if t is None else self.task_infos[t - 1]
+
     def _get_obs(self) -> np.ndarray:
         """The observation of the current state (as Gymnasium's ``MujocoEnv._get_obs``)."""
         return self._env.observation()
@@ -260,3 +292,21 @@ class NspgEnv(_Base):  # type: ignore[misc, valid-type]
 
     def close(self) -> None:
         """Releases nothing yet (the Rust env is freed with the object); may be called twice."""
+
+
+def _ogbench_types(info: dict[str, Any]) -> dict[str, Any]:
+    """A task info from JSON with OGBench's types: cells ``(i, j)`` and positions ``(x, y)`` as
+    tuples (its ``ij_to_xy``), other lists as NumPy arrays, nested layouts alike."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        if isinstance(value, dict):
+            out[key] = _ogbench_types(value)
+        elif key.endswith("_ij"):
+            out[key] = tuple(int(v) for v in value)
+        elif key.endswith("_xy"):
+            out[key] = tuple(float(v) for v in value)
+        elif isinstance(value, list):
+            out[key] = np.array(value)
+        else:
+            out[key] = value
+    return out

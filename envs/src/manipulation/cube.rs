@@ -635,6 +635,11 @@ impl CubeTask {
 }
 
 impl Task for CubeTask {
+    fn task_infos(&self) -> Vec<serde_json::Value> {
+        let infos = self.tasks.iter().map(|t| serde_json::json!({"task_name": t.name, "init_xyzs": t.init, "goal_xyzs": t.goal}));
+        infos.collect()
+    }
+
     fn obs_dim(&self) -> usize {
         19 + 9 * self.cfg.num_cubes
     }

@@ -367,6 +367,11 @@ impl PuzzleTask {
 }
 
 impl Task for PuzzleTask {
+    fn task_infos(&self) -> Vec<serde_json::Value> {
+        let info = |(i, (init, goal)): (usize, &(Vec<u8>, Vec<u8>))| serde_json::json!({"task_name": format!("task{}", i + 1), "init_button_states": init, "goal_button_states": goal});
+        self.tasks.iter().enumerate().map(info).collect()
+    }
+
     fn obs_dim(&self) -> usize {
         19 + 4 * self.n()
     }

@@ -628,6 +628,12 @@ impl SceneTask {
 }
 
 impl Task for SceneTask {
+    fn task_infos(&self) -> Vec<serde_json::Value> {
+        let layout = |l: &SceneLayout| serde_json::json!({"block_xyzs": [l.block], "button_states": l.buttons, "drawer_pos": l.drawer, "window_pos": l.window});
+        let infos = self.tasks.iter().map(|t| serde_json::json!({"task_name": t.name, "init": layout(&t.init), "goal": layout(&t.goal)}));
+        infos.collect()
+    }
+
     fn obs_dim(&self) -> usize {
         19 + 9 + 4 * NUM_BUTTONS + 4
     }

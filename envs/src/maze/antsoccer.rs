@@ -208,6 +208,18 @@ impl AntSoccerTask {
 }
 
 impl Task for AntSoccerTask {
+    fn task_infos(&self) -> Vec<serde_json::Value> {
+        let cell = |(i, j): (usize, usize)| ([i, j], Maze::cell_xy(i, j));
+        let info = |(n, &(agent, ball, goal)): (usize, &SoccerTask)| {
+            let ((a_ij, a_xy), (b_ij, b_xy), (g_ij, g_xy)) = (cell(agent), cell(ball), cell(goal));
+            serde_json::json!({
+                "task_name": format!("task{}", n + 1),
+                "agent_init_ij": a_ij, "agent_init_xy": a_xy, "ball_init_ij": b_ij, "ball_init_xy": b_xy, "goal_ij": g_ij, "goal_xy": g_xy,
+            })
+        };
+        self.tasks.iter().enumerate().map(info).collect()
+    }
+
     fn default_camera_config(&self) -> crate::render::CameraConfig {
         ogbench::top_down_camera(self.cfg.maze)
     }

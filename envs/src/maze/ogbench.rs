@@ -662,6 +662,15 @@ pub(crate) fn check_task_id(value: &[f64]) -> Result<()> {
 }
 
 impl Task for OgMazeTask {
+    fn task_infos(&self) -> Vec<serde_json::Value> {
+        let cell = |(i, j): (usize, usize)| ([i, j], Maze::cell_xy(i, j));
+        let info = |(n, &(init, goal)): (usize, &MazeTask)| {
+            let ((init_ij, init_xy), (goal_ij, goal_xy)) = (cell(init), cell(goal));
+            serde_json::json!({"task_name": format!("task{}", n + 1), "init_ij": init_ij, "init_xy": init_xy, "goal_ij": goal_ij, "goal_xy": goal_xy})
+        };
+        self.tasks.iter().enumerate().map(info).collect()
+    }
+
     fn default_camera_config(&self) -> crate::render::CameraConfig {
         top_down_camera(self.cfg.maze)
     }
