@@ -70,6 +70,8 @@ def test_mujoco_envs_own_simulation_calls_are_refused_not_run_on_the_copy():
     for bad, what in ((None, "None"), (np.ones(3) * 1j, "complex")):
         with pytest.raises(ValueError, match=f"action is {what}"):
             env.step(bad)
+    with pytest.raises(ValueError, match="'reset_mask' is a vector env's"):
+        env.reset(options={"reset_mask": np.array([True])})
 
 
 def test_gymnasiums_velocity_definitions_hold_on_the_views():

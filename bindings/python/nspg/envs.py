@@ -81,6 +81,8 @@ class NspgEnv(_Base):  # type: ignore[misc, valid-type]
         tasks refuse it. ``options={"render_goal": True}`` adds the goal state's ``render()`` frame
         as ``info["goal_rendered"]`` (task mode). Any other option is a ``ValueError``.
         """
+        if options and "reset_mask" in options:
+            raise ValueError("reset option 'reset_mask' is a vector env's (which sub-envs to reset); a single env resets whole")
         task_id, render_goal = reset_options(options)
         gym.Env.reset(self, seed=seed)  # not MujocoEnv.reset: the Rust env resets itself
         self._data_fresh = False
