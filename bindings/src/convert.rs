@@ -46,7 +46,7 @@ pub(crate) fn env_err(e: EnvError) -> PyErr {
 
 /// What a failed step did to the other sub-envs.
 pub(crate) fn step_failed_note(failed: &[usize]) -> String {
-    format!(" (sub-envs {failed:?} did not step; the others advanced one step)")
+    format!(" (sub-envs {failed:?} did not step; any others advanced one step)")
 }
 
 /// Maps a batch error like [`env_err`], keeping the sub-env index in the message.

@@ -143,3 +143,20 @@ def test_envs_without_tasks_have_none() -> None:
     env = gymnasium.make("nspg/Hopper-v5").unwrapped
     env.reset(seed=0)
     assert (env.task_infos, env.num_tasks, env.cur_task_id, env.cur_task_info) == ([], 0, None, None)
+
+
+@pytest.mark.parametrize("env_id", ["antmaze-medium-v0", "pointmaze-medium-v0", "humanoidmaze-medium-v0", "antsoccer-arena-v0"])
+def test_maze_step_info_has_ogbenchs_keys_and_types(env_id: str) -> None:
+    import gymnasium
+
+    ours, ref = gymnasium.make(f"nspg/{env_id}"), gymnasium.make(env_id)
+    ours.reset(seed=0), ref.reset(seed=0)
+    before = ours.unwrapped.state()
+    a = np.zeros(ours.action_space.shape)
+    info, ref_info = ours.step(a)[4], ref.step(a)[4]
+    assert set(ref_info) <= set(info), (sorted(ref_info), sorted(info))
+    assert type(info["success"]) is type(ref_info["success"]) is float
+    after = ours.unwrapped.state()
+    for key, want in (("prev_qpos", before[0]), ("prev_qvel", before[1]), ("qpos", after[0]), ("qvel", after[1])):
+        assert info[key].shape == ref_info[key].shape, key
+        np.testing.assert_array_equal(info[key], want, err_msg=key)

@@ -162,6 +162,7 @@ impl AntSoccerConfig {
             goal_ob: None,
             pre: None,
             target,
+            prev: (Vec::new(), Vec::new()),
         };
         MujocoEnv::new(physics, task, spec)
     }
@@ -177,6 +178,8 @@ pub struct AntSoccerTask {
     goal_ob: Option<Vec<f64>>,
     pre: Option<bool>,
     target: usize,
+    /// `qpos` and `qvel` before the step under way (ogbench's `prev_qpos` / `prev_qvel` info).
+    prev: (Vec<f64>, Vec<f64>),
 }
 
 impl AntSoccerTask {
@@ -241,6 +244,7 @@ impl Task for AntSoccerTask {
         if self.cfg.success_timing == SuccessTiming::Pre {
             self.pre = Some(self.success(p));
         }
+        ogbench::keep_prev(&mut self.prev, p);
         ctrl.copy_from_slice(action);
         Ok(())
     }
@@ -295,11 +299,12 @@ impl Task for AntSoccerTask {
         if self.cfg.reward_task_id.is_some() {
             reward -= 1.0;
         }
-        let mut info = Info::with_capacity(4);
-        info.insert("success", InfoValue::Bool(success));
+        let mut info = Info::with_capacity(8);
+        info.insert("success", InfoValue::Float(f64::from(u8::from(success))));
         info.insert("xy", InfoValue::Vector(p.data().qpos()[..2].to_vec()));
         info.insert("ball_xy", InfoValue::Vector(Self::ball_xy(p).to_vec()));
         info.insert("goal_xy", InfoValue::Vector(self.goal_xy.to_vec()));
+        ogbench::step_states(&mut info, &self.prev, p);
         Ok(Outcome { reward, terminated: success && self.cfg.terminate_at_goal, info })
     }
 

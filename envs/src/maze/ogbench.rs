@@ -249,6 +249,23 @@ impl Loco {
     }
 }
 
+/// Keeps the state before a step in `prev` (its buffers reused).
+pub(crate) fn keep_prev(prev: &mut (Vec<f64>, Vec<f64>), p: &Physics) {
+    prev.0.clear();
+    prev.0.extend_from_slice(p.data().qpos());
+    prev.1.clear();
+    prev.1.extend_from_slice(p.data().qvel());
+}
+
+/// ogbench's locomotion step info: `prev_qpos`, `prev_qvel` (the state before the step) and
+/// `qpos`, `qvel` (after its substeps, before a teleport).
+pub(crate) fn step_states(info: &mut Info, prev: &(Vec<f64>, Vec<f64>), p: &Physics) {
+    info.insert("prev_qpos", InfoValue::Vector(prev.0.clone()));
+    info.insert("prev_qvel", InfoValue::Vector(prev.1.clone()));
+    info.insert("qpos", InfoValue::Vector(p.data().qpos().to_vec()));
+    info.insert("qvel", InfoValue::Vector(p.data().qvel().to_vec()));
+}
+
 /// An evaluation task: (start cell, goal cell), each as (row, column).
 pub type MazeTask = ((usize, usize), (usize, usize));
 
@@ -487,6 +504,7 @@ impl OgMazeConfig {
             target,
             teleport_key: 0,
             teleports: 0,
+            prev: (Vec::new(), Vec::new()),
             goal_scene: None,
         };
         MujocoEnv::new(physics, task, spec)
@@ -521,6 +539,8 @@ pub struct OgMazeTask {
     teleport_key: u32,
     /// Jumps so far this episode (teleport maze).
     teleports: u32,
+    /// `qpos` and `qvel` before the step under way (ogbench's `prev_qpos` / `prev_qvel` info).
+    prev: (Vec<f64>, Vec<f64>),
 }
 
 impl OgMazeTask {
@@ -701,6 +721,7 @@ impl Task for OgMazeTask {
         if self.cfg.success_timing == SuccessTiming::Pre {
             self.pre = Some(self.success(p));
         }
+        keep_prev(&mut self.prev, p);
         match self.cfg.loco {
             Loco::Ant | Loco::Humanoid => ctrl.copy_from_slice(action),
             Loco::Point => ctrl.iter_mut().for_each(|c| *c = 0.0),
@@ -783,10 +804,11 @@ impl Task for OgMazeTask {
         if self.cfg.reward_task_id.is_some() {
             reward -= 1.0;
         }
-        let mut info = Info::with_capacity(3);
-        info.insert("success", InfoValue::Bool(success));
+        let mut info = Info::with_capacity(7);
+        info.insert("success", InfoValue::Float(f64::from(u8::from(success))));
         info.insert("xy", InfoValue::Vector(p.data().qpos()[..2].to_vec()));
         info.insert("goal_xy", InfoValue::Vector(self.goal_xy.to_vec()));
+        step_states(&mut info, &self.prev, p);
         Ok(Outcome { reward, terminated: success && self.cfg.terminate_at_goal, info })
     }
 

@@ -46,7 +46,7 @@ pub enum VectorError {
     },
     /// Sub-envs failed during a step (the first is reported); the others advanced one step, so
     /// the batch is not in lockstep any more (reset it, or the failed ones).
-    #[error("sub-env {index}: {source} (sub-envs {failed:?} did not step; the others advanced one step)")]
+    #[error("sub-env {index}: {source} (sub-envs {failed:?} did not step; any others advanced one step)")]
     StepFailed {
         /// The first failed sub-env.
         index: usize,
