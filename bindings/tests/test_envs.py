@@ -210,6 +210,10 @@ def test_kwargs_reach_rust_and_errors_are_value_errors():
     assert info["reward_ctrl"] == 0.0
     with pytest.raises(ValueError, match="bogus"):
         gym.make("nspg/Hopper-v5", bogus=1)
+    # The references draw uniform(-s, s), which NumPy refuses for s < 0; nspg refuses it at make.
+    for env_id in ("Hopper-v5", "Ant-v5", "antmaze-umaze-v2"):
+        with pytest.raises(ValueError, match="reset_noise_scale.*must be >= 0"):
+            gym.make(f"nspg/{env_id}", reset_noise_scale=-1.0)
 
 
 @pytest.mark.parametrize("env_id", ["Hopper-v5", "cube-single-singletask-task2-v0", "AdroitHandPen-v1"])

@@ -120,6 +120,29 @@ def test_state_and_set_state():
             envs.unwrapped.set_state(bad, qpos[1], qvel[1])
 
 
+def test_a_pickled_vector_env_is_a_fresh_one_with_the_same_arguments():
+    import copy
+    import pickle
+
+    envs = gym.make_vec("nspg/Hopper-v5", num_envs=2, max_episode_steps=7, ctrl_cost_weight=0.0)
+    envs.reset(seed=0)
+    for clone in (pickle.loads(pickle.dumps(envs)), copy.deepcopy(envs)):
+        assert clone.num_envs == 2 and clone.unwrapped.env_id == "Hopper-v5"
+        a, _ = clone.reset(seed=3)
+        b, _ = envs.reset(seed=3)
+        assert np.array_equal(a, b)
+        acts = np.ones((2, 3), dtype=np.float32)
+        _, _, _, _, info = clone.step(acts)
+        assert np.all(info["reward_ctrl"] == 0.0)  # the kwargs travel
+        for _ in range(6):
+            _, _, term, trunc, _ = clone.step(acts * 0)
+        assert trunc.all() and not term.any()  # the time limit travels: 7 steps, and Hopper stands that long
+        clone.close()
+    envs.close()
+    with pytest.raises(gym.error.ClosedEnvironmentError):
+        pickle.dumps(envs)
+
+
 def test_make_vec_autoreset_modes_next_step_works_and_the_others_say_where_to_go():
     envs = gym.make_vec("nspg/Hopper-v5", num_envs=2, autoreset_mode=AutoresetMode.NEXT_STEP)
     assert envs.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP

@@ -69,6 +69,13 @@ impl Kwargs {
         if x.is_finite() { Ok(x) } else { Err(self.bad(key, format!("expected a finite number, got {x}"))) }
     }
 
+    /// A reset noise scale: finite and >= 0 (the references draw `uniform(-s, s)`, which NumPy
+    /// refuses for a negative `s`: "high - low < 0").
+    pub fn noise_scale(&mut self, key: &'static str, default: f64) -> Result<f64> {
+        let x = self.finite_f64(key, default)?;
+        if x >= 0.0 { Ok(x) } else { Err(self.bad(key, format!("must be >= 0, got {x}"))) }
+    }
+
     /// A boolean argument.
     pub fn bool(&mut self, key: &'static str, default: bool) -> Result<bool> {
         match self.take(key) {

@@ -45,6 +45,10 @@ class NspgVectorEnv(VectorEnv):
         autoreset_mode: Any = None,
         **kwargs: Any,
     ) -> None:
+        self._ctor_args: dict[str, Any] = dict(
+            env_id=env_id, num_envs=num_envs, max_episode_steps=max_episode_steps, render_mode=render_mode,
+            num_threads=num_threads, copy=copy, batch_size=batch_size, autoreset_mode=autoreset_mode, **kwargs,
+        )
         # gymnasium.make_vec passes Gymnasium's autoreset mode here; the native env has one.
         if autoreset_mode is not None and str(getattr(autoreset_mode, "value", autoreset_mode)) != AutoresetMode.NEXT_STEP.value:
             raise ValueError(
@@ -197,6 +201,18 @@ class NspgVectorEnv(VectorEnv):
             return None
         self._sync_only("render")
         return tuple(self._batch.render())
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What ``pickle`` and ``copy.deepcopy`` keep: the constructor's arguments (as the single
+        env's); the copy is a fresh vector env with its own threads, to be reset before stepping."""
+        if "_batch" not in self.__dict__:
+            raise ClosedEnvironmentError(f"{self.env_id}: the vector env is closed (close() was called); make a new one")
+        return {"ctor_args": self._ctor_args}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuilds the vector env from the arguments :meth:`__getstate__` kept."""
+        fresh = type(self)(**state["ctor_args"])
+        self.__dict__.update(fresh.__dict__)
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stops the worker threads."""

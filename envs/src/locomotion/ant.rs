@@ -79,7 +79,7 @@ impl AntConfig {
             terminate_when_unhealthy: kw.bool("terminate_when_unhealthy", d.terminate_when_unhealthy)?,
             healthy_z_range: kw.range("healthy_z_range", d.healthy_z_range)?,
             contact_force_range: kw.range("contact_force_range", d.contact_force_range)?,
-            reset_noise_scale: kw.finite_f64("reset_noise_scale", d.reset_noise_scale)?,
+            reset_noise_scale: kw.noise_scale("reset_noise_scale", d.reset_noise_scale)?,
             exclude_current_positions_from_observation: kw
                 .bool("exclude_current_positions_from_observation", d.exclude_current_positions_from_observation)?,
             include_cfrc_ext_in_observation: kw.bool("include_cfrc_ext_in_observation", d.include_cfrc_ext_in_observation)?,

@@ -51,7 +51,7 @@ impl HalfCheetahConfig {
             frame_skip: kw.positive_usize("frame_skip", d.frame_skip)?,
             forward_reward_weight: kw.finite_f64("forward_reward_weight", d.forward_reward_weight)?,
             ctrl_cost_weight: kw.finite_f64("ctrl_cost_weight", d.ctrl_cost_weight)?,
-            reset_noise_scale: kw.finite_f64("reset_noise_scale", d.reset_noise_scale)?,
+            reset_noise_scale: kw.noise_scale("reset_noise_scale", d.reset_noise_scale)?,
             exclude_current_positions_from_observation: kw
                 .bool("exclude_current_positions_from_observation", d.exclude_current_positions_from_observation)?,
             version,

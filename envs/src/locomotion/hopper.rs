@@ -71,7 +71,7 @@ impl HopperConfig {
             healthy_state_range: kw.range("healthy_state_range", d.healthy_state_range)?,
             healthy_z_range: kw.range("healthy_z_range", d.healthy_z_range)?,
             healthy_angle_range: kw.range("healthy_angle_range", d.healthy_angle_range)?,
-            reset_noise_scale: kw.finite_f64("reset_noise_scale", d.reset_noise_scale)?,
+            reset_noise_scale: kw.noise_scale("reset_noise_scale", d.reset_noise_scale)?,
             exclude_current_positions_from_observation: kw
                 .bool("exclude_current_positions_from_observation", d.exclude_current_positions_from_observation)?,
             version,

@@ -200,7 +200,7 @@ impl AntMazeConfig {
                 reason: format!("must be > 0, got {goal_radius}"),
             });
         }
-        Ok(Self { goal_radius, fixed_goal, reset_noise_scale: kw.finite_f64("reset_noise_scale", d.reset_noise_scale)?, ..d })
+        Ok(Self { goal_radius, fixed_goal, reset_noise_scale: kw.noise_scale("reset_noise_scale", d.reset_noise_scale)?, ..d })
     }
 
     /// Builds the environment.
