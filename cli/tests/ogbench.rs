@@ -111,11 +111,12 @@ fn state_play_data_trains_a_singletask_agent_with_ogbench_success() {
     let cfg = tiny("cube-single-v0", &data, false);
     let e = format!("{:#}", train(&cfg, &dir.path().join("r2"), TrainOptions::default()).expect_err("no task"));
     assert!(e.contains("such as cube-single-play-singletask-task1-v0"), "{e}");
-    // The suggestion is the file's dataset name, not the task's: never a D4RL id with a suffix.
+    // OGBench data for a D4RL task: the recorded env's family is named, never a D4RL id with a
+    // singletask suffix.
     let mut cfg = tiny("cube-single-v0", &data, false);
     cfg.train.task = "hopper-medium-v2".into();
     let e = format!("{:#}", train(&cfg, &dir.path().join("r2"), TrainOptions::default()).expect_err("a D4RL task"));
-    assert!(e.contains("such as cube-single-play-singletask-task1-v0") && !e.contains("hopper-medium-v2-singletask"), "{e}");
+    assert!(e.contains("recorded in 'cube-single-v0' (cube-single)") && !e.contains("hopper-medium-v2-singletask"), "{e}");
     // A pixel agent on state data is refused by the loader.
     let cfg = tiny("cube-single-play-singletask-task1-v0", &data, true);
     let mut cfg = cfg;

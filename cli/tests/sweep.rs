@@ -191,7 +191,7 @@ fn status_tells_failed_and_not_started_and_slurm_scripts_run_a_cell() {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path();
     dataset(dir);
-    // Walker2d's observation is not Hopper's: the cell fails with the dimension error.
+    // Hopper data for a Walker2d task: the cell fails (the recorded env is another body).
     let file = sweep_file(dir, "f.toml", "algos = [\"bc\", \"nsac\"]\nseeds = [3]", 10, "");
     let text = std::fs::read_to_string(&file).expect("read").replacen("task = \"Hopper-v5\"", "task = \"Walker2d-v5\"", 1);
     std::fs::write(&file, text).expect("write");
